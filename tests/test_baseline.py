@@ -10,7 +10,8 @@ from ej_drake.controllers.model import ControllerModel
 from ej_drake.dynamics import gravity
 
 
-@pytest.mark.parametrize("robot", ["single_joint_fsj", "hand_arm", "centauro_arm", "flexible_base_arm"])
+@pytest.mark.parametrize(
+    "robot", ["single_joint_fsj", "hand_arm", "centauro_arm", "flexible_base_arm"])
 def test_compiled_motor_pd_equals_generic_and_closed_form(robot):
     model = ControllerModel.from_robot(robot)
     lay = model.layout

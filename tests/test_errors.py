@@ -124,6 +124,23 @@ def test_negative_inertia(tmp_path):
         load_robot(path)
 
 
+@pytest.mark.parametrize("value", ["-0.05", ".nan"])
+def test_negative_or_nan_spring_damping(tmp_path, value):
+    path = robot_yaml(
+        tmp_path,
+        f"!Elastic {{spring: !Linear {{stiffness: 100}}, motor_inertia: 0.05, "
+        f"spring_damping: {value}}}",
+    )
+    with pytest.raises(ValueError, match=r"joints.joint.spring_damping must be >= 0"):
+        load_robot(path)
+
+
+def test_negative_spring_damping_scale(tmp_path):
+    path = scenario_yaml(tmp_path, "robot: single_joint\nspring_damping_scale: -1.0\n")
+    with pytest.raises(ValueError, match=r"spring_damping_scale must be finite and >= 0"):
+        load_scenario(path)
+
+
 def test_missing_model_file(tmp_path):
     path = robot_yaml(
         tmp_path,
@@ -141,7 +158,8 @@ def test_sigma_out_of_range(tmp_path):
 
 
 def test_unknown_robot_lists_shipped_ones():
-    with pytest.raises(FileNotFoundError, match=r"unknown robot 'r2d2'; shipped robots: .*hand_arm"):
+    with pytest.raises(FileNotFoundError,
+                       match=r"unknown robot 'r2d2'; shipped robots: .*hand_arm"):
         load_robot("r2d2")
 
 

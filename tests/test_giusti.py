@@ -364,3 +364,56 @@ def test_giusti_reproduction(tmp_path):
         assert c.measured is not None and np.isfinite(c.measured), f"{c.id}: {c.measured}"
     for fig in ("giusti_fig4_fast.png", "giusti_fig5_payload.png", "giusti_fig6_sawing.png"):
         assert (tmp_path / fig).stat().st_size > 1000, f"figure {fig} missing"
+
+
+@pytest.mark.parametrize("period", [0.0, 1e-3])
+def test_virtual_joint_rows_of_the_estimate_come_from_the_model(mixed_model, period):
+    """derivatives: estimate, virtual_derivatives: model (default): the rigid joint's
+    rows of [qdd; q3] are Giusti (15)-(16) with the virtual spring torque, whatever
+    the port says; the elastic rows are the port's. virtual_derivatives: estimate
+    takes every row from the port."""
+    lay = mixed_model.layout
+    ie, ir = lay.elastic_in_measured, lay.rigid_in_measured
+    assert len(ie) and len(ir)
+    kw = dict(period=period, friction="measured")
+    est_sys = GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM,
+                               derivatives="estimate", **kw)
+    port_sys = GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM,
+                                derivatives="estimate", virtual_derivatives="estimate", **kw)
+    mod_sys = GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM,
+                               derivatives="model", **kw)
+    rng = np.random.default_rng(5)
+    ctx_m, measured, desired, xv = _random_context(mod_sys, mixed_model, rng, len(ir))
+    u_model = mod_sys.GetOutputPort("motor_torque").Eval(ctx_m).copy()
+    uv_model = mod_sys.GetOutputPort("giusti_terms").Eval(ctx_m)[2:].copy()
+    qdd, q3 = est_sys._model_derivatives(measured, xv)
+    exact = np.concatenate([qdd, q3])
+    wrong = exact.copy()
+    wrong[ir] += 3.0
+    wrong[2 + ir] -= 50.0
+
+    def terms(system, estimate):
+        ctx = system.CreateDefaultContext()
+        system.get_input_port(0).FixValue(ctx, measured)
+        system.get_input_port(1).FixValue(ctx, desired)
+        system.GetInputPort("derivative_estimate").FixValue(ctx, estimate)
+        if ctx.num_discrete_state_groups():
+            ctx.SetDiscreteState(xv)
+        else:
+            ctx.SetContinuousState(xv)
+        return system.GetOutputPort("giusti_terms").Eval(ctx).copy()
+
+    for system in (est_sys, est_sys.ToAutoDiffXd()):
+        t = terms(system, wrong)
+        t = np.array([x.value() for x in t]) if t.dtype == object else t
+        np.testing.assert_allclose(t[:2], u_model, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(t[2:], uv_model, rtol=1e-9, atol=1e-9)
+    # Every row from the port: exact estimates give the model's law, wrong ones do not.
+    np.testing.assert_allclose(terms(port_sys, exact)[2:], uv_model, rtol=1e-9, atol=1e-9)
+    assert np.abs(terms(port_sys, wrong)[2:] - uv_model).max() > 1e-3
+    # The elastic rows still come from the port.
+    off = exact.copy()
+    off[ie] += 3.0
+    assert np.abs(terms(est_sys, off)[2:] - uv_model).max() > 1e-3
+    with pytest.raises(ValueError, match="virtual_derivatives"):
+        GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM, virtual_derivatives="x")

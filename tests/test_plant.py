@@ -24,7 +24,8 @@ def lossless(name):
     """The robot with every friction and damping term set to zero."""
     robot = copy.deepcopy(load_robot(name))
     for js in robot.spec.joints.values():
-        for field in ("motor_viscous", "motor_coulomb", "link_damping", "damping"):
+        for field in ("motor_viscous", "motor_coulomb", "link_damping", "spring_damping",
+                      "damping"):
             if hasattr(js, field):
                 setattr(js, field, 0.0)
     return robot
@@ -75,6 +76,58 @@ def test_energy_conserved_without_input_or_losses(name):
     assert rel <= 1e-6, f"{name}: energy drift {drift:.3e} J, relative {rel:.3e} > 1e-6"
 
 
+def test_spring_damping_dissipates_its_power():
+    """With spring damping as the only loss (centauro_arm, 0.05 Nms/rad on joints
+    1-4), E(0) - E(T) = integral of d_s phi_dot^2 (trapezoid on a 0.1 ms grid), and
+    the spring_torque output is psi(phi) + d_s phi_dot."""
+    robot = lossless("centauro_arm")
+    for js in robot.spec.joints.values():
+        if hasattr(js, "spring_damping"):
+            js.spring_damping = 0.05
+    ep = make_elastic_plant(robot)
+    no_self_contact(ep)
+    b = DiagramBuilder()
+    b.AddSystem(ep.diagram)
+    zero = b.AddSystem(ConstantVectorSource(np.zeros(ep.layout.n_measured)))
+    b.Connect(zero.get_output_port(), ep.diagram.GetInputPort("motor_torque"))
+    sim = Simulator(b.Build())
+    ctx = sim.get_mutable_context()
+    lay = ep.layout
+    rng = np.random.default_rng(4)
+    q0 = 0.3 * rng.uniform(-1, 1, lay.n)
+    ep.set_state(ctx, q0, theta=q0[lay.elastic] + 0.01 * rng.uniform(-1, 1, lay.n_elastic))
+    ApplySimulatorConfig(
+        SimulatorConfig(integration_scheme="runge_kutta5", accuracy=1e-11, max_step_size=1e-4),
+        sim,
+    )
+    sim.Initialize()
+    cfg = ep.joint_side._cfg
+    sensor = ep.diagram.GetOutputPort("spring_torque")
+    dctx = ep.diagram.GetMyContextFromRoot(ctx)
+
+    def power_and_check():
+        pc = ep.plant.GetMyContextFromRoot(ctx)
+        q, v = ep.plant.GetPositions(pc), ep.plant.GetVelocities(pc)
+        x = ep.joint_side.GetInputPort("motor_state").Eval(
+            ep.joint_side.GetMyContextFromRoot(ctx))
+        th, thd = x[: lay.n_elastic], x[lay.n_elastic:]
+        phid = thd - v[lay.elastic]
+        expect = cfg.spring_torques(th - q[lay.elastic]) + cfg.d_s * phid
+        np.testing.assert_allclose(sensor.Eval(dctx), expect, rtol=1e-12, atol=1e-12)
+        return float(cfg.d_s @ phid**2)
+
+    e0, p_prev, dissipated = ep.energy(ctx), power_and_check(), 0.0
+    h = 1e-4
+    for k in range(1, 3001):
+        sim.AdvanceTo(k * h)
+        p = power_and_check()
+        dissipated += 0.5 * h * (p + p_prev)
+        p_prev = p
+    drop = e0 - ep.energy(ctx)
+    assert dissipated > 1e-4, f"the test motion dissipates too little ({dissipated:.2e} J)"
+    assert abs(drop - dissipated) <= 1e-2 * dissipated, (drop, dissipated)
+
+
 @pytest.mark.parametrize("name", ALL_ROBOTS)
 def test_link_accelerations_match_separate_multibody_plant(name):
     """qdd of the plant = M^-1 (tau_joint + tau_ext - C v - g - D v), computed
@@ -107,6 +160,7 @@ def test_link_accelerations_match_separate_multibody_plant(name):
         tau = ext.copy()
         for k, i in enumerate(lay.elastic):
             tau[i] += make_spring(lay.specs[i].spring).torque(theta[k] - q[i])
+            tau[i] += lay.specs[i].spring_damping * (thd[k] - v[i])
         for k, i in enumerate(lay.rigid):
             s = lay.specs[i]
             scale = robot.spec.coulomb_velocity_scale

@@ -54,14 +54,14 @@ class ClosedLoopPoint:
         qdot = xd_plant[:nq][lay.q_start]
         vdot = xd_plant[nq:][lay.v_start]
         self.qdd_plant = vdot
-        # Motor side as the plant's JointSide computes it: B thdd = u - psi - f(thd).
+        # Motor side as the plant's JointSide computes it: B thdd = u - tau_e - f(thd).
         from ej_drake.plant.joint_side import smooth_friction
 
         cfg = p.joint_side._cfg
         dc = p.diagram.GetMyContextFromRoot(context)
         u = np.array(p.diagram.GetInputPort("motor_torque").Eval(dc), float)
-        q, theta, _, theta_dot = self.model.split_measured(self.x)
-        thdd = (u - cfg.spring_torques(theta - q)
+        q, theta, qd, theta_dot = self.model.split_measured(self.x)
+        thdd = (u - cfg.transmitted_torques(theta - q, theta_dot - qd)
                 - smooth_friction(theta_dot, cfg.fv_e, cfg.fc_e, cfg.w_c)) / cfg.B
         self.motor_torque = u
         # d/dt of measured_state [q; theta; qd; theta_dot]

@@ -36,7 +36,17 @@ AutoDiffXd takes the generic numpy path below. Both are tested against each othe
 
 qdd, q3 come from the model (Giusti (15)-(16), ``derivatives: model``: tau = K (theta - q),
 tau_dot = K (theta_dot - qd)) or from the ``derivative_estimate`` port
-(``derivatives: estimate``, e.g. the kinematic Kalman filter). The friction f is
+(``derivatives: estimate``, e.g. the kinematic Kalman filter). With estimates, the
+rows of the rigid joints still come from (15)-(16) (``virtual_derivatives: model``,
+the default), evaluated with the measured spring torques of the elastic joints and
+the virtual spring torques K_v (theta_v - q_r). Why: the virtual joints are dynamic
+feedback inside the controller (Giusti Sec. IV-A, following De Luca [35], whose
+mixed rigid/elastic decoupling is model-based state feedback); the controller sets
+their spring torques itself, so the paper's reason for not using (15)-(16), noisy or
+biased torque readings and model error of the flexible structure (Sec. II-C, IV-C),
+does not concern them. ``virtual_derivatives: estimate`` takes every row from the
+port (to study the alternative). The controller's model has no spring damping
+(Giusti (1)); a robot file's ``spring_damping`` acts in the plant only. The friction f is
 beta_v w + beta_c tanh(w / w_c) at w = theta_dot (``friction: measured``), at the
 desired velocity (``desired``, the paper's choice), or 0 (``none``); on rigid
 joints w is the joint velocity qd_r (or its desired value).
@@ -115,6 +125,10 @@ class IdPb:
     derivatives: str = "model"
     # Friction compensation f at "measured" theta_dot, "desired" velocity, or "none".
     friction: str = "desired"
+    # With derivatives "estimate": where the rigid (virtual elastic) joints' rows of
+    # qdd, q3 come from. "model": Giusti (15)-(16), with the virtual spring torques
+    # the controller itself sets (see module docstring); "estimate": the port's.
+    virtual_derivatives: str = "model"
 
 
 @dataclasses.dataclass
@@ -147,12 +161,16 @@ def GiustiController_(T):
         def _construct(self, model, law, kcb1, kcb2, kcb3, lam, extra_pole=0.0,
                        virtual_stiffness=100.0, virtual_inertia=1e-3, derivatives="model",
                        friction="desired", lam_times=(), lam_scales=(), period=0.0,
-                       converter=None):
+                       virtual_derivatives="model", converter=None):
             LeafSystem_[T].__init__(self, converter)
             if law not in LAWS:
                 raise ValueError(f"unknown Giusti law '{law}'; choose one of {LAWS}")
             if derivatives not in ("model", "estimate"):
                 raise ValueError(f"derivatives must be 'model' or 'estimate', got '{derivatives}'")
+            if virtual_derivatives not in ("model", "estimate"):
+                raise ValueError("virtual_derivatives must be 'model' or 'estimate', got "
+                                 f"'{virtual_derivatives}'")
+            self._virtual_derivatives = virtual_derivatives
             if friction not in ("measured", "desired", "none"):
                 raise ValueError(f"friction must be measured|desired|none, got '{friction}'")
             lay = model.layout
@@ -219,13 +237,16 @@ def GiustiController_(T):
                 self._out = np.zeros(n + self._nr)
                 self._xv0 = np.zeros(0)
                 self._est0 = np.zeros(2 * n)
+                self._TAU = np.zeros((2, n))
+                self._Q2 = np.zeros((2, n))
+                self._est_buf = np.zeros(2 * n)
                 self._codes = (_LAW_CODE[law], _FRICTION_CODE[friction])
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._model, other._law, other._k1, other._k2, other._k3,
                             other._lam, other._p, other._kv, other._jv, other._derivatives,
                             other._friction, other._lam_times, other._lam_scales,
-                            other._period, converter=converter)
+                            other._period, other._virtual_derivatives, converter=converter)
 
         def _lam_scale(self, context):
             if not len(self._lam_times):
@@ -307,17 +328,12 @@ def GiustiController_(T):
                 est = self._est0
             elif self._derivatives == "estimate":
                 est = self._estimate_port.Eval(context)
+                if self._nr and self._virtual_derivatives == "model":
+                    self._model_derivatives_float(x, xv)
+                    _gnb.merge_virtual_rows(est, self._Q2, self._ir64, self._est_buf)
+                    est = self._est_buf
             else:
-                q, th_e, v, thd_e = m.split_measured(x)
-                ie, ir = self._ie, self._ir
-                theta, theta_dot = q.copy(), v.copy()
-                theta[ie], theta_dot[ie] = th_e, thd_e
-                if self._nr:
-                    theta[ir], theta_dot[ir] = xv[: self._nr], xv[self._nr:]
-                K = self._K
-                qdd, q3 = forward_dynamics_derivatives(tree, q, v, K * (theta - q),
-                                                       K * (theta_dot - v))
-                est = np.concatenate([qdd, q3])
+                est = self._model_derivatives_float(x, xv).reshape(-1)
             law, fric = self._codes
             out = self._out
             _gnb.giusti_law(law, fric, tree.idata, tree.fdata, tree.gravity_vector, tree.work,
@@ -326,12 +342,40 @@ def GiustiController_(T):
                             self._S, self._R, out)
             return out
 
+        def _model_derivatives(self, x, xv):
+            """Giusti (15)-(16): (qdd, q3) from measured_state x and the virtual
+            motors xv, tau = K (theta - q), tau_dot = K (theta_dot - qd)."""
+            q, th_e, v, thd_e = self._model.split_measured(x)
+            ie, ir = self._ie, self._ir
+            theta, theta_dot = 0.0 * q + q, 0.0 * v + v
+            theta[ie], theta_dot[ie] = th_e, thd_e
+            if self._nr:
+                theta[ir], theta_dot[ir] = xv[: self._nr], xv[self._nr:]
+            K = self._K
+            return forward_dynamics_derivatives(self._model.tree, q, v, K * (theta - q),
+                                                K * (theta_dot - v))
+
+        def _model_derivatives_float(self, x, xv):
+            """:meth:`_model_derivatives` compiled, into self._Q2 (2, n) (floats)."""
+            t = self._model.tree
+            _gnb.model_derivatives(t.idata, t.fdata, t.gravity_vector, t.work, t.sw, t.xm,
+                                   t.ic, t.mm, t.lm, t.tauc, x, xv, self._K, self._ie64,
+                                   self._ir64, self._TAU, self._Q2)
+            return self._Q2
+
+        def _virtual_rows_from_model(self, est, qdd_m, q3_m):
+            """The estimate [qdd; q3] with the rigid joints' rows from the model."""
+            n, ir = self._n, self._ir
+            est = 0.0 * est + est  # a copy, any scalar type
+            est[ir], est[n + ir] = qdd_m[ir], q3_m[ir]
+            return est
+
         def _law_terms(self, context):
             m, tree = self._model, self._model.tree
             q, th_e, v, thd_e = m.split_measured(self._measured_port.Eval(context))
             q_d, qd_d, qdd_d, q3_d, q4_d = m.split_desired(self._desired_port.Eval(context))
             ie, ir, nr = self._ie, self._ir, self._nr
-            K, JK = self._K, self._JK
+            JK = self._JK
             k1, k2, k3 = self._k1, self._k2, self._k3
             zero = 0.0 * q
             theta, theta_dot = zero.copy(), zero.copy()
@@ -351,14 +395,16 @@ def GiustiController_(T):
             if self._law == "pdfc":
                 u = -JK * self._lambda(context) * (k2 * e_d + k1 * e) + f
                 return u
+            x_m = self._measured_port.Eval(context)
+            xv = self._virtual_state(context) if nr else None
             if self._derivatives == "estimate":
                 est = self._estimate_port.Eval(context)
+                if nr and self._virtual_derivatives == "model":
+                    est = self._virtual_rows_from_model(est, *self._model_derivatives(x_m, xv))
                 n = len(q)
                 qdd, q3 = est[:n], est[n:]
             else:
-                tau = K * (theta - q)
-                tau_dot = K * (theta_dot - v)
-                qdd, q3 = forward_dynamics_derivatives(tree, q, v, tau, tau_dot)
+                qdd, q3 = self._model_derivatives(x_m, xv)
             e_dd, e3 = qdd - qdd_d, q3 - q3_d
             if self._law == "id":
                 p = self._p
@@ -402,4 +448,5 @@ def build_giusti(spec, model, control_period: float = 0.0):
         model, law, spec.kcb1, spec.kcb2, spec.kcb3, spec.lam,
         getattr(spec, "extra_pole", [1.0]), spec.virtual_stiffness, spec.virtual_inertia,
         spec.derivatives, spec.friction, spec.lam_times, spec.lam_scales, control_period,
+        spec.virtual_derivatives,
     )

@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from ej_drake.dynamics import forward_numba as _fnb
 from ej_drake.dynamics import rnea_numba as _nb
 
 
@@ -118,3 +119,43 @@ def virtual_motor_step(xv, u_v, q_r, c, s_over_w, w_s, kv, out):
         dv = xv[nr + k]
         out[k] = th_eq + c * dlt + s_over_w * dv
         out[nr + k] = -w_s * dlt + c * dv
+
+
+@njit(cache=True)
+def model_derivatives(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, K, ie, ir,
+                      TAU, out):
+    """Giusti (15)-(16) into ``out`` (2, n) = [qdd; q3], with tau = K (theta - q),
+    tau_dot = K (theta_dot - qd): measured motors on the elastic joints, the
+    virtual motors ``xv`` on the rigid ones (tau = 0 there when xv is empty).
+    ``TAU`` (2, n) is scratch."""
+    n = K.shape[0]
+    ne = ie.shape[0]
+    nr = xv.shape[0] // 2
+    q = x[:n]
+    v = x[n + ne: 2 * n + ne]
+    for j in range(n):
+        TAU[0, j] = 0.0
+        TAU[1, j] = 0.0
+    for k in range(ne):
+        j = ie[k]
+        TAU[0, j] = K[j] * (x[n + k] - q[j])
+        TAU[1, j] = K[j] * (x[2 * n + ne + k] - v[j])
+    for k in range(nr):
+        j = ir[k]
+        TAU[0, j] = K[j] * (xv[k] - q[j])
+        TAU[1, j] = K[j] * (xv[nr + k] - v[j])
+    _fnb.forward_series(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, q, v, TAU, True, True,
+                        out)
+
+
+@njit(cache=True)
+def merge_virtual_rows(est, model, ir, out):
+    """``out`` = the estimate [qdd; q3] (2 n) with the rigid joints' rows from
+    ``model`` (2, n)."""
+    n = model.shape[1]
+    for j in range(2 * n):
+        out[j] = est[j]
+    for k in range(ir.shape[0]):
+        j = ir[k]
+        out[j] = model[0, j]
+        out[n + j] = model[1, j]

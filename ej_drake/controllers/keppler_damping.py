@@ -35,9 +35,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ej_drake.linalg import generalized_eigh
-
 from ej_drake.dynamics import mass_matrix
+from ej_drake.linalg import generalized_eigh
 
 __all__ = ["ConstantDamping", "ModalDamping", "modal_damping_matrix"]
 

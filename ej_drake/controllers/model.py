@@ -36,6 +36,10 @@ class ControllerModel:
     motor_viscous: np.ndarray  # (n_m,) Nms/rad, measured order
     motor_coulomb: np.ndarray  # (n_m,) Nm, measured order
     coulomb_velocity_scale: float
+    # Damping in parallel with each spring (n_e,), Nms/rad (Elastic.spring_damping).
+    # The shipped controllers follow their papers' models, which have none; they
+    # leave it out (a known model mismatch when the robot file sets it).
+    spring_damping: np.ndarray = None
 
     @staticmethod
     def from_robot(robot: Union[Robot, str]) -> "ControllerModel":
@@ -54,6 +58,7 @@ class ControllerModel:
             motor_viscous=np.array([specs[i].motor_viscous for i in layout.measured], float),
             motor_coulomb=np.array([specs[i].motor_coulomb for i in layout.measured], float),
             coulomb_velocity_scale=robot.spec.coulomb_velocity_scale,
+            spring_damping=np.array([specs[i].spring_damping for i in layout.elastic], float),
         )
 
     def deflections(self, tau_e):

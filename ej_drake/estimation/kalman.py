@@ -29,6 +29,7 @@ from pydrake.systems.estimators import (
     SteadyStateKalmanFilter,
 )
 from pydrake.systems.primitives import LinearSystem
+
 from ej_drake.linalg import expm
 
 

@@ -12,7 +12,9 @@ Kalman filter (+ 5 rad/s low-pass) at the same period, sensor noise at 1 kHz.
 Each sampled claim's note also gives the linearization of the *continuous*
 counterpart of its closed loop (same gains, continuous Kalman filter, no noise)
 at the start posture: the eigenvalue with the largest real part says whether a
-divergence is the loop's (our model's) instability or the sampling's.
+divergence is the loop's (our model's) instability or the sampling's. It is given
+twice: at rest, where the smoothed Coulomb friction's slope locks the motors, and
+sliding, without the Coulomb term, as the loop is while the motors move.
 """
 
 import copy
@@ -59,10 +61,23 @@ def _run(loaded):
     return log, np.linalg.norm(log.error, axis=1)
 
 
-def _worst_mode(loaded):
+def _without_coulomb(robot):
+    """The robot with motor Coulomb friction removed (its sliding linearization)."""
+    joints = {k: dataclasses.replace(js, motor_coulomb=0.0) if hasattr(js, "motor_coulomb")
+              else js for k, js in robot.spec.joints.items()}
+    return dataclasses.replace(robot, spec=dataclasses.replace(robot.spec, joints=joints))
+
+
+def _worst_mode(loaded, sliding=False):
     """(Re, |Im|) of the rightmost eigenvalue of the continuous counterpart of the
     closed loop (control_period 0, continuous Kalman filter, no noise), linearized
-    at the start state (t = 0, at rest on q_d(0))."""
+    at the start state (t = 0, at rest on q_d(0)).
+
+    At rest the plant's smoothed Coulomb friction beta_c tanh(w / w_c) has the
+    slope beta_c / w_c (640 Nms/rad on joints 1-4), which locks the motors in the
+    linearization; while a motor slides that slope is zero. ``sliding=True``
+    linearizes the plant without the Coulomb term (the controller unchanged): the
+    loop as it is during a motion."""
     from pydrake.systems.framework import InputPortSelection, OutputPortSelection
     from pydrake.systems.primitives import Linearize
 
@@ -73,7 +88,8 @@ def _worst_mode(loaded):
     sc.control_period, sc.sensor_noise = 0.0, None
     if sc.estimator is not None:
         sc.estimator.period = 0.0
-    built = build_scenario(LoadedScenario(sc, loaded.path))
+    built = build_scenario(LoadedScenario(sc, loaded.path),
+                           plant_robot=_without_coulomb if sliding else None)
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
     if ctx.num_discrete_state_groups():  # never Linearize a mixed diagram (DRAKE_NOTES)
@@ -87,9 +103,16 @@ def _worst_mode(loaded):
     return float(eig[k].real), float(abs(eig[k].imag))
 
 
+def _modes(loaded):
+    """Rightmost eigenvalues at rest and sliding (see :func:`_worst_mode`)."""
+    return _worst_mode(loaded), _worst_mode(loaded, sliding=True)
+
+
 def _modes_note(modes):
-    return "linearized continuous loop at t = 0, rightmost eigenvalue (1/s, rad/s): " + ", ".join(
-        f"{k} {re:+.2f} +- {im:.0f}j" for k, (re, im) in modes.items())
+    return ("linearized continuous loop at t = 0, rightmost eigenvalue (1/s, rad/s), at rest "
+            "| sliding (no Coulomb slope): " + ", ".join(
+                f"{k} {a[0]:+.2f} +- {a[1]:.0f}j | {b[0]:+.2f} +- {b[1]:.0f}j"
+                for k, (a, b) in modes.items()))
 
 
 def _claim(id_, statement, paper_value, measured, unit, threshold, holds, note=""):
@@ -105,7 +128,7 @@ def exact_convergence() -> List[Claim]:
     for law in ("idpb", "fwd_idpb"):
         v = _variant(fast, law, controller={"derivatives": "model", "friction": "measured"},
                      control_period=0.0, sensor_noise=None, estimator=None,
-                     initial_offset=[0.05] * 7)
+                     initial_offset=[0.05] * 7, spring_damping_scale=0.0)
         log, en = _run(v)
         worst[law] = en[log.t >= 0.8 * log.t[-1]].max()
     m = max(worst.values())
@@ -114,7 +137,9 @@ def exact_convergence() -> List[Claim]:
         "ID/PB and fwd-ID/PB with the exact model converge to the trajectory (Giusti (13))",
         "e -> 0", m, "rad", "<= 1e-5", m <= 1e-5,
         f"Table IV, start 0.05 rad off on every joint, continuous control, model-based "
-        f"(15)-(16), exact friction; max |e| over the last 20 %: ID/PB {worst['idpb']:.2e}, "
+        f"(15)-(16), exact friction, plant without spring damping (spring_damping_scale 0, "
+        f"so the plant is the controller's model (1)); max |e| over the last 20 %: "
+        f"ID/PB {worst['idpb']:.2e}, "
         f"fwd-ID/PB {worst['fwd_idpb']:.2e}. Paper gains (K_CB1/K_CB3 rows swapped)."))
     return out
 
@@ -126,7 +151,7 @@ def fast(out_dir: Path) -> List[Claim]:
         v = _variant(fastsc, law)
         log, en = _run(v)
         peaks[law], logs[law] = en.max(), (log.t, en, log.motor_torque[:, 0])
-        modes[law] = _worst_mode(v)
+        modes[law] = _modes(v)
     holds = peaks["fwd_idpb"] <= peaks["idpb"] <= peaks["pdfc"]
     _plot(out_dir / "giusti_fig4_fast.png", logs, "Table IV fast trajectory (Fig. 4)")
     return [_claim(
@@ -152,7 +177,7 @@ def payload(out_dir: Path) -> List[Claim]:
             v = _variant(base, law, payload=pl, controller=ctrl)
             log, en = _run(v)
             if mass == 4.0:
-                modes[law] = _worst_mode(v)
+                modes[law] = _modes(v)
             half = log.t >= 0.5 * log.t[-1]
             q1 = en[half][: half.sum() // 2].max()
             q2 = en[half][half.sum() // 2:].max()
@@ -188,7 +213,7 @@ def sawing(out_dir: Path) -> List[Claim]:
         ctrl = {"derivatives": "estimate"}  # PDFC reads none (_variant)
         v = _variant(base, law, controller=ctrl)
         log, en = _run(v)
-        modes[law] = _worst_mode(v)
+        modes[law] = _modes(v)
         e = log.error
         pp[law] = []
         for a, b in PHASES:
@@ -273,9 +298,12 @@ def control_time() -> List[Claim]:
 
 
 _MODEL_NOTE = (
-    "Model: CENTAURO-like stand-in (MODEL_DATA 1) with no spring or link-side damping "
-    "(the robot's flange-bearing friction, Giusti Sec. IV-C, is not modelled) and "
-    "estimated motor friction.")
+    "Model: CENTAURO-like stand-in (MODEL_DATA 1) with the sourced 0.05 Nms/rad spring "
+    "damping on joints 1-4 (plant only; the controller's model (1) has none), no link-side "
+    "damping (the robot's flange-bearing friction, Giusti Sec. IV-C, is not modelled) and "
+    "estimated motor friction. With Kalman estimates, the rigid joints' rows of qdd, q3 "
+    "come from (15)-(16) with the virtual spring torques (virtual_derivatives: model, "
+    "decided from [35] before these runs; controllers/giusti.py).")
 
 
 def _plot(path: Path, logs, title):

@@ -5,15 +5,18 @@ not model. It holds the motor states of the elastic joints and turns motor
 torques, spring deflections and passive springs into the generalized force that
 drives the links (Giusti (1), Keppler (1), Ott (1)):
 
-    B theta_ddot + psi(theta - q) + f(theta_dot) = u_e         (motor, elastic joints)
-    tau_link[elastic] = psi(theta - q)                          (spring torque tau_e)
+    tau_e = psi(theta - q) + d_s (theta_dot - q_dot)           (transmitted torque)
+    B theta_ddot + tau_e + f(theta_dot) = u_e                   (motor, elastic joints)
+    tau_link[elastic] = tau_e
     tau_link[rigid]   = u_r - f(q_dot)                          (friction on the joint)
     tau_link[passive] = -psi_p(q) - d q_dot                     (flexible base)
     tau_link += tau_ext
 
 with f(w) = beta_v w + beta_c tanh(w / w_c) (smooth sign, scale w_c from the
-robot spec). Link-side viscous damping is MultibodyPlant's joint damping and the
-link dynamics are MultibodyPlant's own; nothing rigid-body is written here.
+robot spec) and d_s the spring damping (``Elastic.spring_damping``, a damper in
+parallel with the spring; 0 gives the papers' model). Link-side viscous damping
+is MultibodyPlant's joint damping and the link dynamics are MultibodyPlant's
+own; nothing rigid-body is written here.
 
 .. pydrake_system::
 
@@ -31,8 +34,9 @@ Sizes (n robot joints, n_m measured = elastic + rigid, n_e elastic, nv the whole
 plant's velocities): motor_state 2n_e [theta; theta_dot] (from the Integrator
 that holds the motor state); link_state 2n [q; v] (robot-local); motor_torque
 n_m; external_torque n (robot-local generalized forces, Nm or N);
-spring_torque n_e; rates_and_force 2n_e + nv = [theta_dot; theta_ddot; generalized force to
-MultibodyPlant's applied_generalized_force input].
+spring_torque n_e (tau_e, what a joint torque sensor reads); rates_and_force
+2n_e + nv = [theta_dot; theta_ddot; generalized force to MultibodyPlant's
+applied_generalized_force input].
 """
 
 from __future__ import annotations
@@ -70,6 +74,8 @@ class _JointSideConfig:
         self.B = np.array([sp[i].motor_inertia for i in el], float)
         self.fv_e = np.array([sp[i].motor_viscous for i in el], float)
         self.fc_e = np.array([sp[i].motor_coulomb for i in el], float)
+        self.d_s = np.array([sp[i].spring_damping for i in el], float)
+        self.has_spring_damping = bool(np.any(self.d_s != 0))
         self.fv_r = np.array([sp[i].motor_viscous for i in rg], float)
         self.fc_r = np.array([sp[i].motor_coulomb for i in rg], float)
         self.d_p = np.array([sp[i].damping for i in ps], float)
@@ -94,6 +100,11 @@ class _JointSideConfig:
         if self.linear_K is not None and phi.dtype == float:
             return self.linear_K * phi
         return np.array([s.torque(p) for s, p in zip(self.springs, phi)], dtype=phi.dtype)
+
+    def transmitted_torques(self, phi, phi_dot):
+        """tau_e = psi(phi) + d_s phi_dot (n_e,), any scalar type."""
+        tau = self.spring_torques(phi)
+        return tau + self.d_s * phi_dot if self.has_spring_damping else tau
 
     def passive_torques(self, q_p):
         return np.array(
@@ -138,9 +149,11 @@ def JointSide_(T):
         def CalcSpringTorque(self, context, output):
             c = self._cfg
             if c.n_e:
-                theta, _ = self._motor(context)
-                q = self._link_port.Eval(context)[: c.n]
-                output.SetFromVector(c.spring_torques(theta - q[c.elastic]))
+                theta, theta_dot = self._motor(context)
+                link = self._link_port.Eval(context)
+                el = c.elastic
+                output.SetFromVector(c.transmitted_torques(
+                    theta - link[: c.n][el], theta_dot - link[c.n:][el]))
 
         def CalcRatesAndForce(self, context, output):
             """[theta_dot; theta_ddot; generalized force on the plant (nv)]."""
@@ -163,7 +176,7 @@ def JointSide_(T):
                 tau = np.zeros(c.n, dtype=link.dtype) * link[0] if c.n else np.zeros(0)
             if c.n_e:
                 theta, theta_dot = self._motor(context)
-                tau_e = c.spring_torques(theta - q[c.elastic])
+                tau_e = c.transmitted_torques(theta - q[c.elastic], theta_dot - v[c.elastic])
                 tau[c.elastic] = tau_e
                 f = smooth_friction(theta_dot, c.fv_e, c.fc_e, c.w_c)
                 theta_ddot = (u[c.elastic_in_measured] - tau_e - f) / c.B

@@ -40,6 +40,7 @@ def pack(cfg, coefficients, passive_coefficients):
             pk[:, 0],
             pk[:, 1],
             cfg.d_p,
+            cfg.d_s,
         ]
     ).astype(np.float64)
     return ip, fp
@@ -82,6 +83,8 @@ def rates_and_force(link, u, motor, ext, ip, fp):
     pk3 = fp[f : f + n_p]
     f += n_p
     d_p = fp[f : f + n_p]
+    f += n_p
+    d_s = fp[f : f + n_e]
 
     out = np.empty(2 * n_e + nv_full)
     tau = np.empty(n)
@@ -90,8 +93,8 @@ def rates_and_force(link, u, motor, ext, ip, fp):
     for k in range(n_e):
         i = el[k]
         phi = motor[k] - link[i]
-        tau_e = phi * (k1[k] + k3[k] * phi * phi)
         w = motor[n_e + k]
+        tau_e = phi * (k1[k] + k3[k] * phi * phi) + d_s[k] * (w - link[n + i])
         fr = fv_e[k] * w + fc_e[k] * np.tanh(w / w_c)
         out[k] = w
         out[n_e + k] = (u[el_m[k]] - tau_e - fr) / B[k]

@@ -117,8 +117,9 @@ def _check_spec_values(robot: Robot, path: Path) -> None:
     for jname, js in robot.spec.joints.items():
         where = f"{path}: joints.{jname}"
         fields = dataclasses.asdict(js)
-        for key in ("motor_inertia", "motor_viscous", "motor_coulomb", "link_damping", "damping"):
-            if key in fields and fields[key] < 0:
+        for key in ("motor_inertia", "motor_viscous", "motor_coulomb", "link_damping",
+                    "spring_damping", "damping"):
+            if key in fields and not fields[key] >= 0:  # also NaN
                 raise ValueError(f"{where}.{key} must be >= 0, got {fields[key]}")
         for key in ("torque_limit", "velocity_limit"):
             if fields.get(key) is not None and not fields[key] > 0:
@@ -209,7 +210,8 @@ def add_robot(
         try:
             body = plant.GetBodyByName(payload.body, instance)
         except RuntimeError:
-            raise ValueError(f"payload body '{payload.body}' is not a body of '{robot.name}'") from None
+            raise ValueError(
+                f"payload body '{payload.body}' is not a body of '{robot.name}'") from None
         mass = plant.AddRigidBody(
             "payload",
             instance,

@@ -91,6 +91,11 @@ class Elastic:
     motor_coulomb: float = 0.0
     # Link-side viscous damping D (Nms/rad); set as the MultibodyPlant joint damping.
     link_damping: float = 0.0
+    # Damping in parallel with the spring (Nms/rad), on the deflection rate
+    # theta_dot - q_dot: the transmitted (torque-sensor) torque is
+    # tau_e = psi(phi) + spring_damping * phi_dot. >= 0. Plant only: the papers'
+    # controller models (Giusti (1), Keppler (1)) have no such term.
+    spring_damping: float = 0.0
     # Motor torque limit |u| (Nm); None = unlimited.
     torque_limit: Optional[float] = None
     # Motor velocity limit |theta_dot| (rad/s); informative (reported, not enforced).

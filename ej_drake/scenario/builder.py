@@ -87,7 +87,23 @@ def _resolve_robot(name: str, loaded: LoadedScenario) -> Robot:
         robot = load_robot(loaded.base_dir / name)
     else:
         robot = load_robot(name)
-    return scale_springs(robot, loaded.scenario.spring_scale)
+    robot = scale_springs(robot, loaded.scenario.spring_scale)
+    return scale_spring_damping(robot, loaded.scenario.spring_damping_scale)
+
+
+def scale_spring_damping(robot: Robot, factor: float) -> Robot:
+    """A copy of robot with every !Elastic ``spring_damping`` times ``factor``
+    (>= 0); robot itself for factor 1."""
+    if factor == 1.0:
+        return robot
+    if not (factor >= 0 and np.isfinite(factor)):
+        raise ValueError(f"spring_damping_scale must be finite and >= 0, got {factor}")
+    joints = {
+        name: dataclasses.replace(js, spring_damping=js.spring_damping * float(factor))
+        if isinstance(js, Elastic) else js
+        for name, js in robot.spec.joints.items()
+    }
+    return dataclasses.replace(robot, spec=dataclasses.replace(robot.spec, joints=joints))
 
 
 def scale_springs(robot: Robot, factor: float) -> Robot:
@@ -114,6 +130,7 @@ def build_scenario(
     add_environment: Optional[Callable[[MultibodyPlant], None]] = None,
     extra: Optional[Callable[[DiagramBuilder, "BuiltScenario"], None]] = None,
     controller: Optional[Callable[[ControllerModel], object]] = None,
+    plant_robot: Optional[Callable[[Robot], Robot]] = None,
 ) -> BuiltScenario:
     """Build the Diagram of a scenario.
 
@@ -127,10 +144,15 @@ def build_scenario(
         controller: builds the controller System from the ControllerModel instead
             of the scenario's ``controller`` entry (a user's own LeafSystem on the
             port contract; tutorials/05). Sampling and saturation still apply.
+        plant_robot: maps the simulated robot (after the scenario's own scalings)
+            to the one actually simulated; the controller's model is unchanged (an
+            analysis that alters the plant only, e.g. without Coulomb friction).
     """
     sc = loaded.scenario
     robot = _resolve_robot(sc.robot, loaded)
     ctrl_robot = _resolve_robot(sc.controller_robot, loaded) if sc.controller_robot else robot
+    if plant_robot is not None:
+        robot = plant_robot(robot)
     builder = DiagramBuilder()
     plant = make_elastic_plant(robot, payload=sc.payload, add_environment=add_environment)
     builder.AddSystem(plant.diagram)

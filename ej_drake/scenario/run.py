@@ -17,7 +17,8 @@ class RunLog:
 
     Attributes: t (N,), q and v (N, n) robot links, theta and theta_dot (N, n_e),
     q_d (N, n_m) and the full desired (N, 5 n_m), motor_torque (N, n_m) as
-    applied (after sampling and saturation), spring_torque (N, n_e), and
+    applied (after sampling and saturation), spring_torque (N, n_e) the transmitted
+    torque psi(phi) + d_s phi_dot (Nm), and
     ``measured`` (indices of the measured joints in q).
     """
 
@@ -90,12 +91,19 @@ def simulate(
     return collect_log(built, context, wall)
 
 
-def spring_torques(built: BuiltScenario, q, theta) -> np.ndarray:
-    """tau_e = psi(theta - q) per elastic joint along a log (N, n_e), from the
-    plant's own springs (computed after the run: no logger in the hot loop)."""
+def spring_torques(built: BuiltScenario, q, theta, v=None, theta_dot=None) -> np.ndarray:
+    """Transmitted torque tau_e = psi(theta - q) + d_s (theta_dot - v) per elastic
+    joint along a log (N, n_e) (what a joint torque sensor reads), from the plant's
+    own springs and spring damping (computed after the run: no logger in the hot
+    loop). Without v and theta_dot, the spring part psi alone."""
     lay = built.plant.layout
-    springs = built.plant.joint_side._cfg.springs
-    cols = [s.torque(theta[:, k] - q[:, i]) for k, (s, i) in enumerate(zip(springs, lay.elastic))]
+    cfg = built.plant.joint_side._cfg
+    cols = []
+    for k, (s, i) in enumerate(zip(cfg.springs, lay.elastic)):
+        col = s.torque(theta[:, k] - q[:, i])
+        if v is not None and cfg.d_s[k] != 0:
+            col = col + cfg.d_s[k] * (theta_dot[:, k] - v[:, i])
+        cols.append(col)
     return np.column_stack(cols) if cols else np.zeros((len(q), 0))
 
 
@@ -132,7 +140,7 @@ def collect_log(built: BuiltScenario, context, wall_time: float = 0.0) -> RunLog
         theta_dot=motor[:, n_e:],
         desired=aligned("desired"),
         motor_torque=aligned("motor_torque"),
-        spring_torque=spring_torques(built, q, motor[:, :n_e]),
+        spring_torque=spring_torques(built, q, motor[:, :n_e], v, motor[:, n_e:]),
         measured=np.asarray(lay.measured),
         joint_names=list(lay.names),
         wall_time=wall_time,

@@ -61,6 +61,10 @@ class Scenario:
     # rigid limit IV-D: 10, 100, 1000). 1 = the robot files' springs. Passive
     # (flexible-base) springs are not scaled.
     spring_scale: float = 1.0
+    # Factor on every !Elastic spring_damping (the damper in parallel with the
+    # spring) of the simulated robot and the controller's model; 0 gives the
+    # papers' lossless-spring model (Giusti (1)). >= 0.
+    spring_damping_scale: float = 1.0
     # Desired trajectory of the measured joints.
     trajectory: TrajectorySpec = dataclasses.field(default_factory=default_trajectory)
     # Initial link position offset from q_d(0), one entry per measured joint (rad);
@@ -117,6 +121,9 @@ def load_scenario(path: Union[str, Path]) -> "LoadedScenario":
     if not (scenario.spring_scale > 0 and math.isfinite(scenario.spring_scale)):
         raise ValueError(f"{path}: spring_scale must be finite and > 0, got "
                          f"{scenario.spring_scale}")
+    if not (scenario.spring_damping_scale >= 0 and math.isfinite(scenario.spring_damping_scale)):
+        raise ValueError(f"{path}: spring_damping_scale must be finite and >= 0, got "
+                         f"{scenario.spring_damping_scale}")
     if scenario.log_period <= 0:
         raise ValueError(f"{path}: log_period must be > 0, got {scenario.log_period}")
     return LoadedScenario(scenario=scenario, path=path.resolve())

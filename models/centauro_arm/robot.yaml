@@ -14,6 +14,7 @@ joints:
     motor_viscous: 10.0
     motor_coulomb: 6.4
     link_damping: 0.0
+    spring_damping: 0.05
     torque_limit: 147.0
     velocity_limit: 5.7
   j_arm1_2: !Elastic
@@ -22,6 +23,7 @@ joints:
     motor_viscous: 10.0
     motor_coulomb: 6.4
     link_damping: 0.0
+    spring_damping: 0.05
     torque_limit: 147.0
     velocity_limit: 5.7
   j_arm1_3: !Elastic
@@ -30,6 +32,7 @@ joints:
     motor_viscous: 10.0
     motor_coulomb: 6.4
     link_damping: 0.0
+    spring_damping: 0.05
     torque_limit: 147.0
     velocity_limit: 8.2
   j_arm1_4: !Elastic
@@ -38,6 +41,7 @@ joints:
     motor_viscous: 10.0
     motor_coulomb: 6.4
     link_damping: 0.0
+    spring_damping: 0.05
     torque_limit: 147.0
     velocity_limit: 8.2
   j_arm1_5: !Rigid
