@@ -10,7 +10,9 @@ Prints, measured in this process on the 7-DoF CENTAURO-like arm:
   SetPositionsAndVelocities + CalcInverseDynamics on the same arm.
 * ``sawing_realtime_factor=Y``: simulated / wall time of the 20 s sawing run
   (Table II, Lambda 100/50/25 %) under fwd-ID/PB at 1 kHz with the discrete
-  kinematic Kalman filter and sensor noise, with the integrator's statistics.
+  kinematic Kalman filter and sensor noise, with the integrator's statistics;
+  beside it the same run with model-based derivatives
+  (``sawing_model_derivatives_realtime_factor``, informative).
 
 Targets: X <= 30, Y >= 10. Run: python benchmarks/bench_giusti.py [--no-sawing]
 """
@@ -44,12 +46,12 @@ def drake_inverse_dynamics_us(n_calls: int = 2000) -> float:
     return 1e6 * float(np.median(times[n_calls // 10:]))
 
 
-def sawing_run():
+def sawing_run(derivatives="estimate"):
     from ej_drake.experiments import giusti as g
     from ej_drake.scenario import build_scenario
 
     v = g._variant(g._scenario("giusti_sawing_pdfc"), "fwd_idpb",
-                   controller={"derivatives": "estimate"})
+                   controller={"derivatives": derivatives})
     built = build_scenario(v)
     sim = Simulator(built.diagram)
     ApplySimulatorConfig(v.scenario.simulator, sim)
@@ -77,6 +79,13 @@ def main():
           f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
           f"derivative evaluations, {it.get_num_step_shrinkages_from_error_control()} "
           "error-control shrinkages)")
+    # Beside it, the same run with model-based (15)-(16) derivatives instead of the
+    # Kalman estimates (a loop that stays stable on our model): what the simulation
+    # costs when the loop does not chatter at the torque limits.
+    T, wall, it = sawing_run("model")
+    print(f"sawing_model_derivatives_realtime_factor={T / wall:.2f}  ({wall:.1f} s; "
+          f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
+          "derivative evaluations)")
 
 
 if __name__ == "__main__":

@@ -221,6 +221,11 @@ def sawing(out_dir: Path) -> List[Claim]:
             pp[law].append(float(np.max(np.ptp(e[sel], axis=0))))
         logs[law] = (log.t, np.linalg.norm(e, axis=1), log.motor_torque[:, 0])
     _plot(out_dir / "giusti_fig6_sawing.png", logs, "Sawing, Lambda 100/50/25 % (Fig. 6)")
+    # Diagnostic beside the claim (not the claim): the same fwd-ID/PB run with the
+    # model-based (15)-(16) instead of the Kalman estimates.
+    log_m, _ = _run(_variant(base, "fwd_idpb", controller={"derivatives": "model"}))
+    pp_m = [float(np.max(np.ptp(log_m.error[(log_m.t >= a + 1.0) & (log_m.t < b)], axis=0)))
+            for a, b in PHASES]
     r_pd = pp["pdfc"][2] / pp["pdfc"][0]
     r_fwd = pp["fwd_idpb"][2] / pp["fwd_idpb"][0]
     rel = max(f / p for f, p in zip(pp["fwd_idpb"], pp["pdfc"]))
@@ -228,7 +233,9 @@ def sawing(out_dir: Path) -> List[Claim]:
             f"{pp['pdfc'][0]:.4f}/{pp['pdfc'][1]:.4f}/{pp['pdfc'][2]:.4f}, fwd-ID/PB "
             f"{pp['fwd_idpb'][0]:.4f}/{pp['fwd_idpb'][1]:.4f}/{pp['fwd_idpb'][2]:.4f} rad; "
             "1 kHz; fwd-ID/PB with the discrete Kalman estimates (+ 5 rad/s low-pass). "
-            f"{_modes_note(modes)}. " + _MODEL_NOTE)
+            f"{_modes_note(modes)}. Diagnostic, not the claim: fwd-ID/PB with model-based "
+            f"(15)-(16) instead of the estimates: {pp_m[0]:.4f}/{pp_m[1]:.4f}/{pp_m[2]:.4f} rad "
+            f"(x{pp_m[2] / pp_m[0]:.2f}). " + _MODEL_NOTE)
     return [
         _claim("giusti.sawing_pd_degrades", "PDFC's oscillation grows when Lambda drops to 25 %",
                "0.128 -> 0.205 rad (x1.6)", r_pd, "-", ">= 1.3", r_pd >= 1.3, note),
