@@ -63,9 +63,9 @@ def _run(loaded):
 
 def _without_coulomb(robot):
     """The robot with motor Coulomb friction removed (its sliding linearization)."""
-    joints = {k: dataclasses.replace(js, motor_coulomb=0.0) if hasattr(js, "motor_coulomb")
-              else js for k, js in robot.spec.joints.items()}
-    return dataclasses.replace(robot, spec=dataclasses.replace(robot.spec, joints=joints))
+    from ej_drake.robot import Elastic, Rigid
+
+    return robot.with_joints((Elastic, Rigid), motor_coulomb=0.0)
 
 
 def _worst_mode(loaded, sliding=False):

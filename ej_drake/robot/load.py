@@ -66,6 +66,18 @@ class Robot:
         """Absolute path of the URDF/SDF file."""
         return (self.directory / self.spec.model).resolve()
 
+    def with_joints(self, kind, **changes) -> "Robot":
+        """A copy whose joint entries of type ``kind`` (a class or tuple of classes)
+        have ``changes`` applied; a value that is callable gets the entry and
+        returns the new field value."""
+        joints = {
+            name: dataclasses.replace(js, **{k: v(js) if callable(v) else v
+                                             for k, v in changes.items()})
+            if isinstance(js, kind) else js
+            for name, js in self.spec.joints.items()
+        }
+        return dataclasses.replace(self, spec=dataclasses.replace(self.spec, joints=joints))
+
 
 def load_robot(name_or_path: Union[str, Path]) -> Robot:
     """Load a robot by shipped name (``"centauro_arm"``) or by robot YAML path.

@@ -98,12 +98,7 @@ def scale_spring_damping(robot: Robot, factor: float) -> Robot:
         return robot
     if not (factor >= 0 and np.isfinite(factor)):
         raise ValueError(f"spring_damping_scale must be finite and >= 0, got {factor}")
-    joints = {
-        name: dataclasses.replace(js, spring_damping=js.spring_damping * float(factor))
-        if isinstance(js, Elastic) else js
-        for name, js in robot.spec.joints.items()
-    }
-    return dataclasses.replace(robot, spec=dataclasses.replace(robot.spec, joints=joints))
+    return robot.with_joints(Elastic, spring_damping=lambda js: js.spring_damping * factor)
 
 
 def scale_springs(robot: Robot, factor: float) -> Robot:
@@ -113,13 +108,8 @@ def scale_springs(robot: Robot, factor: float) -> Robot:
         return robot
     if not (factor > 0 and np.isfinite(factor)):
         raise ValueError(f"spring_scale must be finite and > 0, got {factor}")
-    joints = {
-        name: dataclasses.replace(js, spring=Scaled(base=js.spring, factor=float(factor)))
-        if isinstance(js, Elastic) else js
-        for name, js in robot.spec.joints.items()
-    }
-    spec = dataclasses.replace(robot.spec, joints=joints)
-    return dataclasses.replace(robot, spec=spec)
+    return robot.with_joints(Elastic, spring=lambda js: Scaled(base=js.spring,
+                                                              factor=float(factor)))
 
 
 def build_scenario(

@@ -91,17 +91,17 @@ def simulate(
     return collect_log(built, context, wall)
 
 
-def spring_torques(built: BuiltScenario, q, theta, v=None, theta_dot=None) -> np.ndarray:
+def spring_torques(built: BuiltScenario, q, theta, v, theta_dot) -> np.ndarray:
     """Transmitted torque tau_e = psi(theta - q) + d_s (theta_dot - v) per elastic
     joint along a log (N, n_e) (what a joint torque sensor reads), from the plant's
     own springs and spring damping (computed after the run: no logger in the hot
-    loop). Without v and theta_dot, the spring part psi alone."""
+    loop)."""
     lay = built.plant.layout
     cfg = built.plant.joint_side._cfg
     cols = []
     for k, (s, i) in enumerate(zip(cfg.springs, lay.elastic)):
         col = s.torque(theta[:, k] - q[:, i])
-        if v is not None and cfg.d_s[k] != 0:
+        if cfg.d_s[k] != 0:
             col = col + cfg.d_s[k] * (theta_dot[:, k] - v[:, i])
         cols.append(col)
     return np.column_stack(cols) if cols else np.zeros((len(q), 0))
