@@ -144,6 +144,33 @@ def test_shipped_loops_pass(name):
     assert r["passed"]
 
 
+def test_sliding_linearization_exposes_a_loop_the_coulomb_slope_locks():
+    """Giusti's PDFC at the paper's gains: stable at rest only because the smoothed
+    Coulomb friction's slope (640 Nms/rad) locks the motors; without it (the motors
+    sliding) the non-collocated link-side PD is unstable, and the check fails."""
+    r = check_scenario(load_scenario(scenarios_dir() / "giusti_sawing_pdfc.yaml"), audit=False)
+    assert r["hurwitz"] is True, r["slowest_eigenvalue"]
+    assert r["hurwitz_sliding"] is False, r["sliding"]
+    assert r["sliding"]["slowest_eigenvalue"]["real"] > 0, r["sliding"]
+    assert not r["passed"]
+    # A motor-side PD hold on the same arm is stable sliding too.
+    ok = check_scenario(load_scenario(scenarios_dir() / "centauro_arm_hold.yaml"), audit=False)
+    assert ok["hurwitz"] and ok["hurwitz_sliding"] is True, ok["sliding"]
+    # No Coulomb friction: no sliding linearization, none needed.
+    sj = check_scenario(load_scenario(scenarios_dir() / "single_joint_step.yaml"), audit=False)
+    assert sj["sliding"] is None and sj["hurwitz_sliding"] is None
+
+
+def test_robot_map_reaches_plant_and_controller():
+    from ej_drake.analysis.loop import build_analysis_loop
+
+    loaded = load_scenario(scenarios_dir() / "centauro_arm_hold.yaml")
+    built = build_analysis_loop(loaded, "link_velocity", robot_map=lambda r: r.without_coulomb())
+    assert not built.plant.robot.has_coulomb
+    assert np.all(built.controller_model.motor_coulomb == 0)
+    assert build_analysis_loop(loaded, "link_velocity").plant.robot.has_coulomb
+
+
 def test_energy_audit_rejects_a_wrong_storage():
     """Plant energy alone (without the PD's virtual spring) is not a storage."""
     loaded = load_scenario(scenarios_dir() / "single_joint_step.yaml")
@@ -160,6 +187,7 @@ def test_cli_check_writes_json_and_markdown(tmp_path, capsys):
     for key in (
         "hurwitz",
         "slowest_eigenvalue",
+        "hurwitz_sliding",
         "passive_sdp",
         "passive_frequency",
         "energy_margin",

@@ -6,6 +6,11 @@ For one scenario, on the continuous version of its closed loop
 1. Drake's ``Linearize`` at the equilibrium (hold posture, or the trajectory's
    final hold), with u = tau_ext and y the scenario's ``check.port``:
    eigenvalues, slowest mode, damping ratios (:mod:`~ej_drake.analysis.linearize`).
+   If the robot has motor Coulomb friction, also the *sliding* linearization at
+   the same state: plant and controller without the Coulomb term. The smoothed
+   Coulomb friction beta_c tanh(w / w_c) has the slope beta_c / w_c at w = 0
+   (640 Nms/rad on the CENTAURO arm), which locks the motors at rest and can hide
+   a loop that is unstable as soon as the motors move; ``passed`` needs both.
 2. Passivity of that linearization: the KYP-lemma SDP (Clarabel/SCS through
    MathematicalProgram) and the frequency-domain test
    (:mod:`~ej_drake.analysis.passivity`).
@@ -13,7 +18,7 @@ For one scenario, on the continuous version of its closed loop
    simulation (:mod:`~ej_drake.analysis.energy`), if the controller has one for
    this port.
 
-Writes ``DIR/check.json`` (keys ``hurwitz``, ``slowest_eigenvalue``,
+Writes ``DIR/check.json`` (keys ``hurwitz``, ``slowest_eigenvalue``, ``hurwitz_sliding``,
 ``passive_sdp``, ``passive_frequency``, ``energy_margin``, ``passed`` and the
 details), ``DIR/check.md`` (a table) and ``DIR/storage.npz`` (the SDP's storage
 matrix P and the state names, when a certificate exists).
@@ -47,8 +52,9 @@ from ej_drake.analysis.passivity import DEFAULT_TOLERANCE, passivity
 
 TABLE_HEADER = (
     "| scenario | equilibrium | port | hurwitz | slowest eigenvalue | min zeta | "
-    "passive (SDP) | passive (freq.) | energy margin | passed |\n"
-    "|---|---|---|---|---|---|---|---|---|---|"
+    "hurwitz sliding (rightmost eigenvalue) | passive (SDP) | passive (freq.) | "
+    "energy margin | passed |\n"
+    "|---|---|---|---|---|---|---|---|---|---|---|"
 )
 
 
@@ -70,10 +76,14 @@ def table_row(result: dict) -> str:
         "n/a" if m is None else f"{m:+.2e}" + ("" if result["energy"]["holds"] else " **fails**")
     )
     zeta = result.get("linearization", {}).get("min_damping_ratio")
+    sl = result.get("sliding")
+    sliding = ("n/a (no Coulomb)" if sl is None else
+               f"{_fmt_bool(sl['hurwitz'])} ({_fmt_eig(sl['slowest_eigenvalue'])})")
     return (
         f"| {result['scenario']} | {result['equilibrium']['description']} | {result['port']} | "
         f"{_fmt_bool(result['hurwitz'])} | {_fmt_eig(result['slowest_eigenvalue'])} | "
-        f"{'-' if zeta is None else f'{zeta:.3g}'} | {_fmt_bool(result['passive_sdp'])} | "
+        f"{'-' if zeta is None else f'{zeta:.3g}'} | {sliding} | "
+        f"{_fmt_bool(result['passive_sdp'])} | "
         f"{_fmt_bool(result['passive_frequency'])} | {margin} | "
         f"{'yes' if result['passed'] else '**no**'} |"
     )
@@ -113,6 +123,8 @@ def check_scenario(
         },
         "hurwitz": None,
         "slowest_eigenvalue": None,
+        "hurwitz_sliding": None,
+        "sliding": None,
         "passive_sdp": None,
         "passive_frequency": None,
         "energy_margin": None,
@@ -157,6 +169,9 @@ def check_scenario(
         result["linearization"] = lj
         result["hurwitz"] = lj["hurwitz"]
         result["slowest_eigenvalue"] = lj["slowest_eigenvalue"]
+        if built.plant.robot.has_coulomb or np.any(built.controller_model.motor_coulomb != 0):
+            result["sliding"] = _sliding_linearization(loaded, port, context, x_eq)
+            result["hurwitz_sliding"] = result["sliding"]["hurwitz"]
         pres = passivity(lin.A, lin.B, lin.C, lin.D, tol=tol, solver=solver)
         result["sdp"] = pres.sdp.to_json()
         result["sdp"]["verdict"] = pres.sdp.verdict
@@ -199,12 +214,33 @@ def check_scenario(
         if ea.note:
             result["notes"].append(f"energy audit: {ea.note}")
     verdicts = [result["hurwitz"], result["passive_sdp"], result["passive_frequency"]]
+    if result["sliding"] is not None:
+        verdicts.append(result["hurwitz_sliding"])
     if result["energy"] is not None:
         verdicts.append(result["energy"]["holds"])
     result["passed"] = bool(all(v is True for v in verdicts))
     result["wall_time"] = time.perf_counter() - t_start
     result["_storage_matrix"] = storage_matrix
     return result
+
+
+def _sliding_linearization(loaded, port, context, x_eq) -> dict:
+    """Eigenvalues of the loop with plant and controller without motor Coulomb
+    friction, linearized at the at-rest equilibrium's state and time (the same
+    state: tanh(0) = 0, so it is an equilibrium of the sliding loop too)."""
+    built = build_analysis_loop(loaded, port, robot_map=lambda r: r.without_coulomb())
+    ctx = built.diagram.CreateDefaultContext()
+    ctx.SetTime(context.get_time())
+    ctx.SetContinuousState(x_eq)
+    lin = linearize_continuous(built.diagram, ctx, INPUT_PORT, OUTPUT_PORT)
+    modal = modal_summary(lin.A, lin.state_names)
+    return {
+        "hurwitz": bool(modal.hurwitz),
+        "slowest_eigenvalue": modal.to_json()["slowest_eigenvalue"],
+        "slowest_mode_states": modal.slowest_states,
+        "note": "plant and controller without motor Coulomb friction (the loop while the "
+                "motors slide), linearized at the same state",
+    }
 
 
 def _keppler_known_torque_note(loaded, pres, tol) -> str:

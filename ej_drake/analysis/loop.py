@@ -161,10 +161,12 @@ def export_passivity_ports(port: str, then: Optional[Callable] = None) -> Callab
     return extra
 
 
-def build_analysis_loop(loaded, port: str, extra: Optional[Callable] = None):
+def build_analysis_loop(loaded, port: str, extra: Optional[Callable] = None,
+                        robot_map: Optional[Callable] = None):
     """The continuous loop (control period 0) with the passivity ports exported,
     through the one builder. ``extra`` runs after the ports are exported and may
-    connect ``external_torque`` itself (then no ``passivity_input`` is exported)."""
+    connect ``external_torque`` itself (then no ``passivity_input`` is exported);
+    ``robot_map`` changes the plant's and the controller's robot (build_scenario)."""
     from ej_drake.scenario import build_scenario
 
     a = analysis_scenario(loaded)
@@ -172,7 +174,7 @@ def build_analysis_loop(loaded, port: str, extra: Optional[Callable] = None):
         hook = export_passivity_ports(port)
     else:
         hook = extra
-    return build_scenario(a, control_period=0.0, extra=hook)
+    return build_scenario(a, control_period=0.0, extra=hook, robot_map=robot_map)
 
 
 def _fix_inputs(diagram, context) -> None:

@@ -61,13 +61,6 @@ def _run(loaded):
     return log, np.linalg.norm(log.error, axis=1)
 
 
-def _without_coulomb(robot):
-    """The robot with motor Coulomb friction removed (its sliding linearization)."""
-    from ej_drake.robot import Elastic, Rigid
-
-    return robot.with_joints((Elastic, Rigid), motor_coulomb=0.0)
-
-
 def _worst_mode(loaded, sliding=False):
     """(Re, |Im|) of the rightmost eigenvalue of the continuous counterpart of the
     closed loop (control_period 0, continuous Kalman filter, no noise), linearized
@@ -89,7 +82,7 @@ def _worst_mode(loaded, sliding=False):
     if sc.estimator is not None:
         sc.estimator.period = 0.0
     built = build_scenario(LoadedScenario(sc, loaded.path),
-                           plant_robot=_without_coulomb if sliding else None)
+                           plant_robot=(lambda r: r.without_coulomb()) if sliding else None)
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
     if ctx.num_discrete_state_groups():  # never Linearize a mixed diagram (DRAKE_NOTES)

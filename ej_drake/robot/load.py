@@ -78,6 +78,18 @@ class Robot:
         }
         return dataclasses.replace(self, spec=dataclasses.replace(self.spec, joints=joints))
 
+    @property
+    def has_coulomb(self) -> bool:
+        """True if any actuated joint has motor Coulomb friction."""
+        return any(getattr(js, "motor_coulomb", 0.0) != 0.0 for js in self.spec.joints.values())
+
+    def without_coulomb(self) -> "Robot":
+        """A copy with every motor Coulomb coefficient set to 0: the loop while the
+        motors slide. The smoothed Coulomb term beta_c tanh(w / w_c) has the slope
+        beta_c / w_c at w = 0, which locks the motors in a linearization at rest;
+        away from w = 0 its slope is zero."""
+        return self.with_joints((Elastic, Rigid), motor_coulomb=0.0)
+
 
 def load_robot(name_or_path: Union[str, Path]) -> Robot:
     """Load a robot by shipped name (``"centauro_arm"``) or by robot YAML path.

@@ -121,6 +121,7 @@ def build_scenario(
     extra: Optional[Callable[[DiagramBuilder, "BuiltScenario"], None]] = None,
     controller: Optional[Callable[[ControllerModel], object]] = None,
     plant_robot: Optional[Callable[[Robot], Robot]] = None,
+    robot_map: Optional[Callable[[Robot], Robot]] = None,
 ) -> BuiltScenario:
     """Build the Diagram of a scenario.
 
@@ -137,10 +138,15 @@ def build_scenario(
         plant_robot: maps the simulated robot (after the scenario's own scalings)
             to the one actually simulated; the controller's model is unchanged (an
             analysis that alters the plant only, e.g. without Coulomb friction).
+        robot_map: maps both the simulated robot and the controller's robot
+            (before ``plant_robot``): an analysis of a changed system whose
+            controller knows the change (``ej-drake check``'s sliding loop).
     """
     sc = loaded.scenario
     robot = _resolve_robot(sc.robot, loaded)
     ctrl_robot = _resolve_robot(sc.controller_robot, loaded) if sc.controller_robot else robot
+    if robot_map is not None:
+        robot, ctrl_robot = robot_map(robot), robot_map(ctrl_robot)
     if plant_robot is not None:
         robot = plant_robot(robot)
     builder = DiagramBuilder()
