@@ -61,7 +61,7 @@ def _run(loaded):
     return log, np.linalg.norm(log.error, axis=1)
 
 
-def _worst_mode(loaded, sliding=False):
+def _worst_mode(loaded, sliding=False, plant_robot=None):
     """(Re, |Im|) of the rightmost eigenvalue of the continuous counterpart of the
     closed loop (control_period 0, continuous Kalman filter, no noise), linearized
     at the start state (t = 0, at rest on q_d(0)).
@@ -70,7 +70,8 @@ def _worst_mode(loaded, sliding=False):
     slope beta_c / w_c (640 Nms/rad on joints 1-4), which locks the motors in the
     linearization; while a motor slides that slope is zero. ``sliding=True``
     linearizes the plant without the Coulomb term (the controller unchanged): the
-    loop as it is during a motion."""
+    loop as it is during a motion. ``plant_robot`` (a Robot -> Robot map) alters
+    the simulated robot further (the sensitivity diagnostic)."""
     from pydrake.systems.framework import InputPortSelection, OutputPortSelection
     from pydrake.systems.primitives import Linearize
 
@@ -82,7 +83,8 @@ def _worst_mode(loaded, sliding=False):
     if sc.estimator is not None:
         sc.estimator.period = 0.0
     built = build_scenario(LoadedScenario(sc, loaded.path),
-                           plant_robot=(lambda r: r.without_coulomb()) if sliding else None)
+                           plant_robot=plant_robot or ((lambda r: r.without_coulomb())
+                                                       if sliding else None))
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
     if ctx.num_discrete_state_groups():  # never Linearize a mixed diagram (DRAKE_NOTES)
@@ -239,6 +241,96 @@ def sawing(out_dir: Path) -> List[Claim]:
     ]
 
 
+#: Sensitivity diagnostic grid: link-side viscous damping added on the elastic
+#: joints (Nms/rad), and a factor on every motor's viscous friction.
+LINK_DAMPING_GRID = (0.0, 3.0, 10.0, 30.0, 100.0)
+MOTOR_VISCOUS_GRID = (1.0, 2.0, 5.0, 10.0)
+#: ... and the kinematic Kalman filter's settings: (low-pass cutoff rad/s, snap intensity).
+ESTIMATOR_GRID = tuple((c, q) for c in (5.0, 50.0, 1e4) for q in (1e7, 1e10, 1e13))
+
+
+def sensitivity(out_dir: Path) -> List[Claim]:
+    """Diagnostic, not a claim (chosen after the claims were seen): how much unmodelled
+    damping would the sampled claims' loops need? The rightmost eigenvalue of each
+    loop's sliding linearization (:func:`_worst_mode`, plant without Coulomb) with
+    link-side viscous damping d_l added on joints 1-4, with every motor's viscous
+    friction scaled, and (loops that read estimates) with other Kalman filter and
+    low-pass settings. Writes giusti_sensitivity.png and giusti_sensitivity.md; the
+    claims, scenarios and plant are unchanged."""
+    from ej_drake.robot import Elastic, Rigid
+
+    saw, fastsc = _scenario("giusti_sawing_pdfc"), _scenario("giusti_fast_fwd_idpb")
+    loops = {
+        "sawing PDFC": _variant(saw, "pdfc"),
+        "sawing fwd-ID/PB": _variant(saw, "fwd_idpb", controller={"derivatives": "estimate"}),
+        "fast ID/PB": _variant(fastsc, "idpb"),
+        "fast fwd-ID/PB": _variant(fastsc, "fwd_idpb"),
+    }
+    link, visc = {}, {}
+    for name, v in loops.items():
+        link[name] = [_worst_mode(v, plant_robot=lambda r, d=d: r.without_coulomb().with_joints(
+            Elastic, link_damping=d)) for d in LINK_DAMPING_GRID]
+        visc[name] = [_worst_mode(v, plant_robot=lambda r, f=f: r.without_coulomb().with_joints(
+            (Elastic, Rigid), motor_viscous=lambda js: js.motor_viscous * f))
+            for f in MOTOR_VISCOUS_GRID]
+    est = {}
+    for name, v in loops.items():
+        if v.scenario.controller.derivatives != "estimate" or isinstance(v.scenario.controller,
+                                                                         gm.Pdfc):
+            continue
+        est[name] = []
+        for cutoff, q in ESTIMATOR_GRID:
+            w = copy.deepcopy(v)
+            w.scenario.estimator.lowpass_cutoff, w.scenario.estimator.snap_intensity = cutoff, q
+            est[name].append(_worst_mode(w, sliding=True))
+    rows = ["# Giusti: damping sensitivity of the sliding loops (diagnostic, not a claim)", "",
+            "Rightmost eigenvalue (1/s, rad/s) of the continuous counterpart of each sampled "
+            "claim's loop, linearized at t = 0 with the plant's Coulomb term removed "
+            "(sliding). Columns: link-side viscous damping added on joints 1-4 (the robot's "
+            "flange-bearing friction is not modelled), then every motor's viscous friction "
+            "scaled. Computed after the claims were seen; the claims use neither.", "",
+            "| loop | " + " | ".join(f"d_l {d:g}" for d in LINK_DAMPING_GRID) + " | "
+            + " | ".join(f"beta_v x{f:g}" for f in MOTOR_VISCOUS_GRID) + " |",
+            "|---|" + "---|" * (len(LINK_DAMPING_GRID) + len(MOTOR_VISCOUS_GRID))]
+    for name in loops:
+        cells = [f"{a:+.2f} ± {b:.0f}j" for a, b in link[name] + visc[name]]
+        rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    rows += ["", "Same loops, sliding, plant unchanged otherwise, with the kinematic Kalman "
+             "filter's snap intensity and the low-pass cutoff varied (scenario: 1e7 and "
+             "5 rad/s):", "",
+             "| loop | " + " | ".join(f"{c:g} rad/s, {q:g}" for c, q in ESTIMATOR_GRID) + " |",
+             "|---|" + "---|" * len(ESTIMATOR_GRID)]
+    for name, zs in est.items():
+        rows.append(f"| {name} | " + " | ".join(f"{a:+.2f} ± {b:.0f}j" for a, b in zs) + " |")
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "giusti_sensitivity.md").write_text("\n".join(rows) + "\n")
+    try:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return []
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
+    for name in loops:
+        a1.plot(LINK_DAMPING_GRID, [z[0] for z in link[name]], "o-", label=name)
+        a2.plot(MOTOR_VISCOUS_GRID, [z[0] for z in visc[name]], "o-", label=name)
+    for ax in (a1, a2):
+        ax.axhline(0.0, color="k", lw=0.8)
+        ax.grid(alpha=0.3)
+    a1.set_xscale("symlog", linthresh=3.0)
+    a1.set_xlim(0.0, 1.2 * LINK_DAMPING_GRID[-1])
+    a1.set_xlabel("link-side damping added on joints 1-4 (Nms/rad)")
+    a2.set_xlabel("factor on every motor's viscous friction")
+    a1.set_ylabel("rightmost Re(eigenvalue) (1/s), > 0 unstable")
+    a1.legend(fontsize=8)
+    fig.suptitle("Giusti loops sliding (no Coulomb slope): damping sensitivity, diagnostic")
+    fig.tight_layout()
+    fig.savefig(out_dir / "giusti_sensitivity.png", dpi=120)
+    plt.close(fig)
+    return []
+
+
 def friction_identification() -> List[Claim]:
     from ej_drake.estimation.friction_id import identify_from_log
 
@@ -303,7 +395,8 @@ _MODEL_NOTE = (
     "damping (the robot's flange-bearing friction, Giusti Sec. IV-C, is not modelled) and "
     "estimated motor friction. With Kalman estimates, the rigid joints' rows of qdd, q3 "
     "come from (15)-(16) with the virtual spring torques (virtual_derivatives: model, "
-    "decided from [35] before these runs; controllers/giusti.py).")
+    "decided from [35] before these runs; controllers/giusti.py). How much link-side or "
+    "motor damping the sliding loops would need: giusti_sensitivity.md (diagnostic).")
 
 
 def _plot(path: Path, logs, title):
@@ -337,7 +430,8 @@ def run_giusti(out: Path, progress: bool = False) -> List[Claim]:
     claims: List[Claim] = []
     steps = [("exact_convergence", exact_convergence), ("fast", lambda: fast(out)),
              ("payload", lambda: payload(out)), ("sawing", lambda: sawing(out)),
-             ("friction_id", friction_identification), ("control_time", control_time)]
+             ("friction_id", friction_identification), ("control_time", control_time),
+             ("sensitivity", lambda: sensitivity(out))]
     for name, step in steps:
         t0 = time.perf_counter()
         claims.extend(step())
