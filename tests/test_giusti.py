@@ -421,15 +421,16 @@ def test_virtual_joint_rows_of_the_estimate_come_from_the_model(mixed_model, per
 
 def test_sensitivity_diagnostic_matches_the_claim_notes_linearization(tmp_path):
     """The diagnostic's undamped column is the claims' sliding linearization, and
-    it covers every sampled loop (estimator table: the loops that read estimates)."""
+    it covers every sampled loop (damping and gain tables: all four; estimator
+    table: the loops that read estimates)."""
     from ej_drake.experiments import giusti as g
 
     assert g.sensitivity(tmp_path) == []  # a diagnostic: no claims
     md = (tmp_path / "giusti_sensitivity.md").read_text()
     rows = [r for r in md.splitlines() if r.startswith("| ") and not r.startswith("| loop")]
     names = [r.split("|")[1].strip() for r in rows]
-    assert names == ["sawing PDFC", "sawing fwd-ID/PB", "fast ID/PB", "fast fwd-ID/PB",
-                     "sawing fwd-ID/PB", "fast ID/PB", "fast fwd-ID/PB"], names
+    loops = ["sawing PDFC", "sawing fwd-ID/PB", "fast ID/PB", "fast fwd-ID/PB"]
+    assert names == loops + loops + loops[1:], names
     re0, im0 = g._worst_mode(g._variant(g._scenario("giusti_sawing_pdfc"), "pdfc"), sliding=True)
     assert rows[0].split("|")[2].strip() == f"{re0:+.2f} ± {im0:.0f}j", (rows[0], re0, im0)
     assert (tmp_path / "giusti_sensitivity.png").stat().st_size > 10_000

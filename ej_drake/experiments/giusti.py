@@ -245,6 +245,8 @@ def sawing(out_dir: Path) -> List[Claim]:
 #: joints (Nms/rad), and a factor on every motor's viscous friction.
 LINK_DAMPING_GRID = (0.0, 3.0, 10.0, 30.0, 100.0)
 MOTOR_VISCOUS_GRID = (1.0, 2.0, 5.0, 10.0)
+#: ... the K_G rule (s + K_G)^3 on joints 1-4 instead of the paper's gains (5-7 kept) ...
+KG_GRID = (2.0, 10.0, 40.0)
 #: ... and the kinematic Kalman filter's settings: (low-pass cutoff rad/s, snap intensity).
 ESTIMATOR_GRID = tuple((c, q) for c in (5.0, 50.0, 1e4) for q in (1e7, 1e10, 1e13))
 
@@ -254,9 +256,10 @@ def sensitivity(out_dir: Path) -> List[Claim]:
     damping would the sampled claims' loops need? The rightmost eigenvalue of each
     loop's sliding linearization (:func:`_worst_mode`, plant without Coulomb) with
     link-side viscous damping d_l added on joints 1-4, with every motor's viscous
-    friction scaled, and (loops that read estimates) with other Kalman filter and
-    low-pass settings. Writes giusti_sensitivity.png and giusti_sensitivity.md; the
-    claims, scenarios and plant are unchanged."""
+    friction scaled, with K_G-rule gains on joints 1-4, and (loops that read
+    estimates) with other Kalman filter and low-pass settings. Writes
+    giusti_sensitivity.png and giusti_sensitivity.md; the claims, scenarios and
+    plant are unchanged."""
     from ej_drake.robot import Elastic, Rigid
 
     saw, fastsc = _scenario("giusti_sawing_pdfc"), _scenario("giusti_fast_fwd_idpb")
@@ -273,6 +276,15 @@ def sensitivity(out_dir: Path) -> List[Claim]:
         visc[name] = [_worst_mode(v, plant_robot=lambda r, f=f: r.without_coulomb().with_joints(
             (Elastic, Rigid), motor_viscous=lambda js: js.motor_viscous * f))
             for f in MOTOR_VISCOUS_GRID]
+    kg = {}
+    for name, v in loops.items():
+        kg[name] = []
+        for k_g in KG_GRID:
+            w = copy.deepcopy(v)
+            c = w.scenario.controller
+            for field, val in zip(("kcb1", "kcb2", "kcb3"), gm.kg_gains(k_g)):
+                setattr(c, field, [float(val)] * 4 + list(getattr(c, field))[4:])
+            kg[name].append(_worst_mode(w, sliding=True))
     est = {}
     for name, v in loops.items():
         if v.scenario.controller.derivatives != "estimate" or isinstance(v.scenario.controller,
@@ -295,6 +307,12 @@ def sensitivity(out_dir: Path) -> List[Claim]:
     for name in loops:
         cells = [f"{a:+.2f} ± {b:.0f}j" for a, b in link[name] + visc[name]]
         rows.append(f"| {name} | " + " | ".join(cells) + " |")
+    rows += ["", "Same loops, sliding, with K_CB of joints 1-4 by the K_G rule (s + K_G)^3 "
+             "(joints 5-7 and Lambda as in the scenario):", "",
+             "| loop | " + " | ".join(f"K_G {k:g}" for k in KG_GRID) + " |",
+             "|---|" + "---|" * len(KG_GRID)]
+    for name, zs in kg.items():
+        rows.append(f"| {name} | " + " | ".join(f"{a:+.2f} ± {b:.0f}j" for a, b in zs) + " |")
     rows += ["", "Same loops, sliding, plant unchanged otherwise, with the kinematic Kalman "
              "filter's snap intensity and the low-pass cutoff varied (scenario: 1e7 and "
              "5 rad/s):", "",
