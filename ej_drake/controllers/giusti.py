@@ -158,6 +158,8 @@ def GiustiController_(T):
     class Impl(LeafSystem_[T]):
         """Giusti's controllers (module docstring); ``law`` in LAWS."""
 
+        _continuous_virtual = False  # GiustiControllerContinuous_ integrates them
+
         def _construct(self, model, law, kcb1, kcb2, kcb3, lam, extra_pole=0.0,
                        virtual_stiffness=100.0, virtual_inertia=1e-3, derivatives="model",
                        friction="desired", lam_times=(), lam_scales=(), period=0.0,
@@ -224,6 +226,9 @@ def GiustiController_(T):
                 wT = w * self._period
                 self._step = (np.cos(wT), np.sin(wT) / w, w * np.sin(wT))
             elif self._nr:
+                if not self._continuous_virtual:
+                    raise TypeError("continuous virtual motors need GiustiControllerContinuous_ "
+                                    "(construct through GiustiController(...))")
                 self.DeclareContinuousState(2 * self._nr)
             self._float = T is float
             if self._float:  # the compiled path's constants and scratch
@@ -300,17 +305,6 @@ def GiustiController_(T):
                 new = np.concatenate([th_eq + c * dlt + s_w * dv, -w_s * dlt + c * dv])
             discrete_state.get_mutable_vector(0).SetFromVector(new)
             return EventStatus.Succeeded()
-
-        def DoCalcTimeDerivatives(self, context, derivatives):
-            nr = self._nr
-            if not nr or self._discrete:
-                return
-            x = context.get_continuous_state_vector().CopyToVector()
-            q = self._model.split_measured(self._measured_port.Eval(context))[0]
-            u_v = self._terms.Eval(context)[self._model.n_measured:]
-            th, thd = x[:nr], x[nr:]
-            thdd = (u_v - self._kv * (th - q[self._ir])) / self._jv
-            derivatives.get_mutable_vector().SetFromVector(np.concatenate([thd, thdd]))
 
         def CalcTerms(self, context, output):
             if self._float:
@@ -435,7 +429,48 @@ def GiustiController_(T):
     return Impl
 
 
-GiustiController = GiustiController_[None]
+@TemplateSystem.define("GiustiControllerContinuous_", T_list=SCALARS)
+def GiustiControllerContinuous_(T):
+    class Impl(GiustiController_[T]):
+        """Giusti's controller with continuous virtual motors (rigid joints, period 0).
+
+        A separate class so that only this one overrides DoCalcTimeDerivatives: a
+        Python override is called on every derivative evaluation of the whole
+        diagram, even by a system without continuous state (about 8 % of a sampled
+        run's wall time)."""
+
+        _continuous_virtual = True
+
+        def _construct(self, *args, converter=None, **kwargs):
+            GiustiController_[T]._construct(self, *args, converter=converter, **kwargs)
+
+        def _construct_copy(self, other, converter=None):
+            GiustiController_[T]._construct_copy(self, other, converter=converter)
+
+        def DoCalcTimeDerivatives(self, context, derivatives):
+            nr = self._nr
+            x = context.get_continuous_state_vector().CopyToVector()
+            q = self._model.split_measured(self._measured_port.Eval(context))[0]
+            u_v = self._terms.Eval(context)[self._model.n_measured:]
+            th, thd = x[:nr], x[nr:]
+            thdd = (u_v - self._kv * (th - q[self._ir])) / self._jv
+            derivatives.get_mutable_vector().SetFromVector(np.concatenate([thd, thdd]))
+
+    return Impl
+
+
+def GiustiController(model, law, kcb1, kcb2, kcb3, lam, extra_pole=0.0,
+                     virtual_stiffness=100.0, virtual_inertia=1e-3, derivatives="model",
+                     friction="desired", lam_times=(), lam_scales=(), period=0.0,
+                     virtual_derivatives="model"):
+    """A float Giusti controller (arguments: :func:`GiustiController_`'s ``_construct``);
+    the class with continuous virtual motors when the law has them and period is 0."""
+    args = (model, law, kcb1, kcb2, kcb3, lam, extra_pole, virtual_stiffness, virtual_inertia,
+            derivatives, friction, lam_times, lam_scales, period, virtual_derivatives)
+    continuous = (law != "pdfc" and len(model.layout.rigid_in_measured) > 0
+                  and isinstance(period, (int, float)) and period == 0)
+    cls = GiustiControllerContinuous_[None] if continuous else GiustiController_[None]
+    return cls(*args)
 
 _LAW_OF = {"IdPb": "idpb", "FwdIdPb": "fwd_idpb", "ClassicalId": "id", "Pdfc": "pdfc"}
 
