@@ -349,21 +349,32 @@ def sensitivity(out_dir: Path) -> List[Claim]:
     return []
 
 
-def friction_identification() -> List[Claim]:
+def _identify(loaded):
+    """(beta_v, beta_c, relative error, max |e|) of the LS identification on one run."""
     from ej_drake.estimation.friction_id import identify_from_log
-
-    base = _scenario("giusti_fast_fwd_idpb")
-    v = _variant(base, "fwd_idpb", controller={"derivatives": "model"}, sensor_noise=None,
-                 estimator=None, duration=6.0)
     from ej_drake.scenario import build_scenario, simulate
 
-    built = build_scenario(v)
+    built = build_scenario(loaded)
     log = simulate(built, chunks=1)
     m = built.controller_model
     bv, bc = identify_from_log(log, m)
     ie = m.layout.elastic_in_measured
     err = max(np.max(np.abs(bv / m.motor_viscous[ie] - 1)),
               np.max(np.abs(bc / m.motor_coulomb[ie] - 1)))
+    return bv, bc, err, float(np.linalg.norm(log.error, axis=1).max()), m
+
+
+def friction_identification() -> List[Claim]:
+    base = _scenario("giusti_fast_fwd_idpb")
+    v = _variant(base, "fwd_idpb", controller={"derivatives": "model"}, sensor_noise=None,
+                 estimator=None, duration=6.0)
+    bv, bc, err, emax, m = _identify(v)
+    ie = m.layout.elastic_in_measured
+    # Diagnostic beside the claim (not the claim, added after it was seen): the same
+    # identification on the continuous, model-based ID/PB loop over the same 6 s.
+    _, _, err_c, emax_c, _ = _identify(_variant(
+        base, "idpb", controller={"derivatives": "model"}, sensor_noise=None, estimator=None,
+        duration=6.0, control_period=0.0))
     return [_claim("giusti.friction_id",
                    "Least-squares friction identification from a closed-loop run (Sec. IV-B)",
                    None, 100 * err, "%", "<= 5", err <= 0.05,
@@ -371,7 +382,10 @@ def friction_identification() -> List[Claim]:
                    f"{m.motor_viscous[ie].tolist()}), Coulomb {np.round(bc, 3).tolist()} (plant "
                    f"{m.motor_coulomb[ie].tolist()}); first 6 s of Table IV under fwd-ID/PB "
                    "(1 kHz, model-based (15)-(16), no noise); max |e| of that run "
-                   f"{np.linalg.norm(log.error, axis=1).max():.4f} rad.")]
+                   f"{emax:.4f} rad. Diagnostic, not the claim: the same identification on "
+                   f"the continuous model-based ID/PB loop over the same 6 s (max |e| "
+                   f"{emax_c:.1e} rad) is off by {100 * err_c:.2f} %, so a failure here is the "
+                   "run's, not the regression's.")]
 
 
 def control_step_times(n: int = 2000):
