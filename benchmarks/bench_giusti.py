@@ -12,7 +12,12 @@ Prints, measured in this process on the 7-DoF CENTAURO-like arm:
   (Table II, Lambda 100/50/25 %) under fwd-ID/PB at 1 kHz with the discrete
   kinematic Kalman filter and sensor noise, with the integrator's statistics;
   beside it the same run with model-based derivatives
-  (``sawing_model_derivatives_realtime_factor``, informative).
+  (``sawing_model_derivatives_realtime_factor``, informative), and Drake's
+  reference (``sawing_drake_reference_factor``): the same diagram, trajectory,
+  sampling, saturation, noise, logging and integrator settings with a controller
+  made of Drake C++ primitives (a MatrixGain motor PD with the gains of
+  diagrams/centauro_arm_fast_pd.yaml, benchmarks/bench_plant.py), i.e. what this
+  plant and integrator cost with a controller that costs nothing.
 
 Targets: X <= 30, Y >= 10. Run: python benchmarks/bench_giusti.py [--no-sawing]
 """
@@ -46,13 +51,19 @@ def drake_inverse_dynamics_us(n_calls: int = 2000) -> float:
     return 1e6 * float(np.median(times[n_calls // 10:]))
 
 
-def sawing_run(derivatives="estimate"):
+def sawing_run(derivatives="estimate", reference=False):
     from ej_drake.experiments import giusti as g
     from ej_drake.scenario import build_scenario
 
     v = g._variant(g._scenario("giusti_sawing_pdfc"), "fwd_idpb",
                    controller={"derivatives": derivatives})
-    built = build_scenario(v)
+    if reference:
+        from bench_plant import primitive_pd
+
+        pd = g._scenario("centauro_arm_fast_pd").scenario.controller
+        built = build_scenario(v, controller=lambda model: primitive_pd(pd, model))
+    else:
+        built = build_scenario(v)
     sim = Simulator(built.diagram)
     ApplySimulatorConfig(v.scenario.simulator, sim)
     ctx = sim.get_mutable_context()
@@ -86,6 +97,11 @@ def main():
     print(f"sawing_model_derivatives_realtime_factor={T / wall:.2f}  ({wall:.1f} s; "
           f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
           "derivative evaluations)")
+    # Drake's reference: the plant, sampling and integrator with a C++ controller.
+    T, wall, it = sawing_run(reference=True)
+    print(f"sawing_drake_reference_factor={T / wall:.2f}  ({wall:.1f} s; "
+          f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
+          "derivative evaluations; motor PD of Drake primitives, no Kalman filter)")
 
 
 if __name__ == "__main__":
