@@ -234,10 +234,47 @@ def test_equilibrium_conditions_19_to_22_at_simulated_steady_state():
 
     sc.trajectory = Hold(positions=[0.02, -0.01, 0.0])
     F_ext = np.array([2.0, -3.0, 1.5])  # N, N, Nm in (x, z, angle)
+    _check_equilibrium_19_to_22(LoadedScenario(sc, loaded.path), F_ext, K_D, 5,
+                                set_point=SET_POINT, tol=(1e-7, 1e-6, 1e-8, 1e-7))
+
+
+def test_spatial_task_equilibrium_on_a_3d_flexible_base():
+    """The 6-D task (position + rotation vector) on a spatial 6-DoF arm on a 2-DoF
+    flexible base (diagrams/ott_spatial_move.yaml held at its goal) with an
+    end-effector wrench: at the simulated steady state (19)-(22) hold, so
+    e(x_b-bar, theta) = K_d^-1 F_ext on all six task coordinates."""
+    from ej_drake.trajectories import Hold
+
+    loaded = load_scenario(scenarios_dir() / "ott_spatial_move.yaml")
+    sc = copy.deepcopy(loaded.scenario)
+    goal = np.asarray(sc.trajectory.goal, float)
+    sc.trajectory = Hold(positions=goal.tolist())
+    sc.initial_offset = (np.asarray(sc.initial_offset) - goal).tolist()  # start at the default
+    sc.duration, sc.log_period = 8.0, 0.05
+    # The checks are to 1e-6: at the scenario's accuracy 1e-4 the error-controlled
+    # RK3 leaves the light flange joint j6 jittering at ~1e-5 rad/s about its rest.
+    sc.simulator.accuracy = 1e-6
+    K_d = np.asarray(sc.controller.stiffness, float)
+    F_ext = np.array([4.0, -3.0, 6.0, 0.4, -0.3, 0.2])  # N and Nm on the task coordinates
+    built = _check_equilibrium_19_to_22(LoadedScenario(sc, loaded.path), F_ext, K_D=K_d,
+                                        iterations=5, tol=(1e-6, 1e-6, 1e-8, 1e-6))
+    task = built.controller.task
+    assert task.mode == "spatial" and task.n_task == 6 and len(task.passive) == 2
+
+
+def _check_equilibrium_19_to_22(loaded, F_ext, K_D, iterations, set_point=None, tol=()):
+    """Simulate ``loaded`` (a Hold trajectory) with tau_ext = J(q)^T F_ext (a wrench
+    on the task coordinates) and check Ott (19)-(22) at the final state; returns
+    the build.
+    tol: (joint velocities, (19)/(20), (22), (21))."""
+    v_tol, eq_tol, xb_tol, e_tol = tol
 
     def extra(builder, built):
-        # tau_ext = J(q)^T F_ext at the current configuration (Ott (2)): a wrench at "ee"
+        # tau_ext = J(q)^T F_ext at the current configuration (Ott (2)), J = de/dq
         task = built.controller.task
+        # the held set point (J of the rotation-vector error depends on it)
+        f0 = built.controller.set_point + np.asarray(
+            loaded.scenario.trajectory.positions, float)[: task.n_task]
         n = built.plant.layout.n
 
         class Wrench(LeafSystem):
@@ -248,33 +285,38 @@ def test_equilibrium_conditions_19_to_22_at_simulated_steady_state():
 
             def Calc(self, context, output):
                 q = self._x.Eval(context)[:n]
-                output.SetFromVector(task.evaluate(q, SET_POINT)[1].T @ F_ext)
+                output.SetFromVector(task.evaluate(q, f0)[1].T @ F_ext)
 
         w = builder.AddSystem(Wrench())
         builder.Connect(built.plant.diagram.GetOutputPort("link_state"), w.get_input_port())
         builder.Connect(w.get_output_port(), built.plant.diagram.GetInputPort("external_torque"))
 
-    built = build_scenario(LoadedScenario(sc, loaded.path), extra=extra)
+    built = build_scenario(loaded, extra=extra)
     log = simulate(built, chunks=1)
     c = built.controller
     task = c.task
     q, tau = log.q[-1], log.motor_torque[-1]
-    f0 = c.set_point + log.desired[-1, :3]
+    n_task = task.n_task
+    f0 = c.set_point + log.desired[-1, :n_task]
+    if set_point is not None:  # the scenario's set point is the one the test assumes
+        np.testing.assert_allclose(c.set_point, set_point, atol=1e-12)
     ip, im = task.passive, task.measured
     theta = q[im]
     e, J, g = task.evaluate(q, f0)
     tau_ext = J.T @ F_ext
-    assert np.max(np.abs(log.v[-1])) < 1e-7, log.v[-1]
+    assert np.max(np.abs(log.v[-1])) < v_tol, log.v[-1]
     # (19): the base balances gravity, its spring and the external torque
-    np.testing.assert_allclose(g[ip], -task.K_b @ q[ip] + tau_ext[ip], atol=1e-6, err_msg="(19)")
+    np.testing.assert_allclose(g[ip], -task.K_b @ q[ip] + tau_ext[ip], atol=eq_tol,
+                               err_msg="(19)")
     # (20): the arm joints balance gravity with the applied torque and tau_ext
-    np.testing.assert_allclose(g[im], tau + tau_ext[im], atol=1e-6, err_msg="(20)")
-    # (22): x_b = x_b-bar(theta) (the controller's 5 iterations)
-    x_bar = task.base_estimate(theta, f0, K_D, 5)
-    np.testing.assert_allclose(q[ip], x_bar, atol=1e-8, err_msg="(22)")
+    np.testing.assert_allclose(g[im], tau + tau_ext[im], atol=eq_tol, err_msg="(20)")
+    # (22): x_b = x_b-bar(theta) (the controller's iterations)
+    x_bar = task.base_estimate(theta, f0, K_D, iterations)
+    np.testing.assert_allclose(q[ip], x_bar, atol=xb_tol, err_msg="(22)")
     # (21): e(x_b-bar, theta) = K_d^-1 F_ext
     e_bar = task.evaluate(task.assemble(x_bar, theta), f0)[0]
-    np.testing.assert_allclose(e_bar, F_ext / K_D, atol=1e-7, err_msg="(21)")
+    np.testing.assert_allclose(e_bar, F_ext / K_D, atol=e_tol, err_msg="(21)")
+    return built
 
 
 @pytest.mark.slow
