@@ -297,6 +297,13 @@ def render_markdown(result: dict) -> str:
             f"{_fmt_eig(lin['slowest_eigenvalue'])} ({', '.join(lin['slowest_mode_states'])}); "
             f"min damping ratio {lin['min_damping_ratio']:.3g}"
         )
+    sl = result.get("sliding")
+    if sl:
+        lines.append(
+            f"- sliding linearization ({sl['note']}): rightmost "
+            f"{_fmt_eig(sl['slowest_eigenvalue'])} ({', '.join(sl['slowest_mode_states'])}); "
+            f"Hurwitz {sl['hurwitz']}"
+        )
     if "sdp" in result:
         s = result["sdp"]
         lines.append(
