@@ -235,7 +235,7 @@ def test_equilibrium_conditions_19_to_22_at_simulated_steady_state():
     sc.trajectory = Hold(positions=[0.02, -0.01, 0.0])
     F_ext = np.array([2.0, -3.0, 1.5])  # N, N, Nm in (x, z, angle)
     _check_equilibrium_19_to_22(LoadedScenario(sc, loaded.path), F_ext, K_D, 5,
-                                set_point=SET_POINT, tol=(1e-7, 1e-6, 1e-8, 1e-7))
+                                tol=(1e-7, 1e-6, 1e-8, 1e-7), set_point=SET_POINT)
 
 
 def test_spatial_task_equilibrium_on_a_3d_flexible_base():
@@ -262,7 +262,7 @@ def test_spatial_task_equilibrium_on_a_3d_flexible_base():
     assert task.mode == "spatial" and task.n_task == 6 and len(task.passive) == 2
 
 
-def _check_equilibrium_19_to_22(loaded, F_ext, K_D, iterations, set_point=None, tol=()):
+def _check_equilibrium_19_to_22(loaded, F_ext, K_D, iterations, tol, set_point=None):
     """Simulate ``loaded`` (a Hold trajectory) with tau_ext = J(q)^T F_ext (a wrench
     on the task coordinates) and check Ott (19)-(22) at the final state; returns
     the build.

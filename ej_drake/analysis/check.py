@@ -172,6 +172,9 @@ def check_scenario(
         if built.plant.robot.has_coulomb or np.any(built.controller_model.motor_coulomb != 0):
             result["sliding"] = _sliding_linearization(loaded, port, context, x_eq)
             result["hurwitz_sliding"] = result["sliding"]["hurwitz"]
+            if not result["equilibrium"]["converged"]:
+                result["notes"].append("the sliding linearization is at the same "
+                                       "non-equilibrium state as the one at rest")
         pres = passivity(lin.A, lin.B, lin.C, lin.D, tol=tol, solver=solver)
         result["sdp"] = pres.sdp.to_json()
         result["sdp"]["verdict"] = pres.sdp.verdict

@@ -468,7 +468,7 @@ def GiustiController(model, law, kcb1, kcb2, kcb3, lam, extra_pole=0.0,
     args = (model, law, kcb1, kcb2, kcb3, lam, extra_pole, virtual_stiffness, virtual_inertia,
             derivatives, friction, lam_times, lam_scales, period, virtual_derivatives)
     continuous = (law != "pdfc" and len(model.layout.rigid_in_measured) > 0
-                  and isinstance(period, (int, float)) and period == 0)
+                  and float(period) == 0.0)
     cls = GiustiControllerContinuous_[None] if continuous else GiustiController_[None]
     return cls(*args)
 

@@ -10,7 +10,8 @@ Sampled runs are the paper's 1 kHz loop: ZeroOrderHold on the torque, the
 controller's virtual motors advanced once per period, the discrete kinematic
 Kalman filter (+ 5 rad/s low-pass) at the same period, sensor noise at 1 kHz.
 Each sampled claim's note also gives the linearization of the *continuous*
-counterpart of its closed loop (same gains, continuous Kalman filter, no noise)
+counterpart of its closed loop (same gains, the Kalman filter's continuous-time
+equivalent, no noise: the loop ``ej-drake check`` analyses)
 at the start posture: the eigenvalue with the largest real part says whether a
 divergence is the loop's (our model's) instability or the sampling's. It is given
 twice: at rest, where the smoothed Coulomb friction's slope locks the motors, and
@@ -63,28 +64,29 @@ def _run(loaded):
 
 def _worst_mode(loaded, sliding=False, plant_robot=None):
     """(Re, |Im|) of the rightmost eigenvalue of the continuous counterpart of the
-    closed loop (control_period 0, continuous Kalman filter, no noise), linearized
-    at the start state (t = 0, at rest on q_d(0)).
+    closed loop, linearized at the start state (t = 0, at rest on q_d(0)). The
+    counterpart is ``ej-drake check``'s (:func:`ej_drake.analysis.loop.analysis_scenario`):
+    control_period 0, no sensor noise, the sampled Kalman filter replaced by its
+    continuous-time equivalent (same poles up to O(T)).
 
     At rest the plant's smoothed Coulomb friction beta_c tanh(w / w_c) has the
     slope beta_c / w_c (640 Nms/rad on joints 1-4), which locks the motors in the
     linearization; while a motor slides that slope is zero. ``sliding=True``
     linearizes the plant without the Coulomb term (the controller unchanged): the
     loop as it is during a motion. ``plant_robot`` (a Robot -> Robot map) alters
-    the simulated robot further (the sensitivity diagnostic)."""
+    the simulated robot further, after the Coulomb term is removed (the
+    sensitivity diagnostic)."""
     from pydrake.systems.framework import InputPortSelection, OutputPortSelection
     from pydrake.systems.primitives import Linearize
 
+    from ej_drake.analysis.loop import analysis_scenario
     from ej_drake.scenario import build_scenario
-    from ej_drake.scenario.schema import LoadedScenario
 
-    sc = copy.deepcopy(loaded.scenario)
-    sc.control_period, sc.sensor_noise = 0.0, None
-    if sc.estimator is not None:
-        sc.estimator.period = 0.0
-    built = build_scenario(LoadedScenario(sc, loaded.path),
-                           plant_robot=plant_robot or ((lambda r: r.without_coulomb())
-                                                       if sliding else None))
+    def simulated(robot):
+        robot = robot.without_coulomb() if sliding else robot
+        return plant_robot(robot) if plant_robot is not None else robot
+
+    built = build_scenario(analysis_scenario(loaded), control_period=0.0, plant_robot=simulated)
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
     if ctx.num_discrete_state_groups():  # never Linearize a mixed diagram (DRAKE_NOTES)
@@ -104,7 +106,8 @@ def _modes(loaded):
 
 
 def _modes_note(modes):
-    return ("linearized continuous loop at t = 0, rightmost eigenvalue (1/s, rad/s), at rest "
+    return ("linearized continuous counterpart (continuous-time Kalman equivalent) at t = 0, "
+            "rightmost eigenvalue (1/s, rad/s), at rest "
             "| sliding (no Coulomb slope): " + ", ".join(
                 f"{k} {a[0]:+.2f} +- {a[1]:.0f}j | {b[0]:+.2f} +- {b[1]:.0f}j"
                 for k, (a, b) in modes.items()))
@@ -271,9 +274,9 @@ def sensitivity(out_dir: Path) -> List[Claim]:
     }
     link, visc = {}, {}
     for name, v in loops.items():
-        link[name] = [_worst_mode(v, plant_robot=lambda r, d=d: r.without_coulomb().with_joints(
-            Elastic, link_damping=d)) for d in LINK_DAMPING_GRID]
-        visc[name] = [_worst_mode(v, plant_robot=lambda r, f=f: r.without_coulomb().with_joints(
+        link[name] = [_worst_mode(v, sliding=True, plant_robot=lambda r, d=d: r.with_joints(
+            Elastic, link_damping=lambda js: js.link_damping + d)) for d in LINK_DAMPING_GRID]
+        visc[name] = [_worst_mode(v, sliding=True, plant_robot=lambda r, f=f: r.with_joints(
             (Elastic, Rigid), motor_viscous=lambda js: js.motor_viscous * f))
             for f in MOTOR_VISCOUS_GRID]
     kg = {}

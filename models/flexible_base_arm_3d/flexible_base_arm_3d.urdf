@@ -9,8 +9,9 @@
                    (the planar model's base), CoM on the base axes.
        arm         0.5 m above the base axes: j1 yaw (z), j2 shoulder pitch (y),
                    j3 elbow pitch (y), j4 forearm roll (x), j5 wrist pitch (y),
-                   j6 flange roll (x). Upper arm and forearm 0.4 m, wrist 0.1 m,
-                   flange 0.1 m to "ee". At zero the arm is stretched along +x.
+                   j6 flange roll (x). j1 to j2 0.1 m, upper arm and forearm
+                   0.4 m, then 0.1 m each from j4 to j5, j5 to j6 and j6 to
+                   "ee". At zero the arm is stretched along +x.
        inertia     4, 4, 2, 0.5, 0.5 kg at the middle of upper arm, forearm, the
                    wrist and flange bodies, j1 body 2 kg on the yaw axis;
                    rotational inertia 5e-3 kg m^2 about every axis for each (a
