@@ -324,9 +324,8 @@ def kyp_passivity_sdp(
         if lam_max >= 0:
             # P > 0 with A^T P + P A < 0 implies A Hurwitz, so no certificate exists;
             # the symbolic SDP of a large unstable model would only confirm it slowly.
-            return SdpResult(
-                False, "none", "not solved (A not Hurwitz)", None, False, None, tol, r,
-                nm.dropped_states, None, None,
+            return _no_certificate(
+                "none", "not solved (A not Hurwitz)", tol, r, nm.dropped_states,
                 f"A has an eigenvalue with real part {lam_max:+.4g} >= 0 and the model has "
                 f"{r} > {SDP_MAX_UNSTABLE_STATES} states: the solver is not called (the "
                 "strict KYP lemma requires A Hurwitz, so the SDP is infeasible)",
@@ -358,20 +357,8 @@ def kyp_passivity_sdp(
         res = slv.Solve(prog, None, opts)
         status = str(res.get_solution_result()).split(".")[-1]
         if not res.is_success():
-            last = SdpResult(
-                False,
-                name,
-                status,
-                None,
-                False,
-                None,
-                tol,
-                r,
-                nm.dropped_states,
-                None,
-                None,
-                "the solver returned no solution",
-            )
+            last = _no_certificate(name, status, tol, r, nm.dropped_states,
+                                   "the solver returned no solution")
             continue
         t_opt = float(res.GetSolution(t))
         Pn = res.GetSolution(P) if r else np.zeros((0, 0))
@@ -398,24 +385,15 @@ def kyp_passivity_sdp(
             pmin if r else None,
             note,
         )
-    return (
-        last
-        if last is not None
-        else SdpResult(
-            False,
-            "none",
-            "no SDP solver available",
-            None,
-            False,
-            None,
-            tol,
-            r,
-            nm.dropped_states,
-            None,
-            None,
-            "neither Clarabel nor SCS is available",
-        )
-    )
+    return last if last is not None else _no_certificate(
+        "none", "no SDP solver available", tol, r, nm.dropped_states,
+        "neither Clarabel nor SCS is available")
+
+
+def _no_certificate(solver, status, tol, states, dropped, note) -> SdpResult:
+    """An SdpResult without a solution (not passive, nothing verified)."""
+    return SdpResult(False, solver, status, None, False, None, tol, states, dropped,
+                     None, None, note)
 
 
 @dataclasses.dataclass

@@ -459,18 +459,13 @@ def GiustiControllerContinuous_(T):
     return Impl
 
 
-def GiustiController(model, law, kcb1, kcb2, kcb3, lam, extra_pole=0.0,
-                     virtual_stiffness=100.0, virtual_inertia=1e-3, derivatives="model",
-                     friction="desired", lam_times=(), lam_scales=(), period=0.0,
-                     virtual_derivatives="model"):
+def GiustiController(model, law, *args, period=0.0, **kwargs):
     """A float Giusti controller (arguments: :func:`GiustiController_`'s ``_construct``);
     the class with continuous virtual motors when the law has them and period is 0."""
-    args = (model, law, kcb1, kcb2, kcb3, lam, extra_pole, virtual_stiffness, virtual_inertia,
-            derivatives, friction, lam_times, lam_scales, period, virtual_derivatives)
     continuous = (law != "pdfc" and len(model.layout.rigid_in_measured) > 0
                   and float(period) == 0.0)
     cls = GiustiControllerContinuous_[None] if continuous else GiustiController_[None]
-    return cls(*args)
+    return cls(model, law, *args, period=period, **kwargs)
 
 _LAW_OF = {"IdPb": "idpb", "FwdIdPb": "fwd_idpb", "ClassicalId": "id", "Pdfc": "pdfc"}
 
@@ -482,6 +477,6 @@ def build_giusti(spec, model, control_period: float = 0.0):
     return GiustiController(
         model, law, spec.kcb1, spec.kcb2, spec.kcb3, spec.lam,
         getattr(spec, "extra_pole", [1.0]), spec.virtual_stiffness, spec.virtual_inertia,
-        spec.derivatives, spec.friction, spec.lam_times, spec.lam_scales, control_period,
-        spec.virtual_derivatives,
+        spec.derivatives, spec.friction, spec.lam_times, spec.lam_scales,
+        period=control_period, virtual_derivatives=spec.virtual_derivatives,
     )
