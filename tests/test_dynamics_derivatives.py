@@ -155,3 +155,53 @@ def test_forward_dynamics_round_trip(model):
         M = dyn.mass_matrix(tree, d[0])
         nq = dyn.inverse_dynamics(tree, d[0], d[1], np.zeros(n))
         close(qdd, np.linalg.solve(M, tau - nq), f"(15) with M and n, n={n}", 1e-9)
+
+
+def test_partitioned_forward_series_against_drake(model):
+    """Block-partitioned forward dynamics (De Luca's mixed chains): with the known
+    rows of qdd, q3, q4 taken from Drake (MultibodyPlant's forward dynamics (15) and
+    its time derivatives by the AutoDiff round trip below), the unknown rows solve
+    their own rows of the model exactly; float (compiled) and AutoDiffXd (generic)
+    agree; the mass-matrix block equals Drake's."""
+    from pydrake.autodiffutils import AutoDiffXd
+
+    from ej_drake.dynamics import forward_numba
+
+    plant, _, tree, seed = model
+    n = tree.n
+
+    def obj(a):
+        return np.array([AutoDiffXd(float(x), [1.0]) for x in np.ravel(a)],
+                        dtype=object).reshape(np.shape(a))
+
+    q, qd = random_state(n, seed + 100)[:2]
+    TAU = np.random.default_rng(seed).uniform(-5, 5, (3, n))
+    full = dyn.forward_series(tree, q, qd, TAU)  # checked against Drake above
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, q)
+    M = plant.CalcMassMatrix(ctx)
+    for unknown in ([n - 1], list(range(n // 2, n)), list(range(0, n, 2)), list(range(n))):
+        unknown = np.array(unknown)
+        known = np.setdiff1d(np.arange(n), unknown)
+        rows = dyn.forward_series_partitioned(tree, q, qd, known, full[:, known], unknown,
+                                              TAU[:, unknown])
+        close(rows, full, f"partition {unknown.tolist()} vs full forward series", 1e-9)
+        block = np.full((len(unknown), len(unknown)), np.nan)  # every entry is written
+        forward_numba.crba_block(tree.idata, tree.fdata, q, tree.xm, tree.ic, unknown, block)
+        close(block, M[np.ix_(unknown, unknown)], "M_uu vs Drake's CalcMassMatrix", 1e-10)
+        rows_ad = dyn.forward_series_partitioned(tree, obj(q), obj(qd), known,
+                                                 obj(full[:, known]), unknown,
+                                                 obj(TAU[:, unknown]))
+        close(np.vectorize(lambda a: a.value())(rows_ad).astype(float), rows,
+              "AutoDiffXd (generic) vs float (compiled)", 1e-9)
+    # Wrong known rows move the solved rows (the partition reads them): the deepest
+    # node is coupled to its ancestors.
+    depth = [0] * n
+    for i in range(n):
+        depth[i] = 0 if tree.parent[i] < 0 else depth[tree.parent[i]] + 1
+    unknown = np.array([int(np.argmax(depth))])
+    known = np.setdiff1d(np.arange(n), unknown)
+    if max(depth) > 0:
+        off = full[:, known] + 1.0
+        rows = dyn.forward_series_partitioned(tree, q, qd, known, off, unknown, TAU[:, unknown])
+        assert np.abs(rows[:, unknown] - full[:, unknown]).max() > 1e-6

@@ -28,6 +28,7 @@ from .forward import (
     forward_dynamics,
     forward_dynamics_derivatives,
     forward_series,
+    forward_series_partitioned,
 )
 from .tree import KinematicTree, build_tree
 
@@ -47,4 +48,5 @@ __all__ = [
     "forward_dynamics",
     "forward_dynamics_derivatives",
     "forward_series",
+    "forward_series_partitioned",
 ]

@@ -135,6 +135,57 @@ def crba(idata, fd, q, Xm, Ic, M):
 
 
 @njit(cache=True)
+def crba_block(idata, fd, q, Xm, Ic, rows, Muu):
+    """The block M[rows][:, rows] of the mass matrix (CRBA restricted to the subtrees
+    of ``rows``): composite inertias only where a node or one of its ancestors is in
+    ``rows``, forces propagated only within that set. For rigid joints near the
+    leaves (a wrist) this is a fraction of :func:`crba`."""
+    n = idata.shape[0]
+    nu = rows.shape[0]
+    for a in range(nu):
+        for b in range(nu):
+            Muu[a, b] = 0.0  # pairs on separate branches stay 0
+    pos = np.full(n, -1, np.int64)
+    for a in range(nu):
+        pos[rows[a]] = a
+    need = np.zeros(n, np.bool_)
+    for i in range(n):  # parents come first (topological order)
+        p = idata[i, 0]
+        need[i] = pos[i] >= 0 or (p >= 0 and need[p])
+    T6 = np.empty((6, 6))
+    for i in range(n):
+        if need[i]:
+            _node_xform(fd, i, idata[i, 1], q[i], Xm[i])
+            _spatial_inertia(fd, i, Ic[i])
+    for i in range(n - 1, -1, -1):
+        p = idata[i, 0]
+        if need[i] and p >= 0 and need[p]:
+            _add_congruence(Xm[i], Ic[i], T6, Ic[p])
+    F = np.empty(6)
+    G = np.empty(6)
+    for a in range(nu):
+        i = rows[a]
+        si = 2 if idata[i, 1] == 0 else 5
+        for b in range(6):
+            F[b] = Ic[i, b, si]
+        Muu[a, a] = F[si] + fd[i, 23]
+        j = i
+        while idata[j, 0] >= 0 and need[idata[j, 0]]:
+            for c in range(6):
+                acc = 0.0
+                for b in range(6):
+                    acc += Xm[j, b, c] * F[b]
+                G[c] = acc
+            for c in range(6):
+                F[c] = G[c]
+            j = idata[j, 0]
+            if pos[j] >= 0:
+                sj = 2 if idata[j, 1] == 0 else 5
+                Muu[a, pos[j]] = F[sj]
+                Muu[pos[j], a] = F[sj]
+
+
+@njit(cache=True)
 def cholesky(M, L):
     """Lower Cholesky factor L of SPD M (L L^T = M)."""
     n = M.shape[0]
@@ -196,6 +247,53 @@ def forward_series(idata, fd, g, work, sw, Xm, Ic, Mm, Lm, tauc, q, qd, TAU, gra
         for i in range(n):
             rhs[i] = TAU[k, i] - _FACT[k] * tauc[k, i]
         chol_solve(Lm, rhs, out[k])
+        if k + 1 < P:
+            for i in range(n):
+                sw[_YS, k, i] = out[k, i] * _INV_FACT[k]
+                sw[_QD, k + 1, i] = out[k, i] * _INV_FACT[k + 1]
+            _pass(k, idata, fd, g, work, sw, q, True, grav, damp, tauc)
+
+
+@njit(cache=True)
+def forward_series_partitioned(idata, fd, g, work, sw, Xm, Ic, Mm, Muu, Luu, rhs, tauc, q, qd,
+                               known, KNOWN, unknown, TAU_U, grav, damp, out):
+    """Block-partitioned forward-dynamics derivatives (De Luca's mixed chains):
+    rows ``known`` of q^(k+2) are given (KNOWN (P, n_k)); rows ``unknown`` solve
+    the same rows of M q^(k+2) + r_k = tau^(k) with tau^(k) = TAU_U (P, n_u):
+    x_u = M_uu^-1 (tau_u^(k) - r_k,u) with r_k the k-th derivative of ID with
+    the unknown rows of q^(k+2) at 0. ``out`` (P, n) gets every row.
+    Scratch: Mm (n, n, unused), Muu and Luu (n_u, n_u), rhs (n_u,)."""
+    n = idata.shape[0]
+    P = TAU_U.shape[0]
+    nk = known.shape[0]
+    nu = unknown.shape[0]
+    crba_block(idata, fd, q, Xm, Ic, unknown, Muu)
+    cholesky(Muu, Luu)
+    for i in range(n):
+        sw[_QD, 0, i] = qd[i]
+    for k in range(P):
+        for i in range(n):
+            sw[_XS, k, i] = sw[_QD, k, i]
+            sw[_YS, k, i] = 0.0
+        for a in range(nk):
+            sw[_YS, k, known[a]] = KNOWN[k, a] * _INV_FACT[k]
+        _pass(k, idata, fd, g, work, sw, q, True, grav, damp, tauc)
+        for a in range(nu):
+            rhs[a] = TAU_U[k, a] - _FACT[k] * tauc[k, unknown[a]]
+        for a in range(nk):
+            out[k, known[a]] = KNOWN[k, a]
+        for a in range(nu):  # forward substitution, then back, into out's rows
+            s = rhs[a]
+            for b in range(a):
+                s -= Luu[a, b] * rhs[b]
+            rhs[a] = s / Luu[a, a]
+        for a in range(nu - 1, -1, -1):
+            s = rhs[a]
+            for b in range(a + 1, nu):
+                s -= Luu[b, a] * rhs[b]
+            rhs[a] = s / Luu[a, a]
+        for a in range(nu):
+            out[k, unknown[a]] = rhs[a]
         if k + 1 < P:
             for i in range(n):
                 sw[_YS, k, i] = out[k, i] * _INV_FACT[k]
