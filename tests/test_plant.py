@@ -108,8 +108,7 @@ def test_spring_damping_dissipates_its_power():
     def power_and_check():
         pc = ep.plant.GetMyContextFromRoot(ctx)
         q, v = ep.plant.GetPositions(pc), ep.plant.GetVelocities(pc)
-        x = ep.joint_side.GetInputPort("motor_state").Eval(
-            ep.joint_side.GetMyContextFromRoot(ctx))
+        x = ep.diagram.GetOutputPort("motor_state").Eval(dctx)
         th, thd = x[: lay.n_elastic], x[lay.n_elastic:]
         phid = thd - v[lay.elastic]
         expect = cfg.spring_torques(th - q[lay.elastic]) + cfg.d_s * phid

@@ -22,21 +22,21 @@ own; nothing rigid-body is written here.
 
     name: JointSide
     input_ports:
-    - motor_state
-    - link_state
-    - motor_torque
+    - state_and_torque
     - external_torque (optional; zero when unconnected)
     output_ports:
     - spring_torque
     - rates_and_force
 
 Sizes (n robot joints, n_m measured = elastic + rigid, n_e elastic, nv the whole
-plant's velocities): motor_state 2n_e [theta; theta_dot] (from the Integrator
-that holds the motor state); link_state 2n [q; v] (robot-local); motor_torque
-n_m; external_torque n (robot-local generalized forces, Nm or N);
-spring_torque n_e (tau_e, what a joint torque sensor reads); rates_and_force
-2n_e + nv = [theta_dot; theta_ddot; generalized force to MultibodyPlant's
-applied_generalized_force input].
+plant's velocities): state_and_torque 2n + 2n_e + n_m = [q; v; theta; theta_dot;
+u]: the robot's link state (robot-local), the motor state (from the Integrator
+that holds it) and the motor torque, gathered by one C++ Multiplexer so that a
+derivative evaluation reads one port (each Python-side port read costs about a
+microsecond); external_torque n (robot-local generalized forces, Nm or N);
+spring_torque n_e (tau_e, what a joint torque sensor reads; it depends on the
+states only); rates_and_force 2n_e + nv = [theta_dot; theta_ddot; generalized
+force to MultibodyPlant's applied_generalized_force input].
 """
 
 from __future__ import annotations
@@ -119,21 +119,22 @@ def JointSide_(T):
 
         Stateless: the motor state [theta; theta_dot] is integrated by a Drake
         ``Integrator`` fed from ``rates_and_force``, so one Python evaluation per
-        derivative evaluation serves both the motor rates and the link torques.
+        derivative evaluation serves both the motor rates and the link torques
+        (the float path writes them straight into the output, no copy).
         """
 
         def _construct(self, config: _JointSideConfig, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._cfg = c = config
             n, n_e, n_m = c.n, c.n_e, c.n_m
-            self._motor_port = self.DeclareVectorInputPort("motor_state", BasicVector_[T](2 * n_e))
-            self._link_port = self.DeclareVectorInputPort("link_state", BasicVector_[T](2 * n))
-            self._u_port = self.DeclareVectorInputPort("motor_torque", BasicVector_[T](n_m))
+            self._in_port = self.DeclareVectorInputPort(
+                "state_and_torque", BasicVector_[T](2 * n + 2 * n_e + n_m))
             self._ext_port = self.DeclareVectorInputPort("external_torque", BasicVector_[T](n))
-            link = {self._motor_port.ticket(), self._link_port.ticket()}
+            # spring_torque reads only the states: declare it, or every consumer of the
+            # sensor would see a (false) dependence on the motor torque.
             self.DeclareVectorOutputPort(
-                "spring_torque", n_e, self.CalcSpringTorque, prerequisites_of_calc=link
-            )
+                "spring_torque", n_e, self.CalcSpringTorque,
+                prerequisites_of_calc={self._in_port.ticket()})
             self.DeclareVectorOutputPort(
                 "rates_and_force", 2 * n_e + c.nv_full, self.CalcRatesAndForce
             )
@@ -141,41 +142,35 @@ def JointSide_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._cfg, converter=converter)
 
-        def _motor(self, context):
-            x = self._motor_port.Eval(context)
-            n_e = self._cfg.n_e
-            return x[:n_e], x[n_e:]
+        def _split(self, x):
+            """(q, v, theta, theta_dot, u) from state_and_torque."""
+            c = self._cfg
+            n, n_e = c.n, c.n_e
+            return (x[:n], x[n:2 * n], x[2 * n:2 * n + n_e], x[2 * n + n_e:2 * n + 2 * n_e],
+                    x[2 * n + 2 * n_e:])
 
         def CalcSpringTorque(self, context, output):
             c = self._cfg
             if c.n_e:
-                theta, theta_dot = self._motor(context)
-                link = self._link_port.Eval(context)
+                q, v, theta, theta_dot, _ = self._split(self._in_port.Eval(context))
                 el = c.elastic
-                output.SetFromVector(c.transmitted_torques(
-                    theta - link[: c.n][el], theta_dot - link[c.n:][el]))
+                output.SetFromVector(c.transmitted_torques(theta - q[el], theta_dot - v[el]))
 
         def CalcRatesAndForce(self, context, output):
             """[theta_dot; theta_ddot; generalized force on the plant (nv)]."""
             c = self._cfg
-            link = self._link_port.Eval(context)
-            u = self._u_port.Eval(context)
-            if c.fast is not None and link.dtype == float:
-                ext = (
-                    self._ext_port.Eval(context)
-                    if self._ext_port.HasValue(context)
-                    else c.zero_ext
-                )
-                motor = self._motor_port.Eval(context)
-                output.SetFromVector(rates_and_force(link, u, motor, ext, *c.fast))
+            x = self._in_port.Eval(context)
+            if c.fast is not None and x.dtype == float:
+                ext = (self._ext_port.Eval(context) if self._ext_port.HasValue(context)
+                       else c.zero_ext)
+                rates_and_force(x, ext, output.get_mutable_value(), *c.fast)
                 return
-            q, v = link[: c.n], link[c.n :]
-            if link.dtype == float:
+            q, v, theta, theta_dot, u = self._split(x)
+            if x.dtype == float:
                 tau = np.zeros(c.n)
             else:  # AutoDiffXd: every entry must be an AutoDiffXd
-                tau = np.zeros(c.n, dtype=link.dtype) * link[0] if c.n else np.zeros(0)
+                tau = np.zeros(c.n, dtype=x.dtype) * x[0] if c.n else np.zeros(0)
             if c.n_e:
-                theta, theta_dot = self._motor(context)
                 tau_e = c.transmitted_torques(theta - q[c.elastic], theta_dot - v[c.elastic])
                 tau[c.elastic] = tau_e
                 f = smooth_friction(theta_dot, c.fv_e, c.fc_e, c.w_c)

@@ -47,9 +47,13 @@ def pack(cfg, coefficients, passive_coefficients):
 
 
 @njit(cache=True)
-def rates_and_force(link, u, motor, ext, ip, fp):
-    """[theta_dot; theta_ddot; generalized force (nv)] (see JointSide)."""
+def rates_and_force(x, ext, out, ip, fp):
+    """[theta_dot; theta_ddot; generalized force (nv)] into ``out`` (2 n_e + nv) from
+    x = [q; v; theta; theta_dot; u] (JointSide's state_and_torque) and ext (n)."""
     n, n_e, n_r, n_p, nv_full, identity = ip[0], ip[1], ip[2], ip[3], ip[4], ip[5]
+    link = x[: 2 * n]
+    motor = x[2 * n: 2 * n + 2 * n_e]
+    u = x[2 * n + 2 * n_e:]
     o = 6
     el = ip[o : o + n_e]
     o += n_e
@@ -86,7 +90,6 @@ def rates_and_force(link, u, motor, ext, ip, fp):
     f += n_p
     d_s = fp[f : f + n_e]
 
-    out = np.empty(2 * n_e + nv_full)
     tau = np.empty(n)
     for i in range(n):
         tau[i] = ext[i]
@@ -116,4 +119,3 @@ def rates_and_force(link, u, motor, ext, ip, fp):
             out[base + j] = 0.0
         for i in range(n):
             out[base + v_index[i]] = tau[i]
-    return out
