@@ -1,5 +1,7 @@
 """Kinematic Kalman filter, sensor noise and friction identification."""
 
+import math
+
 import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
@@ -22,7 +24,7 @@ def _run_filter(spec, noise=None, T=3.0):
     b.Connect(pos.get_output_port(1), mux.get_input_port(1))
     port = mux.get_output_port(0)
     if noise is not None:
-        port, _ = add_sensor_noise(b, port, 1, 0, noise)
+        port, _, _ = add_sensor_noise(b, port, 1, 0, noise, horizon=math.inf)
     kf = b.AddSystem(make_kinematic_kalman(spec, 1, 0))
     b.Connect(port, kf.get_input_port())
     log = LogVectorOutput(kf.get_output_port(), b, 1e-3)
@@ -70,7 +72,8 @@ def test_kalman_initial_state_and_sizes():
 def test_sensor_noise_has_the_set_std():
     b = DiagramBuilder()
     zero = b.AddSystem(ConstantVectorSource(np.zeros(4)))
-    port, _ = add_sensor_noise(b, zero.get_output_port(), 1, 1, SensorNoise(1e-3, 2e-2, 1e-3))
+    port, _, _ = add_sensor_noise(b, zero.get_output_port(), 1, 1, SensorNoise(1e-3, 2e-2, 1e-3),
+                                  horizon=4.0)
     log = LogVectorOutput(port, b, 1e-3)
     d = b.Build()
     sim = Simulator(d)
@@ -91,3 +94,34 @@ def test_friction_least_squares_recovers_coefficients():
     ev, ec = identify_friction(t, w, u, tau_e, J)
     np.testing.assert_allclose(ev, bv, rtol=0.02, err_msg="viscous")
     np.testing.assert_allclose(ec, bc, rtol=0.02, err_msg="Coulomb")
+
+
+def test_noise_table_equals_the_on_demand_source():
+    """The pre-drawn C++ table and the Python NoiseSource give the same sample at
+    every time (inside a period and at the sample instants), different seeds give
+    different samples, and a sample does not repeat across blocks."""
+    from ej_drake.estimation.noise import BLOCK, NoiseSource, noise_table_source
+
+    T, horizon = 1e-3, 2.5
+    table, py = noise_table_source(3, T, 7, horizon), NoiseSource(3, T, 7)
+    other = NoiseSource(3, T, 8)
+    ct, cp, co = (s.CreateDefaultContext() for s in (table, py, other))
+    times = [0.0, 0.4e-3, 1e-3, 3 * 0.001, 0.0015, 1.0241, BLOCK * T, horizon]
+    for t in times + list(np.random.default_rng(0).uniform(0, horizon, 50)):
+        for c in (ct, cp, co):
+            c.SetTime(t)
+        a, b = table.get_output_port().Eval(ct), py.get_output_port(0).Eval(cp)
+        np.testing.assert_array_equal(a, b, err_msg=f"table vs on demand at t = {t}")
+        assert np.all(a != other.get_output_port(0).Eval(co)), f"seeds 7 and 8 agree at {t}"
+    cp.SetTime(0.0)
+    first = py.get_output_port(0).Eval(cp).copy()
+    cp.SetTime(BLOCK * T)
+    assert np.all(first != py.get_output_port(0).Eval(cp)), "block 1 repeats block 0"
+
+
+def test_noise_source_converts_to_autodiff():
+    from ej_drake.estimation.noise import NoiseSource
+
+    ad = NoiseSource(2, 1e-3, 0).ToAutoDiffXd()
+    ctx = ad.CreateDefaultContext()
+    assert ad.get_output_port(0).Eval(ctx)[0].value() != 0.0

@@ -61,7 +61,8 @@ def run_one(loaded, out: Path, duration=None, replay: bool = False, quiet: bool 
         log = record_replay(loaded, out / "replay.html", duration=duration,
                             exaggerate=exaggerate, progress=progress).log
     else:
-        log = simulate(build_scenario(loaded), duration=duration, progress=progress)
+        log = simulate(build_scenario(loaded, duration=duration), duration=duration,
+                       progress=progress)
     if bar is not None:
         bar.close()
     metrics = tracking_metrics(log)

@@ -3,7 +3,12 @@
 Giusti Sec. IV-C (after Belanger et al.): per measured joint the chain of
 integrators x = [q, qd, qdd, q3], x' = A x + [0 0 0 1]^T w (w a surrogate of q4
 with intensity ``snap_intensity``, a tuning parameter), y = [q; qd] + xi, with
-Drake's steady-state Kalman gain. The estimated [qdd; q3] then pass a first-order
+Drake's steady-state Kalman gain. Which readings y are (``measurement``): on an
+elastic joint the motor position and velocity theta, theta_dot ("motor", the
+paper's "joint position and velocity readings from the motor") or the link's q, qd
+("link"); a rigid joint has only its joint readings. The filter then estimates
+the motor's (or the link's) acceleration and jerk; at the paper's 6000 Nm/rad the
+two differ by tau_e''/K. The estimated [qdd; q3] then pass a first-order
 low-pass with cutoff ``lowpass_cutoff`` (Giusti: 5 rad/s).
 
 The whole estimator is ONE Drake ``LinearSystem`` (block-diagonal over joints; C++,
@@ -16,7 +21,7 @@ LuenbergerObserver crashes in a mixed diagram, DRAKE_NOTES).
 
     name: KinematicKalmanFilter (LinearSystem)
     input_ports:
-    - u0 (measured_state [q_m; theta; v_m; theta_dot], 2(n_m + n_e))
+    - u0 (measured_state [q_m; theta; v_m; theta_dot], 2(n_m + n_e), rad and rad/s)
     output_ports:
     - y0 (derivative_estimate [qdd; q3], 2 n_m, rad/s^2 and rad/s^3)
 """
@@ -75,10 +80,42 @@ def kalman_gain(spec: KinematicKalman):
     return DiscreteTimeSteadyStateKalmanFilter(Ad, C, Wd, V), Ad
 
 
-def make_kinematic_kalman(spec: KinematicKalman, n_measured: int, n_elastic: int) -> LinearSystem:
-    """The estimator as one LinearSystem from measured_state to [qdd; q3] (see module)."""
-    if spec.snap_intensity <= 0 or spec.position_std <= 0 or spec.velocity_std <= 0:
+MEASUREMENTS = ("motor", "link")
+
+
+def measurement_columns(n_measured: int, elastic_in_measured, measurement: str):
+    """Per measured joint j, the columns (position, velocity) of measured_state
+    [q_m; theta; v_m; theta_dot] the filter reads: theta_k, theta_dot_k on the k-th
+    elastic joint with ``measurement`` "motor", else q_j, v_j. (n_m, 2) int array."""
+    if measurement not in MEASUREMENTS:
+        raise ValueError(f"measurement must be one of {'|'.join(MEASUREMENTS)}, got "
+                         f"'{measurement}'")
+    ie = [int(j) for j in elastic_in_measured]
+    n, ne = n_measured, len(ie)
+    cols = np.array([[j, n + ne + j] for j in range(n)], dtype=np.int64)
+    if measurement == "motor":
+        for k, j in enumerate(ie):
+            cols[j] = (n + k, 2 * n + ne + k)
+    return cols
+
+
+def make_kinematic_kalman(spec: KinematicKalman, n_measured: int, n_elastic: int,
+                          elastic_in_measured=None, measurement: str = "link") -> LinearSystem:
+    """The estimator as one LinearSystem from measured_state to [qdd; q3] (see module).
+
+    ``elastic_in_measured`` (n_e indices among the measured joints) and
+    ``measurement`` ("motor" | "link") choose the readings (module docstring); with
+    "motor" the indices are required."""
+    if not (spec.snap_intensity > 0 and spec.position_std > 0 and spec.velocity_std > 0):
         raise ValueError("KinematicKalman: snap_intensity, position_std, velocity_std must be > 0")
+    if elastic_in_measured is None:
+        if measurement == "motor" and n_elastic:
+            raise ValueError("measurement 'motor' needs the elastic joints' indices")
+        elastic_in_measured = []
+    elif len(elastic_in_measured) != n_elastic:
+        raise ValueError(f"{len(elastic_in_measured)} elastic indices for {n_elastic} elastic "
+                         "joints")
+    cols_of = measurement_columns(n_measured, elastic_in_measured, measurement)
     n = n_measured
     L, Aj = kalman_gain(spec)
     _, _, Cj = chain_model()
@@ -95,8 +132,7 @@ def make_kinematic_kalman(spec: KinematicKalman, n_measured: int, n_elastic: int
     for j in range(n):
         s = slice(4 * j, 4 * j + 4)
         A[s, s] = Aj - L @ Cj
-        cols = [j, n_measured + n_elastic + j]  # q_j and v_j in measured_state
-        B[s, cols] = L
+        B[s, list(cols_of[j])] = L  # position and velocity reading of joint j
         sel = [4 * j + 2, 4 * j + 3]  # qdd, q3 of joint j
         for k, row in enumerate((j, n + j)):
             if lp:

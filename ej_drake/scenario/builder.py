@@ -6,6 +6,10 @@ experiments, tests and the CLI. The diagram is
     trajectory source --desired--> controller --motor_torque--> [ZeroOrderHold]
         --> [Saturation] --> plant.motor_torque;  plant.measured_state --> controller
 
+(no ZeroOrderHold after a controller that samples itself, i.e. whose
+``samples_itself()`` is true: Giusti's sampled controllers hold their torque in
+their own discrete state, which is the same timing in one update instead of two)
+
 plus VectorLogSinks on the plant's ``state`` (spring torques are computed from it), the desired
 trajectory and the applied motor torque, and optionally a MeshcatVisualizer.
 """
@@ -47,6 +51,9 @@ class BuiltScenario:
     meshcat: Optional[object] = None
     visualizer: Optional[object] = None
     estimator: Optional[object] = None
+    # Latest time (s) the diagram can be simulated to: signals drawn in advance
+    # (sensor noise) cover [start_time, horizon]; inf without them.
+    horizon: float = float("inf")
 
     @property
     def scenario(self) -> Scenario:
@@ -69,13 +76,13 @@ class BuiltScenario:
                 )
             q0 = q0 + offset
         self.plant.set_static_equilibrium(context, q0)
-        init = getattr(self.controller, "initialize_state", None)
-        if init is not None:  # controllers with internal state (virtual joints)
-            init(self.controller.GetMyMutableContextFromRoot(context))
         if self.estimator is not None:
             set_estimator_state(
                 self.estimator, self.estimator.GetMyMutableContextFromRoot(context), q0
             )
+        init = getattr(self.controller, "initialize_state", None)
+        if init is not None:  # controllers with internal state (virtual joints, held torque)
+            init(self.controller.GetMyMutableContextFromRoot(context))
         if self.zoh is not None:
             ctrl_ctx = self.controller.GetMyContextFromRoot(context)
             u0 = self.controller.GetOutputPort("motor_torque").Eval(ctrl_ctx)
@@ -122,6 +129,7 @@ def build_scenario(
     controller: Optional[Callable[[ControllerModel], object]] = None,
     plant_robot: Optional[Callable[[Robot], Robot]] = None,
     robot_map: Optional[Callable[[Robot], Robot]] = None,
+    duration: Optional[float] = None,
 ) -> BuiltScenario:
     """Build the Diagram of a scenario.
 
@@ -141,6 +149,10 @@ def build_scenario(
         robot_map: maps both the simulated robot and the controller's robot
             (before ``plant_robot``): an analysis of a changed system whose
             controller knows the change (``ej-drake check``'s sliding loop).
+        duration: the run length (s) to build for (default: the scenario's). Sensor
+            noise is drawn in advance for that long (a C++ table, see
+            :mod:`ej_drake.estimation.noise`); ``math.inf`` draws on demand. The
+            built scenario's ``horizon`` says how far it can be simulated.
     """
     sc = loaded.scenario
     robot = _resolve_robot(sc.robot, loaded)
@@ -168,10 +180,15 @@ def build_scenario(
     builder.AddNamedSystem("controller", controller)
     builder.Connect(source.GetOutputPort("desired"), controller.GetInputPort("desired"))
     measured_port = plant.diagram.GetOutputPort("measured_state")
+    run_length = sc.duration if duration is None else float(duration)
+    start = float(sc.simulator.start_time)
+    horizon = float("inf")
     if sc.sensor_noise is not None:
-        measured_port, _ = add_sensor_noise(
-            builder, measured_port, n_m, plant.layout.n_elastic, sc.sensor_noise
+        measured_port, _, covered = add_sensor_noise(
+            builder, measured_port, n_m, plant.layout.n_elastic, sc.sensor_noise,
+            horizon=start + run_length,
         )
+        horizon = covered
     builder.Connect(measured_port, controller.GetInputPort("measured_state"))
     estimator = None
     if controller.HasInputPort("derivative_estimate"):
@@ -179,14 +196,21 @@ def build_scenario(
             raise ValueError(
                 f"{loaded.path}: the controller takes derivative_estimate; give an 'estimator'"
             )
+        # The filter reads the side the controller feeds back: a controller says which
+        # with a measurement() method ("motor" | "link"; Giusti's), else the link.
+        side = controller.measurement() if hasattr(controller, "measurement") else "link"
         estimator = builder.AddNamedSystem(
-            "estimator", make_kinematic_kalman(sc.estimator, n_m, plant.layout.n_elastic)
+            "estimator", make_kinematic_kalman(sc.estimator, n_m, plant.layout.n_elastic,
+                                               plant.layout.elastic_in_measured, side)
         )
         builder.Connect(measured_port, estimator.get_input_port())
         builder.Connect(estimator.get_output_port(), controller.GetInputPort("derivative_estimate"))
     torque_port = controller.GetOutputPort("motor_torque")
     zoh = None
-    if period > 0:
+    # A controller that samples itself at the period holds its torque (its own
+    # discrete state); any other gets a ZeroOrderHold.
+    samples_itself = getattr(controller, "samples_itself", lambda: False)()
+    if period > 0 and not samples_itself:
         zoh = builder.AddNamedSystem("zero_order_hold", ZeroOrderHold(period, n_m))
         builder.Connect(torque_port, zoh.get_input_port())
         torque_port = zoh.get_output_port()
@@ -232,6 +256,7 @@ def build_scenario(
         meshcat=meshcat,
         visualizer=visualizer,
         estimator=estimator,
+        horizon=horizon,
     )
     if extra is not None:
         extra(builder, built)

@@ -65,6 +65,12 @@ def advance(
 
     sc = built.scenario
     T = sc.duration if duration is None else float(duration)
+    if sc.simulator.start_time + T > built.horizon * (1 + 1e-12):
+        raise ValueError(
+            f"{built.loaded.path or built.loaded.name}: simulating to t = "
+            f"{sc.simulator.start_time + T:g} s, but the diagram was built for runs up to "
+            f"t = {built.horizon:g} s (sensor noise is drawn in advance); build it with "
+            f"build_scenario(..., duration={T:g})")
     simulator = Simulator(built.diagram)
     ApplySimulatorConfig(sc.simulator, simulator)
     context = simulator.get_mutable_context()

@@ -102,7 +102,7 @@ def record_replay(
         meshcat = make_meshcat()
         _set_camera(meshcat, camera)
         built = build_scenario(loaded, meshcat=meshcat, add_environment=add_environment,
-                               extra=extra, controller=controller)
+                               extra=extra, controller=controller, duration=duration)
         built.visualizer.StartRecording(False)
         log = simulate(built, duration=duration, progress=progress)
         built.visualizer.StopRecording()
@@ -111,7 +111,7 @@ def record_replay(
         return Replay(out_path, out_path.stat().st_size, log, built)
 
     built = build_scenario(loaded, add_environment=add_environment, extra=extra,
-                           controller=controller)
+                           controller=controller, duration=duration)
     log, positions = _simulate_with_positions(built, duration, progress)
     lay = built.plant.layout
     passive = np.asarray(lay.q_start, int)[np.asarray(lay.passive, int)]
