@@ -3,9 +3,10 @@
 Prints, measured in this process on the 7-DoF CENTAURO-like arm:
 
 * ``control_step_us=X``: median time of one sampled fwd-ID/PB control step
-  through Drake (the controller's ``motor_torque`` Eval in the Table IV diagram,
-  the cache invalidated by changing the root context time, so measured state,
-  desired trajectory and Kalman estimate are re-evaluated too); beside it the
+  through Drake (the controller's periodic update, which computes the law and holds
+  the torque, in the Table IV diagram, the cache invalidated by changing the root
+  context time, so measured state, desired trajectory and Kalman estimate are
+  re-evaluated too); beside it the
   paper's 0.14 ms (maximum, 1.8 GHz i5 robot PC) and Drake's
   SetPositionsAndVelocities + CalcInverseDynamics on the same arm.
 * ``sawing_realtime_factor=Y``: simulated / wall time of the 20 s sawing run
@@ -19,7 +20,7 @@ Prints, measured in this process on the 7-DoF CENTAURO-like arm:
   diagrams/centauro_arm_fast_pd.yaml, benchmarks/bench_plant.py), i.e. what this
   plant and integrator cost with a controller that costs nothing.
 
-Targets: X <= 30, Y >= 10. Run: python benchmarks/bench_giusti.py [--no-sawing]
+Targets: X <= 20, Y >= 10. Run: python benchmarks/bench_giusti.py [--no-sawing]
 """
 
 from __future__ import annotations
@@ -91,8 +92,7 @@ def main():
           f"derivative evaluations, {it.get_num_step_shrinkages_from_error_control()} "
           "error-control shrinkages)")
     # Beside it, the same run with model-based (15)-(16) derivatives instead of the
-    # Kalman estimates (a loop that stays stable on our model): what the simulation
-    # costs when the loop does not chatter at the torque limits.
+    # Kalman estimates (informative).
     T, wall, it = sawing_run("model")
     print(f"sawing_model_derivatives_realtime_factor={T / wall:.2f}  ({wall:.1f} s; "
           f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "

@@ -14,9 +14,13 @@ controller: !IdPb
   kcb3: [50.0, 50.0, 50.0, 50.0, 375.0, 375.0, 375.0]
   lam: [70.0, 40.0, 40.0, 40.0, 20.0, 20.0, 20.0]
   derivatives: estimate
-  # Rigid joints 5-7 (virtual elastic joints): their qdd, q3 rows from Giusti (15)-(16)
-  # with the virtual spring torques the controller sets ([35]; controllers/giusti.py).
-  virtual_derivatives: model
+  # Rigid joints 5-7 (virtual elastic joints): their qdd, q3 rows from their own rows
+  # of the model with the virtual spring torques the controller sets and the filter's
+  # elastic rows (De Luca's block partition, [35]; controllers/giusti.py).
+  virtual_derivatives: block
+  # Elastic joints: the filter reads the motor position and velocity (Giusti IV-C) and
+  # the law feeds back the motor velocity theta_dot; e = q - q_d (link).
+  measurement: motor
   friction: desired
 estimator: {snap_intensity: 1.0e+7, position_std: 1.0e-4, velocity_std: 2.0e-3, lowpass_cutoff: 5.0, period: 0.001}
 sensor_noise: {position_std: 1.0e-4, velocity_std: 2.0e-3, period: 0.001}

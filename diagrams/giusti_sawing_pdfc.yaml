@@ -15,6 +15,9 @@ controller: !Pdfc
   lam_times: [7.0, 14.0]
   lam_scales: [0.5, 0.25]
   friction: desired
+  # Elastic joints: the PD reads the motor velocity theta_dot (and the comparison
+  # run's filter the motor readings, Giusti IV-C); e = q - q_d (link).
+  measurement: motor
 # Kalman filter of the fwd-ID/PB comparison run (PDFC reads no estimates; Giusti
 # Sec. IV-C uses the filter in every experiment).
 estimator: {snap_intensity: 1.0e+7, position_std: 1.0e-4, velocity_std: 2.0e-3, lowpass_cutoff: 5.0, period: 0.001}

@@ -145,14 +145,26 @@ def test_shipped_loops_pass(name):
 
 
 def test_sliding_linearization_exposes_a_loop_the_coulomb_slope_locks():
-    """Giusti's PDFC at the paper's gains: stable at rest only because the smoothed
-    Coulomb friction's slope (640 Nms/rad) locks the motors; without it (the motors
-    sliding) the non-collocated link-side PD is unstable, and the check fails."""
-    r = check_scenario(load_scenario(scenarios_dir() / "giusti_sawing_pdfc.yaml"), audit=False)
+    """Giusti's PDFC at the paper's gains with the link velocity fed back
+    (measurement: link): stable at rest only because the smoothed Coulomb friction's
+    slope (640 Nms/rad) locks the motors; without it (the motors sliding) the
+    non-collocated link-side PD is unstable, and the check fails. The shipped
+    scenario feeds back the motor velocity (Giusti IV-C) and passes both."""
+    import copy
+
+    from ej_drake.scenario.schema import LoadedScenario
+
+    shipped = load_scenario(scenarios_dir() / "giusti_sawing_pdfc.yaml")
+    link = copy.deepcopy(shipped.scenario)
+    link.controller.measurement = "link"
+    r = check_scenario(LoadedScenario(link, shipped.path), audit=False)
     assert r["hurwitz"] is True, r["slowest_eigenvalue"]
     assert r["hurwitz_sliding"] is False, r["sliding"]
     assert r["sliding"]["slowest_eigenvalue"]["real"] > 0, r["sliding"]
     assert not r["passed"]
+    motor = check_scenario(shipped, audit=False)
+    assert motor["hurwitz"] and motor["hurwitz_sliding"] is True, motor["sliding"]
+    assert motor["sliding"]["slowest_eigenvalue"]["real"] < 0, motor["sliding"]
     # A motor-side PD hold on the same arm is stable sliding too.
     ok = check_scenario(load_scenario(scenarios_dir() / "centauro_arm_hold.yaml"), audit=False)
     assert ok["hurwitz"] and ok["hurwitz_sliding"] is True, ok["sliding"]

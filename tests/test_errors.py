@@ -181,3 +181,29 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
         cwd=tmp_path,  # the installed package, not the source tree in the cwd
     )
     assert proc.returncode == 2 and "not found" in proc.stderr, proc.stderr
+
+
+@pytest.mark.parametrize("key,value,allowed", [
+    ("measurement", "sideways", "motor|link"),
+    ("virtual_derivatives", "both", "block|model|estimate"),
+])
+def test_giusti_reading_keys_reject_unknown_values(tmp_path, key, value, allowed):
+    """The Giusti keys that choose the signals: anything but the documented values
+    exits 2 with one line naming the file, the key and the allowed values."""
+    path = scenario_yaml(
+        tmp_path,
+        f"""
+        description: x
+        robot: centauro_arm
+        trajectory: !Hold {{positions: [0, 0.3, 0, 1.2, 0, 0.5, 0]}}
+        controller: !FwdIdPb {{derivatives: estimate, {key}: {value}}}
+        estimator: {{period: 0.001}}
+        """,
+    )
+    r = subprocess.run([sys.executable, "-m", "ej_drake.cli.main", "run", str(path),
+                        "--duration", "0.01", "--out", str(tmp_path / "out")],
+                       capture_output=True, text=True, cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr
+    assert "scenario.yaml" in lines[0] and key in lines[0] and allowed in lines[0], lines[0]

@@ -125,3 +125,26 @@ def test_noise_source_converts_to_autodiff():
     ad = NoiseSource(2, 1e-3, 0).ToAutoDiffXd()
     ctx = ad.CreateDefaultContext()
     assert ad.get_output_port(0).Eval(ctx)[0].value() != 0.0
+
+
+@pytest.mark.parametrize("measurement", ["motor", "link"])
+def test_kalman_measurement_selection(measurement):
+    """The filter's input matrix reads, per measured joint, the motor position and
+    velocity (theta_k, theta_dot_k) on the elastic joints with measurement 'motor',
+    the link q_j, v_j otherwise; rigid joints always their joint readings. Checked on
+    measured_state [q_m (3); theta (2); v_m (3); theta_dot (2)] of a 3-joint arm whose
+    joints 0 and 2 are elastic."""
+    kf = make_kinematic_kalman(KinematicKalman(period=1e-3), 3, 2, [0, 2], measurement)
+    B = kf.B()
+    n, ne = 3, 2
+    for j, k in ((0, 0), (1, None), (2, 1)):
+        cols = set(np.flatnonzero(np.any(B[4 * j:4 * j + 4] != 0, axis=0)))
+        if k is not None and measurement == "motor":
+            expected = {n + k, 2 * n + ne + k}  # theta_k, theta_dot_k
+        else:
+            expected = {j, n + ne + j}  # q_j, v_j
+        assert cols == expected, (j, cols, expected)
+    with pytest.raises(ValueError, match="measurement must be one of motor|link"):
+        make_kinematic_kalman(KinematicKalman(), 3, 2, [0, 2], "both")
+    with pytest.raises(ValueError, match="elastic joints' indices"):
+        make_kinematic_kalman(KinematicKalman(), 3, 2, None, "motor")

@@ -127,9 +127,14 @@ def _friction(model, w):
         w / model.coulomb_velocity_scale)
 
 
+@pytest.mark.parametrize("measurement", ["motor", "link"])
 @pytest.mark.parametrize("law", ["idpb", "fwd_idpb", "id", "pdfc"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_law_matches_closed_form(model, law, seed):
+def test_law_matches_closed_form(model, law, seed, measurement):
+    """The law at random inputs against Drake: (15)-(16) from the measured link q, qd
+    and spring torques; the fed-back velocity w (e_dot and the velocity arguments of
+    EJNEA and NE*) is theta_dot with measurement 'motor' (every joint of this arm is
+    elastic), qd with 'link'."""
     rng = np.random.default_rng(seed)
     ref = DrakeRef(model.robot)
     q, v, theta, theta_dot, desired, K = _random_inputs(model, rng)
@@ -144,6 +149,8 @@ def test_law_matches_closed_form(model, law, seed):
     _, bracket, _ = ref.id_along([q, v, qdd, 0 * q])  # Mdot qdd + ndot (q3 = 0)
     q3 = np.linalg.solve(M, tau_e_dot - bracket)
     f = _friction(model, theta_dot)
+    v_link = v
+    v = theta_dot if measurement == "motor" else v_link  # the fed-back velocity
     e, e_d, e_dd, e3 = q - q_d, v - qd_d, qdd - qdd_d, q3 - q3_d
     if law == "pdfc":
         expected = -JK * lam * (k2 * e_d + k1 * e) + f
@@ -163,8 +170,9 @@ def test_law_matches_closed_form(model, law, seed):
             tau, _, tdd = ref.id_along([q_d, qd_d, qdd_d, q3_d, 0 * q])
             ej = JK * tdd + J * qdd_d + tau
         expected = ej - JK * (M @ qa4 + ref.C_times(q, v, r) + lam * r) + f
-    system = GiustiController(model, law, k1, k2, k3, lam, p, friction="measured")
-    measured = np.concatenate([q, theta, v, theta_dot])
+    system = GiustiController(model, law, k1, k2, k3, lam, p, friction="measured",
+                              measurement=measurement)
+    measured = np.concatenate([q, theta, v_link, theta_dot])
     u = _evaluate(system, measured, desired)
     np.testing.assert_allclose(u, expected, rtol=1e-5, atol=1e-5 * np.abs(expected).max(),
                                err_msg=f"{law}: controller vs closed form (seed {seed})")
@@ -175,7 +183,7 @@ def test_law_matches_closed_form(model, law, seed):
     if law in ("idpb", "id"):
         # With derivatives from the estimate port the same law results.
         est = GiustiController(model, law, k1, k2, k3, lam, p, friction="measured",
-                               derivatives="estimate")
+                               derivatives="estimate", measurement=measurement)
         u_est = _evaluate(est, measured, desired, np.concatenate([qdd, q3]))
         np.testing.assert_allclose(u_est, u, rtol=1e-6, atol=1e-6,
                                    err_msg=f"{law}: estimate port vs model-based")
@@ -271,27 +279,34 @@ def _random_context(system, model, rng, nr):
         system.GetInputPort("derivative_estimate").FixValue(ctx, rng.uniform(-3, 3, 4))
     xv = np.concatenate([q[model.layout.rigid_in_measured] + rng.uniform(-0.01, 0.01, nr),
                          rng.uniform(-1, 1, nr)])
-    if ctx.num_discrete_state_groups():
-        ctx.SetDiscreteState(xv)
-    elif nr:
+    if ctx.num_discrete_state_groups() == 2:  # sampled: [held u], [virtual motors]
+        ctx.SetDiscreteState(1, xv)
+    elif nr and not ctx.num_discrete_state_groups():
         ctx.SetContinuousState(xv)
     return ctx, measured, desired, xv
 
 
 @pytest.mark.parametrize("robot", ["robot.yaml", "mixed.yaml"])
-@pytest.mark.parametrize("law,friction,derivatives", [
-    ("idpb", "measured", "estimate"), ("fwd_idpb", "desired", "estimate"),
-    ("id", "none", "estimate"), ("pdfc", "measured", "model"), ("idpb", "desired", "model"),
-    ("fwd_idpb", "measured", "model")])
+@pytest.mark.parametrize("law,friction,derivatives,virtual,measurement", [
+    ("idpb", "measured", "estimate", "block", "motor"),
+    ("idpb", "measured", "estimate", "model", "link"),
+    ("fwd_idpb", "desired", "estimate", "block", "link"),
+    ("fwd_idpb", "desired", "estimate", "estimate", "motor"),
+    ("id", "none", "estimate", "block", "motor"), ("pdfc", "measured", "model", "block", "motor"),
+    ("pdfc", "desired", "model", "block", "link"), ("idpb", "desired", "model", "block", "motor"),
+    ("fwd_idpb", "measured", "model", "block", "link")])
 @pytest.mark.parametrize("period", [0.0, 1e-3])
-def test_compiled_law_matches_generic_path(robot, law, friction, derivatives, period):
+def test_compiled_law_matches_generic_path(robot, law, friction, derivatives, virtual,
+                                           measurement, period):
     """The float system (one numba kernel) and the AutoDiffXd system (numpy) give the
-    same [u; u_v], including a Lambda schedule and the virtual motors."""
+    same [u; u_v] (and the sampled virtual motors' next state), including a Lambda
+    schedule, every derivative source and both readings."""
     model = ControllerModel.from_robot(load_robot(DATA / robot))
     system = GiustiController(model, law, KCB1, KCB2, KCB3, LAM, [40.0, 60.0],
                               derivatives=derivatives, friction=friction,
-                              lam_times=[0.5], lam_scales=[0.25], period=period)
-    nr = system.get_output_port(1).size() - 2
+                              lam_times=[0.5], lam_scales=[0.25], period=period,
+                              virtual_derivatives=virtual, measurement=measurement)
+    nr = 0 if law == "pdfc" else len(model.layout.rigid_in_measured)
     rng = np.random.default_rng(11)
     ctx, measured, desired, xv = _random_context(system, model, rng, nr)
     ad = system.ToAutoDiffXd()
@@ -306,11 +321,19 @@ def test_compiled_law_matches_generic_path(robot, law, friction, derivatives, pe
         u_ad = [x.value() for x in ad.GetOutputPort("giusti_terms").Eval(ctx_ad)]
         np.testing.assert_allclose(u, u_ad, rtol=1e-10, atol=1e-9,
                                    err_msg=f"{law}/{friction}/{derivatives} on {robot}, t={t}")
-    if period > 0 and nr:
-        new = system.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
-        new_ad = ad.EvalUniquePeriodicDiscreteUpdate(ctx_ad).get_vector(0).CopyToVector()
-        np.testing.assert_allclose(new, [x.value() for x in new_ad], rtol=1e-12, atol=1e-12,
-                                   err_msg="virtual motor update: float vs AutoDiffXd")
+    if period > 0:
+        # The sampled step: held torque (group 0) = the law's u, and the virtual
+        # motors' next state (group 1), float and AutoDiffXd alike.
+        upd, upd_ad = (s.EvalUniquePeriodicDiscreteUpdate(c) for s, c in ((system, ctx),
+                                                                          (ad, ctx_ad)))
+        np.testing.assert_allclose(upd.get_vector(0).CopyToVector(),
+                                   system.GetOutputPort("giusti_terms").Eval(ctx)[:2],
+                                   rtol=1e-12, atol=1e-12, err_msg="held torque = u")
+        for g in range(upd.num_groups()):
+            np.testing.assert_allclose(
+                upd.get_vector(g).CopyToVector(),
+                [x.value() for x in upd_ad.get_vector(g).CopyToVector()], rtol=1e-12,
+                atol=1e-12, err_msg=f"sampled update group {g}: float vs AutoDiffXd")
 
 
 def test_sampled_virtual_motor_step_is_exact(mixed_model):
@@ -326,18 +349,20 @@ def test_sampled_virtual_motor_step_is_exact(mixed_model):
     q_r = measured[1]
     A = np.array([[0.0, 1.0, 0.0], [-kv / jv, 0.0, (u_v + kv * q_r) / jv], [0.0, 0.0, 0.0]])
     expected = (expm(A * T) @ np.array([xv[0], xv[1], 1.0]))[:2]
-    new = system.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
+    new = system.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(1).CopyToVector()
     np.testing.assert_allclose(new, expected, rtol=1e-9, atol=1e-12,
                                err_msg="sampled virtual motor vs expm")
-    # Sampled systems have discrete, continuous ones continuous virtual state.
-    assert ctx.num_discrete_state_groups() == 1 and ctx.num_continuous_states() == 0
+    # Sampled systems have discrete state (held torque, virtual motors), continuous
+    # ones continuous virtual state.
+    assert ctx.num_discrete_state_groups() == 2 and ctx.num_continuous_states() == 0
     cont = GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM).CreateDefaultContext()
     assert cont.num_discrete_state_groups() == 0 and cont.num_continuous_states() == 2
 
 
 @pytest.mark.parametrize("law", ["idpb", "fwd_idpb"])
 def test_sampled_closed_loop_converges(law):
-    """1 kHz sampling (ZeroOrderHold + sampled virtual motor) on the mixed arm."""
+    """1 kHz sampling (the controller's own held torque + sampled virtual motor) on
+    the mixed arm."""
     from ej_drake.scenario import simulate
 
     built = _closed_loop(DATA / "mixed.yaml", law, [0.05, -0.05], [0.3, -0.4],
@@ -367,26 +392,28 @@ def test_giusti_reproduction(tmp_path):
 
 
 @pytest.mark.parametrize("period", [0.0, 1e-3])
-def test_virtual_joint_rows_of_the_estimate_come_from_the_model(mixed_model, period):
-    """derivatives: estimate, virtual_derivatives: model (default): the rigid joint's
-    rows of [qdd; q3] are Giusti (15)-(16) with the virtual spring torque, whatever
-    the port says; the elastic rows are the port's. virtual_derivatives: estimate
-    takes every row from the port."""
+def test_virtual_joint_rows_of_the_estimate(mixed_model, period):
+    """derivatives: estimate. virtual_derivatives 'block' (default) and 'model': the
+    rigid joint's rows of [qdd; q3] do not come from the port. With exact elastic
+    rows both give the law of model-based (15)-(16) (link readings, so that the
+    fed-back velocity is the one (15)-(16) use); 'block' follows the port's elastic
+    rows, 'model' does not. 'estimate' takes every row from the port."""
     lay = mixed_model.layout
     ie, ir = lay.elastic_in_measured, lay.rigid_in_measured
     assert len(ie) and len(ir)
-    kw = dict(period=period, friction="measured")
-    est_sys = GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM,
-                               derivatives="estimate", **kw)
-    port_sys = GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM,
-                                derivatives="estimate", virtual_derivatives="estimate", **kw)
-    mod_sys = GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM,
-                               derivatives="model", **kw)
+    kw = dict(period=period, friction="measured", measurement="link")
+
+    def make(**more):
+        return GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM, **kw, **more)
+
+    block_sys = make(derivatives="estimate")
+    model_rows_sys = make(derivatives="estimate", virtual_derivatives="model")
+    port_sys = make(derivatives="estimate", virtual_derivatives="estimate")
+    mod_sys = make(derivatives="model")
     rng = np.random.default_rng(5)
     ctx_m, measured, desired, xv = _random_context(mod_sys, mixed_model, rng, len(ir))
-    u_model = mod_sys.GetOutputPort("motor_torque").Eval(ctx_m).copy()
-    uv_model = mod_sys.GetOutputPort("giusti_terms").Eval(ctx_m)[2:].copy()
-    qdd, q3 = est_sys._model_derivatives(measured, xv)
+    terms_model = mod_sys.GetOutputPort("giusti_terms").Eval(ctx_m).copy()
+    qdd, q3 = block_sys._model_derivatives(measured, xv)
     exact = np.concatenate([qdd, q3])
     wrong = exact.copy()
     wrong[ir] += 3.0
@@ -398,39 +425,146 @@ def test_virtual_joint_rows_of_the_estimate_come_from_the_model(mixed_model, per
         system.get_input_port(1).FixValue(ctx, desired)
         system.GetInputPort("derivative_estimate").FixValue(ctx, estimate)
         if ctx.num_discrete_state_groups():
-            ctx.SetDiscreteState(xv)
+            ctx.SetDiscreteState(1, xv)
         else:
             ctx.SetContinuousState(xv)
-        return system.GetOutputPort("giusti_terms").Eval(ctx).copy()
+        t = system.GetOutputPort("giusti_terms").Eval(ctx).copy()
+        return np.array([x.value() for x in t]) if t.dtype == object else t
 
-    for system in (est_sys, est_sys.ToAutoDiffXd()):
-        t = terms(system, wrong)
-        t = np.array([x.value() for x in t]) if t.dtype == object else t
-        np.testing.assert_allclose(t[:2], u_model, rtol=1e-9, atol=1e-9)
-        np.testing.assert_allclose(t[2:], uv_model, rtol=1e-9, atol=1e-9)
+    for system in (block_sys, block_sys.ToAutoDiffXd(), model_rows_sys,
+                   model_rows_sys.ToAutoDiffXd()):
+        np.testing.assert_allclose(terms(system, wrong), terms_model, rtol=1e-9, atol=1e-9,
+                                   err_msg="exact elastic rows, wrong rigid rows")
     # Every row from the port: exact estimates give the model's law, wrong ones do not.
-    np.testing.assert_allclose(terms(port_sys, exact)[2:], uv_model, rtol=1e-9, atol=1e-9)
-    assert np.abs(terms(port_sys, wrong)[2:] - uv_model).max() > 1e-3
-    # The elastic rows still come from the port.
+    np.testing.assert_allclose(terms(port_sys, exact), terms_model, rtol=1e-9, atol=1e-9)
+    assert np.abs(terms(port_sys, wrong)[2:] - terms_model[2:]).max() > 1e-3
+    # Wrong elastic rows: the port's in every mode; 'block' also derives the rigid rows
+    # from them (u_v changes through qdd_r, q3_r), 'model' does not.
     off = exact.copy()
     off[ie] += 3.0
-    assert np.abs(terms(est_sys, off)[2:] - uv_model).max() > 1e-3
-    with pytest.raises(ValueError, match="virtual_derivatives"):
-        GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM, virtual_derivatives="x")
+    off[2 + ie] += 40.0
+    assert np.abs(terms(block_sys, off)[2:] - terms_model[2:]).max() > 1e-3
+    assert np.abs(terms(model_rows_sys, off)[2:] - terms_model[2:]).max() > 1e-3
+    rows_block = block_sys._block_derivatives(measured, xv, off)
+    rows_model = model_rows_sys._virtual_rows_from_model(off, qdd, q3)
+    assert np.abs(rows_block[ir] - rows_model[ir]).max() > 1e-3
+    np.testing.assert_allclose(rows_block[ie], off[ie], rtol=0, atol=0)
+    for bad in ("x", "Block"):
+        with pytest.raises(ValueError, match="virtual_derivatives must be one of block"):
+            make(virtual_derivatives=bad)
 
 
-def test_sensitivity_diagnostic_matches_the_claim_notes_linearization(tmp_path):
-    """The diagnostic's undamped column is the claims' sliding linearization, and
-    it covers every sampled loop (damping and gain tables: all four; estimator
-    table: the loops that read estimates)."""
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_block_rows_equal_forward_dynamics_with_exact_estimates(seed):
+    """Giusti [35]'s block partition on the 7-DoF mixed arm (elastic 1-4, rigid 5-7)
+    against Drake: with the elastic rows of qdd, q3 exact (MultibodyPlant's forward
+    dynamics (15) and a finite difference in time of it for (16)), the rigid rows
+    the controller derives from the virtual spring torques are the full forward
+    dynamics' rows; float and AutoDiffXd; compiled and generic."""
+    from pydrake.autodiffutils import AutoDiffXd
+
+    robot = load_robot("centauro_arm")
+    model = ControllerModel.from_robot(robot)
+    lay = model.layout
+    ie, ir = lay.elastic_in_measured, lay.rigid_in_measured
+    n = lay.n_measured
+    system = GiustiController(model, "idpb", [8000.0], [1200.0], [60.0], [40.0],
+                              derivatives="estimate", measurement="link")
+    rng = np.random.default_rng(seed)
+    q, v = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
+    K = np.array([s.stiffness_constant for s in model.springs])
+    theta, theta_dot = q[ie] + rng.uniform(-0.01, 0.01, 4), v[ie] + rng.uniform(-0.3, 0.3, 4)
+    xv = np.concatenate([q[ir] + rng.uniform(-0.05, 0.05, 3), v[ir] + rng.uniform(-1, 1, 3)])
+    tau = np.zeros(n)
+    tau[ie], tau[ir] = K * (theta - q[ie]), 100.0 * (xv[:3] - q[ir])
+    tau_dot = np.zeros(n)
+    tau_dot[ie], tau_dot[ir] = K * (theta_dot - v[ie]), 100.0 * (xv[3:] - v[ir])
+    ref = DrakeRef(robot)
+
+    def qdd_at(h):  # forward dynamics along q + h v, v + h qdd, tau + h tau_dot
+        qdd0 = np.linalg.solve(ref.M(q), tau - ref.c(q, v) - ref.g(q))
+        qh, vh = q + h * v + 0.5 * h * h * qdd0, v + h * qdd0
+        return np.linalg.solve(ref.M(qh), tau + h * tau_dot - ref.c(qh, vh) - ref.g(qh))
+
+    h = 1e-5
+    qdd = qdd_at(0.0)
+    q3 = (qdd_at(h) - qdd_at(-h)) / (2 * h)
+    measured = np.concatenate([q, theta, v, theta_dot])
+    est = np.concatenate([qdd, q3])
+    est[ir] = 1e3  # the rigid rows of the port are ignored
+    est[n + ir] = -1e3
+    rows = system._block_derivatives(measured, xv, est)
+    np.testing.assert_allclose(rows[ir], qdd[ir], rtol=1e-8, atol=1e-8, err_msg="qdd_r")
+    np.testing.assert_allclose(rows[n + ir], q3[ir], rtol=1e-4, atol=1e-4 * np.abs(q3).max(),
+                               err_msg="q3_r (finite difference in time)")
+    ad = np.array([AutoDiffXd(x, [1.0]) for x in measured])
+    rows_ad = system._block_derivatives(ad, xv.astype(object), est.astype(object))
+    values = [r.value() if hasattr(r, "value") else float(r) for r in rows_ad]
+    np.testing.assert_allclose(values, rows, rtol=1e-10, atol=1e-9, err_msg="AutoDiffXd vs float")
+    # The compiled controller step uses the same rows (its u_v equals the generic one).
+    ctx = system.CreateDefaultContext()
+    system.get_input_port(0).FixValue(ctx, measured)
+    system.get_input_port(1).FixValue(ctx, rng.uniform(-1, 1, 5 * n))
+    system.GetInputPort("derivative_estimate").FixValue(ctx, est)
+    ctx.SetContinuousState(xv)
+    ad_sys = system.ToAutoDiffXd()
+    ctx_ad = ad_sys.CreateDefaultContext()
+    ctx_ad.SetTimeStateAndParametersFrom(ctx)
+    for i in range(system.num_input_ports()):
+        ad_sys.get_input_port(i).FixValue(ctx_ad, system.get_input_port(i).Eval(ctx))
+    np.testing.assert_allclose(
+        system.GetOutputPort("giusti_terms").Eval(ctx),
+        [x.value() for x in ad_sys.GetOutputPort("giusti_terms").Eval(ctx_ad)],
+        rtol=1e-10, atol=1e-8, err_msg="compiled vs generic step, block rows")
+
+
+def test_readings_diagnostic(tmp_path):
+    """The readings diagnostic (not a claim) covers the five sampled loops; its shipped
+    column (motor reading, block rows) is the claims' sliding linearization of the
+    shipped scenarios and is stable; the link reading is unstable on every loop (the
+    non-collocated finding); link damping stabilizes the link-reading PDFC."""
     from ej_drake.experiments import giusti as g
+    from ej_drake.experiments import giusti_readings as gr
 
-    assert g.sensitivity(tmp_path) == []  # a diagnostic: no claims
-    md = (tmp_path / "giusti_sensitivity.md").read_text()
+    assert gr.readings(tmp_path) == []  # a diagnostic: no claims
+    md = (tmp_path / "giusti_readings.md").read_text()
     rows = [r for r in md.splitlines() if r.startswith("| ") and not r.startswith("| loop")]
     names = [r.split("|")[1].strip() for r in rows]
-    loops = ["sawing PDFC", "sawing fwd-ID/PB", "fast ID/PB", "fast fwd-ID/PB"]
-    assert names == loops + loops + loops[1:], names
+    loops = list(gr.loops())
+    assert names == loops + loops, names
+    assert gr.READINGS[0] == ("motor", "block")
     re0, im0 = g._worst_mode(g._variant(g._scenario("giusti_sawing_pdfc"), "pdfc"), sliding=True)
     assert rows[0].split("|")[2].strip() == f"{re0:+.2f} ± {im0:.0f}j", (rows[0], re0, im0)
-    assert (tmp_path / "giusti_sensitivity.png").stat().st_size > 10_000
+    for r in rows[:5]:
+        cells = [float(c.split("±")[0]) for c in r.split("|")[2:6]]
+        assert cells[0] < 0, f"shipped reading unstable: {r}"
+        assert cells[2] > 0 and cells[3] > 0, f"link reading stable: {r}"
+    pdfc_damped = [float(c.split("±")[0]) for c in rows[5].split("|")[2:7]]
+    assert pdfc_damped[0] > 0 > pdfc_damped[-1], rows[5]
+    assert (tmp_path / "giusti_readings.png").stat().st_size > 10_000
+
+
+def test_shipped_fast_fwd_idpb_loop_is_hurwitz_sliding():
+    """The continuous counterpart of the shipped 1 kHz fwd-ID/PB loop (motor readings,
+    block rows, Kalman filter's continuous equivalent) linearized at its start with
+    the motors sliding (no Coulomb slope) is Hurwitz; with the link reading it is
+    not (the non-collocated feedback)."""
+    from pydrake.systems.framework import InputPortSelection, OutputPortSelection
+    from pydrake.systems.primitives import Linearize
+
+    from ej_drake.analysis.loop import analysis_scenario
+    from ej_drake.experiments.giusti import _scenario, _variant
+    from ej_drake.scenario import build_scenario
+
+    shipped = _scenario("giusti_fast_fwd_idpb")
+    for side, stable in (("motor", True), ("link", False)):
+        v = _variant(shipped, "fwd_idpb", controller={"measurement": side})
+        built = build_scenario(analysis_scenario(v), control_period=0.0,
+                               robot_map=lambda r: r.without_coulomb())
+        ctx = built.diagram.CreateDefaultContext()
+        built.set_initial_conditions(ctx)
+        assert ctx.num_discrete_state_groups() == 0
+        A = Linearize(built.diagram, ctx, InputPortSelection.kNoInput,
+                      OutputPortSelection.kNoOutput, equilibrium_check_tolerance=1e12).A()
+        re = np.linalg.eigvals(A).real.max()
+        assert (re < 0) == stable, f"{side} reading: rightmost Re {re:+.3f}"

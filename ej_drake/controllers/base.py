@@ -18,7 +18,8 @@ def declare_contract_ports(system, T, model, calc, derivative_estimate: bool = F
 
     Stores the port objects as ``system._measured_port``, ``system._desired_port``
     (and ``system._estimate_port``); ``calc(context, output)`` computes the
-    motor torque.
+    motor torque. ``calc=None`` leaves ``motor_torque`` to the system (a controller
+    that samples itself outputs its held torque from its own discrete state).
     """
     n_m = model.n_measured
     system._measured_port = system.DeclareVectorInputPort(
@@ -29,4 +30,5 @@ def declare_contract_ports(system, T, model, calc, derivative_estimate: bool = F
         system._estimate_port = system.DeclareVectorInputPort(
             "derivative_estimate", BasicVector_[T](2 * n_m)
         )
-    system.DeclareVectorOutputPort("motor_torque", n_m, calc)
+    if calc is not None:
+        system.DeclareVectorOutputPort("motor_torque", n_m, calc)

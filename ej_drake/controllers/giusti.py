@@ -34,18 +34,42 @@ so the law is evaluated once per sample instead of at every integrator stage.
 On floats the whole law is one compiled call (:mod:`ej_drake.controllers.giusti_numba`);
 AutoDiffXd takes the generic numpy path below. Both are tested against each other.
 
-qdd, q3 come from the model (Giusti (15)-(16), ``derivatives: model``: tau = K (theta - q),
-tau_dot = K (theta_dot - qd)) or from the ``derivative_estimate`` port
-(``derivatives: estimate``, e.g. the kinematic Kalman filter). With estimates, the
-rows of the rigid joints still come from (15)-(16) (``virtual_derivatives: model``,
-the default), evaluated with the measured spring torques of the elastic joints and
-the virtual spring torques K_v (theta_v - q_r). Why: the virtual joints are dynamic
-feedback inside the controller (Giusti Sec. IV-A, following De Luca [35], whose
-mixed rigid/elastic decoupling is model-based state feedback); the controller sets
-their spring torques itself, so the paper's reason for not using (15)-(16), noisy or
-biased torque readings and model error of the flexible structure (Sec. II-C, IV-C),
-does not concern them. ``virtual_derivatives: estimate`` takes every row from the
-port (to study the alternative). The controller's model has no spring damping
+Which signals the law reads (``measurement``, Giusti Sec. IV-C): the position error
+is always the link's, e = q - q_d (the error the paper plots). On the elastic joints
+the fed-back velocity (e_dot and the velocity arguments of EJNEA and NE*) is the
+motor velocity theta_dot with ``measurement: motor`` (the default), the link
+velocity qd with ``measurement: link``. The paper prints that its Kalman filter
+reads "joint position and velocity readings from the motor"; that the controller's
+velocity is the motor's too is our reading: the paper does not print it, but its
+PDFC ran stably on the real arm, and a derivative gain on the link velocity acts
+through an almost undamped 6000 Nm/rad spring (non-collocated feedback), which for
+one joint is stable only if beta M > J K_d (motor friction beta, link inertia M,
+derivative gain K_d); with theta_dot in its place K_d adds damping at the joint
+mode. The rigid joints have no motor side and read their joint velocity. The
+scenario builder feeds the controller's kinematic Kalman filter the same side.
+
+qdd, q3 come from the model (Giusti (15)-(16), ``derivatives: model``: tau = K (theta
+- q), tau_dot = K (theta_dot - qd), measured link q, qd) or from the
+``derivative_estimate`` port (``derivatives: estimate``, e.g. the kinematic Kalman
+filter). With estimates, the rows of the rigid (virtual elastic) joints come from
+``virtual_derivatives``:
+
+* ``block`` (the default): De Luca's block partition for mixed chains (Giusti's
+  [35]). The rigid rows of the model, M_rr qdd_r + M_re qdd_e + n_r = tau_v, with
+  the controller's own virtual spring torques tau_v = K_v (theta_v - q_r) and the
+  filter's elastic rows qdd_e: qdd_r = M_rr^-1 (tau_v - n_r - M_re qdd_e), and q3_r
+  from the time derivative of the same rows (tau_v_dot = K_v (theta_v_dot - qd_r),
+  the filter's q3_e). Computed in O(n) by the partitioned forward series of the
+  dynamics core; with exact elastic rows it equals (15)-(16).
+* ``model``: every rigid row from the full (15)-(16) fed with the measured elastic
+  spring torques (an instantaneous path from the spring torque into the law's
+  inertia term while the elastic rows lag behind the filter; kept for study).
+* ``estimate``: every row from the port.
+
+The virtual joints are dynamic feedback inside the controller (Giusti Sec. IV-A,
+following [35]); the controller sets their spring torques itself, so the paper's
+reason for not using (15)-(16), noisy or biased torque readings (Sec. II-C,
+IV-C), does not concern them. The controller's model has no spring damping
 (Giusti (1)); a robot file's ``spring_damping`` acts in the plant only. The friction f is
 beta_v w + beta_c tanh(w / w_c) at w = theta_dot (``friction: measured``), at the
 desired velocity (``desired``, the paper's choice), or 0 (``none``); on rigid
@@ -63,14 +87,16 @@ joints w is the joint velocity qd_r (or its desired value).
     - giusti_terms
 
 Sizes: measured_state 2(n + n_e), desired 5n, derivative_estimate 2n [qdd; q3],
-motor_torque n (Nm); giusti_terms n + n_r [u; u_v] (internal; cached once per step).
+motor_torque n (Nm); giusti_terms [u; u_v] (n + n_r), with sampled virtual motors
+also their next state (+ 2 n_r) (internal; cached, computed once per step).
 """
 
+import bisect
 import dataclasses
 from typing import List
 
 import numpy as np
-from pydrake.systems.framework import EventStatus, LeafSystem_
+from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers import giusti_numba as _gnb
@@ -81,6 +107,11 @@ from ej_drake.scalars import SCALARS
 LAWS = ("id", "idpb", "fwd_idpb", "pdfc")
 _LAW_CODE = {"id": 0, "idpb": 1, "fwd_idpb": 2, "pdfc": 3}
 _FRICTION_CODE = {"measured": 0, "desired": 1, "none": 2}
+MEASUREMENTS = ("motor", "link")
+VIRTUAL_DERIVATIVES = ("block", "model", "estimate")
+# Derivative sources of the compiled step: (15)-(16), the port, the port with the
+# rigid rows from (15)-(16), the port with the rigid rows from the block partition.
+_DERIV_CODE = {"model": 0, "estimate": 1, "estimate+model": 2, "estimate+block": 3}
 
 
 def kg_gains(k_g):
@@ -126,9 +157,15 @@ class IdPb:
     # Friction compensation f at "measured" theta_dot, "desired" velocity, or "none".
     friction: str = "desired"
     # With derivatives "estimate": where the rigid (virtual elastic) joints' rows of
-    # qdd, q3 come from. "model": Giusti (15)-(16), with the virtual spring torques
-    # the controller itself sets (see module docstring); "estimate": the port's.
-    virtual_derivatives: str = "model"
+    # qdd, q3 come from. "block": their own rows of the model with the virtual spring
+    # torques and the estimated elastic rows (De Luca's partition, the default);
+    # "model": the full Giusti (15)-(16) with the measured spring torques; "estimate":
+    # the port's (see the module docstring).
+    virtual_derivatives: str = "block"
+    # Velocity fed back on the elastic joints (e_dot, and the velocity arguments of the
+    # model terms): "motor" theta_dot (the default, Giusti Sec. IV-C) or "link" qd.
+    # The kinematic Kalman filter reads the same side. e = q - q_d always.
+    measurement: str = "motor"
 
 
 @dataclasses.dataclass
@@ -163,16 +200,20 @@ def GiustiController_(T):
         def _construct(self, model, law, kcb1, kcb2, kcb3, lam, extra_pole=0.0,
                        virtual_stiffness=100.0, virtual_inertia=1e-3, derivatives="model",
                        friction="desired", lam_times=(), lam_scales=(), period=0.0,
-                       virtual_derivatives="model", converter=None):
+                       virtual_derivatives="block", measurement="motor", converter=None):
             LeafSystem_[T].__init__(self, converter)
             if law not in LAWS:
                 raise ValueError(f"unknown Giusti law '{law}'; choose one of {LAWS}")
             if derivatives not in ("model", "estimate"):
                 raise ValueError(f"derivatives must be 'model' or 'estimate', got '{derivatives}'")
-            if virtual_derivatives not in ("model", "estimate"):
-                raise ValueError("virtual_derivatives must be 'model' or 'estimate', got "
-                                 f"'{virtual_derivatives}'")
+            if virtual_derivatives not in VIRTUAL_DERIVATIVES:
+                raise ValueError("virtual_derivatives must be one of "
+                                 f"{'|'.join(VIRTUAL_DERIVATIVES)}, got '{virtual_derivatives}'")
+            if measurement not in MEASUREMENTS:
+                raise ValueError(f"measurement must be one of {'|'.join(MEASUREMENTS)}, got "
+                                 f"'{measurement}'")
             self._virtual_derivatives = virtual_derivatives
+            self._measurement = measurement
             if friction not in ("measured", "desired", "none"):
                 raise ValueError(f"friction must be measured|desired|none, got '{friction}'")
             lay = model.layout
@@ -191,8 +232,12 @@ def GiustiController_(T):
                 raise ValueError(f"Lambda must be positive definite (all entries > 0): {self._lam}")
             self._lam_times = np.asarray(lam_times, float)
             self._lam_scales = np.asarray(lam_scales, float)
-            if self._lam_times.shape != self._lam_scales.shape or np.any(self._lam_scales <= 0):
+            if self._lam_times.shape != self._lam_scales.shape or not np.all(
+                    self._lam_scales > 0):
                 raise ValueError("lam_times and lam_scales need equal lengths and scales > 0")
+            if np.any(np.diff(self._lam_times) <= 0) or not np.all(np.isfinite(self._lam_times)):
+                raise ValueError(f"lam_times must be finite and increasing: {self._lam_times}")
+            self._lam_schedule = (self._lam_times.tolist(), [1.0] + self._lam_scales.tolist())
             self._p = model.check_gain("extra_pole", extra_pole)
             if law == "id" and np.any(self._p <= 0):
                 raise ValueError(f"extra_pole must be > 0 (Hurwitz quartic): {self._p}")
@@ -214,14 +259,26 @@ def GiustiController_(T):
             self._K, self._J, self._JK = K, J, J / K
             self._ie, self._ir = ie, ir
             self._nr = len(ir) if law != "pdfc" else 0
-            declare_contract_ports(self, T, model, self.CalcMotorTorque,
+            self._sampled = self._period > 0
+            self._discrete = bool(self._nr) and self._sampled  # sampled virtual motors
+            declare_contract_ports(self, T, model,
+                                   None if self._sampled else self.CalcMotorTorque,
                                    derivative_estimate=(derivatives == "estimate"))
+            # [u; u_v; next virtual state when sampled] (a diagnostic port when sampled).
             self._terms = self.DeclareVectorOutputPort(
-                "giusti_terms", n + self._nr, self.CalcTerms)
-            self._discrete = bool(self._nr) and self._period > 0
+                "giusti_terms", n + self._nr + (2 * self._nr if self._discrete else 0),
+                self.CalcTerms)
+            if self._sampled:
+                # The controller samples itself (samples_itself()): at every t_k one
+                # update computes the law and holds u (discrete state 0, output as the
+                # C++ state output port motor_torque) and steps the virtual motors
+                # (state 1); the builder adds no ZeroOrderHold.
+                u_state = self.DeclareDiscreteState(n)
+                if self._nr:
+                    self.DeclareDiscreteState(2 * self._nr)
+                self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Sample)
+                self.DeclareStateOutputPort("motor_torque", u_state)
             if self._discrete:
-                self.DeclareDiscreteState(2 * self._nr)
-                self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._UpdateVirtual)
                 w = np.sqrt(self._kv / self._jv)
                 wT = w * self._period
                 self._step = (np.cos(wT), np.sin(wT) / w, w * np.sin(wT))
@@ -230,81 +287,114 @@ def GiustiController_(T):
                     raise TypeError("continuous virtual motors need GiustiControllerContinuous_ "
                                     "(construct through GiustiController(...))")
                 self.DeclareContinuousState(2 * self._nr)
+            if law == "pdfc":
+                self._deriv = "model"  # reads none
+            elif derivatives == "estimate" and self._nr and virtual_derivatives != "estimate":
+                self._deriv = "estimate+" + virtual_derivatives
+            else:
+                self._deriv = derivatives
             self._float = T is float
             if self._float:  # the compiled path's constants and scratch
                 fv, fc = model.motor_viscous, model.motor_coulomb
                 self._P = np.ascontiguousarray(np.vstack(
                     [K, J, self._JK, self._k1, self._k2, self._k3, self._lam, self._p, fv, fc]))
-                self._ie64 = np.asarray(ie, np.int64)
-                self._ir64 = np.asarray(ir, np.int64)
-                self._S = np.zeros((8, n))
-                self._R = np.zeros((3, n))
-                self._out = np.zeros(n + self._nr)
+                self._out = np.zeros(self._terms.size())
                 self._xv0 = np.zeros(0)
                 self._est0 = np.zeros(2 * n)
-                self._TAU = np.zeros((2, n))
-                self._Q2 = np.zeros((2, n))
-                self._est_buf = np.zeros(2 * n)
-                self._codes = (_LAW_CODE[law], _FRICTION_CODE[friction])
+                self._C, self._F = _gnb.pack(
+                    [_LAW_CODE[law], _FRICTION_CODE[friction], _DERIV_CODE[self._deriv],
+                     int(measurement == "motor"), int(self._discrete)], ie, ir, self._P,
+                    self._step if self._discrete else (1.0, 0.0, 0.0),
+                    model.coulomb_velocity_scale, self._kv)
+                nr = self._nr
+                self._u_scratch = np.zeros(n)
+                t = model.tree
+                self._tree_args = (t.idata, t.fbuf, t.flayout)
+                self._out_xv = self._out[n + nr:]  # giusti_terms' next virtual state
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._model, other._law, other._k1, other._k2, other._k3,
                             other._lam, other._p, other._kv, other._jv, other._derivatives,
                             other._friction, other._lam_times, other._lam_scales,
-                            other._period, other._virtual_derivatives, converter=converter)
+                            other._period, other._virtual_derivatives, other._measurement,
+                            converter=converter)
+
+        def measurement(self) -> str:
+            """The side fed back on the elastic joints, "motor" or "link"; the scenario
+            builder feeds the kinematic Kalman filter the same readings."""
+            return self._measurement
 
         def _lam_scale(self, context):
-            if not len(self._lam_times):
+            """The Lambda schedule's factor at the context's time (piecewise constant,
+            right-continuous: from lam_times[k] on, lam_scales[k])."""
+            times, scales = self._lam_schedule
+            if not times:
                 return 1.0
             t = context.get_time()
             t = t if isinstance(t, float) else t.value()
-            k = np.searchsorted(self._lam_times, t, side="right")
-            return 1.0 if k == 0 else float(self._lam_scales[k - 1])
+            return scales[bisect.bisect_right(times, t)]
 
         def _lambda(self, context):
             return self._lam * self._lam_scale(context)
 
+        def samples_itself(self) -> bool:
+            """True when the controller holds its torque between samples itself
+            (period > 0): the scenario builder then adds no ZeroOrderHold."""
+            return self._sampled
+
         def _virtual_state(self, context):
             if self._discrete:
-                xd = context.get_discrete_state(0)
+                xd = context.get_discrete_state(1)
                 return xd.get_value() if self._float else xd.CopyToVector()
             return context.get_continuous_state_vector().CopyToVector()
 
         def initialize_state(self, context):
             """Virtual motors at static equilibrium: theta_v = q_r + g_r(q) / K_v,
-            theta_v_dot = qd_r."""
-            if not self._nr:
-                return
+            theta_v_dot = qd_r; a sampled controller then holds the law's torque at
+            this state (as a ZeroOrderHold initialized from its input would). Call it
+            after every system the controller reads is initialized."""
             m = self._model
-            q, _, v, _ = m.split_measured(self._measured_port.Eval(context))
-            g = gravity(m.tree, np.asarray(q, float))
-            ir = self._ir
-            x = np.concatenate([q[ir] + g[ir] / self._kv, v[ir]])
-            if self._discrete:
-                context.SetDiscreteState(x)
-            else:
-                context.SetContinuousState(x)
+            if self._nr:
+                q, _, v, _ = m.split_measured(self._measured_port.Eval(context))
+                g = gravity(m.tree, np.asarray(q, float))
+                ir = self._ir
+                x = np.concatenate([q[ir] + g[ir] / self._kv, v[ir]])
+                if self._discrete:
+                    context.SetDiscreteState(1, x)
+                else:
+                    context.SetContinuousState(x)
+            if self._sampled:
+                context.SetDiscreteState(0, np.array(self._terms.Eval(context)[: self._n]))
 
         def CalcMotorTorque(self, context, output):
             output.SetFromVector(self._terms.Eval(context)[: self._n])
 
-        def _UpdateVirtual(self, context, discrete_state):
-            """Sampled virtual motors: one exact step with u_v and q_r held."""
-            n = self._model.n_measured
-            u_v = self._terms.Eval(context)[n:]
-            q_r = self._measured_port.Eval(context)[:n][self._ir]
-            xv = self._virtual_state(context)
-            c, s_w, w_s = self._step
+        def _Sample(self, context, discrete_state):
+            """The sampled control step at t_k: the law at the inputs of t_k, held as u
+            until t_{k+1}, and the virtual motors' exact step over the period with u_v
+            and q_r held (computed with the law)."""
             if self._float:
-                new = np.empty(2 * self._nr)
-                _gnb.virtual_motor_step(xv, u_v, q_r, c, s_w, w_s, self._kv, new)
-            else:
-                nr = self._nr
-                th_eq = q_r + u_v / self._kv
-                dlt, dv = xv[:nr] - th_eq, xv[nr:]
-                new = np.concatenate([th_eq + c * dlt + s_w * dv, -w_s * dlt + c * dv])
-            discrete_state.get_mutable_vector(0).SetFromVector(new)
-            return EventStatus.Succeeded()
+                # discrete_state starts as a copy of the current state: the kernel reads
+                # the virtual motors from it and writes u and their next state into it.
+                u = discrete_state.get_mutable_vector(0).get_mutable_value()
+                if self._discrete:
+                    xv = discrete_state.get_mutable_vector(1).get_mutable_value()
+                    self._law_terms_float(context, xv, u, xv)
+                else:
+                    self._law_terms_float(context, self._xv0, u, self._xv0)
+                return
+            terms = self._law_terms(context)
+            discrete_state.get_mutable_vector(0).SetFromVector(terms[: self._n])
+            if self._discrete:
+                discrete_state.get_mutable_vector(1).SetFromVector(terms[self._n + self._nr:])
+
+        def _next_virtual_state(self, xv, u_v, q_r):
+            """The exact step of the virtual motors over one period (generic scalars)."""
+            c, s_w, w_s = self._step
+            nr = self._nr
+            th_eq = q_r + u_v / self._kv
+            dlt, dv = xv[:nr] - th_eq, xv[nr:]
+            return np.concatenate([th_eq + c * dlt + s_w * dv, -w_s * dlt + c * dv])
 
         def CalcTerms(self, context, output):
             if self._float:
@@ -312,29 +402,42 @@ def GiustiController_(T):
             else:
                 output.SetFromVector(self._law_terms(context))
 
-        def _law_terms_float(self, context):
-            """The compiled path (floats): one kernel call, no allocation."""
-            m, tree = self._model, self._model.tree
+        def _law_terms_float(self, context, xv=None, u_out=None, xv_out=None):
+            """The compiled path (floats): one kernel call, no allocation. Returns
+            giusti_terms' value; with ``u_out`` / ``xv_out`` (views of a sampled
+            controller's discrete state, ``xv`` the current virtual state) the kernel
+            writes the held torque and the virtual motors' next state there."""
             x = self._measured_port.Eval(context)
-            d = self._desired_port.Eval(context)
-            xv = self._virtual_state(context) if self._nr else self._xv0
-            if self._law == "pdfc":
-                est = self._est0
-            elif self._derivatives == "estimate":
-                est = self._estimate_port.Eval(context)
-                if self._nr and self._virtual_derivatives == "model":
-                    self._model_derivatives_float(x, xv)
-                    _gnb.merge_virtual_rows(est, self._Q2, self._ir64, self._est_buf)
-                    est = self._est_buf
-            else:
-                est = self._model_derivatives_float(x, xv).reshape(-1)
-            law, fric = self._codes
-            out = self._out
-            _gnb.giusti_law(law, fric, tree.idata, tree.fdata, tree.gravity_vector, tree.work,
-                            tree.sw, x, d, est, xv, self._P, self._lam_scale(context),
-                            m.coulomb_velocity_scale, self._kv, self._ie64, self._ir64,
-                            self._S, self._R, out)
-            return out
+            est = self._estimate_port.Eval(context) if self._deriv != "model" else self._est0
+            if xv is None:
+                xv = self._virtual_state(context) if self._nr else self._xv0
+            _gnb.giusti_step(
+                self._C, *self._tree_args, x, self._desired_port.Eval(context), est, xv,
+                self._lam_scale(context), self._F, self._out,
+                self._u_scratch if u_out is None else u_out,
+                self._out_xv if xv_out is None else xv_out)
+            return self._out
+
+        def _fed_back_velocity(self, x):
+            """The velocity the law feeds back (module docstring), any scalar type."""
+            _, _, v, thd_e = self._model.split_measured(x)
+            v = 0.0 * v + v  # a copy, any scalar type
+            if self._measurement == "motor":
+                v[self._ie] = thd_e
+            return v
+
+        def _block_derivatives(self, x, xv, est):
+            """[qdd; q3] with the elastic rows from ``est`` and the rigid rows from the
+            block partition (module docstring), any scalar type."""
+            from ej_drake.dynamics import forward_series_partitioned
+
+            n, nr, ie, ir = self._n, self._nr, self._ie, self._ir
+            q = self._model.split_measured(x)[0]
+            v = self._fed_back_velocity(x)
+            known = np.array([est[ie], est[n + ie]])
+            tau_v = np.array([self._kv * (xv[:nr] - q[ir]), self._kv * (xv[nr:] - v[ir])])
+            out = forward_series_partitioned(self._model.tree, q, v, ie, known, ir, tau_v)
+            return np.concatenate([out[0], out[1]])
 
         def _model_derivatives(self, x, xv):
             """Giusti (15)-(16): (qdd, q3) from measured_state x and the virtual
@@ -349,14 +452,6 @@ def GiustiController_(T):
             return forward_dynamics_derivatives(self._model.tree, q, v, K * (theta - q),
                                                 K * (theta_dot - v))
 
-        def _model_derivatives_float(self, x, xv):
-            """:meth:`_model_derivatives` compiled, into self._Q2 (2, n) (floats)."""
-            t = self._model.tree
-            _gnb.model_derivatives(t.idata, t.fdata, t.gravity_vector, t.work, t.sw, t.xm,
-                                   t.ic, t.mm, t.lm, t.tauc, x, xv, self._K, self._ie64,
-                                   self._ir64, self._TAU, self._Q2)
-            return self._Q2
-
         def _virtual_rows_from_model(self, est, qdd_m, q3_m):
             """The estimate [qdd; q3] with the rigid joints' rows from the model."""
             n, ir = self._n, self._ir
@@ -366,7 +461,9 @@ def GiustiController_(T):
 
         def _law_terms(self, context):
             m, tree = self._model, self._model.tree
-            q, th_e, v, thd_e = m.split_measured(self._measured_port.Eval(context))
+            x_m = self._measured_port.Eval(context)
+            q, th_e, v_link, thd_e = m.split_measured(x_m)
+            v = self._fed_back_velocity(x_m)
             q_d, qd_d, qdd_d, q3_d, q4_d = m.split_desired(self._desired_port.Eval(context))
             ie, ir, nr = self._ie, self._ir, self._nr
             JK = self._JK
@@ -378,9 +475,9 @@ def GiustiController_(T):
                 x = self._virtual_state(context)
                 theta[ir], theta_dot[ir] = x[:nr], x[nr:]
             else:
-                theta[ir], theta_dot[ir] = q[ir], v[ir]
+                theta[ir], theta_dot[ir] = q[ir], v_link[ir]
             # Friction acts on the motors (elastic) and on the joints (rigid: v, not theta_v_dot).
-            w_meas = 0.0 * q + v
+            w_meas = 0.0 * q + v_link
             w_meas[ie] = thd_e
             w = {"measured": w_meas, "desired": qd_d, "none": None}[self._friction]
             f = zero if w is None else _friction(w, m.motor_viscous, m.motor_coulomb,
@@ -389,16 +486,17 @@ def GiustiController_(T):
             if self._law == "pdfc":
                 u = -JK * self._lambda(context) * (k2 * e_d + k1 * e) + f
                 return u
-            x_m = self._measured_port.Eval(context)
             xv = self._virtual_state(context) if nr else None
-            if self._derivatives == "estimate":
+            if self._deriv == "model":
+                qdd, q3 = self._model_derivatives(x_m, xv)
+            else:
                 est = self._estimate_port.Eval(context)
-                if nr and self._virtual_derivatives == "model":
+                if self._deriv == "estimate+model":
                     est = self._virtual_rows_from_model(est, *self._model_derivatives(x_m, xv))
+                elif self._deriv == "estimate+block":
+                    est = self._block_derivatives(x_m, xv, est)
                 n = len(q)
                 qdd, q3 = est[:n], est[n:]
-            else:
-                qdd, q3 = self._model_derivatives(x_m, xv)
             e_dd, e3 = qdd - qdd_d, q3 - q3_d
             if self._law == "id":
                 p = self._p
@@ -423,6 +521,9 @@ def GiustiController_(T):
                 # Rigid joints: the virtual spring torque (+ friction) is applied;
                 # the law drives the virtual motor (no friction there).
                 u[ir] = self._kv * (theta[ir] - q[ir]) + f[ir]
+                if self._discrete:
+                    return np.concatenate([u, u_law[ir],
+                                           self._next_virtual_state(xv, u_law[ir], q[ir])])
                 return np.concatenate([u, u_law[ir]])
             return u
 
@@ -479,4 +580,5 @@ def build_giusti(spec, model, control_period: float = 0.0):
         getattr(spec, "extra_pole", [1.0]), spec.virtual_stiffness, spec.virtual_inertia,
         spec.derivatives, spec.friction, spec.lam_times, spec.lam_scales,
         period=control_period, virtual_derivatives=spec.virtual_derivatives,
+        measurement=spec.measurement,
     )

@@ -10,7 +10,8 @@ Arguments (all float64 unless noted):
 
 * ``law``: 0 classical ID, 1 ID/PB, 2 fwd-ID/PB, 3 PDFC; ``fric``: friction
   compensation at 0 measured velocity, 1 desired velocity, 2 none.
-* ``x``: measured_state [q_m; theta; v_m; theta_dot]; ``d``: desired (5 n);
+* ``x``: measured_state [q_m; theta; v_m; theta_dot]; ``v``: the velocity the law
+  feeds back (n; :func:`fed_back_velocity`); ``d``: desired (5 n);
   ``est``: [qdd; q3] (2 n; unused by PDFC); ``xv``: virtual motor state
   [theta_v; theta_v_dot] (2 n_r; n_r = 0 for PDFC).
 * ``P`` (10, n): rows K, J, J/K, K_CB1, K_CB2, K_CB3, Lambda, extra pole p,
@@ -27,16 +28,17 @@ from numba import njit
 
 from ej_drake.dynamics import forward_numba as _fnb
 from ej_drake.dynamics import rnea_numba as _nb
+from ej_drake.dynamics.tree import tree_views
 
 
 @njit(cache=True)
-def giusti_law(law, fric, idata, fd, g, work, sw, x, d, est, xv, P, lam_scale, wc, kv,
+def giusti_law(law, fric, idata, fd, g, work, sw, x, v, d, est, xv, P, lam_scale, wc, kv,
                ie, ir, S, R, out):
     n = d.shape[0] // 5
     ne = ie.shape[0]
     nr = xv.shape[0] // 2
     q = x[:n]
-    v = x[n + ne: 2 * n + ne]
+    v_link = x[n + ne: 2 * n + ne]
     q_d = d[:n]
     qd_d = d[n: 2 * n]
     qdd_d = d[2 * n: 3 * n]
@@ -44,7 +46,7 @@ def giusti_law(law, fric, idata, fd, g, work, sw, x, d, est, xv, P, lam_scale, w
     q4_d = d[4 * n: 5 * n]
     f = S[0]
     for j in range(n):
-        w = v[j] if fric == 0 else qd_d[j]
+        w = v_link[j] if fric == 0 else qd_d[j]
         f[j] = w
     if fric == 0:
         for k in range(ne):
@@ -159,3 +161,135 @@ def merge_virtual_rows(est, model, ir, out):
         j = ir[k]
         out[j] = model[0, j]
         out[n + j] = model[1, j]
+
+
+@njit(cache=True)
+def fed_back_velocity(x, ie, motor, out):
+    """The velocity the law feeds back (n,): the link velocity v_m, with the motor
+    velocity theta_dot on the elastic joints when ``motor`` (Giusti Sec. IV-C)."""
+    n = out.shape[0]
+    ne = ie.shape[0]
+    for j in range(n):
+        out[j] = x[n + ne + j]
+    if motor:
+        for k in range(ne):
+            out[ie[k]] = x[2 * n + ne + k]
+
+
+@njit(cache=True)
+def block_derivatives(idata, fd, g, work, sw, xm, ic, mm, muu, luu, rhs, tauc, q, v, est, xv,
+                      kv, ie, ir, KN, TU, Q2, out):
+    """[qdd; q3] (2 n) into ``out``: the elastic rows from the estimate ``est``, the
+    rigid rows from their own rows of the model with the virtual spring torques
+    tau_v = K_v (theta_v - q_r), tau_v_dot = K_v (theta_v_dot - qd_r) (De Luca's
+    block partition; :func:`ej_drake.dynamics.forward_numba.forward_series_partitioned`).
+    Scratch: KN (2, n_e), TU (2, n_r), Q2 (2, n), muu, luu (n_r, n_r), rhs (n_r,)."""
+    n = q.shape[0]
+    ne = ie.shape[0]
+    nr = ir.shape[0]
+    for k in range(ne):
+        KN[0, k] = est[ie[k]]
+        KN[1, k] = est[n + ie[k]]
+    for k in range(nr):
+        j = ir[k]
+        TU[0, k] = kv * (xv[k] - q[j])
+        TU[1, k] = kv * (xv[nr + k] - v[j])
+    _fnb.forward_series_partitioned(idata, fd, g, work, sw, xm, ic, mm, muu, luu, rhs, tauc,
+                                    q, v, ie, KN, ir, TU, True, True, Q2)
+    for j in range(n):
+        out[j] = Q2[0, j]
+        out[n + j] = Q2[1, j]
+
+
+def scratch_size(n, ne, nr):
+    """Length of the flat float scratch of :func:`giusti_step`."""
+    return 18 * n + 2 * ne + 3 * nr + 2 * nr * nr
+
+
+def pack(codes, ie, ir, P, step, wc, kv):
+    """(C, F) for :func:`giusti_step`: C (int64) = [law, friction, derivative source,
+    motor velocity fed back, sampled virtual motors, n_e, elastic..., rigid...], F =
+    [P (10 n, row-major), step (3), w_c, K_v, scratch]. Two arguments instead of
+    eight: numba's dispatch costs about 60 ns per argument, per control step."""
+    n = P.shape[1]
+    C = np.concatenate([np.asarray(codes, np.int64), [len(ie)], ie, ir]).astype(np.int64)
+    F = np.concatenate([np.ascontiguousarray(P).reshape(-1), np.asarray(step, float),
+                        [wc, kv], np.zeros(scratch_size(n, len(ie), len(ir)))])
+    return C, F
+
+
+@njit(cache=True)
+def giusti_step(C, idata, fbuf, flayout, x, d, est, xv, lam_scale, F, out, u_out, xv_out):
+    """One control step (floats), every part in one call: the fed-back velocity,
+    [qdd; q3] from their source, the law (:func:`giusti_law`) and, for sampled
+    virtual motors, their next state (:func:`virtual_motor_step`).
+
+    ``C``, ``F`` from :func:`pack`; the tree as ``idata``, ``fbuf``, ``flayout``
+    (:func:`ej_drake.dynamics.tree.tree_views`). Derivative sources: 0 model (15)-(16), 1 the
+    port, 2 the port with the rigid rows from (15)-(16), 3 the port with the rigid
+    rows from the block partition. ``step`` = (cos wT, sin(wT) / w, w sin wT) of the
+    sampled virtual motors. ``out`` (n + n_r): [u; u_v]; ``u_out`` (n) gets u too and,
+    for sampled virtual motors, ``xv_out`` (2 n_r) their next state (``xv_out`` may
+    be ``xv`` itself: the step reads each motor's state before writing it), so that
+    a sampled controller writes straight into its discrete state."""
+    law, fric, deriv, motor, discrete, ne = C[0], C[1], C[2], C[3], C[4], C[5]
+    fd, g, work, sw, xm, ic, mm, lm, tauc = tree_views(fbuf, flayout)
+    n = d.shape[0] // 5
+    nr_all = C.shape[0] - 6 - ne
+    ie = C[6:6 + ne]
+    ir = C[6 + ne:]
+    P = F[:10 * n].reshape(10, n)
+    step = F[10 * n:10 * n + 3]
+    wc = F[10 * n + 3]
+    kv = F[10 * n + 4]
+    W = F[10 * n + 5:]
+    o = 0
+    S = W[o:o + 8 * n].reshape(8, n)
+    o += 8 * n
+    R = W[o:o + 3 * n].reshape(3, n)
+    o += 3 * n
+    Q2 = W[o:o + 2 * n].reshape(2, n)
+    o += 2 * n
+    TAU = W[o:o + 2 * n].reshape(2, n)
+    o += 2 * n
+    KN = W[o:o + 2 * ne].reshape(2, ne)
+    o += 2 * ne
+    TU = W[o:o + 2 * nr_all].reshape(2, nr_all)
+    o += 2 * nr_all
+    muu = W[o:o + nr_all * nr_all].reshape(nr_all, nr_all)
+    o += nr_all * nr_all
+    luu = W[o:o + nr_all * nr_all].reshape(nr_all, nr_all)
+    o += nr_all * nr_all
+    rhs = W[o:o + nr_all]
+    o += nr_all
+    vel = W[o:o + n]
+    o += n
+    ebuf = W[o:o + 2 * n]
+    fed_back_velocity(x, ie, motor == 1, vel)
+    if law != 3:
+        if deriv == 0:
+            model_derivatives(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, P[0], ie, ir,
+                              TAU, Q2)
+            for j in range(n):
+                ebuf[j] = Q2[0, j]
+                ebuf[n + j] = Q2[1, j]
+            est = ebuf
+        elif deriv == 2:
+            model_derivatives(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, P[0], ie, ir,
+                              TAU, Q2)
+            merge_virtual_rows(est, Q2, ir, ebuf)
+            est = ebuf
+        elif deriv == 3:
+            block_derivatives(idata, fd, g, work, sw, xm, ic, mm, muu, luu, rhs, tauc, x[:n], vel,
+                              est, xv, kv, ie, ir, KN, TU, Q2, ebuf)
+            est = ebuf
+    giusti_law(law, fric, idata, fd, g, work, sw, x, vel, d, est, xv, P, lam_scale, wc, kv,
+               ie, ir, S, R, out)
+    for j in range(n):
+        u_out[j] = out[j]
+    nr = xv.shape[0] // 2
+    if discrete == 1 and nr > 0:
+        q_r = rhs  # scratch of length n_r (the block solve is done)
+        for k in range(nr):
+            q_r[k] = x[ir[k]]
+        virtual_motor_step(xv, out[n:n + nr], q_r, step[0], step[1], step[2], kv, xv_out)

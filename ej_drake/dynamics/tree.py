@@ -44,6 +44,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 NF = 24
 REVOLUTE = 0
@@ -85,6 +86,8 @@ class KinematicTree:
     mm: np.ndarray = field(repr=False, default=None)
     lm: np.ndarray = field(repr=False, default=None)
     tauc: np.ndarray = field(repr=False, default=None)
+    fbuf: np.ndarray = field(repr=False, default=None)
+    flayout: np.ndarray = field(repr=False, default=None)
 
     def __post_init__(self):
         n = self.n
@@ -115,6 +118,20 @@ class KinematicTree:
         self.lm = np.zeros((n, n))  # its Cholesky factor
         self.tauc = np.zeros((p, max(n, 1)))  # normalized output coefficients
         self.gravity_vector = np.asarray(self.gravity_vector, dtype=float).copy()
+        # Every float array above as a view of one buffer (fbuf, with the offsets in
+        # flayout), so that a fused kernel takes the whole tree in two arguments
+        # (numba's dispatch costs about 60 ns per argument; tree_views rebuilds them).
+        names = ("fdata", "gravity_vector", "work", "sw", "xm", "ic", "mm", "lm", "tauc")
+        arrays = [getattr(self, k) for k in names]
+        self.fbuf = np.empty(sum(a.size for a in arrays))
+        offsets, o = [], 0
+        for k, a in zip(names, arrays):
+            view = self.fbuf[o:o + a.size].reshape(a.shape)
+            view[...] = a
+            setattr(self, k, view)
+            offsets.append(o)
+            o += a.size
+        self.flayout = np.array([n, p, max(n, 1)] + offsets + [o], dtype=np.int64)
         for i in range(n):
             if self.parent[i] >= i:
                 raise ValueError(
@@ -339,3 +356,21 @@ def build_tree(plant, context=None) -> KinematicTree:
         reflected_inertia=Ir,
         gravity_vector=g_W,
     )
+
+
+@njit(cache=True)
+def tree_views(fbuf, flayout):
+    """(fdata, gravity_vector, work, sw, xm, ic, mm, lm, tauc) of a KinematicTree as
+    views of its ``fbuf`` (the layout ``flayout``), for fused compiled kernels."""
+    n, p, m = flayout[0], flayout[1], flayout[2]
+    o = flayout[3:]
+    fd = fbuf[o[0]:o[1]].reshape(n, NF)
+    g = fbuf[o[1]:o[2]]
+    work = fbuf[o[2]:o[3]].reshape(_NSLOT, p, m, 6)
+    sw = fbuf[o[3]:o[4]].reshape(_NSW, p, m)
+    xm = fbuf[o[4]:o[5]].reshape(n, 6, 6)
+    ic = fbuf[o[5]:o[6]].reshape(n, 6, 6)
+    mm = fbuf[o[6]:o[7]].reshape(n, n)
+    lm = fbuf[o[7]:o[8]].reshape(n, n)
+    tauc = fbuf[o[8]:o[9]].reshape(p, m)
+    return fd, g, work, sw, xm, ic, mm, lm, tauc

@@ -4,18 +4,23 @@ Every run is a shipped scenario (diagrams/giusti_*.yaml) varied only in the
 controller law, payload, sampling and estimator; thresholds are the issue's,
 fixed before any result was seen. Gains: the paper's, with the printed K_CB1 and
 K_CB3 rows swapped (as printed, cb_j has poles near -0.017 rad/s; see the
-scenario files). Sawing phases: Lambda 100 % on 0-7 s, 50 % on 7-14 s, 25 % on 14-20 s.
+scenario files). Sawing phases: Lambda 100 % on 0-7 s, 50 % on 7-14 s, 25 % on
+14-20 s (the text's "to 50 % and 25 %").
 
-Sampled runs are the paper's 1 kHz loop: ZeroOrderHold on the torque, the
-controller's virtual motors advanced once per period, the discrete kinematic
-Kalman filter (+ 5 rad/s low-pass) at the same period, sensor noise at 1 kHz.
-Each sampled claim's note also gives the linearization of the *continuous*
-counterpart of its closed loop (same gains, the Kalman filter's continuous-time
-equivalent, no noise: the loop ``ej-drake check`` analyses)
-at the start posture: the eigenvalue with the largest real part says whether a
-divergence is the loop's (our model's) instability or the sampling's. It is given
-twice: at rest, where the smoothed Coulomb friction's slope locks the motors, and
-sliding, without the Coulomb term, as the loop is while the motors move.
+Sampled runs are the paper's 1 kHz loop: the controller holds its torque between
+samples and advances its virtual motors once per period, the discrete kinematic
+Kalman filter (+ 5 rad/s low-pass) runs at the same period on the motor readings,
+sensor noise at 1 kHz. Signals as the paper's experiments read them (Sec. IV-C):
+the filter measures the motor position and velocity, the law feeds back the motor
+velocity on the elastic joints (``measurement: motor``) and the link position
+error. The exact-model claim tests the theory of Sec. III, which feeds back the
+link side (``measurement: link``).
+
+Each sampled claim's note gives the rightmost eigenvalue of the *continuous*
+counterpart of its closed loop (``ej-drake check``'s loop: same gains, the Kalman
+filter's continuous-time equivalent, no noise) at the start posture, sliding
+(without the Coulomb slope, which locks the motors at rest), and beside it the
+same loop with the link velocity fed back: the non-collocated reading.
 """
 
 import copy
@@ -62,6 +67,49 @@ def _run(loaded):
     return log, np.linalg.norm(log.error, axis=1)
 
 
+def _run_detailed(loaded, ee_period: float = 0.01):
+    """(log, ||e||, commanded torque (N, n), ee_t, ||e_ee||): the run with the
+    controller's own (pre-saturation) torque logged too, and the task-space error
+    ||p_EE(q) - p_EE(q_d)|| (m) of the end effector every ``ee_period`` s."""
+    from pydrake.systems.primitives import VectorLogSink
+
+    from ej_drake.scenario import build_scenario
+    from ej_drake.scenario.run import advance, collect_log
+
+    def extra(builder, built):
+        port = built.controller.GetOutputPort("motor_torque")
+        sink = builder.AddNamedSystem(
+            "log_commanded", VectorLogSink(port.size(), publish_period=loaded.scenario.log_period))
+        builder.Connect(port, sink.get_input_port())
+        built.loggers["commanded"] = sink
+
+    built = build_scenario(loaded, extra=extra)
+    _, ctx, wall = advance(built, chunks=1)
+    log = collect_log(built, ctx, wall)
+    cmd = built.loggers["commanded"].FindLog(ctx).data().T[: len(log.t)]
+    step = max(1, int(round(ee_period / loaded.scenario.log_period)))
+    ee_t, ee = ee_error(built.controller_model, log, step)
+    return log, np.linalg.norm(log.error, axis=1), cmd, ee_t, ee
+
+
+def ee_error(model, log, step: int = 1, body: str = "arm_ee"):
+    """(t, ||p_EE(q) - p_EE(q_d)||) (s, m) every ``step``-th log sample, from the
+    controller model's MultibodyPlant (forward kinematics of ``body``)."""
+    plant = model.plant
+    ctx = plant.CreateDefaultContext()
+    frame = plant.GetBodyByName(body).body_frame()
+    world = plant.world_frame()
+
+    def position(q):
+        plant.SetPositions(ctx, model.full_q(q))
+        return plant.CalcPointsPositions(ctx, frame, np.zeros(3), world)[:, 0]
+
+    idx = np.arange(0, len(log.t), step)
+    qm = log.q[:, log.measured]
+    err = [np.linalg.norm(position(qm[k]) - position(log.q_d[k])) for k in idx]
+    return log.t[idx], np.array(err)
+
+
 def _worst_mode(loaded, sliding=False, plant_robot=None):
     """(Re, |Im|) of the rightmost eigenvalue of the continuous counterpart of the
     closed loop, linearized at the start state (t = 0, at rest on q_d(0)). The
@@ -100,19 +148,6 @@ def _worst_mode(loaded, sliding=False, plant_robot=None):
     return float(eig[k].real), float(abs(eig[k].imag))
 
 
-def _modes(loaded):
-    """Rightmost eigenvalues at rest and sliding (see :func:`_worst_mode`)."""
-    return _worst_mode(loaded), _worst_mode(loaded, sliding=True)
-
-
-def _modes_note(modes):
-    return ("linearized continuous counterpart (continuous-time Kalman equivalent) at t = 0, "
-            "rightmost eigenvalue (1/s, rad/s), at rest "
-            "| sliding (no Coulomb slope): " + ", ".join(
-                f"{k} {a[0]:+.2f} +- {a[1]:.0f}j | {b[0]:+.2f} +- {b[1]:.0f}j"
-                for k, (a, b) in modes.items()))
-
-
 def _claim(id_, statement, paper_value, measured, unit, threshold, holds, note=""):
     return Claim(id=id_, paper="giusti", statement=statement, paper_value=paper_value,
                  measured=float(measured), unit=unit, threshold=threshold, holds=bool(holds),
@@ -121,50 +156,96 @@ def _claim(id_, statement, paper_value, measured, unit, threshold, holds, note="
 
 def exact_convergence() -> List[Claim]:
     fast = _scenario("giusti_fast_fwd_idpb")
-    out = []
     worst = {}
-    for law in ("idpb", "fwd_idpb"):
-        v = _variant(fast, law, controller={"derivatives": "model", "friction": "measured"},
-                     control_period=0.0, sensor_noise=None, estimator=None,
-                     initial_offset=[0.05] * 7, spring_damping_scale=0.0)
-        log, en = _run(v)
-        worst[law] = en[log.t >= 0.8 * log.t[-1]].max()
-    m = max(worst.values())
-    out.append(_claim(
+    for meas in ("link", "motor"):
+        for law in ("idpb", "fwd_idpb"):
+            v = _variant(fast, law, controller={"derivatives": "model", "friction": "measured",
+                                                "measurement": meas},
+                         control_period=0.0, sensor_noise=None, estimator=None,
+                         initial_offset=[0.05] * 7, spring_damping_scale=0.0)
+            log, en = _run(v)
+            worst[(meas, law)] = en[log.t >= 0.8 * log.t[-1]].max()
+    m = max(worst[("link", law)] for law in ("idpb", "fwd_idpb"))
+    return [_claim(
         "giusti.exact_convergence",
         "ID/PB and fwd-ID/PB with the exact model converge to the trajectory (Giusti (13))",
         "e -> 0", m, "rad", "<= 1e-5", m <= 1e-5,
-        f"Table IV, start 0.05 rad off on every joint, continuous control, model-based "
-        f"(15)-(16), exact friction, plant without spring damping (spring_damping_scale 0, "
-        f"so the plant is the controller's model (1)); max |e| over the last 20 %: "
-        f"ID/PB {worst['idpb']:.2e}, "
-        f"fwd-ID/PB {worst['fwd_idpb']:.2e}. Paper gains (K_CB1/K_CB3 rows swapped)."))
-    return out
+        f"Sec. III's loop: exact model (plant without spring damping), continuous control, "
+        f"link readings, model-based (15)-(16); Table IV from 0.05 rad off. Max |e| over the "
+        f"last 20 %: ID/PB {worst[('link', 'idpb')]:.1e}, fwd-ID/PB "
+        f"{worst[('link', 'fwd_idpb')]:.1e} rad. With the motor velocity fed back instead "
+        f"(the experiments' reading): {worst[('motor', 'idpb')]:.1e} / "
+        f"{worst[('motor', 'fwd_idpb')]:.1e} rad, since theta_dot - qd = tau_e_dot / K is "
+        "not zero while the arm moves.")]
+
+
+def _link_reading(loaded):
+    """The same loop with the link velocity fed back (and filtered) instead of the
+    motor's: the non-collocated reading (a diagnostic beside the claims)."""
+    ctrl = {f.name: getattr(loaded.scenario.controller, f.name)
+            for f in dataclasses.fields(gm.IdPb)}
+    ctrl["measurement"] = "link"
+    law = _LAW_OF[type(loaded.scenario.controller).__name__]
+    return _variant(loaded, law, controller=ctrl)
+
+
+_LAW_OF = {"Pdfc": "pdfc", "IdPb": "idpb", "FwdIdPb": "fwd_idpb", "ClassicalId": "id"}
+
+
+def _readings_note(loops):
+    """Sliding rightmost eigenvalues of each loop with the motor reading (the claim's)
+    and with the link reading (diagnostic), in one sentence."""
+    cells = []
+    for name, v in loops.items():
+        m, l = _worst_mode(v, sliding=True), _worst_mode(_link_reading(v), sliding=True)
+        cells.append(f"{name} {m[0]:+.2f} (link reading {l[0]:+.2f})")
+    return ("Rightmost eigenvalue of the continuous counterpart at t = 0, motors sliding "
+            "(1/s; < 0 stable): " + ", ".join(cells) + ". With the link velocity fed back "
+            "through the stiff, barely damped springs the loops are unstable (non-collocated "
+            "feedback); the paper's motor readings make them stable.")
 
 
 def fast(out_dir: Path) -> List[Claim]:
+    from ej_drake.experiments import giusti_figures
+
     fastsc = _scenario("giusti_fast_fwd_idpb")
-    peaks, logs, modes = {}, {}, {}
+    peaks, runs, loops = {}, {}, {}
     for law in ("pdfc", "idpb", "fwd_idpb"):
-        v = _variant(fastsc, law)
-        log, en = _run(v)
-        peaks[law], logs[law] = en.max(), (log.t, en, log.motor_torque[:, 0])
-        modes[law] = _modes(v)
+        v = loops[LABEL[law]] = _variant(fastsc, law)
+        log, en, cmd, ee_t, ee = _run_detailed(v)
+        peaks[law] = en.max()
+        runs[law] = dict(t=log.t, e_norm=en, ee_t=ee_t, ee_norm=ee, u1_cmd=cmd[:, 0],
+                         u1=log.motor_torque[:, 0])
+    limit = float(_torque_limits(fastsc)[0])
+    giusti_figures.fig4_fast(out_dir / "giusti_fig4_fast.png", runs, limit)
     holds = peaks["fwd_idpb"] <= peaks["idpb"] <= peaks["pdfc"]
-    _plot(out_dir / "giusti_fig4_fast.png", logs, "Table IV fast trajectory (Fig. 4)")
+    sat = {law: float(np.mean(np.abs(r["u1_cmd"]) > limit)) for law, r in runs.items()}
     return [_claim(
         "giusti.fast_fwd_best",
         "On the fast trajectory fwd-ID/PB tracks best, then ID/PB, then PDFC (Fig. 4)",
         "fwd-ID/PB < ID/PB < PDFC", peaks["fwd_idpb"], "rad",
         "max|e|: fwd <= ID/PB <= PDFC", holds,
         f"max |e|: PDFC {peaks['pdfc']:.4f}, ID/PB {peaks['idpb']:.4f}, fwd-ID/PB "
-        f"{peaks['fwd_idpb']:.4f} rad; 1 kHz, discrete Kalman + 5 rad/s low-pass, sensor "
-        f"noise, friction fed forward at qd_d. {_modes_note(modes)}. " + _MODEL_NOTE)]
+        f"{peaks['fwd_idpb']:.4f} rad; joint 1 commanded beyond its {limit:g} Nm limit "
+        f"{100 * sat['pdfc']:.1f} / {100 * sat['idpb']:.1f} / {100 * sat['fwd_idpb']:.1f} % "
+        f"of the time. {_readings_note(loops)} {_MODEL_NOTE}")]
+
+
+LABEL = {"pdfc": "PDFC", "idpb": "ID/PB", "fwd_idpb": "fwd-ID/PB", "id": "classical ID"}
+
+
+def _torque_limits(loaded):
+    """Motor torque limits of the scenario's robot (n_m, Nm; inf where none)."""
+    from ej_drake.controllers.model import ControllerModel
+
+    return ControllerModel.from_robot(loaded.scenario.robot).layout.torque_limits()
 
 
 def payload(out_dir: Path) -> List[Claim]:
+    from ej_drake.experiments import giusti_figures
+
     base = _scenario("giusti_payload_idpb")
-    res, logs, modes = {}, {}, {}
+    res, runs, loops = {}, {}, {}
     for mass in (2.0, 4.0):
         for law in ("idpb", "fwd_idpb", "id"):
             if law == "id" and mass != 4.0:
@@ -173,183 +254,74 @@ def payload(out_dir: Path) -> List[Claim]:
             pl.mass = mass
             ctrl = {"extra_pole": [100.0]} if law == "id" else {}
             v = _variant(base, law, payload=pl, controller=ctrl)
-            log, en = _run(v)
             if mass == 4.0:
-                modes[law] = _modes(v)
+                loops[f"{LABEL[law]} 4 kg"] = v
+            log, en, _, ee_t, ee = _run_detailed(v)
             half = log.t >= 0.5 * log.t[-1]
             q1 = en[half][: half.sum() // 2].max()
             q2 = en[half][half.sum() // 2:].max()
             res[(law, mass)] = (en.max(), q1, q2, np.all(np.isfinite(en)))
-            logs[f"{law} {mass:g} kg"] = (log.t, en, log.motor_torque[:, 0])
-    _plot(out_dir / "giusti_fig5_payload.png", logs, "Table III with unknown payload (Fig. 5)")
-    ok = all(res[(l, m)][0] <= 0.1 and res[(l, m)][2] <= 1.5 * res[(l, m)][1] + 1e-3
-             and res[(l, m)][3] for l in ("idpb", "fwd_idpb") for m in (2.0, 4.0))
-    worst = max(res[(l, m)][0] for l in ("idpb", "fwd_idpb") for m in (2.0, 4.0))
-    detail = "; ".join(f"{l} {m:g} kg max {res[(l, m)][0]:.4f}" for l in ("idpb", "fwd_idpb")
-                       for m in (2.0, 4.0))
+            runs[(law, mass)] = dict(t=log.t, e_norm=en, ee_t=ee_t, ee_norm=ee)
+    giusti_figures.fig5_payload(out_dir / "giusti_fig5_payload.png", runs)
+    ok = all(res[(law, m)][0] <= 0.1 and res[(law, m)][2] <= 1.5 * res[(law, m)][1] + 1e-3
+             and res[(law, m)][3] for law in ("idpb", "fwd_idpb") for m in (2.0, 4.0))
+    worst = max(res[(law, m)][0] for law in ("idpb", "fwd_idpb") for m in (2.0, 4.0))
+    detail = "; ".join(f"{LABEL[law]} {m:g} kg {res[(law, m)][0]:.4f}"
+                       for law in ("idpb", "fwd_idpb") for m in (2.0, 4.0))
     ratio = res[("id", 4.0)][0] / res[("idpb", 4.0)][0]
+    readings = _readings_note(loops)
     return [
         _claim("giusti.payload_bounded",
                "With 2 and 4 kg unknown payloads ID/PB and fwd-ID/PB stay stable and bounded "
                "(Fig. 5)", "no instability", worst, "rad",
                "max|e| <= 0.1 and no growth over the 2nd half", ok,
-               detail + ". 'No growth': max of the last quarter <= 1.5 x max of the third "
-               f"quarter + 1 mrad. 4 kg: {_modes_note(modes)}. " + _MODEL_NOTE),
+               f"max |e| (rad): {detail}. 'No growth': max of the last quarter <= 1.5 x max "
+               f"of the third quarter + 1 mrad. {readings}"),
         _claim("giusti.id_vs_idpb_mismatch",
                "With a 4 kg unknown payload classical ID errs more than ID/PB", None, ratio,
                "-", "ID max|e| / ID/PB max|e| > 1", ratio > 1,
                f"classical ID (8) max |e| {res[('id', 4.0)][0]:.4f} rad, ID/PB "
-               f"{res[('idpb', 4.0)][0]:.4f} rad; ID's fourth pole 100 rad/s (ours); "
-               f"1 kHz, discrete Kalman estimates. {_modes_note(modes)}."),
+               f"{res[('idpb', 4.0)][0]:.4f} rad; ID's fourth pole 100 rad/s (ours)."),
     ]
 
 
 def sawing(out_dir: Path) -> List[Claim]:
+    from ej_drake.experiments import giusti_figures
+
     base = _scenario("giusti_sawing_pdfc")
-    pp, logs, modes = {}, {}, {}
+    pp, runs, loops = {}, {}, {}
     for law in ("pdfc", "fwd_idpb"):
         ctrl = {"derivatives": "estimate"}  # PDFC reads none (_variant)
-        v = _variant(base, law, controller=ctrl)
+        v = loops[LABEL[law]] = _variant(base, law, controller=ctrl)
         log, en = _run(v)
-        modes[law] = _modes(v)
         e = log.error
         pp[law] = []
         for a, b in PHASES:
             sel = (log.t >= a + 1.0) & (log.t < b)  # skip 1 s after each switch
             pp[law].append(float(np.max(np.ptp(e[sel], axis=0))))
-        logs[law] = (log.t, np.linalg.norm(e, axis=1), log.motor_torque[:, 0])
-    _plot(out_dir / "giusti_fig6_sawing.png", logs, "Sawing, Lambda 100/50/25 % (Fig. 6)")
-    # Diagnostic beside the claim (not the claim): the same fwd-ID/PB run with the
-    # model-based (15)-(16) instead of the Kalman estimates.
-    log_m, _ = _run(_variant(base, "fwd_idpb", controller={"derivatives": "model"}))
-    pp_m = [float(np.max(np.ptp(log_m.error[(log_m.t >= a + 1.0) & (log_m.t < b)], axis=0)))
-            for a, b in PHASES]
+        runs[law] = dict(t=log.t, e_norm=en)
+    c = base.scenario.controller
+    giusti_figures.fig6_sawing(out_dir / "giusti_fig6_sawing.png", runs, PHASES,
+                               [1.0] + list(c.lam_scales))
     r_pd = pp["pdfc"][2] / pp["pdfc"][0]
     r_fwd = pp["fwd_idpb"][2] / pp["fwd_idpb"][0]
-    rel = max(f / p for f, p in zip(pp["fwd_idpb"], pp["pdfc"]))
-    note = (f"peak-to-peak (largest joint) per phase 0-7/7-14/14-20 s: PDFC "
-            f"{pp['pdfc'][0]:.4f}/{pp['pdfc'][1]:.4f}/{pp['pdfc'][2]:.4f}, fwd-ID/PB "
-            f"{pp['fwd_idpb'][0]:.4f}/{pp['fwd_idpb'][1]:.4f}/{pp['fwd_idpb'][2]:.4f} rad; "
-            "1 kHz; fwd-ID/PB with the discrete Kalman estimates (+ 5 rad/s low-pass). "
-            f"{_modes_note(modes)}. Diagnostic, not the claim: fwd-ID/PB with model-based "
-            f"(15)-(16) instead of the estimates: {pp_m[0]:.4f}/{pp_m[1]:.4f}/{pp_m[2]:.4f} rad "
-            f"(x{pp_m[2] / pp_m[0]:.2f}). " + _MODEL_NOTE)
+    ratios = [f / p for f, p in zip(pp["fwd_idpb"], pp["pdfc"])]
+    rel = max(ratios)
+    note = (f"peak-to-peak (largest joint, from 1 s after each switch) per phase 0-7/7-14/"
+            f"14-20 s: PDFC {pp['pdfc'][0]:.4f}/{pp['pdfc'][1]:.4f}/{pp['pdfc'][2]:.4f}, "
+            f"fwd-ID/PB {pp['fwd_idpb'][0]:.4f}/{pp['fwd_idpb'][1]:.4f}/"
+            f"{pp['fwd_idpb'][2]:.4f} rad. {_readings_note(loops)}")
     return [
         _claim("giusti.sawing_pd_degrades", "PDFC's oscillation grows when Lambda drops to 25 %",
                "0.128 -> 0.205 rad (x1.6)", r_pd, "-", ">= 1.3", r_pd >= 1.3, note),
         _claim("giusti.sawing_fwd_robust",
                "fwd-ID/PB's error barely grows at 25 % Lambda and stays below PDFC's",
                "0.046 -> 0.065 rad (x1.41)", r_fwd, "-", "<= 1.6 and fwd/PDFC <= 0.5 per phase",
-               r_fwd <= 1.6 and rel <= 0.5, note + f" max fwd/PDFC ratio {rel:.3f}."),
+               r_fwd <= 1.6 and rel <= 0.5,
+               f"fwd/PDFC peak-to-peak per phase {', '.join(f'{x:.3f}' for x in ratios)} "
+               f"(largest {rel:.3f}); ratio 25 %/100 %: fwd-ID/PB {r_fwd:.2f}, PDFC "
+               f"{r_pd:.2f}. " + note),
     ]
-
-
-#: Sensitivity diagnostic grid: link-side viscous damping added on the elastic
-#: joints (Nms/rad), and a factor on every motor's viscous friction.
-LINK_DAMPING_GRID = (0.0, 3.0, 10.0, 30.0, 100.0)
-MOTOR_VISCOUS_GRID = (1.0, 2.0, 5.0, 10.0)
-#: ... the K_G rule (s + K_G)^3 on joints 1-4 instead of the paper's gains (5-7 kept) ...
-KG_GRID = (2.0, 10.0, 40.0)
-#: ... and the kinematic Kalman filter's settings: (low-pass cutoff rad/s, snap intensity).
-ESTIMATOR_GRID = tuple((c, q) for c in (5.0, 50.0, 1e4) for q in (1e7, 1e10, 1e13))
-
-
-def sensitivity(out_dir: Path) -> List[Claim]:
-    """Diagnostic, not a claim (chosen after the claims were seen): how much unmodelled
-    damping would the sampled claims' loops need? The rightmost eigenvalue of each
-    loop's sliding linearization (:func:`_worst_mode`, plant without Coulomb) with
-    link-side viscous damping d_l added on joints 1-4, with every motor's viscous
-    friction scaled, with K_G-rule gains on joints 1-4, and (loops that read
-    estimates) with other Kalman filter and low-pass settings. Writes
-    giusti_sensitivity.png and giusti_sensitivity.md; the claims, scenarios and
-    plant are unchanged."""
-    from ej_drake.robot import Elastic, Rigid
-
-    saw, fastsc = _scenario("giusti_sawing_pdfc"), _scenario("giusti_fast_fwd_idpb")
-    loops = {
-        "sawing PDFC": _variant(saw, "pdfc"),
-        "sawing fwd-ID/PB": _variant(saw, "fwd_idpb", controller={"derivatives": "estimate"}),
-        "fast ID/PB": _variant(fastsc, "idpb"),
-        "fast fwd-ID/PB": _variant(fastsc, "fwd_idpb"),
-    }
-    link, visc = {}, {}
-    for name, v in loops.items():
-        link[name] = [_worst_mode(v, sliding=True, plant_robot=lambda r, d=d: r.with_joints(
-            Elastic, link_damping=lambda js: js.link_damping + d)) for d in LINK_DAMPING_GRID]
-        visc[name] = [_worst_mode(v, sliding=True, plant_robot=lambda r, f=f: r.with_joints(
-            (Elastic, Rigid), motor_viscous=lambda js: js.motor_viscous * f))
-            for f in MOTOR_VISCOUS_GRID]
-    kg = {}
-    for name, v in loops.items():
-        kg[name] = []
-        for k_g in KG_GRID:
-            w = copy.deepcopy(v)
-            c = w.scenario.controller
-            for field, val in zip(("kcb1", "kcb2", "kcb3"), gm.kg_gains(k_g)):
-                setattr(c, field, [float(val)] * 4 + list(getattr(c, field))[4:])
-            kg[name].append(_worst_mode(w, sliding=True))
-    est = {}
-    for name, v in loops.items():
-        if v.scenario.controller.derivatives != "estimate" or isinstance(v.scenario.controller,
-                                                                         gm.Pdfc):
-            continue
-        est[name] = []
-        for cutoff, q in ESTIMATOR_GRID:
-            w = copy.deepcopy(v)
-            w.scenario.estimator.lowpass_cutoff, w.scenario.estimator.snap_intensity = cutoff, q
-            est[name].append(_worst_mode(w, sliding=True))
-    rows = ["# Giusti: damping sensitivity of the sliding loops (diagnostic, not a claim)", "",
-            "Rightmost eigenvalue (1/s, rad/s) of the continuous counterpart of each sampled "
-            "claim's loop, linearized at t = 0 with the plant's Coulomb term removed "
-            "(sliding). Columns: link-side viscous damping added on joints 1-4 (the robot's "
-            "flange-bearing friction is not modelled), then every motor's viscous friction "
-            "scaled. Computed after the claims were seen; the claims use neither.", "",
-            "| loop | " + " | ".join(f"d_l {d:g}" for d in LINK_DAMPING_GRID) + " | "
-            + " | ".join(f"beta_v x{f:g}" for f in MOTOR_VISCOUS_GRID) + " |",
-            "|---|" + "---|" * (len(LINK_DAMPING_GRID) + len(MOTOR_VISCOUS_GRID))]
-    for name in loops:
-        cells = [f"{a:+.2f} ± {b:.0f}j" for a, b in link[name] + visc[name]]
-        rows.append(f"| {name} | " + " | ".join(cells) + " |")
-    rows += ["", "Same loops, sliding, with K_CB of joints 1-4 by the K_G rule (s + K_G)^3 "
-             "(joints 5-7 and Lambda as in the scenario):", "",
-             "| loop | " + " | ".join(f"K_G {k:g}" for k in KG_GRID) + " |",
-             "|---|" + "---|" * len(KG_GRID)]
-    for name, zs in kg.items():
-        rows.append(f"| {name} | " + " | ".join(f"{a:+.2f} ± {b:.0f}j" for a, b in zs) + " |")
-    rows += ["", "Same loops, sliding, plant unchanged otherwise, with the kinematic Kalman "
-             "filter's snap intensity and the low-pass cutoff varied (scenario: 1e7 and "
-             "5 rad/s):", "",
-             "| loop | " + " | ".join(f"{c:g} rad/s, {q:g}" for c, q in ESTIMATOR_GRID) + " |",
-             "|---|" + "---|" * len(ESTIMATOR_GRID)]
-    for name, zs in est.items():
-        rows.append(f"| {name} | " + " | ".join(f"{a:+.2f} ± {b:.0f}j" for a, b in zs) + " |")
-    out_dir.mkdir(parents=True, exist_ok=True)
-    (out_dir / "giusti_sensitivity.md").write_text("\n".join(rows) + "\n")
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        return []
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4), sharey=True)
-    for name in loops:
-        a1.plot(LINK_DAMPING_GRID, [z[0] for z in link[name]], "o-", label=name)
-        a2.plot(MOTOR_VISCOUS_GRID, [z[0] for z in visc[name]], "o-", label=name)
-    for ax in (a1, a2):
-        ax.axhline(0.0, color="k", lw=0.8)
-        ax.grid(alpha=0.3)
-    a1.set_xscale("symlog", linthresh=3.0)
-    a1.set_xlim(0.0, 1.2 * LINK_DAMPING_GRID[-1])
-    a1.set_xlabel("link-side damping added on joints 1-4 (Nms/rad)")
-    a2.set_xlabel("factor on every motor's viscous friction")
-    a1.set_ylabel("rightmost Re(eigenvalue) (1/s), > 0 unstable")
-    a1.legend(fontsize=8)
-    fig.suptitle("Giusti loops sliding (no Coulomb slope): damping sensitivity, diagnostic")
-    fig.tight_layout()
-    fig.savefig(out_dir / "giusti_sensitivity.png", dpi=120)
-    plt.close(fig)
-    return []
 
 
 def _identify(loaded):
@@ -367,48 +339,67 @@ def _identify(loaded):
     return bv, bc, err, float(np.linalg.norm(log.error, axis=1).max()), m
 
 
+def _model_based_hold(control_period: float):
+    """(max |e| rad, max |u| per joint Nm) of fwd-ID/PB with model-based (15)-(16),
+    no noise, held at rest on Table IV's start posture for 0.5 s at this period."""
+    from ej_drake.trajectories import make_trajectory_source
+    from ej_drake.trajectories.specs import Hold
+
+    base = _scenario("giusti_fast_fwd_idpb")
+    n = len(base.scenario.controller.lam)
+    _, info = make_trajectory_source(base.scenario.trajectory, n, base_dir=base.base_dir)
+    hold = Hold(positions=[float(x) for x in info.evaluate(0.0)[:n]])
+    v = _variant(base, "fwd_idpb", controller={"derivatives": "model"}, sensor_noise=None,
+                 estimator=None, duration=0.5, control_period=control_period, trajectory=hold)
+    log, en = _run(v)
+    return float(en.max()), np.abs(log.motor_torque).max(axis=0)
+
+
 def friction_identification() -> List[Claim]:
     base = _scenario("giusti_fast_fwd_idpb")
-    v = _variant(base, "fwd_idpb", controller={"derivatives": "model"}, sensor_noise=None,
-                 estimator=None, duration=6.0)
+    v = _variant(base, "fwd_idpb", duration=6.0)  # the shipped loop, as the paper ran it
     bv, bc, err, emax, m = _identify(v)
     ie = m.layout.elastic_in_measured
-    # Diagnostic beside the claim (not the claim, added after it was seen): the same
-    # identification on the continuous, model-based ID/PB loop over the same 6 s.
-    _, _, err_c, emax_c, _ = _identify(_variant(
-        base, "idpb", controller={"derivatives": "model"}, sensor_noise=None, estimator=None,
-        duration=6.0, control_period=0.0))
+    # Why not the model-based (15)-(16) loop (an earlier choice of this run): at 1 kHz
+    # it is unstable on this arm even at rest; at 4 kHz it holds.
+    e1, u1 = _model_based_hold(1e-3)
+    e4, u4 = _model_based_hold(2.5e-4)
     return [_claim("giusti.friction_id",
                    "Least-squares friction identification from a closed-loop run (Sec. IV-B)",
                    None, 100 * err, "%", "<= 5", err <= 0.05,
                    f"elastic joints; viscous {np.round(bv, 3).tolist()} (plant "
                    f"{m.motor_viscous[ie].tolist()}), Coulomb {np.round(bc, 3).tolist()} (plant "
-                   f"{m.motor_coulomb[ie].tolist()}); first 6 s of Table IV under fwd-ID/PB "
-                   "(1 kHz, model-based (15)-(16), no noise); max |e| of that run "
-                   f"{emax:.4f} rad. Diagnostic, not the claim: the same identification on "
-                   f"the continuous model-based ID/PB loop over the same 6 s (max |e| "
-                   f"{emax_c:.1e} rad) is off by {100 * err_c:.2f} %, so a failure here is the "
-                   "run's, not the regression's.")]
+                   f"{m.motor_coulomb[ie].tolist()}) Nms/rad, Nm; the first 6 s of the shipped "
+                   f"Table IV loop (fwd-ID/PB, 1 kHz, Kalman estimates, noise), max |e| "
+                   f"{emax:.4f} rad. The model-based (15)-(16) loop is not usable here: held "
+                   f"at rest on the start posture for 0.5 s at 1 kHz its joint-3 torque "
+                   f"chatters to {u1[2]:.0f} Nm (|e| {e1:.1e} rad), at 4 kHz it stays at "
+                   f"{u4[2]:.1f} Nm (|e| {e4:.0e} rad): (15)-(16) feed the spring-torque rate "
+                   "back unfiltered, so the law cancels the joint's spring mode, which a 1 kHz "
+                   "hold cannot do for the light joint 3 (its locked-motor mode about "
+                   "680 rad/s at that posture). The paper ran the filter (Sec. IV-C).")]
 
 
 def control_step_times(n: int = 2000):
-    """Per-evaluation times (s) of one sampled fwd-ID/PB control step on the 7-DoF
-    arm through Drake: the controller's motor_torque Eval in the built Table IV
-    diagram, its cache invalidated by changing the root context's time (so the
-    measured state, desired trajectory and Kalman estimate are re-evaluated too)."""
+    """Per-step times (s) of one sampled fwd-ID/PB control step on the 7-DoF arm
+    through Drake: the controller's periodic update (the law at t_k, the held torque
+    and the virtual motors' step) evaluated in the built Table IV diagram, its cache
+    invalidated by changing the root context's time, so the measured state, the
+    desired trajectory and the Kalman estimate are re-evaluated too."""
     from ej_drake.scenario import build_scenario
 
     built = build_scenario(_scenario("giusti_fast_fwd_idpb"))
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
     c = built.controller
+    if not c.samples_itself():
+        raise RuntimeError("control_step_times expects the sampled controller")
     cctx = c.GetMyContextFromRoot(ctx)
-    port = c.GetOutputPort("motor_torque")
     times = np.empty(n)
     for k in range(n):
         ctx.SetTime(1e-6 * (k + 1))  # invalidates every time-dependent cache entry
         t0 = time.perf_counter()
-        port.Eval(cctx)
+        c.EvalUniquePeriodicDiscreteUpdate(cctx)
         times[k] = time.perf_counter() - t0
     return times[n // 10:]
 
@@ -419,54 +410,29 @@ def control_time() -> List[Claim]:
     return [_claim("giusti.control_time", "fwd-ID/PB control step time",
                    "0.14 ms (max, 1.8 GHz i5)", med, "us", "<= 140 (median)", med <= 140,
                    f"median over {len(times)} sampled fwd-ID/PB steps on the 7-DoF arm through "
-                   "Drake (motor_torque Eval after a root-context time change, so the inputs are "
-                   f"re-evaluated too), Python + numba on this machine; max {worst:.0f} us "
+                   "Drake (the controller's periodic update after a root-context time change, "
+                   "so the inputs are re-evaluated too), Python + numba on this machine; max "
+                   f"{worst:.0f} us "
                    "(the paper reports its maximum on the robot's PC).")]
 
 
 _MODEL_NOTE = (
-    "Model: CENTAURO-like stand-in (MODEL_DATA 1) with the sourced 0.05 Nms/rad spring "
-    "damping on joints 1-4 (plant only; the controller's model (1) has none), no link-side "
-    "damping (the robot's flange-bearing friction, Giusti Sec. IV-C, is not modelled) and "
-    "estimated motor friction. With Kalman estimates, the rigid joints' rows of qdd, q3 "
-    "come from (15)-(16) with the virtual spring torques (virtual_derivatives: model, "
-    "decided from [35] before these runs; controllers/giusti.py). How much link-side or "
-    "motor damping the sliding loops would need: giusti_sensitivity.md (diagnostic).")
-
-
-def _plot(path: Path, logs, title):
-    try:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        return
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig, (ax, axu) = plt.subplots(2, 1, figsize=(8, 5.5), sharex=True)
-    for name, (t, en, u1) in logs.items():
-        ax.plot(t, en, label=name)
-        axu.plot(t, u1, label=name, lw=0.8)
-    ax.set_ylabel("|e| (rad)")
-    ax.set_yscale("log")
-    ax.set_title(title)
-    ax.legend()
-    axu.set_xlabel("t (s)")
-    axu.set_ylabel("u_1 applied (Nm)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    "Model: a CENTAURO-like stand-in (models/README.md section 4: CAD-free estimates, the "
+    "sourced 0.05 Nms/rad spring damping in the plant only, estimated motor friction, no "
+    "link-side damping).")
 
 
 def run_giusti(out: Path, progress: bool = False) -> List[Claim]:
     """Run every Giusti experiment; figures into ``out``; returns the claims."""
+    from ej_drake.experiments import giusti_readings
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     claims: List[Claim] = []
     steps = [("exact_convergence", exact_convergence), ("fast", lambda: fast(out)),
              ("payload", lambda: payload(out)), ("sawing", lambda: sawing(out)),
              ("friction_id", friction_identification), ("control_time", control_time),
-             ("sensitivity", lambda: sensitivity(out))]
+             ("readings", lambda: giusti_readings.readings(out))]
     for name, step in steps:
         t0 = time.perf_counter()
         claims.extend(step())

@@ -175,8 +175,13 @@ def build_scenario(
     builder.AddNamedSystem("trajectory", source)
     period = sc.control_period if control_period is None else control_period
     make_own = controller
-    controller = (build_controller(sc.controller, model, period) if make_own is None
-                  else make_own(model))
+    if make_own is None:
+        try:
+            controller = build_controller(sc.controller, model, period)
+        except ValueError as err:  # name the file and the entry, keep the message
+            raise ValueError(f"{loaded.path or loaded.name}: controller: {err}") from err
+    else:
+        controller = make_own(model)
     builder.AddNamedSystem("controller", controller)
     builder.Connect(source.GetOutputPort("desired"), controller.GetInputPort("desired"))
     measured_port = plant.diagram.GetOutputPort("measured_state")
