@@ -9,6 +9,8 @@ Prints, measured in this process on the 7-DoF CENTAURO-like arm:
   re-evaluated too); beside it the
   paper's 0.14 ms (maximum, 1.8 GHz i5 robot PC) and Drake's
   SetPositionsAndVelocities + CalcInverseDynamics on the same arm.
+* ``sawing_discrete_realtime_factor``: the same run with ``plant: discrete``
+  (target >= 20).
 * ``sawing_realtime_factor=Y``: simulated / wall time of the 20 s sawing run
   (Table II, Lambda 100/50/25 %) under fwd-ID/PB at 1 kHz with the discrete
   kinematic Kalman filter and sensor noise, with the integrator's statistics;
@@ -52,12 +54,12 @@ def drake_inverse_dynamics_us(n_calls: int = 2000) -> float:
     return 1e6 * float(np.median(times[n_calls // 10:]))
 
 
-def sawing_run(derivatives="estimate", reference=False):
+def sawing_run(derivatives="estimate", reference=False, plant="continuous"):
     from ej_drake.experiments import giusti as g
     from ej_drake.scenario import build_scenario
 
     v = g._variant(g._scenario("giusti_sawing_pdfc"), "fwd_idpb",
-                   controller={"derivatives": derivatives})
+                   controller={"derivatives": derivatives}, plant=plant)
     if reference:
         from bench_plant import primitive_pd
 
@@ -71,9 +73,10 @@ def sawing_run(derivatives="estimate", reference=False):
     built.set_initial_conditions(ctx)
     sim.Initialize()
     T = v.scenario.duration
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     sim.AdvanceTo(T)
     wall = time.perf_counter() - t0
+    sawing_run.cpu = time.process_time() - c0
     return T, wall, sim.get_integrator()
 
 
@@ -86,11 +89,15 @@ def main():
           f"Drake CalcInverseDynamics {drake_inverse_dynamics_us():.1f} us)")
     if "--no-sawing" in sys.argv:
         return
+    sawing_run(plant="discrete")  # warm-up (the discrete plant's compiled element)
     T, wall, it = sawing_run()
     print(f"sawing_realtime_factor={T / wall:.2f}  ({T:g} s simulated in {wall:.1f} s; "
           f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
           f"derivative evaluations, {it.get_num_step_shrinkages_from_error_control()} "
           "error-control shrinkages)")
+    T, wall, _ = sawing_run(plant="discrete")
+    print(f"sawing_discrete_realtime_factor={T / wall:.2f}  (CPU time {T / sawing_run.cpu:.2f}; "
+          "plant: discrete, MultibodyPlant stepping at the 1 ms control period)")
     # Beside it, the same run with model-based (15)-(16) derivatives instead of the
     # Kalman estimates (informative).
     T, wall, it = sawing_run("model")

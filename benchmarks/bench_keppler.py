@@ -18,6 +18,8 @@ Prints
                                 contact, 1 ms sampled control), median of 3
                                 runs; wall time of AdvanceTo only (the CPU is
                                 shared: the load average is printed beside it)
+    impact_discrete_realtime_factor=W  the same run with plant: discrete
+                                (SAP contact at the 1 ms step); target W >= 10
 
 Run: /opt/ejvenv/bin/python benchmarks/bench_keppler.py
 """
@@ -91,11 +93,13 @@ def main():
     # Impact run three times (the CPU is shared): median realtime factor.
     import os
 
-    rtfs = []
+    rtfs, drtfs = [], []
     for _ in range(3):
         log, eps, _ = K._impact_run("keppler_hold")
         rtfs.append(log.t[-1] / log.wall_time)
-    rtf = float(np.median(rtfs))
+        dlog, deps, _ = K._impact_run("keppler_hold", plant="discrete")
+        drtfs.append(dlog.t[-1] / dlog.wall_time)
+    rtf, drtf = float(np.median(rtfs)), float(np.median(drtfs))
 
     print(f"control_step_us={np.median(times) * 1e6:.1f}")
     print(f"drake_inverse_dynamics_us={np.median(tid) * 1e6:.1f}")
@@ -104,6 +108,11 @@ def main():
     print(f"impact_realtime_factor={rtf:.2f} (median of {', '.join(f'{r:.2f}' for r in rtfs)};"
           f" 2 s simulated; impact at {eps[0][0] if eps else float('nan'):.3f} s; load average "
           f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
+    print(f"impact_discrete_realtime_factor={drtf:.2f} (median of "
+          f"{', '.join(f'{r:.2f}' for r in drtfs)}; plant: discrete, SAP contact at 1 ms; "
+          f"impact at {deps[0][0] if deps else float('nan'):.3f} s; deviation of the hand's "
+          f"link positions from the continuous run: max "
+          f"{np.abs(dlog.q - log.q[: len(dlog.q)]).max():.2e} rad)")
 
 
 if __name__ == "__main__":

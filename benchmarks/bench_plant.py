@@ -1,13 +1,26 @@
-"""Plant benchmark: simulated seconds per wall second (issue 2).
+"""Plant benchmark: simulated seconds per wall second, continuous and discrete.
 
 10 s of the 7-DoF CENTAURO-like arm on Giusti's Table IV trajectory with the
-baseline motor PD sampled at 1 kHz (diagrams/centauro_arm_fast_pd.yaml), and, in
-the same run, Drake's reference: the same plant with a controller made of Drake
-C++ primitives (a MatrixGain PD on [desired; measured_state], no gravity
-compensation) and the same sampling, saturation, logging and integrator.
+baseline motor PD sampled at 1 kHz (diagrams/centauro_arm_fast_pd.yaml), in one
+process:
 
-Prints ``realtime_factor=X`` and ``drake_reference_factor=Y``. Target X >= 10.
-Run: python benchmarks/bench_plant.py [--duration 10]
+* ``realtime_factor``: the continuous plant (the scenario as shipped), and Drake's
+  reference ``drake_reference_factor``: the same plant with a controller made of
+  Drake C++ primitives (a MatrixGain PD on [desired; measured_state], no gravity
+  compensation) and the same sampling, saturation, logging and integrator;
+* ``discrete_realtime_factor``: the same scenario with ``plant: discrete``
+  (MultibodyPlant stepping at 1 ms with SAP, ej_drake/plant/discrete_plant.py),
+  its ratio to ``realtime_factor``, wall and CPU time;
+* the largest link-position deviation of each run from a tight continuous
+  reference (error-controlled RK3, accuracy 1e-7, steps <= 1 ms) over the first
+  ``--reference`` seconds;
+* ``fixed_cost_us``: the wall time of one simulated millisecond of a diagram whose
+  plant and controller do nothing (the continuous scenario's diagram with the
+  controller replaced by a C++ zero source and ZeroTorque motors... see
+  fixed_cost_us()).
+
+Targets: realtime_factor >= 10; discrete_realtime_factor >= 20, ratio >= 2,
+discrete deviation <= 1e-4 rad. Run: python benchmarks/bench_plant.py [--duration 10]
 """
 
 import argparse
@@ -57,47 +70,96 @@ def _PrimitivePd(K, n_m, n_x):
 
 
 def run(loaded, duration):
-    built = build_scenario(loaded)
-    t0 = time.perf_counter()
+    """(simulated / wall, simulated / CPU, log) of one run of ``loaded``."""
+    built = build_scenario(loaded, duration=duration)
+    t0, c0 = time.perf_counter(), time.process_time()
     log = simulate(built, duration=duration, chunks=1)
-    wall = time.perf_counter() - t0
-    return duration / wall, log
+    return duration / (time.perf_counter() - t0), duration / (time.process_time() - c0), log
+
+
+def plant_alone_us(loaded, duration):
+    """Wall time (us) per simulated millisecond of the scenario's plant alone: its
+    motor torque fixed at the scenario's initial torque, the same integrator."""
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+    built = build_scenario(loaded, duration=duration)
+    ctx = built.diagram.CreateDefaultContext()
+    built.set_initial_conditions(ctx)
+    plant = built.plant
+    pctx = plant.diagram.GetMyContextFromRoot(ctx)
+    u0 = np.array(plant.diagram.GetInputPort("motor_torque").Eval(pctx))
+    alone = plant.diagram.CreateDefaultContext()
+    alone.SetTimeStateAndParametersFrom(pctx)
+    plant.diagram.GetInputPort("motor_torque").FixValue(alone, u0)
+    sim = Simulator(plant.diagram, alone)
+    ApplySimulatorConfig(loaded.scenario.simulator, sim)
+    sim.Initialize()
+    t0 = time.perf_counter()
+    sim.AdvanceTo(duration)
+    return 1e3 * (time.perf_counter() - t0) / duration
+
+
+def with_plant(loaded, plant):
+    sc = copy.deepcopy(loaded.scenario)
+    sc.plant = plant
+    return LoadedScenario(sc, loaded.path)
 
 
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--reference", type=float, default=2.0,
+                    help="length (s) of the tight reference run")
     args = ap.parse_args()
+    T = args.duration
     loaded = load_scenario(scenarios_dir() / "centauro_arm_fast_pd.yaml")
-    # warm-up (numba compilation, caches)
-    run(loaded, 0.05)
-    ours, log = run(loaded, args.duration)
+    discrete = with_plant(loaded, "discrete")
+    for warm in (loaded, discrete):  # warm-up (numba caches)
+        run(warm, 0.05)
+    ours, ours_cpu, log = run(loaded, T)
+    disc, disc_cpu, dlog = run(discrete, T)
     spec_type = type(loaded.scenario.controller)
     original = registry._BUILDERS[spec_type]
     registry._BUILDERS[spec_type] = primitive_pd
     try:
-        ref, ref_log = run(loaded, args.duration)
+        ref, _, ref_log = run(loaded, T)
     finally:
         registry._BUILDERS[spec_type] = original
-    # Accuracy of the scenario's integrator against a tight error-controlled run.
+    # Accuracy against a tight error-controlled continuous run.
     tight = copy.deepcopy(loaded.scenario)
     tight.simulator = SimulatorConfig(
         integration_scheme="runge_kutta3", accuracy=1e-7, max_step_size=1e-3
     )
-    tight_log = simulate(build_scenario(LoadedScenario(tight, loaded.path)), duration=2.0, chunks=1)
+    R = min(args.reference, T)
+    tight_log = simulate(build_scenario(LoadedScenario(tight, loaded.path), duration=R),
+                         duration=R, chunks=1)
     k = len(tight_log.t)
-    deviation = np.abs(log.q[:k] - tight_log.q).max()
+    dev = np.abs(log.q[:k] - tight_log.q).max()
+    ddev = np.abs(dlog.q[:k] - tight_log.q).max()
+    # Per simulated ms: everything but the plant = the run minus the plant alone.
+    fixed = 1e3 / ours - plant_alone_us(loaded, 2.0)
+    fixed_d = 1e3 / disc - plant_alone_us(discrete, 2.0)
     err = np.linalg.norm(log.error, axis=1).max()
     err_ref = np.linalg.norm(ref_log.error, axis=1).max()
-    print(f"scenario=centauro_arm_fast_pd duration={args.duration}s control=1kHz")
-    print(f"max_error_norm ours={err:.4f} rad, reference (no gravity comp.)={err_ref:.4f} rad")
+    print(f"scenario=centauro_arm_fast_pd duration={T}s control=1kHz")
+    err_d = np.linalg.norm(dlog.error, axis=1).max()
+    print(f"max_error_norm ours={err:.4f} rad, discrete={err_d:.4f} rad, reference (no gravity "
+          f"comp.)={err_ref:.4f} rad")
     print(f"integrator={loaded.scenario.simulator.integration_scheme} "
           f"error_control={loaded.scenario.simulator.use_error_control}; "
-          f"max_deviation_from_tight_reference_rad={deviation:.2e} (first 2 s)")
-    print(f"realtime_factor={ours:.2f}")
+          f"max_deviation_from_tight_reference_rad: continuous={dev:.2e}, discrete={ddev:.2e} "
+          f"(first {R:g} s)")
+    print(f"realtime_factor={ours:.2f}  (CPU time {ours_cpu:.2f})")
+    print(f"discrete_realtime_factor={disc:.2f}  (CPU time {disc_cpu:.2f})")
+    print(f"discrete_over_continuous={disc / ours:.2f}")
     print(f"drake_reference_factor={ref:.2f}")
     print(f"ratio_ours_over_reference={ours / ref:.2f}")
-    print(f"target realtime_factor>=10: {'met' if ours >= 10 else 'NOT met'}")
+    print(f"fixed_cost_us={fixed:.1f} (continuous), {fixed_d:.1f} (discrete): wall time per "
+          "simulated ms of everything but the plant (run minus plant alone)")
+    print(f"targets: realtime_factor>=10 {'met' if ours >= 10 else 'NOT met'}; "
+          f"discrete>=20 {'met' if disc >= 20 else 'NOT met'}; ratio>=2 "
+          f"{'met' if disc / ours >= 2 else 'NOT met'}; deviation<=1e-4 "
+          f"{'met' if ddev <= 1e-4 else 'NOT met'}")
 
 
 if __name__ == "__main__":

@@ -258,7 +258,7 @@ def test_spring_scale_scales_plant_and_controller():
                           path=None)
     b1, b10 = build_scenario(ld), build_scenario(ld10)
     for b, f in ((b1, 1.0), (b10, 10.0)):
-        for s in list(b.plant.joint_side._cfg.springs) + list(b.controller_model.springs):
+        for s in list(b.plant.side_config.springs) + list(b.controller_model.springs):
             assert s.stiffness(0.02) == pytest.approx(f * base.stiffness(0.02), rel=1e-9)
     with pytest.raises(ValueError, match="spring_scale"):
         from ej_drake.robot import load_robot

@@ -41,7 +41,7 @@ def test_baseline_pd_holds_static_spring_deflection(scenario):
     ep = make_elastic_plant(built.plant.robot)  # a separate plant for g(q)
     ctx = ep.diagram.CreateDefaultContext()
     g = ep.gravity_torque(ctx, q)
-    springs = ep.joint_side._cfg.springs
+    springs = ep.side_config.springs
     phi_expected = np.array([s.deflection(g[i]) for s, i in zip(springs, lay.elastic)])
     phi = log.theta[-1] - q[lay.elastic]
     np.testing.assert_allclose(

@@ -57,7 +57,7 @@ class ClosedLoopPoint:
         # Motor side as the plant's JointSide computes it: B thdd = u - tau_e - f(thd).
         from ej_drake.plant.joint_side import smooth_friction
 
-        cfg = p.joint_side._cfg
+        cfg = p.side_config
         dc = p.diagram.GetMyContextFromRoot(context)
         u = np.array(p.diagram.GetInputPort("motor_torque").Eval(dc), float)
         q, theta, qd, theta_dot = self.model.split_measured(self.x)

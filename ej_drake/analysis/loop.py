@@ -99,7 +99,8 @@ def continuous_estimator(spec):
 
 
 def analysis_scenario(loaded):
-    """A copy of ``loaded`` for analysis: without sensor noise (an exogenous
+    """A copy of ``loaded`` for analysis: with the continuous plant, without sensor
+    noise (an exogenous
     disturbance, not part of the loop's dynamics; its source holds discrete
     state) and with a sampled estimator replaced by its continuous-time
     equivalent (:func:`continuous_estimator`). The control period is
@@ -107,6 +108,7 @@ def analysis_scenario(loaded):
     from ej_drake.scenario.schema import LoadedScenario
 
     sc = copy.deepcopy(loaded.scenario)
+    sc.plant = "continuous"  # the analyses linearize the continuous loop
     if getattr(sc, "sensor_noise", None) is not None:
         sc.sensor_noise = None
     if getattr(sc, "estimator", None) is not None:

@@ -26,7 +26,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers.base import declare_contract_ports
-from ej_drake.controllers.baseline_numba import motor_pd
+from ej_drake.controllers.baseline_numba import motor_pd_step
 from ej_drake.dynamics import gravity
 from ej_drake.scalars import SCALARS
 
@@ -57,6 +57,13 @@ def MotorPdController_(T):
                 raise ValueError(f"MotorPd gains must be >= 0: kp={self._kp}, kd={self._kd}")
             self._gravity = bool(gravity_compensation)
             self._fast = _fast_spring_data(model)
+            if self._fast is not None and T is float:  # the compiled step's arguments
+                t = model.tree
+                lay = model.layout
+                self._step_args = (t.idata, t.fbuf, t.flayout,
+                                   np.asarray(lay.measured, np.int64), self._kp, self._kd,
+                                   np.asarray(lay.elastic_in_measured, np.int64),
+                                   *self._fast, self._gravity, np.zeros(4 * max(t.n, 1)))
             declare_contract_ports(self, T, model, self.CalcMotorTorque)
 
         def _construct_copy(self, other, converter=None):
@@ -73,10 +80,7 @@ def MotorPdController_(T):
             q_d, qd_d = d[:n_m], d[n_m : 2 * n_m]
             ie = lay.elastic_in_measured
             if self._fast is not None and x.dtype == float:
-                g = gravity(m.tree, m.full_q(q_d)) if self._gravity else np.zeros(lay.n)
-                if lay.n != n_m:
-                    g = g[lay.measured]
-                output.SetFromVector(motor_pd(x, d, g, self._kp, self._kd, ie, *self._fast))
+                motor_pd_step(x, d, *self._step_args, output.get_mutable_value())
                 return
             # Controlled coordinate per joint: the motor on elastic joints, the
             # link on rigid ones.

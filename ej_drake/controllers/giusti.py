@@ -200,7 +200,8 @@ def GiustiController_(T):
         def _construct(self, model, law, kcb1, kcb2, kcb3, lam, extra_pole=0.0,
                        virtual_stiffness=100.0, virtual_inertia=1e-3, derivatives="model",
                        friction="desired", lam_times=(), lam_scales=(), period=0.0,
-                       virtual_derivatives="block", measurement="motor", converter=None):
+                       virtual_derivatives="block", measurement="motor", hold_torque=True,
+                       converter=None):
             LeafSystem_[T].__init__(self, converter)
             if law not in LAWS:
                 raise ValueError(f"unknown Giusti law '{law}'; choose one of {LAWS}")
@@ -214,6 +215,7 @@ def GiustiController_(T):
                                  f"'{measurement}'")
             self._virtual_derivatives = virtual_derivatives
             self._measurement = measurement
+            self._hold_torque = bool(hold_torque)
             if friction not in ("measured", "desired", "none"):
                 raise ValueError(f"friction must be measured|desired|none, got '{friction}'")
             lay = model.layout
@@ -259,25 +261,32 @@ def GiustiController_(T):
             self._K, self._J, self._JK = K, J, J / K
             self._ie, self._ir = ie, ir
             self._nr = len(ir) if law != "pdfc" else 0
-            self._sampled = self._period > 0
-            self._discrete = bool(self._nr) and self._sampled  # sampled virtual motors
+            # Sampled control (period > 0) holding its own torque: at every t_k one
+            # update computes the law and holds u (discrete state 0, output as the C++
+            # state output port motor_torque) and steps the virtual motors (state 1);
+            # the builder then adds no ZeroOrderHold (samples_itself()). With
+            # hold_torque False (a discrete plant samples motor_torque at t_k itself)
+            # the torque is a direct output and only the virtual motors are discrete
+            # state (0), stepped with the same evaluation of the law.
+            self._sampled = self._period > 0 and self._hold_torque
+            self._discrete = bool(self._nr) and self._period > 0  # sampled virtual motors
+            self._xv_group = 1 if self._sampled else 0
             declare_contract_ports(self, T, model,
                                    None if self._sampled else self.CalcMotorTorque,
                                    derivative_estimate=(derivatives == "estimate"))
-            # [u; u_v; next virtual state when sampled] (a diagnostic port when sampled).
+            # [u; u_v; next virtual state when sampled] (a diagnostic port when holding).
             self._terms = self.DeclareVectorOutputPort(
                 "giusti_terms", n + self._nr + (2 * self._nr if self._discrete else 0),
                 self.CalcTerms)
             if self._sampled:
-                # The controller samples itself (samples_itself()): at every t_k one
-                # update computes the law and holds u (discrete state 0, output as the
-                # C++ state output port motor_torque) and steps the virtual motors
-                # (state 1); the builder adds no ZeroOrderHold.
                 u_state = self.DeclareDiscreteState(n)
                 if self._nr:
                     self.DeclareDiscreteState(2 * self._nr)
                 self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Sample)
                 self.DeclareStateOutputPort("motor_torque", u_state)
+            elif self._discrete:
+                self.DeclareDiscreteState(2 * self._nr)
+                self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._UpdateVirtual)
             if self._discrete:
                 w = np.sqrt(self._kv / self._jv)
                 wT = w * self._period
@@ -317,7 +326,7 @@ def GiustiController_(T):
                             other._lam, other._p, other._kv, other._jv, other._derivatives,
                             other._friction, other._lam_times, other._lam_scales,
                             other._period, other._virtual_derivatives, other._measurement,
-                            converter=converter)
+                            other._hold_torque, converter=converter)
 
         def measurement(self) -> str:
             """The side fed back on the elastic joints, "motor" or "link"; the scenario
@@ -344,7 +353,7 @@ def GiustiController_(T):
 
         def _virtual_state(self, context):
             if self._discrete:
-                xd = context.get_discrete_state(1)
+                xd = context.get_discrete_state(self._xv_group)
                 return xd.get_value() if self._float else xd.CopyToVector()
             return context.get_continuous_state_vector().CopyToVector()
 
@@ -360,7 +369,7 @@ def GiustiController_(T):
                 ir = self._ir
                 x = np.concatenate([q[ir] + g[ir] / self._kv, v[ir]])
                 if self._discrete:
-                    context.SetDiscreteState(1, x)
+                    context.SetDiscreteState(self._xv_group, x)
                 else:
                     context.SetContinuousState(x)
             if self._sampled:
@@ -387,6 +396,13 @@ def GiustiController_(T):
             discrete_state.get_mutable_vector(0).SetFromVector(terms[: self._n])
             if self._discrete:
                 discrete_state.get_mutable_vector(1).SetFromVector(terms[self._n + self._nr:])
+
+        def _UpdateVirtual(self, context, discrete_state):
+            """Sampled virtual motors under a discrete plant (no held torque): their
+            exact step, computed with the law (the last 2 n_r entries of
+            giusti_terms, the evaluation that also gave the plant its torque)."""
+            discrete_state.get_mutable_vector(0).SetFromVector(
+                self._terms.Eval(context)[self._n + self._nr:])
 
         def _next_virtual_state(self, xv, u_v, q_r):
             """The exact step of the virtual motors over one period (generic scalars)."""
@@ -571,14 +587,15 @@ def GiustiController(model, law, *args, period=0.0, **kwargs):
 _LAW_OF = {"IdPb": "idpb", "FwdIdPb": "fwd_idpb", "ClassicalId": "id", "Pdfc": "pdfc"}
 
 
-def build_giusti(spec, model, control_period: float = 0.0):
+def build_giusti(spec, model, control_period: float = 0.0, holds_torque: bool = True):
     """A GiustiController from an IdPb / FwdIdPb / ClassicalId / Pdfc scenario entry;
-    ``control_period`` > 0 samples the virtual motors at that period (see module)."""
+    ``control_period`` > 0 samples the virtual motors at that period (see module),
+    ``holds_torque`` (sampled only) holds the torque in the controller's state."""
     law = _LAW_OF[type(spec).__name__]
     return GiustiController(
         model, law, spec.kcb1, spec.kcb2, spec.kcb3, spec.lam,
         getattr(spec, "extra_pole", [1.0]), spec.virtual_stiffness, spec.virtual_inertia,
         spec.derivatives, spec.friction, spec.lam_times, spec.lam_scales,
         period=control_period, virtual_derivatives=spec.virtual_derivatives,
-        measurement=spec.measurement,
+        measurement=spec.measurement, hold_torque=holds_torque,
     )

@@ -40,15 +40,17 @@ def default_controller():
 _SAMPLED = {build_giusti}
 
 
-def build_controller(spec, model, control_period: float = 0.0):
+def build_controller(spec, model, control_period: float = 0.0, holds_torque: bool = True):
     """Build the controller LeafSystem for a scenario's ``controller`` entry.
 
     ``control_period`` (s, 0 = continuous) reaches the controllers whose internal
-    state is sampled with the control (Giusti's virtual motors)."""
+    state is sampled with the control (Giusti's virtual motors); ``holds_torque``
+    says whether such a controller holds its sampled torque itself (a continuous
+    plant downstream) or outputs it directly (a discrete plant samples it)."""
     try:
         builder = _BUILDERS[type(spec)]
     except KeyError:
         raise ValueError(f"no controller builder for {type(spec).__name__}") from None
     if builder in _SAMPLED:
-        return builder(spec, model, control_period)
+        return builder(spec, model, control_period, holds_torque=holds_torque)
     return builder(spec, model)

@@ -150,24 +150,25 @@ def impact_environment(pivot):
     return env
 
 
-def _impact_run(name, T=2.0):
+def _impact_run(name, T=2.0, plant="continuous"):
+    """(log, contact episodes, built) of the impact run (``plant`` continuous, as the
+    claims, or discrete: the benchmark's fast figure)."""
     from ej_drake.controllers.model import ControllerModel
 
     pivot = impact_geometry(_hand_position(ControllerModel.from_robot("hand_arm")))
     env = impact_environment(pivot)
 
-    built = build_scenario(_loaded(name, trajectory=_hold_traj(), initial_offset=[]),
-                           add_environment=env)
+    built = build_scenario(_loaded(name, trajectory=_hold_traj(), initial_offset=[],
+                                   plant=plant), add_environment=env)
     log, _, ctx = _run_with_probe(built, T, T, None)
     # Contact episodes from Drake's contact results at every logged sample.
-    plant = built.plant.plant
-    pc = plant.GetMyMutableContextFromRoot(built.diagram.CreateDefaultContext())
-    full = built.loggers["state"].FindLog(ctx).data().T
-    nq, nv = plant.num_positions(), plant.num_velocities()
+    mbp = built.plant.plant
+    pc = mbp.GetMyMutableContextFromRoot(built.diagram.CreateDefaultContext())
+    full = built.log_data("state", ctx)[1]
     contact = np.zeros(len(log.t), bool)
     for k in range(len(log.t)):
-        plant.SetPositionsAndVelocities(pc, full[k, : nq + nv])
-        contact[k] = plant.get_contact_results_output_port().Eval(pc).num_point_pair_contacts() > 0
+        mbp.SetPositionsAndVelocities(pc, built.plant.multibody_state(full[k]))
+        contact[k] = mbp.get_contact_results_output_port().Eval(pc).num_point_pair_contacts() > 0
     return log, _contact_episodes(log.t, contact), built
 
 

@@ -51,7 +51,14 @@ from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
 
 @dataclasses.dataclass
 class ElasticPlant:
-    """Handles to a built elastic-joint plant Diagram and its parts."""
+    """Handles to a built elastic-joint plant Diagram and its parts.
+
+    Continuous plant: ``joint_side`` is the JointSide and ``motor_integrator`` the
+    Integrator holding [theta; theta_dot]. Discrete plant
+    (:func:`ej_drake.plant.discrete_plant.make_discrete_elastic_plant`):
+    ``joint_side`` is the TransmissionForces element, the rotors are bodies of
+    ``plant`` in ``rotor_instance``, ``motor_integrator`` is None and ``time_step``
+    the plant's period."""
 
     diagram: Diagram
     plant: MultibodyPlant
@@ -61,18 +68,58 @@ class ElasticPlant:
     robot: Robot
     layout: JointLayout
     instance: object
+    rotor_instance: object = None
+    time_step: float = 0.0
+
+    @property
+    def discrete(self) -> bool:
+        return self.time_step > 0
+
+    @property
+    def side_config(self):
+        """The motor-side configuration (springs, motor inertias and friction) of
+        either plant: a ``_JointSideConfig``."""
+        cfg = self.joint_side._cfg
+        return cfg.side if self.discrete else cfg
+
+    @property
+    def num_link_positions(self) -> int:
+        """Positions of the MultibodyPlant without the rotors (links and environment
+        bodies); ``state`` starts with them in the plant's order."""
+        return self.plant.num_positions() - (self.layout.n_elastic if self.discrete else 0)
+
+    @property
+    def num_link_velocities(self) -> int:
+        return self.plant.num_velocities() - (self.layout.n_elastic if self.discrete else 0)
+
+    def multibody_state(self, state) -> np.ndarray:
+        """The MultibodyPlant's own state vector from a row of the ``state`` output
+        [links' and environment's q; their v; theta; theta_dot]: that row's first
+        part (continuous plant), or with the rotors put in their place (discrete)."""
+        nq, nv = self.num_link_positions, self.num_link_velocities
+        state = np.asarray(state)
+        if not self.discrete:
+            return state[: nq + nv]
+        n_e = self.layout.n_elastic
+        th, thd = state[nq + nv: nq + nv + n_e], state[nq + nv + n_e: nq + nv + 2 * n_e]
+        return np.concatenate([state[:nq], th, state[nq: nq + nv], thd])
 
     # -- contexts -------------------------------------------------------------
-    def _contexts(self, context):
-        """(MultibodyPlant context, motor Integrator context) from a root context."""
-        return (
-            self.plant.GetMyMutableContextFromRoot(context),
-            self.motor_integrator.GetMyMutableContextFromRoot(context),
-        )
+    def _motor(self, context):
+        """[theta; theta_dot] from a root context."""
+        n_e = self.layout.n_elastic
+        if self.discrete:
+            pc = self.plant.GetMyContextFromRoot(context)
+            return np.concatenate([self.plant.GetPositions(pc, self.rotor_instance),
+                                   self.plant.GetVelocities(pc, self.rotor_instance)])
+        if not n_e:
+            return np.zeros(0)
+        jc = self.motor_integrator.GetMyContextFromRoot(context)
+        return jc.get_continuous_state_vector().CopyToVector()
 
     def set_state(self, context, q, v=None, theta=None, theta_dot=None) -> None:
         """Set robot link positions q (n, robot-local), velocities and motor states."""
-        pc, jc = self._contexts(context)
+        pc = self.plant.GetMyMutableContextFromRoot(context)
         lay = self.layout
         q = np.asarray(q, float)
         self.plant.SetPositions(pc, self.instance, q)
@@ -80,11 +127,16 @@ class ElasticPlant:
         if lay.n_elastic:
             th = q[lay.elastic] if theta is None else np.asarray(theta, float)
             thd = np.zeros(lay.n_elastic) if theta_dot is None else np.asarray(theta_dot, float)
-            jc.SetContinuousState(np.concatenate([th, thd]))
+            if self.discrete:
+                self.plant.SetPositions(pc, self.rotor_instance, th)
+                self.plant.SetVelocities(pc, self.rotor_instance, thd)
+            else:
+                jc = self.motor_integrator.GetMyMutableContextFromRoot(context)
+                jc.SetContinuousState(np.concatenate([th, thd]))
 
     def gravity_torque(self, context, q) -> np.ndarray:
         """g(q) (n, robot-local): the joint torque that holds the robot at rest."""
-        pc, _ = self._contexts(context)
+        pc = self.plant.GetMyMutableContextFromRoot(context)
         self.plant.SetPositions(pc, self.instance, np.asarray(q, float))
         tau_g = self.plant.CalcGravityGeneralizedForces(pc)
         return -self.plant.GetVelocitiesFromArray(self.instance, tau_g)
@@ -97,7 +149,7 @@ class ElasticPlant:
         so nothing moves when the simulation starts with u = g(q) applied.
         Returns the full robot q (n).
         """
-        lay, cfg = self.layout, self.joint_side._cfg
+        lay, cfg = self.layout, self.side_config
         q = np.zeros(lay.n)
         q[lay.measured] = np.asarray(q_measured, float)
         for _ in range(iterations if len(lay.passive) else 1):
@@ -118,18 +170,19 @@ class ElasticPlant:
     # -- energy ---------------------------------------------------------------
     def energy(self, context) -> float:
         """Total energy: link kinetic (incl. reflected inertia) + gravity potential +
-        motor kinetic + spring potentials (elastic and passive)."""
+        motor kinetic + spring potentials (elastic and passive). In the discrete
+        plant the rotors are bodies, so the plant's kinetic energy holds theirs."""
         pc = self.plant.GetMyContextFromRoot(context)
-        jc = self.motor_integrator.GetMyContextFromRoot(context)
         v = self.plant.GetVelocities(pc)
         M = self.plant.CalcMassMatrix(pc)
         e = 0.5 * v @ M @ v + self.plant.CalcPotentialEnergy(pc)
-        lay, cfg = self.layout, self.joint_side._cfg
+        lay, cfg = self.layout, self.side_config
         q = self.plant.GetPositions(pc, self.instance)
         if lay.n_elastic:
-            x = jc.get_continuous_state_vector().CopyToVector()
+            x = self._motor(context)
             theta, theta_dot = x[: lay.n_elastic], x[lay.n_elastic :]
-            e += 0.5 * np.sum(cfg.B * theta_dot**2)
+            if not self.discrete:
+                e += 0.5 * np.sum(cfg.B * theta_dot**2)
             e += sum(s.potential(p) for s, p in zip(cfg.springs, theta - q[lay.elastic]))
         e += sum(s.potential(q[i]) for s, i in zip(cfg.passive_springs, lay.passive))
         return float(e)
@@ -200,6 +253,7 @@ def make_elastic_plant(
         "joint_side_inputs", Multiplexer([2 * layout.n + 2 * n_e, layout.n_measured]))
     inner.Connect(sensed.get_output_port(), side_in.get_input_port(0))
     inner.Connect(side_in.get_output_port(), side.GetInputPort("state_and_torque"))
+    inner.Connect(sensed.get_output_port(), side.GetInputPort("link_and_motor_state"))
     mux = inner.AddNamedSystem(
         "state_mux", Multiplexer([plant.num_multibody_states(), 2 * n_e])
     )

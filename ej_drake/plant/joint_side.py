@@ -23,6 +23,7 @@ own; nothing rigid-body is written here.
     name: JointSide
     input_ports:
     - state_and_torque
+    - link_and_motor_state
     - external_torque (optional; zero when unconnected)
     output_ports:
     - spring_torque
@@ -33,10 +34,11 @@ plant's velocities): state_and_torque 2n + 2n_e + n_m = [q; v; theta; theta_dot;
 u]: the robot's link state (robot-local), the motor state (from the Integrator
 that holds it) and the motor torque, gathered by one C++ Multiplexer so that a
 derivative evaluation reads one port (each Python-side port read costs about a
-microsecond); external_torque n (robot-local generalized forces, Nm or N);
-spring_torque n_e (tau_e, what a joint torque sensor reads; it depends on the
-states only); rates_and_force 2n_e + nv = [theta_dot; theta_ddot; generalized
-force to MultibodyPlant's applied_generalized_force input].
+microsecond); link_and_motor_state [q; v; theta; theta_dot] (the same without u,
+read by spring_torque only, so that the sensor output depends on no input torque);
+external_torque n (robot-local generalized forces, Nm or N); spring_torque n_e
+(tau_e, what a joint torque sensor reads); rates_and_force 2n_e + nv = [theta_dot;
+theta_ddot; generalized force to MultibodyPlant's applied_generalized_force input].
 """
 
 from __future__ import annotations
@@ -129,12 +131,12 @@ def JointSide_(T):
             n, n_e, n_m = c.n, c.n_e, c.n_m
             self._in_port = self.DeclareVectorInputPort(
                 "state_and_torque", BasicVector_[T](2 * n + 2 * n_e + n_m))
+            self._sensed_port = self.DeclareVectorInputPort(
+                "link_and_motor_state", BasicVector_[T](2 * n + 2 * n_e))
             self._ext_port = self.DeclareVectorInputPort("external_torque", BasicVector_[T](n))
-            # spring_torque reads only the states: declare it, or every consumer of the
-            # sensor would see a (false) dependence on the motor torque.
             self.DeclareVectorOutputPort(
                 "spring_torque", n_e, self.CalcSpringTorque,
-                prerequisites_of_calc={self._in_port.ticket()})
+                prerequisites_of_calc={self._sensed_port.ticket()})
             self.DeclareVectorOutputPort(
                 "rates_and_force", 2 * n_e + c.nv_full, self.CalcRatesAndForce
             )
@@ -152,7 +154,7 @@ def JointSide_(T):
         def CalcSpringTorque(self, context, output):
             c = self._cfg
             if c.n_e:
-                q, v, theta, theta_dot, _ = self._split(self._in_port.Eval(context))
+                q, v, theta, theta_dot, _ = self._split(self._sensed_port.Eval(context))
                 el = c.elastic
                 output.SetFromVector(c.transmitted_torques(theta - q[el], theta_dot - v[el]))
 

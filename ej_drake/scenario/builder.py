@@ -10,8 +10,8 @@ experiments, tests and the CLI. The diagram is
 ``samples_itself()`` is true: Giusti's sampled controllers hold their torque in
 their own discrete state, which is the same timing in one update instead of two)
 
-plus VectorLogSinks on the plant's ``state`` (spring torques are computed from it), the desired
-trajectory and the applied motor torque, and optionally a MeshcatVisualizer.
+plus one VectorLogSink on [the plant's ``state`` (spring torques are computed from it);
+the desired trajectory; the applied motor torque], and optionally a MeshcatVisualizer.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from typing import Callable, Dict, Optional
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Saturation, VectorLogSink, ZeroOrderHold
+from pydrake.systems.primitives import Multiplexer, Saturation, VectorLogSink, ZeroOrderHold
 
 from ej_drake.controllers.model import ControllerModel
 from ej_drake.controllers.registry import build_controller
@@ -30,9 +30,13 @@ from ej_drake.estimation.kalman import make_kinematic_kalman
 from ej_drake.estimation.kalman import set_initial_state as set_estimator_state
 from ej_drake.estimation.noise import add_sensor_noise
 from ej_drake.plant import ElasticPlant, make_elastic_plant
+from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
 from ej_drake.robot import Elastic, Robot, Scaled, load_robot
 from ej_drake.scenario.schema import LoadedScenario, Scenario
 from ej_drake.trajectories import make_trajectory_source
+
+#: Name of the run logger in BuiltScenario.loggers.
+RUN_LOG = "run"
 
 
 @dataclasses.dataclass
@@ -54,6 +58,19 @@ class BuiltScenario:
     # Latest time (s) the diagram can be simulated to: signals drawn in advance
     # (sensor noise) cover [start_time, horizon]; inf without them.
     horizon: float = float("inf")
+    # Columns of the run logger (loggers[RUN_LOG]) holding "state", "desired" and
+    # "motor_torque" (log_data).
+    log_blocks: Dict[str, slice] = dataclasses.field(default_factory=dict)
+
+    def log_data(self, name: str, context):
+        """(sample times (N,), data (N, size)) of a logged signal: "state",
+        "desired", "motor_torque" (the run logger's blocks) or any logger an
+        ``extra`` hook added to ``loggers``."""
+        if name in self.log_blocks:
+            log = self.loggers[RUN_LOG].FindLog(context)
+            return log.sample_times(), log.data().T[:, self.log_blocks[name]]
+        log = self.loggers[name].FindLog(context)
+        return log.sample_times(), log.data().T
 
     @property
     def scenario(self) -> Scenario:
@@ -87,6 +104,27 @@ class BuiltScenario:
             ctrl_ctx = self.controller.GetMyContextFromRoot(context)
             u0 = self.controller.GetOutputPort("motor_torque").Eval(ctrl_ctx)
             self.zoh.GetMyMutableContextFromRoot(context).SetDiscreteState(u0)
+
+
+def plant_step(loaded: LoadedScenario, control_period: float) -> float:
+    """The plant's time step: 0 for ``plant: continuous``; for ``plant: discrete`` the
+    control period (the plant samples the controller), or ``plant_time_step`` when
+    the control is continuous (period 0; default 1 ms)."""
+    sc = loaded.scenario
+    if sc.plant == "continuous":
+        return 0.0
+    if control_period > 0:
+        if sc.plant_time_step not in (0.0, control_period):
+            raise ValueError(
+                f"{loaded.path or loaded.name}: plant_time_step: {sc.plant_time_step:g} s differs "
+                f"from control_period {control_period:g} s; a discrete plant steps at the "
+                "control period (leave plant_time_step 0)")
+        return float(control_period)
+    return float(sc.plant_time_step) if sc.plant_time_step > 0 else DEFAULT_PLANT_STEP
+
+
+#: Time step of a discrete plant under continuous control (s).
+DEFAULT_PLANT_STEP = 1e-3
 
 
 def _resolve_robot(name: str, loaded: LoadedScenario) -> Robot:
@@ -162,7 +200,16 @@ def build_scenario(
     if plant_robot is not None:
         robot = plant_robot(robot)
     builder = DiagramBuilder()
-    plant = make_elastic_plant(robot, payload=sc.payload, add_environment=add_environment)
+    period = sc.control_period if control_period is None else control_period
+    step = plant_step(loaded, period)
+    if step > 0:
+        try:
+            plant = make_discrete_elastic_plant(robot, step, payload=sc.payload,
+                                                add_environment=add_environment)
+        except ValueError as err:
+            raise ValueError(f"{loaded.path or loaded.name}: {err}") from err
+    else:
+        plant = make_elastic_plant(robot, payload=sc.payload, add_environment=add_environment)
     builder.AddSystem(plant.diagram)
     model = ControllerModel.from_robot(ctrl_robot)
     if model.layout.measured_names() != plant.layout.measured_names():
@@ -173,11 +220,13 @@ def build_scenario(
     n_m = plant.layout.n_measured
     source, _ = make_trajectory_source(sc.trajectory, n_m, base_dir=loaded.base_dir)
     builder.AddNamedSystem("trajectory", source)
-    period = sc.control_period if control_period is None else control_period
     make_own = controller
     if make_own is None:
         try:
-            controller = build_controller(sc.controller, model, period)
+            # A discrete plant samples the controller itself (its update reads the
+            # torque at t_k): sampled controllers then must not hold it a second time.
+            controller = build_controller(sc.controller, model, period,
+                                          holds_torque=not plant.discrete)
         except ValueError as err:  # name the file and the entry, keep the message
             raise ValueError(f"{loaded.path or loaded.name}: controller: {err}") from err
     else:
@@ -213,9 +262,10 @@ def build_scenario(
     torque_port = controller.GetOutputPort("motor_torque")
     zoh = None
     # A controller that samples itself at the period holds its torque (its own
-    # discrete state); any other gets a ZeroOrderHold.
+    # discrete state); a discrete plant samples its input itself; anything else
+    # gets a ZeroOrderHold.
     samples_itself = getattr(controller, "samples_itself", lambda: False)()
-    if period > 0 and not samples_itself:
+    if period > 0 and not samples_itself and not plant.discrete:
         zoh = builder.AddNamedSystem("zero_order_hold", ZeroOrderHold(period, n_m))
         builder.Connect(torque_port, zoh.get_input_port())
         torque_port = zoh.get_output_port()
@@ -228,18 +278,22 @@ def build_scenario(
         torque_port = saturation.get_output_port()
     builder.Connect(torque_port, plant.diagram.GetInputPort("motor_torque"))
 
-    loggers = {}
-
-    def log(name, port):
-        sink = builder.AddNamedSystem(
-            f"log_{name}", VectorLogSink(port.size(), publish_period=sc.log_period)
-        )
-        builder.Connect(port, sink.get_input_port())
-        loggers[name] = sink
-
-    log("state", plant.diagram.GetOutputPort("state"))
-    log("desired", source.GetOutputPort("desired"))
-    log("motor_torque", torque_port)
+    # One logger for the run: [state; desired; applied motor torque] through a C++
+    # Multiplexer (one publish event per log period instead of three);
+    # BuiltScenario.log_data splits it.
+    ports = [("state", plant.diagram.GetOutputPort("state")),
+             ("desired", source.GetOutputPort("desired")), ("motor_torque", torque_port)]
+    sizes = [p.size() for _, p in ports]
+    mux = builder.AddNamedSystem("log_mux", Multiplexer(sizes))
+    for k, (_, port) in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(k))
+    sink = builder.AddNamedSystem("log_run", VectorLogSink(sum(sizes),
+                                                           publish_period=sc.log_period))
+    builder.Connect(mux.get_output_port(), sink.get_input_port())
+    loggers = {RUN_LOG: sink}
+    offsets = np.cumsum([0] + sizes)
+    blocks = {name: slice(int(a), int(b)) for (name, _), a, b in zip(ports, offsets[:-1],
+                                                                     offsets[1:])}
 
     visualizer = None
     if meshcat is not None:
@@ -262,6 +316,7 @@ def build_scenario(
         visualizer=visualizer,
         estimator=estimator,
         horizon=horizon,
+        log_blocks=blocks,
     )
     if extra is not None:
         extra(builder, built)

@@ -103,7 +103,7 @@ def spring_torques(built: BuiltScenario, q, theta, v, theta_dot) -> np.ndarray:
     own springs and spring damping (computed after the run: no logger in the hot
     loop)."""
     lay = built.plant.layout
-    cfg = built.plant.joint_side._cfg
+    cfg = built.plant.side_config
     cols = []
     for k, (s, i) in enumerate(zip(cfg.springs, lay.elastic)):
         col = s.torque(theta[:, k] - q[:, i])
@@ -115,28 +115,21 @@ def spring_torques(built: BuiltScenario, q, theta, v, theta_dot) -> np.ndarray:
 
 def collect_log(built: BuiltScenario, context, wall_time: float = 0.0) -> RunLog:
     """Read the VectorLogSinks of a simulated diagram into a RunLog."""
-    def data(name):
-        sink = built.loggers[name]
-        return sink.FindLog(context)
-
-    state = data("state")
-    t = state.sample_times()
-    x = state.data().T
-    plant, lay = built.plant.plant, built.plant.layout
-    nq, nv = plant.num_positions(), plant.num_velocities()
+    t, x = built.log_data("state", context)
+    lay = built.plant.layout
+    nq, nv = built.plant.num_link_positions, built.plant.num_link_velocities
     q = x[:, lay.q_start]
     v = x[:, nq + lay.v_start]
     n_e = lay.n_elastic
     motor = x[:, nq + nv :]
 
     def aligned(name):
-        log = data(name)
-        d = log.data().T
-        if len(log.sample_times()) == len(t):
+        times, d = built.log_data(name, context)
+        if len(times) == len(t):
             return d
         if d.shape[0] == 0:
             return np.zeros((len(t), d.shape[1] if d.ndim == 2 else 0))
-        return np.array([np.interp(t, log.sample_times(), col) for col in d.T]).T
+        return np.array([np.interp(t, times, col) for col in d.T]).T
 
     return RunLog(
         t=t,

@@ -77,8 +77,16 @@ class Scenario:
     estimator: Optional[KinematicKalman] = None
     # Gaussian noise added to measured_state (seen by controller and estimator).
     sensor_noise: Optional[SensorNoise] = None
-    # Control period (s): 0 = continuous control, > 0 = ZeroOrderHold sampling.
+    # Control period (s): 0 = continuous control, > 0 = sampled (held between samples).
     control_period: float = 0.001
+    # The simulated plant: "continuous" (Drake's error-controlled integrators; the
+    # reference for claims, and what linearization and `ej-drake check` need) or
+    # "discrete" (MultibodyPlant stepping at the control period with Drake's SAP,
+    # rotors as bodies: several times faster, for sweeps; ej_drake/plant/discrete_plant.py).
+    plant: str = "continuous"
+    # Time step (s) of a discrete plant when control_period is 0 (continuous control);
+    # 0 = 1 ms. With sampled control the plant steps at the control period.
+    plant_time_step: float = 0.0
     # Saturate motor torques at the robot's torque limits.
     saturate: bool = True
     # Simulated time (s).
@@ -124,6 +132,11 @@ def load_scenario(path: Union[str, Path]) -> "LoadedScenario":
     if not (scenario.spring_damping_scale >= 0 and math.isfinite(scenario.spring_damping_scale)):
         raise ValueError(f"{path}: spring_damping_scale must be finite and >= 0, got "
                          f"{scenario.spring_damping_scale}")
+    if scenario.plant not in ("continuous", "discrete"):
+        raise ValueError(f"{path}: plant: must be continuous or discrete, got '{scenario.plant}'")
+    if not (scenario.plant_time_step >= 0 and math.isfinite(scenario.plant_time_step)):
+        raise ValueError(f"{path}: plant_time_step must be finite and >= 0 (s), got "
+                         f"{scenario.plant_time_step}")
     if scenario.log_period <= 0:
         raise ValueError(f"{path}: log_period must be > 0, got {scenario.log_period}")
     return LoadedScenario(scenario=scenario, path=path.resolve())

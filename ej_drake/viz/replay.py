@@ -133,8 +133,8 @@ def _simulate_with_positions(built, duration, progress):
 
     _, context, wall = advance(built, duration, progress)
     log = collect_log(built, context, wall)
-    nq = built.plant.plant.num_positions()
-    positions = built.loggers["state"].FindLog(context).data().T[:, :nq]
+    nq = built.plant.num_link_positions
+    positions = built.log_data("state", context)[1][:, :nq]
     return log, positions
 
 
@@ -193,9 +193,10 @@ def replay_positions(
             f"positions must be ({t.size}, {plant.num_positions()}) for robot '{robot.name}'"
             f"{' with its environment' if add_environment else ''}, got {Q.shape}"
         )
-    if reference_plant is not None and list(reference_plant.GetPositionNames()) != list(
-        plant.GetPositionNames()
-    ):
+    # The simulated plant may hold rotor bodies after the links (the discrete plant);
+    # they are not drawn.
+    if reference_plant is not None and list(reference_plant.GetPositionNames())[
+            : plant.num_positions()] != list(plant.GetPositionNames()):
         raise ValueError("the drawing plant's positions differ from the simulated plant's")
     for i, factor in (scale or {}).items():
         Q[:, i] *= factor

@@ -1,0 +1,249 @@
+"""The discrete elastic-joint plant: MultibodyPlant stepping at the control period.
+
+For fast runs (``plant: discrete`` in a scenario). Same port contract as the
+continuous plant (:mod:`ej_drake.plant.elastic_plant`), different insides:
+
+* MultibodyPlant with ``time_step`` = h (the control period), Drake's SAP solver,
+  ``use_sampled_output_ports=False`` (outputs show the current state);
+* one rotor body per elastic joint, of inertia B about the joint's axis, on its own
+  revolute (or prismatic) joint to the world, in the model instance "rotors"
+  added after everything else (so its coordinates come last): no kinetic coupling
+  to the links, the reduced model of the papers (Spong). Rotors carry no geometry
+  (replays do not draw them);
+* the motor viscous friction and the passive joints' damping as joint damping
+  (implicit in SAP); the springs, the spring damping and the smoothed Coulomb
+  friction in one compiled force element evaluated once per step
+  (:mod:`ej_drake.plant.transmission`).
+
+The motor torque enters through that element, which the plant's own discrete
+update evaluates at t_k: a controller feeding it is sampled at t_k and held for
+the step, the timing of a ZeroOrderHold at the same period (so the scenario builder
+adds none). The springs and the Coulomb friction are explicit:
+:func:`check_time_step` refuses a step h with the fastest spring mode's omega h
+beyond :data:`SPRING_STEP_LIMIT` (symplectic Euler is stable for omega h < 2;
+accuracy wants less) or the Coulomb slope's lambda h = (beta_c / w_c) h / I beyond
+:data:`COULOMB_STEP_LIMIT` (explicit Euler on that slope is stable for lambda h <
+2). On the 7-DoF arm at 1 ms: omega h = 0.75 (joint 3) and lambda h = 1.58 (the
+wrist's joint 7).
+
+.. pydrake_system::
+
+    name: DiscreteElasticPlant
+    input_ports:
+    - motor_torque
+    - external_torque
+    output_ports:
+    - link_state
+    - motor_state
+    - spring_torque
+    - measured_state
+    - state
+    - query_object
+    - contact_results
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Callable, Optional, Union
+
+import numpy as np
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
+from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint, SpatialInertia, UnitInertia
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import MatrixGain, Multiplexer
+
+from ej_drake.plant.elastic_plant import ElasticPlant, measured_selection
+from ej_drake.plant.joint_side import _JointSideConfig
+from ej_drake.plant.transmission import TransmissionConfig, TransmissionForces
+from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
+from ej_drake.robot.spec import Elastic, PassiveElastic, Rigid
+
+#: Largest omega_max h accepted for the explicit springs (stability needs < 2).
+SPRING_STEP_LIMIT = 1.0
+#: Largest lambda h accepted for the explicit Coulomb slope (stability needs < 2).
+COULOMB_STEP_LIMIT = 1.8
+
+
+def _min_link_inertia(plant: MultibodyPlant, samples: int = 64) -> np.ndarray:
+    """Each joint's smallest diagonal mass-matrix entry (every other joint locked)
+    over the default posture, the zero posture and random postures in the limits."""
+    ctx = plant.CreateDefaultContext()
+    lo, hi = plant.GetPositionLowerLimits(), plant.GetPositionUpperLimits()
+    lo = np.where(np.isfinite(lo), lo, -np.pi)
+    hi = np.where(np.isfinite(hi), hi, np.pi)
+    rng = np.random.default_rng(0)
+    postures = [plant.GetPositions(ctx), np.zeros(plant.num_positions())] + [
+        rng.uniform(lo, hi) for _ in range(samples)]
+    m_min = np.full(plant.num_velocities(), np.inf)
+    for q in postures:
+        plant.SetPositions(ctx, q)
+        m_min = np.minimum(m_min, np.diag(plant.CalcMassMatrix(ctx)))
+    return m_min
+
+
+def check_time_step(plant: MultibodyPlant, layout: JointLayout, side, h: float):
+    """(omega_max h, lambda_max h) of the explicit terms at step h: the fastest spring
+    mode (per elastic joint omega^2 = kappa_max (1/M_jj + 1/B), per passive joint
+    kappa_max / M_jj; kappa_max the spring's largest stiffness over its working
+    range, M_jj the smallest link inertia, :func:`_min_link_inertia`) and the
+    Coulomb slope at rest (beta_c / w_c over B for a rotor, over M_jj for a rigid
+    joint). Raises ValueError naming the joint and both numbers when either exceeds
+    its limit."""
+    m_min = _min_link_inertia(plant)
+
+    def kappa_max(s):
+        return float(s.max_stiffness) if math.isfinite(s.max_stiffness) else float(
+            s.stiffness(0.0))
+
+    springs = [(math.sqrt(kappa_max(s) * (1.0 / m_min[layout.v_start[i]] + 1.0 / side.B[k])),
+                layout.names[i]) for k, (s, i) in enumerate(zip(side.springs, layout.elastic))]
+    springs += [(math.sqrt(kappa_max(s) / m_min[layout.v_start[i]]), layout.names[i])
+                for s, i in zip(side.passive_springs, layout.passive)]
+    slopes = [(side.fc_e[k] / side.w_c / side.B[k], layout.names[i] + " (rotor)")
+              for k, i in enumerate(layout.elastic)]
+    slopes += [(side.fc_r[k] / side.w_c / m_min[layout.v_start[i]], layout.names[i])
+               for k, i in enumerate(layout.rigid)]
+    omega, s_name = max(springs, default=(0.0, ""))
+    lam, c_name = max(slopes, default=(0.0, ""))
+    if omega * h > SPRING_STEP_LIMIT:
+        raise ValueError(
+            f"plant: discrete: time step {h:g} s is too long for joint '{s_name}': its spring "
+            f"mode has omega h = {omega * h:.3g} > {SPRING_STEP_LIMIT:g} (omega = {omega:.4g} "
+            f"rad/s; the explicit springs need a step <= {SPRING_STEP_LIMIT / omega:.3g} s); "
+            "use a shorter control period or plant: continuous")
+    if lam * h > COULOMB_STEP_LIMIT:
+        raise ValueError(
+            f"plant: discrete: time step {h:g} s is too long for joint '{c_name}': its "
+            f"Coulomb friction's slope at rest gives lambda h = {lam * h:.3g} > "
+            f"{COULOMB_STEP_LIMIT:g} (beta_c / w_c / inertia = {lam:.4g} 1/s; the explicit "
+            f"friction needs a step <= {COULOMB_STEP_LIMIT / lam:.3g} s); use a shorter "
+            "control period, a larger coulomb_velocity_scale, or plant: continuous")
+    return omega * h, lam * h
+
+
+def _add_rotors(plant: MultibodyPlant, layout_joints, inertias):
+    """One rotor body per elastic joint, on a joint of the same type to the world."""
+    inst = plant.AddModelInstance("rotors")
+    joints = []
+    for (name, joint), B in zip(layout_joints, inertias):
+        # Rotational inertia B about the axis (a thin disc: B/2, B/2, B); 1 kg on
+        # the axis (it does not move, so the mass only sets the rotor's weight,
+        # which the world joint carries).
+        body = plant.AddRigidBody(f"{name}_rotor", inst,
+                                  SpatialInertia(1.0, np.zeros(3), UnitInertia(B / 2, B / 2, B)))
+        if isinstance(joint, PrismaticJoint):
+            j = plant.AddJoint(PrismaticJoint(f"{name}_rotor", plant.world_frame(),
+                                              body.body_frame(), [0.0, 0.0, 1.0]))
+        else:
+            j = plant.AddJoint(RevoluteJoint(f"{name}_rotor", plant.world_frame(),
+                                             body.body_frame(), [0.0, 0.0, 1.0]))
+        joints.append(j)
+    return inst, joints
+
+
+def make_discrete_elastic_plant(
+    robot: Union[Robot, str],
+    time_step: float,
+    payload: Optional[Payload] = None,
+    add_environment: Optional[Callable[[MultibodyPlant], None]] = None,
+    builder: Optional[DiagramBuilder] = None,
+    name: str = "elastic_plant",
+) -> ElasticPlant:
+    """Build the discrete elastic-joint plant Diagram of ``robot`` stepping every
+    ``time_step`` s (module docstring); arguments as
+    :func:`ej_drake.plant.make_elastic_plant`."""
+    if not (isinstance(time_step, (int, float)) and math.isfinite(time_step) and time_step > 0):
+        raise ValueError(f"plant: discrete needs a time step > 0 (the control period), got "
+                         f"{time_step}")
+    if not isinstance(robot, Robot):
+        robot = load_robot(robot)
+    inner = DiagramBuilder()
+    config = MultibodyPlantConfig(time_step=float(time_step), discrete_contact_approximation="sap",
+                                  use_sampled_output_ports=False)
+    plant, scene_graph = AddMultibodyPlant(config, inner)
+    instance = add_robot(plant, robot, payload)
+    if add_environment is not None:
+        add_environment(plant)
+    # Before Finalize: the layout of the robot's joints (names and specs).
+    robot_joints = {plant.get_joint(j).name(): plant.get_joint(j)
+                    for j in plant.GetJointIndices(instance)
+                    if plant.get_joint(j).num_velocities() > 0}
+    elastic_names = [n for n, js in robot.spec.joints.items() if isinstance(js, Elastic)]
+    # ... in the velocity order the layout will use (joint index order of the model).
+    elastic_names.sort(key=lambda n: int(robot_joints[n].index()))
+    specs = robot.spec.joints
+    rotor_inst, rotor_joints = _add_rotors(
+        plant, [(n, robot_joints[n]) for n in elastic_names],
+        [float(specs[n].motor_inertia) for n in elastic_names])
+    w_c = float(robot.spec.coulomb_velocity_scale)
+    for n, j in zip(elastic_names, rotor_joints):
+        j.set_default_damping(float(specs[n].motor_viscous))
+    for n, joint in robot_joints.items():
+        js = specs[n]
+        # The continuous plant does not enforce joint limits (MultibodyPlant's
+        # continuous mode has none); SAP would make them constraints. Same physics,
+        # and no constraint for the solver: drop them.
+        joint.set_position_limits([-np.inf] * joint.num_positions(),
+                                  [np.inf] * joint.num_positions())
+        joint.set_velocity_limits([-np.inf] * joint.num_velocities(),
+                                  [np.inf] * joint.num_velocities())
+        if isinstance(js, Rigid):  # link damping + the motor's viscous friction
+            joint.set_default_damping(float(js.link_damping) + float(js.motor_viscous))
+        elif isinstance(js, PassiveElastic):
+            joint.set_default_damping(float(js.damping))
+    plant.Finalize()
+    layout = JointLayout.from_plant(plant, robot, instance)
+    if [layout.names[i] for i in layout.elastic] != elastic_names:
+        raise RuntimeError(f"rotor order {elastic_names} differs from the layout's elastic "
+                           f"joints {[layout.names[i] for i in layout.elastic]}")
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    n_e = layout.n_elastic
+    rotor_q = [j.position_start() for j in rotor_joints]
+    rotor_v = [j.velocity_start() for j in rotor_joints]
+    if rotor_q and (min(rotor_q) != nq - n_e or min(rotor_v) != nv - n_e):
+        raise RuntimeError("the rotors' coordinates are not the plant's last ones")
+    side = _JointSideConfig(layout, w_c, nv)
+    check_time_step(plant, layout, side, float(time_step))
+    forces = inner.AddNamedSystem("transmission",
+                                  TransmissionForces(TransmissionConfig(side, nq, nv, rotor_q,
+                                                                        rotor_v)))
+    inner.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
+    state_and_torque = inner.AddNamedSystem("transmission_inputs",
+                                            Multiplexer([nq + nv, layout.n_measured]))
+    inner.Connect(plant.get_state_output_port(), state_and_torque.get_input_port(0))
+    inner.Connect(state_and_torque.get_output_port(), forces.GetInputPort("state_and_torque"))
+    inner.Connect(forces.GetOutputPort("generalized_force"),
+                  plant.get_applied_generalized_force_input_port())
+    link_state = plant.get_state_output_port(instance)
+    motor_state = plant.get_state_output_port(rotor_inst)
+    sensed = inner.AddNamedSystem("sensed_mux", Multiplexer([2 * layout.n, 2 * n_e]))
+    inner.Connect(link_state, sensed.get_input_port(0))
+    inner.Connect(motor_state, sensed.get_input_port(1))
+    select = inner.AddNamedSystem("measured_selector", MatrixGain(measured_selection(layout)))
+    inner.Connect(sensed.get_output_port(), select.get_input_port())
+    # state = [links' and environment's q; their v; theta; theta_dot] (the continuous
+    # plant's layout): the plant state with the rotors moved to the end.
+    nql, nvl = nq - n_e, nv - n_e
+    S = np.zeros((nq + nv, nq + nv))
+    rows = list(range(nql)) + list(range(nq, nq + nvl)) + list(range(nql, nq)) + list(
+        range(nq + nvl, nq + nv))
+    S[np.arange(nq + nv), rows] = 1.0
+    state = inner.AddNamedSystem("state_selector", MatrixGain(S))
+    inner.Connect(plant.get_state_output_port(), state.get_input_port())
+    inner.ExportInput(state_and_torque.get_input_port(1), "motor_torque")
+    inner.ExportInput(forces.GetInputPort("external_torque"), "external_torque")
+    inner.ExportOutput(link_state, "link_state")
+    inner.ExportOutput(motor_state, "motor_state")
+    inner.ExportOutput(forces.GetOutputPort("spring_torque"), "spring_torque")
+    inner.ExportOutput(select.get_output_port(), "measured_state")
+    inner.ExportOutput(state.get_output_port(), "state")
+    inner.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+    inner.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
+    diagram = inner.Build()
+    diagram.set_name(name)
+    if builder is not None:
+        builder.AddSystem(diagram)
+    return ElasticPlant(diagram=diagram, plant=plant, scene_graph=scene_graph, joint_side=forces,
+                        motor_integrator=None, robot=robot, layout=layout, instance=instance,
+                        rotor_instance=rotor_inst, time_step=float(time_step))

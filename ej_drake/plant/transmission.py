@@ -1,0 +1,227 @@
+"""The transmission forces of the discrete elastic-joint plant (one force element).
+
+In the discrete plant (:mod:`ej_drake.plant.discrete_plant`) the rotors are bodies
+of the MultibodyPlant, each on its own joint to the world (no kinetic coupling to
+the links: the reduced model of Spong that the papers use). What MultibodyPlant
+does not model is this element, evaluated once per step from the plant's state
+and the motor torque, and applied as generalized force:
+
+    tau_e = psi(theta - q) + d_s (theta_dot - q_dot)           (transmitted torque)
+    link  (elastic):   tau_e                       + tau_ext
+    rotor (elastic):   u_e - tau_e - g(theta_dot)
+    link  (rigid):     u_r - g(q_dot)              + tau_ext
+    link  (passive):   -psi_p(q)                   + tau_ext
+
+The viscous friction beta_v and the passive joints' damping are MultibodyPlant
+joint damping, which its discrete solver treats implicitly. The springs, the spring
+damping and the smoothed Coulomb friction g(w) = beta_c tanh(w / w_c) are explicit
+(evaluated at the start of the step). Explicit terms bound the step: the fastest
+spring mode omega h and the Coulomb slope at rest, lambda h = (beta_c / w_c) h / I
+(I the rotor's or the rigid joint's smallest inertia), must stay below their
+stability limits; :func:`ej_drake.plant.discrete_plant.check_time_step` refuses a
+step beyond them with both numbers. (Putting part of the Coulomb slope into the
+implicit damping would lift the limit, but adds an effective inertia of that
+damping times h to the joint while it accelerates: on the 7-DoF arm's rotors
+0.64 kg m^2 against B = 0.85, an error we did not accept.)
+
+.. pydrake_system::
+
+    name: TransmissionForces
+    input_ports:
+    - state_and_torque
+    - plant_state
+    - external_torque (optional; zero when unconnected)
+    output_ports:
+    - generalized_force
+    - spring_torque
+
+Sizes: state_and_torque nq + nv + n_m = [the whole MultibodyPlant's state (links,
+environment, rotors; rotors last); the motor torque u (Nm)], gathered by one C++
+Multiplexer (one port read per step); plant_state nq + nv (the same state alone,
+read by spring_torque only, which thus depends on no input torque); external_torque
+n (robot-local);
+generalized_force nv; spring_torque n_e (tau_e, what a torque sensor reads; it
+depends on the state only).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.scalar_conversion import TemplateSystem
+
+from ej_drake.scalars import SCALARS
+
+
+class TransmissionConfig:
+    """What the element needs, from the JointSide configuration of the same robot
+    (springs, motor parameters) and the discrete plant's indices."""
+
+    def __init__(self, side, nq, nv, rotor_q, rotor_v):
+        self.side = side
+        self.nq, self.nv = int(nq), int(nv)
+        lay = side.layout
+        self.q_link = np.asarray(lay.q_start, np.int64)
+        self.v_link = np.asarray(lay.v_start, np.int64)
+        self.rotor_q = np.asarray(rotor_q, np.int64)
+        self.rotor_v = np.asarray(rotor_v, np.int64)
+        coeffs = [s.cubic_coefficients() for s in side.springs]
+        pcoeffs = [s.cubic_coefficients() for s in side.passive_springs]
+        self.fast = None
+        if all(c is not None for c in coeffs + pcoeffs):
+            self.fast = self._pack(coeffs, pcoeffs)
+        self.zero_ext = np.zeros(side.n)
+
+    def _pack(self, coeffs, pcoeffs):
+        s = self
+        c = self.side
+        ip = np.concatenate([
+            [c.n, c.n_e, len(c.rigid), len(c.passive), s.nq, s.nv],
+            s.q_link[c.elastic], s.v_link[c.elastic], s.rotor_q, s.rotor_v,
+            c.elastic_in_measured, s.v_link[c.rigid], c.rigid_in_measured,
+            s.q_link[c.passive], s.v_link[c.passive], s.v_link]).astype(np.int64)
+        k = np.array(coeffs, float).reshape(-1, 2)
+        pk = np.array(pcoeffs, float).reshape(-1, 2)
+        fp = np.concatenate([[c.w_c], k[:, 0], k[:, 1], c.d_s, c.fc_e, c.fc_r,
+                             pk[:, 0], pk[:, 1]]).astype(np.float64)
+        return ip, fp
+
+
+@njit(cache=True)
+def transmission_forces(x, u, ext, out, tau_out, ip, fp):
+    """Generalized force (nv) into ``out`` and tau_e (n_e) into ``tau_out`` (module
+    docstring), from the plant state x, the motor torque u and ext (n)."""
+    n, ne, nr, npas, nq = ip[0], ip[1], ip[2], ip[3], ip[4]
+    o = 6
+    qe = ip[o:o + ne]
+    o += ne
+    ve = ip[o:o + ne]
+    o += ne
+    rq = ip[o:o + ne]
+    o += ne
+    rv = ip[o:o + ne]
+    o += ne
+    em = ip[o:o + ne]
+    o += ne
+    vr = ip[o:o + nr]
+    o += nr
+    rm = ip[o:o + nr]
+    o += nr
+    qp = ip[o:o + npas]
+    o += npas
+    vp = ip[o:o + npas]
+    o += npas
+    vl = ip[o:o + n]
+    w_c = fp[0]
+    f = 1
+    k1 = fp[f:f + ne]
+    f += ne
+    k3 = fp[f:f + ne]
+    f += ne
+    d_s = fp[f:f + ne]
+    f += ne
+    fc_e = fp[f:f + ne]
+    f += ne
+    fc_r = fp[f:f + nr]
+    f += nr
+    pk1 = fp[f:f + npas]
+    f += npas
+    pk3 = fp[f:f + npas]
+    for j in range(out.shape[0]):
+        out[j] = 0.0
+    for i in range(n):
+        out[vl[i]] = ext[i]
+    for k in range(ne):
+        phi = x[rq[k]] - x[qe[k]]
+        w = x[nq + rv[k]]
+        tau = phi * (k1[k] + k3[k] * phi * phi) + d_s[k] * (w - x[nq + ve[k]])
+        tau_out[k] = tau
+        out[ve[k]] += tau
+        out[rv[k]] = u[em[k]] - tau - fc_e[k] * np.tanh(w / w_c)
+    for k in range(nr):
+        w = x[nq + vr[k]]
+        out[vr[k]] += u[rm[k]] - fc_r[k] * np.tanh(w / w_c)
+    for k in range(npas):
+        y = x[qp[k]]
+        out[vp[k]] -= y * (pk1[k] + pk3[k] * y * y)
+
+
+@TemplateSystem.define("TransmissionForces_", T_list=SCALARS)
+def TransmissionForces_(T):
+    class Impl(LeafSystem_[T]):
+        """Springs, spring damping and the Coulomb friction of the discrete plant
+        (module docstring)."""
+
+        def _construct(self, config: TransmissionConfig, converter=None):
+            LeafSystem_[T].__init__(self, converter)
+            self._cfg = c = config
+            side = c.side
+            self._in_port = self.DeclareVectorInputPort(
+                "state_and_torque", BasicVector_[T](c.nq + c.nv + side.n_m))
+            self._x_port = self.DeclareVectorInputPort("plant_state", BasicVector_[T](c.nq + c.nv))
+            self._ext_port = self.DeclareVectorInputPort("external_torque",
+                                                         BasicVector_[T](side.n))
+            self.DeclareVectorOutputPort("generalized_force", c.nv, self.CalcForce)
+            self.DeclareVectorOutputPort("spring_torque", side.n_e, self.CalcSpringTorque,
+                                         prerequisites_of_calc={self._x_port.ticket()})
+            self._tau = np.zeros(side.n_e)
+
+        def _construct_copy(self, other, converter=None):
+            Impl._construct(self, other._cfg, converter=converter)
+
+        def _ext(self, context):
+            return self._ext_port.Eval(context) if self._ext_port.HasValue(context) else None
+
+        def CalcForce(self, context, output):
+            c = self._cfg
+            xu = self._in_port.Eval(context)
+            x, u = xu[: c.nq + c.nv], xu[c.nq + c.nv:]
+            if c.fast is not None and xu.dtype == float:
+                ext = self._ext(context)
+                transmission_forces(x, u, c.zero_ext if ext is None else ext,
+                                    output.get_mutable_value(), self._tau, *c.fast)
+                return
+            output.SetFromVector(self._generic(x, u, self._ext(context))[0])
+
+        def CalcSpringTorque(self, context, output):
+            output.SetFromVector(self._spring(self._x_port.Eval(context))[0])
+
+        def _spring(self, x):
+            """(tau_e, theta_dot, link v of the elastic joints), any scalar type."""
+            c, s = self._cfg, self._cfg.side
+            q, v = x[: c.nq], x[c.nq:]
+            th, thd = q[c.rotor_q], v[c.rotor_v]
+            ql, vl = q[c.q_link[s.elastic]], v[c.v_link[s.elastic]]
+            return s.transmitted_torques(th - ql, thd - vl), thd
+
+        def _generic(self, x, u, ext):
+            """The generalized force on any scalar type (AutoDiffXd: Linearize)."""
+            c, s = self._cfg, self._cfg.side
+            zero = 0.0 * x[0]
+            out = np.array([zero] * c.nv, dtype=x.dtype) if x.dtype == object else np.zeros(c.nv)
+            q, v = x[: c.nq], x[c.nq:]
+            if ext is not None:
+                for i in range(s.n):
+                    out[c.v_link[i]] = out[c.v_link[i]] + ext[i]
+            if s.n_e:
+                tau, thd = self._spring(x)
+                g = s.fc_e * np.tanh(thd / s.w_c)
+                for k, i in enumerate(s.elastic):
+                    out[c.v_link[i]] = out[c.v_link[i]] + tau[k]
+                    out[c.rotor_v[k]] = u[s.elastic_in_measured[k]] - tau[k] - g[k]
+            for k, i in enumerate(s.rigid):
+                w = v[c.v_link[i]]
+                out[c.v_link[i]] = (out[c.v_link[i]] + u[s.rigid_in_measured[k]]
+                                    - s.fc_r[k] * np.tanh(w / s.w_c))
+            if s.has_passive:
+                yp = np.array([q[c.q_link[i]] for i in s.passive], dtype=x.dtype)
+                tp = s.passive_torques(yp)
+                for k, i in enumerate(s.passive):
+                    out[c.v_link[i]] = out[c.v_link[i]] - tp[k]
+            return out, tau if s.n_e else None
+
+    return Impl
+
+
+TransmissionForces = TransmissionForces_[None]

@@ -1,0 +1,211 @@
+"""The discrete elastic-joint plant (plant: discrete): the same port contract and
+physics as the continuous plant, checked against it, against Drake's own
+linearization and against its energy; the time-step limits refuse with numbers."""
+
+import copy
+import dataclasses
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from ej_drake.controllers.baseline import ZeroTorque
+from ej_drake.plant import make_elastic_plant
+from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
+from ej_drake.robot import load_robot
+from ej_drake.scenario import build_scenario, load_scenario, scenario_files, simulate
+from ej_drake.scenario.schema import LoadedScenario
+
+SCENARIOS = scenario_files(include_negative=True)
+ROBOTS = ["single_joint", "single_joint_fsj", "hand_arm", "flexible_base_arm", "centauro_arm",
+          "flexible_base_arm_3d"]
+
+
+def _variant(name, **changes):
+    loaded = load_scenario(name)
+    sc = copy.deepcopy(loaded.scenario)
+    for k, v in changes.items():
+        setattr(sc, k, v)
+    return LoadedScenario(sc, loaded.path)
+
+
+def _both(name, T, **changes):
+    logs = {}
+    for plant in ("continuous", "discrete"):
+        loaded = _variant(name, plant=plant, duration=T, **changes)
+        logs[plant] = simulate(build_scenario(loaded), chunks=1)
+    return logs["continuous"], logs["discrete"]
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=[p.stem for p in SCENARIOS])
+def test_every_scenario_runs_discrete(path):
+    loaded = _variant(path, plant="discrete")
+    built = build_scenario(loaded, duration=0.05)
+    assert built.plant.discrete and built.zoh is None
+    log = simulate(built, duration=0.05, chunks=1)
+    assert log.t[-1] == pytest.approx(0.05, abs=loaded.scenario.log_period), log.t[-1]
+    assert np.all(np.isfinite(log.q)) and np.all(np.isfinite(log.motor_torque)), path.name
+
+
+def test_pd_hold_agrees_with_the_continuous_plant():
+    """7-DoF arm (elastic 1-4, rigid 5-7), motor PD at 1 kHz, 0.02 rad off the hold:
+    the discrete run stays within 3e-4 rad (links) and motors of the continuous one
+    (measured 1.8e-4: SAP's first-order step)."""
+    cont, disc = _both("centauro_arm_hold", 1.0, initial_offset=[0.02] * 7)
+    assert cont.q.shape == disc.q.shape
+    np.testing.assert_allclose(disc.q, cont.q, rtol=0, atol=3e-4, err_msg="link positions")
+    np.testing.assert_allclose(disc.theta, cont.theta, rtol=0, atol=3e-4, err_msg="motors")
+    np.testing.assert_allclose(disc.spring_torque, cont.spring_torque, rtol=0, atol=2.0,
+                               err_msg="spring torques (6000 Nm/rad x 3e-4 rad)")
+    assert np.abs(disc.q - cont.q).max() > 1e-7, "the two plants are not independent"
+
+
+def test_keppler_nonlinear_springs_agree_and_converge_with_the_step():
+    """Keppler's controller on the FSJ (nonlinear-spring) arm: the discrete plant's
+    deviation from the continuous one is below 1.2e-3 rad at 1 ms and halves with
+    the step (first order: 8.3e-4 at 1 ms, 4.2e-4 at 0.5 ms measured)."""
+    dev = {}
+    for h in (1e-3, 5e-4):
+        cont, disc = _both("keppler_tracking", 1.0, control_period=h)
+        dev[h] = np.abs(disc.q - cont.q).max()
+    assert dev[1e-3] < 1.2e-3, dev
+    assert 1.6 < dev[1e-3] / dev[5e-4] < 2.4, f"not first order in the step: {dev}"
+
+
+@pytest.mark.parametrize("name", ["centauro_arm_hold", "hand_arm_hold", "flexible_base_arm_hold"])
+def test_passive_discrete_plant_does_not_gain_energy(name):
+    """u = 0, 0.05 rad off the hold, 2 s: the total energy (links, rotors, springs,
+    gravity) never rises more than 0.5 % of |E(0)| above E(0) (explicit springs
+    oscillate it by O(omega h); measured 0.43 % on the flexible base) and has dropped
+    at the end (friction, damping)."""
+    n = len(load_scenario(name).scenario.trajectory.positions)
+    loaded = _variant(name, plant="discrete", controller=ZeroTorque(), saturate=False,
+                      initial_offset=[0.05] * n)
+    built = build_scenario(loaded)
+    sim = Simulator(built.diagram)
+    ctx = sim.get_mutable_context()
+    built.set_initial_conditions(ctx)
+    sim.Initialize()
+    e0 = built.plant.energy(ctx)
+    energies = []
+    for k in range(1, 201):
+        sim.AdvanceTo(0.01 * k)
+        energies.append(built.plant.energy(ctx))
+    energies = np.array(energies)
+    assert energies.max() - e0 <= 5e-3 * abs(e0), (energies.max() - e0, e0)
+    assert energies[-1] < e0 - 1e-3 * abs(e0), (energies[-1], e0)
+
+
+def test_discrete_run_with_payload_and_with_contact():
+    """An unknown 4 kg payload on the 7-DoF arm, and Keppler's pendulum hitting the
+    hand (SAP contact at the 1 ms step): both run, and the impact happens."""
+    from ej_drake.experiments import keppler as K
+
+    paid = _variant("giusti_payload_idpb", plant="discrete", duration=0.3)
+    log = simulate(build_scenario(paid), chunks=1)
+    assert np.all(np.isfinite(log.q)) and np.abs(log.error).max() < 0.1
+    log, episodes, built = K._impact_run("keppler_hold", T=1.0, plant="discrete")
+    assert built.plant.discrete
+    assert episodes and 0.3 < episodes[0][0] < 0.8, episodes
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_port_contract_and_rotors(robot):
+    """Same ports and sizes as the continuous plant; no feedthrough from the motor
+    torque to the sensors (a controller reading spring_torque makes no algebraic
+    loop); the rotors carry no geometry (replays do not draw them)."""
+    cont, disc = make_elastic_plant(robot), make_discrete_elastic_plant(robot, 1e-3)
+    for port in ("motor_torque", "external_torque"):
+        assert cont.diagram.GetInputPort(port).size() == disc.diagram.GetInputPort(port).size()
+    for port in ("link_state", "motor_state", "spring_torque", "measured_state", "state"):
+        assert cont.diagram.GetOutputPort(port).size() == disc.diagram.GetOutputPort(port).size()
+    for p in (cont, disc):
+        d = p.diagram
+        u = d.GetInputPort("motor_torque").get_index()
+        for out in ("spring_torque", "measured_state", "link_state"):
+            assert not d.HasDirectFeedthrough(u, d.GetOutputPort(out).get_index()), (p, out)
+    mbp = disc.plant
+    for b in mbp.GetBodyIndices(disc.rotor_instance):
+        body = mbp.get_body(b)
+        assert not mbp.GetVisualGeometriesForBody(body), body.name()
+        assert not mbp.GetCollisionGeometriesForBody(body), body.name()
+    assert disc.num_link_positions == cont.plant.num_positions()
+
+
+@pytest.mark.parametrize("robot", ["hand_arm", "flexible_base_arm"])
+def test_discrete_linearization_matches_one_step(robot):
+    """Drake's Linearize of the discrete plant (AutoDiffXd through SAP) is a discrete
+    system at the plant's period whose A matches central differences of one step
+    of the float plant."""
+    from pydrake.systems.primitives import Linearize
+
+    h = 1e-3
+    ep = make_discrete_elastic_plant(robot, h)
+    d = ep.diagram
+    ctx = d.CreateDefaultContext()
+    ep.set_static_equilibrium(ctx, np.full(ep.layout.n_measured, 0.1))
+    pc = ep.plant.GetMyContextFromRoot(ctx)
+    q = ep.plant.GetPositions(pc, ep.instance)
+    u0 = ep.gravity_torque(ctx, q)[ep.layout.measured]
+    d.GetInputPort("motor_torque").FixValue(ctx, u0)
+    d.GetInputPort("external_torque").FixValue(ctx, np.zeros(ep.layout.n))
+    lin = Linearize(d, ctx, equilibrium_check_tolerance=1e9)
+    assert lin.time_period() == h
+    x0 = ctx.get_discrete_state_vector().CopyToVector()
+
+    def step(x):
+        c = d.CreateDefaultContext()
+        c.SetDiscreteState(x)
+        d.GetInputPort("motor_torque").FixValue(c, u0)
+        d.GetInputPort("external_torque").FixValue(c, np.zeros(ep.layout.n))
+        return d.EvalUniquePeriodicDiscreteUpdate(c).get_vector().CopyToVector()
+
+    eps = 1e-6
+    A_fd = np.column_stack([(step(x0 + eps * e) - step(x0 - eps * e)) / (2 * eps)
+                            for e in np.eye(len(x0))])
+    np.testing.assert_allclose(lin.A(), A_fd, rtol=1e-5, atol=1e-6 * np.abs(A_fd).max(),
+                               err_msg="Linearize vs finite differences of one step")
+
+
+def test_too_long_step_is_refused_with_both_numbers():
+    """The explicit springs and Coulomb friction bound the step: a step beyond either
+    limit is refused with the joint, omega h or lambda h, and the limit."""
+    with pytest.raises(ValueError, match=r"j_arm1_3.*omega h = 1\.1\d* > 1"):
+        make_discrete_elastic_plant("centauro_arm", 1.5e-3)
+    robot = load_robot("hand_arm")
+    sticky = dataclasses.replace(robot, spec=dataclasses.replace(
+        robot.spec, coulomb_velocity_scale=1e-5))
+    with pytest.raises(ValueError, match=r"Coulomb.*lambda h = [\d.]+ > 1\.8"):
+        make_discrete_elastic_plant(sticky, 1e-3)
+    # Through a scenario: one line naming the file.
+    loaded = _variant("centauro_arm_hold", plant="discrete", control_period=2e-3)
+    with pytest.raises(ValueError, match=r"centauro_arm_hold\.yaml: plant: discrete: time step"):
+        build_scenario(loaded)
+
+
+def test_bad_plant_keys(tmp_path):
+    from ej_drake.scenario import load_scenario as load
+
+    path = tmp_path / "s.yaml"
+    path.write_text("robot: single_joint\nplant: quantum\n")
+    with pytest.raises(ValueError, match="s.yaml: plant: must be continuous or discrete"):
+        load(path)
+    path.write_text("robot: single_joint\nplant: discrete\nplant_time_step: -1\n")
+    with pytest.raises(ValueError, match="plant_time_step must be finite and >= 0"):
+        load(path)
+
+
+def test_sampled_giusti_under_a_discrete_plant_does_not_hold_its_torque():
+    """Under a discrete plant (which samples the controller itself) Giusti's sampled
+    controller outputs the law directly (no second hold, no extra period of delay)
+    and steps its virtual motors with the same evaluation."""
+    built = build_scenario(_variant("giusti_fast_fwd_idpb", plant="discrete"))
+    c = built.controller
+    assert not c.samples_itself()
+    ctx = built.diagram.CreateDefaultContext()
+    built.set_initial_conditions(ctx)
+    cc = c.GetMyContextFromRoot(ctx)
+    terms = c.GetOutputPort("giusti_terms").Eval(cc)
+    np.testing.assert_array_equal(c.GetOutputPort("motor_torque").Eval(cc), terms[:7])
+    xv = c.EvalUniquePeriodicDiscreteUpdate(cc).get_vector(0).CopyToVector()
+    np.testing.assert_array_equal(xv, terms[7 + 3:])
