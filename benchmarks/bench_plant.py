@@ -99,6 +99,26 @@ def plant_alone_us(loaded, duration):
     return 1e3 * (time.perf_counter() - t0) / duration
 
 
+def batch_gain(loaded, K, duration=2.0):
+    """Aggregate throughput of K copies in one batch (ej_drake.scenario.batch) over the
+    same K runs one after another, all on the discrete plant (ratio of wall times)."""
+    from ej_drake.scenario.batch import build_batch, simulate_batch
+
+    copies = []
+    for k in range(K):
+        sc = copy.deepcopy(loaded.scenario)
+        sc.duration = duration
+        sc.controller.kp = [kp * (1.0 + 0.05 * k) for kp in sc.controller.kp]  # distinct
+        copies.append(LoadedScenario(sc, loaded.path))
+    t0 = time.perf_counter()
+    for c in copies:
+        simulate(build_scenario(c), chunks=1)
+    alone = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    simulate_batch(build_batch(copies))
+    return alone / (time.perf_counter() - t0)
+
+
 def with_plant(loaded, plant):
     sc = copy.deepcopy(loaded.scenario)
     sc.plant = plant
@@ -156,6 +176,10 @@ def main():
     print(f"ratio_ours_over_reference={ours / ref:.2f}")
     print(f"fixed_cost_us={fixed:.1f} (continuous), {fixed_d:.1f} (discrete): wall time per "
           "simulated ms of everything but the plant (run minus plant alone)")
+    gains = {K: batch_gain(discrete, K) for K in (4, 8)}
+    print("batch_throughput_gain=" + ", ".join(f"{g:.2f} (K={K})" for K, g in gains.items())
+          + ": K copies in one Diagram and MultibodyPlant against K runs alone (build "
+          "included)")
     print(f"targets: realtime_factor>=10 {'met' if ours >= 10 else 'NOT met'}; "
           f"discrete>=20 {'met' if disc >= 20 else 'NOT met'}; ratio>=2 "
           f"{'met' if disc / ours >= 2 else 'NOT met'}; deviation<=1e-4 "

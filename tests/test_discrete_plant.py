@@ -209,3 +209,37 @@ def test_sampled_giusti_under_a_discrete_plant_does_not_hold_its_torque():
     np.testing.assert_array_equal(c.GetOutputPort("motor_torque").Eval(cc), terms[:7])
     xv = c.EvalUniquePeriodicDiscreteUpdate(cc).get_vector(0).CopyToVector()
     np.testing.assert_array_equal(xv, terms[7 + 3:])
+
+
+def test_batch_copies_equal_their_runs_alone():
+    """K copies of a scenario in one Diagram and one MultibodyPlant (different
+    payloads and gains): each copy's log is its run alone on the discrete plant, to
+    the last bit; settings a batch must share are checked."""
+    from ej_drake.controllers.baseline import MotorPd
+    from ej_drake.robot import Payload
+    from ej_drake.scenario.batch import build_batch, simulate_batch
+
+    def copy_of(mass, kp):
+        loaded = _variant("centauro_arm_fast_pd", plant="discrete", duration=0.5)
+        sc = loaded.scenario
+        sc.payload = Payload(mass=mass, body="arm_ee") if mass else None
+        sc.controller = MotorPd(kp=[kp] * 4 + [300.0, 300.0, 100.0], kd=sc.controller.kd)
+        return loaded
+
+    loadeds = [copy_of(0.0, 1500.0), copy_of(2.0, 1500.0), copy_of(1.0, 800.0)]
+    batch = build_batch(loadeds)
+    assert batch.size == 3
+    logs = simulate_batch(batch)
+    for k, (loaded, log) in enumerate(zip(loadeds, logs)):
+        alone = simulate(build_scenario(loaded), chunks=1)
+        np.testing.assert_array_equal(log.t, alone.t)
+        np.testing.assert_array_equal(log.q, alone.q, err_msg=f"copy {k}: link positions")
+        np.testing.assert_array_equal(log.motor_torque, alone.motor_torque,
+                                      err_msg=f"copy {k}: torques")
+    assert np.abs(logs[0].q - logs[1].q).max() > 1e-4, "the payload changed nothing"
+    cont = _variant("centauro_arm_fast_pd")
+    with pytest.raises(ValueError, match="a batch needs plant: discrete"):
+        build_batch([loadeds[0], cont])
+    other = _variant("centauro_arm_fast_pd", plant="discrete", log_period=0.002)
+    with pytest.raises(ValueError, match="log_period: 0.002 differs"):
+        build_batch([loadeds[0], other])

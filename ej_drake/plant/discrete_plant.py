@@ -122,9 +122,9 @@ def check_time_step(plant: MultibodyPlant, layout: JointLayout, side, h: float):
     return omega * h, lam * h
 
 
-def _add_rotors(plant: MultibodyPlant, layout_joints, inertias):
+def _add_rotors(plant: MultibodyPlant, layout_joints, inertias, instance_name="rotors"):
     """One rotor body per elastic joint, on a joint of the same type to the world."""
-    inst = plant.AddModelInstance("rotors")
+    inst = plant.AddModelInstance(instance_name)
     joints = []
     for (name, joint), B in zip(layout_joints, inertias):
         # Rotational inertia B about the axis (a thin disc: B/2, B/2, B); 1 kg on
@@ -153,97 +153,147 @@ def make_discrete_elastic_plant(
     """Build the discrete elastic-joint plant Diagram of ``robot`` stepping every
     ``time_step`` s (module docstring); arguments as
     :func:`ej_drake.plant.make_elastic_plant`."""
+    diagram, (handle,) = _build([robot], time_step, [payload], add_environment, name)
+    if builder is not None:
+        builder.AddSystem(diagram)
+    return handle
+
+
+def make_discrete_elastic_plants(robots, time_step: float, payloads=None,
+                                 name: str = "elastic_plants"):
+    """K robots (a batch: independent copies, e.g. the points of a sweep) in one
+    discrete MultibodyPlant with one transmission element: (Diagram, [ElasticPlant]).
+    Copy k's ports are the port contract's names prefixed with ``"k/"``
+    (``ElasticPlant.port(name)``); its ``state`` output is [q_k; v_k; theta_k;
+    theta_dot_k]. The copies do not touch: collisions between them are filtered
+    out. No environment bodies."""
+    payloads = list(payloads) if payloads is not None else [None] * len(robots)
+    if len(payloads) != len(robots) or not robots:
+        raise ValueError("make_discrete_elastic_plants needs one payload (or None) per robot")
+    return _build(list(robots), time_step, payloads, None, name)
+
+
+def _build(robots, time_step, payloads, add_environment, name):
     if not (isinstance(time_step, (int, float)) and math.isfinite(time_step) and time_step > 0):
         raise ValueError(f"plant: discrete needs a time step > 0 (the control period), got "
                          f"{time_step}")
-    if not isinstance(robot, Robot):
-        robot = load_robot(robot)
+    robots = [r if isinstance(r, Robot) else load_robot(r) for r in robots]
+    K = len(robots)
+    batch = K > 1
     inner = DiagramBuilder()
     config = MultibodyPlantConfig(time_step=float(time_step), discrete_contact_approximation="sap",
                                   use_sampled_output_ports=False)
     plant, scene_graph = AddMultibodyPlant(config, inner)
-    instance = add_robot(plant, robot, payload)
+    instances = [add_robot(plant, r, p) for r, p in zip(robots, payloads)]
     if add_environment is not None:
         add_environment(plant)
-    # Before Finalize: the layout of the robot's joints (names and specs).
-    robot_joints = {plant.get_joint(j).name(): plant.get_joint(j)
-                    for j in plant.GetJointIndices(instance)
-                    if plant.get_joint(j).num_velocities() > 0}
-    elastic_names = [n for n, js in robot.spec.joints.items() if isinstance(js, Elastic)]
-    # ... in the velocity order the layout will use (joint index order of the model).
-    elastic_names.sort(key=lambda n: int(robot_joints[n].index()))
-    specs = robot.spec.joints
-    rotor_inst, rotor_joints = _add_rotors(
-        plant, [(n, robot_joints[n]) for n in elastic_names],
-        [float(specs[n].motor_inertia) for n in elastic_names])
-    w_c = float(robot.spec.coulomb_velocity_scale)
-    for n, j in zip(elastic_names, rotor_joints):
-        j.set_default_damping(float(specs[n].motor_viscous))
-    for n, joint in robot_joints.items():
-        js = specs[n]
-        # The continuous plant does not enforce joint limits (MultibodyPlant's
-        # continuous mode has none); SAP would make them constraints. Same physics,
-        # and no constraint for the solver: drop them.
-        joint.set_position_limits([-np.inf] * joint.num_positions(),
-                                  [np.inf] * joint.num_positions())
-        joint.set_velocity_limits([-np.inf] * joint.num_velocities(),
-                                  [np.inf] * joint.num_velocities())
-        if isinstance(js, Rigid):  # link damping + the motor's viscous friction
-            joint.set_default_damping(float(js.link_damping) + float(js.motor_viscous))
-        elif isinstance(js, PassiveElastic):
-            joint.set_default_damping(float(js.damping))
+    # Rotors after every robot and the environment, so that their coordinates come last.
+    per_copy = []
+    for robot, instance in zip(robots, instances):
+        robot_joints = {plant.get_joint(j).name(): plant.get_joint(j)
+                        for j in plant.GetJointIndices(instance)
+                        if plant.get_joint(j).num_velocities() > 0}
+        elastic = [n for n, js in robot.spec.joints.items() if isinstance(js, Elastic)]
+        elastic.sort(key=lambda n: int(robot_joints[n].index()))  # the layout's order
+        per_copy.append((robot_joints, elastic))
+    rotors = []
+    for k, (robot, (robot_joints, elastic)) in enumerate(zip(robots, per_copy)):
+        specs = robot.spec.joints
+        rotors.append(_add_rotors(plant, [(n, robot_joints[n]) for n in elastic],
+                                  [float(specs[n].motor_inertia) for n in elastic],
+                                  f"rotors_{k}" if batch else "rotors"))
+        for n, j in zip(elastic, rotors[-1][1]):
+            j.set_default_damping(float(specs[n].motor_viscous))
+        for n, joint in robot_joints.items():
+            js = specs[n]
+            # The continuous plant does not enforce joint limits (MultibodyPlant's
+            # continuous mode has none); SAP would make them constraints. Same
+            # physics, and no constraint for the solver: drop them.
+            joint.set_position_limits([-np.inf] * joint.num_positions(),
+                                      [np.inf] * joint.num_positions())
+            joint.set_velocity_limits([-np.inf] * joint.num_velocities(),
+                                      [np.inf] * joint.num_velocities())
+            if isinstance(js, Rigid):  # link damping + the motor's viscous friction
+                joint.set_default_damping(float(js.link_damping) + float(js.motor_viscous))
+            elif isinstance(js, PassiveElastic):
+                joint.set_default_damping(float(js.damping))
+    if batch:  # independent copies: no contact between them
+        from pydrake.geometry import CollisionFilterDeclaration
+
+        sets = [plant.CollectRegisteredGeometries(
+            [plant.get_body(b) for b in plant.GetBodyIndices(i)]) for i in instances]
+        manager = scene_graph.collision_filter_manager()
+        for a in range(K):
+            for b in range(a + 1, K):
+                manager.Apply(CollisionFilterDeclaration().ExcludeBetween(sets[a], sets[b]))
     plant.Finalize()
-    layout = JointLayout.from_plant(plant, robot, instance)
-    if [layout.names[i] for i in layout.elastic] != elastic_names:
-        raise RuntimeError(f"rotor order {elastic_names} differs from the layout's elastic "
-                           f"joints {[layout.names[i] for i in layout.elastic]}")
     nq, nv = plant.num_positions(), plant.num_velocities()
-    n_e = layout.n_elastic
-    rotor_q = [j.position_start() for j in rotor_joints]
-    rotor_v = [j.velocity_start() for j in rotor_joints]
-    if rotor_q and (min(rotor_q) != nq - n_e or min(rotor_v) != nv - n_e):
-        raise RuntimeError("the rotors' coordinates are not the plant's last ones")
-    side = _JointSideConfig(layout, w_c, nv)
-    check_time_step(plant, layout, side, float(time_step))
-    forces = inner.AddNamedSystem("transmission",
-                                  TransmissionForces(TransmissionConfig(side, nq, nv, rotor_q,
-                                                                        rotor_v)))
+    n_rot = sum(len(e) for _, e in per_copy)
+    configs, layouts = [], []
+    for robot, instance, (_, elastic), (_, rotor_joints) in zip(robots, instances, per_copy,
+                                                             rotors):
+        layout = JointLayout.from_plant(plant, robot, instance)
+        if [layout.names[i] for i in layout.elastic] != elastic:
+            raise RuntimeError(f"rotor order {elastic} differs from the layout's elastic "
+                               f"joints {[layout.names[i] for i in layout.elastic]}")
+        rotor_q = [j.position_start() for j in rotor_joints]
+        rotor_v = [j.velocity_start() for j in rotor_joints]
+        if rotor_q and (min(rotor_q) < nq - n_rot or min(rotor_v) < nv - n_rot):
+            raise RuntimeError("the rotors' coordinates are not the plant's last ones")
+        side = _JointSideConfig(layout, float(robot.spec.coulomb_velocity_scale), nv)
+        check_time_step(plant, layout, side, float(time_step))
+        configs.append(TransmissionConfig(side, nq, nv, rotor_q, rotor_v))
+        layouts.append(layout)
+    forces = inner.AddNamedSystem("transmission", TransmissionForces(configs))
     inner.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
-    state_and_torque = inner.AddNamedSystem("transmission_inputs",
-                                            Multiplexer([nq + nv, layout.n_measured]))
+    state_and_torque = inner.AddNamedSystem(
+        "transmission_inputs", Multiplexer([nq + nv] + [lay.n_measured for lay in layouts]))
     inner.Connect(plant.get_state_output_port(), state_and_torque.get_input_port(0))
     inner.Connect(state_and_torque.get_output_port(), forces.GetInputPort("state_and_torque"))
     inner.Connect(forces.GetOutputPort("generalized_force"),
                   plant.get_applied_generalized_force_input_port())
-    link_state = plant.get_state_output_port(instance)
-    motor_state = plant.get_state_output_port(rotor_inst)
-    sensed = inner.AddNamedSystem("sensed_mux", Multiplexer([2 * layout.n, 2 * n_e]))
-    inner.Connect(link_state, sensed.get_input_port(0))
-    inner.Connect(motor_state, sensed.get_input_port(1))
-    select = inner.AddNamedSystem("measured_selector", MatrixGain(measured_selection(layout)))
-    inner.Connect(sensed.get_output_port(), select.get_input_port())
-    # state = [links' and environment's q; their v; theta; theta_dot] (the continuous
-    # plant's layout): the plant state with the rotors moved to the end.
-    nql, nvl = nq - n_e, nv - n_e
-    S = np.zeros((nq + nv, nq + nv))
-    rows = list(range(nql)) + list(range(nq, nq + nvl)) + list(range(nql, nq)) + list(
-        range(nq + nvl, nq + nv))
-    S[np.arange(nq + nv), rows] = 1.0
-    state = inner.AddNamedSystem("state_selector", MatrixGain(S))
-    inner.Connect(plant.get_state_output_port(), state.get_input_port())
-    inner.ExportInput(state_and_torque.get_input_port(1), "motor_torque")
-    inner.ExportInput(forces.GetInputPort("external_torque"), "external_torque")
-    inner.ExportOutput(link_state, "link_state")
-    inner.ExportOutput(motor_state, "motor_state")
-    inner.ExportOutput(forces.GetOutputPort("spring_torque"), "spring_torque")
-    inner.ExportOutput(select.get_output_port(), "measured_state")
-    inner.ExportOutput(state.get_output_port(), "state")
+    handles = []
+    for k, (robot, instance, layout, (rotor_inst, _)) in enumerate(
+            zip(robots, instances, layouts, rotors)):
+        pre = f"{k}/" if batch else ""
+        suffix = f"_{k}" if batch else ""
+        n_e = layout.n_elastic
+        link_state = plant.get_state_output_port(instance)
+        motor_state = plant.get_state_output_port(rotor_inst)
+        sensed = inner.AddNamedSystem(f"{pre}sensed_mux", Multiplexer([2 * layout.n, 2 * n_e]))
+        inner.Connect(link_state, sensed.get_input_port(0))
+        inner.Connect(motor_state, sensed.get_input_port(1))
+        select = inner.AddNamedSystem(f"{pre}measured_selector",
+                                      MatrixGain(measured_selection(layout)))
+        inner.Connect(sensed.get_output_port(), select.get_input_port())
+        if batch:  # state_k = [q_k; v_k; theta_k; theta_dot_k]
+            state_port = sensed.get_output_port()
+        else:
+            # state = [links' and environment's q; their v; theta; theta_dot] (the
+            # continuous plant's layout): the plant state with the rotors moved last.
+            nql, nvl = nq - n_e, nv - n_e
+            S = np.zeros((nq + nv, nq + nv))
+            rows = list(range(nql)) + list(range(nq, nq + nvl)) + list(range(nql, nq)) + list(
+                range(nq + nvl, nq + nv))
+            S[np.arange(nq + nv), rows] = 1.0
+            state = inner.AddNamedSystem("state_selector", MatrixGain(S))
+            inner.Connect(plant.get_state_output_port(), state.get_input_port())
+            state_port = state.get_output_port()
+        inner.ExportInput(state_and_torque.get_input_port(k + 1), f"{pre}motor_torque")
+        inner.ExportInput(forces.GetInputPort(f"external_torque{suffix}"),
+                          f"{pre}external_torque")
+        inner.ExportOutput(link_state, f"{pre}link_state")
+        inner.ExportOutput(motor_state, f"{pre}motor_state")
+        inner.ExportOutput(forces.GetOutputPort(f"spring_torque{suffix}"), f"{pre}spring_torque")
+        inner.ExportOutput(select.get_output_port(), f"{pre}measured_state")
+        inner.ExportOutput(state_port, f"{pre}state")
+        handles.append(dict(robot=robot, layout=layout, instance=instance,
+                            rotor_instance=rotor_inst, port_prefix=pre))
     inner.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     inner.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
     diagram = inner.Build()
     diagram.set_name(name)
-    if builder is not None:
-        builder.AddSystem(diagram)
-    return ElasticPlant(diagram=diagram, plant=plant, scene_graph=scene_graph, joint_side=forces,
-                        motor_integrator=None, robot=robot, layout=layout, instance=instance,
-                        rotor_instance=rotor_inst, time_step=float(time_step))
+    return diagram, [ElasticPlant(diagram=diagram, plant=plant, scene_graph=scene_graph,
+                                  joint_side=forces, motor_integrator=None,
+                                  time_step=float(time_step), batch_index=k if batch else -1,
+                                  **h) for k, h in enumerate(handles)]

@@ -70,32 +70,67 @@ class ElasticPlant:
     instance: object
     rotor_instance: object = None
     time_step: float = 0.0
+    # A copy of a batch (make_discrete_elastic_plants): its index, and the prefix of
+    # its ports in the shared Diagram; -1 and "" for a plant of its own.
+    batch_index: int = -1
+    port_prefix: str = ""
 
     @property
     def discrete(self) -> bool:
         return self.time_step > 0
 
     @property
+    def batch(self) -> bool:
+        return self.batch_index >= 0
+
+    def input_port(self, name: str):
+        """The Diagram's input port of the port contract (prefixed in a batch)."""
+        return self.diagram.GetInputPort(self.port_prefix + name)
+
+    def output_port(self, name: str):
+        """The Diagram's output port of the port contract (prefixed in a batch)."""
+        return self.diagram.GetOutputPort(self.port_prefix + name)
+
+    @property
     def side_config(self):
         """The motor-side configuration (springs, motor inertias and friction) of
         either plant: a ``_JointSideConfig``."""
-        cfg = self.joint_side._cfg
-        return cfg.side if self.discrete else cfg
+        if not self.discrete:
+            return self.joint_side._cfg
+        return self.joint_side._cfgs[max(self.batch_index, 0)].side
+
+    def state_layout(self):
+        """(q index, v index, first motor index) of this robot's link positions and
+        velocities and of [theta; theta_dot] in its ``state`` output."""
+        lay = self.layout
+        if self.batch:  # [q_k; v_k; theta_k; theta_dot_k]
+            n = lay.n
+            return np.arange(n), n + np.arange(n), 2 * n
+        nq, nv = self.num_link_positions, self.num_link_velocities
+        return np.asarray(lay.q_start), nq + np.asarray(lay.v_start), nq + nv
+
+    def _num_rotors(self) -> int:
+        if not self.discrete:
+            return 0
+        return sum(c.side.n_e for c in self.joint_side._cfgs)
 
     @property
     def num_link_positions(self) -> int:
         """Positions of the MultibodyPlant without the rotors (links and environment
-        bodies); ``state`` starts with them in the plant's order."""
-        return self.plant.num_positions() - (self.layout.n_elastic if self.discrete else 0)
+        bodies; every copy's in a batch); a single plant's ``state`` starts with them
+        in the plant's order."""
+        return self.plant.num_positions() - self._num_rotors()
 
     @property
     def num_link_velocities(self) -> int:
-        return self.plant.num_velocities() - (self.layout.n_elastic if self.discrete else 0)
+        return self.plant.num_velocities() - self._num_rotors()
 
     def multibody_state(self, state) -> np.ndarray:
         """The MultibodyPlant's own state vector from a row of the ``state`` output
         [links' and environment's q; their v; theta; theta_dot]: that row's first
         part (continuous plant), or with the rotors put in their place (discrete)."""
+        if self.batch:
+            raise NotImplementedError("multibody_state of one copy of a batch")
         nq, nv = self.num_link_positions, self.num_link_velocities
         state = np.asarray(state)
         if not self.discrete:
@@ -172,6 +207,8 @@ class ElasticPlant:
         """Total energy: link kinetic (incl. reflected inertia) + gravity potential +
         motor kinetic + spring potentials (elastic and passive). In the discrete
         plant the rotors are bodies, so the plant's kinetic energy holds theirs."""
+        if self.batch:
+            raise NotImplementedError("energy of one copy of a batch (the plant holds all)")
         pc = self.plant.GetMyContextFromRoot(context)
         v = self.plant.GetVelocities(pc)
         M = self.plant.CalcMassMatrix(pc)

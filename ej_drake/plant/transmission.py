@@ -89,9 +89,11 @@ class TransmissionConfig:
 
 
 @njit(cache=True)
-def transmission_forces(x, u, ext, out, tau_out, ip, fp):
+def transmission_forces(x, u, ext, out, tau_out, ip, fp, clear):
     """Generalized force (nv) into ``out`` and tau_e (n_e) into ``tau_out`` (module
-    docstring), from the plant state x, the motor torque u and ext (n)."""
+    docstring), from the plant state x, the motor torque u and ext (n). Writes every
+    entry of this robot's joints and rotors; with ``clear`` it first zeroes ``out``
+    (the first robot of a batch; environment bodies get no force here)."""
     n, ne, nr, npas, nq = ip[0], ip[1], ip[2], ip[3], ip[4]
     o = 6
     qe = ip[o:o + ne]
@@ -128,8 +130,9 @@ def transmission_forces(x, u, ext, out, tau_out, ip, fp):
     pk1 = fp[f:f + npas]
     f += npas
     pk3 = fp[f:f + npas]
-    for j in range(out.shape[0]):
-        out[j] = 0.0
+    if clear:
+        for j in range(out.shape[0]):
+            out[j] = 0.0
     for i in range(n):
         out[vl[i]] = ext[i]
     for k in range(ne):
@@ -151,53 +154,78 @@ def transmission_forces(x, u, ext, out, tau_out, ip, fp):
 def TransmissionForces_(T):
     class Impl(LeafSystem_[T]):
         """Springs, spring damping and the Coulomb friction of the discrete plant
-        (module docstring)."""
+        (module docstring), for one robot or for a batch of K robots in one
+        MultibodyPlant (one evaluation per step for all of them: ports
+        ``external_torque_k`` and ``spring_torque_k``, k = 0..K-1, and
+        state_and_torque = [x; u_0; ...; u_K-1])."""
 
-        def _construct(self, config: TransmissionConfig, converter=None):
+        def _construct(self, configs, converter=None):
             LeafSystem_[T].__init__(self, converter)
-            self._cfg = c = config
-            side = c.side
-            self._in_port = self.DeclareVectorInputPort(
-                "state_and_torque", BasicVector_[T](c.nq + c.nv + side.n_m))
-            self._x_port = self.DeclareVectorInputPort("plant_state", BasicVector_[T](c.nq + c.nv))
-            self._ext_port = self.DeclareVectorInputPort("external_torque",
-                                                         BasicVector_[T](side.n))
+            self._cfgs = cs = list(configs) if isinstance(configs, (list, tuple)) else [configs]
+            self._cfg = cs[0]  # (one robot: the plant's side_config reads it)
+            c = cs[0]
+            K = len(cs)
+            nx = c.nq + c.nv
+            self._u_slices = []
+            o = nx
+            for ck in cs:
+                self._u_slices.append(slice(o, o + ck.side.n_m))
+                o += ck.side.n_m
+            self._in_port = self.DeclareVectorInputPort("state_and_torque", BasicVector_[T](o))
+            self._x_port = self.DeclareVectorInputPort("plant_state", BasicVector_[T](nx))
+            suffix = (lambda k: "") if K == 1 else (lambda k: f"_{k}")
+            self._ext_ports = [self.DeclareVectorInputPort(
+                f"external_torque{suffix(k)}", BasicVector_[T](ck.side.n))
+                for k, ck in enumerate(cs)]
             self.DeclareVectorOutputPort("generalized_force", c.nv, self.CalcForce)
-            self.DeclareVectorOutputPort("spring_torque", side.n_e, self.CalcSpringTorque,
-                                         prerequisites_of_calc={self._x_port.ticket()})
-            self._tau = np.zeros(side.n_e)
+            for k, ck in enumerate(cs):
+                self.DeclareVectorOutputPort(
+                    f"spring_torque{suffix(k)}", ck.side.n_e,
+                    lambda context, output, k=k: self.CalcSpringTorque(context, output, k),
+                    prerequisites_of_calc={self._x_port.ticket()})
+            self._taus = [np.zeros(ck.side.n_e) for ck in cs]
+            self._fast = all(ck.fast is not None for ck in cs)
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._cfg, converter=converter)
+            Impl._construct(self, other._cfgs, converter=converter)
 
-        def _ext(self, context):
-            return self._ext_port.Eval(context) if self._ext_port.HasValue(context) else None
+        def _ext(self, context, k):
+            p = self._ext_ports[k]
+            return p.Eval(context) if p.HasValue(context) else None
 
         def CalcForce(self, context, output):
             c = self._cfg
             xu = self._in_port.Eval(context)
-            x, u = xu[: c.nq + c.nv], xu[c.nq + c.nv:]
-            if c.fast is not None and xu.dtype == float:
-                ext = self._ext(context)
-                transmission_forces(x, u, c.zero_ext if ext is None else ext,
-                                    output.get_mutable_value(), self._tau, *c.fast)
+            x = xu[: c.nq + c.nv]
+            if self._fast and xu.dtype == float:
+                out = output.get_mutable_value()
+                for k, ck in enumerate(self._cfgs):
+                    ext = self._ext(context, k)
+                    transmission_forces(x, xu[self._u_slices[k]],
+                                        ck.zero_ext if ext is None else ext, out,
+                                        self._taus[k], *ck.fast, k == 0)
                 return
-            output.SetFromVector(self._generic(x, u, self._ext(context))[0])
+            total = None
+            for k, ck in enumerate(self._cfgs):
+                f = self._generic(ck, x, xu[self._u_slices[k]], self._ext(context, k))
+                total = f if total is None else total + f
+            output.SetFromVector(total)
 
-        def CalcSpringTorque(self, context, output):
-            output.SetFromVector(self._spring(self._x_port.Eval(context))[0])
+        def CalcSpringTorque(self, context, output, k=0):
+            output.SetFromVector(self._spring(self._cfgs[k], self._x_port.Eval(context))[0])
 
-        def _spring(self, x):
-            """(tau_e, theta_dot, link v of the elastic joints), any scalar type."""
-            c, s = self._cfg, self._cfg.side
+        @staticmethod
+        def _spring(c, x):
+            """(tau_e, theta_dot) of one robot, any scalar type."""
+            s = c.side
             q, v = x[: c.nq], x[c.nq:]
             th, thd = q[c.rotor_q], v[c.rotor_v]
             ql, vl = q[c.q_link[s.elastic]], v[c.v_link[s.elastic]]
             return s.transmitted_torques(th - ql, thd - vl), thd
 
-        def _generic(self, x, u, ext):
-            """The generalized force on any scalar type (AutoDiffXd: Linearize)."""
-            c, s = self._cfg, self._cfg.side
+        def _generic(self, c, x, u, ext):
+            """One robot's generalized force on any scalar type (AutoDiffXd: Linearize)."""
+            s = c.side
             zero = 0.0 * x[0]
             out = np.array([zero] * c.nv, dtype=x.dtype) if x.dtype == object else np.zeros(c.nv)
             q, v = x[: c.nq], x[c.nq:]
@@ -205,7 +233,7 @@ def TransmissionForces_(T):
                 for i in range(s.n):
                     out[c.v_link[i]] = out[c.v_link[i]] + ext[i]
             if s.n_e:
-                tau, thd = self._spring(x)
+                tau, thd = self._spring(c, x)
                 g = s.fc_e * np.tanh(thd / s.w_c)
                 for k, i in enumerate(s.elastic):
                     out[c.v_link[i]] = out[c.v_link[i]] + tau[k]
@@ -219,7 +247,7 @@ def TransmissionForces_(T):
                 tp = s.passive_torques(yp)
                 for k, i in enumerate(s.passive):
                     out[c.v_link[i]] = out[c.v_link[i]] - tp[k]
-            return out, tau if s.n_e else None
+            return out
 
     return Impl
 

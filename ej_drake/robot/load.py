@@ -178,6 +178,7 @@ def add_robot(
     sets gravity. Returns the robot's ModelInstanceIndex.
     """
     parser = Parser(plant)
+    parser.SetAutoRenaming(True)  # several copies of one model (batches) get own names
     parser.package_map().Add("ej_drake_models", str(models_dir()))
     instances = parser.AddModels(str(robot.model_path))
     if len(instances) != 1:

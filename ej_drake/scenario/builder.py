@@ -192,6 +192,40 @@ def build_scenario(
             :mod:`ej_drake.estimation.noise`); ``math.inf`` draws on demand. The
             built scenario's ``horizon`` says how far it can be simulated.
     """
+    robot, ctrl_robot = scenario_robots(loaded, plant_robot, robot_map)
+    builder = DiagramBuilder()
+    period = loaded.scenario.control_period if control_period is None else control_period
+    step = plant_step(loaded, period)
+    if step > 0:
+        try:
+            plant = make_discrete_elastic_plant(robot, step, payload=loaded.scenario.payload,
+                                                add_environment=add_environment)
+        except ValueError as err:
+            raise ValueError(f"{loaded.path or loaded.name}: {err}") from err
+    else:
+        plant = make_elastic_plant(robot, payload=loaded.scenario.payload,
+                                   add_environment=add_environment)
+    builder.AddSystem(plant.diagram)
+    built = wire_scenario(builder, loaded, plant, ctrl_robot, period, controller=controller,
+                          duration=duration)
+    if meshcat is not None:
+        from pydrake.geometry import MeshcatVisualizer
+
+        built.meshcat = meshcat
+        built.visualizer = MeshcatVisualizer.AddToBuilder(
+            builder, plant.diagram.GetOutputPort("query_object"), meshcat
+        )
+    if extra is not None:
+        extra(builder, built)
+    diagram = builder.Build()
+    diagram.set_name(loaded.name)
+    built.diagram = diagram
+    return built
+
+
+def scenario_robots(loaded: LoadedScenario, plant_robot=None, robot_map=None):
+    """(simulated robot, controller's robot) of a scenario, with its scalings and the
+    optional maps applied (see :func:`build_scenario`)."""
     sc = loaded.scenario
     robot = _resolve_robot(sc.robot, loaded)
     ctrl_robot = _resolve_robot(sc.controller_robot, loaded) if sc.controller_robot else robot
@@ -199,27 +233,26 @@ def build_scenario(
         robot, ctrl_robot = robot_map(robot), robot_map(ctrl_robot)
     if plant_robot is not None:
         robot = plant_robot(robot)
-    builder = DiagramBuilder()
-    period = sc.control_period if control_period is None else control_period
-    step = plant_step(loaded, period)
-    if step > 0:
-        try:
-            plant = make_discrete_elastic_plant(robot, step, payload=sc.payload,
-                                                add_environment=add_environment)
-        except ValueError as err:
-            raise ValueError(f"{loaded.path or loaded.name}: {err}") from err
-    else:
-        plant = make_elastic_plant(robot, payload=sc.payload, add_environment=add_environment)
-    builder.AddSystem(plant.diagram)
+    return robot, ctrl_robot
+
+
+def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: ElasticPlant,
+                  ctrl_robot: Robot, period: float, *, controller=None, duration=None,
+                  prefix: str = "") -> BuiltScenario:
+    """Add one scenario's trajectory, controller, estimator, noise, saturation and run
+    logger around ``plant`` (already in ``builder``) and return the handles (without
+    the Diagram). ``prefix`` names the systems of one copy of a batch
+    (:mod:`ej_drake.scenario.batch`)."""
+    sc = loaded.scenario
     model = ControllerModel.from_robot(ctrl_robot)
     if model.layout.measured_names() != plant.layout.measured_names():
         raise ValueError(
             f"controller robot '{ctrl_robot.name}' has joints {model.layout.measured_names()}, "
-            f"the plant '{robot.name}' has {plant.layout.measured_names()}"
+            f"the plant '{plant.robot.name}' has {plant.layout.measured_names()}"
         )
     n_m = plant.layout.n_measured
     source, _ = make_trajectory_source(sc.trajectory, n_m, base_dir=loaded.base_dir)
-    builder.AddNamedSystem("trajectory", source)
+    builder.AddNamedSystem(f"{prefix}trajectory", source)
     make_own = controller
     if make_own is None:
         try:
@@ -231,32 +264,31 @@ def build_scenario(
             raise ValueError(f"{loaded.path or loaded.name}: controller: {err}") from err
     else:
         controller = make_own(model)
-    builder.AddNamedSystem("controller", controller)
+    builder.AddNamedSystem(f"{prefix}controller", controller)
     builder.Connect(source.GetOutputPort("desired"), controller.GetInputPort("desired"))
-    measured_port = plant.diagram.GetOutputPort("measured_state")
+    measured_port = plant.output_port("measured_state")
     run_length = sc.duration if duration is None else float(duration)
     start = float(sc.simulator.start_time)
     horizon = float("inf")
     if sc.sensor_noise is not None:
         measured_port, _, covered = add_sensor_noise(
             builder, measured_port, n_m, plant.layout.n_elastic, sc.sensor_noise,
-            horizon=start + run_length,
+            horizon=start + run_length, name=f"{prefix}sensor_noise",
         )
         horizon = covered
     builder.Connect(measured_port, controller.GetInputPort("measured_state"))
     estimator = None
     if controller.HasInputPort("derivative_estimate"):
         if sc.estimator is None:
-            raise ValueError(
-                f"{loaded.path}: the controller takes derivative_estimate; give an 'estimator'"
-            )
+            raise ValueError(f"{loaded.path or loaded.name}: the controller takes "
+                             "derivative_estimate; give an 'estimator'")
         # The filter reads the side the controller feeds back: a controller says which
         # with a measurement() method ("motor" | "link"; Giusti's), else the link.
         side = controller.measurement() if hasattr(controller, "measurement") else "link"
         estimator = builder.AddNamedSystem(
-            "estimator", make_kinematic_kalman(sc.estimator, n_m, plant.layout.n_elastic,
-                                               plant.layout.elastic_in_measured, side)
-        )
+            f"{prefix}estimator", make_kinematic_kalman(
+                sc.estimator, n_m, plant.layout.n_elastic, plant.layout.elastic_in_measured,
+                side))
         builder.Connect(measured_port, estimator.get_input_port())
         builder.Connect(estimator.get_output_port(), controller.GetInputPort("derivative_estimate"))
     torque_port = controller.GetOutputPort("motor_torque")
@@ -266,43 +298,36 @@ def build_scenario(
     # gets a ZeroOrderHold.
     samples_itself = getattr(controller, "samples_itself", lambda: False)()
     if period > 0 and not samples_itself and not plant.discrete:
-        zoh = builder.AddNamedSystem("zero_order_hold", ZeroOrderHold(period, n_m))
+        zoh = builder.AddNamedSystem(f"{prefix}zero_order_hold", ZeroOrderHold(period, n_m))
         builder.Connect(torque_port, zoh.get_input_port())
         torque_port = zoh.get_output_port()
     saturation = None
     limits = plant.layout.torque_limits()
     if sc.saturate and np.any(np.isfinite(limits)):
         big = np.where(np.isfinite(limits), limits, 1e12)
-        saturation = builder.AddNamedSystem("saturation", Saturation(-big, big))
+        saturation = builder.AddNamedSystem(f"{prefix}saturation", Saturation(-big, big))
         builder.Connect(torque_port, saturation.get_input_port())
         torque_port = saturation.get_output_port()
-    builder.Connect(torque_port, plant.diagram.GetInputPort("motor_torque"))
+    builder.Connect(torque_port, plant.input_port("motor_torque"))
 
     # One logger for the run: [state; desired; applied motor torque] through a C++
     # Multiplexer (one publish event per log period instead of three);
     # BuiltScenario.log_data splits it.
-    ports = [("state", plant.diagram.GetOutputPort("state")),
+    ports = [("state", plant.output_port("state")),
              ("desired", source.GetOutputPort("desired")), ("motor_torque", torque_port)]
     sizes = [p.size() for _, p in ports]
-    mux = builder.AddNamedSystem("log_mux", Multiplexer(sizes))
+    mux = builder.AddNamedSystem(f"{prefix}log_mux", Multiplexer(sizes))
     for k, (_, port) in enumerate(ports):
         builder.Connect(port, mux.get_input_port(k))
-    sink = builder.AddNamedSystem("log_run", VectorLogSink(sum(sizes),
-                                                           publish_period=sc.log_period))
+    sink = builder.AddNamedSystem(
+        f"{prefix}log_run", VectorLogSink(sum(sizes), publish_period=sc.log_period))
     builder.Connect(mux.get_output_port(), sink.get_input_port())
     loggers = {RUN_LOG: sink}
     offsets = np.cumsum([0] + sizes)
     blocks = {name: slice(int(a), int(b)) for (name, _), a, b in zip(ports, offsets[:-1],
                                                                      offsets[1:])}
 
-    visualizer = None
-    if meshcat is not None:
-        from pydrake.geometry import MeshcatVisualizer
-
-        visualizer = MeshcatVisualizer.AddToBuilder(
-            builder, plant.diagram.GetOutputPort("query_object"), meshcat
-        )
-    built = BuiltScenario(
+    return BuiltScenario(
         loaded=loaded,
         diagram=None,
         plant=plant,
@@ -312,15 +337,8 @@ def build_scenario(
         zoh=zoh,
         saturation=saturation,
         loggers=loggers,
-        meshcat=meshcat,
-        visualizer=visualizer,
         estimator=estimator,
         horizon=horizon,
         log_blocks=blocks,
     )
-    if extra is not None:
-        extra(builder, built)
-    diagram = builder.Build()
-    diagram.set_name(loaded.name)
-    built.diagram = diagram
-    return built
+

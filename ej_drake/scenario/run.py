@@ -117,11 +117,11 @@ def collect_log(built: BuiltScenario, context, wall_time: float = 0.0) -> RunLog
     """Read the VectorLogSinks of a simulated diagram into a RunLog."""
     t, x = built.log_data("state", context)
     lay = built.plant.layout
-    nq, nv = built.plant.num_link_positions, built.plant.num_link_velocities
-    q = x[:, lay.q_start]
-    v = x[:, nq + lay.v_start]
+    qi, vi, mi = built.plant.state_layout()
+    q = x[:, qi]
+    v = x[:, vi]
     n_e = lay.n_elastic
-    motor = x[:, nq + nv :]
+    motor = x[:, mi: mi + 2 * n_e]
 
     def aligned(name):
         times, d = built.log_data(name, context)

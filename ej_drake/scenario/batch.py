@@ -1,0 +1,131 @@
+"""Batches: K independent copies of a scenario in one Diagram, one MultibodyPlant.
+
+Sweeps run many short simulations of one scenario with a few fields changed
+(payload, gains, model error, noise seed). Each run pays fixed costs per simulated
+step (the Simulator's event handling, MultibodyPlant's discrete solve, the
+transmission element's Python call); in a batch, the K robots share one discrete
+MultibodyPlant (one SAP solve for all, collisions between the copies filtered
+out) and one transmission element, and every copy keeps its own trajectory,
+controller, estimator, noise, saturation and logger (:func:`wire_scenario`), so
+copy k's log is the same run as the scenario simulated alone on the discrete
+plant (tested).
+
+The copies must agree on what is shared: the plant is discrete (``plant:
+discrete``; a batch steps one plant), with the same time step (the control
+period), the same Simulator settings and start time, and no environment bodies.
+Durations may differ: the batch runs to the longest and each log is cut at its own
+duration. A copy that diverges does not stop the others (its states stay
+independent); the run stops only if Drake raises.
+
+    batch = build_batch([loaded_a, loaded_b, ...])
+    logs = simulate_batch(batch)           # one RunLog per copy
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import List, Optional, Sequence
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.framework import Diagram, DiagramBuilder
+
+from ej_drake.plant.discrete_plant import make_discrete_elastic_plants
+from ej_drake.scenario.builder import (
+    BuiltScenario,
+    plant_step,
+    scenario_robots,
+    wire_scenario,
+)
+from ej_drake.scenario.run import RunLog, collect_log
+from ej_drake.scenario.schema import LoadedScenario
+
+
+@dataclasses.dataclass
+class Batch:
+    """A built batch: the shared Diagram and one BuiltScenario per copy."""
+
+    diagram: Diagram
+    copies: List[BuiltScenario]
+
+    @property
+    def size(self) -> int:
+        return len(self.copies)
+
+
+def _check_shared(loadeds: Sequence[LoadedScenario]):
+    first = loadeds[0].scenario
+    for k, ld in enumerate(loadeds):
+        sc = ld.scenario
+        where = f"batch copy {k} ({ld.path or ld.name})"
+        if sc.plant != "discrete":
+            raise ValueError(f"{where}: plant: a batch needs plant: discrete, got '{sc.plant}'")
+        for key in ("control_period", "plant_time_step", "log_period"):
+            if getattr(sc, key) != getattr(first, key):
+                raise ValueError(f"{where}: {key}: {getattr(sc, key)} differs from copy 0's "
+                                 f"{getattr(first, key)} (a batch shares one plant and clock)")
+        if sc.simulator.start_time != first.simulator.start_time:
+            raise ValueError(f"{where}: simulator.start_time differs from copy 0's")
+
+
+def build_batch(loadeds: Sequence[LoadedScenario], duration: Optional[float] = None) -> Batch:
+    """Build K scenarios as one Diagram (module docstring). ``duration`` (s) overrides
+    every copy's run length (the horizon its sensor noise is drawn for)."""
+    loadeds = list(loadeds)
+    if not loadeds:
+        raise ValueError("build_batch needs at least one scenario")
+    _check_shared(loadeds)
+    first = loadeds[0]
+    period = first.scenario.control_period
+    step = plant_step(first, period)
+    robots = [scenario_robots(ld) for ld in loadeds]
+    builder = DiagramBuilder()
+    try:
+        plant_diagram, plants = make_discrete_elastic_plants(
+            [r for r, _ in robots], step, [ld.scenario.payload for ld in loadeds])
+    except ValueError as err:
+        raise ValueError(f"{first.path or first.name}: {err}") from err
+    builder.AddSystem(plant_diagram)
+    copies = []
+    for k, (ld, plant, (_, ctrl_robot)) in enumerate(zip(loadeds, plants, robots)):
+        run = ld.scenario.duration if duration is None else duration
+        copies.append(wire_scenario(builder, ld, plant, ctrl_robot, period, duration=run,
+                                    prefix=f"{k}/"))
+    diagram = builder.Build()
+    diagram.set_name(f"batch_of_{len(copies)}")
+    for c in copies:
+        c.diagram = diagram
+    return Batch(diagram=diagram, copies=copies)
+
+
+def simulate_batch(batch: Batch, duration: Optional[float] = None) -> List[RunLog]:
+    """Run every copy from its initial conditions (one Simulator, the copies' shared
+    settings) to its duration (or ``duration``); one RunLog per copy."""
+    sc0 = batch.copies[0].scenario
+    ends = [c.scenario.duration if duration is None else float(duration) for c in batch.copies]
+    T = max(ends)
+    horizon = min(c.horizon for c in batch.copies)
+    if sc0.simulator.start_time + T > horizon * (1 + 1e-12):
+        raise ValueError(f"batch: simulating to {sc0.simulator.start_time + T:g} s but a copy "
+                         f"was built for runs up to {horizon:g} s; build_batch(..., "
+                         f"duration={T:g})")
+    simulator = Simulator(batch.diagram)
+    ApplySimulatorConfig(sc0.simulator, simulator)
+    context = simulator.get_mutable_context()
+    context.SetTime(sc0.simulator.start_time)
+    for c in batch.copies:
+        c.set_initial_conditions(context)
+    simulator.Initialize()
+    import time
+
+    t0 = time.perf_counter()
+    simulator.AdvanceTo(sc0.simulator.start_time + T)
+    wall = time.perf_counter() - t0
+    logs = []
+    for c, end in zip(batch.copies, ends):
+        log = collect_log(c, context, wall / len(batch.copies))
+        keep = log.t <= sc0.simulator.start_time + end + 1e-12
+        logs.append(dataclasses.replace(log, **{
+            f.name: getattr(log, f.name)[keep] for f in dataclasses.fields(log)
+            if isinstance(getattr(log, f.name), np.ndarray) and f.name != "measured"}))
+    return logs
