@@ -82,7 +82,8 @@ def _min_link_inertia(plant: MultibodyPlant, samples: int = 64) -> np.ndarray:
     return m_min
 
 
-def check_time_step(plant: MultibodyPlant, layout: JointLayout, side, h: float):
+def check_time_step(plant: MultibodyPlant, layout: JointLayout, side, h: float,
+                    m_min: Optional[np.ndarray] = None):
     """(omega_max h, lambda_max h) of the explicit terms at step h: the fastest spring
     mode (per elastic joint omega^2 = kappa_max (1/M_jj + 1/B), per passive joint
     kappa_max / M_jj; kappa_max the spring's largest stiffness over its working
@@ -230,6 +231,7 @@ def _build(robots, time_step, payloads, add_environment, name):
     nq, nv = plant.num_positions(), plant.num_velocities()
     n_rot = sum(len(e) for _, e in per_copy)
     configs, layouts = [], []
+    m_min = _min_link_inertia(plant)  # once for every copy
     for robot, instance, (_, elastic), (_, rotor_joints) in zip(robots, instances, per_copy,
                                                              rotors):
         layout = JointLayout.from_plant(plant, robot, instance)
@@ -241,7 +243,7 @@ def _build(robots, time_step, payloads, add_environment, name):
         if rotor_q and (min(rotor_q) < nq - n_rot or min(rotor_v) < nv - n_rot):
             raise RuntimeError("the rotors' coordinates are not the plant's last ones")
         side = _JointSideConfig(layout, float(robot.spec.coulomb_velocity_scale), nv)
-        check_time_step(plant, layout, side, float(time_step))
+        check_time_step(plant, layout, side, float(time_step), m_min)
         configs.append(TransmissionConfig(side, nq, nv, rotor_q, rotor_v))
         layouts.append(layout)
     forces = inner.AddNamedSystem("transmission", TransmissionForces(configs))
