@@ -252,16 +252,28 @@ def _keppler_known_torque_note(loaded, pres, tol) -> str:
 
     k = known_torque_frequency_test(loaded, pres.normalized)
     f = pres.frequency
+    observer = getattr(loaded.scenario.controller, "external_torque", "none") == "observer"
+    cause = "the lag of the estimate of tau_ext" if observer else "the unmeasured tau_ext"
+    if observer:
+        head = ("Keppler: the controller reads a momentum observer's residual r (a first-order "
+                "lag of tau_ext) and its filtered rate in place of tau_ext and tau_ext_dot, so "
+                "its model-based "
+                "link acceleration and jerk (footnote 6) differ from the true ones while "
+                "tau_ext changes and the loop is (26) plus A^T B (a_dot_model - a_dot_true), "
+                "not exactly passive from tau_ext ")
+    else:
+        head = ("Keppler: the implemented controller cannot measure tau_ext, so its "
+                "model-based link acceleration and jerk (footnote 6) omit tau_ext and "
+                "tau_ext_dot and the loop is (26) plus A^T B (a_dot_model - a_dot_true), not "
+                "exactly passive from tau_ext ")
     return (
-        "Keppler: the implemented controller cannot measure tau_ext, so its model-based "
-        "link acceleration and jerk (footnote 6) omit tau_ext and tau_ext_dot and the loop "
-        "is (26) plus A^T B (a_dot_model - a_dot_true), not exactly passive from tau_ext "
-        f"(frequency test: min Hermitian eig {f.min_hermitian_eig:+.3e} at "
+        head
+        + f"(frequency test: min Hermitian eig {f.min_hermitian_eig:+.3e} at "
         f"w = {f.worst_frequency:.4g} rad/s, tolerance -{tol:g}). Diagnostic, same "
         "equilibrium and scaling: the audit-only controller given tau_ext and its rate "
         "(KepplerPb.known_external_torque, Keppler (31)'s assumption) has min Hermitian eig "
         f"{k['min_hermitian_eig']:+.3e} (at w = {k['worst_frequency']:.4g} rad/s): "
-        + ("passive, so the failure is the unmeasured tau_ext, not a sign or model error"
+        + (f"passive, so the failure is {cause}, not a sign or model error"
            if k["min_hermitian_eig"] >= -tol else "not passive either")
     )
 

@@ -176,7 +176,9 @@ def known_torque_frequency_test(loaded, normalized, grid=None) -> dict:
     from ej_drake.analysis.passivity import DEFAULT_GRID, frequency_grid, frequency_response
     from ej_drake.controllers.keppler import KepplerController
 
-    spec = dataclasses.replace(loaded.scenario.controller, known_external_torque=True)
+    # The audit loop is given tau_ext itself (not an observer's estimate of it).
+    spec = dataclasses.replace(loaded.scenario.controller, known_external_torque=True,
+                               external_torque="none")
     base = export_passivity_ports(loaded.scenario.check.port)
 
     def extra(builder, built):

@@ -35,6 +35,8 @@ i.e. a non-convex potential), K_P not symmetric positive definite (Ass. 5).
     input_ports:
     - measured_state
     - desired
+    - external_torque_estimate (only with external_torque: observer)
+    - external_torque_rate_estimate (only with external_torque: observer)
     output_ports:
     - motor_torque
     - eta_state
@@ -44,7 +46,12 @@ desired [q_d; qd_d; qdd_d; q3_d; q4_d] 5n; motor_torque n (Nm); eta_state
 [eta; eta_dot] 2n (rad, rad/s), for analysis. Both outputs are direct
 feedthrough of both inputs. Scalars: float and AutoDiffXd. With
 ``known_external_torque`` (audits only) a third input ``external_torque_known``
-[tau_ext; tau_ext_dot] (2n) enters the model-based qdd, q3.
+[tau_ext; tau_ext_dot] (2n) enters the model-based qdd, q3. With
+``external_torque: observer`` the inputs ``external_torque_estimate`` (n, Nm), the
+residual r of a momentum observer (:mod:`ej_drake.estimation.momentum_observer`),
+and ``external_torque_rate_estimate`` (n, Nm/s), its filtered rate, enter them as
+tau_ext and tau_ext_dot: qdd, q3 = forward_dynamics_derivatives(q, qd, psi + r,
+kappa (theta_dot - qd) + r_rate).
 
 Float scalars with cubic-polynomial springs (all shipped ones) run the
 compiled kernel of :mod:`ej_drake.controllers.keppler_fast` (same maths, tested
@@ -103,6 +110,14 @@ class KepplerPb:
     # keppler.passivity claim uses it only to separate the paper's statement from
     # the effect of the unmeasured tau_ext. No shipped scenario sets it.
     known_external_torque: bool = False
+    # The external torque in the model-based qdd, q3 (footnote 6): "none" (tau_ext =
+    # 0, the paper) or "observer": the estimate r of a momentum observer (the
+    # scenario's `observer` entry) and its filtered rate, on the input ports
+    # "external_torque_estimate" and "external_torque_rate_estimate" (n each).
+    external_torque: str = "none"
+
+
+EXTERNAL_TORQUE = ("none", "observer")
 
 
 def check_kp(kp, n: int) -> np.ndarray:
@@ -200,6 +215,12 @@ def KepplerController_(T):
             self._spec = spec
             self._KP = check_kp(spec.kp, model.n_measured)
             self._damping = _make_damping(spec, model)
+            if spec.external_torque not in EXTERNAL_TORQUE:
+                raise ValueError(f"Keppler external_torque must be one of "
+                                 f"{'|'.join(EXTERNAL_TORQUE)}, got '{spec.external_torque}'")
+            if spec.external_torque != "none" and spec.known_external_torque:
+                raise ValueError("Keppler: give external_torque: observer or "
+                                 "known_external_torque (audits), not both")
             if not (spec.eta_tolerance > 0 and spec.eta_max_iterations >= 1):
                 raise ValueError("Keppler eta_tolerance must be > 0 and eta_max_iterations >= 1")
             declare_contract_ports(self, T, model, self.CalcMotorTorque)
@@ -219,6 +240,12 @@ def KepplerController_(T):
             if spec.known_external_torque:
                 self._tau_ext_port = self.DeclareVectorInputPort(
                     "external_torque_known", BasicVector_[T](2 * model.n_measured))
+            self._estimate_port = self._rate_port = None
+            if spec.external_torque == "observer":
+                self._estimate_port = self.DeclareVectorInputPort(
+                    "external_torque_estimate", BasicVector_[T](model.n_measured))
+                self._rate_port = self.DeclareVectorInputPort(
+                    "external_torque_rate_estimate", BasicVector_[T](model.n_measured))
             self._cache = None
 
         def _construct_copy(self, other, converter=None):
@@ -232,6 +259,8 @@ def KepplerController_(T):
                 te = self._tau_ext_port.Eval(context)
                 n = self._model.n_measured
                 tau_ext = (te[:n], te[n:])
+            elif self._estimate_port is not None:
+                tau_ext = (self._estimate_port.Eval(context), self._rate_port.Eval(context))
             return x, d, tau_ext
 
         def _compute(self, context):

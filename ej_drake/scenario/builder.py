@@ -28,6 +28,7 @@ from ej_drake.controllers.model import ControllerModel
 from ej_drake.controllers.registry import build_controller
 from ej_drake.estimation.kalman import make_kinematic_kalman
 from ej_drake.estimation.kalman import set_initial_state as set_estimator_state
+from ej_drake.estimation.momentum_observer import make_momentum_observer
 from ej_drake.estimation.noise import add_sensor_noise
 from ej_drake.plant import ElasticPlant, make_elastic_plant
 from ej_drake.robot import Elastic, Robot, Scaled, load_robot
@@ -51,6 +52,8 @@ class BuiltScenario:
     meshcat: Optional[object] = None
     visualizer: Optional[object] = None
     estimator: Optional[object] = None
+    # The momentum observer (scenario key observer), or None.
+    observer: Optional[object] = None
     # Latest time (s) the diagram can be simulated to: signals drawn in advance
     # (sensor noise) cover [start_time, horizon]; inf without them.
     horizon: float = float("inf")
@@ -80,6 +83,8 @@ class BuiltScenario:
             set_estimator_state(
                 self.estimator, self.estimator.GetMyMutableContextFromRoot(context), q0
             )
+        if self.observer is not None:  # r = 0 at rest (before anything reads r)
+            self.observer.initialize_state(self.observer.GetMyMutableContextFromRoot(context))
         init = getattr(self.controller, "initialize_state", None)
         if init is not None:  # controllers with internal state (virtual joints, held torque)
             init(self.controller.GetMyMutableContextFromRoot(context))
@@ -210,6 +215,26 @@ def build_scenario(
         )
         builder.Connect(measured_port, estimator.get_input_port())
         builder.Connect(estimator.get_output_port(), controller.GetInputPort("derivative_estimate"))
+    # --- momentum observer (issue 18): an estimate of tau_ext for the log and for
+    # controllers with an external_torque_estimate input ---
+    observer = None
+    if controller.HasInputPort("external_torque_estimate") and sc.observer is None:
+        raise ValueError(f"{loaded.path or loaded.name}: the controller takes "
+                         "external_torque_estimate; give an 'observer'")
+    if sc.observer is not None:
+        try:
+            observer = make_momentum_observer(sc.observer, model, period)
+        except ValueError as err:  # name the file and the entry, keep the message
+            raise ValueError(f"{loaded.path or loaded.name}: observer: {err}") from err
+        builder.AddNamedSystem("observer", observer)
+        builder.Connect(measured_port, observer.GetInputPort("measured_state"))
+        if observer.HasInputPort("spring_torque"):  # a joint torque sensor
+            builder.Connect(plant.diagram.GetOutputPort("spring_torque"),
+                            observer.GetInputPort("spring_torque"))
+        for name in ("external_torque_estimate", "external_torque_rate_estimate"):
+            if controller.HasInputPort(name):
+                builder.Connect(observer.GetOutputPort(name), controller.GetInputPort(name))
+    # --- end momentum observer ---
     torque_port = controller.GetOutputPort("motor_torque")
     zoh = None
     # A controller that samples itself at the period holds its torque (its own
@@ -240,6 +265,8 @@ def build_scenario(
     log("state", plant.diagram.GetOutputPort("state"))
     log("desired", source.GetOutputPort("desired"))
     log("motor_torque", torque_port)
+    if observer is not None:
+        log("external_torque_estimate", observer.GetOutputPort("external_torque_estimate"))
 
     visualizer = None
     if meshcat is not None:
@@ -261,6 +288,7 @@ def build_scenario(
         meshcat=meshcat,
         visualizer=visualizer,
         estimator=estimator,
+        observer=observer,
         horizon=horizon,
     )
     if extra is not None:

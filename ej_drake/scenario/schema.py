@@ -16,6 +16,7 @@ from pydrake.systems.analysis import SimulatorConfig
 
 from ej_drake.controllers.registry import ControllerSpec, default_controller
 from ej_drake.estimation.kalman import KinematicKalman
+from ej_drake.estimation.momentum_observer import MomentumObserverSpec
 from ej_drake.estimation.noise import SensorNoise
 from ej_drake.robot import Payload
 from ej_drake.trajectories import TrajectorySpec, default_trajectory
@@ -75,6 +76,12 @@ class Scenario:
     # Estimator of [qdd; q3] for controllers with a derivative_estimate input
     # (Giusti's kinematic Kalman filter + low-pass); None = no estimator.
     estimator: Optional[KinematicKalman] = None
+    # --- momentum observer (issue 18) ---
+    # External-torque observer (De Luca's momentum residual) on measured_state, sampled
+    # at control_period (continuous at 0); its estimate is logged, and feeds
+    # controllers that read it (Keppler's external_torque: observer). None = none.
+    observer: Optional[MomentumObserverSpec] = None
+    # --- end momentum observer ---
     # Gaussian noise added to measured_state (seen by controller and estimator).
     sensor_noise: Optional[SensorNoise] = None
     # Control period (s): 0 = continuous control, > 0 = ZeroOrderHold sampling.
