@@ -267,7 +267,8 @@ def run_keppler(out, progress: bool = True) -> List[Claim]:
     say(f"keppler.lyapunov rate_err {rate_err:.3e} incr {incr:.3e}")
 
     # -- passivity (31) ----------------------------------------------------------
-    claims.append(_passivity())
+    passivity = {}
+    claims.append(_passivity(passivity))
     say(f"keppler.passivity {claims[-1].measured}")
 
     # -- impact -----------------------------------------------------------------
@@ -317,6 +318,13 @@ def run_keppler(out, progress: bool = True) -> List[Claim]:
     say(f"impact settling keppler {sk} pd {sp}")
 
     claims.append(_rigid_limit(say))
+
+    # -- momentum observer: estimated tau_ext and impact detection (issue 18) ------
+    from ej_drake.experiments.keppler_observer import observer_claims
+
+    t_obs = time.perf_counter()
+    claims.extend(observer_claims(out, say, passivity))
+    say(f"keppler observer experiments took {time.perf_counter() - t_obs:.1f} s")
     say(f"keppler experiments took {time.perf_counter() - t_start:.1f} s")
     return claims
 
@@ -400,9 +408,11 @@ def _log_command(builder, built):
     built.loggers["command"] = sink
 
 
-def _passivity_run(known: bool):
+def _passivity_run(known: bool, observer_gain=None, dt=0.0005):
     """The passivity run: (margin, max S, max injected energy); known: the audit-only
-    controller that is given tau_ext and its rate (Keppler (31)'s assumption)."""
+    controller that is given tau_ext and its rate (Keppler (31)'s assumption);
+    observer_gain K_O (1/s): the controller fed by a continuous momentum observer
+    (``external_torque: observer``); dt: probe period (s)."""
     from ej_drake.controllers.keppler import KepplerController
 
     rng = np.random.default_rng(0)
@@ -428,6 +438,12 @@ def _passivity_run(known: bool):
     if known:
         spec = dataclasses.replace(loaded.scenario.controller, known_external_torque=True)
         own = lambda model: KepplerController(model, spec)  # noqa: E731
+    elif observer_gain is not None:
+        from ej_drake.estimation.momentum_observer import MomentumObserverSpec
+
+        spec = dataclasses.replace(loaded.scenario.controller, external_torque="observer")
+        loaded = _loaded("keppler_tracking_constant", controller=spec,
+                         observer=MomentumObserverSpec(gain=[float(observer_gain)]))
     b = build_scenario(loaded, extra=extra, controller=own)
 
     def probe(p, t):
@@ -444,7 +460,6 @@ def _passivity_run(known: bool):
         S, diss = storage_along_plant(p, terms, KD)
         return S, float(terms.q_tilde_dot @ tau), diss
 
-    dt = 0.0005
     _, P, _ = _run_with_probe(b, 2.5, dt, probe)
     P = np.array(P)
 
@@ -457,9 +472,13 @@ def _passivity_run(known: bool):
     return margin, float(S.max()), injected
 
 
-def _passivity() -> Claim:
+def _passivity(results=None) -> Claim:
+    """The keppler.passivity claim; results (a dict) receives the margins "none"
+    (the controller as implemented) and "known" (the audit-only one)."""
     margin, smax, inj = _passivity_run(False)
     m_k, s_k, inj_k = _passivity_run(True)
+    if results is not None:
+        results.update(none=margin, known=m_k)
     return Claim(
         "keppler.passivity", "keppler",
         "With a random smooth tau_ext, S(t) - S(0) <= int q~dot' tau_ext (31)",
