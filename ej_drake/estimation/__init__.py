@@ -1,1 +1,2 @@
-"""estimation: kinematic Kalman filter + low-pass, sensor noise, friction identification."""
+"""estimation: kinematic Kalman filter + low-pass, momentum observer (tau_ext), sensor noise,
+friction identification."""

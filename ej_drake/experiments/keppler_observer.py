@@ -321,11 +321,11 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
         f"{passivity['known']:.2e} with tau_ext known (audit). Per K_O (other gains probed "
         f"every 1 ms): {table}. Noise: keppler_hold at rest with sensor noise (1e-4 rad, 2e-3 "
         "rad/s, seed 1), std over 0.5-1.5 s, max over joints; motor torque noise std without "
-        f"the estimate {np.max(noise['torque_std_none']):.3g} Nm. S is the paper's storage "
-        "without the observer's states; the linearized loop at the hold is not passive with "
-        "the estimate (frequency test as ej-drake check, min Hermitian eigenvalue of the scaled "
-        f"G(jw), tolerance -1e-3): without the estimate {freq[None][0]:+.2e} at "
-        f"{freq[None][1]:.3g} rad/s; per K_O {fr}")]
+        f"the estimate {np.max(noise['torque_std_none']):.3g} Nm. S is the paper's storage, "
+        "without the observer's states. The loop linearized at the hold (keppler_hold.yaml; "
+        "the frequency test of ej-drake check: min Hermitian eigenvalue of the scaled G(jw), "
+        f"passive if >= -1e-3): without the estimate {freq[None][0]:+.2e} at "
+        f"{freq[None][1]:.3g} rad/s; with it, per K_O {fr}")]
     ok = m["delay"][K] <= 0.01 and m["false_alarms"][K] == 0
     claims.append(Claim(
         "keppler.collision_detected", "keppler",
