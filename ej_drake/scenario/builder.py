@@ -28,6 +28,7 @@ from ej_drake.controllers.model import ControllerModel
 from ej_drake.controllers.registry import build_controller
 from ej_drake.estimation.kalman import make_kinematic_kalman
 from ej_drake.estimation.kalman import set_initial_state as set_estimator_state
+from ej_drake.estimation.momentum_observer import make_momentum_observer
 from ej_drake.estimation.noise import add_sensor_noise
 from ej_drake.plant import ElasticPlant, make_elastic_plant
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
@@ -55,6 +56,8 @@ class BuiltScenario:
     meshcat: Optional[object] = None
     visualizer: Optional[object] = None
     estimator: Optional[object] = None
+    # The momentum observer (scenario key observer), or None.
+    observer: Optional[object] = None
     # Latest time (s) the diagram can be simulated to: signals drawn in advance
     # (sensor noise) cover [start_time, horizon]; inf without them.
     horizon: float = float("inf")
@@ -97,6 +100,8 @@ class BuiltScenario:
             set_estimator_state(
                 self.estimator, self.estimator.GetMyMutableContextFromRoot(context), q0
             )
+        if self.observer is not None:  # r = 0 at rest (before anything reads r)
+            self.observer.initialize_state(self.observer.GetMyMutableContextFromRoot(context))
         init = getattr(self.controller, "initialize_state", None)
         if init is not None:  # controllers with internal state (virtual joints, held torque)
             init(self.controller.GetMyMutableContextFromRoot(context))
@@ -291,6 +296,26 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
                 side))
         builder.Connect(measured_port, estimator.get_input_port())
         builder.Connect(estimator.get_output_port(), controller.GetInputPort("derivative_estimate"))
+    # --- momentum observer (issue 18): an estimate of tau_ext for the log and for
+    # controllers with an external_torque_estimate input ---
+    observer = None
+    if controller.HasInputPort("external_torque_estimate") and sc.observer is None:
+        raise ValueError(f"{loaded.path or loaded.name}: the controller takes "
+                         "external_torque_estimate; give an 'observer'")
+    if sc.observer is not None:
+        try:
+            observer = make_momentum_observer(sc.observer, model, period)
+        except ValueError as err:  # name the file and the entry, keep the message
+            raise ValueError(f"{loaded.path or loaded.name}: observer: {err}") from err
+        builder.AddNamedSystem(f"{prefix}observer", observer)
+        builder.Connect(measured_port, observer.GetInputPort("measured_state"))
+        if observer.HasInputPort("spring_torque"):  # a joint torque sensor
+            builder.Connect(plant.output_port("spring_torque"),
+                            observer.GetInputPort("spring_torque"))
+        for name in ("external_torque_estimate", "external_torque_rate_estimate"):
+            if controller.HasInputPort(name):
+                builder.Connect(observer.GetOutputPort(name), controller.GetInputPort(name))
+    # --- end momentum observer ---
     torque_port = controller.GetOutputPort("motor_torque")
     zoh = None
     # A controller that samples itself at the period holds its torque (its own
@@ -323,6 +348,13 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
         f"{prefix}log_run", VectorLogSink(sum(sizes), publish_period=sc.log_period))
     builder.Connect(mux.get_output_port(), sink.get_input_port())
     loggers = {RUN_LOG: sink}
+    if observer is not None:
+        est = observer.GetOutputPort("external_torque_estimate")
+        obs_sink = builder.AddNamedSystem(
+            f"{prefix}log_external_torque_estimate",
+            VectorLogSink(est.size(), publish_period=sc.log_period))
+        builder.Connect(est, obs_sink.get_input_port())
+        loggers["external_torque_estimate"] = obs_sink
     offsets = np.cumsum([0] + sizes)
     blocks = {name: slice(int(a), int(b)) for (name, _), a, b in zip(ports, offsets[:-1],
                                                                      offsets[1:])}
@@ -338,6 +370,7 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
         saturation=saturation,
         loggers=loggers,
         estimator=estimator,
+        observer=observer,
         horizon=horizon,
         log_blocks=blocks,
     )
