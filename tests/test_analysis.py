@@ -135,8 +135,7 @@ def test_negative_position_port_is_stable_but_not_passive():
 def test_shipped_loops_pass(name):
     """Motor PD at its hold, and Ott's reference controller at its final equilibrium."""
     path = scenarios_dir() / f"{name}.yaml"
-    if not path.is_file():
-        pytest.skip(f"{name}.yaml not shipped")
+    assert path.is_file(), f"{name}.yaml is not shipped"
     r = check_scenario(load_scenario(path), audit_duration=1.0)
     assert r["equilibrium"]["converged"], r["equilibrium"]
     assert r["hurwitz"] and r["passive_sdp"] and r["passive_frequency"], (r["sdp"], r["frequency"])

@@ -36,7 +36,14 @@ def test_run_writes_metrics_timeseries_and_plots(tmp_path):
         assert len(m[key]) == 1 and np.isfinite(m[key][0]), (key, m)
     assert m["max_motor_torque"][0] > 1.0, "the step needs torque; got none"
     run = np.load(tmp_path / "run.npz")
-    assert run["t"][-1] == np.float64(run["t"][-1]) and abs(run["t"][-1] - 0.3) < 2e-3
+    t = run["t"]
+    assert t[0] == 0.0 and abs(t[-1] - 0.3) < 2e-3, (t[0], t[-1])
+    np.testing.assert_allclose(np.diff(t), 1e-3, rtol=1e-9, err_msg="log period")
+    assert run["q"].shape == (len(t), 1) and run["motor_torque"].shape == (len(t), 1)
+    # The logged error is the metrics' error: q - q_d over the run.
+    err = np.abs(run["q"][:, 0] - run["desired"][:, 0])
+    np.testing.assert_allclose(err.max(), m["max_error"][0], rtol=1e-12)
+    np.testing.assert_allclose(err[-1], m["final_error"][0], rtol=1e-12)
     for png in ("tracking.png", "torques.png"):
         data = (tmp_path / png).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000, png

@@ -108,7 +108,7 @@ ROBOTS = ["single_joint", "single_joint_fsj", "hand_arm", "flexible_base_arm", "
 
 @pytest.mark.parametrize("name", ROBOTS)
 def test_order0_project_robots(name):
-    robot_mod = pytest.importorskip("ej_drake.robot")
+    import ej_drake.robot as robot_mod
     spec = robot_mod.load_robot(name)
     plant = robot_mod.make_multibody_plant(spec)
     tree = dyn.build_tree(plant)

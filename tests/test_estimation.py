@@ -1,5 +1,6 @@
 """Kinematic Kalman filter, sensor noise and friction identification."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -148,3 +149,39 @@ def test_kalman_measurement_selection(measurement):
         make_kinematic_kalman(KinematicKalman(), 3, 2, [0, 2], "both")
     with pytest.raises(ValueError, match="elastic joints' indices"):
         make_kinematic_kalman(KinematicKalman(), 3, 2, None, "motor")
+
+
+@pytest.mark.parametrize("period", [0.0, 1e-3])
+def test_kalman_gain_matches_scipy_riccati(period):
+    """The filter's gain against scipy's Riccati solutions, independent of Drake:
+    continuous L = P C^T V^-1 with P from solve_continuous_are; discrete (predictor
+    form x+ = Ad x + L (y - C x)) L = Ad P C^T (C P C^T + V)^-1 with P from
+    solve_discrete_are on the Van Loan discretization of the process noise. The two
+    measurement stds differ, so swapping them in the code changes the gain."""
+    from scipy.linalg import expm, solve_continuous_are, solve_discrete_are
+
+    from ej_drake.estimation.kalman import chain_model
+
+    spec = KinematicKalman(snap_intensity=3e6, position_std=2e-4, velocity_std=5e-3,
+                           lowpass_cutoff=0.0, period=period)
+    A, G, C = chain_model()
+    V = np.diag([spec.position_std ** 2, spec.velocity_std ** 2])
+    W = spec.snap_intensity * (G @ G.T)
+    if period == 0:
+        P = solve_continuous_are(A.T, C.T, W, V)
+        L, Af = P @ C.T @ np.linalg.inv(V), A
+    else:
+        n = 4
+        F = np.block([[-A, W], [np.zeros((n, n)), A.T]])
+        E = expm(F * period)
+        Ad = E[n:, n:].T
+        Wd = Ad @ E[:n, n:]
+        P = solve_discrete_are(Ad.T, C.T, 0.5 * (Wd + Wd.T), V)
+        L, Af = Ad @ P @ C.T @ np.linalg.inv(C @ P @ C.T + V), Ad
+    kf = make_kinematic_kalman(spec, 1, 0)
+    np.testing.assert_allclose(kf.B()[:4], L, rtol=1e-6, err_msg="Kalman gain L")
+    np.testing.assert_allclose(kf.A()[:4, :4], Af - L @ C, rtol=1e-6, atol=1e-9,
+                               err_msg="filter dynamics A - L C")
+    swapped = make_kinematic_kalman(dataclasses.replace(
+        spec, position_std=spec.velocity_std, velocity_std=spec.position_std), 1, 0)
+    assert np.abs(swapped.B()[:4] - L).max() > 1e-2 * np.abs(L).max()

@@ -374,21 +374,7 @@ def test_sampled_closed_loop_converges(law):
     assert err[-1] < bound, f"{law} sampled: final error {err[-1]:.3e} (start {err[0]:.3e})"
 
 
-# ------------------------------------------------------------ reproduction
-@pytest.mark.slow
-def test_giusti_reproduction(tmp_path):
-    from ej_drake.experiments.giusti import run_giusti
-
-    claims = run_giusti(tmp_path)
-    ids = {c.id for c in claims}
-    expected = {"giusti.exact_convergence", "giusti.fast_fwd_best", "giusti.payload_bounded",
-                "giusti.id_vs_idpb_mismatch", "giusti.sawing_pd_degrades",
-                "giusti.sawing_fwd_robust", "giusti.friction_id", "giusti.control_time"}
-    assert ids == expected, f"claims computed: {sorted(ids)}"
-    for c in claims:
-        assert c.measured is not None and np.isfinite(c.measured), f"{c.id}: {c.measured}"
-    for fig in ("giusti_fig4_fast.png", "giusti_fig5_payload.png", "giusti_fig6_sawing.png"):
-        assert (tmp_path / fig).stat().st_size > 1000, f"figure {fig} missing"
+# ----------------------------------------------------- virtual-joint rows
 
 
 @pytest.mark.parametrize("period", [0.0, 1e-3])
@@ -523,7 +509,6 @@ def test_readings_diagnostic(tmp_path):
     column (motor reading, block rows) is the claims' sliding linearization of the
     shipped scenarios and is stable; the link reading is unstable on every loop (the
     non-collocated finding); link damping stabilizes the link-reading PDFC."""
-    from ej_drake.experiments import giusti as g
     from ej_drake.experiments import giusti_readings as gr
 
     assert gr.readings(tmp_path) == []  # a diagnostic: no claims
@@ -533,8 +518,24 @@ def test_readings_diagnostic(tmp_path):
     loops = list(gr.loops())
     assert names == loops + loops, names
     assert gr.READINGS[0] == ("motor", "block")
-    re0, im0 = g._worst_mode(g._variant(g._scenario("giusti_sawing_pdfc"), "pdfc"), sliding=True)
-    assert rows[0].split("|")[2].strip() == f"{re0:+.2f} ± {im0:.0f}j", (rows[0], re0, im0)
+    # The first cell against Drake's Linearize of the shipped sawing PDFC's continuous
+    # counterpart, sliding, done here without the experiment's helpers.
+    from pydrake.systems.framework import InputPortSelection, OutputPortSelection
+    from pydrake.systems.primitives import Linearize
+
+    from ej_drake.analysis.loop import analysis_scenario
+    from ej_drake.scenario import build_scenario, load_scenario
+
+    built = build_scenario(analysis_scenario(load_scenario("giusti_sawing_pdfc")),
+                           control_period=0.0, plant_robot=lambda r: r.without_coulomb())
+    ctx = built.diagram.CreateDefaultContext()
+    built.set_initial_conditions(ctx)
+    eig = np.linalg.eigvals(Linearize(built.diagram, ctx, InputPortSelection.kNoInput,
+                                      OutputPortSelection.kNoOutput,
+                                      equilibrium_check_tolerance=1e12).A())
+    k = int(np.argmax(eig.real))
+    cell = rows[0].split("|")[2].strip()
+    assert cell == f"{eig[k].real:+.2f} ± {abs(eig[k].imag):.0f}j", (cell, eig[k])
     for r in rows[:5]:
         cells = [float(c.split("±")[0]) for c in r.split("|")[2:6]]
         assert cells[0] < 0, f"shipped reading unstable: {r}"
@@ -568,3 +569,106 @@ def test_shipped_fast_fwd_idpb_loop_is_hurwitz_sliding():
                       OutputPortSelection.kNoOutput, equilibrium_check_tolerance=1e12).A()
         re = np.linalg.eigvals(A).real.max()
         assert (re < 0) == stable, f"{side} reading: rightmost Re {re:+.3f}"
+
+
+# -------------------------------------------- independent references (issue 19)
+def test_sawing_lambda_schedule_reaches_the_torque():
+    """The shipped sawing scenario through the experiment's variant (fwd-ID/PB, as
+    the claim runs it): Lambda 100 % before 7 s, 50 % on [7, 14), 25 % after. With
+    the same inputs at every time, u = u_0 - J K^-1 Lambda(t) r, so u(3) = u(6.999),
+    u(7) = u(13.999), and (u(3) - u(10)) / (u(10) - u(17)) = (1 - 0.5) / (0.5 - 0.25)
+    = 2 on every joint whose Lambda r term is not negligible."""
+    from ej_drake.experiments import giusti as g
+
+    v = g._variant(g._scenario("giusti_sawing_pdfc"), "fwd_idpb",
+                   controller={"derivatives": "estimate"}, control_period=0.0)
+    c = v.scenario.controller
+    assert list(c.lam_times) == [7.0, 14.0] and list(c.lam_scales) == [0.5, 0.25], c
+    from ej_drake.controllers.model import ControllerModel
+    from ej_drake.controllers.registry import build_controller
+
+    model = ControllerModel.from_robot("centauro_arm")
+    system = build_controller(c, model, 0.0)
+    rng = np.random.default_rng(2)
+    q = rng.uniform(-0.5, 0.5, 7)
+    measured = np.concatenate([q, q[:4] + 1e-3, rng.uniform(-1, 1, 7), rng.uniform(-1, 1, 4)])
+    ctx = system.CreateDefaultContext()
+    system.GetInputPort("measured_state").FixValue(ctx, measured)
+    system.GetInputPort("desired").FixValue(ctx, rng.uniform(-1, 1, 35))
+    system.GetInputPort("derivative_estimate").FixValue(ctx, rng.uniform(-3, 3, 14))
+    ctx.SetContinuousState(np.concatenate([q[4:] + 0.01, np.zeros(3)]))
+
+    def u(t):
+        ctx.SetTime(t)
+        return system.GetOutputPort("giusti_terms").Eval(ctx).copy()
+
+    u3, u10, u17 = u(3.0), u(10.0), u(17.0)
+    np.testing.assert_array_equal(u(6.999), u3)
+    np.testing.assert_array_equal(u(7.0), u10)
+    np.testing.assert_array_equal(u(13.999), u10)
+    np.testing.assert_array_equal(u(14.0), u17)
+    big = np.abs(u3 - u10) > 1e-6 * np.abs(u3).max()
+    assert big.sum() >= 4, (u3, u10)
+    np.testing.assert_allclose((u3 - u10)[big] / (u10 - u17)[big], 2.0, rtol=1e-9,
+                               err_msg="Lambda(t) = 1, 0.5, 0.25 times the same r")
+
+
+@pytest.mark.parametrize("law", ["idpb", "fwd_idpb"])
+@pytest.mark.parametrize("measurement", ["motor", "link"])
+def test_mixed_arm_virtual_joint_law_matches_closed_form(mixed_model, law, measurement):
+    """The two-link arm with an elastic joint 1 and a rigid joint 2 (a virtual elastic
+    joint of stiffness K_v and inertia J_v in the controller, Giusti Sec. IV-A): the
+    closed form written here from Drake's M, C, g (finite differences in time), with
+    the virtual motor's theta_v, theta_v_dot in place of the rigid joint's motor, and
+    (15)-(16) from the spring torques K (theta - q); then u_r = K_v (theta_v - q_r)
+    + f_r is applied and the law's rigid row drives the virtual motor."""
+    lay = mixed_model.layout
+    assert list(lay.elastic_in_measured) == [0] and list(lay.rigid_in_measured) == [1]
+    kv, jv = 100.0, 1e-3
+    ref = DrakeRef(mixed_model.robot)
+    rng = np.random.default_rng(4)
+    q, v = rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2)
+    th1, thd1 = q[0] + 0.01, v[0] + 0.3
+    xv = np.array([q[1] + 0.02, v[1] - 0.4])  # theta_v, theta_v_dot
+    desired = rng.uniform(-1, 1, 10)
+    q_d, qd_d, qdd_d, q3_d, q4_d = desired.reshape(5, 2)
+    K = np.array([mixed_model.springs[0].stiffness_constant, kv])
+    J = np.array([mixed_model.motor_inertia[0], jv])
+    JK = J / K
+    theta, theta_dot = np.array([th1, xv[0]]), np.array([thd1, xv[1]])
+    M = ref.M(q)
+    qdd = np.linalg.solve(M, K * (theta - q) - ref.c(q, v) - ref.g(q))
+    _, bracket, _ = ref.id_along([q, v, qdd, 0 * q])
+    q3 = np.linalg.solve(M, K * (theta_dot - v) - bracket)
+    w = np.array([thd1, v[1]]) if measurement == "motor" else v  # fed-back velocity
+    e, e_d, e_dd, e3 = q - q_d, w - qd_d, qdd - qdd_d, q3 - q3_d
+    k1, k2, k3, lam = KCB1, KCB2, KCB3, np.array(LAM)
+    qa3 = -q3_d + k3 * e_dd + k2 * e_d + k1 * e
+    qa4 = -q4_d + k3 * e3 + k2 * e_dd + k1 * e_d
+    r = q3 + qa3
+    if law == "idpb":
+        tau, _, tdd = ref.id_along([q, w, qdd, q3, 0 * q])
+        ej = JK * tdd + J * qdd + tau
+    else:
+        tau, _, tdd = ref.id_along([q_d, qd_d, qdd_d, q3_d, 0 * q])
+        ej = JK * tdd + J * qdd_d + tau
+    u_law = ej - JK * (M @ qa4 + ref.C_times(q, w, r) + lam * r)
+    f = mixed_model.motor_viscous * np.array([thd1, v[1]]) + mixed_model.motor_coulomb * np.tanh(
+        np.array([thd1, v[1]]) / mixed_model.coulomb_velocity_scale)
+    expected_u = np.array([u_law[0] + f[0], kv * (xv[0] - q[1]) + f[1]])
+    system = GiustiController(mixed_model, law, KCB1, KCB2, KCB3, LAM, friction="measured",
+                              measurement=measurement, virtual_stiffness=kv,
+                              virtual_inertia=jv)
+    ctx = system.CreateDefaultContext()
+    system.get_input_port(0).FixValue(ctx, np.array([q[0], q[1], th1, v[0], v[1], thd1]))
+    system.get_input_port(1).FixValue(ctx, desired)
+    ctx.SetContinuousState(xv)
+    terms = system.GetOutputPort("giusti_terms").Eval(ctx)
+    np.testing.assert_allclose(terms[:2], expected_u, rtol=1e-5,
+                               atol=1e-5 * np.abs(expected_u).max(), err_msg="applied torques")
+    np.testing.assert_allclose(terms[2], u_law[1], rtol=1e-5, atol=1e-5 * abs(u_law[1]),
+                               err_msg="virtual motor input u_v")
+    # The virtual motor obeys J_v theta_v'' + K_v (theta_v - q_r) = u_v.
+    xdot = system.EvalTimeDerivatives(ctx).CopyToVector()
+    np.testing.assert_allclose(xdot, [xv[1], (u_law[1] - kv * (xv[0] - q[1])) / jv],
+                               rtol=1e-5, atol=1e-3, err_msg="virtual motor dynamics")

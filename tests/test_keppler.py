@@ -185,14 +185,6 @@ def test_torque_uses_friction_compensation(model):
     np.testing.assert_allclose(u1 - u0, f, atol=1e-12)
 
 
-@pytest.mark.slow
-def test_keppler_reproduction(tmp_path):
-    from ej_drake.experiments.keppler import run_keppler
-
-    claims = run_keppler(tmp_path)
-    assert {c.id for c in claims} >= {"keppler.desired_dynamics", "keppler.lyapunov"}
-
-
 # --- compiled path, spring scaling, impact geometry, audit-only port ----------------
 
 

@@ -319,18 +319,66 @@ def _check_equilibrium_19_to_22(loaded, F_ext, K_D, iterations, tol, set_point=N
     return built
 
 
-@pytest.mark.slow
-def test_reproduce_ott(tmp_path):
-    from ej_drake.experiments.ott import run_ott
+def test_full_torque_matches_the_papers_formula(controller, model):
+    """Ott (8)-(14) written out here with Drake only: task coordinates (x, z, angle of
+    the frame's in-plane axis about -y) from Drake's frame pose, their Jacobian by
+    central differences (not the controller's Jacobians), gravity from Drake's
+    CalcGravityGeneralizedForces, x_b-bar by three steps of (9) from 0, then tau =
+    g_m - J_m^T K_d e - J_m^T D_d J_m theta_dot (gravity, stiffness and damping terms
+    each checked at a state where all three are large)."""
+    from ej_drake.robot import make_multibody_plant
 
-    claims = run_ott(tmp_path, progress=False)
-    ids = {c.id for c in claims}
-    assert ids == {
-        "ott.position_accuracy", "ott.reference_error", "ott.stiffness", "ott.iterations",
-        "ott.estimate_tracks_base", "ott.passivity", "ott.asymptotic_stability",
-    }, ids
-    for c in claims:
-        assert c.measured is not None and np.isfinite(c.measured), c
-        assert c.holds, c
-    for k in range(4, 10):
-        assert list(tmp_path.glob(f"fig{k}_*.png")), f"Fig. {k} missing"
+    plant = make_multibody_plant(model.robot)
+    ctx = plant.CreateDefaultContext()
+    frame = plant.GetFrameByName(controller.task.frame_name)
+    axis = controller.task.axis
+    lay = model.layout
+    ip, im = lay.passive, lay.measured
+    K_b = np.diag([model.robot.spec.joints[lay.names[i]].spring.stiffness for i in ip])
+
+    def f(q):
+        plant.SetPositions(ctx, q)
+        X = plant.CalcRelativeTransform(ctx, plant.world_frame(), frame)
+        p, a = X.translation(), X.rotation().matrix() @ axis
+        return np.array([p[0], p[2], np.arctan2(a[2], a[0])])  # u1 = x, u2 = z, n = -y
+
+    def jac(q, h=1e-7):
+        return np.column_stack([(f(q + h * d) - f(q - h * d)) / (2 * h) for d in np.eye(len(q))])
+
+    def g(q):
+        plant.SetPositions(ctx, q)
+        return -plant.CalcGravityGeneralizedForces(ctx)
+
+    rng = np.random.default_rng(7)
+    theta = Q0 + rng.uniform(-0.2, 0.2, 3)
+    theta_dot = rng.uniform(-1.0, 1.0, 3)
+    offset = np.array([0.05, -0.03, 0.1])
+    f0 = SET_POINT + offset
+
+    def q_of(x_b):
+        q = np.zeros(lay.n)
+        q[ip], q[im] = x_b, theta
+        return q
+
+    x_b = np.zeros(len(ip))
+    for _ in range(3):  # Ott (9) with T of (8)
+        q = q_of(x_b)
+        e = f(q) - f0
+        x_b = np.linalg.solve(K_b, -g(q)[ip] + jac(q)[:, ip].T @ (K_D * e))
+    q = q_of(x_b)
+    e, Jm = f(q) - f0, jac(q)[:, im]
+    tau_g = g(q)[im]
+    tau_c = -Jm.T @ (K_D * e)
+    tau_d = -Jm.T @ (D_D * (Jm @ theta_dot))
+    for name, term in (("gravity", tau_g), ("stiffness", tau_c), ("damping", tau_d)):
+        assert np.abs(term).max() > 0.5, f"{name} term too small to be checked: {term}"
+    c = controller.CreateDefaultContext()
+    controller.GetInputPort("measured_state").FixValue(c, np.concatenate([theta, theta_dot]))
+    d = np.zeros(15)
+    d[:3] = offset
+    controller.GetInputPort("desired").FixValue(c, d)
+    np.testing.assert_allclose(controller.GetOutputPort("base_estimate").Eval(c), x_b,
+                               rtol=1e-6, atol=1e-9, err_msg="x_b-bar, Ott (9)")
+    np.testing.assert_allclose(controller.GetOutputPort("motor_torque").Eval(c),
+                               tau_g + tau_c + tau_d, rtol=1e-6, atol=1e-6,
+                               err_msg="tau = g_m - J_m^T K_d e - J_m^T D_d J_m theta_dot")

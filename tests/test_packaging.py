@@ -11,11 +11,8 @@ PACKAGE = Path(ej_drake.__file__).resolve().parent
 
 
 def test_data_folders_are_inside_the_imported_package():
-    installed = "site-packages" in PACKAGE.parts  # an editable install maps the repo
     for folder in (models_dir(), scenarios_dir()):
         assert folder.is_dir(), folder
-        if installed:
-            assert folder.resolve().parent == PACKAGE, f"{folder} is not inside {PACKAGE}"
     assert robot_names(), "no robots shipped"
     assert scenario_files(include_negative=True), "no scenarios shipped"
     assert (scenarios_dir() / "data" / "giusti_table4_fast.yaml").is_file()
@@ -29,3 +26,29 @@ def test_no_module_reaches_outside_the_package_by_file_path():
         if re.search(r"__file__\)?(\.resolve\(\))?\.parents?\[?[1-9]|\.\./", text):
             offenders.append(str(path.relative_to(PACKAGE)))
     assert not offenders, f"modules using repository-relative paths: {offenders}"
+
+
+def test_the_wheel_ships_every_model_scenario_and_data_file(tmp_path):
+    """Built as pip builds it (a wheel of the repository), whatever this environment's
+    install: every robot model and spec, every scenario and its data, under the
+    package (ej_drake/models, ej_drake/diagrams), and no module outside ej_drake."""
+    import subprocess
+    import sys
+    import zipfile
+
+    repo = Path(__file__).resolve().parents[1]  # the repository these tests belong to
+    assert (repo / "pyproject.toml").is_file(), repo
+    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
+                        "-q", "-w", str(tmp_path), str(repo)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    (wheel,) = tmp_path.glob("ej_drake-*.whl")
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for path in (repo / "models").rglob("*"):
+        if path.suffix in (".urdf", ".sdf", ".yaml", ".xml") or path.name == "README.md":
+            rel = "ej_drake/models/" + path.relative_to(repo / "models").as_posix()
+            assert rel in names, f"{rel} not in the wheel"
+    for path in (repo / "diagrams").rglob("*.yaml"):
+        rel = "ej_drake/diagrams/" + path.relative_to(repo / "diagrams").as_posix()
+        assert rel in names, f"{rel} not in the wheel"
+    tops = {n.split("/")[0] for n in names if not n.startswith("ej_drake-")}
+    assert tops == {"ej_drake"}, tops

@@ -200,13 +200,47 @@ def test_single_joint_linearization_frequency():
 
 
 @pytest.mark.parametrize("name", ALL_ROBOTS)
-def test_plant_converts_to_autodiff(name):
+def test_autodiff_plant_matches_float_plant_and_finite_differences(name):
+    """The AutoDiffXd plant (the one Linearize uses): its time derivatives equal the
+    float plant's at a random state, and their gradients with respect to the state
+    and the motor torque equal central differences of the float plant."""
+    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+
     ep = make_elastic_plant(name)
-    ad = ep.diagram.ToAutoDiffXd()
-    ctx = ad.CreateDefaultContext()
-    ad.GetInputPort("motor_torque").FixValue(ctx, np.zeros(ep.layout.n_measured))
-    xdot = ad.EvalTimeDerivatives(ctx).CopyToVector()
-    assert xdot.shape == (ad.num_continuous_states(),)
+    d = ep.diagram
+    ad = d.ToAutoDiffXd()
+    lay = ep.layout
+    ctx = d.CreateDefaultContext()
+    rng = np.random.default_rng(8)
+    q = 0.3 * rng.uniform(-1, 1, lay.n)
+    ep.set_state(ctx, q, rng.uniform(-1, 1, lay.n),
+                 q[lay.elastic] + 0.02 * rng.uniform(-1, 1, lay.n_elastic),
+                 rng.uniform(-1, 1, lay.n_elastic))
+    x0 = ctx.get_continuous_state_vector().CopyToVector()
+    u0 = rng.uniform(-5, 5, lay.n_measured)
+    nx, nu = len(x0), len(u0)
+
+    def f(x, u):
+        ctx.SetContinuousState(x)
+        d.GetInputPort("motor_torque").FixValue(ctx, u)
+        return d.EvalTimeDerivatives(ctx).CopyToVector()
+
+    xu = InitializeAutoDiff(np.concatenate([x0, u0])).ravel()
+    ctx_ad = ad.CreateDefaultContext()
+    ctx_ad.SetContinuousState(xu[:nx])
+    ad.GetInputPort("motor_torque").FixValue(ctx_ad, xu[nx:])
+    xdot_ad = ad.EvalTimeDerivatives(ctx_ad).CopyToVector()
+    xdot = f(x0, u0)
+    np.testing.assert_allclose(ExtractValue(xdot_ad).ravel(), xdot, rtol=1e-10, atol=1e-10,
+                               err_msg=f"{name}: AutoDiffXd vs float derivatives")
+    h = 1e-6
+    fd = np.column_stack(
+        [(f(x0 + h * e[:nx], u0 + h * e[nx:]) - f(x0 - h * e[:nx], u0 - h * e[nx:])) / (2 * h)
+         for e in np.eye(nx + nu)])
+    grad = ExtractGradient(xdot_ad)
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-5 * max(1.0, np.abs(fd).max()),
+                               err_msg=f"{name}: d xdot / d(x, u) vs central differences")
+    assert np.abs(grad).max() > 1.0, "no derivative information"
 
 
 def test_spec_kinds_are_what_the_models_say():

@@ -3,7 +3,10 @@
 A replay of single_joint_step (1 s) must render a non-blank scene with the robot
 in it, and screenshots at two virtual times must differ (the animation plays).
 The flexible-base exaggeration must change the drawing and nothing else.
-Chromium is required: without it these tests FAIL (CI installs it in .ci/run).
+Chromium is required where CI is set (the environment variable CI, as in .ci/run,
+which installs Debian's chromium): there a missing browser FAILS the tests. On a
+machine without Chromium and without CI they are skipped, with a warning and the
+command that installs it (so the README's test command passes anywhere).
 """
 
 import numpy as np
@@ -22,8 +25,10 @@ SINGLE_JOINT_CAMERA = ([0.3, -1.3, 0.0], [0.0, 0.0, -0.3])
 def chromium():
     try:
         return find_chromium()
-    except BrowserMissing as err:
-        pytest.fail(f"the browser test needs Chromium: {err}")
+    except BrowserMissing:
+        from conftest import require_tool
+
+        return require_tool("chromium", "apt-get install chromium")
 
 
 def _rgb(path):

@@ -218,7 +218,20 @@ def test_reference_filter_linear_system_matches_step_response():
         expected = np.concatenate([np.array([1.0, -3.0]) * h[k] for k in range(3)])
         np.testing.assert_allclose(data.data()[:, i], expected, atol=1e-6,
                                    err_msg=f"ReferenceFilter vs analytic at t = {t[i]}")
-    assert rf.ToAutoDiffXd() is not None
+    # The AutoDiffXd filter: same output at a state, and d y / d x0 its C matrix.
+    from pydrake.autodiffutils import ExtractGradient, ExtractValue, InitializeAutoDiff
+
+    ad = rf.ToAutoDiffXd()
+    c_f, c_ad = rf.CreateDefaultContext(), ad.CreateDefaultContext()
+    x0 = np.random.default_rng(3).uniform(-1, 1, c_f.num_continuous_states())
+    c_f.SetContinuousState(x0)
+    c_ad.SetContinuousState(InitializeAutoDiff(x0).ravel())
+    rf.get_input_port().FixValue(c_f, [0.3, -0.2])
+    ad.get_input_port().FixValue(c_ad, [0.3, -0.2])
+    y, y_ad = rf.get_output_port().Eval(c_f), ad.get_output_port().Eval(c_ad)
+    np.testing.assert_allclose(ExtractValue(y_ad).ravel(), y, rtol=0, atol=1e-14)
+    np.testing.assert_allclose(ExtractGradient(y_ad), rf.C(), rtol=0, atol=1e-14,
+                               err_msg="AutoDiffXd reference filter: d y / d x = C")
 
 
 def test_giusti_tables_load():

@@ -1,0 +1,96 @@
+"""The papers' claims as reproduced: every claim that holds today must keep holding,
+every claim that does not is a strict xfail with its reason, so a change in either
+direction fails the suite. Each paper's experiment runs once (a module fixture:
+about 100 s for the three on two cores) and writes its figures."""
+
+import math
+
+import numpy as np
+import pytest
+
+#: Claims that hold (paper -> ids).
+HOLD = {
+    "ott": ["ott.position_accuracy", "ott.reference_error", "ott.stiffness", "ott.iterations",
+            "ott.estimate_tracks_base", "ott.passivity", "ott.asymptotic_stability"],
+    "keppler": ["keppler.desired_dynamics", "keppler.torque_limit", "keppler.lyapunov",
+                "keppler.impact_settling", "keppler.impact_vs_pd", "keppler.rigid_limit",
+                "keppler.passivity_observer", "keppler.collision_detected"],
+    "giusti": ["giusti.exact_convergence", "giusti.fast_fwd_best", "giusti.payload_bounded",
+               "giusti.id_vs_idpb_mismatch", "giusti.sawing_pd_degrades", "giusti.friction_id",
+               "giusti.control_time"],
+}
+#: Claims that do not hold, with the reason (the claim's note says more).
+FAIL = {
+    "keppler.passivity": "the controller's model-based qdd, q3 (footnote 6) lack tau_ext, "
+                         "so its storage is not the passive one along a run with tau_ext",
+    "giusti.sawing_fwd_robust": "fwd-ID/PB's peak-to-peak reaches 0.53 of PDFC's in the "
+                                "first phase (the claim asks <= 0.5)",
+}
+FIGURES = {"ott": [f"fig{k}_" for k in range(4, 10)] + ["passivity"],
+           "keppler": ["keppler_fig4_tracking", "keppler_fig5_impact", "keppler_observer_gain",
+                       "keppler_observer_impact"],
+           "giusti": ["giusti_fig4_fast", "giusti_fig5_payload", "giusti_fig6_sawing",
+                      "giusti_readings"]}
+
+
+def _run(paper, out):
+    if paper == "ott":
+        from ej_drake.experiments.ott import run_ott
+
+        return run_ott(out, progress=False)
+    if paper == "keppler":
+        from ej_drake.experiments.keppler import run_keppler
+
+        return run_keppler(out)
+    from ej_drake.experiments.giusti import run_giusti
+
+    return run_giusti(out)
+
+
+@pytest.fixture(scope="session")
+def paper_runs(tmp_path_factory):
+    """paper -> (output folder, {id: Claim}): each paper's experiment, run once."""
+    cache = {}
+
+    def get(paper):
+        if paper not in cache:
+            out = tmp_path_factory.mktemp(paper)
+            cache[paper] = out, {c.id: c for c in _run(paper, out)}
+        return cache[paper]
+
+    return get
+
+
+def _claim_cases():
+    cases = []
+    for paper, ids in HOLD.items():
+        cases += [pytest.param(paper, cid, id=cid) for cid in ids]
+    for cid, reason in FAIL.items():
+        cases.append(pytest.param(cid.split(".")[0], cid, id=cid, marks=pytest.mark.xfail(
+            strict=True, reason=reason)))
+    return sorted(cases, key=lambda c: c.values[0])  # one paper's claims together
+
+
+@pytest.mark.timeout(900)
+@pytest.mark.parametrize("paper,claim_id", _claim_cases())
+def test_claim(paper_runs, paper, claim_id):
+    _, claims = paper_runs(paper)
+    assert claim_id in claims, f"{claim_id} not computed; claims: {sorted(claims)}"
+    c = claims[claim_id]
+    assert c.measured is not None and math.isfinite(c.measured), c
+    assert c.note, f"{claim_id} has no note"
+    assert c.holds, f"{claim_id} does not hold: {c.measured} {c.unit} ({c.threshold}); {c.note}"
+
+
+@pytest.mark.timeout(900)
+@pytest.mark.parametrize("paper", sorted(HOLD))
+def test_every_claim_is_guarded_and_figures_written(paper_runs, paper):
+    out, claims = paper_runs(paper)
+    guarded = set(HOLD[paper]) | {cid for cid in FAIL if cid.startswith(paper + ".")}
+    assert set(claims) == guarded, f"claims not in HOLD/FAIL: {set(claims) ^ guarded}"
+    pngs = [p.name for p in out.glob("*.png")]
+    for stem in FIGURES[paper]:
+        hits = [p for p in pngs if p.startswith(stem)]
+        assert hits, f"{paper}: figure {stem}* missing ({pngs})"
+        assert all((out / p).stat().st_size > 10_000 for p in hits), hits
+    assert all(np.isfinite(c.measured) for c in claims.values())
