@@ -243,3 +243,63 @@ def test_batch_copies_equal_their_runs_alone():
     other = _variant("centauro_arm_fast_pd", plant="discrete", log_period=0.002)
     with pytest.raises(ValueError, match="log_period: 0.002 differs"):
         build_batch([loadeds[0], other])
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_transmission_forces_closed_form(robot):
+    """The discrete plant's force element at a random state, against the closed form
+    written from the robot spec: tau_e = psi(theta - q) + d_s (theta_dot - q_dot) on
+    the elastic links, u - tau_e - beta_c tanh(theta_dot / w_c) on the rotors (their
+    viscous friction is the rotor joints' damping), u - beta_c tanh(q_dot / w_c) on
+    rigid joints, -psi_p(q) on passive ones, plus tau_ext; spring_torque = tau_e; the
+    AutoDiffXd element computes the same."""
+    from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
+
+    from ej_drake.springs import make_spring
+
+    ep = make_discrete_elastic_plant(robot, 1e-3)
+    forces = ep.joint_side
+    cfg = forces._cfgs[0]
+    lay, spec = ep.layout, ep.robot.spec
+    rng = np.random.default_rng(12)
+    x = rng.uniform(-0.3, 0.3, cfg.nq + cfg.nv)
+    u = rng.uniform(-5, 5, lay.n_measured)
+    ext = rng.uniform(-2, 2, lay.n)
+    q, v = x[: cfg.nq], x[cfg.nq:]
+    expected = np.zeros(cfg.nv)
+    tau_e = []
+    w_c = spec.coulomb_velocity_scale
+    for k, i in enumerate(lay.elastic):
+        js = spec.joints[lay.names[i]]
+        th, thd = q[cfg.rotor_q[k]], v[cfg.rotor_v[k]]
+        qi, vi = q[lay.q_start[i]], v[lay.v_start[i]]
+        t = float(make_spring(js.spring).torque(th - qi)) + js.spring_damping * (thd - vi)
+        tau_e.append(t)
+        expected[lay.v_start[i]] = t
+        expected[cfg.rotor_v[k]] = (u[lay.elastic_in_measured[k]] - t
+                                    - js.motor_coulomb * np.tanh(thd / w_c))
+    for k, i in enumerate(lay.rigid):
+        js = spec.joints[lay.names[i]]
+        expected[lay.v_start[i]] = (u[lay.rigid_in_measured[k]]
+                                    - js.motor_coulomb * np.tanh(v[lay.v_start[i]] / w_c))
+    for i in lay.passive:
+        js = spec.joints[lay.names[i]]
+        expected[lay.v_start[i]] = -float(make_spring(js.spring).torque(q[lay.q_start[i]]))
+    expected[lay.v_start] += ext
+    ctx = forces.CreateDefaultContext()
+    forces.GetInputPort("state_and_torque").FixValue(ctx, np.concatenate([x, u]))
+    forces.GetInputPort("plant_state").FixValue(ctx, x)
+    forces.GetInputPort("external_torque").FixValue(ctx, ext)
+    got = forces.GetOutputPort("generalized_force").Eval(ctx)
+    np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-9, err_msg=f"{robot}: force")
+    np.testing.assert_allclose(forces.GetOutputPort("spring_torque").Eval(ctx), tau_e,
+                               rtol=1e-12, atol=1e-9, err_msg=f"{robot}: spring torque")
+    ad = forces.ToAutoDiffXd()
+    c_ad = ad.CreateDefaultContext()
+    xu = InitializeAutoDiff(np.concatenate([x, u])).ravel()
+    ad.GetInputPort("state_and_torque").FixValue(c_ad, xu)
+    ad.GetInputPort("plant_state").FixValue(c_ad, xu[: len(x)])
+    ad.GetInputPort("external_torque").FixValue(c_ad, ext)
+    np.testing.assert_allclose(ExtractValue(ad.GetOutputPort("generalized_force").Eval(c_ad))
+                               .ravel(), expected, rtol=1e-12, atol=1e-9,
+                               err_msg=f"{robot}: AutoDiffXd force")

@@ -37,6 +37,8 @@ from ej_drake.experiments.claims import Claim
 PAPER = "ott"
 #: Ott Sec. IV: end-effector torque of the stiffness test (Nm) and K_{d,r} (Nm/rad).
 EE_TORQUE = 5.0
+#: Ott Sec. IV: the 5 Nm torque turns the end effector by 0.1 rad (the claim's target).
+PAPER_STIFFNESS_DEFLECTION = 0.1
 K_DR = 50.0
 #: Seed and size of the random smooth tau_ext of the passivity run.
 PASSIVITY_SEED = 2006
@@ -506,7 +508,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     ))
     t3, t5 = torques["3iter"], torques["5iter"]
     er3, et3 = float(t3.e_r[-1]), float(t3.e_t[-1])
-    target = EE_TORQUE / K_DR
+    target = PAPER_STIFFNESS_DEFLECTION  # the paper's number (5 Nm on 50 Nm/rad)
     ok = abs(er3 - target) <= 0.01 * target and et3 <= 1e-4
     claims.append(Claim(
         id="ott.stiffness", paper=PAPER,
