@@ -83,6 +83,16 @@ class Robot:
         """True if any actuated joint has motor Coulomb friction."""
         return any(getattr(js, "motor_coulomb", 0.0) != 0.0 for js in self.spec.joints.values())
 
+    def with_mass_scale(self, factor: float) -> "Robot":
+        """A copy whose link masses and rotational inertias are ``factor`` times this
+        robot's (``RobotSpec.mass_scale`` multiplied); robot itself for factor 1."""
+        if factor == 1.0:
+            return self
+        if not (factor > 0 and np.isfinite(factor)):
+            raise ValueError(f"mass scale must be finite and > 0, got {factor}")
+        return dataclasses.replace(self, spec=dataclasses.replace(
+            self.spec, mass_scale=self.spec.mass_scale * float(factor)))
+
     def without_coulomb(self) -> "Robot":
         """A copy with every motor Coulomb coefficient set to 0: the loop while the
         motors slide. The smoothed Coulomb term beta_c tanh(w / w_c) has the slope
@@ -154,6 +164,9 @@ def _check_spec_values(robot: Robot, path: Path) -> None:
             _check_spring(js.spring, f"{where}.spring")
     if not robot.spec.coulomb_velocity_scale > 0:
         raise ValueError(f"{path}: coulomb_velocity_scale must be > 0")
+    if not (robot.spec.mass_scale > 0 and np.isfinite(robot.spec.mass_scale)):
+        raise ValueError(f"{path}: mass_scale must be finite and > 0, got "
+                         f"{robot.spec.mass_scale}")
 
 
 @dataclasses.dataclass
@@ -180,7 +193,13 @@ def add_robot(
     parser = Parser(plant)
     parser.SetAutoRenaming(True)  # several copies of one model (batches) get own names
     parser.package_map().Add("ej_drake_models", str(models_dir()))
-    instances = parser.AddModels(str(robot.model_path))
+    if robot.spec.mass_scale != 1.0:  # link masses and inertias scaled in the model text
+        from ej_drake.robot.mass_scale import scaled_model_text
+
+        text, kind = scaled_model_text(robot.model_path, robot.spec.mass_scale)
+        instances = parser.AddModelsFromString(text, kind)
+    else:
+        instances = parser.AddModels(str(robot.model_path))
     if len(instances) != 1:
         raise ValueError(f"{robot.model_path}: expected one model, found {len(instances)}")
     instance = instances[0]

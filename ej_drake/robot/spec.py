@@ -152,3 +152,8 @@ class RobotSpec:
     joints: Dict[str, JointSpec] = dataclasses.field(default_factory=dict)
     # Default configuration (joint name -> position, rad); others are 0.
     default_positions: Dict[str, float] = dataclasses.field(default_factory=dict)
+    # Factor on the mass and rotational inertia of every link of the model file
+    # (each link's whole spatial inertia; centres of mass unchanged; rotor inertias
+    # not included); finite and > 0, 1 = the file's values. A scenario sets it on
+    # the controller's model only through ``controller_mass_scale`` (model error).
+    mass_scale: float = 1.0

@@ -31,7 +31,7 @@ from ej_drake.estimation.kalman import set_initial_state as set_estimator_state
 from ej_drake.estimation.noise import add_sensor_noise
 from ej_drake.plant import ElasticPlant, make_elastic_plant
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
-from ej_drake.robot import Elastic, Robot, Scaled, load_robot
+from ej_drake.robot import Elastic, Linear, PassiveElastic, Robot, Scaled, load_robot
 from ej_drake.scenario.schema import LoadedScenario, Scenario
 from ej_drake.trajectories import make_trajectory_source
 
@@ -133,7 +133,25 @@ def _resolve_robot(name: str, loaded: LoadedScenario) -> Robot:
     else:
         robot = load_robot(name)
     robot = scale_springs(robot, loaded.scenario.spring_scale)
+    robot = scale_passive_springs(robot, loaded.scenario.passive_spring_scale)
     return scale_spring_damping(robot, loaded.scenario.spring_damping_scale)
+
+
+def scale_passive_springs(robot: Robot, factor: float) -> Robot:
+    """A copy of robot whose !PassiveElastic springs (a flexible base) have their
+    torque times ``factor`` (a Linear spring stays Linear with its stiffness scaled,
+    as Ott's controller needs; other springs become ``Scaled``); robot itself for 1."""
+    if factor == 1.0:
+        return robot
+    if not (factor > 0 and np.isfinite(factor)):
+        raise ValueError(f"passive_spring_scale must be finite and > 0, got {factor}")
+
+    def scaled(js):
+        if isinstance(js.spring, Linear):
+            return Linear(stiffness=js.spring.stiffness * float(factor))
+        return Scaled(base=js.spring, factor=float(factor))
+
+    return robot.with_joints(PassiveElastic, spring=scaled)
 
 
 def scale_spring_damping(robot: Robot, factor: float) -> Robot:
@@ -229,6 +247,8 @@ def scenario_robots(loaded: LoadedScenario, plant_robot=None, robot_map=None):
     sc = loaded.scenario
     robot = _resolve_robot(sc.robot, loaded)
     ctrl_robot = _resolve_robot(sc.controller_robot, loaded) if sc.controller_robot else robot
+    # Model error the controller has and the plant has not (its links' masses).
+    ctrl_robot = ctrl_robot.with_mass_scale(sc.controller_mass_scale)
     if robot_map is not None:
         robot, ctrl_robot = robot_map(robot), robot_map(ctrl_robot)
     if plant_robot is not None:

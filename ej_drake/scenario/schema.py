@@ -65,6 +65,16 @@ class Scenario:
     # spring) of the simulated robot and the controller's model; 0 gives the
     # papers' lossless-spring model (Giusti (1)). >= 0.
     spring_damping_scale: float = 1.0
+    # Factor on every !PassiveElastic spring (a flexible base's stiffness K_b) of
+    # both the simulated robot and the controller's model; finite and > 0, 1 = the
+    # robot files' springs. Linear springs stay linear (stiffness times the factor).
+    passive_spring_scale: float = 1.0
+    # Model error: factor on the link masses and rotational inertias of the
+    # controller's model only (its MultibodyPlant, hence the M, C, g its dynamics
+    # core computes); the simulated plant keeps the robot file's. Finite and > 0;
+    # 1 = exact, 1.2 = the controller believes every link is 20 % heavier. Payloads
+    # and motor (rotor) inertias are not scaled.
+    controller_mass_scale: float = 1.0
     # Desired trajectory of the measured joints.
     trajectory: TrajectorySpec = dataclasses.field(default_factory=default_trajectory)
     # Initial link position offset from q_d(0), one entry per measured joint (rad);
@@ -120,11 +130,20 @@ def load_scenario(path: Union[str, Path]) -> "LoadedScenario":
     key path and bad value."""
     path = resolve_scenario_path(path)
     scenario = load_typed(Scenario, path)
+    check_scenario(scenario, path)
+    return LoadedScenario(scenario=scenario, path=path.resolve())
+
+
+def check_scenario(scenario: Scenario, where) -> None:
+    """The value checks of :func:`load_scenario` (types are checked by the loader):
+    raises ValueError naming ``where`` (the file, or a sweep point) and the key.
+    Sweeps call it again after changing fields of a loaded scenario."""
+    path = where
     if not scenario.robot:
         raise ValueError(f"{path}: key 'robot' is empty; name a robot ({_robot_hint()})")
-    if scenario.duration <= 0:
+    if not (scenario.duration > 0 and math.isfinite(scenario.duration)):
         raise ValueError(f"{path}: duration must be > 0, got {scenario.duration}")
-    if scenario.control_period < 0:
+    if not (scenario.control_period >= 0 and math.isfinite(scenario.control_period)):
         raise ValueError(f"{path}: control_period must be >= 0, got {scenario.control_period}")
     if not (scenario.spring_scale > 0 and math.isfinite(scenario.spring_scale)):
         raise ValueError(f"{path}: spring_scale must be finite and > 0, got "
@@ -137,9 +156,12 @@ def load_scenario(path: Union[str, Path]) -> "LoadedScenario":
     if not (scenario.plant_time_step >= 0 and math.isfinite(scenario.plant_time_step)):
         raise ValueError(f"{path}: plant_time_step must be finite and >= 0 (s), got "
                          f"{scenario.plant_time_step}")
-    if scenario.log_period <= 0:
+    if not (scenario.log_period > 0 and math.isfinite(scenario.log_period)):
         raise ValueError(f"{path}: log_period must be > 0, got {scenario.log_period}")
-    return LoadedScenario(scenario=scenario, path=path.resolve())
+    for key in ("passive_spring_scale", "controller_mass_scale"):
+        value = getattr(scenario, key)
+        if not (value > 0 and math.isfinite(value)):
+            raise ValueError(f"{path}: {key} must be finite and > 0, got {value}")
 
 
 def _robot_hint() -> str:
