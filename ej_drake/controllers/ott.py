@@ -418,7 +418,8 @@ def OttComplianceController_(T):
                 if not assumptions.holds and not config.override_assumptions:
                     from ej_drake.controllers.ott_assumptions import AssumptionError
 
-                    raise AssumptionError(assumptions.message(model.robot.name))
+                    raise AssumptionError(assumptions.message(model.robot.name),
+                                          report=assumptions)
             self.assumptions = assumptions
             declare_contract_ports(self, T, model, self.CalcMotorTorque)
             self.DeclareVectorOutputPort(

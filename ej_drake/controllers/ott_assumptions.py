@@ -40,7 +40,15 @@ __all__ = [
 
 
 class AssumptionError(ValueError):
-    """Ott Assumptions 1-2 fail: the contraction of T (8) cannot be guaranteed."""
+    """Ott Assumptions 1-2 fail: the contraction of T (8) cannot be guaranteed.
+
+    ``report`` is the :class:`AssumptionReport` that failed (None if not given),
+    so a caller that catches the refusal can still read alpha_g, alpha_c and the
+    contraction constant (robustness sweeps report them)."""
+
+    def __init__(self, message: str, report=None):
+        super().__init__(message)
+        self.report = report
 
 
 @dataclasses.dataclass

@@ -119,10 +119,10 @@ def impact_geometry(p_hand):
     return p_sphere - ROPE * np.array([0.0, np.sin(HIT_ANGLE), -np.cos(HIT_ANGLE)])
 
 
-def impact_environment(pivot):
-    """add_environment callback: Drake point contact and the rope pendulum (a 3 kg
-    sphere on a rigid 0.6 m rope, revolute joint 'rope' about world x at pivot,
-    default angle +45 deg)."""
+def impact_environment(pivot, mass: float = PEND_MASS):
+    """add_environment callback: Drake point contact and the rope pendulum (a sphere
+    of ``mass`` kg, 3 by default, on a rigid 0.6 m rope, revolute joint 'rope' about
+    world x at pivot, default angle +45 deg)."""
     from pydrake.geometry import AddContactMaterial
     from pydrake.multibody.plant import ContactModel, CoulombFriction
     from pydrake.multibody.tree import FixedOffsetFrame
@@ -134,7 +134,7 @@ def impact_environment(pivot):
         # Sphere centre at [0, 0, -ROPE] in the body frame (origin at the pivot).
         inst = plant.AddModelInstance("rope_pendulum")
         body = plant.AddRigidBody("rope_pendulum", inst, SpatialInertia.SolidSphereWithMass(
-            PEND_MASS, PEND_RADIUS).Shift([0.0, 0.0, ROPE]))  # about the pivot: CoM at -ROPE
+            float(mass), PEND_RADIUS).Shift([0.0, 0.0, ROPE]))  # about the pivot: CoM at -ROPE
         j = plant.AddJoint(RevoluteJoint("rope", F, body.body_frame(), [1.0, 0.0, 0.0]))
         j.set_default_angle(RELEASE)  # sphere on the +y side
         props = ProximityProperties()
@@ -153,13 +153,19 @@ def impact_environment(pivot):
 def _impact_run(name, T=2.0, plant="continuous"):
     """(log, contact episodes, built) of the impact run (``plant`` continuous, as the
     claims, or discrete: the benchmark's fast figure)."""
+    return impact_run(_loaded(name, trajectory=_hold_traj(), initial_offset=[], plant=plant), T)
+
+
+def impact_run(loaded, T=2.0, mass: float = PEND_MASS):
+    """(log, contact episodes [(t_start, t_end)], built) of a scenario on hand_arm
+    holding the Fig. 5 posture while the rope pendulum (``mass`` kg) swings into
+    its hand, simulated for T s (robustness sweeps vary the mass)."""
     from ej_drake.controllers.model import ControllerModel
 
     pivot = impact_geometry(_hand_position(ControllerModel.from_robot("hand_arm")))
-    env = impact_environment(pivot)
+    env = impact_environment(pivot, mass)
 
-    built = build_scenario(_loaded(name, trajectory=_hold_traj(), initial_offset=[],
-                                   plant=plant), add_environment=env)
+    built = build_scenario(loaded, add_environment=env)
     log, _, ctx = _run_with_probe(built, T, T, None)
     # Contact episodes from Drake's contact results at every logged sample.
     mbp = built.plant.plant
@@ -190,6 +196,20 @@ def _hold_traj():
     from ej_drake.trajectories import Hold
 
     return Hold(positions=list(HOLD))
+
+
+def impact_settling(log, episodes, band_deg: float = 1.0):
+    """(settling time s, impact time s, peak link error after the impact deg) of an
+    impact run: the time from the first contact to the last sample with any link
+    error outside +-band_deg before the next contact (or the end of the log); inf
+    if still outside then. (nan, nan, nan) without contact."""
+    if not episodes:
+        return float("nan"), float("nan"), float("nan")
+    t_imp = episodes[0][0]
+    t_next = episodes[1][0] if len(episodes) > 1 else None
+    win = log.t >= t_imp
+    peak = float(np.degrees(np.abs(log.error[win])).max())
+    return _settle(log, t_imp, t_next, band_deg), float(t_imp), peak
 
 
 def _settle(log, t_imp, t_end=None, band_deg=1.0):
