@@ -4,6 +4,7 @@
     ej-drake run FILE [--duration T] [--out DIR] [--replay] [--exaggerate F]
     ej-drake reproduce [--paper P] [--out DIR] [--strict]
     ej-drake check FILE [--out DIR] [--no-audit] [--strict]   stability, passivity, energy
+    ej-drake sweep FILE [--out DIR] [--scheduler ADDRESS | --workers N] [--full]
 
 Bad input (a missing file, a bad key, a wrong gain length) exits with code 2
 and a one-line message on stderr, no traceback.
@@ -113,6 +114,51 @@ def cmd_check(args) -> int:
     return 1 if (args.strict and not result["passed"]) else 0
 
 
+def _sigterm_interrupts():
+    """Make SIGTERM raise KeyboardInterrupt (so clusters close); returns the old handler."""
+    import signal
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    return signal.signal(signal.SIGTERM, interrupt)
+
+
+def _metrics_help() -> str:
+    from ej_drake.sweep.metrics import METRICS
+
+    return "metrics a sweep file can name:\n" + "\n".join(
+        f"  {name:22s} {m.description}" + (f" ({m.unit})" if m.unit else "")
+        for name, m in METRICS.items())
+
+
+def cmd_sweep(args) -> int:
+    from ej_drake.sweep.driver import run_sweep
+    from ej_drake.sweep.load import load_sweep
+
+    if args.workers is not None and args.scheduler:
+        raise UserError("give --workers (a local cluster) or --scheduler (yours), not both")
+    if args.workers is not None and args.workers < 1:
+        raise UserError(f"--workers must be >= 1, got {args.workers}")
+    loaded = load_sweep(args.file, full=args.full)
+    out = Path(args.out) if args.out else (
+        Path("results") / "sweeps" / (loaded.name + ("_full" if args.full else "")))
+    import signal
+
+    previous = _sigterm_interrupts()  # a terminated sweep still closes its cluster
+    try:
+        info = run_sweep(loaded, out, scheduler=args.scheduler, workers=args.workers,
+                         progress=not args.quiet)
+    except ConnectionError as err:
+        raise UserError(str(err)) from None
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    print(f"{loaded.name}: {info['points']} points ({info['computed']} computed, "
+          f"{info['reused']} reused; {info['failed']} failed, {info['diverged']} diverged) "
+          f"in {info['wall_s']:.0f} s -> {out / 'table.parquet'}, {out / 'section.md'}")
+    return 0
+
+
 def make_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="ej-drake", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -144,6 +190,24 @@ def make_parser() -> argparse.ArgumentParser:
     pc.add_argument("--no-audit", action="store_true", help="skip the energy audit")
     pc.add_argument("--strict", action="store_true", help="exit 1 if a check fails")
     pc.set_defaults(func=cmd_check)
+    ps = sub.add_parser("sweep", help="a robustness sweep on dask (local or a cluster)",
+                        description="Run every point of a sweep file as a dask task and "
+                        "write DIR/table.parquet, table.csv, figures and section.md. An "
+                        "interrupted sweep resumes: points already in DIR are kept.",
+                        epilog=_metrics_help(),
+                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ps.add_argument("file", help="sweep YAML (a path, or a shipped sweep's name)")
+    ps.add_argument("--out", default=None,
+                    help="output folder (default results/sweeps/NAME, NAME_full with --full)")
+    ps.add_argument("--scheduler", default=None, metavar="ADDRESS",
+                    help="a running dask scheduler (tcp://host:8786); default: start a "
+                    "LocalCluster")
+    ps.add_argument("--workers", type=int, default=None, metavar="N",
+                    help="worker processes of the LocalCluster (default: one per core)")
+    ps.add_argument("--full", action="store_true",
+                    help="the sweep file's full size (for a cluster)")
+    ps.add_argument("--quiet", action="store_true", help="no progress bar")
+    ps.set_defaults(func=cmd_sweep)
     return p
 
 

@@ -9,7 +9,9 @@ without it, :data:`~ej_drake.experiments.artifacts.DEFAULT_REPLAYS`).
 For every paper run, ``DIR/<paper>/`` receives its figures, ``claims.json``,
 ``report.md``, ``replays/*.html``, ``diagrams/*.png|svg|dot`` and
 ``artifacts.json``; then ``DIR/claims.json`` and ``DIR/report.md`` gather every
-paper found in DIR. ``--paper all`` also draws every shipped scenario's Diagram
+paper found in DIR, and the report section of every sweep found below DIR
+(``ej-drake sweep FILE --out DIR/sweeps/NAME``, the sweep's default folder under
+``results/``). ``--paper all`` also draws every shipped scenario's Diagram
 into ``DIR/diagrams/``. ``--paper scenarios`` simulates every shipped scenario
 (``DIR/scenarios/<name>/metrics.json``, plots, ``DIR/scenarios/scenarios.json``).
 
@@ -164,6 +166,9 @@ def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = Fa
     wall = time.perf_counter() - t_start
     extra.append(f"## Run time\n\n`ej-drake reproduce --paper {paper}` took {wall:.0f} s "
                  "(wall time, this run).")
+    from ej_drake.sweep.report import sweep_sections
+
+    extra += sweep_sections(out)  # the sections of sweeps run into DIR (ej-drake sweep)
     write_report(out, list(PAPERS), extra_sections=extra)
     run_claims = sum(i["claims"] for i in infos)
     run_held = sum(i["held"] for i in infos)
