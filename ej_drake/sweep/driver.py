@@ -7,8 +7,9 @@ scheduler at ``scheduler`` (a cluster the user started with ``dask scheduler`` /
 ``dask worker``, or any deployment dask supports; its workers need ej-drake
 installed and the sweep's scenario files at the same paths, shipped scenarios
 always resolve; start them with ``--nthreads 1``: a point is CPU-bound Python that
-holds the GIL, so threads of one process would only take turns). Rows are recorded as they finish; at the end the tables, the
-figures and the report section are written.
+holds the GIL, so threads of one process would only take turns). Rows are
+recorded as they finish; at the end the tables, the figures and the report
+section are written.
 
 A cluster this module starts is closed when the sweep ends, fails or is
 interrupted; a user's cluster is left running (its pending points are cancelled).
