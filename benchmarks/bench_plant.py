@@ -73,7 +73,7 @@ def run(loaded, duration):
     """(simulated / wall, simulated / CPU, log) of one run of ``loaded``."""
     built = build_scenario(loaded, duration=duration)
     t0, c0 = time.perf_counter(), time.process_time()
-    log = simulate(built, duration=duration, chunks=1)
+    log = simulate(built, duration=duration)
     return duration / (time.perf_counter() - t0), duration / (time.process_time() - c0), log
 
 
@@ -112,7 +112,7 @@ def batch_gain(loaded, K, duration=2.0):
         copies.append(LoadedScenario(sc, loaded.path))
     t0 = time.perf_counter()
     for c in copies:
-        simulate(build_scenario(c), chunks=1)
+        simulate(build_scenario(c))
     alone = time.perf_counter() - t0
     t0 = time.perf_counter()
     simulate_batch(build_batch(copies))
@@ -152,7 +152,7 @@ def main():
     )
     R = min(args.reference, T)
     tight_log = simulate(build_scenario(LoadedScenario(tight, loaded.path), duration=R),
-                         duration=R, chunks=1)
+                         duration=R)
     k = len(tight_log.t)
     dev = np.abs(log.q[:k] - tight_log.q).max()
     ddev = np.abs(dlog.q[:k] - tight_log.q).max()

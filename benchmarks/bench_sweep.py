@@ -46,11 +46,11 @@ def point_cost(duration: float):
     sc = copy.deepcopy(base.scenario)
     sc.plant, sc.duration = "discrete", duration
     loaded = LoadedScenario(sc, base.path)
-    simulate(build_scenario(loaded), chunks=1)  # warm-up
+    simulate(build_scenario(loaded))  # warm-up
     t0 = time.perf_counter()
     built = build_scenario(loaded)
     t1 = time.perf_counter()
-    simulate(built, chunks=1)
+    simulate(built)
     return t1 - t0, time.perf_counter() - t1
 
 

@@ -19,9 +19,12 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_load_typed
 
+from ej_drake.errors import ConfigError, MissingFileError  # ConfigError re-exported
 
-class ConfigError(ValueError):
-    """A configuration file does not match its schema (message names file and key)."""
+#: Limits on what a configuration file may hold (refused beyond, with the limit named).
+MAX_BYTES = 10_000_000
+MAX_DEPTH = 64
+MAX_VALUES = 1_000_000
 
 
 class _Tagged:
@@ -31,7 +34,30 @@ class _Tagged:
 
 
 class _TagLoader(yaml.SafeLoader):
-    pass
+    """SafeLoader with YAML 1.2 floats (5e-2, 1e9 are numbers, as in Drake's own
+    loader) and duplicate keys refused."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            if key in seen:
+                raise ConfigError(
+                    f"key '{key}' is given twice in one mapping (lines {seen[key] + 1} and "
+                    f"{key_node.start_mark.line + 1})", key=str(key))
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
+
+# YAML 1.2's float syntax (PyYAML implements 1.1, where 5e-2 is a string).
+_TagLoader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    __import__("re").compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)
+        |[-+]?(?:[0-9][0-9_]*)\.[0-9_]*
+        |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
+        |[-+]?\.(?:inf|Inf|INF)
+        |\.(?:nan|NaN|NAN))$""", __import__("re").X),
+    list("-+0123456789."))
 
 
 def _construct_tagged(loader, tag_suffix, node):
@@ -66,6 +92,67 @@ def _field_types(cls) -> dict:
     return {}
 
 
+def _short(value, limit: int = 60) -> str:
+    """repr(value), cut: error messages stay one short line (and an alias bomb is
+    never expanded into text)."""
+    if isinstance(value, (list, dict)):
+        return f"a {'list' if isinstance(value, list) else 'mapping'} of {len(value)}"
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit] + "..."
+
+
+def _one_line_yaml(err) -> str:
+    """A YAML error as one short line: the problem and where (line, column)."""
+    problem = getattr(err, "problem", None) or str(err).splitlines()[0]
+    mark = getattr(err, "problem_mark", None)
+    return f"{problem} (line {mark.line + 1}, column {mark.column + 1})" if mark else problem
+
+
+def _scan_depth(data: str) -> None:
+    """Raise ConfigError (naming the top-level key and line) if the YAML text nests
+    deeper than MAX_DEPTH. Runs on the token stream, which needs no recursion, so a
+    5000-deep list is refused before PyYAML's recursive composer sees it."""
+    depth, top_key, expect_key = 0, None, False
+    opening = (yaml.FlowSequenceStartToken, yaml.FlowMappingStartToken,
+               yaml.BlockSequenceStartToken, yaml.BlockMappingStartToken)
+    closing = (yaml.FlowSequenceEndToken, yaml.FlowMappingEndToken, yaml.BlockEndToken)
+    for token in yaml.scan(data, Loader=_TagLoader):
+        if isinstance(token, yaml.KeyToken):
+            expect_key = depth == 1
+        elif isinstance(token, yaml.ScalarToken) and expect_key:
+            top_key, expect_key = token.value, False
+        elif isinstance(token, opening):
+            depth += 1
+            if depth > MAX_DEPTH:
+                raise ConfigError(
+                    f"nested deeper than {MAX_DEPTH} levels (line "
+                    f"{token.start_mark.line + 1})", key=top_key,
+                    allowed=f"at most {MAX_DEPTH}")
+        elif isinstance(token, closing):
+            depth -= 1
+
+
+def _depth_and_size(value, depth=0, counter=None):
+    """Raise ConfigError if ``value`` nests deeper than MAX_DEPTH or holds more than
+    MAX_VALUES values (aliases count every time they are used)."""
+    counter = [0] if counter is None else counter
+    counter[0] += 1
+    if counter[0] > MAX_VALUES:
+        raise ConfigError(f"more than {MAX_VALUES:,} values (aliases count each time they "
+                          "are used)", allowed=f"at most {MAX_VALUES:,}")
+    if depth > MAX_DEPTH:
+        raise ConfigError(f"nested deeper than {MAX_DEPTH} levels",
+                          allowed=f"at most {MAX_DEPTH}")
+    if isinstance(value, _Tagged):
+        value = value.value
+    if isinstance(value, dict):
+        for v in value.values():
+            _depth_and_size(v, depth + 1, counter)
+    elif isinstance(value, list):
+        for v in value:
+            _depth_and_size(v, depth + 1, counter)
+
+
 def _check(tp, value, path: str, errors: list) -> None:
     where = path or "(top level)"
     if tp is Any:
@@ -98,7 +185,7 @@ def _check(tp, value, path: str, errors: list) -> None:
     if origin in (list, typing.List):
         (item,) = typing.get_args(tp) or (Any,)
         if not isinstance(value, list):
-            errors.append(f"{where}: expected a list, got {value!r}")
+            errors.append(f"{where}: expected a list, got {_short(value)}")
             return
         for i, v in enumerate(value):
             _check(item, v, f"{path}[{i}]", errors)
@@ -106,7 +193,7 @@ def _check(tp, value, path: str, errors: list) -> None:
     if origin in (dict, typing.Dict):
         _, item = typing.get_args(tp) or (str, Any)
         if not isinstance(value, dict):
-            errors.append(f"{where}: expected a mapping, got {value!r}")
+            errors.append(f"{where}: expected a mapping, got {_short(value)}")
             return
         for k, v in value.items():
             _check(item, v, f"{path}.{k}" if path else str(k), errors)
@@ -115,30 +202,31 @@ def _check(tp, value, path: str, errors: list) -> None:
         arr = value if isinstance(value, list) else [value]
         flat = np.asarray(arr, dtype=object).ravel()
         if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in flat):
-            errors.append(f"{where}: expected numbers, got {value!r}")
+            errors.append(f"{where}: expected numbers, got {_short(value)}")
         return
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            errors.append(f"{where}: expected a number, got {value!r}")
+            errors.append(f"{where}: expected a number, got {_short(value)}")
         return
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            errors.append(f"{where}: expected an integer, got {value!r}")
+            errors.append(f"{where}: expected an integer, got {_short(value)}")
         return
     if tp is bool:
         if not isinstance(value, bool):
-            errors.append(f"{where}: expected true or false, got {value!r}")
+            errors.append(f"{where}: expected true or false, got {_short(value)}")
         return
     if tp is str:
         if not isinstance(value, str):
-            errors.append(f"{where}: expected a string, got {value!r}")
+            errors.append(f"{where}: expected a string, got {_short(value)}")
         return
     fields = _field_types(tp)
     if fields:
         if value is None:
             return
         if not isinstance(value, dict):
-            errors.append(f"{where}: expected a mapping for {_type_name(tp)}, got {value!r}")
+            errors.append(f"{where}: expected a mapping for {_type_name(tp)}, got "
+                          f"{_short(value)}")
             return
         for k, v in value.items():
             sub = f"{path}.{k}" if path else str(k)
@@ -166,17 +254,42 @@ def load_typed(schema, filename: Optional[Union[str, Path]] = None, data: Option
         source = str(filename)
         path = Path(filename)
         if not path.is_file():
-            raise FileNotFoundError(f"file '{path}' does not exist")
-        data = path.read_text()
+            raise MissingFileError("no such file" if not path.exists() else "not a file",
+                                   file=source)
+        if path.stat().st_size > MAX_BYTES:
+            raise ConfigError(f"the file has {path.stat().st_size:,} bytes",
+                              file=source, allowed=f"at most {MAX_BYTES:,}")
+        try:
+            data = path.read_text()
+        except UnicodeDecodeError:
+            raise ConfigError("not a text file (YAML is text)", file=source) from None
+    if "\0" in data:
+        raise ConfigError("not a text file (YAML is text)", file=source)
+    if not data.strip() or all(not ln.strip() or ln.lstrip().startswith("#")
+                               for ln in data.splitlines()):
+        raise ConfigError("the file is empty", file=source)
     try:
+        _scan_depth(data)  # before composing: PyYAML's composer recurses
         raw = yaml.load(data, Loader=_TagLoader)
+    except ConfigError as err:
+        raise err.located(source) from None
+    except RecursionError:
+        raise ConfigError(f"nested deeper than {MAX_DEPTH} levels", file=source,
+                          allowed=f"at most {MAX_DEPTH}") from None
     except yaml.YAMLError as err:
-        raise ConfigError(f"{source}: not valid YAML: {err}") from None
+        raise ConfigError(f"not valid YAML: {_one_line_yaml(err)}", file=source) from None
+    try:
+        _depth_and_size(raw)
+    except ConfigError as err:
+        raise err.located(source) from None
     errors: list = []
     _check(schema, raw if raw is not None else {}, "", errors)
     if errors:
-        raise ConfigError(f"{source}: " + f"\n{source}: ".join(errors))
+        first = errors[0]
+        key, _, msg = first.partition(": ")
+        more = f" (and {len(errors) - 1} more)" if len(errors) > 1 else ""
+        raise ConfigError(msg + more, file=source, key=key)
     try:
         return yaml_load_typed(schema=schema, data=data)
     except (RuntimeError, ValueError, TypeError) as err:
-        raise ConfigError(f"{source}: {err}") from None
+        raise ConfigError(str(err), file=source) from None

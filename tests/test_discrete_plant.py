@@ -33,7 +33,7 @@ def _both(name, T, **changes):
     logs = {}
     for plant in ("continuous", "discrete"):
         loaded = _variant(name, plant=plant, duration=T, **changes)
-        logs[plant] = simulate(build_scenario(loaded), chunks=1)
+        logs[plant] = simulate(build_scenario(loaded))
     return logs["continuous"], logs["discrete"]
 
 
@@ -42,7 +42,7 @@ def test_every_scenario_runs_discrete(path):
     loaded = _variant(path, plant="discrete")
     built = build_scenario(loaded, duration=0.05)
     assert built.plant.discrete and built.zoh is None
-    log = simulate(built, duration=0.05, chunks=1)
+    log = simulate(built, duration=0.05)
     assert log.t[-1] == pytest.approx(0.05, abs=loaded.scenario.log_period), log.t[-1]
     assert np.all(np.isfinite(log.q)) and np.all(np.isfinite(log.motor_torque)), path.name
 
@@ -102,7 +102,7 @@ def test_discrete_run_with_payload_and_with_contact():
     from ej_drake.experiments import keppler as K
 
     paid = _variant("giusti_payload_idpb", plant="discrete", duration=0.3)
-    log = simulate(build_scenario(paid), chunks=1)
+    log = simulate(build_scenario(paid))
     assert np.all(np.isfinite(log.q)) and np.abs(log.error).max() < 0.1
     log, episodes, built = K._impact_run("keppler_hold", T=1.0, plant="discrete")
     assert built.plant.discrete
@@ -179,7 +179,8 @@ def test_too_long_step_is_refused_with_both_numbers():
         make_discrete_elastic_plant(sticky, 1e-3)
     # Through a scenario: one line naming the file.
     loaded = _variant("centauro_arm_hold", plant="discrete", control_period=2e-3)
-    with pytest.raises(ValueError, match=r"centauro_arm_hold\.yaml: plant: discrete: time step"):
+    with pytest.raises(ValueError, match=r"centauro_arm_hold\.yaml: control_period: plant: "
+                                         r"discrete: time step"):
         build_scenario(loaded)
 
 
@@ -188,10 +189,11 @@ def test_bad_plant_keys(tmp_path):
 
     path = tmp_path / "s.yaml"
     path.write_text("robot: single_joint\nplant: quantum\n")
-    with pytest.raises(ValueError, match="s.yaml: plant: must be continuous or discrete"):
+    with pytest.raises(ValueError,
+                       match=r"s.yaml: plant: got 'quantum' \(continuous or discrete\)"):
         load(path)
     path.write_text("robot: single_joint\nplant: discrete\nplant_time_step: -1\n")
-    with pytest.raises(ValueError, match="plant_time_step must be finite and >= 0"):
+    with pytest.raises(ValueError, match=r"plant_time_step: got -1.0 \(finite and >= 0"):
         load(path)
 
 
@@ -231,7 +233,7 @@ def test_batch_copies_equal_their_runs_alone():
     assert batch.size == 3
     logs = simulate_batch(batch)
     for k, (loaded, log) in enumerate(zip(loadeds, logs)):
-        alone = simulate(build_scenario(loaded), chunks=1)
+        alone = simulate(build_scenario(loaded))
         np.testing.assert_array_equal(log.t, alone.t)
         np.testing.assert_array_equal(log.q, alone.q, err_msg=f"copy {k}: link positions")
         np.testing.assert_array_equal(log.motor_torque, alone.motor_torque,

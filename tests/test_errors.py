@@ -112,7 +112,8 @@ def test_negative_stiffness(tmp_path):
     path = robot_yaml(
         tmp_path, "!Elastic {spring: !Linear {stiffness: -5}, motor_inertia: 0.05}"
     )
-    with pytest.raises(ValueError, match=r"joints.joint.spring: spring stiffness must be > 0"):
+    with pytest.raises(ValueError, match=r"robot.yaml: joints.joint.spring: spring stiffness is "
+                                         r"-5.0 \(finite and > 0\)"):
         load_robot(path)
 
 
@@ -120,7 +121,8 @@ def test_negative_inertia(tmp_path):
     path = robot_yaml(
         tmp_path, "!Elastic {spring: !Linear {stiffness: 100}, motor_inertia: -0.05}"
     )
-    with pytest.raises(ValueError, match=r"joints.joint.motor_inertia must be >= 0"):
+    with pytest.raises(ValueError, match=r"robot.yaml: joints.joint.motor_inertia: got -0.05 "
+                                         r"\(finite and >= 0\)"):
         load_robot(path)
 
 
@@ -131,13 +133,15 @@ def test_negative_or_nan_spring_damping(tmp_path, value):
         f"!Elastic {{spring: !Linear {{stiffness: 100}}, motor_inertia: 0.05, "
         f"spring_damping: {value}}}",
     )
-    with pytest.raises(ValueError, match=r"joints.joint.spring_damping must be >= 0"):
+    with pytest.raises(ValueError, match=r"robot.yaml: joints.joint.spring_damping: got .* "
+                                         r"\(finite and >= 0\)"):
         load_robot(path)
 
 
 def test_negative_spring_damping_scale(tmp_path):
     path = scenario_yaml(tmp_path, "robot: single_joint\nspring_damping_scale: -1.0\n")
-    with pytest.raises(ValueError, match=r"spring_damping_scale must be finite and >= 0"):
+    with pytest.raises(ValueError, match=r"scenario.yaml: spring_damping_scale: got -1.0 "
+                                         r"\(finite and >= 0\)"):
         load_scenario(path)
 
 
@@ -159,7 +163,7 @@ def test_sigma_out_of_range(tmp_path):
 
 def test_unknown_robot_lists_shipped_ones():
     with pytest.raises(FileNotFoundError,
-                       match=r"unknown robot 'r2d2'; shipped robots: .*hand_arm"):
+                       match=r"unknown robot 'r2d2' \(a robot YAML path, or shipped: .*hand_arm"):
         load_robot("r2d2")
 
 
@@ -180,7 +184,8 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
         text=True,
         cwd=tmp_path,  # the installed package, not the source tree in the cwd
     )
-    assert proc.returncode == 2 and "not found" in proc.stderr, proc.stderr
+    assert proc.returncode == 2 and "nothing_here.yaml: no such scenario file" in proc.stderr, (
+        proc.stderr)
 
 
 @pytest.mark.parametrize("key,value,allowed", [

@@ -66,7 +66,7 @@ def test_kalman_initial_state_and_sizes():
     set_initial_state(kf, ctx, np.arange(7.0))
     x = ctx.get_continuous_state_vector().CopyToVector()
     np.testing.assert_array_equal(x[0:28:4], np.arange(7.0), err_msg="q part of the state")
-    with pytest.raises(ValueError, match="must be > 0"):
+    with pytest.raises(ValueError, match=r"position_std: got 0.0 \(finite and > 0\)"):
         make_kinematic_kalman(KinematicKalman(position_std=0.0), 1, 0)
 
 

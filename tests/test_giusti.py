@@ -52,7 +52,7 @@ def test_hurwitz_check_names_joint_and_roots():
 def test_bad_gains_are_rejected(model, law):
     with pytest.raises(ValueError, match="joint 'j2'"):
         GiustiController(model, law, [1.0, 100.0], [3.0, 1.0], [3.0, 1.0], LAM)
-    with pytest.raises(ValueError, match="positive definite"):
+    with pytest.raises(ValueError, match=r"lam: gain 'lam' is \[30.0, -1.0\] \(finite and > 0"):
         GiustiController(model, law, KCB1, KCB2, KCB3, [30.0, -1.0])
     with pytest.raises(ValueError, match="'kcb2' has 3 entries"):
         GiustiController(model, law, KCB1, [1.0, 2.0, 3.0], KCB3, LAM)
@@ -229,7 +229,7 @@ def test_short_closed_loop_converges(law, robot):
     from ej_drake.scenario import simulate
 
     built = _closed_loop(DATA / robot, law, [0.05, -0.05], [0.3, -0.4])
-    log = simulate(built, duration=2.0, chunks=1)
+    log = simulate(built, duration=2.0)
     err = np.linalg.norm(log.error, axis=1)
     assert err[0] > 0.05
     # ID/PB and ID cancel the model exactly off the trajectory: the error dies out.
@@ -368,7 +368,7 @@ def test_sampled_closed_loop_converges(law):
     built = _closed_loop(DATA / "mixed.yaml", law, [0.05, -0.05], [0.3, -0.4],
                          control_period=1e-3)
     assert built.diagram.CreateDefaultContext().num_discrete_state_groups() >= 2
-    log = simulate(built, duration=2.0, chunks=1)
+    log = simulate(built, duration=2.0)
     err = np.linalg.norm(log.error, axis=1)
     bound = 1e-4 if law == "idpb" else 1e-2 * err[0]
     assert err[-1] < bound, f"{law} sampled: final error {err[-1]:.3e} (start {err[0]:.3e})"
@@ -436,7 +436,7 @@ def test_virtual_joint_rows_of_the_estimate(mixed_model, period):
     assert np.abs(rows_block[ir] - rows_model[ir]).max() > 1e-3
     np.testing.assert_allclose(rows_block[ie], off[ie], rtol=0, atol=0)
     for bad in ("x", "Block"):
-        with pytest.raises(ValueError, match="virtual_derivatives must be one of block"):
+        with pytest.raises(ValueError, match=r"virtual_derivatives: got .* \(one of block"):
             make(virtual_derivatives=bad)
 
 

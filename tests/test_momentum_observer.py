@@ -407,18 +407,20 @@ def test_controller_without_observer_is_refused(tmp_path):
                     "controller: !KepplerPb {external_torque: observer}\n")
     from ej_drake.scenario import load_scenario
 
-    with pytest.raises(ValueError, match=r"scenario.yaml: the controller takes "
-                                         r"external_torque_estimate; give an 'observer'"):
+    with pytest.raises(ValueError, match=r"scenario.yaml: observer: is missing; the controller "
+                                         r"reads external_torque_estimate"):
         build_scenario(load_scenario(path))
 
 
 @pytest.mark.parametrize("entry,expected", [
-    ("{gain: [0.0]}", "observer: gain must be > 0"),
-    ("{gain: [-5.0]}", "observer: gain must be > 0"),
-    ("{gain: [.nan]}", "observer: gain 'gain' has non-finite entries"),
-    ("{gain: [100.0, 100.0]}", "observer: gain 'gain' has 2 entries; robot 'hand_arm' needs 4"),
-    ("{gain: [100.0], rate_gain: [50.0]}", "observer: rate_gain must be above gain"),
-    ("{torque: strain_gauge}", "observer: torque must be one of model|sensor"),
+    ("{gain: [0.0]}", "observer.gain: gain 'gain' is [0.0, 0.0, 0.0, 0.0] (finite and > 0"),
+    ("{gain: [-5.0]}", "observer.gain: gain 'gain' is [-5.0, -5.0, -5.0, -5.0] (finite and > 0"),
+    ("{gain: [.nan]}", "observer.gain: gain 'gain' has non-finite entries"),
+    ("{gain: [100.0, 100.0]}", "observer.gain: gain 'gain' has 2 entries; robot 'hand_arm' "
+     "needs 4"),
+    ("{gain: [100.0], rate_gain: [50.0]}", "observer.rate_gain: rate_gain [50.0, 50.0, 50.0, "
+     "50.0] with gain [100.0, 100.0, 100.0, 100.0] (above gain on every joint)"),
+    ("{torque: strain_gauge}", "observer.torque: got 'strain_gauge' (one of model|sensor)"),
 ])
 def test_bad_observer_entry_exits_2_naming_file_and_key(tmp_path, capsys, entry, expected):
     from ej_drake.cli.main import main

@@ -200,7 +200,7 @@ def test_sampled_control_runs():
     loaded = load_scenario(scenarios_dir() / "ott_torque_3iter.yaml")
     built = build_scenario(loaded, control_period=0.001)
     assert built.zoh is not None
-    log = simulate(built, duration=0.05, chunks=1)
+    log = simulate(built, duration=0.05)
     assert np.all(np.isfinite(log.motor_torque)) and np.max(np.abs(log.v)) < 1e-3, log.v[-1]
 
 
@@ -292,7 +292,7 @@ def _check_equilibrium_19_to_22(loaded, F_ext, K_D, iterations, tol, set_point=N
         builder.Connect(w.get_output_port(), built.plant.diagram.GetInputPort("external_torque"))
 
     built = build_scenario(loaded, extra=extra)
-    log = simulate(built, chunks=1)
+    log = simulate(built)
     c = built.controller
     task = c.task
     q, tau = log.q[-1], log.motor_torque[-1]

@@ -159,4 +159,5 @@ def test_run_exaggerate_must_be_at_least_one(tmp_path, capsys):
     from ej_drake.cli.main import main
 
     assert main(["run", "single_joint_step", "--exaggerate", "0.5", "--out", str(tmp_path)]) == 2
-    assert "--exaggerate must be >= 1" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "single_joint_step.yaml: --exaggerate: got 0.5 (finite and >= 1)" in err, err

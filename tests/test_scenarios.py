@@ -20,7 +20,7 @@ def test_scenarios_are_shipped():
 def test_every_scenario_runs_briefly(path):
     loaded = load_scenario(path)
     assert loaded.scenario.description, f"{path.name} has no description"
-    log = simulate(build_scenario(loaded), duration=0.05, chunks=1)
+    log = simulate(build_scenario(loaded), duration=0.05)
     assert log.t[-1] == pytest.approx(0.05, abs=loaded.scenario.log_period), log.t[-1]
     assert np.all(np.isfinite(log.q)), f"{path.name}: non-finite link positions"
     assert np.all(np.isfinite(log.motor_torque)), f"{path.name}: non-finite torques"
@@ -35,7 +35,7 @@ def test_baseline_pd_holds_static_spring_deflection(scenario):
     n_m = build_scenario(loaded).plant.layout.n_measured
     sc.initial_offset = [0.005] * n_m  # start off the set point: the PD must settle
     built = build_scenario(LoadedScenario(sc, loaded.path))
-    log = simulate(built, duration=10.0, chunks=1)
+    log = simulate(built, duration=10.0)
     lay = built.plant.layout
     q = log.q[-1]
     ep = make_elastic_plant(built.plant.robot)  # a separate plant for g(q)

@@ -424,7 +424,8 @@ def test_controller_mass_scale_changes_the_controller_model_only():
     sc.controller_mass_scale = float("nan")
     from ej_drake.scenario.schema import check_scenario
 
-    with pytest.raises(ValueError, match="controller_mass_scale must be finite and > 0"):
+    with pytest.raises(ValueError,
+                       match=r"s.yaml: controller_mass_scale: got nan \(finite and > 0\)"):
         check_scenario(sc, "s.yaml")
 
 

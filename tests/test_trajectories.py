@@ -111,23 +111,25 @@ def test_single_via_point_is_constant():
 
 
 def test_bad_lengths_and_times_raise_named_errors():
-    with pytest.raises(ValueError, match=r"positions\[2\].*via point 2.*expected 3"):
+    with pytest.raises(ValueError,
+                       match=r"positions\[2\]: ViaPoints: via point 2 .*has 2 entries \(3,"):
         make_trajectory_source(
             ViaPoints(times=[0, 1, 2], positions=[[0, 0, 0], [1, 1, 1], [1, 1]]), 3)
-    with pytest.raises(ValueError, match=r"strictly increasing.*times\[2\]"):
+    with pytest.raises(ValueError,
+                       match=r"times: ViaPoints: times\[2\] = 1 s .*strictly increasing"):
         make_trajectory_source(
             ViaPoints(times=[0, 1, 1], positions=[[0], [1], [2]]), 1)
     with pytest.raises(ValueError, match=r"3 times but 2 positions rows"):
         make_trajectory_source(ViaPoints(times=[0, 1, 2], positions=[[0], [1]]), 1)
     with pytest.raises(ValueError, match=r"hold_until"):
         make_trajectory_source(ViaPoints(times=[0, 1], positions=[[0], [1]], hold_until=0.5), 1)
-    with pytest.raises(ValueError, match=r"FilteredStep.goal has 1 entries, expected 2"):
+    with pytest.raises(ValueError, match=r"goal: FilteredStep.goal has 1 entries \(2,"):
         make_trajectory_source(FilteredStep(start=[0, 0], goal=[1], t0=0.0), 2)
-    with pytest.raises(ValueError, match=r"Hold.positions has 3 entries, expected 2"):
+    with pytest.raises(ValueError, match=r"positions: Hold.positions has 3 entries \(2,"):
         make_trajectory_source(Hold(positions=[0, 0, 0]), 2)
     with pytest.raises(ValueError, match=r"damping_ratio"):
         make_trajectory_source(FilteredStep(start=[0], goal=[1], t0=0.0, damping_ratio=0.0), 1)
-    with pytest.raises(ValueError, match=r"positions\[0\].*expected 4"):
+    with pytest.raises(ValueError, match=r"giusti_table3_payload.yaml: positions\[0\]: .*\(4,"):
         make_trajectory_source(ViaPointsFile(file="data/giusti_table3_payload.yaml"), 4)
     with pytest.raises(FileNotFoundError, match=r"no_such.yaml"):
         make_trajectory_source(ViaPointsFile(file="data/no_such.yaml"), 7)

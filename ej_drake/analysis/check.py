@@ -99,7 +99,7 @@ def check_scenario(
     """Run the whole check on one LoadedScenario; returns the check.json record."""
     t_start = time.perf_counter()
     sc = loaded.scenario
-    port = check_port(sc.check.port, f"{loaded.path}: check.port")
+    port = check_port(sc.check.port, loaded.path or loaded.name)
     built = build_analysis_loop(loaded, port)
     diagram = built.diagram
     context = diagram.CreateDefaultContext()
@@ -286,7 +286,7 @@ def write_check(result: dict, out: Path) -> None:
     names = result.pop("_names", None)
     if P is not None:
         np.savez_compressed(out / "storage.npz", P=P, state_names=np.array(names or []))
-        result["storage_file"] = str(out / "storage.npz")
+        result["storage_file"] = "storage.npz"  # next to check.json
     (out / "check.json").write_text(json.dumps(result, indent=2))
     (out / "check.md").write_text(render_markdown(result))
 

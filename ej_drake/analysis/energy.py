@@ -215,9 +215,8 @@ def audit_energy(
             equilibrium (from the check, after Newton refinement); None: the
             builder's static equilibrium at q_d. Hold audits only.
     """
-    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-
     from ej_drake.analysis.loop import build_analysis_loop, equilibrium_of, set_equilibrium
+    from ej_drake.scenario.run import make_simulator
 
     sc = loaded.scenario
     port = storage.port
@@ -265,12 +264,12 @@ def audit_energy(
 
     built = build_analysis_loop(loaded, port, extra=extra)
     sup, eq = handles["supply"], handles["eq"]
-    simulator = Simulator(built.diagram)
     cfg = copy.copy(sc.simulator)
     cfg.accuracy = min(cfg.accuracy, accuracy)
     if storage.supply_rate is not None:
         cfg.max_step_size = min(cfg.max_step_size, SUPPLY_MAX_STEP)
-    ApplySimulatorConfig(cfg, simulator)
+    # The minimum-step guard: a blown-up loop stops (and is audited up to there).
+    simulator, _ = make_simulator(built, cfg)
     context = simulator.get_mutable_context()
     if storage.along_trajectory:
         context.SetTime(sc.simulator.start_time)

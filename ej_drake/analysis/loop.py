@@ -48,11 +48,14 @@ OUTPUT_PORT = "passivity_output"
 POSITION_PORT = "link_position_output"
 
 
-def check_port(port: str, where: str = "check.port") -> str:
+def check_port(port: str, where=None) -> str:
+    """``port`` if it is a passivity port (PORTS), else a ScenarioError keyed
+    check.port (``where``: the file, if known)."""
     if port not in PORTS:
-        raise ValueError(
-            f"{where}: unknown passivity port '{port}'; choose one of {', '.join(PORTS)}"
-        )
+        from ej_drake.errors import ScenarioError
+
+        raise ScenarioError(f"unknown passivity port '{port}'", file=where, key="check.port",
+                            allowed="one of " + ", ".join(PORTS))
     return port
 
 
@@ -217,9 +220,8 @@ def set_equilibrium(
     final state ("the final equilibrium"). Returns {"method", "residual_initial",
     "residual", "converged"}.
     """
-    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-
     from ej_drake.analysis.linearize import check_continuous, refine_equilibrium
+    from ej_drake.scenario.run import make_simulator
 
     diagram = built.diagram
     context.SetTime(eq.time)
@@ -255,15 +257,14 @@ def set_equilibrium(
         return out
     context.SetContinuousState(x_guess)
     sc = built.scenario
-    simulator = Simulator(diagram)
-    ApplySimulatorConfig(sc.simulator, simulator)
+    simulator, guard = make_simulator(built, diagram=diagram)
     sim_ctx = simulator.get_mutable_context()
     sim_ctx.SetTime(sc.simulator.start_time)
     _initial_conditions(built, sim_ctx, with_offset=True)
     _fix_inputs(diagram, sim_ctx)
     t_end = max(eq.motion_end, sc.simulator.start_time) + settle_time
     simulator.Initialize()
-    simulator.AdvanceTo(t_end)
+    guard.advance_to(simulator, t_end)
     context.SetContinuousState(sim_ctx.get_continuous_state_vector().CopyToVector())
     refine_equilibrium(diagram, context, tol=tol)
     r, ok = residual(context)

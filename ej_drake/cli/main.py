@@ -6,13 +6,18 @@
     ej-drake check FILE [--out DIR] [--no-audit] [--strict]   stability, passivity, energy
     ej-drake sweep FILE [--out DIR] [--scheduler ADDRESS | --workers N] [--full]
 
-Bad input (a missing file, a bad key, a wrong gain length) exits with code 2
-and a one-line message on stderr, no traceback.
+Bad input (a missing file, a bad key, a wrong gain length, an --out that cannot be
+written) and a diverged run exit with code 2 and one line on stderr,
+``ej-drake: error: FILE: KEY: what is wrong (what is allowed)``; an unexpected
+internal error exits with code 3 and one line, its traceback in a log file (the
+output folder's FAILED file). Results are written into a temporary folder and moved
+into --out when the command has finished (ej_drake.outputs).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from pathlib import Path
 
@@ -23,10 +28,35 @@ class UserError(Exception):
     """Bad input from the user: reported as one line, exit code 2."""
 
 
+#: Exit codes: bad input or a diverged run; an unexpected internal error.
+EXIT_BAD_INPUT, EXIT_INTERNAL = 2, 3
+
+
 def _load(file: str):
     from ej_drake.scenario import load_scenario
 
     return load_scenario(file)
+
+
+def _keep_diverged_log(err):
+    """Files to leave next to FAILED: a diverged run's log up to its last good sample."""
+    from ej_drake.errors import SimulationDiverged
+
+    if isinstance(err, SimulationDiverged) and err.log is not None and len(err.log.t):
+        return {"diverged_log.npz": err.log.save_npz}
+    return {}
+
+
+def _positive_option(value, loaded, option, low=0.0, strict=True, allowed=None):
+    """A numeric command-line option checked like a scenario number (NaN fails)."""
+    import math
+
+    from ej_drake.errors import ScenarioError
+
+    ok = math.isfinite(value) and (value > low if strict else value >= low)
+    if not ok:
+        raise ScenarioError(f"got {value!r}", file=loaded.path or loaded.name, key=option,
+                            allowed=allowed or f"finite and {'>' if strict else '>='} {low:g}")
 
 
 def cmd_list(args) -> int:
@@ -50,11 +80,26 @@ def run_one(loaded, out: Path, duration=None, replay: bool = False, quiet: bool 
     import json
 
     from ej_drake.analysis.metrics import tracking_metrics
-    from ej_drake.scenario import build_scenario, simulate
     from ej_drake.viz.plots import plot_run
 
     out.mkdir(parents=True, exist_ok=True)
     bar = None if quiet else ProgressBar(loaded.name)
+    try:
+        log = _simulate_one(loaded, out, duration, replay, exaggerate, bar)
+    finally:
+        if bar is not None:
+            bar.close()
+    metrics = tracking_metrics(log)
+    metrics["scenario"] = str(loaded.path)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    log.save_npz(out / "run.npz")
+    plot_run(log, out, title=loaded.name)
+    return metrics
+
+
+def _simulate_one(loaded, out, duration, replay, exaggerate, bar):
+    from ej_drake.scenario import build_scenario, simulate
+
     progress = None if bar is None else bar.update
     if replay:
         from ej_drake.viz.replay import record_replay
@@ -64,26 +109,23 @@ def run_one(loaded, out: Path, duration=None, replay: bool = False, quiet: bool 
     else:
         log = simulate(build_scenario(loaded, duration=duration), duration=duration,
                        progress=progress)
-    if bar is not None:
-        bar.close()
-    metrics = tracking_metrics(log)
-    metrics["scenario"] = str(loaded.path)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    log.save_npz(out / "run.npz")
-    plot_run(log, out, title=loaded.name)
-    return metrics
+    return log
 
 
 def cmd_run(args) -> int:
+    from ej_drake.outputs import staged_output
+    from ej_drake.scenario.schema import check_duration
+
     loaded = _load(args.file)
-    if args.duration is not None and args.duration <= 0:
-        raise UserError(f"--duration must be > 0, got {args.duration}")
+    if args.duration is not None:
+        check_duration(args.duration, loaded.scenario.log_period, loaded.path, key="--duration")
     out = Path(args.out) if args.out else Path("results") / loaded.name
-    if args.exaggerate is not None and not args.exaggerate >= 1.0:
-        raise UserError(f"--exaggerate must be >= 1, got {args.exaggerate}")
-    metrics = run_one(loaded, out, duration=args.duration,
-                      replay=args.replay or args.exaggerate is not None,
-                      exaggerate=1.0 if args.exaggerate is None else args.exaggerate)
+    if args.exaggerate is not None:
+        _positive_option(args.exaggerate, loaded, "--exaggerate", low=1.0, strict=False)
+    with staged_output(out, keep=_keep_diverged_log) as tmp:
+        metrics = run_one(loaded, tmp, duration=args.duration,
+                          replay=args.replay or args.exaggerate is not None,
+                          exaggerate=1.0 if args.exaggerate is None else args.exaggerate)
     print(
         f"{loaded.name}: max error norm {metrics['max_error_norm']:.3e} rad, "
         f"wall {metrics['wall_time']:.1f} s -> {out}"
@@ -99,13 +141,14 @@ def cmd_reproduce(args) -> int:
 
 def cmd_check(args) -> int:
     from ej_drake.analysis.check import TABLE_HEADER, check_scenario, table_row, write_check
+    from ej_drake.outputs import staged_output
 
     loaded = _load(args.file)
-    if args.tolerance <= 0:
-        raise UserError(f"--tolerance must be > 0, got {args.tolerance}")
+    _positive_option(args.tolerance, loaded, "--tolerance")
     out = Path(args.out) if args.out else Path("results") / "check" / loaded.name
-    result = check_scenario(loaded, tol=args.tolerance, audit=not args.no_audit)
-    write_check(result, out)
+    with staged_output(out, keep=_keep_diverged_log) as tmp:
+        result = check_scenario(loaded, tol=args.tolerance, audit=not args.no_audit)
+        write_check(result, tmp)
     print(TABLE_HEADER)
     print(table_row(result))
     for note in result["notes"]:
@@ -140,9 +183,18 @@ def cmd_sweep(args) -> int:
         raise UserError("give --workers (a local cluster) or --scheduler (yours), not both")
     if args.workers is not None and args.workers < 1:
         raise UserError(f"--workers must be >= 1, got {args.workers}")
-    loaded = load_sweep(args.file, full=args.full)
+    from ej_drake.errors import located
+    from ej_drake.outputs import check_output_dir
+
+    try:
+        loaded = load_sweep(args.file, full=args.full)
+    except (ValueError, FileNotFoundError) as err:
+        raise located(err, args.file) from err
     out = Path(args.out) if args.out else (
         Path("results") / "sweeps" / (loaded.name + ("_full" if args.full else "")))
+    # A sweep writes its table as it goes (an interrupted sweep resumes from it), so
+    # it is not staged; its folder is checked before any point runs.
+    check_output_dir(out)
     import signal
 
     previous = _sigterm_interrupts()  # a terminated sweep still closes its cluster
@@ -159,8 +211,17 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with errors on one line (``ej-drake: error: ...``, exit code 2)."""
+
+    def error(self, message):
+        msg = " ".join(str(message).split())
+        self.exit(EXIT_BAD_INPUT, f"ej-drake: error: {self.prog}: {msg} (see {self.prog} "
+                  "--help)\n")
+
+
 def make_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="ej-drake", description=__doc__.splitlines()[0])
+    p = _Parser(prog="ej-drake", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     pl = sub.add_parser("list", help="list the shipped scenarios")
     pl.add_argument("--all", action="store_true", help="include diagrams/negative/")
@@ -211,19 +272,44 @@ def make_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _internal_log(err: BaseException) -> str:
+    """Where the traceback of an unexpected error went: the output folder's FAILED
+    file, or a log file in the system's temporary folder."""
+    import tempfile
+    import traceback
+
+    marker = getattr(err, "failed_marker", None)
+    if marker is not None:
+        return str(marker)
+    fd, path = tempfile.mkstemp(prefix="ej-drake-error-", suffix=".log")
+    with os.fdopen(fd, "w") as f:
+        f.write("".join(traceback.format_exception(type(err), err, err.__traceback__)))
+    return path
+
+
 def main(argv=None) -> int:
     args = make_parser().parse_args(argv)
-    from ej_drake.typed_yaml import ConfigError
+    from ej_drake.errors import EjDrakeError
 
     try:
         return args.func(args)
-    except (UserError, ConfigError, FileNotFoundError, ValueError) as err:
-        msg = " ".join(str(err).split())
-        print(f"ej-drake: error: {msg}", file=sys.stderr)
-        return 2
+    except (EjDrakeError, UserError) as err:  # bad input, a diverged run
+        print(f"ej-drake: error: {' '.join(str(err).split())}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("ej-drake: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `ej-drake list | head`: the reader left; say nothing
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 1
+    except Exception as err:  # a bug of ours or Drake's: one line, traceback in a file
+        msg = " ".join(str(err).split())
+        if len(msg) > 300:
+            msg = msg[:300] + "..."
+        print(f"ej-drake: internal error: {type(err).__name__}: {msg} (traceback: "
+              f"{_internal_log(err)}; please report it)", file=sys.stderr)
+        return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

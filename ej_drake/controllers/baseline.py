@@ -51,10 +51,8 @@ def MotorPdController_(T):
         def _construct(self, model, kp, kd, gravity_compensation=True, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._model = model
-            self._kp = model.check_gain("kp", kp)
-            self._kd = model.check_gain("kd", kd)
-            if np.any(self._kp < 0) or np.any(self._kd < 0):
-                raise ValueError(f"MotorPd gains must be >= 0: kp={self._kp}, kd={self._kd}")
+            self._kp = model.check_gain("kp", kp, low=0.0, unit="Nm/rad")
+            self._kd = model.check_gain("kd", kd, low=0.0, unit="Nms/rad")
             self._gravity = bool(gravity_compensation)
             self._fast = _fast_spring_data(model)
             if self._fast is not None and T is float:  # the compiled step's arguments

@@ -102,6 +102,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from ej_drake.controllers import giusti_numba as _gnb
 from ej_drake.controllers.base import declare_contract_ports
 from ej_drake.dynamics import ejnea, forward_dynamics_derivatives, gravity, ne_star
+from ej_drake.errors import ScenarioError
 from ej_drake.scalars import SCALARS
 
 LAWS = ("id", "idpb", "fwd_idpb", "pdfc")
@@ -127,10 +128,10 @@ def check_hurwitz(kcb1, kcb2, kcb3, names):
     for j, name in enumerate(names):
         roots = np.roots([1.0, kcb3[j], kcb2[j], kcb1[j]])
         if not np.all(roots.real < 0):
-            raise ValueError(
-                f"joint '{name}': x^3 + {kcb3[j]:g} x^2 + {kcb2[j]:g} x + {kcb1[j]:g} is not "
-                f"Hurwitz; roots {np.array2string(roots, precision=4)} (need Re < 0)"
-            )
+            raise ScenarioError(
+                f"with kcb2, kcb3: joint '{name}': x^3 + {kcb3[j]:g} x^2 + {kcb2[j]:g} x + "
+                f"{kcb1[j]:g} is not Hurwitz; roots {np.array2string(roots, precision=4)}",
+                key="kcb1", allowed="every root with Re < 0, Giusti (14)")
 
 
 @dataclasses.dataclass
@@ -204,20 +205,22 @@ def GiustiController_(T):
                        converter=None):
             LeafSystem_[T].__init__(self, converter)
             if law not in LAWS:
-                raise ValueError(f"unknown Giusti law '{law}'; choose one of {LAWS}")
+                raise ScenarioError(f"unknown Giusti law '{law}'", allowed=f"one of {LAWS}")
             if derivatives not in ("model", "estimate"):
-                raise ValueError(f"derivatives must be 'model' or 'estimate', got '{derivatives}'")
+                raise ScenarioError(f"got '{derivatives}'", key="derivatives",
+                                    allowed="model or estimate")
             if virtual_derivatives not in VIRTUAL_DERIVATIVES:
-                raise ValueError("virtual_derivatives must be one of "
-                                 f"{'|'.join(VIRTUAL_DERIVATIVES)}, got '{virtual_derivatives}'")
+                raise ScenarioError(f"got '{virtual_derivatives}'", key="virtual_derivatives",
+                                    allowed="one of " + "|".join(VIRTUAL_DERIVATIVES))
             if measurement not in MEASUREMENTS:
-                raise ValueError(f"measurement must be one of {'|'.join(MEASUREMENTS)}, got "
-                                 f"'{measurement}'")
+                raise ScenarioError(f"got '{measurement}'", key="measurement",
+                                    allowed="one of " + "|".join(MEASUREMENTS))
             self._virtual_derivatives = virtual_derivatives
             self._measurement = measurement
             self._hold_torque = bool(hold_torque)
             if friction not in ("measured", "desired", "none"):
-                raise ValueError(f"friction must be measured|desired|none, got '{friction}'")
+                raise ScenarioError(f"got '{friction}'", key="friction",
+                                    allowed="measured|desired|none")
             lay = model.layout
             if lay.n != lay.n_measured:
                 raise ValueError(f"robot '{model.robot.name}': Giusti's controllers need every "
@@ -229,22 +232,25 @@ def GiustiController_(T):
             self._k2 = model.check_gain("kcb2", kcb2)
             self._k3 = model.check_gain("kcb3", kcb3)
             check_hurwitz(self._k1, self._k2, self._k3, names)
-            self._lam = model.check_gain("lam", lam)
-            if np.any(self._lam <= 0):
-                raise ValueError(f"Lambda must be positive definite (all entries > 0): {self._lam}")
+            # Lambda positive definite (diagonal: every entry > 0), Giusti (16).
+            self._lam = model.check_gain("lam", lam, low=0.0, strict=True, unit="1/s")
             self._lam_times = np.asarray(lam_times, float)
             self._lam_scales = np.asarray(lam_scales, float)
             if self._lam_times.shape != self._lam_scales.shape or not np.all(
                     self._lam_scales > 0):
-                raise ValueError("lam_times and lam_scales need equal lengths and scales > 0")
+                raise ScenarioError(f"lam_times {self._lam_times.tolist()}, lam_scales "
+                                    f"{self._lam_scales.tolist()}", key="lam_scales",
+                                    allowed="as many as lam_times, each > 0")
             if np.any(np.diff(self._lam_times) <= 0) or not np.all(np.isfinite(self._lam_times)):
-                raise ValueError(f"lam_times must be finite and increasing: {self._lam_times}")
+                raise ScenarioError(f"got {self._lam_times.tolist()}", key="lam_times",
+                                    allowed="finite and increasing, in s")
             self._lam_schedule = (self._lam_times.tolist(), [1.0] + self._lam_scales.tolist())
-            self._p = model.check_gain("extra_pole", extra_pole)
-            if law == "id" and np.any(self._p <= 0):
-                raise ValueError(f"extra_pole must be > 0 (Hurwitz quartic): {self._p}")
-            if not (virtual_stiffness > 0 and virtual_inertia > 0):
-                raise ValueError("virtual_stiffness and virtual_inertia must be > 0")
+            self._p = model.check_gain("extra_pole", extra_pole,
+                                       **({"low": 0.0, "strict": True} if law == "id" else {}))
+            for key, x in (("virtual_stiffness", virtual_stiffness),
+                           ("virtual_inertia", virtual_inertia)):
+                if not (np.isfinite(x) and x > 0):
+                    raise ScenarioError(f"got {x!r}", key=key, allowed="finite and > 0")
             self._kv, self._jv = float(virtual_stiffness), float(virtual_inertia)
             if not period >= 0:
                 raise ValueError(f"period must be >= 0 (0 = continuous), got {period}")

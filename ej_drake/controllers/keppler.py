@@ -73,6 +73,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from ej_drake.controllers.base import declare_contract_ports
 from ej_drake.controllers.keppler_damping import ConstantDamping, ModalDamping
 from ej_drake.controllers.keppler_eta import keppler_terms
+from ej_drake.errors import ScenarioError
 from ej_drake.scalars import SCALARS
 
 __all__ = ["KepplerPb", "KepplerController", "KepplerController_", "build_keppler",
@@ -131,16 +132,18 @@ def check_kp(kp, n: int) -> np.ndarray:
     elif arr.size == n * n:
         K = arr.reshape(n, n)
     else:
-        raise ValueError(f"Keppler K_P has {arr.size} entries; give {n} (diagonal) or {n * n}")
+        raise ScenarioError(f"Keppler K_P has {arr.size} entries", key="kp",
+                            allowed=f"{n} (diagonal) or {n * n}")
     if not np.all(np.isfinite(K)):
-        raise ValueError(f"Keppler K_P has non-finite entries: {K}")
+        raise ScenarioError(f"Keppler K_P has non-finite entries: {K.tolist()}", key="kp",
+                            allowed="finite")
     if not np.allclose(K, K.T, rtol=0, atol=1e-12 * max(1.0, np.max(np.abs(K)))):
-        raise ValueError(f"Keppler K_P must be symmetric (Ass. 5), got\n{K}")
+        raise ScenarioError(f"Keppler K_P is not symmetric: {K.tolist()}", key="kp",
+                            allowed="symmetric positive definite, Keppler Ass. 5")
     lam = np.linalg.eigvalsh(K)
     if np.min(lam) <= 0:
-        raise ValueError(
-            f"Keppler K_P must be positive definite (Ass. 5); its eigenvalues are {lam}"
-        )
+        raise ScenarioError(f"Keppler K_P has eigenvalues {lam.tolist()}", key="kp",
+                            allowed="positive definite, Keppler Ass. 5")
     return K
 
 
@@ -195,12 +198,13 @@ def _make_damping(spec: KepplerPb, model):
         xi_kd = np.asarray(spec.xi_kd, float)
         for name, v in (("xi_d", xi_d), ("xi_kd", xi_kd)):
             if v.size not in (1, n):
-                raise ValueError(f"Keppler {name} needs 1 or {n} entries, got {v.size}")
+                raise ScenarioError(f"{v.size} entries", key=name, allowed=f"1 or {n}")
         return ModalDamping(xi_d if xi_d.size > 1 else xi_d[0],
                             xi_kd if xi_kd.size > 1 else xi_kd[0])
     if spec.damping == "constant":
-        return ConstantDamping(model.check_gain("d", spec.d), model.check_gain("kd", spec.kd))
-    raise ValueError(f"Keppler damping must be 'modal' or 'constant', got '{spec.damping}'")
+        return ConstantDamping(model.check_gain("d", spec.d, low=0.0, strict=True),
+                               model.check_gain("kd", spec.kd, low=0.0, strict=True))
+    raise ScenarioError(f"got '{spec.damping}'", key="damping", allowed="modal or constant")
 
 
 @TemplateSystem.define("KepplerController_", T_list=SCALARS)
@@ -216,13 +220,16 @@ def KepplerController_(T):
             self._KP = check_kp(spec.kp, model.n_measured)
             self._damping = _make_damping(spec, model)
             if spec.external_torque not in EXTERNAL_TORQUE:
-                raise ValueError(f"Keppler external_torque must be one of "
-                                 f"{'|'.join(EXTERNAL_TORQUE)}, got '{spec.external_torque}'")
+                raise ScenarioError(f"got '{spec.external_torque}'", key="external_torque",
+                                    allowed="one of " + "|".join(EXTERNAL_TORQUE))
             if spec.external_torque != "none" and spec.known_external_torque:
-                raise ValueError("Keppler: give external_torque: observer or "
-                                 "known_external_torque (audits), not both")
+                raise ScenarioError("give external_torque: observer or "
+                                    "known_external_torque (audits), not both",
+                                    key="external_torque")
             if not (spec.eta_tolerance > 0 and spec.eta_max_iterations >= 1):
-                raise ValueError("Keppler eta_tolerance must be > 0 and eta_max_iterations >= 1")
+                raise ScenarioError(f"eta_tolerance {spec.eta_tolerance!r}, eta_max_iterations "
+                                    f"{spec.eta_max_iterations!r}", key="eta_tolerance",
+                                    allowed="eta_tolerance > 0, eta_max_iterations >= 1")
             declare_contract_ports(self, T, model, self.CalcMotorTorque)
             self.DeclareVectorOutputPort("eta_state", BasicVector_[T](2 * model.n_measured),
                                          self.CalcEtaState)

@@ -64,7 +64,7 @@ class ConstantDamping:
         self.d = np.asarray(d, float)
         self.k_d = np.asarray(k_d, float)
         for name, v in (("d", self.d), ("kd", self.k_d)):
-            if np.any(v <= 0):
+            if not np.all(v > 0):
                 raise ValueError(
                     f"Keppler: constant damping '{name}' must be > 0 on every joint "
                     f"(Ass. 4/5: positive definite), got {v}"
@@ -88,8 +88,11 @@ class ModalDamping:
         self.xi_d = np.asarray(xi_d, float)
         self.xi_kd = np.asarray(xi_kd, float)
         for name, v in (("xi_d", self.xi_d), ("xi_kd", self.xi_kd)):
-            if np.any(v <= 0) or not np.all(np.isfinite(v)):
-                raise ValueError(f"Keppler: modal damping factor '{name}' must be > 0, got {v}")
+            if not (np.all(v > 0) and np.all(np.isfinite(v))):
+                from ej_drake.errors import ScenarioError
+
+                raise ScenarioError(f"modal damping factor is {v.tolist()}", key=name,
+                                    allowed="finite and > 0")
         self._q_cache = None  # M(q) is reused across the fixed-point iterations
         self._M_cache = None
 

@@ -119,17 +119,31 @@ class ControllerModel:
         n_m = self.layout.n_measured
         return [d[k * n_m : (k + 1) * n_m] for k in range(5)]
 
-    def check_gain(self, name: str, value, size: int = None) -> np.ndarray:
-        """A per-joint gain vector: length n_m (or ``size``), finite; names the gain."""
+    def check_gain(self, name: str, value, size: int = None, low: float = None,
+                   strict: bool = False, unit: str = "") -> np.ndarray:
+        """A per-joint gain vector: length n_m (or ``size``; one value is repeated),
+        finite, and >= ``low`` (> ``low`` with ``strict``) if given. Raises a
+        ScenarioError keyed by ``name`` (the loader prefixes ``controller``)."""
+        from ej_drake.errors import ScenarioError
+
         size = self.layout.n_measured if size is None else size
-        arr = np.atleast_1d(np.asarray(value, float))
+        unit = f", in {unit}" if unit else ""
+        try:
+            arr = np.atleast_1d(np.asarray(value, float))
+        except (TypeError, ValueError):
+            raise ScenarioError(f"got {value!r}", key=name, allowed="numbers") from None
         if arr.size == 1 and size > 1:
             arr = np.full(size, float(arr[0]))
         if arr.shape != (size,):
-            raise ValueError(
-                f"gain '{name}' has {arr.size} entries; robot '{self.robot.name}' needs {size} "
-                f"(one per joint: {', '.join(self.layout.measured_names())})"
-            )
+            raise ScenarioError(
+                f"gain '{name}' has {arr.size} entries; robot '{self.robot.name}' needs {size}",
+                key=name, allowed=f"one per joint: {', '.join(self.layout.measured_names())}"
+                if size == self.layout.n_measured else f"{size} entries")
+        bound = "" if low is None else f" and {'>' if strict else '>='} {low:g}"
         if not np.all(np.isfinite(arr)):
-            raise ValueError(f"gain '{name}' has non-finite entries: {arr}")
+            raise ScenarioError(f"gain '{name}' has non-finite entries: {arr.tolist()}",
+                                key=name, allowed=f"finite{bound}{unit}")
+        if low is not None and not np.all(arr > low if strict else arr >= low):
+            raise ScenarioError(f"gain '{name}' is {arr.tolist()}", key=name,
+                                allowed=f"finite{bound}{unit}")
         return arr

@@ -73,6 +73,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers.base import declare_contract_ports
 from ej_drake.dynamics import gravity
+from ej_drake.errors import ScenarioError
 
 __all__ = [
     "OttCompliance",
@@ -212,9 +213,8 @@ class OttTask:
         # R with K_b = R^T R (diagonal here), for the K_b-norms of Ott Sec. II-A.
         self.R = np.diag(np.sqrt(stiff)) if stiff else np.zeros((0, 0))
         if not fplant.HasFrameNamed(frame):
-            raise ValueError(
-                f"OttCompliance.frame: '{frame}' is not a frame of robot '{model.robot.name}'"
-            )
+            raise ScenarioError(f"'{frame}' is not a frame of robot '{model.robot.name}'",
+                                key="frame", allowed="a body or frame of the model")
         self.frame_name = frame
         self._frame = self.plant.GetFrameByName(frame)
         self._world = self.plant.world_frame()
@@ -244,12 +244,11 @@ class OttTask:
             abs(a @ rev[0]) < 1e-9 for k, a in axes if k == "p"
         )
         if task not in ("auto", "planar", "spatial"):
-            raise ValueError(f"OttCompliance.task: '{task}' is not auto, planar or spatial")
+            raise ScenarioError(f"got '{task}'", key="task", allowed="auto, planar or spatial")
         if task == "planar" and not planar_ok:
-            raise ValueError(
-                f"OttCompliance.task: robot '{self.model.robot.name}' is not planar (its joint "
-                "axes are not all parallel); use task: spatial"
-            )
+            raise ScenarioError(
+                f"robot '{self.model.robot.name}' is not planar (its joint axes are not all "
+                "parallel)", key="task", allowed="spatial or auto")
         mode = "planar" if (task == "planar" or (task == "auto" and planar_ok)) else "spatial"
         if mode == "spatial":
             return mode, None, None, None, None
@@ -383,28 +382,25 @@ def OttComplianceController_(T):
                     f"OttCompliance: {n_task} task coordinates ({task.mode}) but robot "
                     f"'{model.robot.name}' has {model.n_measured} arm joints (Ott needs r <= n)"
                 )
-            self._K_d = model.check_gain("stiffness", config.stiffness, n_task)
-            self._D_d = model.check_gain("damping", config.damping, n_task)
-            if np.any(self._K_d <= 0) or np.any(self._D_d <= 0):
-                raise ValueError(
-                    f"OttCompliance: stiffness {self._K_d} and damping {self._D_d} must be > 0 "
-                    "(K_d, D_d positive definite)"
-                )
+            # K_d, D_d positive definite (diagonal, every entry > 0).
+            self._K_d = model.check_gain("stiffness", config.stiffness, n_task, low=0.0,
+                                         strict=True)
+            self._D_d = model.check_gain("damping", config.damping, n_task, low=0.0,
+                                         strict=True)
             if config.iterations < 0 or (config.iterations == 0 and not config.reference
                                          and len(task.passive)):
-                raise ValueError(
-                    f"OttCompliance.iterations = {config.iterations}: need >= 1 steps of "
-                    "Ott (9) (or reference: true for x_b-bar = 0)"
-                )
-            if not config.tolerance >= 0:
-                raise ValueError(f"OttCompliance.tolerance = {config.tolerance} must be >= 0")
+                raise ScenarioError(
+                    f"got {config.iterations}", key="iterations",
+                    allowed=">= 1 steps of Ott (9), or reference: true for x_b-bar = 0")
+            if not (np.isfinite(config.tolerance) and config.tolerance >= 0):
+                raise ScenarioError(f"got {config.tolerance!r}", key="tolerance",
+                                    allowed="finite and >= 0")
             if config.set_point:
                 sp = np.asarray(config.set_point, float)
-                if sp.shape != (n_task,):
-                    raise ValueError(
-                        f"OttCompliance.set_point has {sp.size} entries; the {task.mode} task "
-                        f"of frame '{config.frame}' has {n_task}"
-                    )
+                if sp.shape != (n_task,) or not np.all(np.isfinite(sp)):
+                    raise ScenarioError(
+                        f"{sp.size} entries; the {task.mode} task of frame '{config.frame}' "
+                        f"has {n_task}", key="set_point", allowed=f"{n_task} finite numbers")
                 self._set_point = sp
             else:
                 self._set_point = task.default_set_point.copy()

@@ -27,6 +27,7 @@ LuenbergerObserver crashes in a mixed diagram, DRAKE_NOTES).
 """
 
 import dataclasses
+import math
 
 import numpy as np
 from pydrake.systems.estimators import (
@@ -51,6 +52,23 @@ class KinematicKalman:
     lowpass_cutoff: float = 5.0
     # 0: continuous filter; > 0: discrete filter with this period (s).
     period: float = 0.0
+
+
+def check_kalman(spec: KinematicKalman) -> None:
+    """Raise a ScenarioError keyed by the field unless the filter's entries are valid
+    (finite; the three noise parameters > 0, period >= 0)."""
+    from ej_drake.errors import ScenarioError
+
+    for name in ("snap_intensity", "position_std", "velocity_std"):
+        x = getattr(spec, name)
+        if not (math.isfinite(x) and x > 0):
+            raise ScenarioError(f"got {x!r}", key=name, allowed="finite and > 0")
+    if not math.isfinite(spec.lowpass_cutoff):
+        raise ScenarioError(f"got {spec.lowpass_cutoff!r}", key="lowpass_cutoff",
+                            allowed="finite, in rad/s; <= 0 for no low-pass")
+    if not (math.isfinite(spec.period) and spec.period >= 0):
+        raise ScenarioError(f"got {spec.period!r}", key="period",
+                            allowed="finite and >= 0, in s; 0 = continuous")
 
 
 def chain_model():
@@ -106,8 +124,7 @@ def make_kinematic_kalman(spec: KinematicKalman, n_measured: int, n_elastic: int
     ``elastic_in_measured`` (n_e indices among the measured joints) and
     ``measurement`` ("motor" | "link") choose the readings (module docstring); with
     "motor" the indices are required."""
-    if not (spec.snap_intensity > 0 and spec.position_std > 0 and spec.velocity_std > 0):
-        raise ValueError("KinematicKalman: snap_intensity, position_std, velocity_std must be > 0")
+    check_kalman(spec)
     if elastic_in_measured is None:
         if measurement == "motor" and n_elastic:
             raise ValueError("measurement 'motor' needs the elastic joints' indices")

@@ -95,6 +95,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.dynamics import gravity, ne_star_derivatives
+from ej_drake.errors import ScenarioError
 from ej_drake.estimation import momentum_observer_numba as _onb
 from ej_drake.scalars import SCALARS
 
@@ -130,10 +131,7 @@ def _check_model(model):
 
 
 def _check_gain(model, name, value):
-    K = model.check_gain(name, value)
-    if np.any(K <= 0):
-        raise ValueError(f"{name} must be > 0 (1/s) on every joint, got {K.tolist()}")
-    return K
+    return model.check_gain(name, value, low=0.0, strict=True, unit="1/s")
 
 
 def transmitted_torque(model, q, theta, qd, theta_dot):
@@ -214,14 +212,16 @@ def MomentumObserver_(T):
             LeafSystem_[T].__init__(self, converter)
             _check_model(model)
             if torque not in TORQUES:
-                raise ValueError(f"torque must be one of {'|'.join(TORQUES)}, got '{torque}'")
+                raise ScenarioError(f"got '{torque}'", key="torque",
+                                    allowed="one of " + "|".join(TORQUES))
             K = _check_gain(model, "gain", gain)
             Kf = _check_gain(model, "rate_gain", rate_gain)
             if np.any(Kf <= K):
-                raise ValueError(f"rate_gain must be above gain on every joint, got rate_gain "
-                                 f"{Kf.tolist()} and gain {K.tolist()}")
+                raise ScenarioError(f"rate_gain {Kf.tolist()} with gain {K.tolist()}",
+                                    key="rate_gain", allowed="above gain on every joint")
             if not (period >= 0 and math.isfinite(period)):
-                raise ValueError(f"period must be finite and >= 0 (0 = continuous), got {period}")
+                raise ScenarioError(f"got {period!r}", key="period",
+                                    allowed="finite and >= 0, 0 = continuous")
             self._model, self._K, self._Kf = model, K, Kf
             self._rate_scale = K * Kf / (Kf - K)
             self._torque, self._period = torque, float(period)

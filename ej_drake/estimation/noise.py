@@ -57,16 +57,20 @@ class SensorNoise:
 
 
 def check_noise(spec: SensorNoise) -> None:
-    """Raise ValueError naming the field unless every SensorNoise entry is valid."""
+    """Raise a ScenarioError keyed by the field unless every SensorNoise entry is
+    valid (the scenario loader prefixes ``sensor_noise``)."""
+    from ej_drake.errors import ScenarioError
+
     for name in ("position_std", "velocity_std"):
         x = getattr(spec, name)
         if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
-            raise ValueError(f"sensor_noise.{name} must be finite and >= 0, got {x}")
+            raise ScenarioError(f"got {x!r}", key=name, allowed="finite and >= 0")
     if not (isinstance(spec.period, (int, float)) and math.isfinite(spec.period)
             and spec.period > 0):
-        raise ValueError(f"sensor_noise.period must be finite and > 0 (s), got {spec.period}")
+        raise ScenarioError(f"got {spec.period!r}", key="period",
+                            allowed="finite and > 0, in s")
     if isinstance(spec.seed, bool) or not isinstance(spec.seed, int) or spec.seed < 0:
-        raise ValueError(f"sensor_noise.seed must be an integer >= 0, got {spec.seed!r}")
+        raise ScenarioError(f"got {spec.seed!r}", key="seed", allowed="an integer >= 0")
 
 
 class _Samples:

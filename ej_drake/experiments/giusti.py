@@ -63,7 +63,7 @@ def _variant(loaded, law, **changes):
 def _run(loaded):
     from ej_drake.scenario import build_scenario, simulate
 
-    log = simulate(build_scenario(loaded), chunks=1)
+    log = simulate(build_scenario(loaded))
     return log, np.linalg.norm(log.error, axis=1)
 
 
@@ -84,7 +84,7 @@ def _run_detailed(loaded, ee_period: float = 0.01):
         built.loggers["commanded"] = sink
 
     built = build_scenario(loaded, extra=extra)
-    _, ctx, wall = advance(built, chunks=1)
+    _, ctx, wall = advance(built)
     log = collect_log(built, ctx, wall)
     cmd = built.loggers["commanded"].FindLog(ctx).data().T[: len(log.t)]
     step = max(1, int(round(ee_period / loaded.scenario.log_period)))
@@ -330,7 +330,7 @@ def _identify(loaded):
     from ej_drake.scenario import build_scenario, simulate
 
     built = build_scenario(loaded)
-    log = simulate(built, chunks=1)
+    log = simulate(built)
     m = built.controller_model
     bv, bc = identify_from_log(log, m)
     ie = m.layout.elastic_in_measured

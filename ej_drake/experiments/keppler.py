@@ -37,7 +37,6 @@ import numpy as np
 from pydrake.geometry import ProximityProperties, Sphere
 from pydrake.math import RigidTransform
 from pydrake.multibody.tree import RevoluteJoint, SpatialInertia
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.primitives import Sine, VectorLogSink
 
 from ej_drake.analysis.keppler_audit import (
@@ -51,7 +50,7 @@ from ej_drake.controllers.keppler import keppler_torque
 from ej_drake.experiments.claims import Claim
 from ej_drake.scenario import load_scenario
 from ej_drake.scenario.builder import build_scenario
-from ej_drake.scenario.run import collect_log
+from ej_drake.scenario.run import collect_log, make_simulator
 
 __all__ = ["run_keppler"]
 
@@ -69,8 +68,7 @@ def _loaded(name, **changes):
 
 def _run_with_probe(built, T, probe_dt, probe, controller_log=False):
     """Simulate to T, calling probe(point, t) every probe_dt; return (log, probes, wall)."""
-    sim = Simulator(built.diagram)
-    ApplySimulatorConfig(built.scenario.simulator, sim)
+    sim, guard = make_simulator(built)
     ctx = sim.get_mutable_context()
     built.set_initial_conditions(ctx)
     sim.Initialize()
@@ -78,7 +76,7 @@ def _run_with_probe(built, T, probe_dt, probe, controller_log=False):
     t0 = time.perf_counter()
     ts = np.arange(0.0, T + 1e-12, probe_dt) if probe is not None else [T]
     for t in ts:
-        sim.AdvanceTo(t)
+        guard.advance_to(sim, t)
         if probe is not None:
             out.append(probe(closed_loop_point(built, ctx), t))
     wall = time.perf_counter() - t0

@@ -44,7 +44,6 @@ from pathlib import Path
 from typing import Dict, List
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.primitives import VectorLogSink
 
 from ej_drake.analysis.contact import (
@@ -59,7 +58,7 @@ from ej_drake.estimation.momentum_observer import MomentumObserver, MomentumObse
 from ej_drake.estimation.noise import SensorNoise
 from ej_drake.experiments.claims import Claim
 from ej_drake.scenario.builder import build_scenario
-from ej_drake.scenario.run import collect_log
+from ej_drake.scenario.run import Guard, collect_log, make_simulator
 
 __all__ = ["GAINS", "observer_claims"]
 
@@ -105,8 +104,7 @@ def _monitors(gains, period, store):
 def _start(built, monitors=()):
     """(simulator, context) initialized: the scenario's initial conditions, then the
     monitors' (r = 0 there)."""
-    sim = Simulator(built.diagram)
-    ApplySimulatorConfig(built.scenario.simulator, sim)
+    sim, _ = make_simulator(built)
     ctx = sim.get_mutable_context()
     built.set_initial_conditions(ctx)
     for obs, _ in monitors:
@@ -117,7 +115,7 @@ def _start(built, monitors=()):
 
 def _simulate(built, T, monitors=()):
     sim, ctx = _start(built, monitors)
-    sim.AdvanceTo(T)
+    Guard(built).advance_to(sim, T)
     return ctx
 
 
@@ -172,6 +170,7 @@ def impact_run() -> dict:
     built = build_scenario(loaded, add_environment=k.impact_environment(pivot),
                            extra=_monitors(GAINS, period, store), duration=IMPACT_DURATION)
     sim, ctx = _start(built, store.values())
+    guard = Guard(built)
     body = built.plant.plant.GetBodyByName("rope_pendulum")
     coarse = int(round(period / FINE_STEP))
     ticks, end = 0, int(round(IMPACT_DURATION / FINE_STEP))
@@ -180,7 +179,8 @@ def impact_run() -> dict:
         near = distance_to(built, ctx, body, NEAR) < NEAR
         # Every control sample is a stop (the filters' interval means need them).
         ticks = min(ticks + 1 if near else (ticks // coarse + 1) * coarse, end)
-        sim.AdvanceTo(ticks * FINE_STEP)
+        sim.AdvanceTo(ticks * FINE_STEP)  # every tick: a check is cheap next to it
+        guard.check(ctx)
         times.append(ticks * FINE_STEP)
         taus.append(robot_contact_torque(built, ctx))
     r = {}

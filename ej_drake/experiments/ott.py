@@ -157,7 +157,7 @@ def _simulate(key: str, loaded, extra=None, tau_ext=None, progress=False) -> Ott
 
     t0 = time.perf_counter()
     built = build_scenario(loaded, extra=extra)
-    log = simulate(built, chunks=1)
+    log = simulate(built)
     run = _post(key, built, log, tau_ext)
     if progress:
         print(

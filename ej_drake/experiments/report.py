@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Iterable, List, Tuple
+from typing import Iterable, List, Optional, Tuple
 
 from ej_drake.experiments.claims import Claim, claims_from_json, claims_table
 
@@ -30,12 +30,14 @@ def _mb(n) -> str:
 
 
 def write_report(out: Path, papers: Iterable[str],
-                 extra_sections: Iterable[str] = ()) -> List[Claim]:
+                 extra_sections: Iterable[str] = (), earlier: Optional[Path] = None
+                 ) -> List[Claim]:
     """Write ``out/claims.json`` and ``out/report.md`` from the papers' folders;
     return every claim. Papers without results are listed as not run."""
     out = Path(out)
     papers = list(papers)
-    found = {p: _read(out, p) for p in papers}
+    found = {p: _read(out if (out / p).is_dir() or earlier is None else Path(earlier), p)
+             for p in papers}
     claims = [c for p in papers for c in found[p][1]]
     (out / "claims.json").write_text(json.dumps([c.to_dict() for c in claims], indent=2))
 

@@ -68,8 +68,6 @@ def run_paper(name: str, out: Path, stage=None) -> dict:
 
     folder = out / name
     folder.mkdir(parents=True, exist_ok=True)
-    for stale in ("claims.json", "artifacts.json", "report.md"):
-        (folder / stale).unlink(missing_ok=True)
     info = {"paper": name, "started": datetime.datetime.now().isoformat(timespec="seconds"),
             "claims": 0, "held": 0, "figures": [], "replays": [], "error": "",
             "experiment_s": 0.0, "wall_s": 0.0}
@@ -119,23 +117,37 @@ def count_replays(names) -> int:
 
 
 def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = False) -> int:
-    """Entry point of ``ej-drake reproduce``; returns the exit code."""
+    """Entry point of ``ej-drake reproduce``; returns the exit code. Everything is
+    written into a temporary folder and moved into ``out`` at the end
+    (:func:`ej_drake.outputs.staged_output`, scope "entries": another paper's folder
+    from an earlier run stays, and the report gathers it)."""
+    from ej_drake.errors import ScenarioError
+    from ej_drake.outputs import staged_output
+
+    if paper != "all" and paper != "scenarios" and paper not in PAPERS:
+        raise ScenarioError(f"unknown paper '{paper}'", key="--paper",
+                            allowed="all, scenarios, " + ", ".join(PAPERS))
+    names = list(PAPERS) if paper == "all" else [paper]
+    entries = ["scenarios"] if paper == "scenarios" else [*names, "claims.json", "report.md"]
+    with staged_output(out, scope="entries", entries=entries) as tmp:
+        code, message = _reproduce_into(tmp, Path(out), paper, names, strict)
+    for line in message:
+        print(line)
+    return code
+
+
+def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool):
+    """Run ``paper`` into ``tmp`` (the report also reads ``out``'s earlier results);
+    returns (exit code, lines to print once the results are in ``out``)."""
     from ej_drake.cli.progress import ProgressBar
     from ej_drake.experiments.report import write_report
 
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
     t_start = time.perf_counter()
     if paper == "scenarios":
-        summary = reproduce_scenarios(out / "scenarios")
-        for name, m in summary.items():
-            print(f"{name:32s} max error norm {m['max_error_norm']:.3e} rad")
-        print(f"results written to {out / 'scenarios'}")
-        return 0
-    if paper != "all" and paper not in PAPERS:
-        print(f"ej-drake: unknown paper '{paper}' (known: {', '.join(PAPERS)})", file=sys.stderr)
-        return 2
-    names = list(PAPERS) if paper == "all" else [paper]
+        summary = reproduce_scenarios(tmp / "scenarios")
+        lines = [f"{name:32s} max error norm {m['max_error_norm']:.3e} rad"
+                 for name, m in summary.items()]
+        return 0, lines + [f"results written to {out / 'scenarios'}"]
     total = len(names) + count_replays(names) + (1 if paper == "all" else 0)
     overall = ProgressBar("reproduce", unit="steps", lines=total)
     done = [0]
@@ -145,14 +157,14 @@ def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = Fa
         overall.update(done[0], total, what)
 
     overall.update(0, total, "starting")
-    infos = [run_paper(name, out, stage) for name in names]
+    infos = [run_paper(name, tmp, stage) for name in names]
     errors = [i["paper"] for i in infos if i["error"]]
     extra = []
     if paper == "all":
         from ej_drake.experiments.artifacts import write_scenario_pictures
 
         try:
-            rows = write_scenario_pictures(out)
+            rows = write_scenario_pictures(tmp)
             extra.append("## Scenario diagrams\n\nEvery shipped scenario's Diagram "
                          "(`diagrams/*.yaml`, built by the one builder):\n\n"
                          + "\n".join(f"- [`{r['scenario']}`]({r['png'] or r['dot']}) {r['note']}"
@@ -169,15 +181,15 @@ def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = Fa
     from ej_drake.sweep.report import sweep_sections
 
     extra += sweep_sections(out)  # the sections of sweeps run into DIR (ej-drake sweep)
-    write_report(out, list(PAPERS), extra_sections=extra)
+    write_report(tmp, list(PAPERS), extra_sections=extra, earlier=out)
     run_claims = sum(i["claims"] for i in infos)
     run_held = sum(i["held"] for i in infos)
-    print(f"{run_held} of {run_claims} claims of this run hold ({', '.join(names)}); "
-          f"{wall:.0f} s; report: {out / 'report.md'}")
+    lines = [f"{run_held} of {run_claims} claims of this run hold ({', '.join(names)}); "
+             f"{wall:.0f} s; report: {out / 'report.md'}"]
     if errors:
         print(f"ej-drake: errors in {', '.join(errors)} (see {out / 'report.md'})",
               file=sys.stderr)
-        return EXIT_ERROR
+        return EXIT_ERROR, lines
     if strict and run_held < run_claims:
-        return EXIT_STRICT
-    return 0
+        return EXIT_STRICT, lines
+    return 0, lines

@@ -57,6 +57,7 @@ from ej_drake.plant.elastic_plant import ElasticPlant, measured_selection
 from ej_drake.plant.joint_side import _JointSideConfig
 from ej_drake.plant.transmission import TransmissionConfig, TransmissionForces
 from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
+from ej_drake.robot.model_check import check_mass_matrix
 from ej_drake.robot.spec import Elastic, PassiveElastic, Rigid
 
 #: Largest omega_max h accepted for the explicit springs (stability needs < 2).
@@ -235,6 +236,7 @@ def _build(robots, time_step, payloads, add_environment, name):
     for robot, instance, (_, elastic), (_, rotor_joints) in zip(robots, instances, per_copy,
                                                              rotors):
         layout = JointLayout.from_plant(plant, robot, instance)
+        check_mass_matrix(plant, layout, robot.model_path)
         if [layout.names[i] for i in layout.elastic] != elastic:
             raise RuntimeError(f"rotor order {elastic} differs from the layout's elastic "
                                f"joints {[layout.names[i] for i in layout.elastic]}")

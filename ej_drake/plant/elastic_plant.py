@@ -47,6 +47,7 @@ from pydrake.systems.primitives import (
 
 from ej_drake.plant.joint_side import JointSide, _JointSideConfig
 from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
+from ej_drake.robot.model_check import check_mass_matrix
 
 
 @dataclasses.dataclass
@@ -108,6 +109,21 @@ class ElasticPlant:
             return np.arange(n), n + np.arange(n), 2 * n
         nq, nv = self.num_link_positions, self.num_link_velocities
         return np.asarray(lay.q_start), nq + np.asarray(lay.v_start), nq + nv
+
+    def state_names(self) -> list:
+        """A name for every entry of the ``state`` output: q[joint], v[joint],
+        theta[joint], theta_dot[joint]; other entries (environment bodies, other
+        copies of a batch) state[i]."""
+        lay = self.layout
+        size = self.output_port("state").size()
+        names = [f"state[{i}]" for i in range(size)]
+        qi, vi, mi = self.state_layout()
+        for k, name in enumerate(lay.names):
+            names[int(qi[k])], names[int(vi[k])] = f"q[{name}]", f"v[{name}]"
+        for k, i in enumerate(lay.elastic):
+            names[mi + k] = f"theta[{lay.names[i]}]"
+            names[mi + lay.n_elastic + k] = f"theta_dot[{lay.names[i]}]"
+        return names
 
     def _num_rotors(self) -> int:
         if not self.discrete:
@@ -267,6 +283,7 @@ def make_elastic_plant(
         add_environment(plant)
     plant.Finalize()
     layout = JointLayout.from_plant(plant, robot, instance)
+    check_mass_matrix(plant, layout, robot.model_path)
     cfg = _JointSideConfig(layout, robot.spec.coulomb_velocity_scale, plant.num_velocities())
     n_e, nv = layout.n_elastic, plant.num_velocities()
     side = inner.AddNamedSystem("joint_side", JointSide(cfg))

@@ -26,6 +26,13 @@ from pydrake.multibody.tree import (
     UnitInertia,
 )
 
+from ej_drake.errors import MissingFileError, RobotError, ScenarioError
+from ej_drake.robot.model_check import (
+    check_inertials,
+    check_mass_matrix,
+    free_bodies,
+    parse_error,
+)
 from ej_drake.robot.spec import (
     Cubic,
     Elastic,
@@ -60,6 +67,8 @@ class Robot:
     name: str
     spec: RobotSpec
     directory: Path
+    # The robot YAML it was loaded from (errors name it); None for a built one.
+    file: Optional[Path] = None
 
     @property
     def model_path(self) -> Path:
@@ -89,7 +98,7 @@ class Robot:
         if factor == 1.0:
             return self
         if not (factor > 0 and np.isfinite(factor)):
-            raise ValueError(f"mass scale must be finite and > 0, got {factor}")
+            raise RobotError(f"got {factor!r}", key="mass_scale", allowed="finite and > 0")
         return dataclasses.replace(self, spec=dataclasses.replace(
             self.spec, mass_scale=self.spec.mass_scale * float(factor)))
 
@@ -105,68 +114,82 @@ def load_robot(name_or_path: Union[str, Path]) -> Robot:
     """Load a robot by shipped name (``"centauro_arm"``) or by robot YAML path.
 
     Raises:
-        FileNotFoundError: no such robot, or its model file is missing (both named).
-        ValueError: the spec is invalid (the message names file, joint and field).
+        MissingFileError (a FileNotFoundError): no such robot or robot file (no file
+            named: the caller's entry is at fault), or the model file is missing (the
+            robot file and its ``model`` key named).
+        RobotError (a ValueError): the spec is invalid (names file, joint and field).
     """
     path = Path(name_or_path)
     if path.suffix in (".yaml", ".yml"):
         if not path.is_file():
-            raise FileNotFoundError(f"robot file '{path}' does not exist")
+            raise MissingFileError(f"robot file '{path}' does not exist")
         name = path.parent.name if path.name == ROBOT_FILE else path.stem
     else:
         path = models_dir() / str(name_or_path) / ROBOT_FILE
         if not path.is_file():
-            raise FileNotFoundError(
-                f"unknown robot '{name_or_path}'; shipped robots: {', '.join(robot_names())}"
-            )
+            raise MissingFileError(
+                f"unknown robot '{name_or_path}'", allowed="a robot YAML path, or shipped: "
+                + ", ".join(robot_names()))
         name = str(name_or_path)
     spec = load_typed(RobotSpec, path)
-    robot = Robot(name=name, spec=spec, directory=path.parent.resolve())
+    robot = Robot(name=name, spec=spec, directory=path.parent.resolve(), file=path)
     if not robot.spec.model:
-        raise ValueError(f"{path}: key 'model' is empty; name the URDF/SDF file")
+        raise RobotError("is empty", file=path, key="model", allowed="a URDF or SDF file")
     if not robot.model_path.is_file():
-        raise FileNotFoundError(
-            f"{path}: model file '{robot.spec.model}' not found (looked at {robot.model_path})"
-        )
+        raise MissingFileError(
+            f"model file '{robot.spec.model}' not found (looked at {robot.model_path})",
+            file=path, key="model")
     _check_spec_values(robot, path)
     return robot
 
 
-def _check_spring(spring, where: str) -> None:
-    if isinstance(spring, Linear) and not spring.stiffness > 0:
-        raise ValueError(f"{where}: spring stiffness must be > 0, got {spring.stiffness}")
+def _check_spring(spring, path, key: str) -> None:
+    if isinstance(spring, Linear) and not (np.isfinite(spring.stiffness)
+                                           and spring.stiffness > 0):
+        raise RobotError(f"spring stiffness is {spring.stiffness!r}", file=path, key=key,
+                         allowed="finite and > 0")
     if isinstance(spring, Scaled):
-        _check_spring(spring.base, f"{where}.base")
+        _check_spring(spring.base, path, f"{key}.base")
     if isinstance(spring, (Fsj, Cubic, Scaled)):
         from ej_drake.springs import make_spring
 
         try:
             make_spring(spring)
         except ValueError as err:
-            raise ValueError(f"{where}: {err}") from None
+            raise RobotError(str(err), file=path, key=key) from None
 
 
 def _check_spec_values(robot: Robot, path: Path) -> None:
     """Physical sanity of every joint entry; messages name file, joint and field."""
+    def need(ok, key, value, allowed):
+        if not ok:
+            raise RobotError(f"got {value!r}", file=path, key=key, allowed=allowed)
+
     for jname, js in robot.spec.joints.items():
-        where = f"{path}: joints.{jname}"
+        where = f"joints.{jname}"
         fields = dataclasses.asdict(js)
         for key in ("motor_inertia", "motor_viscous", "motor_coulomb", "link_damping",
                     "spring_damping", "damping"):
-            if key in fields and not fields[key] >= 0:  # also NaN
-                raise ValueError(f"{where}.{key} must be >= 0, got {fields[key]}")
+            if key in fields:  # NaN and inf fail too
+                need(np.isfinite(fields[key]) and fields[key] >= 0, f"{where}.{key}",
+                     fields[key], "finite and >= 0")
         for key in ("torque_limit", "velocity_limit"):
-            if fields.get(key) is not None and not fields[key] > 0:
-                raise ValueError(f"{where}.{key} must be > 0, got {fields[key]}")
-        if isinstance(js, Elastic) and not js.motor_inertia > 0:
-            raise ValueError(f"{where}.motor_inertia must be > 0, got {js.motor_inertia}")
+            if fields.get(key) is not None:
+                need(fields[key] > 0, f"{where}.{key}", fields[key], "> 0, or leave it out")
+        if isinstance(js, Elastic):
+            need(js.motor_inertia > 0, f"{where}.motor_inertia", js.motor_inertia,
+                 "finite and > 0, in kg m^2")
         if isinstance(js, (Elastic, PassiveElastic)):
-            _check_spring(js.spring, f"{where}.spring")
-    if not robot.spec.coulomb_velocity_scale > 0:
-        raise ValueError(f"{path}: coulomb_velocity_scale must be > 0")
-    if not (robot.spec.mass_scale > 0 and np.isfinite(robot.spec.mass_scale)):
-        raise ValueError(f"{path}: mass_scale must be finite and > 0, got "
-                         f"{robot.spec.mass_scale}")
+            _check_spring(js.spring, path, f"{where}.spring")
+    spec = robot.spec
+    need(np.isfinite(spec.coulomb_velocity_scale) and spec.coulomb_velocity_scale > 0,
+         "coulomb_velocity_scale", spec.coulomb_velocity_scale, "finite and > 0, in rad/s")
+    need(spec.mass_scale > 0 and np.isfinite(spec.mass_scale), "mass_scale",
+         spec.mass_scale, "finite and > 0")
+    need(len(spec.gravity) == 3 and all(np.isfinite(g) for g in spec.gravity), "gravity",
+         spec.gravity, "3 finite numbers, in m/s^2")
+    for jname, value in spec.default_positions.items():
+        need(np.isfinite(value), f"default_positions.{jname}", value, "finite")
 
 
 @dataclasses.dataclass
@@ -190,28 +213,41 @@ def add_robot(
     the reflected rotor inertia for every rigid joint, welds ``base_body`` and
     sets gravity. Returns the robot's ModelInstanceIndex.
     """
+    spec = robot.spec
+    where = robot.file or robot.directory  # the robot file, in errors
+    check_inertials(robot.model_path)  # Drake only warns, then simulates another body
     parser = Parser(plant)
     parser.SetAutoRenaming(True)  # several copies of one model (batches) get own names
     parser.package_map().Add("ej_drake_models", str(models_dir()))
-    if robot.spec.mass_scale != 1.0:  # link masses and inertias scaled in the model text
-        from ej_drake.robot.mass_scale import scaled_model_text
+    try:
+        if spec.mass_scale != 1.0:  # link masses and inertias scaled in the model text
+            from ej_drake.robot.mass_scale import scaled_model_text
 
-        text, kind = scaled_model_text(robot.model_path, robot.spec.mass_scale)
-        instances = parser.AddModelsFromString(text, kind)
-    else:
-        instances = parser.AddModels(str(robot.model_path))
+            text, kind = scaled_model_text(robot.model_path, spec.mass_scale)
+            instances = parser.AddModelsFromString(text, kind)
+        else:
+            instances = parser.AddModels(str(robot.model_path))
+    except RuntimeError as err:  # Drake's parser: "FILE:LINE: error: ..."
+        raise parse_error(err, robot.model_path) from None
     if len(instances) != 1:
-        raise ValueError(f"{robot.model_path}: expected one model, found {len(instances)}")
+        raise RobotError(f"expected one model, found {len(instances)}", file=robot.model_path,
+                         key="model")
     instance = instances[0]
-    spec = robot.spec
     if spec.base_body:
         try:
             body = plant.GetBodyByName(spec.base_body, instance)
         except RuntimeError:
-            raise ValueError(
-                f"robot '{robot.name}': base_body '{spec.base_body}' is not a body of the model"
-            ) from None
+            raise RobotError(f"'{spec.base_body}' is not a body of the model", file=where,
+                             key="base_body", allowed="a link of " + robot.model_path.name
+                             ) from None
         plant.WeldFrames(plant.world_frame(), body.body_frame(), RigidTransform())
+    free = free_bodies(plant, instance)
+    if free:
+        raise RobotError(
+            f"body '{free[0]}' of {robot.model_path.name} is attached to nothing; Drake "
+            "would give it a 6-DoF floating joint (a quaternion, nq != nv), and ej-drake "
+            "supports fixed-base robots only", file=where, key="base_body",
+            allowed="name the body to weld to the world, or weld it in the model")
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(spec.gravity, float))
 
     model_joints = {
@@ -221,22 +257,21 @@ def add_robot(
     }
     unknown = sorted(set(spec.joints) - set(model_joints))
     if unknown:
-        raise ValueError(
-            f"robot '{robot.name}': elasticity spec names joint(s) {unknown} that the model "
-            f"{robot.model_path.name} lacks; its joints are {sorted(model_joints)}"
-        )
+        raise RobotError(
+            f"names joint(s) {unknown} that the model {robot.model_path.name} lacks",
+            file=where, key=f"joints.{unknown[0]}",
+            allowed=f"the model's joints: {', '.join(sorted(model_joints))}")
     missing = sorted(set(model_joints) - set(spec.joints))
     if missing:
-        raise ValueError(
-            f"robot '{robot.name}': joint(s) {missing} of the model have no entry in the "
-            "elasticity spec (give each !Elastic, !Rigid or !PassiveElastic)"
-        )
+        raise RobotError(
+            f"joint(s) {missing} of the model have no entry in the elasticity spec",
+            file=where, key="joints", allowed="give each !Elastic, !Rigid or !PassiveElastic")
     for jname, joint in model_joints.items():
         if not isinstance(joint, (RevoluteJoint, PrismaticJoint)):
-            raise ValueError(
-                f"robot '{robot.name}': joint '{jname}' is a {joint.type_name()} joint; "
-                "only revolute and prismatic joints can be elastic, rigid or passive"
-            )
+            raise RobotError(
+                f"joint '{jname}' is a {joint.type_name()} joint", file=robot.model_path,
+                key=f"joints.{jname}", allowed="revolute or prismatic joints: only they can "
+                "be elastic, rigid or passive")
         js = spec.joints[jname]
         damping = js.link_damping if isinstance(js, (Elastic, Rigid)) else 0.0
         joint.set_default_damping(float(damping))
@@ -246,16 +281,17 @@ def add_robot(
             act.set_default_gear_ratio(1.0)
     for jname, value in spec.default_positions.items():
         if jname not in model_joints:
-            raise ValueError(
-                f"robot '{robot.name}': default_positions names '{jname}', not a joint of the model"
-            )
+            raise RobotError(f"'{jname}' is not a joint of the model", file=where,
+                             key=f"default_positions.{jname}",
+                             allowed=", ".join(sorted(model_joints)))
         model_joints[jname].set_default_positions([float(value)])
     if payload is not None and payload.mass > 0:
         try:
             body = plant.GetBodyByName(payload.body, instance)
         except RuntimeError:
-            raise ValueError(
-                f"payload body '{payload.body}' is not a body of '{robot.name}'") from None
+            names = sorted(plant.get_body(b).name() for b in plant.GetBodyIndices(instance))
+            raise ScenarioError(f"'{payload.body}' is not a body of '{robot.name}'",
+                                key="payload.body", allowed=", ".join(names)) from None
         mass = plant.AddRigidBody(
             "payload",
             instance,
@@ -274,8 +310,9 @@ def make_multibody_plant(
     if not isinstance(robot, Robot):
         robot = load_robot(robot)
     plant = MultibodyPlant(0.0)
-    add_robot(plant, robot, payload)
+    instance = add_robot(plant, robot, payload)
     plant.Finalize()
+    check_mass_matrix(plant, JointLayout.from_plant(plant, robot, instance), robot.model_path)
     return plant
 
 

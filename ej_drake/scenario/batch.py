@@ -27,7 +27,6 @@ import dataclasses
 from typing import List, Optional, Sequence
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plants
@@ -109,8 +108,10 @@ def simulate_batch(batch: Batch, duration: Optional[float] = None) -> List[RunLo
         raise ValueError(f"batch: simulating to {sc0.simulator.start_time + T:g} s but a copy "
                          f"was built for runs up to {horizon:g} s; build_batch(..., "
                          f"duration={T:g})")
-    simulator = Simulator(batch.diagram)
-    ApplySimulatorConfig(sc0.simulator, simulator)
+    from ej_drake.scenario.run import Guard, make_simulator
+
+    guard = Guard(batch.copies[0], builts=batch.copies, diagram=batch.diagram)
+    simulator, _ = make_simulator(batch.copies[0], guard=guard, diagram=batch.diagram)
     context = simulator.get_mutable_context()
     context.SetTime(sc0.simulator.start_time)
     for c in batch.copies:
@@ -119,7 +120,7 @@ def simulate_batch(batch: Batch, duration: Optional[float] = None) -> List[RunLo
     import time
 
     t0 = time.perf_counter()
-    simulator.AdvanceTo(sc0.simulator.start_time + T)
+    guard.advance_to(simulator, sc0.simulator.start_time + T)
     wall = time.perf_counter() - t0
     logs = []
     for c, end in zip(batch.copies, ends):

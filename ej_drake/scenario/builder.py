@@ -16,6 +16,7 @@ the desired trajectory; the applied motor torque], and optionally a MeshcatVisua
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 from typing import Callable, Dict, Optional
 
@@ -26,6 +27,7 @@ from pydrake.systems.primitives import Multiplexer, Saturation, VectorLogSink, Z
 
 from ej_drake.controllers.model import ControllerModel
 from ej_drake.controllers.registry import build_controller
+from ej_drake.errors import ScenarioError, located
 from ej_drake.estimation.kalman import make_kinematic_kalman
 from ej_drake.estimation.kalman import set_initial_state as set_estimator_state
 from ej_drake.estimation.momentum_observer import make_momentum_observer
@@ -88,13 +90,7 @@ class BuiltScenario:
         desired = self.source.GetOutputPort("desired").Eval(src_ctx)
         q0 = np.array(desired[: lay.n_measured], float)
         if sc.initial_offset:
-            offset = np.asarray(sc.initial_offset, float)
-            if offset.shape != q0.shape:
-                raise ValueError(
-                    f"{self.loaded.path}: initial_offset has {offset.size} entries, robot "
-                    f"'{self.plant.robot.name}' has {q0.size} measured joints"
-                )
-            q0 = q0 + offset
+            q0 = q0 + np.asarray(sc.initial_offset, float)  # its length: wire_scenario
         self.plant.set_static_equilibrium(context, q0)
         if self.estimator is not None:
             set_estimator_state(
@@ -120,10 +116,10 @@ def plant_step(loaded: LoadedScenario, control_period: float) -> float:
         return 0.0
     if control_period > 0:
         if sc.plant_time_step not in (0.0, control_period):
-            raise ValueError(
-                f"{loaded.path or loaded.name}: plant_time_step: {sc.plant_time_step:g} s differs "
-                f"from control_period {control_period:g} s; a discrete plant steps at the "
-                "control period (leave plant_time_step 0)")
+            raise ScenarioError(
+                f"{sc.plant_time_step:g} s differs from control_period {control_period:g} s",
+                file=loaded.path or loaded.name, key="plant_time_step",
+                allowed="0: a discrete plant steps at the control period")
         return float(control_period)
     return float(sc.plant_time_step) if sc.plant_time_step > 0 else DEFAULT_PLANT_STEP
 
@@ -132,11 +128,23 @@ def plant_step(loaded: LoadedScenario, control_period: float) -> float:
 DEFAULT_PLANT_STEP = 1e-3
 
 
-def _resolve_robot(name: str, loaded: LoadedScenario) -> Robot:
-    if name.endswith((".yaml", ".yml")) and loaded.base_dir is not None:
-        robot = load_robot(loaded.base_dir / name)
-    else:
-        robot = load_robot(name)
+@contextlib.contextmanager
+def section(loaded: LoadedScenario, key: Optional[str] = None):
+    """Errors raised inside come out as ScenarioErrors naming the scenario file and
+    ``key`` (a prefix to the key the error names); an error that names its own file
+    (a robot or model file, a data file) is kept as it is."""
+    try:
+        yield
+    except (ValueError, FileNotFoundError) as err:
+        raise located(err, loaded.path or loaded.name, key) from err
+
+
+def _resolve_robot(name: str, loaded: LoadedScenario, key: str = "robot") -> Robot:
+    with section(loaded, key):
+        if name.endswith((".yaml", ".yml")) and loaded.base_dir is not None:
+            robot = load_robot(loaded.base_dir / name)
+        else:
+            robot = load_robot(name)
     robot = scale_springs(robot, loaded.scenario.spring_scale)
     robot = scale_passive_springs(robot, loaded.scenario.passive_spring_scale)
     return scale_spring_damping(robot, loaded.scenario.spring_damping_scale)
@@ -220,14 +228,17 @@ def build_scenario(
     period = loaded.scenario.control_period if control_period is None else control_period
     step = plant_step(loaded, period)
     if step > 0:
-        try:
-            plant = make_discrete_elastic_plant(robot, step, payload=loaded.scenario.payload,
-                                                add_environment=add_environment)
-        except ValueError as err:
-            raise ValueError(f"{loaded.path or loaded.name}: {err}") from err
+        # A step too long for the springs or friction: the period that set it is at fault.
+        with section(loaded, "control_period" if period > 0 else "plant_time_step"):
+            try:
+                plant = make_discrete_elastic_plant(robot, step, payload=loaded.scenario.payload,
+                                                    add_environment=add_environment)
+            except ScenarioError as err:
+                raise err.located(loaded.path or loaded.name) from err
     else:
-        plant = make_elastic_plant(robot, payload=loaded.scenario.payload,
-                                   add_environment=add_environment)
+        with section(loaded):
+            plant = make_elastic_plant(robot, payload=loaded.scenario.payload,
+                                       add_environment=add_environment)
     builder.AddSystem(plant.diagram)
     built = wire_scenario(builder, loaded, plant, ctrl_robot, period, controller=controller,
                           duration=duration)
@@ -251,7 +262,8 @@ def scenario_robots(loaded: LoadedScenario, plant_robot=None, robot_map=None):
     optional maps applied (see :func:`build_scenario`)."""
     sc = loaded.scenario
     robot = _resolve_robot(sc.robot, loaded)
-    ctrl_robot = _resolve_robot(sc.controller_robot, loaded) if sc.controller_robot else robot
+    ctrl_robot = (_resolve_robot(sc.controller_robot, loaded, "controller_robot")
+                  if sc.controller_robot else robot)
     # Model error the controller has and the plant has not (its links' masses).
     ctrl_robot = ctrl_robot.with_mass_scale(sc.controller_mass_scale)
     if robot_map is not None:
@@ -259,6 +271,41 @@ def scenario_robots(loaded: LoadedScenario, plant_robot=None, robot_map=None):
     if plant_robot is not None:
         robot = plant_robot(robot)
     return robot, ctrl_robot
+
+
+def check_inside_limits(loaded: LoadedScenario, plant: ElasticPlant, info) -> None:
+    """Refuse a start (q_d(0) + initial_offset) or a held or via-point position of the
+    trajectory outside a measured joint's position limits (from the model file)."""
+    lay, mbp = plant.layout, plant.plant
+    lower, upper = mbp.GetPositionLowerLimits(), mbp.GetPositionUpperLimits()
+    cols = [int(lay.q_start[i]) for i in lay.measured]
+    lo, hi = lower[cols], upper[cols]
+    names = lay.measured_names()
+    file = loaded.path or loaded.name
+    offset = loaded.scenario.initial_offset
+    if offset and len(offset) != len(cols):
+        raise ScenarioError(f"{len(offset)} entries; robot '{plant.robot.name}' has "
+                            f"{len(cols)} measured joint(s)", file=file, key="initial_offset",
+                            allowed="one per measured joint: " + ", ".join(names))
+    if not (np.any(np.isfinite(lo)) or np.any(np.isfinite(hi))):
+        return
+    rows = [] if info.via_positions is None else list(info.via_positions)
+    rows += [info.q_initial, info.q_final]
+    for row in rows:
+        for j, x in enumerate(np.asarray(row, float)):
+            if not lo[j] - 1e-12 <= x <= hi[j] + 1e-12:
+                raise ScenarioError(
+                    f"position {x:g} of joint '{names[j]}' is outside its limits",
+                    file=file, key="trajectory", allowed=f"[{lo[j]:g}, {hi[j]:g}] rad, from "
+                    f"{plant.robot.model_path.name}")
+    if offset:
+        start = np.asarray(info.q_initial, float) + np.asarray(offset, float)
+        for j, x in enumerate(start):
+            if not lo[j] - 1e-12 <= x <= hi[j] + 1e-12:
+                raise ScenarioError(
+                    f"the start {x:g} of joint '{names[j]}' (q_d(0) + offset) is outside its "
+                    "limits", file=file, key="initial_offset",
+                    allowed=f"[{lo[j]:g}, {hi[j]:g}] rad, from {plant.robot.model_path.name}")
 
 
 def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: ElasticPlant,
@@ -269,24 +316,25 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
     the Diagram). ``prefix`` names the systems of one copy of a batch
     (:mod:`ej_drake.scenario.batch`)."""
     sc = loaded.scenario
-    model = ControllerModel.from_robot(ctrl_robot)
-    if model.layout.measured_names() != plant.layout.measured_names():
-        raise ValueError(
-            f"controller robot '{ctrl_robot.name}' has joints {model.layout.measured_names()}, "
-            f"the plant '{plant.robot.name}' has {plant.layout.measured_names()}"
-        )
+    with section(loaded, "controller_robot" if sc.controller_robot else "robot"):
+        model = ControllerModel.from_robot(ctrl_robot)
+        if model.layout.measured_names() != plant.layout.measured_names():
+            raise ScenarioError(
+                f"controller robot '{ctrl_robot.name}' has joints "
+                f"{model.layout.measured_names()}, the plant '{plant.robot.name}' has "
+                f"{plant.layout.measured_names()}")
     n_m = plant.layout.n_measured
-    source, _ = make_trajectory_source(sc.trajectory, n_m, base_dir=loaded.base_dir)
+    with section(loaded, "trajectory"):
+        source, info = make_trajectory_source(sc.trajectory, n_m, base_dir=loaded.base_dir)
+    check_inside_limits(loaded, plant, info)
     builder.AddNamedSystem(f"{prefix}trajectory", source)
     make_own = controller
     if make_own is None:
-        try:
+        with section(loaded, "controller"):
             # A discrete plant samples the controller itself (its update reads the
             # torque at t_k): sampled controllers then must not hold it a second time.
             controller = build_controller(sc.controller, model, period,
                                           holds_torque=not plant.discrete)
-        except ValueError as err:  # name the file and the entry, keep the message
-            raise ValueError(f"{loaded.path or loaded.name}: controller: {err}") from err
     else:
         controller = make_own(model)
     builder.AddNamedSystem(f"{prefix}controller", controller)
@@ -305,28 +353,28 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
     estimator = None
     if controller.HasInputPort("derivative_estimate"):
         if sc.estimator is None:
-            raise ValueError(f"{loaded.path or loaded.name}: the controller takes "
-                             "derivative_estimate; give an 'estimator'")
+            raise ScenarioError("is missing; the controller reads derivative_estimate",
+                                file=loaded.path or loaded.name, key="estimator",
+                                allowed="a KinematicKalman entry, or derivatives: model")
         # The filter reads the side the controller feeds back: a controller says which
         # with a measurement() method ("motor" | "link"; Giusti's), else the link.
         side = controller.measurement() if hasattr(controller, "measurement") else "link"
-        estimator = builder.AddNamedSystem(
-            f"{prefix}estimator", make_kinematic_kalman(
-                sc.estimator, n_m, plant.layout.n_elastic, plant.layout.elastic_in_measured,
-                side))
+        with section(loaded, "estimator"):
+            kalman = make_kinematic_kalman(sc.estimator, n_m, plant.layout.n_elastic,
+                                           plant.layout.elastic_in_measured, side)
+        estimator = builder.AddNamedSystem(f"{prefix}estimator", kalman)
         builder.Connect(measured_port, estimator.get_input_port())
         builder.Connect(estimator.get_output_port(), controller.GetInputPort("derivative_estimate"))
     # --- momentum observer (issue 18): an estimate of tau_ext for the log and for
     # controllers with an external_torque_estimate input ---
     observer = None
     if controller.HasInputPort("external_torque_estimate") and sc.observer is None:
-        raise ValueError(f"{loaded.path or loaded.name}: the controller takes "
-                         "external_torque_estimate; give an 'observer'")
+        raise ScenarioError("is missing; the controller reads external_torque_estimate",
+                            file=loaded.path or loaded.name, key="observer",
+                            allowed="a momentum observer entry")
     if sc.observer is not None:
-        try:
+        with section(loaded, "observer"):
             observer = make_momentum_observer(sc.observer, model, period)
-        except ValueError as err:  # name the file and the entry, keep the message
-            raise ValueError(f"{loaded.path or loaded.name}: observer: {err}") from err
         builder.AddNamedSystem(f"{prefix}observer", observer)
         builder.Connect(measured_port, observer.GetInputPort("measured_state"))
         if observer.HasInputPort("spring_torque"):  # a joint torque sensor

@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from typing import Callable, Optional
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
+from ej_drake.errors import ScenarioError, SimulationDiverged
 from ej_drake.scenario.builder import BuiltScenario
 
 
@@ -51,38 +53,198 @@ class RunLog:
         )
 
 
+class Guard:
+    """The divergence guard of one simulation (scenario key ``divergence``, see
+    :class:`ej_drake.scenario.schema.Divergence`).
+
+    :meth:`install` sets the error-controlled integrator's minimum step (a step below
+    it throws inside Drake, without a Python call per step); :meth:`advance_to`
+    advances in pieces that end on the log grid (the integrator stops there for the
+    logger anyway, so the results do not depend on the pieces) and last about
+    ``REFRESH`` s of wall time each; after each piece it checks every state entry of
+    the diagram against ``max_state`` (NaN and inf fail) and refreshes the progress.
+    A run that leaves the bounds raises :class:`ej_drake.errors.SimulationDiverged`
+    with the simulated time, the largest state entries by name and the log up to the
+    last sample inside the bounds."""
+
+    #: Wall time (s) between checks and progress refreshes.
+    REFRESH = 0.25
+
+    def __init__(self, built: BuiltScenario, spec=None, grid: Optional[float] = None,
+                 builts=None, diagram=None):
+        self.built = built
+        self.diagram = built.diagram if diagram is None else diagram
+        self.builts = [built] if builts is None else list(builts)
+        self.spec = built.scenario.divergence if spec is None else spec
+        self.grid = float(built.scenario.log_period if grid is None else grid)
+        self.file = built.loaded.path or built.loaded.name
+
+    def install(self, simulator) -> None:
+        integrator = simulator.get_mutable_integrator()
+        # Error-controlled stepping only (a fixed step has no minimum to fall below).
+        if not integrator.get_fixed_step_mode():
+            integrator.set_requested_minimum_step_size(float(self.spec.min_step))
+            integrator.set_throw_on_minimum_step_size_violation(True)
+
+    def check(self, context) -> None:
+        x = _state_vector(context)
+        if x.size and not np.all(np.abs(x) <= self.spec.max_state):  # NaN fails too
+            worst = float(np.nanmax(np.abs(x))) if np.any(np.isfinite(x)) else float("nan")
+            what = ("a state entry is not finite" if not np.all(np.isfinite(x)) else
+                    f"a state entry reached {worst:.3g} > max_state {self.spec.max_state:g}")
+            raise self.diverged(context, what, "divergence.max_state")
+
+    def diverged(self, context, reason: str, key: str = "divergence") -> SimulationDiverged:
+        entries = []
+        try:
+            entries = _named_state(self.diagram, context, self.builts)
+        except Exception:  # names are a courtesy; the error must still come out
+            pass
+        log = None
+        if len(self.builts) == 1:
+            try:
+                log = _inside(collect_log(self.built, context), self.spec.max_state)
+            except Exception:
+                log = None
+        return SimulationDiverged(context.get_time(), reason, entries, log, self.file, key)
+
+    def advance_to(self, simulator, end: float, progress=None, start=None, total=None):
+        """AdvanceTo(end) in checked pieces; ``progress(t - start, total)`` after each."""
+        import time
+
+        context = simulator.get_context()
+        start = context.get_time() if start is None else start
+        total = end - start if total is None else total
+        grid = self.grid if self.grid > 0 else max(end - context.get_time(), 1e-3) / 100
+        piece = grid
+        while context.get_time() < end:
+            now = context.get_time()
+            k = math.floor(now / grid + 1e-9) + max(1, int(round(piece / grid)))
+            target = min(end, k * grid)
+            if target <= now:
+                target = end
+            t0 = time.perf_counter()
+            try:
+                simulator.AdvanceTo(target)
+            except RuntimeError as err:
+                reason = _blowup(err, self.spec)
+                if reason is None:
+                    raise
+                key = "divergence.min_step" if "min_step" in reason else "divergence"
+                raise self.diverged(simulator.get_context(), reason, key) from None
+            wall = time.perf_counter() - t0
+            self.check(context)
+            if progress is not None:
+                progress(context.get_time() - start, total)
+            rate = (target - now) / max(wall, 1e-6)  # simulated s per wall s
+            piece = max(grid, min(rate * self.REFRESH, 4.0 * max(piece, grid)))
+
+
+def _blowup(err: RuntimeError, spec) -> Optional[str]:
+    """The reason if Drake's error means a blown-up state, else None."""
+    text = " ".join(str(err).split())
+    if "smaller than minimum" in text or "minimum step size" in text:
+        return (f"the integrator needed a step below min_step {spec.min_step:g} s "
+                "(the state is blowing up)")
+    if "NaN" in text or "nan" in text.split() or "not finite" in text:
+        return f"Drake found a NaN: {text[:160]}"
+    return None
+
+
+def _state_vector(context) -> np.ndarray:
+    """Every continuous and discrete state entry of a (root) context, as one vector."""
+    parts = [context.get_continuous_state_vector().CopyToVector()]
+    if context.num_discrete_state_groups():
+        discrete = context.get_discrete_state()
+        parts += [discrete.get_vector(i).CopyToVector() for i in range(discrete.num_groups())]
+    return np.concatenate(parts) if parts else np.zeros(0)
+
+
+def _named_state(diagram, context, builts):
+    """[(name, value)] of the diagram's state, largest magnitude first (NaN first):
+    the plants' states by joint (q[j], v[j], theta[j], theta_dot[j]), every other
+    system's as system[i]."""
+    named = []
+    plants = {id(b.plant.diagram): b for b in builts}
+    done = set()
+    for system in diagram.GetSystems():
+        sub = system.GetMyContextFromRoot(context)
+        if id(system) in plants:
+            for b in builts:
+                if id(b.plant.diagram) != id(system):
+                    continue
+                x = b.plant.output_port("state").Eval(sub)
+                named += list(zip((b.plant.port_prefix + n for n in b.plant.state_names()),
+                                  np.asarray(x, float)))
+            done.add(id(system))
+            continue
+        x = _state_vector(sub)
+        named += [(f"{system.get_name()}[{i}]", float(v)) for i, v in enumerate(x)]
+    key = [(-np.inf if not np.isfinite(v) else -abs(v)) for _, v in named]
+    return [named[i] for i in np.argsort(key, kind="stable")]
+
+
+def _inside(log: RunLog, bound: float) -> RunLog:
+    """The samples of ``log`` before the first one whose link or motor state is not
+    finite or exceeds ``bound``."""
+    x = np.hstack([log.q, log.v, log.theta, log.theta_dot])
+    bad = ~np.all(np.abs(x) <= bound, axis=1)
+    n = int(np.argmax(bad)) if np.any(bad) else len(log.t)
+    return dataclasses.replace(log, **{
+        f.name: getattr(log, f.name)[:n] for f in dataclasses.fields(log)
+        if isinstance(getattr(log, f.name), np.ndarray) and f.name != "measured"})
+
+
+def make_simulator(built: BuiltScenario, config=None, guard: Optional[Guard] = None,
+                   diagram=None):
+    """A Simulator of the built diagram (or ``diagram``, a loop built around it) with
+    the scenario's SimulatorConfig (or ``config``) and the divergence guard
+    installed; returns (simulator, guard)."""
+    diagram = built.diagram if diagram is None else diagram
+    simulator = Simulator(diagram)
+    ApplySimulatorConfig(built.scenario.simulator if config is None else config, simulator)
+    guard = Guard(built, diagram=diagram) if guard is None else guard
+    guard.install(simulator)
+    return simulator, guard
+
+
 def advance(
     built: BuiltScenario,
     duration: Optional[float] = None,
     progress: Optional[Callable[[float, float], None]] = None,
-    chunks: int = 50,
 ):
     """Run the scenario's diagram from its initial conditions for ``duration`` s
-    (default: the scenario's) with the scenario's SimulatorConfig; returns
-    (simulator, context, wall time in s). ``progress(t, T)`` is called after
-    each of ``chunks`` equal pieces."""
+    (default: the scenario's) with the scenario's SimulatorConfig and its divergence
+    guard (:class:`Guard`); returns (simulator, context, wall time in s).
+    ``progress(t, T)`` is called about every ``Guard.REFRESH`` s of wall time.
+
+    Raises:
+        ScenarioError: ``duration`` is not finite and > 0, or goes past the diagram's
+            horizon.
+        SimulationDiverged: the run left the scenario's ``divergence`` bounds.
+    """
     import time
 
+    from ej_drake.scenario.schema import check_duration
+
     sc = built.scenario
-    T = sc.duration if duration is None else float(duration)
+    where = built.loaded.path or built.loaded.name
+    T = sc.duration if duration is None else duration
+    check_duration(T, sc.log_period, where)
+    T = float(T)
     if sc.simulator.start_time + T > built.horizon * (1 + 1e-12):
-        raise ValueError(
-            f"{built.loaded.path or built.loaded.name}: simulating to t = "
-            f"{sc.simulator.start_time + T:g} s, but the diagram was built for runs up to "
-            f"t = {built.horizon:g} s (sensor noise is drawn in advance); build it with "
-            f"build_scenario(..., duration={T:g})")
-    simulator = Simulator(built.diagram)
-    ApplySimulatorConfig(sc.simulator, simulator)
+        raise ScenarioError(
+            f"simulating to t = {sc.simulator.start_time + T:g} s, but the diagram was built "
+            f"for runs up to t = {built.horizon:g} s (sensor noise is drawn in advance)",
+            file=where, key="duration", allowed=f"build_scenario(..., duration={T:g})")
+    simulator, guard = make_simulator(built)
     context = simulator.get_mutable_context()
     context.SetTime(sc.simulator.start_time)
     built.set_initial_conditions(context)
     simulator.Initialize()
     t0 = time.perf_counter()
     start = context.get_time()
-    for k in range(1, chunks + 1):
-        simulator.AdvanceTo(start + T * k / chunks)
-        if progress is not None:
-            progress(T * k / chunks, T)
+    guard.advance_to(simulator, start + T, progress, start=start, total=T)
     return simulator, context, time.perf_counter() - t0
 
 
@@ -90,10 +252,9 @@ def simulate(
     built: BuiltScenario,
     duration: Optional[float] = None,
     progress: Optional[Callable[[float, float], None]] = None,
-    chunks: int = 50,
 ) -> RunLog:
     """:func:`advance`, then the log of the run (a :class:`RunLog`)."""
-    _, context, wall = advance(built, duration, progress, chunks)
+    _, context, wall = advance(built, duration, progress)
     return collect_log(built, context, wall)
 
 

@@ -15,6 +15,7 @@ from typing import List, Optional, Union
 from pydrake.systems.analysis import SimulatorConfig
 
 from ej_drake.controllers.registry import ControllerSpec, default_controller
+from ej_drake.errors import MissingFileError, ScenarioError, located
 from ej_drake.estimation.kalman import KinematicKalman
 from ej_drake.estimation.momentum_observer import MomentumObserverSpec
 from ej_drake.estimation.noise import SensorNoise
@@ -38,6 +39,26 @@ class CheckSpec:
     excitation_deflection: float = 0.02
     # Energy audit: simulated time (s).
     audit_duration: float = 2.0
+
+
+@dataclasses.dataclass
+class Divergence:
+    """Scenario entry ``divergence``: when a run counts as blown up and is stopped
+    (:class:`ej_drake.errors.SimulationDiverged`; ``ej-drake run`` exits 2)."""
+
+    # Largest magnitude any state entry of the diagram may reach: link and motor
+    # positions (rad, m) and velocities (rad/s, m/s), controller and filter states
+    # (held torques in Nm, virtual joints, estimates). Checked about every 0.25 s of
+    # wall time and at the end; NaN or inf always stops the run. Finite and > 0.
+    max_state: float = 1.0e6
+    # Smallest step (s) the error-controlled integrator may ask for; needing a smaller
+    # one means the state is blowing up (the run would crawl forever). Finite and > 0;
+    # fixed-step integrators and discrete plants do not use it.
+    min_step: float = 1.0e-8
+
+
+#: Most samples one run may log (duration / log_period); beyond, memory runs out.
+MAX_LOG_SAMPLES = 5_000_000
 
 
 def _default_simulator() -> SimulatorConfig:
@@ -116,6 +137,8 @@ class Scenario:
     meshcat: bool = False
     # Settings of `ej-drake check` (stability, passivity, energy audit).
     check: CheckSpec = dataclasses.field(default_factory=CheckSpec)
+    # When a run counts as diverged and is stopped (state bound, integrator step).
+    divergence: Divergence = dataclasses.field(default_factory=Divergence)
 
 
 def resolve_scenario_path(name: Union[str, Path]) -> Path:
@@ -129,52 +152,136 @@ def resolve_scenario_path(name: Union[str, Path]) -> Path:
     for candidate in (scenarios_dir() / str(name), scenarios_dir() / f"{name}.yaml"):
         if candidate.is_file():
             return candidate
-    raise FileNotFoundError(f"scenario file '{name}' not found (see `ej-drake list`)")
+    raise MissingFileError("no such scenario file" if not path.is_dir() else
+                           "a folder, not a scenario file", file=name,
+                           allowed="a YAML path or a shipped name, see `ej-drake list`")
 
 
 def load_scenario(path: Union[str, Path]) -> "LoadedScenario":
-    """Load a scenario file (a path or a shipped name); errors name the file,
-    key path and bad value."""
+    """Load a scenario file (a path or a shipped name). Raises a ScenarioError
+    (ConfigError, MissingFileError) naming the file and the key."""
     path = resolve_scenario_path(path)
     scenario = load_typed(Scenario, path)
     check_scenario(scenario, path)
     return LoadedScenario(scenario=scenario, path=path.resolve())
 
 
+def _need(ok: bool, where, key: str, value, allowed: str) -> None:
+    if not ok:
+        raise ScenarioError(f"got {_show(value)}", file=where, key=key, allowed=allowed)
+
+
+def _show(value) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:60] + "..."
+
+
+def _finite(x) -> bool:
+    return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
+
+
+def check_simulator(config: SimulatorConfig, where, key: str = "simulator") -> None:
+    """Drake's SimulatorConfig checked before Drake sees it (Drake aborts or ignores
+    bad values): a known integration_scheme, max_step_size and accuracy finite and
+    > 0, start_time finite and >= 0, target_realtime_rate finite and >= 0."""
+    from pydrake.systems.analysis import GetIntegrationSchemes
+
+    schemes = GetIntegrationSchemes()
+    if config.integration_scheme not in schemes:
+        raise ScenarioError(f"unknown integration scheme '{config.integration_scheme}'",
+                            file=where, key=f"{key}.integration_scheme",
+                            allowed="one of " + ", ".join(schemes))
+    c = config
+    _need(_finite(c.max_step_size) and c.max_step_size > 0, where, f"{key}.max_step_size",
+          c.max_step_size, "finite and > 0, in s")
+    _need(_finite(c.accuracy) and c.accuracy > 0, where, f"{key}.accuracy", c.accuracy,
+          "finite and > 0")
+    _need(_finite(c.start_time) and c.start_time >= 0, where, f"{key}.start_time",
+          c.start_time, "finite and >= 0, in s")
+    _need(_finite(c.target_realtime_rate) and c.target_realtime_rate >= 0, where,
+          f"{key}.target_realtime_rate", c.target_realtime_rate, "finite and >= 0")
+
+
+def check_duration(duration, log_period, where, key: str = "duration") -> None:
+    """A run length: finite, > 0 and short enough that its log fits in memory
+    (at most MAX_LOG_SAMPLES samples of log_period)."""
+    _need(_finite(duration) and duration > 0, where, key, duration, "finite and > 0, in s")
+    if _finite(log_period) and log_period > 0 and duration / log_period > MAX_LOG_SAMPLES:
+        raise ScenarioError(
+            f"{duration:g} s would log {duration / log_period:.3g} samples of "
+            f"log_period {log_period:g} s", file=where, key=key,
+            allowed=f"at most {MAX_LOG_SAMPLES:,} samples: shorten it or raise log_period")
+
+
 def check_scenario(scenario: Scenario, where) -> None:
     """The value checks of :func:`load_scenario` (types are checked by the loader):
-    raises ValueError naming ``where`` (the file, or a sweep point) and the key.
+    raises a ScenarioError naming ``where`` (the file, or a sweep point) and the key.
+    Every number is checked as ``not (x > 0)`` style, so NaN and inf fail too.
     Sweeps call it again after changing fields of a loaded scenario."""
-    path = where
-    if not scenario.robot:
-        raise ValueError(f"{path}: key 'robot' is empty; name a robot ({_robot_hint()})")
-    if not (scenario.duration > 0 and math.isfinite(scenario.duration)):
-        raise ValueError(f"{path}: duration must be > 0, got {scenario.duration}")
-    if not (scenario.control_period >= 0 and math.isfinite(scenario.control_period)):
-        raise ValueError(f"{path}: control_period must be >= 0, got {scenario.control_period}")
-    if not (scenario.spring_scale > 0 and math.isfinite(scenario.spring_scale)):
-        raise ValueError(f"{path}: spring_scale must be finite and > 0, got "
-                         f"{scenario.spring_scale}")
-    if not (scenario.spring_damping_scale >= 0 and math.isfinite(scenario.spring_damping_scale)):
-        raise ValueError(f"{path}: spring_damping_scale must be finite and >= 0, got "
-                         f"{scenario.spring_damping_scale}")
-    if scenario.plant not in ("continuous", "discrete"):
-        raise ValueError(f"{path}: plant: must be continuous or discrete, got '{scenario.plant}'")
-    if not (scenario.plant_time_step >= 0 and math.isfinite(scenario.plant_time_step)):
-        raise ValueError(f"{path}: plant_time_step must be finite and >= 0 (s), got "
-                         f"{scenario.plant_time_step}")
-    if not (scenario.log_period > 0 and math.isfinite(scenario.log_period)):
-        raise ValueError(f"{path}: log_period must be > 0, got {scenario.log_period}")
-    for key in ("passive_spring_scale", "controller_mass_scale"):
-        value = getattr(scenario, key)
-        if not (value > 0 and math.isfinite(value)):
-            raise ValueError(f"{path}: {key} must be finite and > 0, got {value}")
+    sc = scenario
+    if not sc.robot:
+        raise ScenarioError("is empty; name a robot", file=where, key="robot",
+                            allowed=_robot_hint())
+    _need(_finite(sc.log_period) and sc.log_period > 0, where, "log_period", sc.log_period,
+          "finite and > 0, in s")
+    check_duration(sc.duration, sc.log_period, where)
+    _need(_finite(sc.control_period) and sc.control_period >= 0, where, "control_period",
+          sc.control_period, "finite and >= 0, in s; 0 = continuous")
+    for key, low in (("spring_scale", 0), ("passive_spring_scale", 0),
+                     ("controller_mass_scale", 0)):
+        value = getattr(sc, key)
+        _need(_finite(value) and value > low, where, key, value, "finite and > 0")
+    _need(_finite(sc.spring_damping_scale) and sc.spring_damping_scale >= 0, where,
+          "spring_damping_scale", sc.spring_damping_scale, "finite and >= 0")
+    if sc.plant not in ("continuous", "discrete"):
+        raise ScenarioError(f"got '{sc.plant}'", file=where, key="plant",
+                            allowed="continuous or discrete")
+    _need(_finite(sc.plant_time_step) and sc.plant_time_step >= 0, where, "plant_time_step",
+          sc.plant_time_step, "finite and >= 0, in s")
+    _need(all(_finite(x) for x in sc.initial_offset), where, "initial_offset",
+          sc.initial_offset, "finite numbers, in rad")
+    if sc.payload is not None:
+        p = sc.payload
+        _need(_finite(p.mass) and p.mass > 0, where, "payload.mass", p.mass,
+              "finite and > 0, in kg; leave out the payload for none")
+        if not p.body:
+            raise ScenarioError("is empty", file=where, key="payload.body",
+                                allowed="a body (link) of the robot")
+        _need(len(p.offset) == 3 and all(_finite(x) for x in p.offset), where,
+              "payload.offset", p.offset, "3 finite numbers, in m")
+    check_simulator(sc.simulator, where)
+    d = sc.divergence
+    _need(_finite(d.max_state) and d.max_state > 0, where, "divergence.max_state",
+          d.max_state, "finite and > 0")
+    _need(_finite(d.min_step) and d.min_step > 0, where, "divergence.min_step", d.min_step,
+          "finite and > 0, in s")
+    ck = sc.check
+    _need(_finite(ck.excitation_deflection) and ck.excitation_deflection > 0, where,
+          "check.excitation_deflection", ck.excitation_deflection, "finite and > 0, in rad")
+    _need(_finite(ck.audit_duration) and ck.audit_duration > 0, where, "check.audit_duration",
+          ck.audit_duration, "finite and > 0, in s")
+    if sc.sensor_noise is not None:
+        from ej_drake.estimation.noise import check_noise
+
+        _section(check_noise, sc.sensor_noise, where=where, key="sensor_noise")
+    if sc.estimator is not None:
+        from ej_drake.estimation.kalman import check_kalman
+
+        _section(check_kalman, sc.estimator, where=where, key="estimator")
+
+
+def _section(check, value, *, where, key):
+    """Run ``check(value)``; a ValueError it raises comes out located at ``key``."""
+    try:
+        check(value)
+    except ValueError as err:
+        raise located(err, where, key) from None
 
 
 def _robot_hint() -> str:
     from ej_drake.robot import robot_names
 
-    return "shipped: " + ", ".join(robot_names())
+    return "a robot YAML path, or shipped: " + ", ".join(robot_names())
 
 
 @dataclasses.dataclass

@@ -64,7 +64,6 @@ def point_scenario(plan, point, cache: bool = True, check: bool = True,
     the case's edits and the point's axis values, checked like a scenario file.
     ``probe``: only check that this axis path names a numeric field (ValueError
     says what is wrong)."""
-    from ej_drake.estimation.noise import check_noise
     from ej_drake.scenario.schema import LoadedScenario, check_scenario
 
     base = _load_base(plan, point.case, cache)
@@ -82,13 +81,10 @@ def point_scenario(plan, point, cache: bool = True, check: bool = True,
             pts.set_path(target, sub, value)
         except ValueError as err:
             raise ValueError(f"{path}: {err}") from None
+    if sc.payload is not None and sc.payload.mass == 0:  # an axis value 0 kg: no payload
+        sc.payload = None
     if check:
         check_scenario(sc, "scenario")
-        if sc.sensor_noise is not None:
-            check_noise(sc.sensor_noise)
-        if sc.payload is not None and not (sc.payload.mass >= 0
-                                           and math.isfinite(sc.payload.mass)):
-            raise ValueError(f"payload.mass must be finite and >= 0 (kg), got {sc.payload.mass}")
         if pendulum is not None and not (pendulum.mass > 0 and math.isfinite(pendulum.mass)):
             raise ValueError(f"pendulum.mass must be finite and > 0 (kg), got {pendulum.mass}")
     return LoadedScenario(sc, base.path), pendulum
@@ -129,10 +125,8 @@ def _diverged_log(log, limit: float):
 def simulate_point(loaded, pendulum, plan) -> PointRun:
     """Build and simulate a point's scenario (checking for divergence every
     ``plan.check_interval`` s of simulated time; a diverging run stops there)."""
-    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-
     from ej_drake.scenario import build_scenario
-    from ej_drake.scenario.run import collect_log
+    from ej_drake.scenario.run import collect_log, make_simulator
 
     sc = loaded.scenario
     if pendulum is not None:
@@ -142,8 +136,7 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
         div, why = _diverged_log(log, plan.diverged_error)
         return PointRun(built, log, div, why, False, episodes)
     built = build_scenario(loaded)
-    sim = Simulator(built.diagram)
-    ApplySimulatorConfig(sc.simulator, sim)
+    sim, _ = make_simulator(built)  # the integrator's minimum-step guard
     ctx = sim.get_mutable_context()
     start = float(sc.simulator.start_time)
     ctx.SetTime(start)
@@ -236,7 +229,7 @@ def warm_up(plan) -> str:
         sc = loaded.scenario
         short = max(2 * sc.control_period, 0.002)
         sc.duration = short
-        simulate(build_scenario(loaded, duration=short), duration=short, chunks=1)
+        simulate(build_scenario(loaded, duration=short), duration=short)
         return "ok"
     except Exception:  # warm-up is an optimisation only
         return traceback.format_exc(limit=1)

@@ -22,12 +22,14 @@ import pyarrow.csv as pacsv
 import pyarrow.parquet as pq
 
 import ej_drake
+from ej_drake.errors import OutputError
 
 MANIFEST, ROWS, PARQUET, CSV = "manifest.json", "rows.jsonl", "table.parquet", "table.csv"
 
 
-class SweepFolderError(ValueError):
-    """The output folder belongs to a different sweep (or is unreadable)."""
+class SweepFolderError(OutputError):
+    """The output folder belongs to a different sweep (or is unreadable): bad input
+    (exit code 2), as an --out that cannot be written."""
 
 
 class ResultStore:

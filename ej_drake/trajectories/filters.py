@@ -46,11 +46,14 @@ _CRITICAL_TOL = 1e-9
 
 
 def _check_filter_params(natural_frequency, damping_ratio, where):
+    from ej_drake.errors import ScenarioError
+
     w, z = float(natural_frequency), float(damping_ratio)
     if not (w > 0 and math.isfinite(w)):
-        raise ValueError(f"{where}: natural_frequency = {w} rad/s must be finite and > 0")
+        raise ScenarioError(f"{where}: got {w}", key="natural_frequency",
+                            allowed="finite and > 0, in rad/s")
     if not (z > 0 and math.isfinite(z)):
-        raise ValueError(f"{where}: damping_ratio = {z} must be finite and > 0")
+        raise ScenarioError(f"{where}: got {z}", key="damping_ratio", allowed="finite and > 0")
     return w, z
 
 

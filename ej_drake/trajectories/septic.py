@@ -75,34 +75,35 @@ def _as_matrix(coeffs: np.ndarray) -> np.ndarray:
 
 
 def _check_via_points(times, positions, num_joints: Optional[int], where: str):
+    """(times, positions as an array) of checked via points; a ScenarioError keyed by
+    the entry (times, positions[i]) otherwise. ``where`` names the spec in messages."""
+    from ej_drake.errors import ScenarioError
+
+    def bad(key, msg, allowed=None):
+        return ScenarioError(f"{where}: {msg}", key=key, allowed=allowed)
+
     times = [float(t) for t in times]
     if len(times) == 0:
-        raise ValueError(f"{where}: at least one via point is needed (times is empty)")
+        raise bad("times", "at least one via point is needed (times is empty)")
     if len(positions) != len(times):
-        raise ValueError(
-            f"{where}: {len(times)} times but {len(positions)} positions rows "
-            f"(one row per via point)"
-        )
+        raise bad("positions", f"{len(times)} times but {len(positions)} positions rows",
+                  "one row per via point")
     n = num_joints if num_joints is not None else len(positions[0])
     for i, row in enumerate(positions):
         if len(row) != n:
-            raise ValueError(
-                f"{where}: positions[{i}] (via point {i}, t = {times[i]:g} s) has "
-                f"{len(row)} entries, expected {n} (one per joint)"
-            )
-    for i in range(1, len(times)):
-        if not times[i] > times[i - 1]:
-            raise ValueError(
-                f"{where}: times must be strictly increasing, but times[{i}] = "
-                f"{times[i]:g} s <= times[{i - 1}] = {times[i - 1]:g} s"
-            )
+            raise bad(f"positions[{i}]", f"via point {i} (t = {times[i]:g} s) has "
+                      f"{len(row)} entries", f"{n}, one per joint")
     for i, t in enumerate(times):
         if not np.isfinite(t):
-            raise ValueError(f"{where}: times[{i}] = {t} is not finite")
+            raise bad(f"times[{i}]", f"{t} is not finite")
+    for i in range(1, len(times)):
+        if not times[i] > times[i - 1]:
+            raise bad("times", f"times[{i}] = {times[i]:g} s <= times[{i - 1}] = "
+                      f"{times[i - 1]:g} s", "strictly increasing")
     P = np.array(positions, dtype=float).reshape(len(times), n)
     if not np.all(np.isfinite(P)):
         i = int(np.argwhere(~np.isfinite(P))[0, 0])
-        raise ValueError(f"{where}: positions[{i}] has a non-finite entry")
+        raise bad(f"positions[{i}]", "has a non-finite entry")
     return np.array(times), P
 
 

@@ -18,6 +18,8 @@ from typing import List, Optional, Union
 import numpy as np
 from pydrake.trajectories import PiecewisePolynomial
 
+from ej_drake.errors import MissingFileError, ScenarioError
+
 from .filters import FilteredStepSource, filtered_step_desired
 from .septic import _check_via_points, evaluate_desired, septic_via_point_trajectory
 from .sources import desired_source_from_trajectory, hold_source
@@ -151,11 +153,11 @@ def resolve_data_file(file: str, base_dir: Optional[str] = None) -> str:
     (importlib.resources.files("ej_drake.diagrams") / file). Raises
     FileNotFoundError listing the places tried."""
     if not file:
-        raise ValueError("ViaPointsFile.file is empty")
+        raise ScenarioError("is empty", key="file", allowed="a via-point YAML file")
     if os.path.isabs(file):
         if os.path.isfile(file):
             return file
-        raise FileNotFoundError(f"ViaPointsFile.file: {file} does not exist")
+        raise MissingFileError(f"ViaPointsFile.file: {file} does not exist", key="file")
     tried = []
     if base_dir is not None:
         p = os.path.join(os.fspath(base_dir), file)
@@ -166,29 +168,30 @@ def resolve_data_file(file: str, base_dir: Optional[str] = None) -> str:
     tried.append(str(pkg))
     if pkg.is_file():
         return str(pkg)
-    raise FileNotFoundError(f"ViaPointsFile.file: {file!r} not found; tried {tried}")
+    raise MissingFileError(f"ViaPointsFile.file: {file!r} not found; tried {tried}",
+                           key="file")
 
 
 def load_via_points_file(file: str, base_dir: Optional[str] = None) -> ViaPoints:
     """Load a via-point YAML file (keys times, positions, in_degrees, hold_until)
     into :class:`ViaPoints`; errors name the file."""
-    from pydrake.common.yaml import yaml_load_typed
+
+    from ej_drake.typed_yaml import load_typed
 
     path = resolve_data_file(file, base_dir)
-    try:
-        vp = yaml_load_typed(schema=ViaPoints, filename=path)
-    except Exception as e:  # the loader names neither file nor key path
-        raise ValueError(f"{path}: cannot load via points (keys times, positions, "
-                         f"in_degrees, hold_until): {e}") from e
-    return vp
+    return load_typed(ViaPoints, path)
 
 
 def _check_len(values, n, what):
+    """``values`` as an array of n finite numbers; else a ScenarioError keyed by the
+    field (``what`` is "Spec.field")."""
+    key = what.rsplit(".", 1)[-1]
     if len(values) != n:
-        raise ValueError(f"{what} has {len(values)} entries, expected {n} (num_joints)")
+        raise ScenarioError(f"{what} has {len(values)} entries", key=key,
+                            allowed=f"{n}, one per measured joint")
     arr = np.asarray(values, dtype=float)
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{what} has a non-finite entry")
+        raise ScenarioError(f"{what} has a non-finite entry", key=key, allowed="finite")
     return arr
 
 
@@ -212,7 +215,7 @@ def make_trajectory_source(spec, num_joints: int, base_dir: Optional[str] = None
         vp = load_via_points_file(source_file)
         if spec.hold_until is not None:
             vp.hold_until = spec.hold_until
-        where = f"ViaPointsFile {source_file}"
+        where = "ViaPointsFile"
         spec_vp = vp
     elif isinstance(spec, ViaPoints):
         where = "ViaPoints"
@@ -221,15 +224,18 @@ def make_trajectory_source(spec, num_joints: int, base_dir: Optional[str] = None
         spec_vp = None
 
     if spec_vp is not None:
-        times, P = _check_via_points(spec_vp.times, spec_vp.positions, n, where)
+        try:
+            times, P = _check_via_points(spec_vp.times, spec_vp.positions, n, where)
+        except ScenarioError as err:  # a data file's own entries: that file, its key
+            raise (err.located(source_file) if source_file else err) from None
         if spec_vp.in_degrees:
             P = np.radians(P)
         hu = spec_vp.hold_until
-        if hu is not None and not hu >= times[-1]:
-            raise ValueError(
+        if hu is not None and not (math.isfinite(hu) and hu >= times[-1]):
+            raise ScenarioError(
                 f"{where}: hold_until = {hu:g} s is before the last via point "
-                f"times[{len(times) - 1}] = {times[-1]:g} s"
-            )
+                f"times[{len(times) - 1}] = {times[-1]:g} s", key="hold_until",
+                allowed="finite and >= the last via point's time")
         t_end = hu if (hu is not None and hu > times[-1]) else times[-1] + DEFAULT_HOLD_AFTER
         t_start = 0.0 if times[0] > 0 else None
         pp = septic_via_point_trajectory(times, P, t_start=t_start, t_end=t_end, num_joints=n)
@@ -245,7 +251,7 @@ def make_trajectory_source(spec, num_joints: int, base_dir: Optional[str] = None
         start = _check_len(spec.start, n, "FilteredStep.start")
         goal = _check_len(spec.goal, n, "FilteredStep.goal")
         if not math.isfinite(spec.t0):
-            raise ValueError(f"FilteredStep.t0 = {spec.t0} is not finite")
+            raise ScenarioError(f"got {spec.t0}", key="t0", allowed="finite, in s")
         system = FilteredStepSource(start, goal, spec.t0, spec.natural_frequency,
                                     spec.damping_ratio)
         system.set_name("filtered_step")
