@@ -25,6 +25,7 @@ from typing import Optional
 import numpy as np
 
 import ej_drake
+from ej_drake.errors import SimulationDiverged
 from ej_drake.sweep import points as pts
 
 #: Per worker process: (plan key, case) -> base LoadedScenario with the edits applied.
@@ -199,7 +200,9 @@ def run_point(plan, point) -> dict:
         error = err
     values, problems = evaluate(plan, run, error)
     row.update(values)
-    if error is None and problems:
+    if isinstance(error, SimulationDiverged):  # the guard stopped it (ej_drake.scenario.run)
+        row["status"], row["error"] = "diverged", _one_line(error)
+    elif error is None and problems:
         row["status"], row["error"] = "failed", "; ".join(problems)
     elif error is not None:
         row["status"], row["error"] = "failed", _one_line(error)
