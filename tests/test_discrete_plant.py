@@ -257,7 +257,7 @@ def test_transmission_forces_closed_form(robot):
     AutoDiffXd element computes the same."""
     from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
 
-    from ej_drake.springs import make_spring
+    from ej_drake.robot.spec import make_spring
 
     ep = make_discrete_elastic_plant(robot, 1e-3)
     forces = ep.joint_side

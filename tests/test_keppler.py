@@ -238,7 +238,7 @@ def test_known_external_torque_port_only_on_request(model):
 
 def test_spring_scale_scales_plant_and_controller():
     from ej_drake.robot import Fsj, Scaled
-    from ej_drake.springs import make_spring
+    from ej_drake.robot.spec import make_spring
 
     base = make_spring(Fsj())
     s10 = make_spring(Scaled(base=Fsj(), factor=10.0))

@@ -52,3 +52,36 @@ def test_the_wheel_ships_every_model_scenario_and_data_file(tmp_path):
         assert rel in names, f"{rel} not in the wheel"
     tops = {n.split("/")[0] for n in names if not n.startswith("ej_drake-")}
     assert tops == {"ej_drake"}, tops
+
+
+def _ej_imports(path):
+    """Every ej_drake module a source file imports (at any depth of the file)."""
+    import ast
+
+    tree = ast.parse(path.read_text())
+    names = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names |= {a.name for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names.add(node.module)
+    return {n for n in names if n == "ej_drake" or n.startswith("ej_drake.")}
+
+
+def test_house_rules_on_imports():
+    """The CLI is the top floor (nothing below imports it); springs and the dynamics
+    core are leaf math (they import no other part of ej-drake)."""
+    import ej_drake
+
+    root = Path(ej_drake.__file__).parent
+    broken = []
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root).as_posix()
+        imports = _ej_imports(path)
+        if not rel.startswith("cli/"):
+            broken += [f"{rel} imports {m}" for m in imports if m.startswith("ej_drake.cli")]
+        for leaf in ("springs", "dynamics"):
+            if rel.startswith(f"{leaf}/"):
+                broken += [f"{rel} imports {m}" for m in imports
+                           if not m.startswith(f"ej_drake.{leaf}")]
+    assert not broken, broken

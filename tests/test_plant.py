@@ -11,7 +11,7 @@ from pydrake.systems.primitives import ConstantVectorSource, Linearize
 
 from ej_drake.plant import make_elastic_plant
 from ej_drake.robot import PassiveElastic, Rigid, load_robot, make_multibody_plant, robot_names
-from ej_drake.springs import make_spring
+from ej_drake.robot.spec import make_spring
 
 ALL_ROBOTS = ["single_joint", "single_joint_fsj", "hand_arm", "flexible_base_arm", "centauro_arm"]
 

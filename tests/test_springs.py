@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from pydrake.autodiffutils import AutoDiffXd
 
-from ej_drake.robot.spec import Cubic, Fsj, Linear
+from ej_drake.robot.spec import Cubic, Fsj, Linear, make_spring
 from ej_drake.springs import (
     FSJ_C3,
     FSJ_MAX_TORQUE,
@@ -17,7 +17,6 @@ from ej_drake.springs import (
     ScaledSpring,
     Spring,
     fsj_k0,
-    make_spring,
 )
 
 SIGMAS_DEG = [0.0, 2.5, 5.0, 7.5, 10.0]

@@ -21,8 +21,6 @@ import os
 import sys
 from pathlib import Path
 
-from ej_drake.cli.progress import ProgressBar
-
 
 class UserError(Exception):
     """Bad input from the user: reported as one line, exit code 2."""
@@ -72,46 +70,6 @@ def cmd_list(args) -> int:
     return 0
 
 
-def run_one(loaded, out: Path, duration=None, replay: bool = False, quiet: bool = False,
-            exaggerate: float = 1.0):
-    """Simulate one loaded scenario and write metrics.json, run.npz and plots (and
-    replay.html with ``replay``; passive joints drawn ``exaggerate`` times farther
-    from rest, a drawing option only)."""
-    import json
-
-    from ej_drake.analysis.metrics import tracking_metrics
-    from ej_drake.viz.plots import plot_run
-
-    out.mkdir(parents=True, exist_ok=True)
-    bar = None if quiet else ProgressBar(loaded.name)
-    try:
-        log = _simulate_one(loaded, out, duration, replay, exaggerate, bar)
-    finally:
-        if bar is not None:
-            bar.close()
-    metrics = tracking_metrics(log)
-    metrics["scenario"] = str(loaded.path)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    log.save_npz(out / "run.npz")
-    plot_run(log, out, title=loaded.name)
-    return metrics
-
-
-def _simulate_one(loaded, out, duration, replay, exaggerate, bar):
-    from ej_drake.scenario import build_scenario, simulate
-
-    progress = None if bar is None else bar.update
-    if replay:
-        from ej_drake.viz.replay import record_replay
-
-        log = record_replay(loaded, out / "replay.html", duration=duration,
-                            exaggerate=exaggerate, progress=progress).log
-    else:
-        log = simulate(build_scenario(loaded, duration=duration), duration=duration,
-                       progress=progress)
-    return log
-
-
 def cmd_run(args) -> int:
     from ej_drake.outputs import staged_output
     from ej_drake.scenario.schema import check_duration
@@ -122,6 +80,8 @@ def cmd_run(args) -> int:
     out = Path(args.out) if args.out else Path("results") / loaded.name
     if args.exaggerate is not None:
         _positive_option(args.exaggerate, loaded, "--exaggerate", low=1.0, strict=False)
+    from ej_drake.experiments.run_files import run_one
+
     with staged_output(out, keep=_keep_diverged_log) as tmp:
         metrics = run_one(loaded, tmp, duration=args.duration,
                           replay=args.replay or args.exaggerate is not None,

@@ -20,7 +20,7 @@ import numpy as np
 
 from ej_drake.dynamics import KinematicTree, build_tree
 from ej_drake.robot import JointLayout, Robot, load_robot, make_multibody_plant
-from ej_drake.springs import make_spring
+from ej_drake.robot.spec import make_spring
 
 
 @dataclasses.dataclass

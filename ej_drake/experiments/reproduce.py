@@ -42,7 +42,7 @@ EXIT_STRICT, EXIT_ERROR = 1, 3
 
 def reproduce_scenarios(out: Path) -> dict:
     """Run every shipped scenario; return {name: metrics}."""
-    from ej_drake.cli.main import run_one
+    from ej_drake.experiments.run_files import run_one
     from ej_drake.scenario import load_scenario, scenario_files
 
     out.mkdir(parents=True, exist_ok=True)
@@ -62,9 +62,9 @@ def run_paper(name: str, out: Path, stage=None) -> dict:
     """Run one paper's experiment, its replays and diagram pictures into
     ``out/<name>/``; return what ``artifacts.json`` records. ``stage(what)`` is
     called after each step (the overall progress bar)."""
-    from ej_drake.cli.progress import ProgressBar
     from ej_drake.experiments.artifacts import replay_specs_for, write_replay
     from ej_drake.experiments.claims import write_claims
+    from ej_drake.progress import ProgressBar
 
     folder = out / name
     folder.mkdir(parents=True, exist_ok=True)
@@ -139,8 +139,8 @@ def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = Fa
 def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool):
     """Run ``paper`` into ``tmp`` (the report also reads ``out``'s earlier results);
     returns (exit code, lines to print once the results are in ``out``)."""
-    from ej_drake.cli.progress import ProgressBar
     from ej_drake.experiments.report import write_report
+    from ej_drake.progress import ProgressBar
 
     t_start = time.perf_counter()
     if paper == "scenarios":

@@ -48,8 +48,8 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.plant.joint_side_numba import rates_and_force
+from ej_drake.robot.spec import make_spring
 from ej_drake.scalars import SCALARS
-from ej_drake.springs import make_spring
 
 
 def smooth_friction(w, viscous, coulomb, scale):

@@ -21,6 +21,7 @@ from ej_drake.robot.spec import (
     RobotSpec,
     Scaled,
     SpringSpec,
+    make_spring,
 )
 
 __all__ = [
@@ -40,6 +41,7 @@ __all__ = [
     "add_robot",
     "load_robot",
     "make_multibody_plant",
+    "make_spring",
     "models_dir",
     "robot_names",
 ]

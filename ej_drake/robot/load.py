@@ -151,7 +151,7 @@ def _check_spring(spring, path, key: str) -> None:
     if isinstance(spring, Scaled):
         _check_spring(spring.base, path, f"{key}.base")
     if isinstance(spring, (Fsj, Cubic, Scaled)):
-        from ej_drake.springs import make_spring
+        from ej_drake.robot.spec import make_spring
 
         try:
             make_spring(spring)

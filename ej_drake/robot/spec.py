@@ -20,6 +20,8 @@ All quantities are on the link side of the gearbox, SI units, radians.
 import dataclasses
 from typing import Dict, List, Optional, Union
 
+from ej_drake.springs import CubicSpring, FsjSpring, LinearSpring, Spring
+
 
 @dataclasses.dataclass
 class Linear:
@@ -157,3 +159,31 @@ class RobotSpec:
     # not included); finite and > 0, 1 = the file's values. A scenario sets it on
     # the controller's model only through ``controller_mass_scale`` (model error).
     mass_scale: float = 1.0
+
+
+def make_spring(spec) -> Spring:
+    """The spring for a spec dataclass: ``Linear(stiffness)`` -> :class:`LinearSpring`
+    (unbounded working range), ``Fsj(sigma)`` -> :class:`FsjSpring`,
+    ``Cubic(linear, cubic, max_deflection)`` -> :class:`CubicSpring` (k1 = linear,
+    k3 = cubic; Assumption 1 checked over |phi| <= max_deflection),
+    ``Scaled(base, factor)`` -> ``make_spring(base).scaled(factor)``
+    (:class:`ScaledSpring`).
+
+    A ``Spring`` instance is returned unchanged. Raises ValueError (naming the
+    parameter) when the spec violates Keppler Assumption 1 or its range, and
+    TypeError for any other object.
+    """
+    if isinstance(spec, Spring):
+        return spec
+    if isinstance(spec, Linear):
+        return LinearSpring(spec.stiffness)
+    if isinstance(spec, Fsj):
+        return FsjSpring(spec.sigma)
+    if isinstance(spec, Cubic):
+        return CubicSpring(spec.linear, spec.cubic, max_deflection=spec.max_deflection)
+    if isinstance(spec, Scaled):
+        return make_spring(spec.base).scaled(spec.factor)
+    raise TypeError(
+        f"make_spring: expected a Linear, Fsj, Cubic or Scaled spec (this module), got "
+        f"{type(spec).__name__}"
+    )

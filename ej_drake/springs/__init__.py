@@ -14,7 +14,6 @@ Working range |tau_e| <= 67.49 Nm (= 0.26 rad at the softest setting).
 """
 
 from .base import ScaledSpring, Spring
-from .factory import make_spring
 from .polynomial import (
     FSJ_C3,
     FSJ_K0_SOFT,
@@ -35,7 +34,6 @@ __all__ = [
     "CubicSpring",
     "FsjSpring",
     "fsj_k0",
-    "make_spring",
     "FSJ_C3",
     "FSJ_K0_STIFF",
     "FSJ_K0_SOFT",

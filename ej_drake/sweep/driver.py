@@ -87,7 +87,7 @@ def run_sweep(loaded, out: Path, scheduler: Optional[str] = None,
     Raises SweepFolderError (a ValueError) if ``out`` holds a different sweep;
     ConnectionError if the scheduler cannot be reached.
     """
-    from ej_drake.cli.progress import ProgressBar
+    from ej_drake.progress import ProgressBar
 
     t_start = time.perf_counter()
     out = Path(out)
