@@ -517,12 +517,9 @@ def _passivity(results=None) -> Claim:
         f"{m_k:.2e} (injected {inj_k:.2e} J, max S {s_k:.3g} J). The first version also "
         "evaluated S with the controller's model-based eta_dot (margin 0.83); fixed")
 def _figure_tracking(log, u_cmd, out):
-    import matplotlib
+    from ej_drake.viz.plots import figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(3, 1, figsize=(7, 8), sharex=True)
+    fig, ax = figure(3, 1, sharex=True, figsize=(7, 8))
     ax[0].plot(log.t, np.degrees(log.q[:, log.measured]))
     ax[0].plot(log.t, np.degrees(log.q_d), "k:", lw=0.8)
     ax[0].set_ylabel("q, q_d (deg)")
@@ -535,16 +532,12 @@ def _figure_tracking(log, u_cmd, out):
     ax[2].set_xlabel("t (s)")
     fig.suptitle("Keppler Fig. 4 (ours): tracking, 0.6 s time constant")
     fig.savefig(out / "keppler_fig4_tracking.png", dpi=100)
-    plt.close(fig)
 
 
 def _figure_impact(logk, tk, logp, tp, out):
-    import matplotlib
+    from ej_drake.viz.plots import figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(2, 2, figsize=(10, 6), sharex=True)
+    fig, ax = figure(2, 2, sharex=True, figsize=(10, 6))
     for col, (log, t_imp, title) in enumerate(((logp, tp, "motor PD"),
                                                (logk, tk, "Keppler"))):
         ax[0, col].plot(log.t, np.degrees(log.error))
@@ -558,4 +551,3 @@ def _figure_impact(logk, tk, logp, tp, out):
         ax[1, col].set_xlabel("t (s)")
     fig.suptitle("Keppler Fig. 5 (ours): 3 kg rope pendulum impact while holding")
     fig.savefig(out / "keppler_fig5_impact.png", dpi=100)
-    plt.close(fig)

@@ -311,10 +311,7 @@ def _cumtrapz(y, t):
 def _figures(
     out: Path, moves: Dict[str, OttRun], torques: Dict[str, OttRun], passive
 ) -> List[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from ej_drake.viz.plots import figure
 
     paths = []
 
@@ -322,11 +319,10 @@ def _figures(
         fig.tight_layout()
         p = out / name
         fig.savefig(p, dpi=100)
-        plt.close(fig)
         paths.append(p)
 
     m3, m5, mr = moves["3iter"], moves["5iter"], moves["reference"]
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig, ax = figure(figsize=(7, 3.5))
     ax.plot(m3.t, m3.f0[:, 0], "-", label="desired x_0")
     ax.plot(m3.t, m3.f0[:, 0] + m3.e[:, 0], "--", label="actual x (3 iterations)")
     ax.set(xlabel="t (s)", ylabel="x (m)", title="Ott Fig. 4: motion in x-direction")
@@ -338,7 +334,7 @@ def _figures(
         [("e_t", "translational error e_t (m)", "fig5_translational_error.png"),
          ("e_r", "orientation error e_r (rad)", "fig6_orientation_error.png")]
     ):
-        fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+        fig, axes = figure(1, 2, figsize=(11, 3.6))
         for ax, logscale in zip(axes, (False, True)):
             for run, style, lab in ((m3, "-", "flexible base, 3 it."), (m5, ":", "5 it."),
                                     (mr, "--", "reference")):
@@ -355,7 +351,7 @@ def _figures(
         fig.suptitle(f"Ott Fig. {5 + idx}: {label.split(' (')[0]} during the 0.5 m move")
         save(fig, fn)
 
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig, ax = figure(figsize=(7, 3.5))
     ax.plot(m3.t, m3.x_b[:, 0], "-", label="x_b, flexible base controller (3 it.)")
     ax.plot(mr.t, mr.x_b[:, 0], "--", label="x_b, reference controller")
     ax.plot(m3.t, m3.x_bar[:, 0], ":", label="estimate x_b-bar(theta) (3 it.)")
@@ -365,7 +361,7 @@ def _figures(
     save(fig, "fig7_base_deflection.png")
 
     t3, t5, tr = torques["3iter"], torques["5iter"], torques["reference"]
-    fig, ax = plt.subplots(figsize=(7, 3.5))
+    fig, ax = figure(figsize=(7, 3.5))
     for run, style, lab in ((t3, "-", "3 iterations"), (t5, "--", "5 iterations"),
                             (tr, ":", "reference")):
         ax.plot(run.t, run.e_r, style, label=lab)
@@ -375,7 +371,7 @@ def _figures(
     ax.legend()
     save(fig, "fig8_torque_orientation_error.png")
 
-    fig, axes = plt.subplots(1, 2, figsize=(11, 3.6))
+    fig, axes = figure(1, 2, figsize=(11, 3.6))
     for ax, logscale in zip(axes, (False, True)):
         for run, style, lab in ((t3, "-", "3 iterations"), (t5, "--", "5 iterations")):
             ax.plot(run.t, run.e_t, style, label=lab)
@@ -390,7 +386,7 @@ def _figures(
 
     if passive is not None:
         run, S = passive
-        fig, ax = plt.subplots(figsize=(7, 3.5))
+        fig, ax = figure(figsize=(7, 3.5))
         ax.plot(run.t, S["V"] - S["V"][0], label="V(t) - V(0)")
         ax.plot(run.t, S["supply"], "--", label="int qd^T tau_ext")
         ax.plot(run.t, S["supply"] - S["dissipation"], ":", label="supply - dissipation (23)")

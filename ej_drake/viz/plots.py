@@ -1,14 +1,23 @@
-"""Matplotlib figures of a run: link positions against the desired ones, torques."""
+"""Matplotlib figures of a run: link positions against the desired ones, torques.
+
+Drawn with matplotlib's object API (``matplotlib.figure.Figure``, :func:`figure`),
+so the library never touches pyplot's global state or the backend: a notebook
+that imports ej_drake still shows its own ``plt`` figures inline."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+
+def figure(*args, figsize=(8, 4), **kwargs):
+    """(Figure, axes) like ``pyplot.subplots(*args, figsize=..., **kwargs)``, without
+    pyplot (no backend, no global figure list: save it with ``fig.savefig``)."""
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=figsize)
+    return fig, fig.subplots(*args, **kwargs)
 
 
 def plot_run(log, out: Path, title: str = "") -> list:
@@ -18,7 +27,7 @@ def plot_run(log, out: Path, title: str = "") -> list:
     names = [log.joint_names[i] for i in log.measured]
     n = len(names)
     paths = []
-    fig, axes = plt.subplots(n, 1, figsize=(8, 1.8 * n + 1), sharex=True, squeeze=False)
+    fig, axes = figure(n, 1, sharex=True, squeeze=False, figsize=(8, 1.8 * n + 1))
     for k, ax in enumerate(axes[:, 0]):
         ax.plot(log.t, np.rad2deg(log.q[:, log.measured[k]]), label="q")
         ax.plot(log.t, np.rad2deg(log.q_d[:, k]), "--", label="q_d")
@@ -30,9 +39,8 @@ def plot_run(log, out: Path, title: str = "") -> list:
     fig.tight_layout()
     paths.append(out / "tracking.png")
     fig.savefig(paths[-1], dpi=90)
-    plt.close(fig)
 
-    fig, ax = plt.subplots(figsize=(8, 3.5))
+    fig, ax = figure(figsize=(8, 3.5))
     for k in range(n):
         ax.plot(log.t, log.motor_torque[:, k], label=names[k])
     ax.set_xlabel("t (s)")
@@ -43,5 +51,4 @@ def plot_run(log, out: Path, title: str = "") -> list:
     fig.tight_layout()
     paths.append(out / "torques.png")
     fig.savefig(paths[-1], dpi=90)
-    plt.close(fig)
     return paths
