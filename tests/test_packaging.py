@@ -52,6 +52,11 @@ def test_the_wheel_ships_every_model_scenario_and_data_file(tmp_path):
         assert rel in names, f"{rel} not in the wheel"
     tops = {n.split("/")[0] for n in names if not n.startswith("ej_drake-")}
     assert tops == {"ej_drake"}, tops
+    # PEP 561 marker, and the license in the wheel's metadata.
+    assert "ej_drake/py.typed" in names
+    meta = next(n for n in names if n.endswith(".dist-info/METADATA"))
+    assert "BSD-3-Clause" in zipfile.ZipFile(wheel).read(meta).decode()
+    assert (repo / "LICENSE").read_text().startswith("BSD 3-Clause License")
 
 
 def _ej_imports(path):

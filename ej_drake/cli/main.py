@@ -171,6 +171,15 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def _drake_version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("drake")
+    except PackageNotFoundError:
+        return "unknown"
+
+
 class _Parser(argparse.ArgumentParser):
     """argparse with errors on one line (``ej-drake: error: ...``, exit code 2)."""
 
@@ -180,9 +189,34 @@ class _Parser(argparse.ArgumentParser):
                   "--help)\n")
 
 
+EXAMPLES = """\
+examples:
+  ej-drake list                                  the shipped scenarios
+  ej-drake run hand_arm_move                     simulate one (a shipped name or a path)
+  ej-drake run my_scenario.yaml --replay --out results/mine
+                                                 ... with a Meshcat replay.html
+  ej-drake check keppler_hold                    stability, passivity, energy audit
+  ej-drake reproduce --paper giusti              one paper's experiments and report
+  ej-drake reproduce                             every paper: results/report.md
+  ej-drake sweep ott_base_stiffness --workers 2  a robustness sweep on dask
+
+exit codes: 0 done; 1 --strict and a check or claim failed; 2 bad input or a
+diverged run (one line: FILE: KEY: what is wrong); 3 an internal error (traceback
+in OUT/FAILED; reproduce: an experiment failed, see the report); 130 interrupted.
+Documentation: docs/index.md in the repository.
+"""
+
+
 def make_parser() -> argparse.ArgumentParser:
-    p = _Parser(prog="ej-drake", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
+    from ej_drake import __version__
+
+    p = _Parser(prog="ej-drake",
+                description="Simulate, check and reproduce the control of elastic-joint "
+                "robots (Keppler, Ott, Giusti) on Drake.",
+                epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--version", action="version",
+                   version=f"ej-drake {__version__} (pydrake {_drake_version()})")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     pl = sub.add_parser("list", help="list the shipped scenarios")
     pl.add_argument("--all", action="store_true", help="include diagrams/negative/")
     pl.set_defaults(func=cmd_list)
