@@ -2,8 +2,9 @@
 
 Each controller module defines a config dataclass (the YAML entry, e.g.
 ``!MotorPd {...}``) and a build function ``(config, ControllerModel) -> System``.
-``ControllerSpec`` is the union the scenario loader accepts; add a new
-controller by adding its config type here and its builder to ``_BUILDERS``.
+``ControllerSpec`` is the union of the shipped ones; a user's controller is added
+with :func:`ej_drake.register_controller` (``ej_drake.scenario.plugins``, which
+calls :func:`add_builder` and widens the scenario's ``controller`` field).
 """
 
 from __future__ import annotations
@@ -29,6 +30,20 @@ _BUILDERS = {
     ClassicalId: build_giusti,
     Pdfc: build_giusti,
 }
+
+
+def add_builder(config_type: type, builder, sampled: bool = False) -> None:
+    """Register ``builder`` for ``config_type`` (see ej_drake.scenario.plugins)."""
+    _BUILDERS[config_type] = builder
+    if sampled:
+        _SAMPLED.add(builder)
+    else:
+        _SAMPLED.discard(builder)
+
+
+def controller_types() -> list:
+    """Every registered controller config type, shipped ones first."""
+    return list(_BUILDERS)
 
 
 def default_controller():

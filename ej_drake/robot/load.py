@@ -72,8 +72,34 @@ class Robot:
 
     @property
     def model_path(self) -> Path:
-        """Absolute path of the URDF/SDF file."""
-        return (self.directory / self.spec.model).resolve()
+        """Absolute path of the URDF/SDF file: the spec's ``model`` relative to the
+        robot YAML, or a ``package://NAME/...`` URL resolved with
+        :meth:`package_map`."""
+        model = self.spec.model
+        if model.startswith("package://"):
+            name, _, rel = model[len("package://"):].partition("/")
+            pm = self.package_map()
+            if not pm.Contains(name):
+                return Path(model)  # not a file; load_robot names the package
+            return (Path(pm.GetPath(name)) / rel).resolve()
+        return (self.directory / model).resolve()
+
+    def package_map(self):
+        """Drake's PackageMap for this robot's ``package://`` URLs (of ``model`` and of
+        the meshes inside it): Drake's own packages, ``ej_drake_models`` (the shipped
+        models), the spec's ``packages`` (name -> folder, relative to the robot YAML),
+        and the packages on ROS_PACKAGE_PATH."""
+        from pydrake.multibody.parsing import PackageMap
+
+        pm = PackageMap()
+        pm.Add("ej_drake_models", str(models_dir()))
+        pm.PopulateFromRosPackagePath()
+        for name, folder in self.spec.packages.items():
+            path = (self.directory / folder).resolve()
+            if pm.Contains(name):
+                pm.Remove(name)
+            pm.Add(name, str(path))
+        return pm
 
     def with_joints(self, kind, **changes) -> "Robot":
         """A copy whose joint entries of type ``kind`` (a class or tuple of classes)
@@ -135,6 +161,17 @@ def load_robot(name_or_path: Union[str, Path]) -> Robot:
     robot = Robot(name=name, spec=spec, directory=path.parent.resolve(), file=path)
     if not robot.spec.model:
         raise RobotError("is empty", file=path, key="model", allowed="a URDF or SDF file")
+    for name, folder in spec.packages.items():
+        if not (robot.directory / folder).is_dir():
+            raise MissingFileError(f"package folder '{folder}' does not exist", file=path,
+                                   key=f"packages.{name}")
+    if robot.spec.model.startswith("package://"):
+        package = robot.spec.model[len("package://"):].split("/", 1)[0]
+        if not robot.package_map().Contains(package):
+            raise MissingFileError(
+                f"package '{package}' of '{robot.spec.model}' is unknown", file=path,
+                key="model", allowed="ej_drake_models, a name under packages:, or one "
+                "on ROS_PACKAGE_PATH")
     if not robot.model_path.is_file():
         raise MissingFileError(
             f"model file '{robot.spec.model}' not found (looked at {robot.model_path})",
@@ -218,7 +255,7 @@ def add_robot(
     check_inertials(robot.model_path)  # Drake only warns, then simulates another body
     parser = Parser(plant)
     parser.SetAutoRenaming(True)  # several copies of one model (batches) get own names
-    parser.package_map().Add("ej_drake_models", str(models_dir()))
+    parser.package_map().AddMap(robot.package_map())  # package:// in the model
     try:
         if spec.mass_scale != 1.0:  # link masses and inertias scaled in the model text
             from ej_drake.robot.mass_scale import scaled_model_text

@@ -141,8 +141,12 @@ class RobotSpec:
 
     # One-line description shown by `ej-drake list`.
     description: str = ""
-    # URDF/SDF file, relative to the robot YAML or a package://ej_drake_models/ URL.
+    # URDF/SDF file, relative to the robot YAML, or a package:// URL: package
+    # ej_drake_models (the shipped models), a package named in ``packages``, or one
+    # on ROS_PACKAGE_PATH (resolved with Drake's PackageMap, as the model's meshes).
     model: str = ""
+    # Packages for package:// URLs (name -> folder, relative to the robot YAML).
+    packages: Dict[str, str] = dataclasses.field(default_factory=dict)
     # Name of the body welded to the world (None: the model welds itself, or is
     # welded already, e.g. by a <joint type="fixed"> to "world").
     base_body: Optional[str] = None

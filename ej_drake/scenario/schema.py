@@ -160,6 +160,9 @@ def resolve_scenario_path(name: Union[str, Path]) -> Path:
 def load_scenario(path: Union[str, Path]) -> "LoadedScenario":
     """Load a scenario file (a path or a shipped name). Raises a ScenarioError
     (ConfigError, MissingFileError) naming the file and the key."""
+    from ej_drake.scenario.plugins import load_entry_points
+
+    load_entry_points()  # controllers registered by installed packages
     path = resolve_scenario_path(path)
     scenario = load_typed(Scenario, path)
     check_scenario(scenario, path)
