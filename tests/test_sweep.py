@@ -486,3 +486,31 @@ def test_reproduce_report_includes_the_sections_of_sweeps_below_it(local_run, tm
     assert rp.reproduce("fake", tmp_path) == 0
     report = (tmp_path / "report.md").read_text()
     assert "## Sweep: tiny" in report and "sweeps/tiny/fig1_heatmap" in report
+
+
+def test_energy_margin_metric_is_the_checks_audit(tmp_path):
+    """The energy_margin metric of a point equals `ej-drake check`'s energy margin of
+    that point's scenario, and a controller without a storage function gives NaN."""
+    from ej_drake.analysis.check import check_scenario
+
+    text = ("title: margin\nbase: keppler_hold\nset: {duration: 0.05}\n"
+            "axes:\n  - {path: controller.kp.0, values: [1000.0, 400.0]}\n"
+            "metrics: [energy_margin]\n")
+    loaded = load_sweep(_write(tmp_path / "m.yaml", text))
+    rows = [run_point(loaded.plan, p) for p in loaded.points()]
+    assert all(r["status"] == "ok" for r in rows), rows
+    from ej_drake.sweep.run import point_scenario
+
+    for p, row in zip(loaded.points(), rows):
+        sc, _ = point_scenario(loaded.plan, p)
+        expected = check_scenario(sc, audit=True)["energy_margin"]
+        assert row["energy_margin"] == pytest.approx(expected, abs=1e-12), (row, expected)
+        assert row["energy_margin"] >= -1e-3, row  # Keppler's loop is passive (Prop. 2)
+    _write(tmp_path / "zero.yaml", "robot: single_joint\ncontroller: !ZeroTorque {}\n"
+           "duration: 0.05\n")
+    zero = ("title: zero\nbase: zero.yaml\n"
+            "axes:\n  - {path: spring_scale, values: [1.0]}\nmetrics: [energy_margin]\n")
+    loaded = load_sweep(_write(tmp_path / "z.yaml", zero))
+    (p,) = loaded.points()
+    row = run_point(loaded.plan, p)
+    assert row["status"] == "ok" and np.isnan(row["energy_margin"]), row

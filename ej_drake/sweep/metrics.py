@@ -123,6 +123,20 @@ def _local_contraction(run, plan):
 
 _contraction, _contraction_err = _report_value("contraction")
 
+
+def _energy_margin(run, plan):
+    """The energy audit of ``ej-drake check`` on the point's scenario
+    (ej_drake.analysis.check): the closed loop without sampling or noise, excited by
+    tau_ext at its hold (or along its trajectory), the storage function's balance
+    S(t) - S(0) - supply(t) checked; the margin is minus the largest relative
+    violation (>= -1e-3: passive within the integration tolerance). NaN without a
+    registered storage function for the controller or when the check refuses."""
+    from ej_drake.analysis.check import check_scenario
+
+    result = check_scenario(run.built.loaded, audit=True)
+    margin = result.get("energy_margin")
+    return NAN if margin is None else float(margin)
+
 METRICS: Dict[str, Metric] = {
     "max_error_norm": Metric("rad", "max over time of ||q - q_d|| (measured joints)",
                              lambda r, p: float(_error_norm(r).max())),
@@ -136,6 +150,10 @@ METRICS: Dict[str, Metric] = {
                             "settling_band (inf: not by the end)", _settling_time),
     "peak_torque": Metric("Nm", "max over time and joints of the applied |motor torque|",
                           lambda r, p: float(np.abs(r.log.motor_torque).max())),
+    "energy_margin": Metric(
+        "", "ej-drake check's energy audit of the point's loop (continuous, noise-free): "
+        "minus the largest relative violation of S(t) - S(0) <= supply (>= -0.001 holds; "
+        "NaN without a storage function); a few seconds per point", _energy_margin),
     "diverged": Metric("", "the run diverged (state not finite or |q - q_d| > "
                        "diverged_error)", lambda r, p: bool(r.diverged), kind="bool"),
     "impact_settling_time": Metric(
