@@ -120,9 +120,11 @@ def test_a_point_equals_the_scenario_changed_by_hand_and_run_alone(local_run):
 
 
 # -- a scheduler and a worker started by hand --------------------------------------------
-def _start(args, log):
+def _start(args, log, cwd):
+    # cwd outside the checkout: `python -m` puts the cwd first on sys.path, and the
+    # source tree's ej_drake/ lacks the models and diagrams an installed package has.
     return subprocess.Popen([sys.executable, "-m", *args], stdout=log, stderr=subprocess.STDOUT,
-                            start_new_session=True)
+                            start_new_session=True, cwd=cwd)
 
 
 def _stop(proc) -> None:
@@ -143,7 +145,7 @@ def test_the_same_sweep_through_a_scheduler_and_worker_gives_the_same_table(loca
     try:
         procs.append(_start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1",
                              "--port", "0", "--no-dashboard", "--scheduler-file",
-                             str(sched_file)], log))
+                             str(sched_file)], log, tmp_path))
         deadline = time.time() + 60
         while not sched_file.is_file() and time.time() < deadline:
             assert procs[0].poll() is None, (tmp_path / "dask.log").read_text()
@@ -151,7 +153,8 @@ def test_the_same_sweep_through_a_scheduler_and_worker_gives_the_same_table(loca
         address = json.loads(sched_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:"), address
         procs.append(_start(["distributed.cli.dask_worker", address, "--nworkers", "1",
-                             "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"], log))
+                             "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"], log,
+                            tmp_path))
         out = tmp_path / "out"
         assert main(["sweep", str(loaded.path), "--out", str(out), "--scheduler", address,
                      "--quiet"]) == 0
@@ -187,7 +190,7 @@ def test_resume_after_killing_the_run_recomputes_only_the_missing_points(tmp_pat
     proc = subprocess.Popen(
         [sys.executable, "-m", "ej_drake.cli.main", "sweep", str(sweep), "--out", str(out),
          "--workers", "1", "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-        start_new_session=True)
+        start_new_session=True, cwd=tmp_path)  # the installed package, not the source tree
     try:
         deadline = time.time() + 120
         while len(_lines(out / "rows.jsonl")) < 2 and time.time() < deadline:
