@@ -112,7 +112,7 @@ def sampled_filter(t, u, K, period):
 
 
 def detection_time(t, r, threshold) -> Optional[float]:
-    """The first sample time where |r_j| > threshold_j for some joint j, or None."""
+    """The first sample time where abs(r_j) > threshold_j for some joint j, or None."""
     over = np.any(np.abs(np.asarray(r)) > np.asarray(threshold, float), axis=1)
     hit = np.nonzero(over)[0]
     return float(t[hit[0]]) if hit.size else None

@@ -18,7 +18,7 @@ evaluates S after every integrator step (a Simulator monitor). It reports
   <= 0 too (an inverted pendulum held too softly satisfies the inequality with
   its physical energy, but that energy falls below S(x*): not a storage);
 
-both relative to ``scale`` = max |W| + max |S - S(0)|; the audit holds if both
+both relative to ``scale`` = max abs(W) + max abs(S - S(0)); the audit holds if both
 are <= ``tol`` (integration error; default 1e-3).
 
 A storage whose supply is not y^T tau_ext (Giusti's V = 1/2 r^T M r with the

@@ -101,7 +101,7 @@ def lyapunov_rate(terms, KD) -> float:
 
 
 def residual_link(point: ClosedLoopPoint):
-    """Keppler (6) with the plant's qdd, tau_ext = 0: (max |residual|, max |term|)."""
+    """Keppler (6) with the plant's qdd, tau_ext = 0: (max abs(residual), max abs(term))."""
     from ej_drake.dynamics import coriolis_times
 
     _, terms, _ = point.terms()
@@ -117,7 +117,7 @@ def residual_link(point: ClosedLoopPoint):
 
 def residual_motor(point: ClosedLoopPoint, h=1e-6):
     """Keppler (21): M_eta eta_dd + C_eta eta_d + psi(eta - q~) + K_D eta_d + K_P eta;
-    eta_dd and A_dot along the plant. Returns (max |residual|, max |term|)."""
+    eta_dd and A_dot along the plant. Returns (max abs(residual), max abs(term))."""
     _, terms, KD = point.terms()
     eta_dd = point.rate(lambda u, t, k: t.eta_dot, h)
     B = point.model.motor_inertia

@@ -10,7 +10,7 @@ linearizes the continuous version of a scenario's loop (control period 0).
 
 :func:`modal_summary` turns the state matrix into what a control engineer reads:
 eigenvalues lambda, the slowest mode (largest real part), natural frequencies
-|lambda| and damping ratios zeta = -Re(lambda) / |lambda|.
+abs(lambda) and damping ratios zeta = -Re(lambda) / abs(lambda).
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ class LinearModel:
     """x_dot = A x + B u, y = C x + D u about an operating point (x0, u0).
 
     ``state_names`` label the entries of x (root-context continuous state order);
-    ``residual`` is max |x_dot(x0, u0)| (0 at an exact equilibrium).
+    ``residual`` is max abs(x_dot(x0, u0)) (0 at an exact equilibrium).
     """
 
     A: np.ndarray
@@ -155,7 +155,7 @@ def linearize_continuous(
 
 def refine_equilibrium(diagram, context, iterations: int = 10, tol: float = 1e-10) -> float:
     """Newton steps x <- x - A^+ x_dot on the continuous state of ``context`` until
-    max |x_dot| <= tol * (1 + max |x|); returns the final max |x_dot|.
+    max abs(x_dot) <= tol * (1 + max abs(x)); returns the final max abs(x_dot).
 
     For loops whose equilibrium is not exactly the plant's static equilibrium at
     q_d (e.g. a controller that leaves a steady-state offset).

@@ -8,13 +8,13 @@ joints, robot-local generalized forces), exported through the builder's
 ``extra`` hook as ``passivity_input``; the output y is selected from the plant's
 ``link_state`` [q; v] by a MatrixGain and exported as ``passivity_output``:
 
-==========================  ===========================  ============================
-port                        y                            use
-==========================  ===========================  ============================
-``link_velocity``           v                            default: tau_ext -> v
-``tracking_error_velocity`` v - qd_d                     Keppler's port for tracking
-``link_position``           q - q*                       never passive (negative control)
-==========================  ===========================  ============================
+============================  ===========================  ============================
+port                          y                            use
+============================  ===========================  ============================
+``link_velocity``             v                            default: tau_ext -> v
+``tracking_error_velocity``   v - qd_d                     Keppler's port for tracking
+``link_position``             q - q*                       never passive (negative control)
+============================  ===========================  ============================
 
 At the equilibrium (a hold, qd_d = 0) the tracking-error port linearizes to
 the same (A, B, C, D) as ``link_velocity``; the difference matters along
@@ -213,7 +213,7 @@ def set_equilibrium(
     """Put ``context`` at the loop's equilibrium at time ``eq.time``.
 
     First the builder's static equilibrium at q_d (no initial offset): exact for
-    a motor PD. If max |x_dot| there exceeds ``tol`` (1 + max |x|), e.g. Ott's
+    a motor PD. If max abs(x_dot) there exceeds ``tol`` (1 + max abs(x)), e.g. Ott's
     controller, whose ``desired`` is a task-space offset, the scenario's own
     motion is simulated on the continuous loop from its initial conditions until
     ``eq.motion_end + settle_time`` and Newton steps at ``eq.time`` refine the

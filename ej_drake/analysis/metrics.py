@@ -6,7 +6,7 @@ import numpy as np
 
 
 def tracking_metrics(log) -> dict:
-    """Per measured joint: final and maximum |q - q_d| (rad), maximum |u| (Nm).
+    """Per measured joint: final and maximum abs(q - q_d) (rad), maximum abs(u) (Nm).
 
     ``log`` is a :class:`ej_drake.scenario.RunLog`.
     """

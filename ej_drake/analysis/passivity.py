@@ -58,8 +58,8 @@ def frequency_response(A, B, C, D, w) -> np.ndarray:
 
 
 def frequency_grid(A, w_min: float, w_max: float, num: int) -> np.ndarray:
-    """Log grid plus, for every mode lambda of A, |lambda| and 41 points across
-    its resonance |Im lambda| +- 4 |Re lambda| (where a lightly damped mode's
+    """Log grid plus, for every mode lambda of A, abs(lambda) and 41 points across
+    its resonance abs(Im lambda) +- 4 abs(Re lambda) (where a lightly damped mode's
     phase turns), all within [w_min, w_max]."""
     w = np.logspace(np.log10(w_min), np.log10(w_max), num)
     if np.asarray(A).size:

@@ -9,7 +9,7 @@ the plant Keppler (1)-(2) (plus link damping D_l qd, which is moved into the
 
 (Keppler's printed (7) has "- n" on the right; equating (1) and (6) gives "+ n"
 on the left, i.e. "- n" on the right-hand side of psi(eta - q~) as written here,
-which is also the sign of the Appendix (41).) Time derivative, Keppler (9)-(12):
+which is also the sign of the Appendix (41).) Time derivative, Keppler (9)-(12)::
 
     theta_dot = A eta_dot + a,  A = kappa(theta - q)^-1 kappa(eta - q~)      (12), App.
     a = qd + kappa(theta - q)^-1 gamma                                       App. (41)
@@ -27,7 +27,7 @@ y = qdd_d). Every model term comes from :mod:`ej_drake.dynamics`.
 eta solve: with a constant D, (7) is explicit per joint, eta = q~ + psi^-1(rhs)
 (the springs' inverse). With a state-dependent D(eta, q~) (modal design,
 Keppler (39)), (7) is solved by the fixed-point iteration of Keppler footnote 5,
-eta_{k+1} = q~ + psi^-1(rhs(D(eta_k))), until max |eta_{k+1} - eta_k| <= tol
+eta_{k+1} = q~ + psi^-1(rhs(D(eta_k))), until max abs(eta_{k+1} - eta_k) <= tol
 (default 1e-12 rad) within max_iter (default 50) iterations; otherwise
 :class:`EtaSolveError` reports the state. The time derivatives of a
 state-dependent D are not included in gamma, a_dot (a documented approximation;

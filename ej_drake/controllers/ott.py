@@ -26,7 +26,7 @@ Task coordinates (``task``):
   wrapped to (-pi, pi]. For ``flexible_base_arm`` (n = -y): (x, z, angle).
 * ``spatial``: e = (p - p_0, r), r = log(R_0^T R_WE) the rotation vector of the
   orientation error (a genuine potential V_c = 1/2 e^T K_d e for any K_d; its
-  Jacobian uses the inverse left Jacobian of SO(3), exact away from |r| = pi).
+  Jacobian uses the inverse left Jacobian of SO(3), exact away from abs(r) = pi).
   The set point's rotation is given as a rotation vector r_0 (R_0 = exp(r_0)).
 
 Set point (documented choice): f_0(t) = ``set_point`` + d(t), where d(t) is the
@@ -134,7 +134,7 @@ def _val(x) -> float:
 
 
 def rotation_log(R):
-    """Rotation vector r (3,) with exp([r]x) = R (|r| < pi), any scalar type."""
+    """Rotation vector r (3,) with exp([r]x) = R (abs(r) < pi), any scalar type."""
     s = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]], dtype=R.dtype)
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
     s2 = s @ s
@@ -147,7 +147,7 @@ def rotation_log(R):
 
 def inverse_left_jacobian(r):
     """J_l^-1(r) of SO(3): r_dot = J_l^-1(r) omega for exp([r]x) with spatial
-    angular velocity omega (exact for |r| < pi)."""
+    angular velocity omega (exact for abs(r) < pi)."""
     S = _skew(r)
     t2 = r @ r
     if _val(t2) < 1e-8:

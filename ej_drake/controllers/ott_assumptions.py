@@ -3,7 +3,7 @@
 In the K_b-norm of Ott Sec. II-A (||v||_K = (v^T K_b v)^(1/2), and for a
 symmetric m x m matrix A the induced ||A||_K = ||R^-T A R^-1||_2 with
 K_b = R^T R; the paper prints R^-T A R, which does not give the stated
-|v^T A v| <= ||A||_K ||v||_K^2; we use the form that does):
+abs(v^T A v) <= ||A||_K ||v||_K^2; we use the form that does):
 
 * Assumption 1: alpha_g = sup_q ||H_g(q)||_K < 1,  H_g = d^2 V_g / dx_b^2.
 * Assumption 2: alpha_c = sup_q ||H_c(q)||_K < 1 - alpha_g,

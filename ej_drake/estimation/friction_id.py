@@ -6,7 +6,7 @@ For elastic joint i, over k samples of a closed-loop run::
     b = u - tau_e - J theta_ddot
 
 theta_ddot by central differences of the logged theta_dot (the plant state, so no
-zero-phase filter is needed here). Samples with |theta_dot| < ``min_speed`` are
+zero-phase filter is needed here). Samples with abs(theta_dot) < ``min_speed`` are
 left out: the plant's Coulomb term is beta_c tanh(w / w_c), which equals
 beta_c sign(w) only away from w = 0.
 """

@@ -201,7 +201,7 @@ def static_equilibrium(controller, q_guess, f0, tau_ext, iterations: int = 20,
     """Closed-loop rest point of Ott (1) with (10)-(14): q (n) with
     g(q) = [-K_b x_b; tau(theta)] + tau_ext (theta_dot = 0, the controller's own k
     iterations), by Newton with a central-difference Jacobian. Uses the
-    controller's model (here the simulated robot itself). Returns (q, max |residual| Nm)."""
+    controller's model (here the simulated robot itself). Returns (q, max abs(residual) Nm)."""
     task = controller.task
     cfg = controller._config
     ip, im = task.passive, task.measured

@@ -165,7 +165,7 @@ def make_spring(spec) -> Spring:
     """The spring for a spec dataclass: ``Linear(stiffness)`` -> :class:`LinearSpring`
     (unbounded working range), ``Fsj(sigma)`` -> :class:`FsjSpring`,
     ``Cubic(linear, cubic, max_deflection)`` -> :class:`CubicSpring` (k1 = linear,
-    k3 = cubic; Assumption 1 checked over |phi| <= max_deflection),
+    k3 = cubic; Assumption 1 checked over abs(phi) <= max_deflection),
     ``Scaled(base, factor)`` -> ``make_spring(base).scaled(factor)``
     (:class:`ScaledSpring`).
 

@@ -47,8 +47,8 @@ class Spring(abc.ABC):
     with a closed-form inverse override :meth:`_deflection_float`.
 
     Attributes:
-        max_deflection: working range |phi| <= max_deflection (rad).
-        max_torque: working range |tau_e| <= max_torque (Nm); max_torque =
+        max_deflection: working range abs(phi) <= max_deflection (rad).
+        max_torque: working range abs(tau_e) <= max_torque (Nm); max_torque =
             psi(max_deflection) for the (odd) springs here.
         min_stiffness: min of kappa(phi) over the working range (Nm/rad); the
             constant c of Keppler (4) restricted to that range.

@@ -17,7 +17,7 @@ The sigma -> k0 map (our choice, geometric in sigma; the stiffness halves every
     k0 (Nm/rad)   800   400    200   100    50
 
 Keppler's experiments use sigma = 5 deg: k0 = 200 Nm/rad. The working range is
-the same torque range for every setting, |tau_e| <= FSJ_MAX_TORQUE =
+the same torque range for every setting, abs(tau_e) <= FSJ_MAX_TORQUE =
 psi_softest(0.26 rad) = 50 * 0.26 + 3100 * 0.26^3 = 67.4856 Nm; the maximum
 deflection is psi^-1(FSJ_MAX_TORQUE): 0.0822 rad at sigma = 0, 0.2047 rad at
 5 deg, 0.26 rad at 10 deg.
@@ -73,8 +73,8 @@ class LinearSpring(Spring):
 
     Args:
         stiffness: K (Nm/rad, N/m for prismatic joints), > 0.
-        max_deflection: optional working range |phi| <= max_deflection (rad).
-        max_torque: optional working range |tau_e| <= max_torque (Nm); give at
+        max_deflection: optional working range abs(phi) <= max_deflection (rad).
+        max_torque: optional working range abs(tau_e) <= max_torque (Nm); give at
             most one of the two. Neither: the working range is unbounded (inf).
     """
 
@@ -135,14 +135,14 @@ class CubicSpring(Spring):
     Keppler Ass. 1 (kappa >= c > 0, Keppler (4)) is checked over the working
     range. With k1 > 0 and k3 >= 0 it holds on all of R (c = k1), as Keppler
     states it. A softening spring (k3 < 0) has kappa = 0 at
-    phi* = sqrt(k1 / (3 |k3|)): it is accepted only with a finite working range
+    phi* = sqrt(k1 / (3 abs(k3))): it is accepted only with a finite working range
     max_deflection < phi* (then c = kappa(max_deflection)); otherwise the
     constructor raises ValueError naming k3 and phi*. Its inverse is defined for
-    |tau| < psi(phi*) = (2/3) k1 phi* only.
+    abs(tau) < psi(phi*) = (2/3) k1 phi* only.
 
     The inverse psi^-1 is the real root of the depressed cubic in a
     cancellation-free closed form, phi = (2/a) sinh(asinh(x)/3) (k3 > 0) or
-    phi = (2/a) sin(asin(x)/3) (k3 < 0), with a = sqrt(3 |k3| / k1) and
+    phi = (2/a) sin(asin(x)/3) (k3 < 0), with a = sqrt(3 abs(k3) / k1) and
     x = 1.5 a tau / k1, refined by two Newton steps in float.
 
     Args:
@@ -264,7 +264,7 @@ class FsjSpring(CubicSpring):
             Keppler's experiments: 5 deg (k0 = 200 Nm/rad).
 
     k0(sigma) is :func:`fsj_k0`, c3 = FSJ_C3 = 3.1e3 Nm/rad^3. Working range:
-    |tau_e| <= FSJ_MAX_TORQUE = 67.49 Nm for every sigma, hence max_deflection =
+    abs(tau_e) <= FSJ_MAX_TORQUE = 67.49 Nm for every sigma, hence max_deflection =
     psi^-1(67.49 Nm) (0.26 rad at the softest setting). Keppler Ass. 1 holds
     globally with c = k0(sigma) >= 50 Nm/rad.
     """
