@@ -1,4 +1,4 @@
-"""Scalar types every ej-drake system supports (DESIGN.md "Scalars").
+"""Scalar types every ej-drake system supports (docs/scalars.md).
 
 Systems are ``TemplateSystem``s over float and AutoDiffXd only, so that
 ``Linearize`` and ``ToAutoDiffXd()`` work. Leaving Expression out keeps Drake
@@ -11,4 +11,5 @@ springs and the numba dynamics core); feedthrough is declared explicitly with
 
 from pydrake.autodiffutils import AutoDiffXd
 
+#: The scalar types of every ej-drake TemplateSystem: float and AutoDiffXd.
 SCALARS = [float, AutoDiffXd]

@@ -1,4 +1,4 @@
-"""Every shipped scenario builds and runs (STYLE 7), and the statics are exact."""
+"""Every shipped scenario builds and runs, and the statics are exact."""
 
 import copy
 

@@ -1,4 +1,4 @@
-"""The tutorials are tested as programs (STYLE 8).
+"""The tutorials are tested as programs.
 
 Each notebook in tutorials/ must be committed without outputs, and must run
 top to bottom in a fresh kernel of this interpreter with short horizons

@@ -4,8 +4,8 @@
 ``pydrake.systems.primitives.Linearize``. It refuses, with
 :class:`SampledLoopError`, any diagram whose Context has discrete or abstract
 state: on a diagram with a ZeroOrderHold in a loop with continuous state Drake
-fails a C++ assertion that ends the Python process (DRAKE_NOTES.md
-"Linearization"), which ``except Exception`` cannot catch. The analysis always
+fails a C++ assertion that ends the Python process (docs/pydrake_pitfalls.md),
+which ``except Exception`` cannot catch. The analysis always
 linearizes the continuous version of a scenario's loop (control period 0).
 
 :func:`modal_summary` turns the state matrix into what a control engineer reads:

@@ -1,4 +1,4 @@
-"""The port contract every controller follows (DESIGN.md "Port contract").
+"""The port contract every controller follows (docs/port_contract.md).
 
 A controller is a direct-feedthrough LeafSystem with inputs ``measured_state``
 [q_m; theta; v_m; theta_dot] (2(n_m + n_e)) and ``desired`` [q_d; qd_d; qdd_d;

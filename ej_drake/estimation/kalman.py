@@ -15,7 +15,7 @@ The whole estimator is ONE Drake ``LinearSystem`` (block-diagonal over joints; C
 so it converts to AutoDiffXd): continuous (``period = 0``, SteadyStateKalmanFilter)
 or discrete (``period > 0``, DiscreteTimeSteadyStateKalmanFilter on the exact
 discretization; built as a LinearSystem with ``time_period`` since a discrete
-LuenbergerObserver crashes in a mixed diagram, DRAKE_NOTES).
+LuenbergerObserver crashes in a mixed diagram, docs/pydrake_pitfalls.md).
 
 .. pydrake_system::
 

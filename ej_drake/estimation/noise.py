@@ -1,4 +1,4 @@
-"""Sensor noise on the measured state (composable realism, STYLE 9).
+"""Sensor noise on the measured state (a small system the builder inserts).
 
 Zero-mean Gaussian white noise, sampled every ``period`` s (held in between),
 is added to ``measured_state`` [q_m; theta; v_m; theta_dot]: ``position_std`` (rad)

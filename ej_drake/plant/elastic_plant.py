@@ -6,7 +6,7 @@ motor state [theta; theta_dot]); measured_state is a C++ MatrixGain selection
 of [link_state; motor_state].
 
 :func:`make_elastic_plant` builds, from a robot (model file + elasticity spec),
-a Diagram with the port contract of DESIGN.md:
+a Diagram with the port contract of docs/port_contract.md:
 
 .. pydrake_system::
 

@@ -33,7 +33,7 @@ class Linear:
 
 @dataclasses.dataclass
 class Fsj:
-    """FSJ-like progressive spring tau_e = k0(sigma) phi + c3 phi^3 (MODEL_DATA 2).
+    """FSJ-like progressive spring tau_e = k0(sigma) phi + c3 phi^3 (docs/models.md).
 
     ``sigma`` is the stiffness-adjuster setting (rad): sigma = 0 is the stiffest
     curve, larger sigma is softer (Keppler Fig. 1c ordering). The map

@@ -1,4 +1,4 @@
-"""The one builder: scenario -> Drake Diagram (STYLE 2).
+"""The one builder: scenario -> Drake Diagram (docs/architecture.md).
 
 Everything that wires systems goes through :func:`build_scenario`: tutorials,
 experiments, tests and the CLI. The diagram is

@@ -1,4 +1,4 @@
-"""Scenario files: one dataclass describes one simulation (STYLE 1).
+"""Scenario files: one dataclass describes one simulation (docs/scenarios.md).
 
 A scenario (``diagrams/NAME.yaml``) names the robot, the trajectory, the
 controller with its gains, sampling and saturation, logging, Meshcat recording

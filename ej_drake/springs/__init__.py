@@ -7,8 +7,9 @@ psi^-1, ``scaled``; attributes ``max_deflection`` (rad), ``max_torque`` (Nm),
 ``min_stiffness``/``max_stiffness`` (Nm/rad) over the working range. Scalars:
 float, pydrake AutoDiffXd, numpy arrays elementwise. numpy + pydrake.autodiffutils only.
 
-FSJ-like family (MODEL_DATA 2): psi = k0(sigma) phi + 3.1e3 phi^3 with the
-geometric map k0(sigma) = 800 * (1/16)^(sigma / 10 deg) Nm/rad: 800 (0 deg),
+FSJ-like family (an estimate of Keppler Fig. 1c; docs/models.md):
+psi = k0(sigma) phi + 3.1e3 phi^3 with the geometric map
+k0(sigma) = 800 * (1/16)^(sigma / 10 deg) Nm/rad: 800 (0 deg),
 400 (2.5), 200 (5, Keppler's setting), 100 (7.5), 50 Nm/rad (10 deg, softest).
 Working range abs(tau_e) <= 67.49 Nm (= 0.26 rad at the softest setting).
 """

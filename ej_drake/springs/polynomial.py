@@ -3,7 +3,7 @@
 * :class:`LinearSpring`: psi(phi) = K phi (Giusti (1): tau_e = K (theta - q);
   Ott's flexible base).
 * :class:`CubicSpring`: psi(phi) = k1 phi + k3 phi^3, a hardening spring.
-* :class:`FsjSpring`: the FSJ-like progressive family of MODEL_DATA section 2,
+* :class:`FsjSpring`: the FSJ-like progressive family (docs/models.md),
   psi(phi) = k0(sigma) phi + c3 phi^3 with c3 = 3.1e3 Nm/rad^3 (an estimate of
   Keppler Fig. 1c; the paper does not print the curves).
 
@@ -44,7 +44,7 @@ __all__ = [
     "FSJ_MAX_TORQUE",
 ]
 
-#: Cubic coefficient c3 of the FSJ-like family (Nm/rad^3), MODEL_DATA 2.
+#: Cubic coefficient c3 of the FSJ-like family (Nm/rad^3), an estimate (docs/models.md).
 FSJ_C3 = 3.1e3
 #: k0 at sigma = 0, the stiffest setting (Nm/rad).
 FSJ_K0_STIFF = 800.0
@@ -52,7 +52,7 @@ FSJ_K0_STIFF = 800.0
 FSJ_K0_SOFT = 50.0
 #: Softest stiffness-adjuster setting sigma_max = 10 deg (rad); Keppler Fig. 1c.
 FSJ_SIGMA_MAX = math.radians(10.0)
-#: Maximum deflection at the softest setting (rad), MODEL_DATA 2.
+#: Maximum deflection at the softest setting (rad), an estimate (docs/models.md).
 FSJ_MAX_DEFLECTION_SOFTEST = 0.26
 #: Working torque range of every FSJ setting (Nm) = psi_softest(0.26 rad) = 67.4856 Nm.
 FSJ_MAX_TORQUE = FSJ_K0_SOFT * 0.26 + FSJ_C3 * 0.26**3
@@ -256,7 +256,7 @@ def _check_sigma(sigma) -> None:
 
 
 class FsjSpring(CubicSpring):
-    """FSJ-like progressive spring psi = k0(sigma) phi + c3 phi^3 (MODEL_DATA 2).
+    """FSJ-like progressive spring psi = k0(sigma) phi + c3 phi^3 (docs/models.md).
 
     Args:
         sigma: stiffness-adjuster setting (rad), 0 <= sigma <= 10 deg; 0 is the

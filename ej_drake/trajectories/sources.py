@@ -1,7 +1,7 @@
 """Trajectory sources with the port contract output ``desired`` (5n).
 
 ``desired`` = [q_d; qd_d; qdd_d; q3_d; q4_d] (rad, rad/s, rad/s^2, rad/s^3,
-rad/s^4), DESIGN.md "Port contract".
+rad/s^4), the port contract of docs/port_contract.md.
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 <?xml version="1.0"?>
 <!-- 7-DoF arm like the IIT CENTAURO upper-body arm (Giusti et al., T-RO), left arm.
-     All numbers from MODEL_DATA section 1 (its table is sourced from
-     ADVRHumanoids/centauro-simulator centauro.urdf; actuator data from the paper's
-     Table I); every parameter and its source: models/README.md.
+     Kinematics and inertias from the public CENTAURO model
+     (ADVRHumanoids/centauro-simulator centauro.urdf), actuator data from the
+     paper's Table I; every parameter and its source: docs/models.md and
+     models/README.md.
 
      Frames: torso frame = CENTAURO torso_2 frame (x forward, y left, z up),
      welded to the world by robot.yaml (base_body: torso). Each link frame is its

@@ -1,7 +1,7 @@
 # 7-DoF CENTAURO-like arm of Giusti et al. (T-RO): joints 1-4 elastic (harmonic
 # drive + 6000 Nm/rad torque sensor), joints 5-7 rigid (21000 Nm/rad, treated as
-# rigid in the paper). MODEL_DATA section 1; every value and its source:
-# models/README.md. Motor friction values are estimates (MODEL_DATA).
+# rigid in the paper). Every value and its source: docs/models.md and
+# models/README.md. Motor friction values are estimates.
 description: "CENTAURO-like 7-DoF arm (Giusti et al.): elastic joints 1-4 (6000 Nm/rad), rigid 5-7"
 model: centauro_arm.urdf
 base_body: torso

@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!-- Ott, Albu-Schaeffer, Hirzinger (IROS 2006), Sec. IV: planar 3-DoF arm on a
-     1-DoF flexible base (numbers: MODEL_DATA section 3; sources in
+     1-DoF flexible base (every number and its source: docs/models.md and
      models/README.md).
 
      Plane of motion: world x-z; gravity -z lies in the plane. Every joint axis

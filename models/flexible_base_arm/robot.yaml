@@ -1,5 +1,5 @@
 # Ott, Albu-Schaeffer, Hirzinger (IROS 2006) Sec. IV: planar 3-DoF rigid arm on a
-# 1-DoF flexible base (MODEL_DATA section 3). Motion in the world x-z plane,
+# 1-DoF flexible base (docs/models.md, flexible_base_arm). Motion in the world x-z plane,
 # all joint axes -y, gravity -z. Every value and its source: models/README.md.
 description: "Ott's planar 3-DoF rigid arm on a 1-DoF flexible base (K_b = 10000 Nm/rad, D_b = 1400 Nms/rad)"
 model: flexible_base_arm.urdf

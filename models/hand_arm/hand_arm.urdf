@@ -1,7 +1,7 @@
 <?xml version="1.0"?>
 <!-- 4-DoF arm like the first four (FSJ) joints of the DLR Hand Arm System
-     (Keppler et al. CDC 2016; numbers: MODEL_DATA section 2, all listed with
-     their sources in models/README.md).
+     (Keppler et al. CDC 2016; the dimensions and masses are estimates, all
+     listed with their sources in docs/models.md and models/README.md).
 
      A LEFT arm on a stand. World/stand frame: x forward, y to the left (outward
      for a left arm), z up. The shoulder centre is 1.0 m above the floor; the

@@ -1,5 +1,5 @@
 # 4 FSJ joints of a DLR Hand-Arm-System-like arm (Keppler et al., CDC 2016;
-# MODEL_DATA section 2). Left arm on a stand, shoulder 1.0 m above the floor.
+# docs/models.md, hand_arm). Left arm on a stand, shoulder 1.0 m above the floor.
 # Parameters and sources: models/README.md.
 description: "Hand-Arm-System-like 4-DoF arm, FSJ-like springs at sigma = 5 deg, B = 0.4 kg m^2, 65 Nm motors"
 model: hand_arm.urdf

@@ -1,4 +1,4 @@
-# Single elastic joint (tutorials, tests): MODEL_DATA section 4.
+# Single elastic joint (tutorials, tests): a free choice (docs/models.md, single_joint).
 # 1 kg point-mass-like pendulum, 0.5 m, horizontal axis; linear spring.
 # Parameters and sources: models/README.md.
 description: "Single elastic joint: 1 kg pendulum (0.5 m), linear spring K = 100 Nm/rad, B = 0.05 kg m^2"

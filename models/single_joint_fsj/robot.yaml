@@ -1,4 +1,4 @@
-# Single elastic joint with the FSJ-like progressive spring (MODEL_DATA sections 2, 4).
+# Single elastic joint with the FSJ-like progressive spring (docs/models.md, single_joint_fsj).
 # Same link as single_joint (the model file is shared); parameters and sources:
 # models/README.md.
 description: "Single elastic joint: 1 kg pendulum (0.5 m), FSJ-like spring at sigma = 5 deg, B = 0.05 kg m^2"
