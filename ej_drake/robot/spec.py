@@ -33,7 +33,7 @@ class Linear:
 
 @dataclasses.dataclass
 class Fsj:
-    """FSJ-like progressive spring tau_e = k0(sigma) phi + c3 phi^3 (MODEL_DATA 2).
+    """FSJ-like progressive spring tau_e = k0(sigma) phi + c3 phi^3 (docs/models.md).
 
     ``sigma`` is the stiffness-adjuster setting (rad): sigma = 0 is the stiffest
     curve, larger sigma is softer (Keppler Fig. 1c ordering). The map
@@ -169,7 +169,7 @@ def make_spring(spec) -> Spring:
     """The spring for a spec dataclass: ``Linear(stiffness)`` -> :class:`LinearSpring`
     (unbounded working range), ``Fsj(sigma)`` -> :class:`FsjSpring`,
     ``Cubic(linear, cubic, max_deflection)`` -> :class:`CubicSpring` (k1 = linear,
-    k3 = cubic; Assumption 1 checked over |phi| <= max_deflection),
+    k3 = cubic; Assumption 1 checked over abs(phi) <= max_deflection),
     ``Scaled(base, factor)`` -> ``make_spring(base).scaled(factor)``
     (:class:`ScaledSpring`).
 
