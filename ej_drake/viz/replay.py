@@ -1,4 +1,4 @@
-"""Meshcat recordings saved as self-contained HTML replays (DRAKE_NOTES "Meshcat").
+"""Meshcat recordings saved as self-contained HTML replays (docs/pydrake_pitfalls.md).
 
 :func:`record_replay` simulates a scenario and writes ``replay.html``: one file
 (three.js, the scene and the animation inlined; about 2.2 MB plus about 25 kB per
@@ -15,7 +15,9 @@ The simulated physics never sees the factor.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import logging
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
@@ -25,14 +27,38 @@ import numpy as np
 PUBLISH_PERIOD = 1.0 / 64.0
 
 
-def make_meshcat():
-    """A Meshcat server on a free local port (no browser is opened)."""
+@contextlib.contextmanager
+def drake_info_silenced():
+    """Drake's ``INFO`` messages off inside the block (warnings still shown).
+
+    pydrake forwards Drake's C++ log to the Python logger ``"drake"`` and follows its
+    level; the block raises it to WARNING and restores the previous level after."""
+    logger = logging.getLogger("drake")
+    previous = logger.level
+    if logger.getEffectiveLevel() < logging.WARNING:
+        logger.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        logger.setLevel(previous)
+
+
+def make_meshcat(quiet: bool = True):
+    """A Meshcat server on a free local port (no browser is opened).
+
+    The server of an offline recording is only used to build ``StaticHtml()`` and
+    dies with the process, so by default (``quiet``) its "Meshcat listening for
+    connections at http://localhost:NNNN" line is not printed. A live session
+    (:mod:`ej_drake.viz.live`) passes ``quiet=False``: there the URL is the point."""
     from pydrake.geometry import Meshcat, MeshcatParams
 
     params = MeshcatParams()
     params.port = 0  # any free port
     params.host = "localhost"
-    return Meshcat(params)
+    if not quiet:
+        return Meshcat(params)
+    with drake_info_silenced():
+        return Meshcat(params)
 
 
 def save_replay(meshcat, path: Path) -> Path:
