@@ -80,16 +80,36 @@ def cmd_run(args) -> int:
     out = Path(args.out) if args.out else Path("results") / loaded.name
     if args.exaggerate is not None:
         _positive_option(args.exaggerate, loaded, "--exaggerate", low=1.0, strict=False)
+    live = None  # `meshcat: true`: a live Meshcat session (ej_drake.viz.live)
+    if loaded.scenario.meshcat:
+        if args.exaggerate is not None:
+            from ej_drake.errors import ScenarioError
+
+            raise ScenarioError("is true, and --exaggerate draws an offline replay only",
+                                file=loaded.path or loaded.name, key="meshcat",
+                                allowed="meshcat: false with --exaggerate; the live "
+                                "session draws the simulated motion")
+        from ej_drake.outputs import check_output_dir
+        from ej_drake.viz import live as live_viz
+
+        check_output_dir(out)  # before the URL is printed
+        live = live_viz.start_live_meshcat()
     from ej_drake.experiments.run_files import run_one
 
     with staged_output(out, keep=_keep_diverged_log) as tmp:
-        metrics = run_one(loaded, tmp, duration=args.duration,
-                          replay=args.replay or args.exaggerate is not None,
-                          exaggerate=1.0 if args.exaggerate is None else args.exaggerate)
+        if live is None:
+            metrics = run_one(loaded, tmp, duration=args.duration,
+                              replay=args.replay or args.exaggerate is not None,
+                              exaggerate=1.0 if args.exaggerate is None else args.exaggerate)
+        else:
+            metrics = live_viz.run_live_files(loaded, live, tmp, duration=args.duration,
+                                              replay=args.replay)
     print(
         f"{loaded.name}: max error norm {metrics['max_error_norm']:.3e} rad, "
-        f"wall {metrics['wall_time']:.1f} s -> {out}"
+        f"wall {metrics['wall_time']:.1f} s -> {out}", flush=True
     )
+    if live is not None:
+        live_viz.serve_until_interrupted(live)  # Ctrl-C after a finished run: exit 0
     return 0
 
 

@@ -133,7 +133,10 @@ class Scenario:
     simulator: SimulatorConfig = dataclasses.field(default_factory=_default_simulator)
     # Logging period of the VectorLogSinks (s).
     log_period: float = 0.001
-    # Record the run in Meshcat for a replay.html.
+    # `ej-drake run` serves a live Meshcat session: it prints the URL, simulates at
+    # real-time rate with the robot drawn in the browser, and keeps serving (the run
+    # replays from the browser's Animation controls) until Ctrl-C. Other commands
+    # (reproduce, check, sweep) ignore it. A replay.html needs --replay either way.
     meshcat: bool = False
     # Settings of `ej-drake check` (stability, passivity, energy audit).
     check: CheckSpec = dataclasses.field(default_factory=CheckSpec)

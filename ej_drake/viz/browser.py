@@ -1,4 +1,4 @@
-"""Screenshots of a replay.html in headless Chromium (DRAKE_NOTES "Meshcat").
+"""Screenshots of a replay.html in headless Chromium (docs/pydrake_pitfalls.md).
 
 Chromium renders the self-contained replay offline with software WebGL;
 ``--virtual-time-budget`` runs the page's clock (and the Meshcat animation) for
@@ -43,11 +43,13 @@ def screenshot(
     chromium: Optional[str] = None,
     timeout: float = 120.0,
 ) -> Path:
-    """Open ``html`` in headless Chromium and write a PNG screenshot after
-    ``virtual_time_ms`` of virtual page time. Raises RuntimeError (with
-    Chromium's stderr) if no PNG was written."""
+    """Open ``html`` (a file, or an ``http://`` URL such as a live Meshcat session's)
+    in headless Chromium and write a PNG screenshot after ``virtual_time_ms`` of
+    virtual page time. Raises RuntimeError (with Chromium's stderr) if no PNG was
+    written."""
     exe = chromium or find_chromium()
-    html, png = Path(html).resolve(), Path(png).resolve()
+    url = str(html) if str(html).startswith(("http://", "https://")) else None
+    html, png = (url if url else Path(html).resolve()), Path(png).resolve()
     png.parent.mkdir(parents=True, exist_ok=True)
     if png.exists():
         png.unlink()
@@ -60,7 +62,7 @@ def screenshot(
     if hasattr(os, "geteuid") and os.geteuid() == 0:
         cmd.insert(1, "--no-sandbox")  # Chromium refuses to run as root with the sandbox
     try:
-        proc = subprocess.run(cmd + [html.as_uri()], capture_output=True, text=True,
+        proc = subprocess.run(cmd + [url or html.as_uri()], capture_output=True, text=True,
                               timeout=timeout)
     finally:
         shutil.rmtree(profile, ignore_errors=True)

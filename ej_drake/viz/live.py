@@ -1,0 +1,148 @@
+"""Live Meshcat sessions: a browser watches the simulation while it runs.
+
+Two users:
+
+* ``ej-drake run`` of a scenario with ``meshcat: true``: :func:`start_live_meshcat`
+  prints the URL once, :func:`run_live_files` simulates with the visualizer
+  attached (at real-time rate, recording as it goes) and writes the same files as a
+  plain run, and :func:`serve_until_interrupted` keeps the server up (the recording
+  replays from the browser's Animation controls) until Ctrl-C.
+* The tutorials: :func:`run_live` into pydrake's ``StartMeshcat()``, and
+  :func:`replay_iframe` to show a written replay.html inline in the notebook.
+
+An offline recording (``ej-drake run --replay``, ``ej-drake reproduce``) uses
+:func:`ej_drake.viz.replay.make_meshcat` instead, whose server nobody connects to.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import sys
+import time
+from pathlib import Path
+from typing import Callable, Optional
+
+#: Real-time rate of a live run (1 = simulated time keeps pace with the wall clock;
+#: a scenario slower than real time simply runs as fast as it can).
+REALTIME_RATE = 1.0
+
+
+def start_live_meshcat(stream=None, host: str = "localhost"):
+    """A Meshcat server for a browser, on Drake's default port (7000, or the next
+    free one up to 7099). Prints ``Meshcat: URL ...`` once on ``stream`` (stdout by
+    default); Drake's own "listening" line for the same URL is not repeated."""
+    from pydrake.geometry import Meshcat, MeshcatParams
+
+    from ej_drake.viz.replay import drake_info_silenced
+
+    params = MeshcatParams()
+    params.host = host
+    with drake_info_silenced():
+        meshcat = Meshcat(params)
+    stream = sys.stdout if stream is None else stream
+    print(f"Meshcat: {meshcat.web_url()} (live: open it in a browser)", file=stream,
+          flush=True)
+    return meshcat
+
+
+def live_scenario(loaded, realtime_rate: float = REALTIME_RATE):
+    """A copy of ``loaded`` whose simulator keeps pace with the wall clock
+    (``target_realtime_rate``), unless the scenario file set a rate of its own."""
+    from ej_drake.scenario.schema import LoadedScenario
+
+    sc = copy.deepcopy(loaded.scenario)
+    if not sc.simulator.target_realtime_rate:
+        sc.simulator.target_realtime_rate = float(realtime_rate)
+    return LoadedScenario(sc, loaded.path)
+
+
+@dataclasses.dataclass
+class LiveRun:
+    """A finished live run: log (the RunLog), built (the BuiltScenario)."""
+
+    log: object
+    built: object
+
+
+def run_live(loaded, meshcat, duration: Optional[float] = None, *,
+             realtime_rate: float = REALTIME_RATE,
+             progress: Optional[Callable[[float, float], None]] = None,
+             **build_kwargs) -> LiveRun:
+    """Simulate ``loaded`` with a MeshcatVisualizer on ``meshcat``: the browser shows
+    the robot as it moves (at ``realtime_rate``; 0 = as fast as possible) and the run
+    is recorded and published, so it can be replayed from the browser's Animation
+    controls afterwards. ``build_kwargs`` go to ``build_scenario`` (add_environment,
+    controller, ...). The physics is the scenario's: only the pacing differs."""
+    from ej_drake.scenario import build_scenario, simulate
+
+    if realtime_rate:
+        loaded = live_scenario(loaded, realtime_rate)
+    built = build_scenario(loaded, meshcat=meshcat, duration=duration, **build_kwargs)
+    built.visualizer.StartRecording(True)  # draw each frame now, and keep it
+    try:
+        log = simulate(built, duration=duration, progress=progress)
+    finally:
+        built.visualizer.StopRecording()
+        built.visualizer.PublishRecording()
+    return LiveRun(log, built)
+
+
+def run_live_files(loaded, meshcat, out: Path, duration: Optional[float] = None,
+                   replay: bool = False, quiet: bool = False) -> dict:
+    """:func:`run_live`, then the files of a plain ``ej-drake run`` (metrics.json,
+    run.npz, tracking.png, torques.png; replay.html from the live recording with
+    ``replay``) in ``out``. Returns the metrics."""
+    import json
+
+    from ej_drake.analysis.metrics import tracking_metrics
+    from ej_drake.progress import ProgressBar
+    from ej_drake.viz.plots import plot_run
+    from ej_drake.viz.replay import save_replay
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    bar = None if quiet else ProgressBar(loaded.name)
+    try:
+        log = run_live(loaded, meshcat, duration,
+                       progress=None if bar is None else bar.update).log
+    finally:
+        if bar is not None:
+            bar.close()
+    if replay:
+        save_replay(meshcat, out / "replay.html")
+    metrics = tracking_metrics(log)
+    metrics["scenario"] = str(loaded.path)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    log.save_npz(out / "run.npz")
+    plot_run(log, out, title=loaded.name)
+    return metrics
+
+
+def serve_until_interrupted(meshcat, stream=None, poll: float = 0.2) -> None:
+    """Keep ``meshcat`` serving until Ctrl-C (SIGINT); then return quietly."""
+    stream = sys.stderr if stream is None else stream
+    print("Meshcat keeps serving (the run replays from the browser's Animation controls); "
+          "Ctrl-C to stop", file=stream, flush=True)
+    try:
+        while True:
+            time.sleep(poll)
+    except KeyboardInterrupt:
+        print("", file=stream, flush=True)
+
+
+def replay_iframe(replay, height: int = 420):
+    """An IPython ``HTML`` object that shows a replay inline: ``replay`` is a
+    replay.html path, a :class:`ej_drake.viz.replay.Replay`, or the HTML text
+    (``meshcat.StaticHtml()``). The page goes into the iframe's ``srcdoc``, so the
+    notebook needs no file server (and keeps working when the file is gone)."""
+    import html
+
+    from IPython.display import HTML
+
+    if hasattr(replay, "path"):
+        replay = replay.path
+    text = Path(replay).read_text() if isinstance(replay, Path) or (
+        isinstance(replay, str) and not replay.lstrip().startswith("<")) else str(replay)
+    return HTML(f'<iframe srcdoc="{html.escape(text, quote=True)}" width="100%" '
+                f'height="{int(height)}" style="border: 1px solid #ccc"></iframe>')
