@@ -104,3 +104,80 @@ def test_exaggerate_must_be_at_least_one(tmp_path):
     loaded = load_scenario(scenarios_dir() / "single_joint_step.yaml")
     with pytest.raises(ValueError, match="exaggerate"):
         record_replay(loaded, tmp_path / "r.html", duration=0.1, exaggerate=0.5)
+
+
+# --- Cameras and drawn bodies of the paper replays (issue 16) -----------------------
+# Stills (one configuration, replay_positions) with the camera `ej-drake reproduce`
+# uses, compared with the same camera's empty scene: the pixels that differ are the
+# drawn bodies. Virtual time 1000 ms: enough for a still (shorter budgets sometimes
+# hang headless Chromium).
+STILL_MS = 1000
+
+
+def _drawn_mask(chromium, tmp_path, name, camera, draw):
+    """(pixels that differ from the empty scene, the picture) of a still drawn by
+    ``draw(html_path)`` with ``camera``."""
+    from ej_drake.viz.replay import make_meshcat, save_replay
+
+    empty = make_meshcat()
+    if camera is not None:
+        empty.SetCameraPose(np.asarray(camera[0], float), np.asarray(camera[1], float))
+    save_replay(empty, tmp_path / f"{name}_empty.html")
+    del empty
+    blank = _rgb(screenshot(tmp_path / f"{name}_empty.html", tmp_path / f"{name}_empty.png",
+                            STILL_MS, chromium=chromium))
+    html = draw(tmp_path / f"{name}.html")
+    img = _rgb(screenshot(html, tmp_path / f"{name}.png", STILL_MS, chromium=chromium))
+    return np.abs(img - blank).max(axis=2) > 12.0, img
+
+
+def test_giusti_replay_camera_is_on_the_arm(chromium, tmp_path):
+    from ej_drake.experiments import giusti
+    from ej_drake.experiments.artifacts import replay_specs_for
+    from ej_drake.viz.replay import replay_positions
+
+    spec = replay_specs_for("giusti", giusti)[0]
+    assert spec.camera is not None, "Giusti's replay has no camera: Meshcat's default is far"
+    built = build_scenario(load_scenario(scenarios_dir() / f"{spec.scenario}.yaml"))
+    ctx = built.diagram.CreateDefaultContext()
+    built.set_initial_conditions(ctx)
+    mbp = built.plant.plant
+    q0 = mbp.GetPositions(mbp.GetMyContextFromRoot(ctx))
+    drawn, _ = _drawn_mask(chromium, tmp_path, "giusti_start", spec.camera, lambda path:
+                           replay_positions(built.plant.robot, [0.0], q0[None, :], path,
+                                            camera=spec.camera))
+    rows = np.nonzero(drawn.any(axis=1))[0]
+    height = (rows.max() - rows.min()) / drawn.shape[0] if rows.size else 0.0
+    # Meshcat's default camera: 0.4 % of the pixels, 16 % of the height; this one
+    # (1 m away): 5.4 % and 61 %.
+    assert drawn.mean() > 0.03, f"the robot covers only {100 * drawn.mean():.2f} % of the frame"
+    assert height > 0.4, f"the robot is only {100 * height:.0f} % of the frame tall"
+
+
+def test_keppler_impact_replay_draws_the_rope(chromium, tmp_path):
+    from ej_drake.experiments import keppler
+    from ej_drake.experiments.artifacts import replay_specs_for
+    from ej_drake.plant import make_elastic_plant
+    from ej_drake.viz.replay import replay_positions
+
+    spec = next(s for s in replay_specs_for("keppler", keppler) if s.name == "keppler_impact")
+    plant = make_elastic_plant("hand_arm", add_environment=spec.add_environment).plant
+    q = plant.GetPositions(plant.CreateDefaultContext())  # rope at its release angle
+    n_robot = len(q) - 1
+    robot_only, _ = _drawn_mask(chromium, tmp_path, "arm", spec.camera, lambda path:
+                                replay_positions("hand_arm", [0.0], q[None, :n_robot], path,
+                                                 camera=spec.camera))
+    with_pendulum, img = _drawn_mask(
+        chromium, tmp_path, "arm_pendulum", spec.camera, lambda path: replay_positions(
+            "hand_arm", [0.0], q[None, :], path, add_environment=spec.add_environment,
+            camera=spec.camera))
+    pendulum = with_pendulum & ~robot_only
+    ball = pendulum & (img[..., 0] > 1.8 * img[..., 1])  # the red sphere
+    rows = lambda m: np.nonzero(m.any(axis=1))[0]  # noqa: E731
+    assert rows(ball).size > 10, f"the pendulum's ball is not drawn ({ball.sum()} red pixels)"
+    ball_h = np.ptp(rows(ball)) + 1
+    drawn_h = np.ptp(rows(pendulum)) + 1
+    # Without the rope the pendulum's pixels are the ball's (ratio 1); the 0.54 m
+    # rope above the 0.12 m ball makes them several times taller.
+    assert drawn_h > 2.5 * ball_h, (
+        f"the pendulum is drawn {drawn_h} px tall, its ball {ball_h} px: no rope")

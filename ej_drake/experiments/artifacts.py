@@ -72,8 +72,15 @@ def _keppler_defaults() -> List[ReplaySpec]:
     return specs
 
 
+#: Camera (position, target; world, m) of Giusti's replays: 1 m from the middle of
+#: the left arm's workspace, in front of and left of the torso, so the arm (on the
+#: torso's +y side) is never behind it and its whole motion fills the frame.
+GIUSTI_CAMERA = ([0.48, 0.88, 0.17], [-0.12, 0.12, -0.08])
+
+
 def _giusti_defaults() -> List[ReplaySpec]:
     return [ReplaySpec("giusti_fast_fwd_idpb", "giusti_fast_fwd_idpb", duration=4.0,
+                       camera=GIUSTI_CAMERA,
                        caption="Giusti Table IV fast trajectory, fwd-ID/PB (first 4 s)")]
 
 

@@ -121,7 +121,7 @@ def impact_environment(pivot, mass: float = PEND_MASS):
     """add_environment callback: Drake point contact and the rope pendulum (a sphere
     of ``mass`` kg, 3 by default, on a rigid 0.6 m rope, revolute joint 'rope' about
     world x at pivot, default angle +45 deg)."""
-    from pydrake.geometry import AddContactMaterial
+    from pydrake.geometry import AddContactMaterial, Cylinder
     from pydrake.multibody.plant import ContactModel, CoulombFriction
     from pydrake.multibody.tree import FixedOffsetFrame
 
@@ -144,6 +144,11 @@ def impact_environment(pivot, mass: float = PEND_MASS):
         plant.RegisterVisualGeometry(body, RigidTransform([0.0, 0.0, -ROPE]),
                                      Sphere(PEND_RADIUS), "pendulum_visual",
                                      np.array([0.8, 0.2, 0.2, 1.0]))
+        # The rope, pivot to sphere: drawn only (no mass, no collision geometry).
+        rope = ROPE - PEND_RADIUS
+        plant.RegisterVisualGeometry(body, RigidTransform([0.0, 0.0, -rope / 2]),
+                                     Cylinder(0.006, rope), "rope_visual",
+                                     np.array([0.95, 0.8, 0.15, 1.0]))
 
     return env
 
