@@ -3,26 +3,20 @@
 Drawn with matplotlib's object API (``matplotlib.figure.Figure``), so nothing here
 touches the user's backend. Colours are fixed per law across the three figures:
 PDFC grey, ID/PB blue, fwd-ID/PB red, classical ID green; commanded torques
-dashed, applied (after saturation) solid, as in the paper's Fig. 4.
+dashed, applied (after saturation) solid, as in the paper's Fig. 4. Log axes start
+from the data (:func:`~ej_drake.experiments.figure_style.log_floor`).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from ej_drake.experiments.figure_style import log_floor
+
+E_LABEL = "joint-space error $\\|e\\|$ (rad)"
+EE_LABEL = "task-space error $\\|e_{ee}\\|$ (m)"
 COLORS = {"pdfc": "0.45", "idpb": "tab:blue", "fwd_idpb": "tab:red", "id": "tab:green"}
 LABELS = {"pdfc": "PDFC", "idpb": "ID/PB", "fwd_idpb": "fwd-ID/PB", "id": "classical ID"}
-
-
-def _log_floor(ax, series) -> None:
-    """A log axis from just below the 1st percentile of the positive values (the
-    start at exactly 0 error would stretch it over decades)."""
-    import numpy as np
-
-    values = np.concatenate([np.asarray(s, float).ravel() for s in series])
-    values = values[values > 0]
-    if values.size:
-        ax.set_ylim(bottom=0.3 * float(np.percentile(values, 1)))
 
 
 def _figure(rows, height=2.3, width=8.0):
@@ -44,19 +38,20 @@ def fig4_fast(path: Path, runs: dict, limit: float) -> None:
         ax_x.plot(r["ee_t"], r["ee_norm"], color=c, lw=0.9, label=name)
         ax_u.plot(r["t"], r["u1_cmd"], color=c, lw=0.7, ls="--", label=f"{name} commanded")
         ax_u.plot(r["t"], r["u1"], color=c, lw=0.9, label=f"{name} applied")
-    ax_u.axhline(limit, color="k", lw=0.8, ls=":", label=f"saturation +-{limit:g} Nm")
+    ax_u.axhline(limit, color="k", lw=0.8, ls=":", label=f"saturation $\\pm${limit:g} Nm")
     ax_u.axhline(-limit, color="k", lw=0.8, ls=":")
-    ax_e.set_ylabel("||e|| (rad)")
-    ax_x.set_ylabel("||e_ee|| (m)")
-    ax_u.set_ylabel("u_1 (Nm)")
+    ax_e.set_ylabel(E_LABEL)
+    ax_x.set_ylabel(EE_LABEL)
+    ax_u.set_ylabel("joint 1 motor torque $u_1$ (Nm)")
     ax_u.set_xlabel("t (s)")
     for ax, key in ((ax_e, "e_norm"), (ax_x, "ee_norm")):
         ax.set_yscale("log")
-        _log_floor(ax, [r[key] for r in runs.values()])
+        log_floor(ax, [r[key] for r in runs.values()])
     for ax in (ax_e, ax_x, ax_u):
         ax.grid(alpha=0.3)
     ax_e.legend(fontsize=8, ncol=3)
-    ax_u.legend(fontsize=7, ncol=2, loc="upper right")
+    ax_u.set_ylim(-1.2 * limit, 1.2 * limit)
+    ax_u.legend(fontsize=7, ncol=4, loc="lower center")
     fig.suptitle("Giusti Fig. 4: fast trajectory (Table IV), 1 kHz, Kalman estimates")
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
@@ -72,12 +67,12 @@ def fig5_payload(path: Path, runs: dict) -> None:
                   label=f"{LABELS[law]}, {mass:g} kg")
         ax_e.plot(r["t"], r["e_norm"], **kw)
         ax_x.plot(r["ee_t"], r["ee_norm"], **kw)
-    ax_e.set_ylabel("||e|| (rad)")
-    ax_x.set_ylabel("||e_ee|| (m)")
+    ax_e.set_ylabel(E_LABEL)
+    ax_x.set_ylabel(EE_LABEL)
     ax_x.set_xlabel("t (s)")
     for ax, key in ((ax_e, "e_norm"), (ax_x, "ee_norm")):
         ax.set_yscale("log")
-        _log_floor(ax, [r[key] for r in runs.values()])
+        log_floor(ax, [r[key] for r in runs.values()])
         ax.grid(alpha=0.3)
     ax_e.legend(fontsize=8, ncol=3)
     fig.suptitle("Giusti Fig. 5: Table III with a payload the controller does not know")
@@ -94,10 +89,10 @@ def fig6_sawing(path: Path, runs: dict, phases, scales) -> None:
     for (a, b), s in zip(phases, scales):
         if s != 1.0:
             ax.axvspan(a, b, color=shade.get(s, "gold"), alpha=0.15, lw=0,
-                       label=f"Lambda at {100 * s:g} %")
+                       label=f"$\\Lambda$ at {100 * s:g} %")
     for law, r in runs.items():
         ax.plot(r["t"], r["e_norm"], color=COLORS[law], lw=0.8, label=LABELS[law])
-    ax.set_ylabel("||e|| (rad)")
+    ax.set_ylabel(E_LABEL)
     ax.set_xlabel("t (s)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=4, loc="upper left")

@@ -117,7 +117,10 @@ def _figure(path: Path, table, damped) -> None:
     for nm in names:
         a2.plot(LINK_DAMPING_GRID, [z[0] for z in damped[nm]], "o-", label=nm)
     a2.set_xscale("symlog", linthresh=3.0)
+    a2.set_xticks(LINK_DAMPING_GRID, [f"{d:g}" for d in LINK_DAMPING_GRID])
     a2.set_xlabel("link-side damping added on joints 1-4 (Nms/rad), link reading")
+    a2.set_title("link reading with added link damping", fontsize=9)
+    a1.set_title("each reading as shipped (no added damping)", fontsize=9)
     a2.legend(fontsize=8)
     for ax in (a1, a2):
         ax.axhline(0.0, color="k", lw=0.8)
