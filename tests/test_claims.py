@@ -3,7 +3,9 @@ every claim that does not is a strict xfail with its reason, so a change in eith
 direction fails the suite. Each paper's experiment runs once (a module fixture:
 about 100 s for the three on two cores) and writes its figures."""
 
+import importlib
 import math
+import re
 
 import numpy as np
 import pytest
@@ -94,3 +96,28 @@ def test_every_claim_is_guarded_and_figures_written(paper_runs, paper):
         assert hits, f"{paper}: figure {stem}* missing ({pngs})"
         assert all((out / p).stat().st_size > 10_000 for p in hits), hits
     assert all(np.isfinite(c.measured) for c in claims.values())
+
+
+#: A note is read in the report's table: one or two sentences.
+NOTE_WORDS = 60
+HISTORY = re.compile(r"first version|earlier (choice|version)|was fixed|; fixed\b", re.I)
+
+
+@pytest.mark.timeout(900)
+@pytest.mark.parametrize("paper", sorted(HOLD))
+def test_notes_are_short_and_the_summary_says_what_fails(paper_runs, paper):
+    """Every note fits the report's table (the numbers behind it are its details),
+    none tells development history, and the paper's summary (three sentences or so)
+    names every claim that does not hold."""
+    _, claims = paper_runs(paper)
+    for c in claims.values():
+        assert len(c.note.split()) <= NOTE_WORDS, f"{c.id}: {len(c.note.split())} words"
+        assert not HISTORY.search(c.note + c.details), f"{c.id}: history in {c.note}"
+        assert "MODEL_DATA" not in c.note + c.details and "DESIGN" not in c.note + c.details
+    module = importlib.import_module(f"ej_drake.experiments.{paper}")
+    text = module.summary(list(claims.values()))
+    sentences = len(re.findall(r"[.!?]\)?(?:\s+|$)", text.strip()))
+    assert 1 <= sentences <= 4, f"{paper} summary has {sentences} sentences: {text}"
+    for c in claims.values():
+        assert (c.id in text) == (not c.holds), f"{c.id} ({c.holds}) in the summary: {text}"
+    assert module.MODEL and module.TITLE

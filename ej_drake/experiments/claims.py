@@ -3,7 +3,13 @@
 Every paper experiment returns a list of :class:`Claim`. ``ej-drake reproduce``
 writes them to ``claims.json`` and a table in ``report.md``. A claim that does
 not hold is reported as not holding, with the reason in ``note``; its threshold
-and scenario are fixed before results are seen (DESIGN.md "Claims").
+and scenario are fixed before results are seen (see docs/claims.md in the
+repository).
+
+``note`` is what a reviewer reads in the report's table: one or two sentences (how
+our set-up differs, or why the claim fails). ``details`` holds the numbers behind
+it (per-joint values, the other gains, wall times); it is kept in ``claims.json``
+and printed as a footnote of the report.
 """
 
 import dataclasses
@@ -25,7 +31,8 @@ class Claim:
     unit: str  # unit of measured and threshold
     threshold: Optional[str]  # the test applied to measured, e.g. "<= 1.8e-5"
     holds: bool  # whether measured passes the threshold
-    note: str = ""  # how our model/scenario differs, why it fails, extra numbers
+    note: str = ""  # one or two sentences: how ours differs, why it fails
+    details: str = ""  # the numbers behind the note (claims.json, report footnote)
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -34,13 +41,14 @@ class Claim:
         return d
 
 
-def write_claims(claims: Iterable[Claim], out: Path) -> None:
-    """Write ``claims.json`` and ``report.md`` (a table of every claim) into out."""
+def write_claims(claims: Iterable[Claim], out: Path, summary: str = "", model: str = "") -> None:
+    """Write ``claims.json`` and ``report.md`` (the paper's summary and set-up, a
+    table of every claim, the details as footnotes) into out."""
     claims: List[Claim] = list(claims)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     (out / "claims.json").write_text(json.dumps([c.to_dict() for c in claims], indent=2))
-    (out / "report.md").write_text(report_markdown(claims))
+    (out / "report.md").write_text(report_markdown(claims, summary=summary, model=model))
 
 
 def _fmt(x) -> str:
@@ -51,20 +59,42 @@ def _fmt(x) -> str:
     return str(x)
 
 
-def report_markdown(claims: List[Claim], title: str = "ej-drake reproduction report") -> str:
-    """The claims as a Markdown table (id, statement, paper, ours, threshold, holds, note)."""
+def report_markdown(claims: List[Claim], title: str = "ej-drake reproduction report",
+                    summary: str = "", model: str = "") -> str:
+    """The claims as Markdown: title, summary, set-up, the table (id, statement,
+    paper, ours, threshold, holds, note) and the details as footnotes."""
     held = sum(c.holds for c in claims)
     lines = [f"# {title}", "", f"{held} of {len(claims)} claims hold.", ""]
-    return "\n".join(lines + claims_table(claims)) + "\n"
+    if summary:
+        lines += [summary, ""]
+    if model:
+        lines += [f"Set-up: {model}", ""]
+    lines += claims_table(claims)
+    details = claims_footnotes(claims)
+    if details:
+        lines += ["", "## Details", ""] + details
+    return "\n".join(lines) + "\n"
 
 
-def claims_table(claims: List[Claim]) -> List[str]:
-    """The Markdown table rows of the claims (header included)."""
+def _cell(s: str) -> str:
+    return s.replace("|", "\\|").replace("\n", " ")
+
+
+def _footnote_label(c: Claim) -> str:
+    """A footnote label from the claim's id ("keppler.passivity" -> "keppler-passivity")."""
+    return "".join(ch if ch.isalnum() else "-" for ch in c.id)
+
+
+def claims_table(claims: List[Claim], footnotes: bool = True) -> List[str]:
+    """The Markdown table rows of the claims (header included); with ``footnotes``
+    a claim with details gets a footnote reference after its note
+    (:func:`claims_footnotes`)."""
     lines = [
         "| id | statement | paper value | ours | unit | threshold | holds | note |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for c in claims:
+        note = c.note + (f" [^{_footnote_label(c)}]" if c.details and footnotes else "")
         cells = [
             c.id,
             c.statement,
@@ -73,11 +103,16 @@ def claims_table(claims: List[Claim]) -> List[str]:
             c.unit,
             _fmt(c.threshold),
             "yes" if c.holds else "**no**",
-            c.note,
+            note,
         ]
-        cells = [s.replace("|", "\\|").replace("\n", " ") for s in cells]
-        lines.append("| " + " | ".join(cells) + " |")
+        lines.append("| " + " | ".join(_cell(s) for s in cells) + " |")
     return lines
+
+
+def claims_footnotes(claims: List[Claim]) -> List[str]:
+    """Markdown footnotes with every claim's details (referenced by :func:`claims_table`)."""
+    return [f"[^{_footnote_label(c)}]: {c.id}: {' '.join(c.details.split())}"
+            for c in claims if c.details]
 
 
 def claims_from_json(path: Path) -> List[Claim]:
@@ -88,3 +123,47 @@ def claims_from_json(path: Path) -> List[Claim]:
             d["measured"] = float(d["measured"])
         out.append(Claim(**d))
     return out
+
+
+def join_and(items: Iterable[str]) -> str:
+    """"a", "a and b", "a, b and c"."""
+    items = [s for s in items if s]
+    if len(items) <= 1:
+        return "".join(items)
+    return ", ".join(items[:-1]) + " and " + items[-1]
+
+
+def held_sentence(claims: List[Claim], lead: str, phrases: dict) -> str:
+    """``lead`` + "k of n claims hold: " + the phrase of every claim that holds
+    (``phrases[id]``, a function of the claim; claims without a phrase are named by
+    their id), as one sentence."""
+    held = [c for c in claims if c.holds]
+    what = join_and(phrases[c.id](c) if c.id in phrases else c.id for c in held)
+    head = f"{lead}{len(held)} of {len(claims)} claims hold"
+    return f"{head}: {what}." if held else f"{head}."
+
+
+def _lower_first(s: str) -> str:
+    """The sentence with its first word in lower case if that word is an ordinary
+    capitalised word ("The ..." -> "the ...", "ID/PB" and "K_P" stay)."""
+    word = s.split(" ", 1)[0]
+    return s[:1].lower() + s[1:] if word[:1].isupper() and word[1:].islower() else s
+
+
+def failed_sentences(claims: List[Claim], names: Optional[dict] = None) -> str:
+    """One sentence per claim that does not hold: its name (``names[id]``, else the
+    id) and its note (the reason)."""
+    names = names or {}
+    out = []
+    for c in claims:
+        if c.holds:
+            continue
+        name = f"{names[c.id]} ({c.id})" if c.id in names else c.id
+        out.append(f"{name} does not hold: {_lower_first(c.note.strip()).rstrip('.')}.")
+    return " ".join(out)
+
+
+def default_summary(claims: List[Claim]) -> str:
+    """A paper's summary for a module without a ``summary`` hook: what holds, what
+    does not and why (the failing claims' notes)."""
+    return " ".join(s for s in (held_sentence(claims, "", {}), failed_sentences(claims)) if s)
