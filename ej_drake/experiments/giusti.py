@@ -16,7 +16,7 @@ velocity on the elastic joints (``measurement: motor``) and the link position
 error. The exact-model claim tests the theory of Sec. III, which feeds back the
 link side (``measurement: link``).
 
-Each sampled claim's note gives the rightmost eigenvalue of the *continuous*
+Each sampled claim's details give the rightmost eigenvalue of the *continuous*
 counterpart of its closed loop (``ej-drake check``'s loop: same gains, the Kalman
 filter's continuous-time equivalent, no noise) at the start posture, sliding
 (without the Coulomb slope, which locks the motors at rest), and beside it the
@@ -32,7 +32,7 @@ from typing import List
 import numpy as np
 
 from ej_drake.controllers import giusti as gm
-from ej_drake.experiments.claims import Claim
+from ej_drake.experiments.claims import Claim, join_and
 
 PHASES = [(0.0, 7.0), (7.0, 14.0), (14.0, 20.0)]
 
@@ -137,7 +137,8 @@ def _worst_mode(loaded, sliding=False, plant_robot=None):
     built = build_scenario(analysis_scenario(loaded), control_period=0.0, plant_robot=simulated)
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
-    if ctx.num_discrete_state_groups():  # never Linearize a mixed diagram (DRAKE_NOTES)
+    # Never Linearize a mixed diagram (see docs/pydrake_pitfalls.md).
+    if ctx.num_discrete_state_groups():
         raise RuntimeError("continuous counterpart still has discrete state")
     # The trajectory is at rest at t = 0, but friction feedforward and the
     # initial virtual-motor state leave residuals: linearize anyway (a Jacobian).
@@ -148,10 +149,10 @@ def _worst_mode(loaded, sliding=False, plant_robot=None):
     return float(eig[k].real), float(abs(eig[k].imag))
 
 
-def _claim(id_, statement, paper_value, measured, unit, threshold, holds, note=""):
+def _claim(id_, statement, paper_value, measured, unit, threshold, holds, note="", details=""):
     return Claim(id=id_, paper="giusti", statement=statement, paper_value=paper_value,
                  measured=float(measured), unit=unit, threshold=threshold, holds=bool(holds),
-                 note=note)
+                 note=note, details=details)
 
 
 def exact_convergence() -> List[Claim]:
@@ -170,12 +171,12 @@ def exact_convergence() -> List[Claim]:
         "giusti.exact_convergence",
         "ID/PB and fwd-ID/PB with the exact model converge to the trajectory (Giusti (13))",
         "e -> 0", m, "rad", "<= 1e-5", m <= 1e-5,
-        f"Sec. III's loop: exact model (plant without spring damping), continuous control, "
-        f"link readings, model-based (15)-(16); Table IV from 0.05 rad off. Max |e| over the "
-        f"last 20 %: ID/PB {worst[('link', 'idpb')]:.1e}, fwd-ID/PB "
-        f"{worst[('link', 'fwd_idpb')]:.1e} rad. With the motor velocity fed back instead "
-        f"(the experiments' reading): {worst[('motor', 'idpb')]:.1e} / "
-        f"{worst[('motor', 'fwd_idpb')]:.1e} rad, since theta_dot - qd = tau_e_dot / K is "
+        "Sec. III's loop (exact model, continuous control, link readings, model-based "
+        "(15)-(16)) on Table IV from 0.05 rad off; max |e| over the last 20 %: ID/PB "
+        f"{worst[('link', 'idpb')]:.1e}, fwd-ID/PB {worst[('link', 'fwd_idpb')]:.1e} rad.",
+        details="The exact model: the plant without its spring damping. With the motor "
+        f"velocity fed back instead (the experiments' reading): {worst[('motor', 'idpb')]:.1e} "
+        f"/ {worst[('motor', 'fwd_idpb')]:.1e} rad, since theta_dot - qd = tau_e_dot / K is "
         "not zero while the arm moves.")]
 
 
@@ -200,9 +201,7 @@ def _readings_note(loops):
         m, l = _worst_mode(v, sliding=True), _worst_mode(_link_reading(v), sliding=True)
         cells.append(f"{name} {m[0]:+.2f} (link reading {l[0]:+.2f})")
     return ("Rightmost eigenvalue of the continuous counterpart at t = 0, motors sliding "
-            "(1/s; < 0 stable): " + ", ".join(cells) + ". With the link velocity fed back "
-            "through the stiff, barely damped springs the loops are unstable (non-collocated "
-            "feedback); the paper's motor readings make them stable.")
+            "(1/s; < 0 stable): " + ", ".join(cells) + ".")
 
 
 def fast(out_dir: Path) -> List[Claim]:
@@ -220,15 +219,22 @@ def fast(out_dir: Path) -> List[Claim]:
     giusti_figures.fig4_fast(out_dir / "giusti_fig4_fast.png", runs, limit)
     holds = peaks["fwd_idpb"] <= peaks["idpb"] <= peaks["pdfc"]
     sat = {law: float(np.mean(np.abs(r["u1_cmd"]) > limit)) for law, r in runs.items()}
+    if max(sat.values()) == 0.0:
+        saturation = f"Unlike the paper's run, joint 1 never asks for more than its {limit:g} Nm."
+    else:
+        saturation = (f"Joint 1 is commanded beyond its {limit:g} Nm limit "
+                      f"{100 * sat['pdfc']:.1f} / {100 * sat['idpb']:.1f} / "
+                      f"{100 * sat['fwd_idpb']:.1f} % of the time.")
     return [_claim(
         "giusti.fast_fwd_best",
         "On the fast trajectory fwd-ID/PB tracks best, then ID/PB, then PDFC (Fig. 4)",
         "fwd-ID/PB < ID/PB < PDFC", peaks["fwd_idpb"], "rad",
         "max|e|: fwd <= ID/PB <= PDFC", holds,
         f"max |e|: PDFC {peaks['pdfc']:.4f}, ID/PB {peaks['idpb']:.4f}, fwd-ID/PB "
-        f"{peaks['fwd_idpb']:.4f} rad; joint 1 commanded beyond its {limit:g} Nm limit "
-        f"{100 * sat['pdfc']:.1f} / {100 * sat['idpb']:.1f} / {100 * sat['fwd_idpb']:.1f} % "
-        f"of the time. {_readings_note(loops)} {_MODEL_NOTE}")]
+        f"{peaks['fwd_idpb']:.4f} rad. {saturation}",
+        details=f"Joint 1 commanded beyond {limit:g} Nm: PDFC {100 * sat['pdfc']:.1f} %, ID/PB "
+        f"{100 * sat['idpb']:.1f} %, fwd-ID/PB {100 * sat['fwd_idpb']:.1f} % of the time. "
+        + _readings_note(loops))]
 
 
 LABEL = {"pdfc": "PDFC", "idpb": "ID/PB", "fwd_idpb": "fwd-ID/PB", "id": "classical ID"}
@@ -275,13 +281,14 @@ def payload(out_dir: Path) -> List[Claim]:
                "With 2 and 4 kg unknown payloads ID/PB and fwd-ID/PB stay stable and bounded "
                "(Fig. 5)", "no instability", worst, "rad",
                "max|e| <= 0.1 and no growth over the 2nd half", ok,
-               f"max |e| (rad): {detail}. 'No growth': max of the last quarter <= 1.5 x max "
-               f"of the third quarter + 1 mrad. {readings}"),
+               "Largest max |e| of the four runs (ID/PB and fwd-ID/PB, 2 and 4 kg); 'no "
+               "growth': each run's last-quarter max <= 1.5 x its third-quarter max + 1 mrad.",
+               details=f"max |e| (rad): {detail}. {readings}"),
         _claim("giusti.id_vs_idpb_mismatch",
                "With a 4 kg unknown payload classical ID errs more than ID/PB", None, ratio,
                "-", "ID max|e| / ID/PB max|e| > 1", ratio > 1,
-               f"classical ID (8) max |e| {res[('id', 4.0)][0]:.4f} rad, ID/PB "
-               f"{res[('idpb', 4.0)][0]:.4f} rad; ID's fourth pole 100 rad/s (ours)."),
+               f"max |e|: classical ID (8) {res[('id', 4.0)][0]:.4f} rad, ID/PB "
+               f"{res[('idpb', 4.0)][0]:.4f} rad; ID's fourth pole at 100 rad/s is ours."),
     ]
 
 
@@ -307,20 +314,32 @@ def sawing(out_dir: Path) -> List[Claim]:
     r_fwd = pp["fwd_idpb"][2] / pp["fwd_idpb"][0]
     ratios = [f / p for f, p in zip(pp["fwd_idpb"], pp["pdfc"])]
     rel = max(ratios)
-    note = (f"peak-to-peak (largest joint, from 1 s after each switch) per phase 0-7/7-14/"
-            f"14-20 s: PDFC {pp['pdfc'][0]:.4f}/{pp['pdfc'][1]:.4f}/{pp['pdfc'][2]:.4f}, "
-            f"fwd-ID/PB {pp['fwd_idpb'][0]:.4f}/{pp['fwd_idpb'][1]:.4f}/"
-            f"{pp['fwd_idpb'][2]:.4f} rad. {_readings_note(loops)}")
+    per_phase = (f"Peak-to-peak (largest joint, from 1 s after each switch) per phase 0-7/7-14/"
+                 f"14-20 s: PDFC {pp['pdfc'][0]:.4f}/{pp['pdfc'][1]:.4f}/{pp['pdfc'][2]:.4f}, "
+                 f"fwd-ID/PB {pp['fwd_idpb'][0]:.4f}/{pp['fwd_idpb'][1]:.4f}/"
+                 f"{pp['fwd_idpb'][2]:.4f} rad.")
+    lam = ("100 %", "50 %", "25 %")
+    over = [(p, r) for p, r in zip(lam, ratios) if r > 0.5]
+    fwd = (f"fwd-ID/PB's peak-to-peak goes {pp['fwd_idpb'][0]:.3f} -> {pp['fwd_idpb'][2]:.3f} "
+           f"rad (x{r_fwd:.2f}; paper x1.41)")
+    if over:
+        fwd += (f", but at {join_and(p for p, _ in over)} Lambda it is "
+                f"{join_and(f'{r:.2f}' for _, r in over)} of PDFC's (the claim asks at most 0.5).")
+    else:
+        fwd += f" and stays at most {rel:.2f} of PDFC's."
     return [
         _claim("giusti.sawing_pd_degrades", "PDFC's oscillation grows when Lambda drops to 25 %",
-               "0.128 -> 0.205 rad (x1.6)", r_pd, "-", ">= 1.3", r_pd >= 1.3, note),
+               "0.128 -> 0.205 rad (x1.6)", r_pd, "-", ">= 1.3", r_pd >= 1.3,
+               f"PDFC's peak-to-peak (largest joint, from 1 s after each switch) goes "
+               f"{pp['pdfc'][0]:.3f} -> {pp['pdfc'][2]:.3f} rad from 100 % to 25 % Lambda.",
+               details=f"{per_phase} {_readings_note(loops)}"),
         _claim("giusti.sawing_fwd_robust",
                "fwd-ID/PB's error barely grows at 25 % Lambda and stays below PDFC's",
                "0.046 -> 0.065 rad (x1.41)", r_fwd, "-", "<= 1.6 and fwd/PDFC <= 0.5 per phase",
-               r_fwd <= 1.6 and rel <= 0.5,
-               f"fwd/PDFC peak-to-peak per phase {', '.join(f'{x:.3f}' for x in ratios)} "
-               f"(largest {rel:.3f}); ratio 25 %/100 %: fwd-ID/PB {r_fwd:.2f}, PDFC "
-               f"{r_pd:.2f}. " + note),
+               r_fwd <= 1.6 and rel <= 0.5, fwd,
+               details=f"fwd/PDFC peak-to-peak per phase {', '.join(f'{x:.3f}' for x in ratios)} "
+               f"(largest {rel:.3f}); ratio 25 %/100 %: fwd-ID/PB {r_fwd:.2f}, PDFC {r_pd:.2f}. "
+               + per_phase),
     ]
 
 
@@ -360,17 +379,19 @@ def friction_identification() -> List[Claim]:
     v = _variant(base, "fwd_idpb", duration=6.0)  # the shipped loop, as the paper ran it
     bv, bc, err, emax, m = _identify(v)
     ie = m.layout.elastic_in_measured
-    # Why not the model-based (15)-(16) loop (an earlier choice of this run): at 1 kHz
-    # it is unstable on this arm even at rest; at 4 kHz it holds.
+    # The model-based (15)-(16) loop cannot identify here: at 1 kHz it is unstable on
+    # this arm even at rest; at 4 kHz it holds (both recorded in the details).
     e1, u1 = _model_based_hold(1e-3)
     e4, u4 = _model_based_hold(2.5e-4)
     return [_claim("giusti.friction_id",
                    "Least-squares friction identification from a closed-loop run (Sec. IV-B)",
                    None, 100 * err, "%", "<= 5", err <= 0.05,
-                   f"elastic joints; viscous {np.round(bv, 3).tolist()} (plant "
-                   f"{m.motor_viscous[ie].tolist()}), Coulomb {np.round(bc, 3).tolist()} (plant "
-                   f"{m.motor_coulomb[ie].tolist()}) Nms/rad, Nm; the first 6 s of the shipped "
-                   f"Table IV loop (fwd-ID/PB, 1 kHz, Kalman estimates, noise), max |e| "
+                   "Largest relative error of the elastic joints' viscous and Coulomb motor "
+                   "friction, identified from the first 6 s of the shipped Table IV loop "
+                   "(fwd-ID/PB, 1 kHz, Kalman estimates, sensor noise).",
+                   details=f"Viscous {np.round(bv, 3).tolist()} Nms/rad (plant "
+                   f"{m.motor_viscous[ie].tolist()}), Coulomb {np.round(bc, 3).tolist()} Nm "
+                   f"(plant {m.motor_coulomb[ie].tolist()}); max |e| of the run "
                    f"{emax:.4f} rad. The model-based (15)-(16) loop is not usable here: held "
                    f"at rest on the start posture for 0.5 s at 1 kHz its joint-3 torque "
                    f"chatters to {u1[2]:.0f} Nm (|e| {e1:.1e} rad), at 4 kHz it stays at "
@@ -409,25 +430,68 @@ def control_time() -> List[Claim]:
     med, worst = 1e6 * float(np.median(times)), 1e6 * float(np.max(times))
     return [_claim("giusti.control_time", "fwd-ID/PB control step time",
                    "0.14 ms (max, 1.8 GHz i5)", med, "us", "<= 140 (median)", med <= 140,
-                   f"median over {len(times)} sampled fwd-ID/PB steps on the 7-DoF arm through "
-                   "Drake (the controller's periodic update after a root-context time change, "
-                   "so the inputs are re-evaluated too), Python + numba on this machine; max "
-                   f"{worst:.0f} us "
-                   "(the paper reports its maximum on the robot's PC).")]
+                   f"Median over {len(times)} sampled fwd-ID/PB steps through Drake (Python + "
+                   f"numba, this machine); the maximum was {worst:.0f} us, while the paper "
+                   "reports its maximum on the robot's PC.",
+                   details="One step: the controller's periodic update after a root-context "
+                   "time change, so the measured state, the desired trajectory and the Kalman "
+                   "estimate are re-evaluated too; 7-DoF arm, Table IV diagram.")]
 
 
-_MODEL_NOTE = (
-    "Model: a CENTAURO-like stand-in (models/README.md section 4: CAD-free estimates, the "
-    "sourced 0.05 Nms/rad spring damping in the plant only, estimated motor friction, no "
-    "link-side damping).")
+#: The paper, as the report names it.
+TITLE = ("Giusti, Malzahn, Tsagarakis, Althoff (T-RO), combined inverse-dynamics/"
+         "passivity-based control")
+#: The set-up every claim shares (the report says it once, in the paper's section).
+MODEL = (
+    "centauro_arm, a CENTAURO-like 7-DoF stand-in: elastic joints 1-4 with Table I's "
+    "actuators, rigid joints 5-7 as virtual elastic joints (100 Nm/rad, 1e-3 kg m^2); link "
+    "data and motor friction are estimates, no link-side damping (see docs/models.md and "
+    "docs/papers/giusti.md in the repository). Sampled runs are the paper's 1 kHz loop: a "
+    "kinematic Kalman filter (+ 5 rad/s low-pass) on the noisy motor position and velocity, "
+    "motor-velocity feedback on the elastic joints (Sec. IV-C). The paper's gains with the "
+    "printed K_CB1 and K_CB3 rows swapped (as printed, cb_j has poles near -0.017 rad/s). "
+    "giusti_readings.md compares the motor and the link readings of every sampled loop (a "
+    "diagnostic).")
+
+_PHRASES = {
+    "giusti.exact_convergence": lambda c: "with the exact model ID/PB and fwd-ID/PB converge",
+    "giusti.fast_fwd_best": lambda c: ("on the fast trajectory fwd-ID/PB tracks best, then "
+                                       "ID/PB, then PDFC"),
+    "giusti.payload_bounded": lambda c: "with unknown 2 and 4 kg payloads both stay bounded",
+    "giusti.id_vs_idpb_mismatch": lambda c: (f"classical ID errs {c.measured:.2g} times more "
+                                             "than ID/PB with 4 kg"),
+    "giusti.sawing_pd_degrades": lambda c: (f"PDFC's sawing oscillation grows x{c.measured:.2g} "
+                                            "when Lambda drops to 25 % (paper x1.6)"),
+    "giusti.sawing_fwd_robust": lambda c: ("fwd-ID/PB's sawing error barely grows and stays "
+                                           "below half of PDFC's"),
+    "giusti.friction_id": lambda c: f"friction is identified within {c.measured:.2g} %",
+    "giusti.control_time": lambda c: f"a control step takes {c.measured:.0f} us (paper 140 us)",
+}
 
 
-def run_giusti(out: Path, progress: bool = False) -> List[Claim]:
-    """Run every Giusti experiment; figures into ``out``; returns the claims."""
+def summary(claims: List[Claim]) -> str:
+    """The report's plain-language summary of Giusti's claims."""
+    from ej_drake.experiments.claims import failed_sentences, held_sentence
+
+    return " ".join(s for s in (
+        held_sentence(claims, "On a CENTAURO-like 7-DoF arm with four elastic joints at 1 kHz, ",
+                      _PHRASES),
+        failed_sentences(claims, {"giusti.sawing_fwd_robust":
+                                  "fwd-ID/PB's robustness to lower gains"}),
+        "The arm's data are estimates, so the numbers compare with the paper's orderings and "
+        "ratios rather than with its curves.") if s)
+
+
+def run_giusti(out: Path, progress=False) -> List[Claim]:
+    """Run every Giusti experiment; figures into ``out``; returns the claims.
+    ``progress``: a function of one message (each step's wall time), True to print
+    them to stderr, False for none (:func:`ej_drake.progress.progress_logger`)."""
     from ej_drake.experiments import giusti_readings
+    from ej_drake.progress import progress_logger
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    say = progress_logger(progress)
     claims: List[Claim] = []
     steps = [("exact_convergence", exact_convergence), ("fast", lambda: fast(out)),
              ("payload", lambda: payload(out)), ("sawing", lambda: sawing(out)),
@@ -435,7 +499,9 @@ def run_giusti(out: Path, progress: bool = False) -> List[Claim]:
              ("readings", lambda: giusti_readings.readings(out))]
     for name, step in steps:
         t0 = time.perf_counter()
-        claims.extend(step())
-        if progress:
-            print(f"giusti {name}: {time.perf_counter() - t0:.0f} s", flush=True)
+        new = step()
+        claims.extend(new)
+        say(f"giusti {name}: {time.perf_counter() - t0:.0f} s"
+            + "".join(f"; {c.id} {c.measured:.4g} {c.unit} ({'holds' if c.holds else 'fails'})"
+                      for c in new))
     return claims

@@ -16,8 +16,8 @@ Scenarios (fixed before the results were seen):
   Drake point contact (Hunt-Crossley, 2e5 N/m and 0.2 s/m combined) between the
   pendulum sphere and the arm's collision geometry. Keppler controller vs the
   baseline motor PD of ``diagrams/hand_arm_hold.yaml`` (kp 300, kd 20, gravity
-  compensation by the motor set-point shift). The first version had the pendulum
-  resting on the hand (1 cm overlap); fixed before the claims were evaluated.
+  compensation by the motor set-point shift). At rest (rope vertical) the sphere is
+  clear of the hand, so it does not keep pressing on the arm after the hit.
 * rigid limit (IV-D): the constant-damping tracking run with every transmission
   spring (plant and controller model) scaled by 1, 10, 100, 1000
   (``Scenario.spring_scale``); Keppler's u against PD+ at the same states.
@@ -110,8 +110,7 @@ def impact_geometry(p_hand):
     +45 deg (sphere on the +y side), it passes its lowest point and touches the
     hand on the way up at HIT_ANGLE = -25 deg, head on (the centre line along the
     sphere's velocity), then bounces back. Its rest position (rope vertical) is
-    clear of the hand; the first version had the pendulum resting on the hand
-    (1 cm overlap), which kept pressing on it after the hit."""
+    clear of the hand, so it does not keep pressing on it after the hit."""
     t_hit = -np.array([0.0, np.cos(HIT_ANGLE), np.sin(HIT_ANGLE)])  # velocity direction
     p_sphere = p_hand - (HAND_RADIUS + PEND_RADIUS) * t_hit
     return p_sphere - ROPE * np.array([0.0, np.sin(HIT_ANGLE), -np.cos(HIT_ANGLE)])
@@ -225,12 +224,16 @@ def _settle(log, t_imp, t_end=None, band_deg=1.0):
     return float(last - t_imp)
 
 
-def run_keppler(out, progress: bool = True) -> List[Claim]:
-    """Run the Keppler experiments; write figures into out; return the claims."""
+def run_keppler(out, progress=True) -> List[Claim]:
+    """Run the Keppler experiments; write figures into out; return the claims.
+    ``progress``: a function of one message (each step's numbers), True to print
+    them to stderr, False for none (:func:`ej_drake.progress.progress_logger`)."""
+    from ej_drake.progress import progress_logger
+
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     claims: List[Claim] = []
-    say = print if progress else (lambda *a, **k: None)
+    say = progress_logger(progress)
     t_start = time.perf_counter()
 
     # -- desired link dynamics (6), continuous tracking run --------------------
@@ -243,10 +246,11 @@ def run_keppler(out, progress: bool = True) -> List[Claim]:
         "Along the tracking run (continuous control, tau_ext = 0) the link dynamics are "
         "the desired dynamics (6)", "identity by construction (7)", float(rel), "relative",
         "<= 1e-6", bool(rel <= 1e-6),
-        "max over 251 states (every 10 ms) of |M q~dd + C q~d + D q~d - psi(eta - q~)|, "
-        "divided by the largest term over the run; qdd from Drake's MultibodyPlant; modal D. "
-        f"Per-state ratio (0/0 at the initial rest state): {per_state:.3g}"))
-    say(f"keppler.desired_dynamics {rel:.3e}")
+        "Largest residual |M q~dd + C q~d + D q~d - psi(eta - q~)| over the run, divided by "
+        "the run's largest term; qdd from Drake's MultibodyPlant.",
+        details="251 states, every 10 ms, modal D. Largest per-state ratio (0/0 at the "
+        f"initial rest state): {per_state:.3g}."))
+    say(f"keppler.desired_dynamics {rel:.3e} ({time.perf_counter() - t_start:.1f} s)")
 
     # -- torque limit, sampled tracking run (commanded torque) -----------------
     b = build_scenario(_loaded("keppler_tracking"),
@@ -259,12 +263,15 @@ def run_keppler(out, progress: bool = True) -> List[Claim]:
         "keppler.torque_limit", "keppler",
         "With K_P = diag(1000, 900, 750, 750) the tracking run's motor torques stay within "
         "65 Nm", "<= 65 Nm", umax, "Nm", "<= 65", bool(umax <= 65.0),
-        f"max commanded |u| per joint {np.round(np.abs(u_cmd).max(0), 1).tolist()} Nm; peak "
-        f"link speeds {np.round(vmax).tolist()} deg/s (paper [190, 73, 103, 114]); max |q~| "
-        f"{np.round(np.degrees(np.abs(log.error).max(0)), 3).tolist()} deg; friction "
-        "compensated, perfect model (the paper's error is dominated by unmodelled friction)"))
+        f"Largest commanded |u| of the 1 ms sampled run; the links reach peak speeds of "
+        f"{np.round(vmax).astype(int).tolist()} deg/s (paper [190, 73, 103, 114]). Our model "
+        "is exact and friction is compensated, while the paper's error is dominated by "
+        "unmodelled friction.",
+        details=f"Max commanded |u| per joint {np.round(np.abs(u_cmd).max(0), 1).tolist()} Nm; "
+        f"max |q~| per joint {np.round(np.degrees(np.abs(log.error).max(0)), 3).tolist()} "
+        "deg."))
     _figure_tracking(log, u_cmd, out)
-    say(f"keppler.torque_limit {umax:.2f} Nm")
+    say(f"keppler.torque_limit {umax:.2f} Nm ({time.perf_counter() - t_start:.1f} s)")
 
     # -- Lyapunov (32)-(33), constant D and K_D --------------------------------
     b = build_scenario(_loaded("keppler_tracking_constant"))
@@ -281,23 +288,28 @@ def run_keppler(out, progress: bool = True) -> List[Claim]:
         "With constant D, K_D, V (32) never increases and V-dot equals (33)",
         "V-dot = -q~d' D q~d - eta_d' K_D eta_d", rate_err, "relative", "<= 1e-4 (and max "
         "increase of V <= 1e-6 max V)", bool(ok),
-        f"max V increase between 5 ms samples {incr:.3e} (V(0) = {V[0]:.4g} J, max "
-        f"{V.max():.4g}); V-dot by central differences along Drake's plant derivative"))
-    say(f"keppler.lyapunov rate_err {rate_err:.3e} incr {incr:.3e}")
+        "Relative difference between V-dot by central differences along Drake's plant "
+        "derivative and (33), every 5 ms of the constant-gain tracking run.",
+        details=f"Max V increase between 5 ms samples {incr:.3e} J (V(0) = {V[0]:.4g} J, max "
+        f"{V.max():.4g} J)."))
+    say(f"keppler.lyapunov rate_err {rate_err:.3e} incr {incr:.3e} "
+        f"({time.perf_counter() - t_start:.1f} s)")
 
     # -- passivity (31) ----------------------------------------------------------
     passivity = {}
     claims.append(_passivity(passivity))
-    say(f"keppler.passivity {claims[-1].measured}")
+    say(f"keppler.passivity margin {claims[-1].measured:.3g}, audit with tau_ext known "
+        f"{passivity['known']:.3g} ({time.perf_counter() - t_start:.1f} s)")
 
     # -- impact -----------------------------------------------------------------
     logk, epk, _ = _impact_run("keppler_hold")
     wall_k = logk.wall_time
     logp, epp, _ = _impact_run("hand_arm_hold")
 
-    def summary(log, eps):
+    def episode(log, eps):
+        """(settling s, impact time, peak error deg, text of the contact episodes)."""
         if not eps:
-            return float("nan"), None, "no contact"
+            return float("nan"), None, float("nan"), "no contact"
         t_imp = eps[0][0]
         t_next = eps[1][0] if len(eps) > 1 else None
         s_ = _settle(log, t_imp, t_next)
@@ -308,33 +320,38 @@ def run_keppler(out, progress: bool = True) -> List[Claim]:
                + (f", window ends at the next contact t = {t_next:.3f} s" if t_next else
                   f", no further contact until t = {log.t[-1]:.2f} s")
                + f"; peak error after impact {peak:.2f} deg")
-        return s_, t_imp, txt
+        return s_, t_imp, peak, txt
 
-    sk, tk, txt_k = summary(logk, epk)
-    sp, tp, txt_p = summary(logp, epp)
-    _figure_impact(logk, tk, logp, tp, out)
-    geometry = (f"3 kg sphere (r 0.06 m) on a 0.6 m rigid rope (revolute about world x), "
-                "released from 45 deg, touches the hand head on at -25 deg on its upswing; at "
-                "rest (rope vertical) it is 0.26 m clear of the hand. The first version had "
-                "the pendulum resting on the hand (1 cm overlap, it kept pressing on the arm "
-                "after the hit); fixed before evaluating. Drake point contact (continuous "
-                f"plant, Hunt-Crossley), {CONTACT_STIFFNESS:.0e} N/m and "
-                f"{CONTACT_DISSIPATION} s/m per geometry (2e5 N/m combined), mu 0.5")
+    sk, tk, peak_k, txt_k = episode(logk, epk)
+    sp, tp, peak_p, txt_p = episode(logp, epp)
+    _figure_impact(logk, tk, logp, tp, out, sk, sp)
+    band = ("the +-1 deg band is checked from the first contact to the next one or the end "
+            "of the 2 s run")
     claims.append(Claim(
         "keppler.impact_settling", "keppler",
         "After the 3 kg pendulum hits the holding arm, every link error is within +-1 deg "
         "no later than 0.3 s after the impact", "about 0.2 s", sk, "s", "<= 0.3",
-        bool(sk <= 0.3), f"{txt_k}; Keppler modal damping (xi_D 0.5, xi_KD 0.7), 1 ms "
-        f"sampling, 65 Nm saturation; {geometry}; 2 s simulated in {wall_k:.2f} s wall (realtime "
-        f"factor {logk.t[-1] / wall_k:.1f} this run, load dependent)"))
+        bool(sk <= 0.3),
+        (f"First contact at t = {tk:.3f} s, peak link error {peak_k:.1f} deg; {band}."
+         if tk is not None else "The pendulum never touched the arm."),
+        details=f"{txt_k}. Keppler modal damping (xi_D 0.5, xi_KD 0.7), 1 ms sampling, 65 Nm "
+        f"saturation. Pendulum: a {PEND_MASS:g} kg sphere (r {PEND_RADIUS:g} m) on a rigid "
+        f"{ROPE:g} m rope (revolute about world x), released from 45 deg, touches the hand "
+        "head on at -25 deg on its upswing; at rest (rope vertical) it is 0.26 m clear of the "
+        f"hand. Drake point contact (Hunt-Crossley), {CONTACT_STIFFNESS:.0e} N/m and "
+        f"{CONTACT_DISSIPATION} s/m per geometry (2e5 N/m combined), mu 0.5. 2 s simulated in "
+        f"{wall_k:.2f} s wall (realtime factor {logk.t[-1] / wall_k:.1f} this run, load "
+        "dependent)."))
     claims.append(Claim(
         "keppler.impact_vs_pd", "keppler",
         "The motor PD needs at least twice as long to enter the +-1 deg band (or never does)",
         "PD oscillates (Fig. 5)", sp, "s", ">= 2 x Keppler", bool(sp >= 2 * sk),
-        f"baseline MotorPd kp 300, kd 20 Nms/rad with gravity compensation (motor set point "
-        f"shifted by psi^-1(g(q_d)), hand_arm_hold.yaml), same pendulum; {txt_p}; "
-        f"Keppler {sk:.3f} s"))
-    say(f"impact settling keppler {sk} pd {sp}")
+        f"The baseline motor PD under the same pendulum (peak error {peak_p:.1f} deg) against "
+        f"Keppler's {sk:.3f} s.",
+        details=f"MotorPd kp 300, kd 20 Nms/rad with gravity compensation (motor set point "
+        f"shifted by psi^-1(g(q_d)), hand_arm_hold.yaml); {txt_p}."))
+    say(f"keppler.impact settling: Keppler {sk:.3f} s, motor PD {sp:.3f} s "
+        f"({time.perf_counter() - t_start:.1f} s)")
 
     claims.append(_rigid_limit(say))
 
@@ -346,6 +363,48 @@ def run_keppler(out, progress: bool = True) -> List[Claim]:
     say(f"keppler observer experiments took {time.perf_counter() - t_obs:.1f} s")
     say(f"keppler experiments took {time.perf_counter() - t_start:.1f} s")
     return claims
+
+
+#: The paper, as the report names it.
+TITLE = ("Keppler, Lakatos, Ott, Albu-Schäffer (CDC 2016), passivity-based tracking with "
+         "nonlinear springs")
+#: The set-up every claim shares (the report says it once, in the paper's section).
+MODEL = (
+    "hand_arm, a DLR Hand-Arm-like 4-joint arm with Floating Spring Joints at sigma = 5 deg "
+    "(the FSJ curve family and the link data are estimates: see docs/models.md and "
+    "docs/papers/keppler.md in the repository). The paper's gains (K_P = diag(1000, 900, 750, "
+    "750), modal damping xi_D 0.5, xi_KD 0.7), 1 ms sampling, 65 Nm saturation, friction "
+    "compensated with the exact model. The audits of (6) and (31)-(33) and the rigid limit "
+    "(IV-D) use continuous control, all but (6) with constant D = 10, K_D = 20 Nms/rad. "
+    "Impact: a 3 kg sphere on a rigid 0.6 m rope, released from 45 deg, hits the hand head "
+    "on (Drake point contact, continuous plant); the baseline is a gravity-compensated motor "
+    "PD (kp 300, kd 20 Nms/rad).")
+
+_PHRASES = {
+    "keppler.desired_dynamics": lambda c: "the link dynamics are the desired ones (6)",
+    "keppler.torque_limit": lambda c: f"tracking needs {c.measured:.0f} of the 65 Nm",
+    "keppler.lyapunov": lambda c: "V (32) never increases",
+    "keppler.passivity": lambda c: "passivity (31) holds",
+    "keppler.impact_settling": lambda c: (f"the arm is back within +-1 deg {c.measured:.2f} s "
+                                          "after a 3 kg pendulum hits it (paper: about 0.2 s)"),
+    "keppler.impact_vs_pd": lambda c: f"a motor PD takes {c.measured:.2f} s",
+    "keppler.rigid_limit": lambda c: "the torques approach PD+ as the springs stiffen",
+    "keppler.passivity_observer": lambda c: ("passivity holds once a momentum observer's "
+                                             "estimate of tau_ext feeds the controller"),
+    "keppler.collision_detected": lambda c: (f"that observer detects the impact "
+                                             f"{1e3 * c.measured:.1f} ms after the first contact"),
+}
+
+
+def summary(claims: List[Claim]) -> str:
+    """The report's plain-language summary of Keppler's claims (what holds, what
+    does not and why)."""
+    from ej_drake.experiments.claims import failed_sentences, held_sentence
+
+    return " ".join(s for s in (
+        held_sentence(claims, "On a Hand-Arm-like arm with nonlinear springs, ", _PHRASES),
+        failed_sentences(claims, {"keppler.passivity": "Passivity (31)"}))
+        if s)
 
 
 RIGID_SCALES = (1.0, 10.0, 100.0, 1000.0)
@@ -393,21 +452,21 @@ def _rigid_limit(say) -> Claim:
             f"({walls[f]:.1f} s)")
     steps = [rel[f] for f in RIGID_SCALES[1:]]
     ok = all(b_ < a_ for a_, b_ in zip(steps, steps[1:]))
+    factors = f"{rel[10.0] / rel[100.0]:.2g} and {rel[100.0] / rel[1000.0]:.2g}"
     return Claim(
         "keppler.rigid_limit", "keppler",
         "With spring stiffness scaled by 10, 100, 1000 the torques approach PD+ (IV-D)",
         "PD+ in the limit", float(rel[1000.0]), "relative (x1000)", "decreasing at each step",
         bool(ok),
-        "max over the run of max_i |u_i - u_PD+,i| / max |u_PD+| on the tracking run with "
-        "constant D = 10, K_D = 20 Nms/rad (keppler_tracking_constant.yaml: continuous "
-        "control, no saturation, RK3 accuracy 1e-7, error controlled), springs of plant and "
-        "controller scaled alike (Scenario.spring_scale); PD+ = (M + B) qdd_d + C qd_d + g "
-        "- K_P q~ - (D + K_D) q~dot at the same measured states, both without friction "
-        "compensation; x1 / x10 / x100 / x1000: "
-        + " / ".join(f"{rel[f]:.3g}" for f in RIGID_SCALES)
-        + f" (a factor {rel[10.0] / rel[100.0]:.2g} and {rel[100.0] / rel[1000.0]:.2g} per "
-        "decade of stiffness, slower than 1/kappa); wall "
-        + " / ".join(f"{walls[f]:.0f}" for f in RIGID_SCALES) + " s (this run)")
+        "max |u - u_PD+| / max |u_PD+| along the constant-gain tracking run at stiffness x1 / "
+        "x10 / x100 / x1000: " + " / ".join(f"{rel[f]:.3g}" for f in RIGID_SCALES)
+        + f", a factor {factors} per decade, slower than 1/kappa.",
+        details="keppler_tracking_constant.yaml (constant D = 10, K_D = 20 Nms/rad, continuous "
+        "control, no saturation, RK3 accuracy 1e-7, error controlled); the springs of plant "
+        "and controller scaled alike (Scenario.spring_scale); PD+ = (M + B) qdd_d + C qd_d + g "
+        "- K_P q~ - (D + K_D) q~dot at the same measured states every 5 ms, both without "
+        "friction compensation. Wall time per scale "
+        + " / ".join(f"{walls[f]:.0f}" for f in RIGID_SCALES) + " s (this run).")
 
 
 def _lyap_probe(p, t):
@@ -498,56 +557,120 @@ def _passivity(results=None) -> Claim:
     m_k, s_k, inj_k = _passivity_run(True)
     if results is not None:
         results.update(none=margin, known=m_k)
+    if margin <= 1e-6:
+        note = "S - S(0) stays below the supplied energy along the whole run."
+    elif m_k > 1e-6:
+        note = (f"Fails (margin {margin:.2g}), and also for the audit-only controller given "
+                f"tau_ext and its rate (margin {m_k:.2g}).")
+    else:
+        note = ("The controller as the paper implements it takes qdd and q3 from its model "
+                "(footnote 6), which lacks the unmeasured tau_ext; the resulting error in a_dot "
+                f"(18) injects up to {inj:.2g} J. Given tau_ext and its rate (an audit-only "
+                f"controller), the margin is {m_k:.2g}.")
     return Claim(
         "keppler.passivity", "keppler",
         "With a random smooth tau_ext, S(t) - S(0) <= int q~dot' tau_ext (31)",
         "passive tau_ext -> q~dot", margin, "relative to max S", "<= 1e-6", bool(margin <= 1e-6),
-        "max over t of (S(t) - S(0) - supply(t)) / max S, S = (27) + (28) with eta_dot the "
-        "rate of eta (7) along Drake's plant, supply int q~dot' tau_ext (trapezoid, 0.5 ms); "
-        "tau_ext = 3 Nm sines at 1-5 Hz (seed 0), constant D = 10, K_D = 20. The controller "
-        "as the paper implements it (footnote 6: qdd, q3 from the model) cannot measure "
-        "tau_ext: its tau_e = psi(theta - q) is measured, but the link model M qdd = tau_e + "
-        "tau_ext - ... still lacks tau_ext, so its qdd and q3 (hence a_dot in (18) and "
-        "eta_dot) omit tau_ext and tau_ext_dot, and the closed loop is not (26): "
-        "M_eta eta_dd + C_eta eta_d + psi = A'u_bar + A'B(a_dot_model - a_dot_true). That "
-        f"term injects up to {inj:.3g} J (S - S(0) - supply + dissipation; max S "
-        f"{smax:.3g} J), so (31) fails (margin {margin:.3g}). Proposition 1 itself holds "
-        "under its assumption: the audit-only controller given tau_ext and its rate "
-        "(KepplerPb.known_external_torque, exact qdd, q3) gives margin "
-        f"{m_k:.2e} (injected {inj_k:.2e} J, max S {s_k:.3g} J). The first version also "
-        "evaluated S with the controller's model-based eta_dot (margin 0.83); fixed")
+        note,
+        details="Margin = max over t of (S(t) - S(0) - supply(t)) / max S, S = (27) + (28) with "
+        "eta_dot the rate of eta (7) along Drake's plant, supply int q~dot' tau_ext (trapezoid, "
+        "0.5 ms); tau_ext = 3 Nm sines at 1-5 Hz (seed 0) on every joint, constant D = 10, "
+        "K_D = 20. The controller measures tau_e = psi(theta - q), but its link model "
+        "M qdd = tau_e + tau_ext - ... lacks tau_ext, so its qdd and q3 (hence a_dot in (18) "
+        "and eta_dot) omit tau_ext and tau_ext_dot, and the closed loop is not (26): "
+        "M_eta eta_dd + C_eta eta_d + psi = A'u_bar + A'B(a_dot_model - a_dot_true). Injected "
+        f"energy (S - S(0) - supply + dissipation) up to {inj:.3g} J, max S {smax:.3g} J. "
+        "Audit (KepplerPb.known_external_torque: exact qdd, q3 from the given tau_ext and its "
+        f"rate): margin {m_k:.2e}, injected {inj_k:.2e} J, max S {s_k:.3g} J.")
+
+
+U_MAX = 65.0  # Nm, the Hand Arm System's motor torque limit (Keppler Sec. VI-B)
+
+
+def _joint_names(log):
+    from ej_drake.experiments.figure_style import joint_labels
+
+    return joint_labels([log.joint_names[i] for i in log.measured])
+
+
+def _joint_legend(fig, ax, n, top=0.93):
+    """The joints' colours once, above the panels (``ax`` holds one line per joint
+    first, n joints); the panels keep their own legends for bands and limits."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(handles[:n], labels[:n], loc="upper center", ncol=n, fontsize=8,
+               bbox_to_anchor=(0.5, top), frameon=False)
+    fig.tight_layout(rect=(0, 0, 1, top - 0.025))
+
+
 def _figure_tracking(log, u_cmd, out):
+    """Keppler Fig. 4 as ours: link positions against the desired ones, the link
+    errors and the commanded motor torques with the 65 Nm limit, per joint."""
+    from ej_drake.experiments.figure_style import limit_lines
     from ej_drake.viz.plots import figure
 
-    fig, ax = figure(3, 1, sharex=True, figsize=(7, 8))
-    ax[0].plot(log.t, np.degrees(log.q[:, log.measured]))
-    ax[0].plot(log.t, np.degrees(log.q_d), "k:", lw=0.8)
-    ax[0].set_ylabel("q, q_d (deg)")
-    ax[1].plot(log.t, np.degrees(log.error))
-    ax[1].set_ylabel("q~ (deg)")
-    ax[2].plot(np.linspace(log.t[0], log.t[-1], len(u_cmd)), u_cmd)
-    ax[2].axhline(65, color="r", lw=0.5)
-    ax[2].axhline(-65, color="r", lw=0.5)
-    ax[2].set_ylabel("u (Nm)")
+    names = _joint_names(log)
+    fig, ax = figure(3, 1, sharex=True, figsize=(8, 8.5))
+    for j, name in enumerate(names):
+        c = f"C{j}"
+        ax[0].plot(log.t, np.degrees(log.q[:, log.measured[j]]), color=c, label=name)
+        ax[1].plot(log.t, np.degrees(log.error[:, j]), color=c)
+        ax[2].plot(np.linspace(log.t[0], log.t[-1], len(u_cmd)), u_cmd[:, j], color=c)
+    for j in range(len(names)):
+        ax[0].plot(log.t, np.degrees(log.q_d[:, j]), color="k", ls=":", lw=0.9,
+                   label="desired $q_d$ (dotted)" if j == 0 else None)
+    limit_lines(ax[2], U_MAX, f"motor torque limit $\\pm${U_MAX:g} Nm")
+    ax[2].set_ylim(-1.3 * U_MAX, 1.3 * U_MAX)
+    ax[0].set_ylabel("link position $q$ (deg)")
+    ax[1].set_ylabel("link error $\\tilde q = q - q_d$ (deg)")
+    ax[2].set_ylabel("commanded motor\ntorque $u$ (Nm)")
     ax[2].set_xlabel("t (s)")
-    fig.suptitle("Keppler Fig. 4 (ours): tracking, 0.6 s time constant")
+    handles, labels = ax[0].get_legend_handles_labels()
+    ax[0].legend(handles[len(names):], labels[len(names):], fontsize=8, loc="center right")
+    ax[2].legend(fontsize=8, loc="lower right")
+    for a in ax:
+        a.grid(alpha=0.3)
+    fig.suptitle("Keppler Fig. 4 (ours): tracking with a 0.6 s time constant, 1 ms sampling")
+    _joint_legend(fig, ax[0], len(names), top=0.94)
     fig.savefig(out / "keppler_fig4_tracking.png", dpi=100)
 
 
-def _figure_impact(logk, tk, logp, tp, out):
+def _figure_impact(logk, tk, logp, tp, out, settle_k=None, settle_p=None):
+    """Keppler Fig. 5 as ours: link errors (top) and applied motor torques (bottom) of
+    the motor PD (left, the paper's reference) and Keppler's controller (right) when
+    the 3 kg pendulum hits the holding arm. Rows share their y-axis; the +-1 deg band,
+    the first contact and the settling time are in the legend."""
+    from ej_drake.experiments.figure_style import limit_lines
     from ej_drake.viz.plots import figure
 
-    fig, ax = figure(2, 2, sharex=True, figsize=(10, 6))
-    for col, (log, t_imp, title) in enumerate(((logp, tp, "motor PD"),
-                                               (logk, tk, "Keppler"))):
-        ax[0, col].plot(log.t, np.degrees(log.error))
-        ax[0, col].axhspan(-1, 1, color="g", alpha=0.15)
+    names = _joint_names(logk)
+    fig, ax = figure(2, 2, sharex=True, sharey="row", figsize=(11, 7.5))
+    runs = ((logp, tp, settle_p, "motor PD (the paper's reference)"),
+            (logk, tk, settle_k, "Keppler's controller (modal damping)"))
+    for col, (log, t_imp, settle, title) in enumerate(runs):
+        top, bottom = ax[0, col], ax[1, col]
+        for j, name in enumerate(names):
+            top.plot(log.t, np.degrees(log.error[:, j]), color=f"C{j}", label=name)
+            bottom.plot(log.t, log.motor_torque[:, j], color=f"C{j}")
+        top.axhspan(-1, 1, color="g", alpha=0.15, label="$\\pm$1 deg band")
         if t_imp is not None:
-            ax[0, col].axvline(t_imp, color="k", lw=0.5)
-        ax[0, col].set_title(title)
-        ax[0, col].set_ylabel("q~ (deg)")
-        ax[1, col].plot(log.t, log.motor_torque)
-        ax[1, col].set_ylabel("u (Nm)")
-        ax[1, col].set_xlabel("t (s)")
-    fig.suptitle("Keppler Fig. 5 (ours): 3 kg rope pendulum impact while holding")
+            for a in (top, bottom):
+                a.axvline(t_imp, color="k", lw=0.8,
+                          label=f"first contact, t = {t_imp:.3f} s" if a is top else None)
+            if settle is not None and np.isfinite(settle):
+                top.axvline(t_imp + settle, color="k", ls="--", lw=0.8,
+                            label=f"in the band {settle:.3f} s after it")
+        limit_lines(bottom, U_MAX, f"motor torque limit $\\pm${U_MAX:g} Nm")
+        top.set_title(title)
+        bottom.set_xlabel("t (s)")
+        handles, labels = top.get_legend_handles_labels()
+        top.legend(handles[len(names):], labels[len(names):], fontsize=8, loc="lower right")
+        for a in (top, bottom):
+            a.grid(alpha=0.3)
+    ax[0, 0].set_ylabel("link error $\\tilde q$ (deg)")
+    ax[1, 0].set_ylabel("applied motor torque $u$ (Nm)")
+    ax[1, 0].set_ylim(-1.3 * U_MAX, 1.3 * U_MAX)
+    ax[1, 1].legend(fontsize=8, loc="lower right")
+    fig.suptitle("Keppler Fig. 5 (ours): a 3 kg rope pendulum hits the arm while it holds "
+                 "its posture")
+    _joint_legend(fig, ax[0, 0], len(names), top=0.93)
     fig.savefig(out / "keppler_fig5_impact.png", dpi=100)

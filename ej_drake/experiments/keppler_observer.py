@@ -294,9 +294,14 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
         margins[K], smax[K], injected[K] = k._passivity_run(False, observer_gain=K, dt=dt)
         say(f"keppler.passivity_observer K_O = {K:g}: margin {margins[K]:.3e}")
     noise = noise_costs()
+    say("keppler.observer noise runs done")
     freq = frequency_test()
+    say("keppler.observer frequency test: " + ", ".join(
+        f"{'none' if g is None else f'K_O {g:g}'} {v[0]:+.2e}" for g, v in freq.items()))
     imp = impact_run()
     m = impact_metrics(imp, noise)
+    say(f"keppler.collision_detected delay {1e3 * m['delay'][CLAIM_GAIN]:.1f} ms, "
+        f"{m['false_alarms'][CLAIM_GAIN]} false alarm(s)")
     _figure_gain(out, margins, passivity, noise, m["delay"], freq)
     _figure_impact(out, imp, m["t_c"], noise)
     K = CLAIM_GAIN
@@ -312,34 +317,40 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
         "model-based qdd, q3 (footnote 6), S(t) - S(0) <= int q~dot' tau_ext (31) on the "
         "keppler.passivity run", "passive tau_ext -> q~dot", margins[K], "relative to max S",
         "<= 1e-2", bool(margins[K] <= 1e-2),
-        "the run and audit of keppler.passivity (S = (27) + (28) with eta_dot along Drake's "
-        "plant, supply trapezoid every 0.5 ms; 3 Nm sines at 1-5 Hz, seed 0; constant D = 10, "
-        "K_D = 20) with the controller fed by a continuous observer (KepplerPb.external_torque "
-        "observer: r in place of tau_ext, its filtered rate (rate_gain 1000 1/s) in place of "
-        "tau_ext_dot; tau_J = psi(theta - q) from the measured deflection). Margin "
-        f"{passivity['none']:.3g} without the estimate (keppler.passivity), "
-        f"{passivity['known']:.2e} with tau_ext known (audit). Per K_O (other gains probed "
-        f"every 1 ms): {table}. Noise: keppler_hold at rest with sensor noise (1e-4 rad, 2e-3 "
-        "rad/s, seed 1), std over 0.5-1.5 s, max over joints; motor torque noise std without "
-        f"the estimate {np.max(noise['torque_std_none']):.3g} Nm. S is the paper's storage, "
-        "without the observer's states. The loop linearized at the hold (keppler_hold.yaml; "
-        "the frequency test of ej-drake check: min Hermitian eigenvalue of the scaled G(jw), "
-        f"passive if >= -1e-3): without the estimate {freq[None][0]:+.2e} at "
-        f"{freq[None][1]:.3g} rad/s; with it, per K_O {fr}")]
+        "The keppler.passivity run with the controller fed by a continuous momentum observer "
+        f"(its residual for tau_ext): margin {margins[K]:.2g}, against "
+        f"{passivity['none']:.2g} without the estimate. The price is noise: at rest the motor "
+        f"torque's std is {np.max(noise['torque_std'][K]):.2g} Nm, against "
+        f"{np.max(noise['torque_std_none']):.2g} Nm without the estimate.",
+        details="The run and audit of keppler.passivity (S = (27) + (28) with eta_dot along "
+        "Drake's plant, supply trapezoid every 0.5 ms; 3 Nm sines at 1-5 Hz, seed 0; constant "
+        "D = 10, K_D = 20) with the controller fed by a continuous observer "
+        "(KepplerPb.external_torque observer: r in place of tau_ext, its filtered rate "
+        "(rate_gain 1000 1/s) in place of tau_ext_dot; tau_J = psi(theta - q) from the "
+        f"measured deflection). Margin with tau_ext known (audit) {passivity['known']:.2e}. "
+        f"Per K_O (other gains probed every 1 ms): {table}. Noise: keppler_hold at rest with "
+        "sensor noise (1e-4 rad, 2e-3 rad/s, seed 1), std over 0.5-1.5 s, max over joints. S "
+        "is the paper's storage, without the observer's states. The loop linearized at the "
+        "hold (keppler_hold.yaml; the frequency test of ej-drake check: min Hermitian "
+        "eigenvalue of the scaled G(jw), passive if >= -1e-3): without the estimate "
+        f"{freq[None][0]:+.2e} at {freq[None][1]:.3g} rad/s; with it, per K_O {fr}.")]
     ok = m["delay"][K] <= 0.01 and m["false_alarms"][K] == 0
+    t_c = "never" if m["t_c"] is None else f"at t = {m['t_c']:.4f} s"
     claims.append(Claim(
         "keppler.collision_detected", "keppler",
         "In the pendulum impact with sensor noise, a threshold of 5 standard deviations on "
         "|r| (K_O = 100 1/s, 1 ms) detects the impact within 10 ms of the first contact, with "
         "no false alarm over the 2 s run", None, m["delay"][K], "s",
         "<= 0.01, no false alarm", bool(ok),
-        f"first contact t = {m['t_c']} s: the first 0.1 ms state sample with a nonzero contact "
-        "torque (MultibodyPlant's generalized contact forces on the arm's joints); the delay is "
-        "to the first 1 ms observer sample with |r_j| over its threshold on some joint; "
-        f"thresholds {np.round(m['threshold'][K], 3).tolist()} Nm = 5 x the residual's std per "
-        "joint in a contact-free hold with the same noise (seed 1; this run seed 0); false "
-        f"alarm: {FALSE_ALARM_RULE}; {m['false_alarms'][K]} false alarm(s). The paper's "
-        "controller (not fed) holds the arm; the observer monitors. Per K_O "
+        f"First contact (Drake's contact torque on the arm, 0.1 ms samples) {t_c}; the "
+        "threshold is 5 standard deviations of the residual in a contact-free hold with the "
+        f"same noise; {m['false_alarms'][K]} false alarm(s).",
+        details="The delay is to the first 1 ms observer sample with |r_j| over its threshold "
+        "on some joint; first contact: the first 0.1 ms state sample with a nonzero contact "
+        "torque (MultibodyPlant's generalized contact forces on the arm's joints); thresholds "
+        f"{np.round(m['threshold'][K], 3).tolist()} Nm per joint (noise seed 1; this run seed "
+        f"0); false alarm: {FALSE_ALARM_RULE}. The paper's controller (not fed) holds the arm; "
+        "the observer monitors. Per K_O "
         + ", ".join(f"{g:g}: delay {1e3 * m['delay'][g]:.1f} ms, {m['false_alarms'][g]} false "
                     "alarm(s)" for g in GAINS)
         + ". Residual against Drake's contact torque through the exact sampled filter "
@@ -349,7 +360,8 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
         + "; the differences are the sensor noise); the sampled and the continuous filter "
         "differ by " + ", ".join(f"{m['continuous_gap'][g]:.2g}" for g in GAINS)
         + f" of the peak. Peak contact torque {np.round(np.abs(imp['tau_c']).max(0), 1).tolist()}"
-        f" Nm, peak residual at K_O 100 {np.round(np.abs(imp['r'][K][1]).max(0), 1).tolist()} Nm"))
+        f" Nm, peak residual at K_O 100 {np.round(np.abs(imp['r'][K][1]).max(0), 1).tolist()} "
+        "Nm."))
     return claims
 
 

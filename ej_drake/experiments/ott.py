@@ -152,20 +152,18 @@ def _add_trajectory_torque(pp):
     return extra
 
 
-def _simulate(key: str, loaded, extra=None, tau_ext=None, progress=False) -> OttRun:
+def _simulate(key: str, loaded, extra=None, tau_ext=None, say=None) -> OttRun:
+    """Build and simulate one run; ``say(message)`` receives its final errors."""
     from ej_drake.scenario import build_scenario, simulate
 
     t0 = time.perf_counter()
     built = build_scenario(loaded, extra=extra)
     log = simulate(built)
     run = _post(key, built, log, tau_ext)
-    if progress:
-        print(
-            f"  {key:20s} {loaded.scenario.duration:5.1f} s simulated in "
-            f"{time.perf_counter() - t0:5.1f} s: e_t(T) = {run.e_t[-1]:.3e} m, "
-            f"e_r(T) = {run.e_r[-1]:.3e} rad",
-            flush=True,
-        )
+    if say is not None:
+        say(f"ott {key}: {loaded.scenario.duration:.1f} s simulated in "
+            f"{time.perf_counter() - t0:.1f} s: e_t(T) = {run.e_t[-1]:.3e} m, "
+            f"e_r(T) = {run.e_r[-1]:.3e} rad")
     return run
 
 
@@ -308,9 +306,18 @@ def _cumtrapz(y, t):
 
 
 # -- figures --------------------------------------------------------------------
+#: The paper's steady-state bound of the 0.5 m move with 3 iterations (Sec. IV).
+PAPER_POSITION_BOUND = 1.8e-5
+
+
 def _figures(
     out: Path, moves: Dict[str, OttRun], torques: Dict[str, OttRun], passive
 ) -> List[Path]:
+    """Ott Figs. 4-9 as ours, in the paper's line styles (proposed controller solid,
+    reference dashed, estimate dotted; Fig. 9: 3 iterations solid, 5 dashed), plus the
+    passivity balance. The error figures show a linear and a log panel; the log
+    panel's floor is set from the data (:func:`log_floor`), not by round-off."""
+    from ej_drake.experiments.figure_style import log_floor
     from ej_drake.viz.plots import figure
 
     paths = []
@@ -323,94 +330,116 @@ def _figures(
 
     m3, m5, mr = moves["3iter"], moves["5iter"], moves["reference"]
     fig, ax = figure(figsize=(7, 3.5))
-    ax.plot(m3.t, m3.f0[:, 0], "-", label="desired x_0")
-    ax.plot(m3.t, m3.f0[:, 0] + m3.e[:, 0], "--", label="actual x (3 iterations)")
-    ax.set(xlabel="t (s)", ylabel="x (m)", title="Ott Fig. 4: motion in x-direction")
+    ax.plot(m3.t, m3.f0[:, 0], "-", label="desired $x_0$")
+    ax.plot(m3.t, m3.f0[:, 0] + m3.e[:, 0], "--",
+            label="actual $x$, flexible base controller (3 iterations)")
+    ax.set(xlabel="t (s)", ylabel="end-effector x (m)",
+           title="Ott Fig. 4: motion in x-direction")
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     save(fig, "fig4_motion_x.png")
 
+    units = {"e_t": "m", "e_r": "rad"}
     for idx, (name, label, fn) in enumerate(
-        [("e_t", "translational error e_t (m)", "fig5_translational_error.png"),
-         ("e_r", "orientation error e_r (rad)", "fig6_orientation_error.png")]
+        [("e_t", "translational error $e_t$", "fig5_translational_error.png"),
+         ("e_r", "orientation error $e_r$", "fig6_orientation_error.png")]
     ):
-        fig, axes = figure(1, 2, figsize=(11, 3.6))
+        fig, axes = figure(1, 2, figsize=(11, 3.8))
+        runs = ((m3, "-", "flexible base controller, 3 iterations"),
+                (m5, ":", "flexible base controller, 5 iterations"),
+                (mr, "--", "reference controller ($\\bar x_b = 0$)"))
         for ax, logscale in zip(axes, (False, True)):
-            for run, style, lab in ((m3, "-", "flexible base, 3 it."), (m5, ":", "5 it."),
-                                    (mr, "--", "reference")):
+            for run, style, lab in runs:
                 y = getattr(run, name)
                 ax.plot(run.t, np.abs(y) if logscale else y, style, label=lab)
             if logscale:
                 ax.set_yscale("log")
-                ax.set_ylabel("|" + label.split(" (")[0] + "|")
+                log_floor(ax, [getattr(run, name) for run, _, _ in runs])
+                ax.set_ylabel(f"|{label}| ({units[name]}), log scale")
+                if name == "e_t":
+                    ax.axhline(PAPER_POSITION_BOUND, color="k", lw=0.8, ls="-.",
+                               label="paper: steady state < 1.8e-5 m (3 iterations)")
+                ax.legend(fontsize=7, loc="lower left")
             else:
-                ax.set_ylabel(label)
+                ax.set_ylabel(f"{label} ({units[name]})")
+                ax.legend(fontsize=7)
             ax.set_xlabel("t (s)")
-            ax.grid(alpha=0.3)
-        axes[0].legend()
-        fig.suptitle(f"Ott Fig. {5 + idx}: {label.split(' (')[0]} during the 0.5 m move")
+            ax.grid(alpha=0.3, which="both" if logscale else "major")
+        fig.suptitle(f"Ott Fig. {5 + idx}: {label} during the 0.5 m move")
         save(fig, fn)
 
     fig, ax = figure(figsize=(7, 3.5))
-    ax.plot(m3.t, m3.x_b[:, 0], "-", label="x_b, flexible base controller (3 it.)")
-    ax.plot(mr.t, mr.x_b[:, 0], "--", label="x_b, reference controller")
-    ax.plot(m3.t, m3.x_bar[:, 0], ":", label="estimate x_b-bar(theta) (3 it.)")
-    ax.set(xlabel="t (s)", ylabel="base deflection (rad)", title="Ott Fig. 7: base deflection")
+    ax.plot(m3.t, m3.x_b[:, 0], "-", label="$x_b$, flexible base controller (3 iterations)")
+    ax.plot(mr.t, mr.x_b[:, 0], "--", label="$x_b$, reference controller")
+    ax.plot(m3.t, m3.x_bar[:, 0], ":", label="estimate $\\bar x_b(\\theta)$ (3 iterations)")
+    ax.set(xlabel="t (s)", ylabel="base deflection $x_b$ (rad)",
+           title="Ott Fig. 7: base deflection")
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8)
     save(fig, "fig7_base_deflection.png")
 
     t3, t5, tr = torques["3iter"], torques["5iter"], torques["reference"]
     fig, ax = figure(figsize=(7, 3.5))
     for run, style, lab in ((t3, "-", "3 iterations"), (t5, "--", "5 iterations"),
-                            (tr, ":", "reference")):
+                            (tr, ":", "reference controller")):
         ax.plot(run.t, run.e_r, style, label=lab)
-    ax.axhline(EE_TORQUE / K_DR, color="k", lw=0.5)
-    ax.set(xlabel="t (s)", ylabel="e_r (rad)", title="Ott Fig. 8: orientation error, 5 Nm torque")
+    ax.axhline(EE_TORQUE / K_DR, color="k", lw=0.6,
+               label=f"{EE_TORQUE:g} Nm / $K_{{d,r}}$ = {EE_TORQUE / K_DR:g} rad")
+    ax.set(xlabel="t (s)", ylabel="orientation error $e_r$ (rad)",
+           title="Ott Fig. 8: orientation error, 5 Nm end-effector torque")
     ax.grid(alpha=0.3)
-    ax.legend()
+    ax.legend(fontsize=8, loc="lower right")
     save(fig, "fig8_torque_orientation_error.png")
 
-    fig, axes = figure(1, 2, figsize=(11, 3.6))
+    fig, axes = figure(1, 2, figsize=(11, 3.8))
     for ax, logscale in zip(axes, (False, True)):
-        for run, style, lab in ((t3, "-", "3 iterations"), (t5, "--", "5 iterations")):
+        runs = [(t3, "-", "3 iterations"), (t5, "--", "5 iterations")]
+        if logscale:
+            runs.append((tr, ":", "reference controller"))
+        for run, style, lab in runs:
             ax.plot(run.t, run.e_t, style, label=lab)
         if logscale:
-            ax.plot(tr.t, tr.e_t, ":", label="reference")
             ax.set_yscale("log")
-        ax.set(xlabel="t (s)", ylabel="e_t (m)")
-        ax.grid(alpha=0.3)
-        ax.legend()
-    fig.suptitle("Ott Fig. 9: translational error, 5 Nm torque")
+            log_floor(ax, [run.e_t for run, _, _ in runs])
+            ax.set_ylabel("translational error $e_t$ (m), log scale")
+        else:
+            ax.set_ylabel("translational error $e_t$ (m)")
+        ax.set_xlabel("t (s)")
+        ax.grid(alpha=0.3, which="both" if logscale else "major")
+        ax.legend(fontsize=7, loc="lower left" if logscale else "upper right")
+    fig.suptitle("Ott Fig. 9: translational error, 5 Nm end-effector torque")
     save(fig, "fig9_torque_translational_error.png")
 
     if passive is not None:
         run, S = passive
         fig, ax = figure(figsize=(7, 3.5))
-        ax.plot(run.t, S["V"] - S["V"][0], label="V(t) - V(0)")
-        ax.plot(run.t, S["supply"], "--", label="int qd^T tau_ext")
-        ax.plot(run.t, S["supply"] - S["dissipation"], ":", label="supply - dissipation (23)")
-        ax.set(xlabel="t (s)", ylabel="J", title="Passivity (23) under a random smooth tau_ext")
+        ax.plot(run.t, S["V"] - S["V"][0], label="storage $V(t) - V(0)$")
+        ax.plot(run.t, S["supply"], "--", label="supplied $\\int \\dot q^T \\tau_{ext}\\,dt$")
+        ax.plot(run.t, S["supply"] - S["dissipation"], ":",
+                label="supplied - dissipated (23)")
+        ax.set(xlabel="t (s)", ylabel="energy (J)",
+               title="Passivity (23) under a random smooth $\\tau_{ext}$")
         ax.grid(alpha=0.3)
-        ax.legend()
+        ax.legend(fontsize=8)
         save(fig, "passivity.png")
     return paths
 
 
 # -- the experiment ---------------------------------------------------------------
-def run_ott(out: Path, progress: bool = True) -> List[Claim]:
-    """Run Ott's experiments, write figures into ``out`` and return the claims."""
+def run_ott(out: Path, progress=True) -> List[Claim]:
+    """Run Ott's experiments, write figures into ``out`` and return the claims.
+    ``progress``: a function of one message (each run's numbers), True to print them
+    to stderr, False for none (:func:`ej_drake.progress.progress_logger`)."""
     from ej_drake.controllers.ott_assumptions import contraction_at
+    from ej_drake.progress import progress_logger
 
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    say = progress_logger(progress)
     t_start = time.perf_counter()
-    if progress:
-        print("ott: 0.5 m move (Figs. 4-7)", flush=True)
-    moves = {k: _simulate(f"move/{k}", _loaded(name), progress=progress)
-             for k, name in MOVES.items()}
-    if progress:
-        print("ott: 5 Nm end-effector torque (Figs. 8-9)", flush=True)
+    say("ott: 0.5 m move (Figs. 4-7)")
+    moves = {k: _simulate(f"move/{k}", _loaded(name), say=say) for k, name in MOVES.items()}
+    say("ott: 5 Nm end-effector torque (Figs. 8-9)")
     torques = {}
     for k, name in TORQUES.items():
         m = moves[k]
@@ -423,9 +452,8 @@ def run_ott(out: Path, progress: bool = True) -> List[Claim]:
             return EE_TORQUE * float(second_order_step_response(t)[0]) * tau_map
 
         torques[k] = _simulate(f"torque/{k}", loaded, extra=_add_ee_torque(EE_TORQUE),
-                               tau_ext=tau_fn, progress=progress)
-    if progress:
-        print("ott: passivity under a random smooth tau_ext", flush=True)
+                               tau_ext=tau_fn, say=say)
+    say("ott: passivity under a random smooth tau_ext")
     m5 = moves["5iter"]
     q5 = list(map(float, m5.log.q[-1, m5.log.measured]))
     n = m5.built.plant.layout.n
@@ -433,10 +461,9 @@ def run_ott(out: Path, progress: bool = True) -> List[Claim]:
     pas_loaded = _loaded("ott_torque_5iter", initial_offset=q5, duration=PASSIVITY_DURATION,
                          log_period=0.002)
     pas = _simulate("passivity/5iter", pas_loaded, extra=_add_trajectory_torque(pp),
-                    tau_ext=lambda t: pp.value(t).ravel(), progress=progress)
+                    tau_ext=lambda t: pp.value(t).ravel(), say=say)
     S = storage_function(pas)
-    if progress:
-        print("ott: exact equilibria and linearization", flush=True)
+    say("ott: exact equilibria and linearization")
     eq = {f"move/{k}": exact_equilibrium(r) for k, r in moves.items()}
     eq.update({f"torque/{k}": exact_equilibrium(r) for k, r in torques.items()})
 
@@ -468,15 +495,49 @@ def run_ott(out: Path, progress: bool = True) -> List[Claim]:
         | {"worst_q_g": None, "worst_q_c": None},
     }
     (out / "ott_results.json").write_text(json.dumps(results, indent=2, default=float))
-    if progress:
-        print(f"ott: done in {time.perf_counter() - t_start:.0f} s", flush=True)
+    say(f"ott: done in {time.perf_counter() - t_start:.0f} s")
     return claims
 
 
-MODEL_NOTE = (
-    "Model: MODEL_DATA 3 estimates (links 0.4/0.4/0.2 m, point masses 4/4/2 kg, base "
-    "inertia 100 kg m^2, joint 1 0.5 m above the base axis); continuous control."
-)
+#: The paper, as the report names it.
+TITLE = "Ott, Albu-Schäffer, Hirzinger (IROS 2006), Cartesian compliance on a flexible base"
+#: The set-up every claim shares (the report says it once, in the paper's section).
+MODEL = (
+    "flexible_base_arm: a planar 3-link rigid arm on a 1-DoF rotational elastic base "
+    "(K_b = 10000 Nm/rad, D_b = 1400 Nms/rad, as in Ott Sec. IV). Ott's Fig. 2 model data are "
+    "not in the text; the link lengths 0.4/0.4/0.2 m, point masses 4/4/2 kg, base inertia "
+    "100 kg m^2 and joint 1 0.5 m above the base axis are estimates (see docs/models.md and "
+    "docs/papers/ott.md in the repository). K_d = diag(100, 100, 50), D_d = diag(20, 20, 10), "
+    "continuous control. The move shifts the virtual equilibrium 0.5 m along x through "
+    "1/(s^2 + 2 s + 1); the torque test then applies 5 Nm about the end effector through the "
+    "same filter; steady-state numbers are read at the end of each 25 s run.")
+
+_PHRASES = {
+    "ott.position_accuracy": lambda c: (f"3 iterations of (9) end the 0.5 m move "
+                                        f"{c.measured:.1e} m from the target (paper: "
+                                        "< 1.8e-5 m)"),
+    "ott.reference_error": lambda c: (f"a controller that ignores the base errs "
+                                      f"{c.measured:,.0f} times more"),
+    "ott.stiffness": lambda c: (f"a 5 Nm torque turns the end effector by {c.measured:.3f} rad "
+                                "as K_d,r = 50 Nm/rad prescribes"),
+    "ott.iterations": lambda c: "5 iterations shrink the residual further",
+    "ott.estimate_tracks_base": lambda c: ("the quasi-static estimate matches the base "
+                                           "deflection"),
+    "ott.passivity": lambda c: "the storage function V is passive under a random torque",
+    "ott.asymptotic_stability": lambda c: "the linearized loop is asymptotically stable",
+}
+
+
+def summary(claims: List[Claim]) -> str:
+    """The report's plain-language summary of Ott's claims."""
+    from ej_drake.experiments.claims import failed_sentences, held_sentence
+
+    return " ".join(s for s in (
+        held_sentence(claims, "On a planar 3-link arm on an elastic base, ", _PHRASES),
+        failed_sentences(claims),
+        "The model data are estimates (Ott's Fig. 2 is not in the text) and the control is "
+        "continuous, so our numbers compare with the paper's bounds, not with its curves.")
+        if s)
 
 
 def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
@@ -489,8 +550,8 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
         statement="Steady-state translational error of the 0.5 m move with 3 iterations of (9)",
         paper_value="< 1.8e-5 m", measured=e3, unit="m", threshold="< 1.8e-5",
         holds=bool(e3 < 1.8e-5),
-        note=f"e_t at t = {m3.t[-1]:.0f} s; exact closed-loop rest point: {eq3:.3g} m. "
-        + MODEL_NOTE,
+        note=f"e_t at t = {m3.t[-1]:.0f} s; the exact closed-loop rest point gives {eq3:.3g} m.",
+        details=f"e_r at t = {m3.t[-1]:.0f} s: {float(m3.e_r[-1]):.3g} rad.",
     ))
     ratio = er / e3 if e3 > 0 else math.inf
     claims.append(Claim(
@@ -499,22 +560,25 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
         "the proposed controller's (3 iterations), 0.5 m move",
         paper_value="considerable vs. < 1.8e-5 m", measured=ratio, unit="-",
         threshold=">= 100", holds=bool(ratio >= 100),
-        note=f"reference e_t = {er:.3g} m, e_r = {float(mr.e_r[-1]):.3g} rad; proposed e_t = "
-        f"{e3:.3g} m, e_r = {float(m3.e_r[-1]):.3g} rad.",
+        note=f"e_t at t = {mr.t[-1]:.0f} s: reference {er:.3g} m, proposed {e3:.3g} m.",
+        details=f"e_r: reference {float(mr.e_r[-1]):.3g} rad, proposed "
+        f"{float(m3.e_r[-1]):.3g} rad.",
     ))
     t3, t5 = torques["3iter"], torques["5iter"]
     er3, et3 = float(t3.e_r[-1]), float(t3.e_t[-1])
     target = PAPER_STIFFNESS_DEFLECTION  # the paper's number (5 Nm on 50 Nm/rad)
     ok = abs(er3 - target) <= 0.01 * target and et3 <= 1e-4
+    tr = torques["reference"]
     claims.append(Claim(
         id="ott.stiffness", paper=PAPER,
         statement="With the filtered 5 Nm end-effector torque, e_r -> 0.1 rad (K_d,r = 50 Nm/rad) "
         "within 1 % and e_t <= 1e-4 m (3 iterations)",
         paper_value="e_r = 0.1 rad, e_t ~ 0", measured=er3, unit="rad",
         threshold="|e_r - 0.1| <= 1e-3 and e_t <= 1e-4 m", holds=bool(ok),
-        note=f"e_t = {et3:.3g} m; 5 iterations: e_r = {float(t5.e_r[-1]):.6g} rad, e_t = "
-        f"{float(t5.e_t[-1]):.3g} m; reference: e_r = {float(torques['reference'].e_r[-1]):.4g} "
-        f"rad, e_t = {float(torques['reference'].e_t[-1]):.3g} m.",
+        note=f"e_r at the end of the 25 s torque run; e_t there is {et3:.3g} m.",
+        details=f"5 iterations: e_r = {float(t5.e_r[-1]):.6g} rad, e_t = "
+        f"{float(t5.e_t[-1]):.3g} m; reference: e_r = {float(tr.e_r[-1]):.4g} rad, e_t = "
+        f"{float(tr.e_t[-1]):.3g} m.",
     ))
     et5 = float(t5.e_t[-1])
     r35 = et5 / et3 if et3 > 0 else math.inf
@@ -529,10 +593,12 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
         "3 (5 Nm torque test, Fig. 9)",
         paper_value="reduced with 5 iterations", measured=r35, unit="- (e_t(5) / e_t(3))",
         threshold="< 1", holds=bool(et5 < et3),
-        note=f"e_t(3) = {et3:.3g} m, e_t(5) = {et5:.3g} m; per-iteration contraction "
-        f"(e_t(5)/e_t(3))^(1/2) = {math.sqrt(r35) if math.isfinite(r35) else float('nan'):.3g}; "
-        f"local contraction factor of T at the final state ||dT/dx_b||_K = {local:.3g}; "
-        f"exact equilibria: e_t(3) = {eq_t3:.3g} m, e_t(5) = {eq_t5:.3g} m.",
+        note=f"e_t(3) = {et3:.3g} m, e_t(5) = {et5:.3g} m; the contraction factor of T at the "
+        f"final state is {local:.3g} per iteration.",
+        details="Per-iteration contraction (e_t(5)/e_t(3))^(1/2) = "
+        f"{math.sqrt(r35) if math.isfinite(r35) else float('nan'):.3g}; local contraction "
+        f"factor ||dT/dx_b||_K = {local:.3g}; exact equilibria: e_t(3) = {eq_t3:.3g} m, "
+        f"e_t(5) = {eq_t5:.3g} m.",
     ))
     dev = float(np.max(np.abs(m5.x_bar[-1] - m5.x_b[-1])))
     claims.append(Claim(
@@ -541,9 +607,11 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
         "matches the true base deflection x_b",
         paper_value="very good estimate (Fig. 7)", measured=dev, unit="rad",
         threshold="<= 1e-6", holds=bool(dev <= 1e-6),
-        note=f"0.5 m move, t = {m5.t[-1]:.0f} s: x_b = {float(m5.x_b[-1, 0]):.6g} rad, "
-        f"x_b-bar = {float(m5.x_bar[-1, 0]):.6g} rad; 3 iterations: "
-        f"{float(np.max(np.abs(m3.x_bar[-1] - m3.x_b[-1]))):.3g} rad.",
+        note=f"|x_b-bar - x_b| at the end of the 25 s move, where x_b = "
+        f"{float(m5.x_b[-1, 0]):.4g} rad; with 3 iterations "
+        f"{float(np.max(np.abs(m3.x_bar[-1] - m3.x_b[-1]))):.2g} rad.",
+        details=f"t = {m5.t[-1]:.0f} s: x_b = {float(m5.x_b[-1, 0]):.6g} rad, x_b-bar = "
+        f"{float(m5.x_bar[-1, 0]):.6g} rad.",
     ))
     dV = float(S["V"][-1] - S["V"][0])
     sup = float(S["supply"][-1])
@@ -554,9 +622,10 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
         "(storage function V of Sec. III-B, (23))",
         paper_value="passive (Prop. 1)", measured=dV - sup, unit="J",
         threshold="<= 0 (V(T) - V(0) - supply)", holds=bool(dV <= sup),
-        note=f"{PASSIVITY_DURATION:.0f} s, 5 iterations, seed {PASSIVITY_SEED}: V(T) - V(0) = "
-        f"{dV:.4g} J, supply = {sup:.4g} J, dissipation = {dis:.4g} J; balance of (23) "
-        f"V(T) - V(0) - supply + dissipation = {dV - sup + dis:.3g} J (trapezoid rule, 2 ms).",
+        note=f"{PASSIVITY_DURATION:.0f} s of a seeded random torque on every joint (base "
+        f"included), 5 iterations: V(T) - V(0) = {dV:.3g} J against a supply of {sup:.3g} J.",
+        details=f"Seed {PASSIVITY_SEED}; dissipation = {dis:.4g} J; balance of (23) V(T) - "
+        f"V(0) - supply + dissipation = {dV - sup + dis:.3g} J (trapezoid rule, 2 ms).",
     ))
     modes = eq["move/3iter"]["modes"]
     lam = float(modes.slowest.real)
@@ -566,10 +635,10 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
         "equilibrium of the move has all eigenvalues in the open left half-plane",
         paper_value="asymptotically stable (Prop. 1)", measured=lam, unit="1/s (max Re lambda)",
         threshold="< 0", holds=bool(modes.hurwitz),
-        note=f"{len(modes.eigenvalues)} states; at the rest point (static residual "
-        f"{eq['move/3iter']['residual']:.2g} Nm, max |x_dot| = "
-        f"{eq['move/3iter']['xdot_residual']:.2g}); min damping ratio "
-        f"{np.nanmin(modes.damping_ratios):.3g}; all six runs: max Re lambda = "
+        note=f"{len(modes.eigenvalues)} states, linearized at the exact rest point; the "
+        f"least damped mode has a damping ratio of {np.nanmin(modes.damping_ratios):.3g}.",
+        details=f"Static residual {eq['move/3iter']['residual']:.2g} Nm, max |x_dot| = "
+        f"{eq['move/3iter']['xdot_residual']:.2g}; all six runs: max Re lambda = "
         + ", ".join(f"{k} {float(v['modes'].slowest.real):.3g}" for k, v in eq.items()) + ".",
     ))
     return claims
