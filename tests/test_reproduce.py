@@ -6,10 +6,12 @@ output and exit code is checked without running a paper's experiments.
 """
 
 import json
+import re
 import shutil
 import sys
 import time
 import types
+from pathlib import Path
 
 import pytest
 
@@ -24,6 +26,8 @@ def _fake_module(name, fail=False, hook=True):
     mod = types.ModuleType(name)
 
     def run(out, progress=True):
+        if callable(progress):
+            progress("fake.good computed: 1.0 (a debug number)")
         if fail:
             raise RuntimeError("stand-in experiment broke")
         import matplotlib
@@ -38,7 +42,7 @@ def _fake_module(name, fail=False, hook=True):
         return [
             Claim("fake.good", "fake", "a claim that holds", "1", 1.0, "-", "<= 1", True),
             Claim("fake.bad", "fake", "a claim that does not", "1", 2.0, "-", "<= 1", False,
-                  note="reported, not re-tuned"),
+                  note="reported, not re-tuned", details="the numbers behind it: 2.0 > 1"),
         ]
 
     mod.run_fake = run
@@ -78,8 +82,96 @@ def test_reproduce_writes_claims_report_replay_and_diagram(fake_paper, tmp_path,
         assert "(fake/diagrams/step.dot)" in report
     art = json.loads((tmp_path / "fake" / "artifacts.json").read_text())
     assert art["claims"] == 2 and art["held"] == 1 and not art["error"], art
-    err = capsys.readouterr().err
+    captured = capsys.readouterr()
+    err, out = captured.err, captured.out
     assert "reproduce [" in err and "100%" in err, f"no overall progress bar on stderr:\n{err}"
+    assert "expected" in err, f"the progress is not shown against the expected time:\n{err}"
+    # The console: progress bars, one line per finished paper, the closing line; the
+    # experiment's numbers and Drake's log go to the paper's log.txt.
+    assert out.splitlines()[0].startswith("fake: 1 of 2 claims hold"), out
+    assert len(out.splitlines()) == 2, out
+    assert "debug number" not in err + out and "Meshcat listening" not in err + out, err + out
+    log = (tmp_path / "fake" / "log.txt").read_text()
+    assert "fake.good computed: 1.0 (a debug number)" in log, log
+    assert all(line.startswith("reproduce [") for line in err.splitlines()), err
+    # Details: kept in claims.json, footnotes of the paper's report, not in the top one.
+    assert claims[1]["details"] == "the numbers behind it: 2.0 > 1", claims
+    paper_report = (tmp_path / "fake" / "report.md").read_text()
+    assert "[^fake-bad]" in paper_report and "[^fake-bad]: fake.bad: the numbers" in paper_report
+    assert "the numbers behind it" not in report and "(fake/report.md)" in report, report
+
+
+def relative_links(markdown: str) -> list:
+    """The targets of the Markdown links and images that are relative paths (no
+    scheme, no pure #anchor), without their #fragment."""
+    targets = re.findall(r"!?\[[^\]]*\]\(([^)\s]+)\)", markdown)
+    return [t.split("#")[0] for t in targets
+            if not re.match(r"^[a-z][a-z0-9+.-]*:", t) and not t.startswith("#")]
+
+
+def test_every_relative_link_of_the_report_resolves(fake_paper, tmp_path):
+    """report.md lives in the results folder: every relative link it has (figures,
+    replays, diagrams, logs, the papers' own reports) resolves there, and it names
+    the project's docs as text instead of linking into a repository it is not in."""
+    assert rp.reproduce("fake", tmp_path) == 0
+    for report in (tmp_path / "report.md", tmp_path / "fake" / "report.md"):
+        text = report.read_text()
+        links = relative_links(text)
+        assert links or report.parent != tmp_path, f"no links in {report}"
+        missing = [t for t in links if not (report.parent / t).exists()]
+        assert not missing, f"{report}: links that do not resolve: {missing}"
+        assert not re.search(r"\]\([^)]*docs/", text), "a link into the repository's docs"
+        for stale in ("DESIGN.md", "MODEL_DATA", "DRAKE_NOTES", "../shared"):
+            assert stale not in text, f"{report} cites {stale}"
+    assert relative_links("[a](x/y.png) ![b](z.html#top) [c](https://e.org) [d](#sec)") == [
+        "x/y.png", "z.html"]
+
+
+def test_report_opens_with_a_summary_per_paper_and_short_notes(fake_paper, tmp_path):
+    assert rp.reproduce("fake", tmp_path) == 0
+    report = (tmp_path / "report.md").read_text()
+    head, _, rest = report.partition("## Claims")
+    assert "## Summary" in head and "**fake** (1 of 2 hold)." in head, head
+    assert "fake.bad does not hold: reported, not re-tuned." in head, head
+    rows = [r for r in rest.splitlines() if r.startswith("| fake.")]
+    assert len(rows) == 2 and all(len(r.split(" | ")[-1].split()) <= 60 for r in rows), rows
+
+
+#: Phrases of development history, and the working notes the package does not ship.
+HISTORY = re.compile(r"first version|earlier (choice|version)|was fixed|; fixed\b", re.I)
+STALE = re.compile(r"DESIGN\.md|MODEL_DATA|DRAKE_NOTES|\bSTYLE\b|\.\./shared")
+
+
+def test_experiment_sources_cite_no_history_and_no_working_notes():
+    """The claim notes and docstrings of ej_drake/experiments say what is, not how it
+    came to be, and point at the repository's docs/ pages, not at working notes."""
+    folder = Path(rp.__file__).parent
+    for path in sorted(folder.glob("*.py")):
+        text = path.read_text()
+        assert not HISTORY.search(text), f"{path.name}: {HISTORY.search(text).group(0)!r}"
+        assert not STALE.search(text), f"{path.name}: cites {STALE.search(text).group(0)!r}"
+
+
+def test_overall_progress_is_weighted_by_expected_time(tmp_path, monkeypatch):
+    """A 45 s experiment counts 30 times a 1.5 s replay; an earlier run's measured
+    times in the output folder replace the defaults."""
+    import io
+
+    monkeypatch.setattr(rp, "_replay_names", lambda names: {n: ["r"] for n in names})
+    monkeypatch.setattr(rp, "EXPECTED_S", {"a": 45.0, "b": 10.0})
+    stages = rp.expected_stages(["a", "b"], tmp_path, diagrams=True)
+    assert stages == {"a": 45.0, "a: replay r": rp.REPLAY_S, "b": 10.0,
+                      "b: replay r": rp.REPLAY_S, "scenario diagrams": rp.SCENARIO_DIAGRAMS_S}
+    (tmp_path / "b").mkdir()
+    (tmp_path / "b" / "artifacts.json").write_text(json.dumps(
+        {"experiment_s": 20.0, "error": "", "replays": [{"name": "r", "wall_s": 0.5}]}))
+    stages = rp.expected_stages(["a", "b"], tmp_path, diagrams=False)
+    assert stages["b"] == 20.0 and stages["b: replay r"] == 0.5, stages
+    stream = io.StringIO()
+    overall = rp.Overall({"a": 45.0, "a: replay r": 1.5, "b": 3.5}, stream=stream)
+    overall.start("a")
+    overall.finish()
+    assert " 90% of ~50 s expected" in stream.getvalue().splitlines()[-1], stream.getvalue()
 
 
 def test_strict_exits_1_when_a_claim_does_not_hold(fake_paper, tmp_path):

@@ -2,18 +2,26 @@
 
 Each paper is one entry of :data:`PAPERS` (``name -> (module, function)``); the
 function ``run(out: Path, progress=True) -> List[Claim]`` writes its figures into
-``DIR/<paper>/``. The module may also define ``replay_specs() -> List[ReplaySpec]``
-naming the runs to record as Meshcat replays (``ej_drake.experiments.artifacts``;
-without it, :data:`~ej_drake.experiments.artifacts.DEFAULT_REPLAYS`).
+``DIR/<paper>/`` and passes its messages (the numbers of each step) to ``progress``
+when that is a function. The module may also define ``replay_specs() ->
+List[ReplaySpec]`` naming the runs to record as Meshcat replays
+(``ej_drake.experiments.artifacts``; without it,
+:data:`~ej_drake.experiments.artifacts.DEFAULT_REPLAYS`), ``TITLE`` (the paper),
+``MODEL`` (the set-up all its claims share, said once in the report) and
+``summary(claims) -> str`` (the report's plain-language summary; without it,
+:func:`~ej_drake.experiments.claims.default_summary`).
 
-For every paper run, ``DIR/<paper>/`` receives its figures, ``claims.json``,
-``report.md``, ``replays/*.html``, ``diagrams/*.png|svg|dot`` and
-``artifacts.json``; then ``DIR/claims.json`` and ``DIR/report.md`` gather every
-paper found in DIR, and the report section of every sweep found below DIR
-(``ej-drake sweep FILE --out DIR/sweeps/NAME``, the sweep's default folder under
-``results/``). ``--paper all`` also draws every shipped scenario's Diagram
-into ``DIR/diagrams/``. ``--paper scenarios`` simulates every shipped scenario
-(``DIR/scenarios/<name>/metrics.json``, plots, ``DIR/scenarios/scenarios.json``).
+The console shows one progress bar weighted by the expected time of each stage
+(:data:`EXPECTED_S`) and one line per finished paper. For every paper run,
+``DIR/<paper>/`` receives its figures, ``claims.json``, ``report.md``,
+``log.txt`` (the experiment's messages, warnings and Drake's log),
+``replays/*.html``, ``diagrams/*.png|svg|dot`` and ``artifacts.json``; then
+``DIR/claims.json`` and ``DIR/report.md`` gather every paper found in DIR, and the
+report section of every sweep found below DIR (``ej-drake sweep FILE --out
+DIR/sweeps/NAME``, the sweep's default folder under ``results/``). ``--paper all``
+also draws every shipped scenario's Diagram into ``DIR/diagrams/``. ``--paper
+scenarios`` simulates every shipped scenario (``DIR/scenarios/<name>/metrics.json``,
+plots, ``DIR/scenarios/scenarios.json``).
 
 Exit codes: 0 when everything ran (claims that do not hold are reported); 1 with
 ``--strict`` when a claim of this run does not hold; 3 when an experiment, a
@@ -58,62 +66,239 @@ def _figures(folder: Path) -> list:
     return sorted(p.name for p in folder.glob("*.png"))
 
 
-def run_paper(name: str, out: Path, stage=None) -> dict:
+#: Typical wall times (s) of the stages of ``ej-drake reproduce --paper all``, measured
+#: on a 2-core machine; they only weigh the overall progress bar. A paper's time from
+#: an earlier run in the same output folder (its ``artifacts.json``) replaces them.
+EXPECTED_S = {"ott": 34.0, "keppler": 88.0, "giusti": 64.0}
+#: An unknown paper's experiment, one replay (simulation, HTML, diagram), the diagrams
+#: of every shipped scenario (``--paper all``).
+DEFAULT_EXPERIMENT_S, REPLAY_S, SCENARIO_DIAGRAMS_S = 30.0, 1.5, 10.0
+LOG = "log.txt"
+
+
+class Overall:
+    """The overall progress bar of ``ej-drake reproduce``, weighted by the expected
+    wall time of each stage (``stages``: name -> seconds, in running order). Inside a
+    stage, :meth:`tick` advances with the time spent (up to 95 % of the stage's
+    weight until it ends) and :meth:`within` with a known fraction (a replay)."""
+
+    def __init__(self, stages: dict, stream=None):
+        from ej_drake.progress import ProgressBar
+
+        self.stages = dict(stages)
+        self.total = float(sum(self.stages.values())) or 1.0
+        self.done = 0.0
+        self.current, self.started, self._what = None, time.perf_counter(), ""
+        self.bar = ProgressBar("reproduce", unit="expected s", lines=10, stream=stream)
+        self.bar.update(0.0, self.total, "starting")
+
+    def start(self, stage: str, what: str = "") -> None:
+        self.current, self.started = stage, time.perf_counter()
+        self._what = what or stage
+        self.within(0.0)
+
+    def within(self, fraction: float, what: str = "") -> None:
+        w = self.stages.get(self.current, 0.0)
+        self.bar.update(self.done + w * min(max(fraction, 0.0), 1.0), self.total,
+                        what or self._what)
+
+    def tick(self, what: str = "") -> None:
+        w = self.stages.get(self.current, 0.0)
+        self.within(min((time.perf_counter() - self.started) / w, 0.95) if w > 0 else 0.0,
+                    what)
+
+    def finish(self) -> None:
+        self.done += self.stages.get(self.current, 0.0)
+        self.within(0.0)
+        self.current = None
+
+    def message(self, line: str, stream=None) -> None:
+        """One line above the bar (stdout unless ``stream``)."""
+        self.bar.message(line, stream)
+
+    def close(self) -> None:
+        self.bar.update(self.total, self.total, "done")
+        self.bar.close()
+
+
+class _PaperLog:
+    """``<paper>/log.txt``: the experiment's messages, Python warnings and Drake's log
+    records, each with the seconds since the paper started (kept off the console)."""
+
+    def __init__(self, path: Path):
+        import logging
+
+        self.file = open(path, "w", encoding="utf-8")
+        self.t0 = time.perf_counter()
+        self.warnings = 0
+        log = self
+
+        class Handler(logging.Handler):
+            def emit(self, record):
+                if record.levelno >= logging.WARNING:
+                    log.warnings += 1
+                log.write(f"drake {record.levelname.lower()}: {record.getMessage()}")
+
+        self._drake = logging.getLogger("drake")
+        self._handler = Handler()
+        self._propagate = self._drake.propagate
+
+    def write(self, message: str) -> None:
+        self.file.write(f"[{time.perf_counter() - self.t0:7.1f} s] {message}\n")
+        self.file.flush()
+
+    def showwarning(self, message, category, filename, lineno, file=None, line=None):
+        self.warnings += 1
+        self.write(f"{category.__name__}: {message} ({filename}:{lineno})")
+
+    def __enter__(self):
+        import warnings
+
+        self._catch = warnings.catch_warnings()
+        self._catch.__enter__()
+        warnings.showwarning = self.showwarning
+        self._drake.addHandler(self._handler)
+        self._drake.propagate = False
+        return self
+
+    def __exit__(self, *exc):
+        self._drake.removeHandler(self._handler)
+        self._drake.propagate = self._propagate
+        self._catch.__exit__(*exc)
+        self.file.close()
+        return False
+
+
+def _paper_texts(name: str, module, claims) -> dict:
+    """The paper's title, set-up paragraph and plain-language summary for the
+    report, from the module's ``TITLE``, ``MODEL`` and ``summary(claims)`` hooks
+    (:func:`~ej_drake.experiments.claims.default_summary` without one)."""
+    from ej_drake.experiments.claims import default_summary
+
+    hook = getattr(module, "summary", None)
+    return {"title": getattr(module, "TITLE", name), "model": getattr(module, "MODEL", ""),
+            "summary": hook(claims) if hook is not None else default_summary(claims)}
+
+
+def run_paper(name: str, out: Path, overall: "Overall" = None) -> dict:
     """Run one paper's experiment, its replays and diagram pictures into
-    ``out/<name>/``; return what ``artifacts.json`` records. ``stage(what)`` is
-    called after each step (the overall progress bar)."""
+    ``out/<name>/``; return what ``artifacts.json`` records. The experiment's
+    messages, warnings and Drake's log go to ``out/<name>/log.txt``; ``overall``
+    (the progress bar) advances through the stages ``name`` and ``name: replay
+    <spec>`` and gets one line when the paper is done."""
     from ej_drake.experiments.artifacts import replay_specs_for, write_replay
     from ej_drake.experiments.claims import write_claims
-    from ej_drake.progress import ProgressBar
 
     folder = out / name
     folder.mkdir(parents=True, exist_ok=True)
     info = {"paper": name, "started": datetime.datetime.now().isoformat(timespec="seconds"),
             "claims": 0, "held": 0, "figures": [], "replays": [], "error": "",
-            "experiment_s": 0.0, "wall_s": 0.0}
+            "experiment_s": 0.0, "wall_s": 0.0, "title": name, "model": "", "summary": "",
+            "log": LOG, "warnings": 0}
     t0 = time.perf_counter()
     module_name, function = PAPERS[name]
     specs = []
-    try:
-        module = importlib.import_module(module_name)
-        claims = getattr(module, function)(folder, progress=True)
-        write_claims(claims, folder)
-        info["claims"], info["held"] = len(claims), int(sum(c.holds for c in claims))
-        specs = replay_specs_for(name, module)
-    except Exception:  # reported, and the other papers still run
-        info["error"] += f"experiment {module_name}.{function}:\n{traceback.format_exc()}"
-        print(f"ej-drake: {name} experiment failed:\n{traceback.format_exc()}", file=sys.stderr)
-    info["experiment_s"] = time.perf_counter() - t0
-    info["figures"] = _figures(folder)
-    if stage is not None:
-        stage(f"{name}: experiment done ({info['experiment_s']:.0f} s)")
-    for spec in specs:
-        bar = ProgressBar(f"  replay {spec.name}")
+    with _PaperLog(folder / LOG) as log:
+        def progress(message: str) -> None:
+            log.write(message)
+            if overall is not None:
+                overall.tick()
+
+        if overall is not None:
+            overall.start(name, f"{name}: experiment")
         try:
-            info["replays"].append(write_replay(spec, folder, progress=bar.update))
-        except Exception:
-            info["error"] += f"replay {spec.name}:\n{traceback.format_exc()}"
-            print(f"ej-drake: replay {spec.name} failed:\n{traceback.format_exc()}",
-                  file=sys.stderr)
-        bar.close()
-        if stage is not None:
-            stage(f"{name}: replay {spec.name}")
+            module = importlib.import_module(module_name)
+            claims = getattr(module, function)(folder, progress=progress)
+            info.update(_paper_texts(name, module, claims))
+            write_claims(claims, folder, summary=info["summary"], model=info["model"])
+            info["claims"], info["held"] = len(claims), int(sum(c.holds for c in claims))
+            specs = replay_specs_for(name, module)
+        except Exception:  # reported, and the other papers still run
+            info["error"] += f"experiment {module_name}.{function}:\n{traceback.format_exc()}"
+            log.write(info["error"])
+            _error(overall, f"ej-drake: {name} experiment failed:\n{traceback.format_exc()}")
+        info["experiment_s"] = time.perf_counter() - t0
+        info["figures"] = _figures(folder)
+        log.write(f"{name}: experiment done in {info['experiment_s']:.1f} s")
+        if overall is not None:
+            overall.finish()
+        for spec in specs:
+            stage = f"{name}: replay {spec.name}"
+            if overall is not None:
+                overall.start(stage)
+            try:
+                info["replays"].append(write_replay(
+                    spec, folder, progress=None if overall is None else
+                    (lambda t, T: overall.within(t / T if T > 0 else 1.0))))
+                log.write(f"{stage}: {info['replays'][-1]['wall_s']:.1f} s")
+            except Exception:
+                info["error"] += f"replay {spec.name}:\n{traceback.format_exc()}"
+                log.write(f"{stage} failed:\n{traceback.format_exc()}")
+                _error(overall, f"ej-drake: replay {spec.name} failed:\n{traceback.format_exc()}")
+            if overall is not None:
+                overall.finish()
+        info["warnings"] = log.warnings
     info["wall_s"] = time.perf_counter() - t0
     (folder / "artifacts.json").write_text(json.dumps(info, indent=2))
+    if overall is not None:
+        overall.message(_done_line(info))
     return info
 
 
-def count_replays(names) -> int:
-    """Number of replays the papers will record (for the progress bar)."""
+def _error(overall, text: str) -> None:
+    """An error on stderr (above the progress bar, if there is one)."""
+    if overall is None:
+        print(text.rstrip(), file=sys.stderr)
+    else:
+        overall.message(text.rstrip(), stream=sys.stderr)
+
+
+def _done_line(info: dict) -> str:
+    """The console line of a finished paper."""
+    name = info["paper"]
+    n = len(info["replays"])
+    times = (f"experiment {info['experiment_s']:.0f} s, {n} replay{'s' if n != 1 else ''} "
+             f"{info['wall_s'] - info['experiment_s']:.0f} s")
+    extra = f"; {info['warnings']} warning(s) in {name}/{LOG}" if info["warnings"] else ""
+    if info["error"] and not info["claims"]:
+        return f"{name}: experiment failed ({times}; see report.md){extra}"
+    error = "; errors, see report.md" if info["error"] else ""
+    return f"{name}: {info['held']} of {info['claims']} claims hold ({times}{error}{extra})"
+
+
+def _replay_names(names) -> dict:
+    """paper -> the names of the replays it will record."""
     from ej_drake.experiments.artifacts import replay_specs_for
 
-    n = 0
+    out = {}
     for name in names:
         try:
-            n += len(replay_specs_for(name, importlib.import_module(PAPERS[name][0])))
+            specs = replay_specs_for(name, importlib.import_module(PAPERS[name][0]))
         except Exception:  # the run itself reports the error
-            continue
-    return n
+            specs = []
+        out[name] = [s.name for s in specs]
+    return out
+
+
+def expected_stages(names, out: Path, diagrams: bool) -> dict:
+    """Stage name -> expected wall time (s), in running order: each paper's
+    experiment and replays (:data:`EXPECTED_S`, or the earlier run's times in
+    ``out/<paper>/artifacts.json``), then the scenario diagrams."""
+    stages = {}
+    for name, replays in _replay_names(names).items():
+        earlier = {}
+        try:
+            earlier = json.loads((Path(out) / name / "artifacts.json").read_text())
+        except (OSError, ValueError):
+            pass
+        ran = earlier.get("experiment_s") if not earlier.get("error") else None
+        stages[name] = float(ran) if ran else EXPECTED_S.get(name, DEFAULT_EXPERIMENT_S)
+        walls = {r.get("name"): r.get("wall_s") for r in earlier.get("replays", [])}
+        for r in replays:
+            stages[f"{name}: replay {r}"] = float(walls.get(r) or REPLAY_S)
+    if diagrams:
+        stages["scenario diagrams"] = SCENARIO_DIAGRAMS_S
+    return stages
 
 
 def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = False) -> int:
@@ -140,7 +325,6 @@ def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool):
     """Run ``paper`` into ``tmp`` (the report also reads ``out``'s earlier results);
     returns (exit code, lines to print once the results are in ``out``)."""
     from ej_drake.experiments.report import write_report
-    from ej_drake.progress import ProgressBar
 
     t_start = time.perf_counter()
     if paper == "scenarios":
@@ -148,32 +332,25 @@ def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool):
         lines = [f"{name:32s} max error norm {m['max_error_norm']:.3e} rad"
                  for name, m in summary.items()]
         return 0, lines + [f"results written to {out / 'scenarios'}"]
-    total = len(names) + count_replays(names) + (1 if paper == "all" else 0)
-    overall = ProgressBar("reproduce", unit="steps", lines=total)
-    done = [0]
-
-    def stage(what):
-        done[0] += 1
-        overall.update(done[0], total, what)
-
-    overall.update(0, total, "starting")
-    infos = [run_paper(name, tmp, stage) for name in names]
+    overall = Overall(expected_stages(names, out, paper == "all"))
+    infos = [run_paper(name, tmp, overall) for name in names]
     errors = [i["paper"] for i in infos if i["error"]]
     extra = []
     if paper == "all":
         from ej_drake.experiments.artifacts import write_scenario_pictures
 
+        overall.start("scenario diagrams")
         try:
             rows = write_scenario_pictures(tmp)
+            notes = sorted({r["note"] for r in rows if r["note"]})
             extra.append("## Scenario diagrams\n\nEvery shipped scenario's Diagram "
-                         "(`diagrams/*.yaml`, built by the one builder):\n\n"
-                         + "\n".join(f"- [`{r['scenario']}`]({r['png'] or r['dot']}) {r['note']}"
-                                     for r in rows))
+                         "(`diagrams/*.yaml`, built by the one builder): "
+                         + ", ".join(f"[{r['scenario']}]({r['png'] or r['dot']})" for r in rows)
+                         + "." + "".join(f" {n}" for n in notes))
         except Exception:
             errors.append("scenario diagrams")
-            print(f"ej-drake: scenario diagrams failed:\n{traceback.format_exc()}",
-                  file=sys.stderr)
-        stage("scenario diagrams")
+            _error(overall, f"ej-drake: scenario diagrams failed:\n{traceback.format_exc()}")
+        overall.finish()
     overall.close()
     wall = time.perf_counter() - t_start
     extra.append(f"## Run time\n\n`ej-drake reproduce --paper {paper}` took {wall:.0f} s "
