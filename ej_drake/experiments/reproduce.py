@@ -69,7 +69,7 @@ def _figures(folder: Path) -> list:
 #: Typical wall times (s) of the stages of ``ej-drake reproduce --paper all``, measured
 #: on a 2-core machine; they only weigh the overall progress bar. A paper's time from
 #: an earlier run in the same output folder (its ``artifacts.json``) replaces them.
-EXPECTED_S = {"ott": 34.0, "keppler": 88.0, "giusti": 64.0}
+EXPECTED_S = {"ott": 26.0, "keppler": 43.0, "giusti": 48.0}
 #: An unknown paper's experiment, one replay (simulation, HTML, diagram), the diagrams
 #: of every shipped scenario (``--paper all``).
 DEFAULT_EXPERIMENT_S, REPLAY_S, SCENARIO_DIAGRAMS_S = 30.0, 1.5, 10.0
