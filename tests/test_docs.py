@@ -227,14 +227,14 @@ def test_robots_page_matches_the_robot_files(robot):
 
 # -- the Sphinx build ------------------------------------------------------------------
 def _require_sphinx():
-    """Sphinx and MyST (pip install ".[docs]"): missing, the build test FAILS where CI
-    is set (.ci/run installs them) and is skipped, loudly, elsewhere."""
+    """Sphinx and MyST (in the [test] extra, and in [docs]): missing, the build test
+    FAILS where CI is set and is skipped, loudly, elsewhere."""
     missing = [m for m in ("sphinx", "myst_parser") if importlib.util.find_spec(m) is None]
     if not missing:
         return
-    message = f"SKIPPED: {', '.join(missing)} not installed; pip install -e \".[docs]\""
+    message = f"SKIPPED: {', '.join(missing)} not installed; pip install -e \".[test]\""
     if os.environ.get("CI"):
-        pytest.fail(f"{', '.join(missing)} needed (CI is set); install: pip install \".[docs]\"")
+        pytest.fail(f"{', '.join(missing)} needed (CI is set); install: pip install \".[test]\"")
     warnings.warn(message, stacklevel=2)
     pytest.skip(message)
 
