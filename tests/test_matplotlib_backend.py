@@ -38,10 +38,12 @@ print(json.dumps({
 """
 
 
-def test_importing_every_module_keeps_the_backend():
+def test_importing_every_module_keeps_the_backend(tmp_path):
     env = dict(os.environ, MPLBACKEND=INLINE, PYTHONPATH=str(PACKAGE.parent))
+    # cwd outside the checkout: `python -c` puts the cwd first on sys.path, which would
+    # import the source tree instead of the package this test process imported.
     proc = subprocess.run([sys.executable, "-c", IMPORT_EVERYTHING], capture_output=True,
-                          text=True, env=env, timeout=300)
+                          text=True, env=env, timeout=300, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-3000:]
     got = json.loads(proc.stdout.strip().splitlines()[-1])
     assert Path(got["file"]).resolve().parent == PACKAGE, got["file"]
