@@ -120,3 +120,40 @@ def test_meshcat_true_serves_a_live_session_until_ctrl_c(tmp_path):
     assert "Traceback" not in err and "interrupted" not in err, err
     assert text.count("http://") == 1, f"the URL must be printed once:\n{text}"
     assert "listening" not in text.lower(), text
+
+
+# -- the notebooks' side: live_unavailable, run_live, replay_iframe ---------------------
+def test_live_unavailable_says_why_no_browser_can_watch():
+    from ej_drake.viz.live import live_unavailable
+
+    assert live_unavailable({"DISPLAY": ":0"}, "linux") is None
+    assert live_unavailable({}, "darwin") is None
+    assert "display" in live_unavailable({}, "linux")
+    assert "CI" in live_unavailable({"CI": "true", "DISPLAY": ":0"}, "linux")
+    # The override wins both ways.
+    assert live_unavailable({"CI": "true", "EJ_DRAKE_LIVE": "1"}, "linux") is None
+    assert "EJ_DRAKE_LIVE=0" in live_unavailable({"EJ_DRAKE_LIVE": "0", "DISPLAY": ":0"}, "linux")
+
+
+def test_run_live_records_and_replay_iframe_inlines_the_page(tmp_path, recwarn):
+    """A real Meshcat server: run_live (as fast as possible) publishes the recording,
+    replay_iframe puts the whole StaticHtml page, escaped, into an iframe's srcdoc."""
+    import html
+
+    from ej_drake.scenario import load_scenario
+    from ej_drake.viz.live import replay_iframe, run_live
+    from ej_drake.viz.replay import make_meshcat, save_replay
+
+    meshcat = make_meshcat()
+    live = run_live(load_scenario(scenarios_dir() / "single_joint_step.yaml"), meshcat,
+                    duration=0.2, realtime_rate=0.0)
+    assert live.log.t[-1] >= 0.2 - 1e-9
+    page = meshcat.StaticHtml()
+    assert "animation" in page.lower() and len(page) > 1e6
+    path = save_replay(meshcat, tmp_path / "replay.html")
+    for source in (path, str(path), page):
+        frame = replay_iframe(source, height=300).data
+        assert frame.startswith('<div><iframe srcdoc="') and 'height="300"' in frame
+        srcdoc = frame.split('srcdoc="', 1)[1].split('" width=', 1)[0]
+        assert '"' not in srcdoc and html.unescape(srcdoc) == page
+    assert not [w for w in recwarn if "IFrame" in str(w.message)], "IPython warned"

@@ -7,7 +7,8 @@ Two users:
   attached (at real-time rate, recording as it goes) and writes the same files as a
   plain run, and :func:`serve_until_interrupted` keeps the server up (the recording
   replays from the browser's Animation controls) until Ctrl-C.
-* The tutorials: :func:`run_live` into pydrake's ``StartMeshcat()``, and
+* The tutorials: :func:`run_live` into pydrake's ``StartMeshcat()`` (skipped, with
+  :func:`live_unavailable`'s reason, where no browser can look), and
   :func:`replay_iframe` to show a written replay.html inline in the notebook.
 
 An offline recording (``ej-drake run --replay``, ``ej-drake reproduce``) uses
@@ -131,11 +132,43 @@ def serve_until_interrupted(meshcat, stream=None, poll: float = 0.2) -> None:
         print("", file=stream, flush=True)
 
 
+#: Environment variable that overrides :func:`live_unavailable`: "1" (a browser can
+#: reach this machine's Meshcat port, e.g. over an SSH tunnel), "0" (never go live).
+LIVE_ENV = "EJ_DRAKE_LIVE"
+
+
+def live_unavailable(environ=None, platform: Optional[str] = None) -> Optional[str]:
+    """Why no browser can watch a live session here, or None if one can.
+
+    A live run paces the simulation to the wall clock for a viewer; where nobody can
+    look (continuous integration, a Linux machine without a display) it only costs
+    time, so the tutorials skip it with this reason. ``EJ_DRAKE_LIVE=1`` forces a
+    live session (a remote Jupyter whose Meshcat port the browser reaches through a
+    tunnel), ``EJ_DRAKE_LIVE=0`` forbids one. ``environ`` and ``platform`` default
+    to ``os.environ`` and ``sys.platform``."""
+    import os
+
+    env = os.environ if environ is None else environ
+    platform = sys.platform if platform is None else platform
+    force = env.get(LIVE_ENV, "").strip()
+    if force == "1":
+        return None
+    if force == "0":
+        return f"{LIVE_ENV}=0"
+    if env.get("CI"):
+        return "CI is set (no browser to attach)"
+    if platform.startswith("linux") and not (env.get("DISPLAY") or env.get("WAYLAND_DISPLAY")):
+        return "no display (neither DISPLAY nor WAYLAND_DISPLAY is set)"
+    return None
+
+
 def replay_iframe(replay, height: int = 420):
     """An IPython ``HTML`` object that shows a replay inline: ``replay`` is a
     replay.html path, a :class:`ej_drake.viz.replay.Replay`, or the HTML text
     (``meshcat.StaticHtml()``). The page goes into the iframe's ``srcdoc``, so the
-    notebook needs no file server (and keeps working when the file is gone)."""
+    notebook needs no file server (and keeps working when the file is gone). The
+    iframe is wrapped in a ``<div>``: IPython warns about a bare ``<iframe>`` in
+    ``HTML`` and suggests ``IFrame``, which needs a URL instead of the page."""
     import html
 
     from IPython.display import HTML
@@ -144,5 +177,5 @@ def replay_iframe(replay, height: int = 420):
         replay = replay.path
     text = Path(replay).read_text() if isinstance(replay, Path) or (
         isinstance(replay, str) and not replay.lstrip().startswith("<")) else str(replay)
-    return HTML(f'<iframe srcdoc="{html.escape(text, quote=True)}" width="100%" '
-                f'height="{int(height)}" style="border: 1px solid #ccc"></iframe>')
+    return HTML(f'<div><iframe srcdoc="{html.escape(text, quote=True)}" width="100%" '
+                f'height="{int(height)}" style="border: 1px solid #ccc"></iframe></div>')
