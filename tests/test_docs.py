@@ -24,7 +24,7 @@ DOCS = REPO / "docs"
 SHIPPED = ["ej_drake", "models", "README.md", "docs", "tutorials"]
 #: Parts other engineers are rewriting in parallel (issue 16); the lead empties this
 #: list once their branches are merged, and from then on the test covers them too.
-OTHERS = ["ej_drake/experiments", "ej_drake/viz", "tutorials"]
+OTHERS = ["ej_drake/experiments", "ej_drake/viz"]
 #: The team's working notes, which are not part of the repository.
 PRIVATE_NOTES = re.compile(r"DESIGN\.md|MODEL_DATA|DRAKE_NOTES|\.\./shared|\bSTYLE(\.md|\s+\d)")
 TEXT_SUFFIXES = {".py", ".md", ".yaml", ".yml", ".urdf", ".sdf", ".xml", ".ipynb", ".txt",

@@ -7,6 +7,7 @@ first cell that this harness injects (the notebook cannot opt out).
 """
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -17,6 +18,10 @@ from nbclient import NotebookClient
 TUTORIALS = Path(__file__).resolve().parents[1] / "tutorials"
 NOTEBOOKS = sorted(TUTORIALS.glob("*.ipynb"))
 KERNEL = "ej_drake_tutorial_test"
+
+#: The tutorials with a live Meshcat session and an inline replay.
+LIVE = ["01_elastic_joint_basics", "02_giusti_id_pb", "03_keppler_nonlinear_springs",
+        "04_ott_flexible_base"]
 
 STRICT_WARNINGS = (
     "import warnings\n"
@@ -38,6 +43,44 @@ def test_committed_without_outputs(path):
     dirty = [k for k, c in enumerate(nb.cells) if c.cell_type == "code"
              and (c.get("outputs") or c.get("execution_count") is not None)]
     assert not dirty, f"{path.name}: cells {dirty} have outputs; clear them before committing"
+
+
+def _code(path):
+    return [c.source for c in nbformat.read(path, as_version=4).cells if c.cell_type == "code"]
+
+
+@pytest.mark.parametrize("name", LIVE)
+def test_live_session_and_inline_replay(name):
+    """Each of 01-04 starts pydrake's StartMeshcat and runs its scenario live with
+    run_live, guarded by live_unavailable (with a printed reason), and shows its
+    recording inline with replay_iframe."""
+    cells = _code(TUTORIALS / f"{name}.ipynb")
+    live = [c for c in cells if "StartMeshcat()" in c]
+    assert live, f"{name}: no cell calls StartMeshcat()"
+    assert any("run_live(" in c and "live_unavailable()" in c and "live run skipped" in c
+               for c in live), f"{name}: the StartMeshcat cell has no guarded run_live"
+    assert any("display(replay_iframe(" in c for c in cells), f"{name}: no inline replay"
+
+
+def test_one_tutorial_has_sliders_that_are_cleaned_up():
+    with_sliders = [p.stem for p in NOTEBOOKS if any("AddSlider(" in c for c in _code(p))]
+    assert with_sliders, "no tutorial adds a Meshcat slider"
+    for stem in with_sliders:
+        text = "\n".join(_code(TUTORIALS / f"{stem}.ipynb"))
+        for call in ("GetSliderValue(", "DeleteAddedControls()", "GetButtonClicks("):
+            assert call in text, f"{stem}: sliders without {call}"
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_markdown_links_resolve(path):
+    """Relative links in the markdown cells (to the docs, to other tutorials) name files."""
+    nb = nbformat.read(path, as_version=4)
+    text = "\n".join(c.source for c in nb.cells if c.cell_type == "markdown")
+    text = re.sub(r"`[^`\n]*`", "", text)
+    targets = re.findall(r"\]\(([^)\s]+)\)", text)
+    broken = [t for t in targets if not re.match(r"^[a-z][a-z0-9+.-]*:", t)
+              and not (TUTORIALS / t.partition("#")[0]).exists()]
+    assert not broken, f"{path.name}: links to missing files {broken}"
 
 
 @pytest.fixture(scope="module")
@@ -68,3 +111,12 @@ def test_tutorial_runs(path, tmp_path, kernel_dir, monkeypatch):
     text = "\n".join(o.get("text", "") for c in nb.cells if c.cell_type == "code"
                      for o in c.get("outputs", []) if o.get("output_type") == "stream")
     assert "fast mode" in text, f"{path.name} did not report fast mode:\n{text[:2000]}"
+    if path.stem in LIVE:  # skipped with its reason, never waiting for a browser
+        assert "live run skipped: fast mode" in text, f"{path.name}: no live-skip message"
+        frames = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+                  if o.get("output_type") == "display_data"
+                  and o.get("data", {}).get("text/html", "").startswith("<div><iframe srcdoc=")]
+        assert frames and len(frames[0]["data"]["text/html"]) > 1e6, (
+            f"{path.name}: no inline replay (an iframe with the whole page) was displayed")
+    if path.stem == "01_elastic_joint_basics":
+        assert "sliders read once" in text and "sliders and button removed" in text, text
