@@ -22,9 +22,6 @@ DOCS = REPO / "docs"
 
 #: What a user gets: the package, its models, the README, the docs, the tutorials.
 SHIPPED = ["ej_drake", "models", "README.md", "docs", "tutorials"]
-#: Parts other engineers are rewriting in parallel (issue 16); the lead empties this
-#: list once their branches are merged, and from then on the test covers them too.
-OTHERS = ["tutorials"]
 #: The team's working notes, which are not part of the repository.
 PRIVATE_NOTES = re.compile(r"DESIGN\.md|MODEL_DATA|DRAKE_NOTES|\.\./shared|\bSTYLE(\.md|\s+\d)")
 TEXT_SUFFIXES = {".py", ".md", ".yaml", ".yml", ".urdf", ".sdf", ".xml", ".ipynb", ".txt",
@@ -104,8 +101,6 @@ def _owned_files():
         files = [root] if root.is_file() else sorted(root.rglob("*"))
         for path in files:
             rel = path.relative_to(REPO).as_posix()
-            if any(rel == o or rel.startswith(o + "/") for o in OTHERS):
-                continue
             if ("_build" in path.parts or "__pycache__" in path.parts or not path.is_file()
                     or path.suffix not in TEXT_SUFFIXES):
                 continue
@@ -114,8 +109,7 @@ def _owned_files():
 
 def test_no_references_to_the_private_notes():
     """Users get the package, the models, the README, the docs and the tutorials,
-    not the team's working notes: nothing there may send them to one. (OTHERS are
-    left out until their rewrites land.)"""
+    not the team's working notes: nothing there may send them to one."""
     hits = []
     for rel, path in _owned_files():
         for number, line in enumerate(path.read_text(errors="replace").splitlines(), 1):
