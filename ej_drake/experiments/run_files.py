@@ -14,10 +14,7 @@ def run_one(loaded, out: Path, duration=None, replay: bool = False, quiet: bool 
     """Simulate one loaded scenario and write metrics.json, run.npz and plots (and
     replay.html with ``replay``; passive joints drawn ``exaggerate`` times farther
     from rest, a drawing option only)."""
-    import json
-
-    from ej_drake.analysis.metrics import tracking_metrics
-    from ej_drake.viz.plots import plot_run
+    from ej_drake.viz.plots import write_run_files
 
     out.mkdir(parents=True, exist_ok=True)
     bar = None if quiet else ProgressBar(loaded.name)
@@ -26,12 +23,7 @@ def run_one(loaded, out: Path, duration=None, replay: bool = False, quiet: bool 
     finally:
         if bar is not None:
             bar.close()
-    metrics = tracking_metrics(log)
-    metrics["scenario"] = str(loaded.path)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    log.save_npz(out / "run.npz")
-    plot_run(log, out, title=loaded.name)
-    return metrics
+    return write_run_files(log, loaded, out)
 
 
 def _simulate_one(loaded, out, duration, replay, exaggerate, bar):

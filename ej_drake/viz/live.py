@@ -94,11 +94,8 @@ def run_live_files(loaded, meshcat, out: Path, duration: Optional[float] = None,
     """:func:`run_live`, then the files of a plain ``ej-drake run`` (metrics.json,
     run.npz, tracking.png, torques.png; replay.html from the live recording with
     ``replay``) in ``out``. Returns the metrics."""
-    import json
-
-    from ej_drake.analysis.metrics import tracking_metrics
     from ej_drake.progress import ProgressBar
-    from ej_drake.viz.plots import plot_run
+    from ej_drake.viz.plots import write_run_files
     from ej_drake.viz.replay import save_replay
 
     out = Path(out)
@@ -112,12 +109,7 @@ def run_live_files(loaded, meshcat, out: Path, duration: Optional[float] = None,
             bar.close()
     if replay:
         save_replay(meshcat, out / "replay.html")
-    metrics = tracking_metrics(log)
-    metrics["scenario"] = str(loaded.path)
-    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
-    log.save_npz(out / "run.npz")
-    plot_run(log, out, title=loaded.name)
-    return metrics
+    return write_run_files(log, loaded, out)
 
 
 def serve_until_interrupted(meshcat, stream=None, poll: float = 0.2) -> None:

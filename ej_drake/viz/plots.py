@@ -52,3 +52,20 @@ def plot_run(log, out: Path, title: str = "") -> list:
     paths.append(out / "torques.png")
     fig.savefig(paths[-1], dpi=90)
     return paths
+
+
+def write_run_files(log, loaded, out: Path) -> dict:
+    """The files of one scenario run in ``out``: ``metrics.json`` (tracking metrics
+    and the scenario's path), ``run.npz`` (the log) and :func:`plot_run`'s pictures.
+    Returns the metrics. Shared by ``ej-drake run`` and its live (Meshcat) variant."""
+    import json
+
+    from ej_drake.analysis.metrics import tracking_metrics
+
+    out = Path(out)
+    metrics = tracking_metrics(log)
+    metrics["scenario"] = str(loaded.path)
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2))
+    log.save_npz(out / "run.npz")
+    plot_run(log, out, title=loaded.name)
+    return metrics
