@@ -48,6 +48,7 @@ from ej_drake.analysis.keppler_audit import (
 )
 from ej_drake.controllers.keppler import keppler_torque
 from ej_drake.experiments.claims import Claim
+from ej_drake.experiments.keppler_figures import figure_impact, figure_tracking
 from ej_drake.scenario import load_scenario
 from ej_drake.scenario.builder import build_scenario
 from ej_drake.scenario.run import collect_log, make_simulator
@@ -275,7 +276,7 @@ def run_keppler(out, progress=True) -> List[Claim]:
         details=f"Max commanded |u| per joint {np.round(np.abs(u_cmd).max(0), 1).tolist()} Nm; "
         f"max |q~| per joint {np.round(np.degrees(np.abs(log.error).max(0)), 3).tolist()} "
         "deg."))
-    _figure_tracking(log, u_cmd, out)
+    figure_tracking(log, u_cmd, out)
     say(f"keppler.torque_limit {umax:.2f} Nm ({time.perf_counter() - t_start:.1f} s)")
 
     # -- Lyapunov (32)-(33), constant D and K_D --------------------------------
@@ -329,7 +330,7 @@ def run_keppler(out, progress=True) -> List[Claim]:
 
     sk, tk, peak_k, txt_k = episode(logk, epk)
     sp, tp, peak_p, txt_p = episode(logp, epp)
-    _figure_impact(logk, tk, logp, tp, out, sk, sp)
+    figure_impact(logk, tk, logp, tp, out, sk, sp)
     band = ("the +-1 deg band is checked from the first contact to the next one or the end "
             "of the 2 s run")
     claims.append(Claim(
@@ -587,95 +588,3 @@ def _passivity(results=None) -> Claim:
         f"energy (S - S(0) - supply + dissipation) up to {inj:.3g} J, max S {smax:.3g} J. "
         "Audit (KepplerPb.known_external_torque: exact qdd, q3 from the given tau_ext and its "
         f"rate): margin {m_k:.2e}, injected {inj_k:.2e} J, max S {s_k:.3g} J.")
-
-
-U_MAX = 65.0  # Nm, the Hand Arm System's motor torque limit (Keppler Sec. VI-B)
-
-
-def _joint_names(log):
-    from ej_drake.experiments.figure_style import joint_labels
-
-    return joint_labels([log.joint_names[i] for i in log.measured])
-
-
-def _joint_legend(fig, ax, n, top=0.93):
-    """The joints' colours once, above the panels (``ax`` holds one line per joint
-    first, n joints); the panels keep their own legends for bands and limits."""
-    handles, labels = ax.get_legend_handles_labels()
-    fig.legend(handles[:n], labels[:n], loc="upper center", ncol=n, fontsize=8,
-               bbox_to_anchor=(0.5, top), frameon=False)
-    fig.tight_layout(rect=(0, 0, 1, top - 0.025))
-
-
-def _figure_tracking(log, u_cmd, out):
-    """Keppler Fig. 4 as ours: link positions against the desired ones, the link
-    errors and the commanded motor torques with the 65 Nm limit, per joint."""
-    from ej_drake.experiments.figure_style import limit_lines
-    from ej_drake.viz.plots import figure
-
-    names = _joint_names(log)
-    fig, ax = figure(3, 1, sharex=True, figsize=(8, 8.5))
-    for j, name in enumerate(names):
-        c = f"C{j}"
-        ax[0].plot(log.t, np.degrees(log.q[:, log.measured[j]]), color=c, label=name)
-        ax[1].plot(log.t, np.degrees(log.error[:, j]), color=c)
-        ax[2].plot(np.linspace(log.t[0], log.t[-1], len(u_cmd)), u_cmd[:, j], color=c)
-    for j in range(len(names)):
-        ax[0].plot(log.t, np.degrees(log.q_d[:, j]), color="k", ls=":", lw=0.9,
-                   label="desired $q_d$ (dotted)" if j == 0 else None)
-    limit_lines(ax[2], U_MAX, f"motor torque limit $\\pm${U_MAX:g} Nm")
-    ax[2].set_ylim(-1.3 * U_MAX, 1.3 * U_MAX)
-    ax[0].set_ylabel("link position $q$ (deg)")
-    ax[1].set_ylabel("link error $\\tilde q = q - q_d$ (deg)")
-    ax[2].set_ylabel("commanded motor\ntorque $u$ (Nm)")
-    ax[2].set_xlabel("t (s)")
-    handles, labels = ax[0].get_legend_handles_labels()
-    ax[0].legend(handles[len(names):], labels[len(names):], fontsize=8, loc="center right")
-    ax[2].legend(fontsize=8, loc="lower right")
-    for a in ax:
-        a.grid(alpha=0.3)
-    fig.suptitle("Keppler Fig. 4 (ours): tracking with a 0.6 s time constant, 1 ms sampling")
-    _joint_legend(fig, ax[0], len(names), top=0.94)
-    fig.savefig(out / "keppler_fig4_tracking.png", dpi=100)
-
-
-def _figure_impact(logk, tk, logp, tp, out, settle_k=None, settle_p=None):
-    """Keppler Fig. 5 as ours: link errors (top) and applied motor torques (bottom) of
-    the motor PD (left, the paper's reference) and Keppler's controller (right) when
-    the 3 kg pendulum hits the holding arm. Rows share their y-axis; the +-1 deg band,
-    the first contact and the settling time are in the legend."""
-    from ej_drake.experiments.figure_style import limit_lines
-    from ej_drake.viz.plots import figure
-
-    names = _joint_names(logk)
-    fig, ax = figure(2, 2, sharex=True, sharey="row", figsize=(11, 7.5))
-    runs = ((logp, tp, settle_p, "motor PD (the paper's reference)"),
-            (logk, tk, settle_k, "Keppler's controller (modal damping)"))
-    for col, (log, t_imp, settle, title) in enumerate(runs):
-        top, bottom = ax[0, col], ax[1, col]
-        for j, name in enumerate(names):
-            top.plot(log.t, np.degrees(log.error[:, j]), color=f"C{j}", label=name)
-            bottom.plot(log.t, log.motor_torque[:, j], color=f"C{j}")
-        top.axhspan(-1, 1, color="g", alpha=0.15, label="$\\pm$1 deg band")
-        if t_imp is not None:
-            for a in (top, bottom):
-                a.axvline(t_imp, color="k", lw=0.8,
-                          label=f"first contact, t = {t_imp:.3f} s" if a is top else None)
-            if settle is not None and np.isfinite(settle):
-                top.axvline(t_imp + settle, color="k", ls="--", lw=0.8,
-                            label=f"in the band {settle:.3f} s after it")
-        limit_lines(bottom, U_MAX, f"motor torque limit $\\pm${U_MAX:g} Nm")
-        top.set_title(title)
-        bottom.set_xlabel("t (s)")
-        handles, labels = top.get_legend_handles_labels()
-        top.legend(handles[len(names):], labels[len(names):], fontsize=8, loc="lower right")
-        for a in (top, bottom):
-            a.grid(alpha=0.3)
-    ax[0, 0].set_ylabel("link error $\\tilde q$ (deg)")
-    ax[1, 0].set_ylabel("applied motor torque $u$ (Nm)")
-    ax[1, 0].set_ylim(-1.3 * U_MAX, 1.3 * U_MAX)
-    ax[1, 1].legend(fontsize=8, loc="lower right")
-    fig.suptitle("Keppler Fig. 5 (ours): a 3 kg rope pendulum hits the arm while it holds "
-                 "its posture")
-    _joint_legend(fig, ax[0, 0], len(names), top=0.93)
-    fig.savefig(out / "keppler_fig5_impact.png", dpi=100)
