@@ -9,6 +9,9 @@ machine without Chromium and without CI they are skipped, with a warning and the
 command that installs it (so the README's test command passes anywhere).
 """
 
+import time
+from pathlib import Path
+
 import numpy as np
 import pytest
 from PIL import Image
@@ -181,3 +184,40 @@ def test_keppler_impact_replay_draws_the_rope(chromium, tmp_path):
     # rope above the 0.12 m ball makes them several times taller.
     assert drawn_h > 2.5 * ball_h, (
         f"the pendulum is drawn {drawn_h} px tall, its ball {ball_h} px: no rope")
+
+
+def test_a_hanging_browser_run_is_killed_and_tried_again(tmp_path):
+    """Headless Chromium sometimes never ends a --virtual-time-budget run. A stand-in
+    executable (a real process) hangs on its first run, with a child in its process
+    group, and writes a PNG on its second: screenshot() kills the first run's whole
+    group and returns the second run's picture."""
+    import stat
+
+    good = tmp_path / "good.png"
+    Image.new("RGB", (4, 3), (10, 20, 30)).save(good)
+    marker, child_pid = tmp_path / "ran_once", tmp_path / "child.pid"
+    fake = tmp_path / "fake-chromium"
+    fake.write_text(f"""#!/bin/sh
+for a in "$@"; do case "$a" in --screenshot=*) out="${{a#--screenshot=}}";; esac; done
+if [ ! -e {marker} ]; then
+  touch {marker}
+  sleep 300 & echo $! > {child_pid}
+  wait
+fi
+cp {good} "$out"
+""")
+    fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
+    png = screenshot(tmp_path / "page.html", tmp_path / "shot.png", 100, chromium=str(fake),
+                     timeout=3.0, attempts=2)
+    assert png.read_bytes() == good.read_bytes()
+    stat_file = Path(f"/proc/{int(child_pid.read_text())}/stat")
+    for _ in range(50):  # the hung run's child was killed too (gone, or a zombie)
+        if not stat_file.exists() or stat_file.read_text().split(")")[-1].split()[0] == "Z":
+            break
+        time.sleep(0.1)
+    else:
+        raise AssertionError("the hung run's child process is still running")
+    fake.write_text("#!/bin/sh\nexit 7\n")
+    with pytest.raises(RuntimeError, match=r"2 run\(s\).*exit 7"):
+        screenshot(tmp_path / "page.html", tmp_path / "none.png", 100, chromium=str(fake),
+                   timeout=3.0, attempts=2)

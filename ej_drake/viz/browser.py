@@ -4,12 +4,19 @@ Chromium renders the self-contained replay offline with software WebGL;
 ``--virtual-time-budget`` runs the page's clock (and the Meshcat animation) for
 that many milliseconds before the screenshot is taken, so two budgets give two
 moments of the animation. Used by the browser test and for README pictures.
+
+Headless Chromium sometimes never ends a ``--virtual-time-budget`` run (a known,
+intermittent Chromium behaviour, about one run in tens here), or writes the
+screenshot and then hangs on shutdown. :func:`screenshot` therefore kills the whole
+process group after ``timeout`` seconds, keeps a complete PNG written before the
+hang, and otherwise tries again (``attempts`` in all).
 """
 
 from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 from pathlib import Path
@@ -35,40 +42,69 @@ def find_chromium() -> str:
     )
 
 
+def _complete_png(path: Path) -> bool:
+    """A PNG file that was written to the end (its IEND chunk is there)."""
+    try:
+        data = path.read_bytes()
+    except OSError:
+        return False
+    return data.startswith(b"\x89PNG") and data.endswith(b"IEND\xaeB`\x82")
+
+
+def _run_chromium(cmd, timeout: float):
+    """(exit code or None if killed after ``timeout``, stderr) of one Chromium run,
+    in its own process group so that a hang leaves no browser behind."""
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
+    try:
+        _, err = proc.communicate(timeout=timeout)
+        return proc.returncode, err
+    except subprocess.TimeoutExpired:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        _, err = proc.communicate()
+        return None, err
+
+
 def screenshot(
     html: Path,
     png: Path,
     virtual_time_ms: int = 5000,
     window=(800, 600),
     chromium: Optional[str] = None,
-    timeout: float = 120.0,
+    timeout: float = 60.0,
+    attempts: int = 3,
 ) -> Path:
     """Open ``html`` (a file, or an ``http://`` URL such as a live Meshcat session's)
     in headless Chromium and write a PNG screenshot after ``virtual_time_ms`` of
-    virtual page time. Raises RuntimeError (with Chromium's stderr) if no PNG was
-    written."""
+    virtual page time. A run that takes longer than ``timeout`` seconds is killed
+    (its PNG kept if complete) and tried again, up to ``attempts`` runs. Raises
+    RuntimeError (with Chromium's stderr) if no complete PNG was written."""
     exe = chromium or find_chromium()
     url = str(html) if str(html).startswith(("http://", "https://")) else None
     html, png = (url if url else Path(html).resolve()), Path(png).resolve()
     png.parent.mkdir(parents=True, exist_ok=True)
-    if png.exists():
-        png.unlink()
-    profile = tempfile.mkdtemp(prefix="ej_drake_chromium_")
-    cmd = [exe, "--headless", "--disable-gpu", "--disable-background-networking",
-           "--disable-component-update", "--disable-sync", "--no-first-run",
-           "--hide-scrollbars", f"--user-data-dir={profile}", f"--screenshot={png}",
-           f"--window-size={int(window[0])},{int(window[1])}",
-           f"--virtual-time-budget={int(virtual_time_ms)}"]
-    if hasattr(os, "geteuid") and os.geteuid() == 0:
-        cmd.insert(1, "--no-sandbox")  # Chromium refuses to run as root with the sandbox
-    try:
-        proc = subprocess.run(cmd + [url or html.as_uri()], capture_output=True, text=True,
-                              timeout=timeout)
-    finally:
-        shutil.rmtree(profile, ignore_errors=True)
-    if not png.is_file():
-        raise RuntimeError(
-            f"chromium wrote no screenshot of {html} (exit {proc.returncode}): "
-            + proc.stderr[-2000:]
-        )
-    return png
+    failures = []
+    for _ in range(max(1, int(attempts))):
+        if png.exists():
+            png.unlink()
+        profile = tempfile.mkdtemp(prefix="ej_drake_chromium_")
+        cmd = [exe, "--headless", "--disable-gpu", "--disable-background-networking",
+               "--disable-component-update", "--disable-sync", "--no-first-run",
+               "--hide-scrollbars", f"--user-data-dir={profile}", f"--screenshot={png}",
+               f"--window-size={int(window[0])},{int(window[1])}",
+               f"--virtual-time-budget={int(virtual_time_ms)}"]
+        if hasattr(os, "geteuid") and os.geteuid() == 0:
+            cmd.insert(1, "--no-sandbox")  # Chromium refuses to run as root with the sandbox
+        try:
+            code, err = _run_chromium(cmd + [url or html.as_uri()], timeout)
+        finally:
+            shutil.rmtree(profile, ignore_errors=True)
+        if _complete_png(png):
+            return png
+        failures.append(f"{'killed after %g s' % timeout if code is None else f'exit {code}'}: "
+                        + err[-1500:])
+    raise RuntimeError(f"chromium wrote no screenshot of {html} in {len(failures)} run(s): "
+                       + " | ".join(failures))
