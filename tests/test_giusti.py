@@ -672,3 +672,26 @@ def test_mixed_arm_virtual_joint_law_matches_closed_form(mixed_model, law, measu
     xdot = system.EvalTimeDerivatives(ctx).CopyToVector()
     np.testing.assert_allclose(xdot, [xv[1], (u_law[1] - kv * (xv[0] - q[1])) / jv],
                                rtol=1e-5, atol=1e-3, err_msg="virtual motor dynamics")
+
+
+def test_scenario_default_virtual_joint_is_the_papers(mixed_model):
+    """A scenario that names no virtual joint gets Giusti Sec. IV-A's: K_v = 100 Nm/rad,
+    J_v = 1e-3 kg m^2 (written here, not read from the code). Checked on the virtual
+    motor's dynamics J_v theta_v'' + K_v (theta_v - q_r) = u_v of the controller that
+    the scenario entry builds."""
+    from ej_drake.controllers.giusti import IdPb, build_giusti
+
+    kv, jv = 100.0, 1e-3
+    system = build_giusti(IdPb(kcb1=KCB1, kcb2=KCB2, kcb3=KCB3, lam=LAM), mixed_model)
+    ctx = system.CreateDefaultContext()
+    rng = np.random.default_rng(7)
+    q, v = rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2)
+    system.get_input_port(0).FixValue(ctx, np.array([q[0], q[1], q[0] + 0.01, v[0], v[1],
+                                                     v[0] + 0.2]))
+    system.get_input_port(1).FixValue(ctx, rng.uniform(-1, 1, 10))
+    xv = np.array([q[1] + 0.03, v[1] - 0.2])
+    ctx.SetContinuousState(xv)
+    u_v = system.GetOutputPort("giusti_terms").Eval(ctx)[2]
+    xdot = system.EvalTimeDerivatives(ctx).CopyToVector()
+    np.testing.assert_allclose(xdot, [xv[1], (u_v - kv * (xv[0] - q[1])) / jv], rtol=1e-9,
+                               atol=1e-9, err_msg="virtual joint of a default scenario entry")

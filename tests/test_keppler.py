@@ -287,3 +287,35 @@ def test_impact_pendulum_clear_at_rest_and_hits_on_swing(model):
     assert gap > 0.2
     assert contacts(K.HIT_ANGLE + np.radians(0.5)) == 0
     assert contacts(K.HIT_ANGLE - np.radians(0.5)) == 1
+
+
+def test_modal_damping_gives_each_mode_its_damping_ratio():
+    """Keppler (38)-(40) against its definition, independent of both code paths: in
+    the modal coordinates of K v = lambda M v (scipy's generalized eigh, Q^T M Q = I)
+    the damping is diag(2 xi_i sqrt(lambda_i)), so mode i of M x'' + D x' + K x = 0
+    has damping ratio xi_i; for one joint D = 2 xi sqrt(K M)."""
+    from scipy.linalg import eigh
+
+    from ej_drake.controllers.keppler_damping import modal_damping_matrix
+    from ej_drake.controllers.keppler_fast import modal_damping_chol
+
+    rng = np.random.default_rng(11)
+    R = rng.standard_normal((4, 4))
+    M = R @ R.T + 0.5 * np.eye(4)
+    S = rng.standard_normal((4, 4))
+    K = S @ S.T + 50.0 * np.eye(4)
+    xi = np.array([0.3, 0.5, 0.7, 0.9])
+    lam, Q = eigh(K, M)  # ascending lambda, Q^T M Q = I
+    D_fast, V = np.empty((4, 4)), np.empty((4, 4))
+    assert modal_damping_chol(np.linalg.cholesky(M), K, xi, V, False, D_fast) > 0
+    for D in (modal_damping_matrix(M, K, xi), D_fast):
+        np.testing.assert_allclose(Q.T @ D @ Q, np.diag(2.0 * xi * np.sqrt(lam)),
+                                   atol=1e-9 * np.sqrt(lam.max()))
+        # The damping ratio of each mode of the damped system, from its eigenvalues.
+        A = np.block([[np.zeros((4, 4)), np.eye(4)],
+                      [-np.linalg.solve(M, K), -np.linalg.solve(M, D)]])
+        s = np.linalg.eigvals(A)
+        s = s[np.argsort(np.abs(s))][::2]  # one of each conjugate pair, by |s| = sqrt(lambda)
+        np.testing.assert_allclose(np.sort(-s.real / np.abs(s)), np.sort(xi), rtol=1e-8)
+    np.testing.assert_allclose(modal_damping_matrix([[2.0]], [[800.0]], 0.7),
+                               [[2.0 * 0.7 * np.sqrt(800.0 * 2.0)]], rtol=1e-12)
