@@ -319,3 +319,27 @@ def test_modal_damping_gives_each_mode_its_damping_ratio():
         np.testing.assert_allclose(np.sort(-s.real / np.abs(s)), np.sort(xi), rtol=1e-8)
     np.testing.assert_allclose(modal_damping_matrix([[2.0]], [[800.0]], 0.7),
                                [[2.0 * 0.7 * np.sqrt(800.0 * 2.0)]], rtol=1e-12)
+
+
+def test_impact_settling_time_of_a_known_decay():
+    """keppler.impact_settling's measure on a log written here: link error 0 before
+    the contact at 0.5 s, then 5 deg e^(-(t - 0.5)/0.1) on one joint, so it enters
+    the +-1 deg band (Keppler Sec. VI-C) 0.1 ln 5 = 0.161 s after the contact; the
+    peak is 5 deg; a second contact at 0.6 s ends the window before the error is in
+    the band (inf)."""
+    from types import SimpleNamespace
+
+    from ej_drake.experiments.keppler import impact_settling
+
+    dt = 1e-4
+    t = np.arange(0.0, 2.0 + dt / 2, dt)
+    error = np.zeros((t.size, 4))
+    after = t >= 0.5
+    error[after, 2] = np.radians(5.0) * np.exp(-(t[after] - 0.5) / 0.1)
+    log = SimpleNamespace(t=t, error=error)
+    settle, t_imp, peak = impact_settling(log, [(0.5, 0.52)])
+    assert t_imp == 0.5
+    np.testing.assert_allclose(settle, 0.1 * np.log(5.0), atol=dt)
+    np.testing.assert_allclose(peak, 5.0, rtol=1e-9)
+    assert impact_settling(log, [(0.5, 0.52), (0.6, 0.62)])[0] == float("inf")
+    assert np.isnan(impact_settling(log, [])[0])
