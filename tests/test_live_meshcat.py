@@ -109,7 +109,11 @@ def test_meshcat_true_serves_a_live_session_until_ctrl_c(tmp_path):
             coloured = int(np.sum(img.max(axis=2) - img.min(axis=2) > 80))
             assert coloured > 200, f"the live page shows no robot ({coloured} coloured pixels)"
         proc.send_signal(signal.SIGINT)  # Ctrl-C
-        rc = proc.wait(timeout=30)
+        try:
+            rc = proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            raise AssertionError(f"still running 30 s after Ctrl-C; stdout {stdout.lines}, "
+                                 f"stderr {stderr.lines}") from None
     finally:
         if proc.poll() is None:
             proc.kill()

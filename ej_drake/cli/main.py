@@ -110,6 +110,7 @@ def cmd_run(args) -> int:
     )
     if live is not None:
         live_viz.serve_until_interrupted(live)  # Ctrl-C after a finished run: exit 0
+        live_viz.end_process_after_session(0)
     return 0
 
 

@@ -124,6 +124,23 @@ def serve_until_interrupted(meshcat, stream=None, poll: float = 0.2) -> None:
         print("", file=stream, flush=True)
 
 
+def end_process_after_session(code: int = 0) -> None:
+    """End the process at once with ``code`` after a live session was interrupted
+    (stdout and stderr flushed first). Every file of the run is written and closed
+    by then; what is skipped is the interpreter's teardown, where Drake's Meshcat
+    stops and joins its server thread. (A process still running 30 s after Ctrl-C
+    was seen once, in a full test run on a loaded machine, and not reproduced in
+    15 repeats; with this exit there is nothing left to wait for.)"""
+    import os
+
+    for s in (sys.stdout, sys.stderr):
+        try:
+            s.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
+
+
 #: Environment variable that overrides :func:`live_unavailable`: "1" (a browser can
 #: reach this machine's Meshcat port, e.g. over an SSH tunnel), "0" (never go live).
 LIVE_ENV = "EJ_DRAKE_LIVE"
