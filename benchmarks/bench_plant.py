@@ -19,6 +19,9 @@ process:
   controller replaced by a C++ zero source and ZeroTorque motors... see
   fixed_cost_us()).
 
+Each plant runs ``--repeats`` times back to back (the machine's speed drifts); the
+figures are medians, the best run beside them.
+
 Targets: realtime_factor >= 10; discrete_realtime_factor >= 20, ratio >= 2,
 discrete deviation <= 1e-4 rad. Run: python benchmarks/bench_plant.py [--duration 10]
 """
@@ -99,9 +102,10 @@ def plant_alone_us(loaded, duration):
     return 1e3 * (time.perf_counter() - t0) / duration
 
 
-def batch_gain(loaded, K, duration=2.0):
+def batch_gain(loaded, K, duration=2.0, repeats=3):
     """Aggregate throughput of K copies in one batch (ej_drake.scenario.batch) over the
-    same K runs one after another, all on the discrete plant (ratio of wall times)."""
+    same K runs one after another, all on the discrete plant (ratio of wall times,
+    builds included; the median over ``repeats`` back-to-back pairs)."""
     from ej_drake.scenario.batch import build_batch, simulate_batch
 
     copies = []
@@ -110,13 +114,16 @@ def batch_gain(loaded, K, duration=2.0):
         sc.duration = duration
         sc.controller.kp = [kp * (1.0 + 0.05 * k) for kp in sc.controller.kp]  # distinct
         copies.append(LoadedScenario(sc, loaded.path))
-    t0 = time.perf_counter()
-    for c in copies:
-        simulate(build_scenario(c))
-    alone = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    simulate_batch(build_batch(copies))
-    return alone / (time.perf_counter() - t0)
+    ratios = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for c in copies:
+            simulate(build_scenario(c))
+        alone = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        simulate_batch(build_batch(copies))
+        ratios.append(alone / (time.perf_counter() - t0))
+    return float(np.median(ratios))
 
 
 def with_plant(loaded, plant):
@@ -128,6 +135,8 @@ def with_plant(loaded, plant):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=10.0)
+    ap.add_argument("--repeats", type=int, default=3,
+                    help="back-to-back runs of each plant (medians are printed)")
     ap.add_argument("--reference", type=float, default=2.0,
                     help="length (s) of the tight reference run")
     args = ap.parse_args()
@@ -136,15 +145,30 @@ def main():
     discrete = with_plant(loaded, "discrete")
     for warm in (loaded, discrete):  # warm-up (numba caches)
         run(warm, 0.05)
-    ours, ours_cpu, log = run(loaded, T)
-    disc, disc_cpu, dlog = run(discrete, T)
     spec_type = type(loaded.scenario.controller)
     original = registry._BUILDERS[spec_type]
-    registry._BUILDERS[spec_type] = primitive_pd
-    try:
-        ref, _, ref_log = run(loaded, T)
-    finally:
-        registry._BUILDERS[spec_type] = original
+
+    def reference_run():
+        registry._BUILDERS[spec_type] = primitive_pd
+        try:
+            return run(loaded, T)
+        finally:
+            registry._BUILDERS[spec_type] = original
+
+    # This VM's speed drifts by tens of percent over seconds: the continuous plant,
+    # the discrete plant and Drake's reference run back to back, --repeats times;
+    # each figure below is the median over the repeats (the best run beside it), a
+    # ratio the median of the same repeat's ratios.
+    runs = [(run(loaded, T), run(discrete, T), reference_run()) for _ in range(args.repeats)]
+    log, dlog, ref_log = runs[0][0][2], runs[0][1][2], runs[0][2][2]
+    med = lambda xs: float(np.median(xs))  # noqa: E731
+    ours, ours_cpu = med([c[0] for c, _, _ in runs]), med([c[1] for c, _, _ in runs])
+    disc, disc_cpu = med([d[0] for _, d, _ in runs]), med([d[1] for _, d, _ in runs])
+    ref = med([r[0] for _, _, r in runs])
+    ratio = med([d[0] / c[0] for c, d, _ in runs])
+    ratio_ref = med([c[0] / r[0] for c, _, r in runs])
+    best = (max(c[0] for c, _, _ in runs), max(d[0] for _, d, _ in runs))
+    samples = "; ".join(f"{c[0]:.2f}/{d[0]:.2f}/{r[0]:.2f}" for c, d, r in runs)
     # Accuracy against a tight error-controlled continuous run.
     tight = copy.deepcopy(loaded.scenario)
     tight.simulator = SimulatorConfig(
@@ -169,20 +193,21 @@ def main():
           f"error_control={loaded.scenario.simulator.use_error_control}; "
           f"max_deviation_from_tight_reference_rad: continuous={dev:.2e}, discrete={ddev:.2e} "
           f"(first {R:g} s)")
-    print(f"realtime_factor={ours:.2f}  (CPU time {ours_cpu:.2f})")
-    print(f"discrete_realtime_factor={disc:.2f}  (CPU time {disc_cpu:.2f})")
-    print(f"discrete_over_continuous={disc / ours:.2f}")
+    print(f"realtime_factor={ours:.2f}  (CPU time {ours_cpu:.2f}; best {best[0]:.2f})")
+    print(f"discrete_realtime_factor={disc:.2f}  (CPU time {disc_cpu:.2f}; best {best[1]:.2f})")
+    print(f"discrete_over_continuous={ratio:.2f}  (runs continuous/discrete/reference: "
+          f"{samples})")
     print(f"drake_reference_factor={ref:.2f}")
-    print(f"ratio_ours_over_reference={ours / ref:.2f}")
+    print(f"ratio_ours_over_reference={ratio_ref:.2f}")
     print(f"fixed_cost_us={fixed:.1f} (continuous), {fixed_d:.1f} (discrete): wall time per "
           "simulated ms of everything but the plant (run minus plant alone)")
-    gains = {K: batch_gain(discrete, K) for K in (4, 8)}
+    gains = {K: batch_gain(discrete, K, repeats=args.repeats) for K in (4, 8)}
     print("batch_throughput_gain=" + ", ".join(f"{g:.2f} (K={K})" for K, g in gains.items())
           + ": K copies in one Diagram and MultibodyPlant against K runs alone (build "
           "included)")
     print(f"targets: realtime_factor>=10 {'met' if ours >= 10 else 'NOT met'}; "
           f"discrete>=20 {'met' if disc >= 20 else 'NOT met'}; ratio>=2 "
-          f"{'met' if disc / ours >= 2 else 'NOT met'}; deviation<=1e-4 "
+          f"{'met' if ratio >= 2 else 'NOT met'}; deviation<=1e-4 "
           f"{'met' if ddev <= 1e-4 else 'NOT met'}")
 
 

@@ -215,11 +215,13 @@ def test_sampled_giusti_under_a_discrete_plant_does_not_hold_its_torque():
 
 def test_batch_copies_equal_their_runs_alone():
     """K copies of a scenario in one Diagram and one MultibodyPlant (different
-    payloads and gains): each copy's log is its run alone on the discrete plant, to
-    the last bit; settings a batch must share are checked."""
+    payloads, gains and trajectories): each copy's log is its run alone on the
+    discrete plant, to the last bit; copies with one trajectory entry share its
+    source; settings a batch must share are checked."""
     from ej_drake.controllers.baseline import MotorPd
     from ej_drake.robot import Payload
     from ej_drake.scenario.batch import build_batch, simulate_batch
+    from ej_drake.trajectories.specs import Hold
 
     def copy_of(mass, kp):
         loaded = _variant("centauro_arm_fast_pd", plant="discrete", duration=0.5)
@@ -228,9 +230,15 @@ def test_batch_copies_equal_their_runs_alone():
         sc.controller = MotorPd(kp=[kp] * 4 + [300.0, 300.0, 100.0], kd=sc.controller.kd)
         return loaded
 
-    loadeds = [copy_of(0.0, 1500.0), copy_of(2.0, 1500.0), copy_of(1.0, 800.0)]
+    held = copy_of(0.0, 1500.0)
+    held.scenario.trajectory = Hold()
+    loadeds = [copy_of(0.0, 1500.0), copy_of(2.0, 1500.0), copy_of(1.0, 800.0), held]
     batch = build_batch(loadeds)
-    assert batch.size == 3
+    assert batch.size == 4
+    # Copies 0-2 have one trajectory entry: one source; the held copy has its own.
+    sources = [s for s in batch.diagram.GetSystems() if s.get_name().endswith("trajectory")]
+    assert [s.get_name() for s in sources] == ["0/trajectory", "3/trajectory"]
+    assert batch.copies[2].source is batch.copies[0].source is not batch.copies[3].source
     logs = simulate_batch(batch)
     for k, (loaded, log) in enumerate(zip(loadeds, logs)):
         alone = simulate(build_scenario(loaded))
@@ -247,23 +255,17 @@ def test_batch_copies_equal_their_runs_alone():
         build_batch([loadeds[0], other])
 
 
-@pytest.mark.parametrize("robot", ROBOTS)
-def test_transmission_forces_closed_form(robot):
-    """The discrete plant's force element at a random state, against the closed form
-    written from the robot spec: tau_e = psi(theta - q) + d_s (theta_dot - q_dot) on
-    the elastic links, u - tau_e - beta_c tanh(theta_dot / w_c) on the rotors (their
-    viscous friction is the rotor joints' damping), u - beta_c tanh(q_dot / w_c) on
-    rigid joints, -psi_p(q) on passive ones, plus tau_ext; spring_torque = tau_e; the
-    AutoDiffXd element computes the same."""
-    from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
-
+def _closed_form(ep, seed=12):
+    """(x, u, ext, generalized force, tau_e) at a random state, written from the robot
+    spec: tau_e = psi(theta - q) + d_s (theta_dot - q_dot) on the elastic links,
+    u - tau_e - beta_c tanh(theta_dot / w_c) on the rotors (their viscous friction is
+    the rotor joints' damping), u - beta_c tanh(q_dot / w_c) on rigid joints,
+    -psi_p(q) on passive ones, plus tau_ext."""
     from ej_drake.robot.spec import make_spring
 
-    ep = make_discrete_elastic_plant(robot, 1e-3)
-    forces = ep.joint_side
-    cfg = forces._cfgs[0]
+    cfg = ep.joint_side._cfgs[0]
     lay, spec = ep.layout, ep.robot.spec
-    rng = np.random.default_rng(12)
+    rng = np.random.default_rng(seed)
     x = rng.uniform(-0.3, 0.3, cfg.nq + cfg.nv)
     u = rng.uniform(-5, 5, lay.n_measured)
     ext = rng.uniform(-2, 2, lay.n)
@@ -288,6 +290,19 @@ def test_transmission_forces_closed_form(robot):
         js = spec.joints[lay.names[i]]
         expected[lay.v_start[i]] = -float(make_spring(js.spring).torque(q[lay.q_start[i]]))
     expected[lay.v_start] += ext
+    return x, u, ext, expected, tau_e
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_transmission_forces_closed_form(robot):
+    """The discrete plant's compiled Python force element at a random state against
+    the closed form (_closed_form); spring_torque = tau_e; the AutoDiffXd element
+    computes the same."""
+    from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
+
+    ep = make_discrete_elastic_plant(robot, 1e-3, transmission="python")
+    forces = ep.joint_side
+    x, u, ext, expected, tau_e = _closed_form(ep)
     ctx = forces.CreateDefaultContext()
     forces.GetInputPort("state_and_torque").FixValue(ctx, np.concatenate([x, u]))
     forces.GetInputPort("plant_state").FixValue(ctx, x)
@@ -305,3 +320,74 @@ def test_transmission_forces_closed_form(robot):
     np.testing.assert_allclose(ExtractValue(ad.GetOutputPort("generalized_force").Eval(c_ad))
                                .ravel(), expected, rtol=1e-12, atol=1e-9,
                                err_msg=f"{robot}: AutoDiffXd force")
+
+
+# Robots whose springs are all linear: the transmission is made of Drake C++ parts.
+LINEAR_ROBOTS = ["single_joint", "flexible_base_arm", "centauro_arm",
+                 "flexible_base_arm_3d"]
+
+
+@pytest.mark.parametrize("robot", LINEAR_ROBOTS)
+def test_primitive_transmission_closed_form(robot):
+    """With linear springs the discrete plant's transmission is Drake C++ systems
+    (MatrixGain on [x; u; tau_ext], DoorHinge elements for the Coulomb friction): the
+    force it applies at a random state, read inside the plant (the applied
+    generalized force plus the DoorHinges' generalized forces, less the joint
+    damping), equals the closed form; spring_torque = tau_e; an unconnected external_torque is zero."""
+    from pydrake.multibody.tree import MultibodyForces
+
+    from ej_drake.plant.transmission import PrimitiveTransmission
+
+    ep = make_discrete_elastic_plant(robot, 1e-3)
+    assert isinstance(ep.joint_side, PrimitiveTransmission), robot
+    x, u, ext, expected, tau_e = _closed_form(ep)
+    for connected in (True, False):
+        ctx = ep.diagram.CreateDefaultContext()
+        pc = ep.plant.GetMyContextFromRoot(ctx)
+        ep.plant.SetPositionsAndVelocities(pc, x)
+        ep.input_port("motor_torque").FixValue(ctx, u)
+        if connected:
+            ep.input_port("external_torque").FixValue(ctx, ext)
+        applied = ep.plant.get_applied_generalized_force_input_port().Eval(pc)
+        forces = MultibodyForces(ep.plant)
+        ep.plant.CalcForceElementsContribution(pc, forces)  # gravity: body forces only
+        want = expected.copy()
+        v = x[ep.plant.num_positions():]
+        for j in ep.plant.GetJointIndices():  # joint damping (implicit in the step) is
+            joint = ep.plant.get_joint(j)     # among the force elements' contributions
+            for a, d in enumerate(joint.GetDampingVector(pc)):
+                want[joint.velocity_start() + a] -= d * v[joint.velocity_start() + a]
+        if not connected:
+            want[ep.layout.v_start] -= ext
+        np.testing.assert_allclose(applied + forces.generalized_forces(), want, rtol=1e-12,
+                                   atol=1e-9, err_msg=f"{robot}: force (ext {connected})")
+        np.testing.assert_allclose(ep.output_port("spring_torque").Eval(ctx), tau_e,
+                                   rtol=1e-12, atol=1e-9, err_msg=f"{robot}: spring torque")
+
+
+def test_primitive_and_python_transmissions_simulate_alike():
+    """The same discrete run (7-DoF arm, constant random torques, a random start)
+    with either transmission: the states after 0.3 s agree to round-off."""
+    runs = []
+    for transmission in ("auto", "python"):
+        ep = make_discrete_elastic_plant("centauro_arm", 1e-3, transmission=transmission)
+        ctx = ep.diagram.CreateDefaultContext()
+        rng = np.random.default_rng(0)
+        ep.input_port("motor_torque").FixValue(ctx, rng.uniform(-5, 5, ep.layout.n_measured))
+        pc = ep.plant.GetMyContextFromRoot(ctx)
+        x0 = ep.plant.GetPositionsAndVelocities(pc)
+        ep.plant.SetPositionsAndVelocities(pc, x0 + rng.uniform(-0.1, 0.1, x0.size))
+        Simulator(ep.diagram, ctx).AdvanceTo(0.3)
+        runs.append(np.array(ep.output_port("state").Eval(ctx)))
+    assert np.abs(runs[0]).max() > 0.05  # it moved
+    np.testing.assert_allclose(runs[0], runs[1], rtol=0, atol=1e-9)
+
+
+def test_nonlinear_springs_keep_the_python_element_and_bad_transmission_is_refused():
+    from ej_drake.plant.transmission import TransmissionForces
+
+    for robot in ("single_joint_fsj", "hand_arm"):  # FSJ-like springs
+        assert isinstance(make_discrete_elastic_plant(robot, 1e-3).joint_side,
+                          TransmissionForces), robot
+    with pytest.raises(ValueError, match="'auto' or 'python'"):
+        make_discrete_elastic_plant("single_joint", 1e-3, transmission="c++")

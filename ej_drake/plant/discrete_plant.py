@@ -51,14 +51,27 @@ import numpy as np
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlant, MultibodyPlantConfig
 from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint, SpatialInertia, UnitInertia
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import MatrixGain, Multiplexer
+from pydrake.systems.primitives import (
+    ConstantVectorSource,
+    Demultiplexer,
+    MatrixGain,
+    Multiplexer,
+    PassThrough,
+)
 
 from ej_drake.plant.elastic_plant import ElasticPlant, measured_selection
 from ej_drake.plant.joint_side import _JointSideConfig
-from ej_drake.plant.transmission import TransmissionConfig, TransmissionForces
+from ej_drake.plant.transmission import (
+    PrimitiveTransmission,
+    TransmissionConfig,
+    TransmissionForces,
+    add_coulomb_hinge,
+    linear_transmission_matrices,
+    primitives_apply,
+)
 from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
 from ej_drake.robot.model_check import check_mass_matrix
-from ej_drake.robot.spec import Elastic, PassiveElastic, Rigid
+from ej_drake.robot.spec import Elastic, PassiveElastic, Rigid, make_spring
 
 #: Largest omega_max h accepted for the explicit springs (stability needs < 2).
 SPRING_STEP_LIMIT = 1.0
@@ -144,6 +157,102 @@ def _add_rotors(plant: MultibodyPlant, layout_joints, inertias, instance_name="r
     return inst, joints
 
 
+def _instance_indices(plant, instance):
+    """Plant position and velocity indices of a model instance's coordinates."""
+    q = plant.GetPositionsFromArray(instance, np.arange(plant.num_positions(), dtype=float))
+    v = plant.GetVelocitiesFromArray(instance, np.arange(plant.num_velocities(), dtype=float))
+    return q.astype(int), v.astype(int)
+
+
+def _wire_primitives(inner, plant, configs, layouts, instances, rotor_insts):
+    """The transmission of Drake C++ systems (PrimitiveTransmission): returns (the
+    handle, motor torque inputs, external torque inputs, spring torque outputs), one
+    per robot: one small gain per robot on [its links' state; its rotors' state; u_k;
+    tau_ext_k] (a dense G over a batch's copies would cost O(K^2) per step), their
+    outputs gathered in the plant's velocity order, which must be [every copy's
+    links; every copy's rotors]; otherwise (environment bodies, a robot without
+    rotors) one G on [plant state; u; tau_ext]."""
+    K = len(configs)
+    nq, nv = plant.num_positions(), plant.num_velocities()
+    nx = nq + nv
+    G, Ss = linear_transmission_matrices(configs)
+    n_u = sum(lay.n_measured for lay in layouts)
+    idx = [(_instance_indices(plant, i), _instance_indices(plant, r))
+           for i, r in zip(instances, rotor_insts)]
+    order = np.concatenate([v for (_, v), _ in idx] + [v for _, (_, v) in idx])
+    # Per-copy gains wherever the plant allows them (then a copy of a batch computes
+    # bit for bit what it computes alone); they need rotors in every copy
+    # (Demultiplexer outputs are >= 1 wide) and no environment bodies.
+    local = np.array_equal(order, np.arange(nv)) and all(
+        lay.n_elastic > 0 for lay in layouts)
+    ext_inputs, spring_ports, torque_inputs, gains = [], [], [], []
+    zero = [inner.AddNamedSystem(f"external_torque_{k}", PassThrough(np.zeros(lay.n)))
+            for k, lay in enumerate(layouts)]
+    ext_inputs = [z.get_input_port() for z in zero]
+    if not local:
+        inputs = inner.AddNamedSystem(
+            "transmission_inputs", Multiplexer([nx] + [lay.n_measured for lay in layouts]
+                                               + [lay.n for lay in layouts]))
+        inner.Connect(plant.get_state_output_port(), inputs.get_input_port(0))
+        gains.append(inner.AddNamedSystem("transmission", MatrixGain(G)))
+        inner.Connect(inputs.get_output_port(), gains[0].get_input_port())
+        inner.Connect(gains[0].get_output_port(), plant.get_applied_generalized_force_input_port())
+        for k in range(K):
+            inner.Connect(zero[k].get_output_port(), inputs.get_input_port(1 + K + k))
+            torque_inputs.append(inputs.get_input_port(1 + k))
+        state_port = [plant.get_state_output_port()] * K
+        S_local = Ss
+    else:
+        gather = inner.AddNamedSystem(
+            "transmission_forces", Multiplexer([len(v) for (_, v), _ in idx]
+                                               + [len(v) for _, (_, v) in idx]))
+        inner.Connect(gather.get_output_port(), plant.get_applied_generalized_force_input_port())
+        u0, e0 = nx, nx + n_u
+        state_port, S_local = [], []
+        for k, (((ql, vl), (qr, vr)), lay) in enumerate(zip(idx, layouts)):
+            cols = np.concatenate([ql, nq + vl, qr, nq + vr])  # [link state_k; rotor state_k]
+            ucols = np.arange(u0, u0 + lay.n_measured)
+            ecols = np.arange(e0, e0 + lay.n)
+            rows = np.concatenate([vl, vr])
+            Gk = G[np.ix_(rows, np.concatenate([cols, ucols, ecols]))]
+            outside = np.setdiff1d(np.arange(G.shape[1]), np.concatenate([cols, ucols, ecols]))
+            if np.any(G[np.ix_(rows, outside)]):  # (cannot happen: copies do not touch)
+                raise RuntimeError(f"batch copy {k}: its transmission reads another copy")
+            mux = inner.AddNamedSystem(f"{k}/transmission_inputs", Multiplexer(
+                [2 * len(vl), 2 * len(vr), lay.n_measured, lay.n]))
+            inner.Connect(plant.get_state_output_port(instances[k]), mux.get_input_port(0))
+            inner.Connect(plant.get_state_output_port(rotor_insts[k]), mux.get_input_port(1))
+            inner.Connect(zero[k].get_output_port(), mux.get_input_port(3))
+            torque_inputs.append(mux.get_input_port(2))
+            gain = inner.AddNamedSystem(f"{k}/transmission", MatrixGain(Gk))
+            inner.Connect(mux.get_output_port(), gain.get_input_port())
+            split = inner.AddNamedSystem(f"{k}/transmission_split",
+                                         Demultiplexer([len(vl), len(vr)]))
+            inner.Connect(gain.get_output_port(), split.get_input_port())
+            inner.Connect(split.get_output_port(0), gather.get_input_port(k))
+            inner.Connect(split.get_output_port(1), gather.get_input_port(K + k))
+            gains.append(gain)
+            # spring_torque from the state alone (no path from the torque input)
+            both = inner.AddNamedSystem(f"{k}/spring_state", Multiplexer([2 * len(vl),
+                                                                          2 * len(vr)]))
+            inner.Connect(plant.get_state_output_port(instances[k]), both.get_input_port(0))
+            inner.Connect(plant.get_state_output_port(rotor_insts[k]), both.get_input_port(1))
+            state_port.append(both.get_output_port())
+            S_local.append(Ss[k][:, cols])
+            u0 += lay.n_measured
+            e0 += lay.n
+    for k, S in enumerate(S_local):
+        if S.shape[0]:
+            g = inner.AddNamedSystem(f"spring_torque_{k}", MatrixGain(S))
+            inner.Connect(state_port[k], g.get_input_port())
+            spring_ports.append(g.get_output_port())
+        else:  # no elastic joint: an empty spring_torque
+            src = inner.AddNamedSystem(f"spring_torque_{k}", ConstantVectorSource(np.zeros(0)))
+            spring_ports.append(src.get_output_port())
+    return (PrimitiveTransmission(configs, gains, spring_ports), torque_inputs, ext_inputs,
+            spring_ports)
+
+
 def make_discrete_elastic_plant(
     robot: Union[Robot, str],
     time_step: float,
@@ -151,18 +260,24 @@ def make_discrete_elastic_plant(
     add_environment: Optional[Callable[[MultibodyPlant], None]] = None,
     builder: Optional[DiagramBuilder] = None,
     name: str = "elastic_plant",
+    transmission: str = "auto",
 ) -> ElasticPlant:
     """Build the discrete elastic-joint plant Diagram of ``robot`` stepping every
     ``time_step`` s (module docstring); arguments as
-    :func:`ej_drake.plant.make_elastic_plant`."""
-    diagram, (handle,) = _build([robot], time_step, [payload], add_environment, name)
+    :func:`ej_drake.plant.make_elastic_plant`. ``transmission``: ``"auto"`` builds the
+    force element from Drake C++ systems where it can (linear springs, Coulomb
+    friction on revolute joints: :class:`ej_drake.plant.transmission.PrimitiveTransmission`),
+    else the compiled Python element; ``"python"`` always the latter (the same
+    numbers; for comparison)."""
+    diagram, (handle,) = _build([robot], time_step, [payload], add_environment, name,
+                                transmission)
     if builder is not None:
         builder.AddSystem(diagram)
     return handle
 
 
 def make_discrete_elastic_plants(robots, time_step: float, payloads=None,
-                                 name: str = "elastic_plants"):
+                                 name: str = "elastic_plants", transmission: str = "auto"):
     """K robots (a batch: independent copies, e.g. the points of a sweep) in one
     discrete MultibodyPlant with one transmission element: (Diagram, [ElasticPlant]).
     Copy k's ports are the port contract's names prefixed with ``"k/"``
@@ -172,10 +287,12 @@ def make_discrete_elastic_plants(robots, time_step: float, payloads=None,
     payloads = list(payloads) if payloads is not None else [None] * len(robots)
     if len(payloads) != len(robots) or not robots:
         raise ValueError("make_discrete_elastic_plants needs one payload (or None) per robot")
-    return _build(list(robots), time_step, payloads, None, name)
+    return _build(list(robots), time_step, payloads, None, name, transmission)
 
 
-def _build(robots, time_step, payloads, add_environment, name):
+def _build(robots, time_step, payloads, add_environment, name, transmission="auto"):
+    if transmission not in ("auto", "python"):
+        raise ValueError(f"transmission must be 'auto' or 'python', got {transmission!r}")
     if not (isinstance(time_step, (int, float)) and math.isfinite(time_step) and time_step > 0):
         raise ValueError(f"plant: discrete needs a time step > 0 (the control period), got "
                          f"{time_step}")
@@ -198,6 +315,9 @@ def _build(robots, time_step, payloads, add_environment, name):
         elastic = [n for n, js in robot.spec.joints.items() if isinstance(js, Elastic)]
         elastic.sort(key=lambda n: int(robot_joints[n].index()))  # the layout's order
         per_copy.append((robot_joints, elastic))
+    primitives = transmission == "auto" and primitives_apply(
+        [rj for rj, _ in per_copy], [r.spec.joints for r in robots],
+        lambda js: make_spring(js.spring))
     rotors = []
     for k, (robot, (robot_joints, elastic)) in enumerate(zip(robots, per_copy)):
         specs = robot.spec.joints
@@ -219,6 +339,13 @@ def _build(robots, time_step, payloads, add_environment, name):
                 joint.set_default_damping(float(js.link_damping) + float(js.motor_viscous))
             elif isinstance(js, PassiveElastic):
                 joint.set_default_damping(float(js.damping))
+        if primitives:  # the smoothed Coulomb friction as DoorHinge elements
+            w_c = float(robot.spec.coulomb_velocity_scale)
+            for n, j in zip(elastic, rotors[-1][1]):
+                add_coulomb_hinge(plant, j, float(specs[n].motor_coulomb), w_c)
+            for n, joint in robot_joints.items():
+                if isinstance(specs[n], Rigid):
+                    add_coulomb_hinge(plant, joint, float(specs[n].motor_coulomb), w_c)
     if batch:  # independent copies: no contact between them
         from pydrake.geometry import CollisionFilterDeclaration
 
@@ -248,19 +375,28 @@ def _build(robots, time_step, payloads, add_environment, name):
         check_time_step(plant, layout, side, float(time_step), m_min)
         configs.append(TransmissionConfig(side, nq, nv, rotor_q, rotor_v))
         layouts.append(layout)
-    forces = inner.AddNamedSystem("transmission", TransmissionForces(configs))
-    inner.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
-    state_and_torque = inner.AddNamedSystem(
-        "transmission_inputs", Multiplexer([nq + nv] + [lay.n_measured for lay in layouts]))
-    inner.Connect(plant.get_state_output_port(), state_and_torque.get_input_port(0))
-    inner.Connect(state_and_torque.get_output_port(), forces.GetInputPort("state_and_torque"))
-    inner.Connect(forces.GetOutputPort("generalized_force"),
-                  plant.get_applied_generalized_force_input_port())
+    nx = nq + nv
+    rotor_insts = [inst for inst, _ in rotors]
+    if primitives:
+        forces, torque_inputs, ext_inputs, spring_ports = _wire_primitives(
+            inner, plant, configs, layouts, instances, rotor_insts)
+    else:
+        forces = inner.AddNamedSystem("transmission", TransmissionForces(configs))
+        inner.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
+        inputs = inner.AddNamedSystem(
+            "transmission_inputs", Multiplexer([nx] + [lay.n_measured for lay in layouts]))
+        inner.Connect(plant.get_state_output_port(), inputs.get_input_port(0))
+        inner.Connect(inputs.get_output_port(), forces.GetInputPort("state_and_torque"))
+        inner.Connect(forces.GetOutputPort("generalized_force"),
+                      plant.get_applied_generalized_force_input_port())
+        sfx = [f"_{k}" if batch else "" for k in range(K)]
+        torque_inputs = [inputs.get_input_port(k + 1) for k in range(K)]
+        ext_inputs = [forces.GetInputPort(f"external_torque{x}") for x in sfx]
+        spring_ports = [forces.GetOutputPort(f"spring_torque{x}") for x in sfx]
     handles = []
     for k, (robot, instance, layout, (rotor_inst, _)) in enumerate(
             zip(robots, instances, layouts, rotors)):
         pre = f"{k}/" if batch else ""
-        suffix = f"_{k}" if batch else ""
         n_e = layout.n_elastic
         link_state = plant.get_state_output_port(instance)
         motor_state = plant.get_state_output_port(rotor_inst)
@@ -283,12 +419,11 @@ def _build(robots, time_step, payloads, add_environment, name):
             state = inner.AddNamedSystem("state_selector", MatrixGain(S))
             inner.Connect(plant.get_state_output_port(), state.get_input_port())
             state_port = state.get_output_port()
-        inner.ExportInput(state_and_torque.get_input_port(k + 1), f"{pre}motor_torque")
-        inner.ExportInput(forces.GetInputPort(f"external_torque{suffix}"),
-                          f"{pre}external_torque")
+        inner.ExportInput(torque_inputs[k], f"{pre}motor_torque")
+        inner.ExportInput(ext_inputs[k], f"{pre}external_torque")
         inner.ExportOutput(link_state, f"{pre}link_state")
         inner.ExportOutput(motor_state, f"{pre}motor_state")
-        inner.ExportOutput(forces.GetOutputPort(f"spring_torque{suffix}"), f"{pre}spring_torque")
+        inner.ExportOutput(spring_ports[k], f"{pre}spring_torque")
         inner.ExportOutput(select.get_output_port(), f"{pre}measured_state")
         inner.ExportOutput(state_port, f"{pre}state")
         handles.append(dict(robot=robot, layout=layout, instance=instance,

@@ -253,3 +253,105 @@ def TransmissionForces_(T):
 
 
 TransmissionForces = TransmissionForces_[None]
+
+
+# --- The same element from Drake's C++ parts (linear springs, revolute joints) ---
+
+def linear_spring_constants(spring):
+    """K (Nm/rad) of a spring whose torque is exactly K phi, else None."""
+    c = spring.cubic_coefficients()
+    return None if c is None or c[1] != 0.0 else float(c[0])
+
+
+class PrimitiveTransmission:
+    """The transmission of the discrete plant made of Drake C++ systems, used when
+    every spring is linear and every joint with Coulomb friction is revolute
+    (:func:`primitives_apply`): per step no Python call at all.
+
+    * the linear part of the module docstring's table, generalized force =
+      G [x; u_0..u_K-1; tau_ext_0..tau_ext_K-1], is one ``MatrixGain`` on one
+      ``Multiplexer``; each external_torque input enters through a ``PassThrough``
+      whose default is zero (unconnected: tau_ext = 0, as the Python element);
+    * the smoothed Coulomb friction beta_c tanh(w / w_c) of each rotor and rigid
+      joint is a Drake ``DoorHinge`` force element of the MultibodyPlant (its
+      dynamic friction term is exactly -k_df tanh(w / motion_threshold); spring,
+      static friction, viscous friction and catch set to 0), evaluated with the
+      other force elements at the start of the step, as the Python element is;
+    * spring_torque = S x, one ``MatrixGain`` per robot.
+
+    Same numbers as :class:`TransmissionForces` (tested); this object only holds the
+    configurations (``_cfgs``, read by the plant handles) and the systems."""
+
+    def __init__(self, cfgs, gain, spring_gains):
+        self._cfgs = list(cfgs)
+        self.gain = gain
+        self.spring_gains = list(spring_gains)
+
+
+def primitives_apply(robot_joints_list, specs_list, springs_of) -> bool:
+    """True if every copy's springs are linear and every joint carrying Coulomb
+    friction (a rotor has its link joint's type) is a RevoluteJoint (DoorHinge's)."""
+    from pydrake.multibody.tree import RevoluteJoint
+
+    from ej_drake.robot.spec import Elastic, PassiveElastic, Rigid
+
+    for robot_joints, specs in zip(robot_joints_list, specs_list):
+        for name, joint in robot_joints.items():
+            js = specs[name]
+            if isinstance(js, (Elastic, PassiveElastic)):
+                if linear_spring_constants(springs_of(js)) is None:
+                    return False
+            if isinstance(js, (Elastic, Rigid)) and float(js.motor_coulomb) != 0.0:
+                if not isinstance(joint, RevoluteJoint):
+                    return False
+    return True
+
+
+def add_coulomb_hinge(plant, joint, coulomb: float, w_c: float):
+    """A DoorHinge on ``joint`` whose torque is -coulomb tanh(w / w_c) (nothing for 0)."""
+    from pydrake.multibody.tree import DoorHinge, DoorHingeConfig
+
+    if coulomb == 0.0:
+        return None
+    cfg = DoorHingeConfig(spring_zero_angle_rad=0.0, spring_constant=0.0,
+                          dynamic_friction_torque=float(coulomb), static_friction_torque=0.0,
+                          viscous_friction=0.0, catch_width=1.0, catch_torque=0.0,
+                          motion_threshold=float(w_c))
+    return plant.AddForceElement(DoorHinge(joint, cfg))
+
+
+def linear_transmission_matrices(cfgs):
+    """(G, [S_k]) of :class:`PrimitiveTransmission`: G maps [x; u_0..; ext_0..]
+    (x the plant state nq + nv) to the generalized force without the Coulomb terms;
+    S_k maps x to robot k's tau_e."""
+    c0 = cfgs[0]
+    nq, nv = c0.nq, c0.nv
+    nx = nq + nv
+    n_u = sum(c.side.n_m for c in cfgs)
+    G = np.zeros((nv, nx + n_u + sum(c.side.n for c in cfgs)))
+    Ss = []
+    u0, e0 = nx, nx + n_u
+    for c in cfgs:
+        s = c.side
+        S = np.zeros((s.n_e, nx))
+        for k, i in enumerate(s.elastic):
+            K = linear_spring_constants(s.springs[k])
+            D = float(s.d_s[k])
+            row = S[k]
+            row[c.rotor_q[k]] += K
+            row[c.q_link[i]] -= K
+            row[nq + c.rotor_v[k]] += D
+            row[nq + c.v_link[i]] -= D
+            G[c.v_link[i], :nx] += row
+            G[c.rotor_v[k], :nx] -= row
+            G[c.rotor_v[k], u0 + s.elastic_in_measured[k]] += 1.0
+        for k, i in enumerate(s.rigid):
+            G[c.v_link[i], u0 + s.rigid_in_measured[k]] += 1.0
+        for k, i in enumerate(s.passive):
+            G[c.v_link[i], c.q_link[i]] -= linear_spring_constants(s.passive_springs[k])
+        for i in range(s.n):
+            G[c.v_link[i], e0 + i] += 1.0
+        Ss.append(S)
+        u0 += s.n_m
+        e0 += s.n
+    return G, Ss

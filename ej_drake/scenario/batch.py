@@ -3,10 +3,11 @@
 Sweeps run many short simulations of one scenario with a few fields changed
 (payload, gains, model error, noise seed). Each run pays fixed costs per simulated
 step (the Simulator's event handling, MultibodyPlant's discrete solve, the
-transmission element's Python call); in a batch, the K robots share one discrete
+transmission element); in a batch, the K robots share one discrete
 MultibodyPlant (one SAP solve for all, collisions between the copies filtered
-out) and one transmission element, and every copy keeps its own trajectory,
-controller, estimator, noise, saturation and logger (:func:`wire_scenario`), so
+out) and one transmission element, copies with the same trajectory entry share one
+trajectory source, and every copy keeps its own controller, estimator, noise,
+saturation and logger (:func:`wire_scenario`), so
 copy k's log is the same run as the scenario simulated alone on the discrete
 plant (tested).
 
@@ -85,11 +86,11 @@ def build_batch(loadeds: Sequence[LoadedScenario], duration: Optional[float] = N
     except ValueError as err:
         raise ValueError(f"{first.path or first.name}: {err}") from err
     builder.AddSystem(plant_diagram)
-    copies = []
+    copies, sources = [], []
     for k, (ld, plant, (_, ctrl_robot)) in enumerate(zip(loadeds, plants, robots)):
         run = ld.scenario.duration if duration is None else duration
         copies.append(wire_scenario(builder, ld, plant, ctrl_robot, period, duration=run,
-                                    prefix=f"{k}/"))
+                                    prefix=f"{k}/", shared_sources=sources))
     diagram = builder.Build()
     diagram.set_name(f"batch_of_{len(copies)}")
     for c in copies:

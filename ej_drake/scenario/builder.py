@@ -310,11 +310,13 @@ def check_inside_limits(loaded: LoadedScenario, plant: ElasticPlant, info) -> No
 
 def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: ElasticPlant,
                   ctrl_robot: Robot, period: float, *, controller=None, duration=None,
-                  prefix: str = "") -> BuiltScenario:
+                  prefix: str = "", shared_sources: Optional[list] = None) -> BuiltScenario:
     """Add one scenario's trajectory, controller, estimator, noise, saturation and run
     logger around ``plant`` (already in ``builder``) and return the handles (without
     the Diagram). ``prefix`` names the systems of one copy of a batch
-    (:mod:`ej_drake.scenario.batch`)."""
+    (:mod:`ej_drake.scenario.batch`); its copies pass one ``shared_sources`` list, so
+    that copies with the same trajectory entry read one trajectory source (a source
+    has no input: its output is a function of time alone)."""
     sc = loaded.scenario
     with section(loaded, "controller_robot" if sc.controller_robot else "robot"):
         model = ControllerModel.from_robot(ctrl_robot)
@@ -324,10 +326,18 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
                 f"{model.layout.measured_names()}, the plant '{plant.robot.name}' has "
                 f"{plant.layout.measured_names()}")
     n_m = plant.layout.n_measured
-    with section(loaded, "trajectory"):
-        source, info = make_trajectory_source(sc.trajectory, n_m, base_dir=loaded.base_dir)
+    key = (repr(sc.trajectory), n_m, str(loaded.base_dir))
+    shared = [(src, inf) for k, src, inf in (shared_sources or []) if k == key]
+    if shared:
+        source, info = shared[0]
+    else:
+        with section(loaded, "trajectory"):
+            source, info = make_trajectory_source(sc.trajectory, n_m, base_dir=loaded.base_dir)
     check_inside_limits(loaded, plant, info)
-    builder.AddNamedSystem(f"{prefix}trajectory", source)
+    if not shared:
+        builder.AddNamedSystem(f"{prefix}trajectory", source)
+        if shared_sources is not None:
+            shared_sources.append((key, source, info))
     make_own = controller
     if make_own is None:
         with section(loaded, "controller"):
