@@ -159,7 +159,10 @@ def main():
     # the discrete plant and Drake's reference run back to back, --repeats times;
     # each figure below is the median over the repeats (the best run beside it), a
     # ratio the median of the same repeat's ratios.
-    runs = [(run(loaded, T), run(discrete, T), reference_run()) for _ in range(args.repeats)]
+    runs, alone = [], []
+    for _ in range(args.repeats):
+        runs.append((run(loaded, T), run(discrete, T), reference_run()))
+        alone.append((plant_alone_us(loaded, 2.0), plant_alone_us(discrete, 2.0)))
     log, dlog, ref_log = runs[0][0][2], runs[0][1][2], runs[0][2][2]
     med = lambda xs: float(np.median(xs))  # noqa: E731
     ours, ours_cpu = med([c[0] for c, _, _ in runs]), med([c[1] for c, _, _ in runs])
@@ -180,9 +183,11 @@ def main():
     k = len(tight_log.t)
     dev = np.abs(log.q[:k] - tight_log.q).max()
     ddev = np.abs(dlog.q[:k] - tight_log.q).max()
-    # Per simulated ms: everything but the plant = the run minus the plant alone.
-    fixed = 1e3 / ours - plant_alone_us(loaded, 2.0)
-    fixed_d = 1e3 / disc - plant_alone_us(discrete, 2.0)
+    # Per simulated ms: everything but the plant = the run minus the plant alone (the
+    # plant alone measured in the same repeat; medians over the repeats).
+    fixed = med([1e3 / c[0] - a[0] for (c, _, _), a in zip(runs, alone)])
+    fixed_d = med([1e3 / d[0] - a[1] for (_, d, _), a in zip(runs, alone)])
+    alone_us = (med([a[0] for a in alone]), med([a[1] for a in alone]))
     err = np.linalg.norm(log.error, axis=1).max()
     err_ref = np.linalg.norm(ref_log.error, axis=1).max()
     print(f"scenario=centauro_arm_fast_pd duration={T}s control=1kHz")
@@ -200,7 +205,8 @@ def main():
     print(f"drake_reference_factor={ref:.2f}")
     print(f"ratio_ours_over_reference={ratio_ref:.2f}")
     print(f"fixed_cost_us={fixed:.1f} (continuous), {fixed_d:.1f} (discrete): wall time per "
-          "simulated ms of everything but the plant (run minus plant alone)")
+          "simulated ms of everything but the plant (run minus plant alone; the plant alone "
+          f"{alone_us[0]:.1f} and {alone_us[1]:.1f} us)")
     gains = {K: batch_gain(discrete, K, repeats=args.repeats) for K in (4, 8)}
     print("batch_throughput_gain=" + ", ".join(f"{g:.2f} (K={K})" for K, g in gains.items())
           + ": K copies in one Diagram and MultibodyPlant against K runs alone (build "

@@ -316,3 +316,18 @@ def test_analysis_copy_makes_the_estimator_continuous():
     built = build_scenario(a, control_period=0.0)
     ctx = built.diagram.CreateDefaultContext()
     assert ctx.num_discrete_state_groups() == 0
+
+
+def test_large_models_skip_the_sdp_with_a_reason():
+    """A reduced model with more than SDP_MAX_STATES states is not sent to the SDP
+    solver (its cost grows like states^6): no certificate, a verdict that says why,
+    and the frequency-domain test still runs."""
+    from ej_drake.analysis import passivity as pa
+
+    n = pa.SDP_MAX_STATES + 5  # n decoupled first-order lags: nothing to reduce
+    A = -np.diag(np.linspace(1.0, 10.0, n))
+    res = pa.passivity(A, np.eye(n), np.eye(n), np.eye(n))  # 1/(s + a_i) + 1: passive
+    assert res.sdp.states > pa.SDP_MAX_STATES
+    assert not res.sdp.passive and res.sdp.status == "not solved (too many states)"
+    assert "not decided" in res.sdp.verdict and str(pa.SDP_MAX_STATES) in res.sdp.verdict
+    assert res.frequency.passive is True

@@ -183,7 +183,9 @@ def check_scenario(
         result["passive_sdp"] = pres.sdp.passive
         result["passive_frequency"] = pres.frequency.passive
         storage_matrix = pres.sdp.storage
-        if pres.sdp.passive != pres.frequency.passive:
+        if pres.sdp.status.startswith("not solved"):
+            result["notes"].append(f"SDP {pres.sdp.status}: {pres.sdp.note}")
+        elif pres.sdp.passive != pres.frequency.passive:
             result["notes"].append("the SDP and the frequency test disagree")
         if getattr(sc.controller, "known_external_torque", None) is False:
             result["notes"].append(_keppler_known_torque_note(loaded, pres, tol))

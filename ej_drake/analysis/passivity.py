@@ -42,6 +42,11 @@ DEFAULT_GRID = (1e-3, 1e4, 400)
 #: above this many states, a model with a non-Hurwitz A is not sent to the SDP solver
 #: (no strict KYP certificate exists; the symbolic program would be slow)
 SDP_MAX_UNSTABLE_STATES = 30
+#: above this many states (after the Hankel reduction) no model is sent to the SDP
+#: solver: the interior-point cost grows like states^6 (55 states, e.g. Giusti's
+#: fwd-ID/PB loop with its Kalman filter, ran over 10 minutes on a 2-core machine
+#: with Clarabel and with SCS); the frequency-domain test still runs
+SDP_MAX_STATES = 40
 
 
 # -- frequency response ------------------------------------------------------------
@@ -253,6 +258,8 @@ class SdpResult:
 
     @property
     def verdict(self) -> str:
+        if self.status == "not solved (too many states)":
+            return f"not decided ({self.status}: {self.states} > {SDP_MAX_STATES})"
         if self.status.startswith("not solved"):
             return f"infeasible ({self.status}: no P exists)"
         if self.passive:
@@ -330,6 +337,12 @@ def kyp_passivity_sdp(
                 f"{r} > {SDP_MAX_UNSTABLE_STATES} states: the solver is not called (the "
                 "strict KYP lemma requires A Hurwitz, so the SDP is infeasible)",
             )
+    if r > SDP_MAX_STATES:
+        return _no_certificate(
+            "none", "not solved (too many states)", tol, r, nm.dropped_states,
+            f"the reduced model has {r} > {SDP_MAX_STATES} states: the SDP is not solved "
+            "(its cost grows like states^6); no certificate, the frequency-domain test "
+            "decides alone")
     last = None
     for name, slv in _solvers(solver):
         prog = MathematicalProgram()
