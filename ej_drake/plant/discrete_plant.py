@@ -185,7 +185,7 @@ def _wire_primitives(inner, plant, configs, layouts, instances, rotor_insts):
     # (Demultiplexer outputs are >= 1 wide) and no environment bodies.
     local = np.array_equal(order, np.arange(nv)) and all(
         lay.n_elastic > 0 for lay in layouts)
-    ext_inputs, spring_ports, torque_inputs, gains = [], [], [], []
+    spring_ports, torque_inputs, gains = [], [], []
     zero = [inner.AddNamedSystem(f"external_torque_{k}", PassThrough(np.zeros(lay.n)))
             for k, lay in enumerate(layouts)]
     ext_inputs = [z.get_input_port() for z in zero]

@@ -280,12 +280,13 @@ class PrimitiveTransmission:
     * spring_torque = S x, one ``MatrixGain`` per robot.
 
     Same numbers as :class:`TransmissionForces` (tested); this object only holds the
-    configurations (``_cfgs``, read by the plant handles) and the systems."""
+    configurations (``_cfgs``, read by the plant handles), the gains and the
+    spring_torque ports."""
 
-    def __init__(self, cfgs, gain, spring_gains):
+    def __init__(self, cfgs, gains, spring_ports):
         self._cfgs = list(cfgs)
-        self.gain = gain
-        self.spring_gains = list(spring_gains)
+        self.gains = list(gains)  # the MatrixGain systems (one per robot, or one G)
+        self.spring_ports = list(spring_ports)  # each robot's spring_torque output
 
 
 def primitives_apply(robot_joints_list, specs_list, springs_of) -> bool:
