@@ -164,14 +164,15 @@ def _instance_indices(plant, instance):
     return q.astype(int), v.astype(int)
 
 
-def _wire_primitives(inner, plant, configs, layouts, instances, rotor_insts):
+def _wire_primitives(inner, plant, configs, layouts, instances, rotor_insts, sensed):
     """The transmission of Drake C++ systems (PrimitiveTransmission): returns (the
     handle, motor torque inputs, external torque inputs, spring torque outputs), one
     per robot: one small gain per robot on [its links' state; its rotors' state; u_k;
     tau_ext_k] (a dense G over a batch's copies would cost O(K^2) per step), their
     outputs gathered in the plant's velocity order, which must be [every copy's
     links; every copy's rotors]; otherwise (environment bodies, a robot without
-    rotors) one G on [plant state; u; tau_ext]."""
+    rotors) one G on [plant state; u; tau_ext]. ``sensed``: each copy's
+    [link state; rotor state] output port."""
     K = len(configs)
     nq, nv = plant.num_positions(), plant.num_velocities()
     nx = nq + nv
@@ -219,11 +220,10 @@ def _wire_primitives(inner, plant, configs, layouts, instances, rotor_insts):
             if np.any(G[np.ix_(rows, outside)]):  # (cannot happen: copies do not touch)
                 raise RuntimeError(f"batch copy {k}: its transmission reads another copy")
             mux = inner.AddNamedSystem(f"{k}/transmission_inputs", Multiplexer(
-                [2 * len(vl), 2 * len(vr), lay.n_measured, lay.n]))
-            inner.Connect(plant.get_state_output_port(instances[k]), mux.get_input_port(0))
-            inner.Connect(plant.get_state_output_port(rotor_insts[k]), mux.get_input_port(1))
-            inner.Connect(zero[k].get_output_port(), mux.get_input_port(3))
-            torque_inputs.append(mux.get_input_port(2))
+                [sensed[k].size(), lay.n_measured, lay.n]))
+            inner.Connect(sensed[k], mux.get_input_port(0))
+            inner.Connect(zero[k].get_output_port(), mux.get_input_port(2))
+            torque_inputs.append(mux.get_input_port(1))
             gain = inner.AddNamedSystem(f"{k}/transmission", MatrixGain(Gk))
             inner.Connect(mux.get_output_port(), gain.get_input_port())
             split = inner.AddNamedSystem(f"{k}/transmission_split",
@@ -232,12 +232,7 @@ def _wire_primitives(inner, plant, configs, layouts, instances, rotor_insts):
             inner.Connect(split.get_output_port(0), gather.get_input_port(k))
             inner.Connect(split.get_output_port(1), gather.get_input_port(K + k))
             gains.append(gain)
-            # spring_torque from the state alone (no path from the torque input)
-            both = inner.AddNamedSystem(f"{k}/spring_state", Multiplexer([2 * len(vl),
-                                                                          2 * len(vr)]))
-            inner.Connect(plant.get_state_output_port(instances[k]), both.get_input_port(0))
-            inner.Connect(plant.get_state_output_port(rotor_insts[k]), both.get_input_port(1))
-            state_port.append(both.get_output_port())
+            state_port.append(sensed[k])  # spring_torque from the state alone
             S_local.append(Ss[k][:, cols])
             u0 += lay.n_measured
             e0 += lay.n
@@ -377,9 +372,20 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
         layouts.append(layout)
     nx = nq + nv
     rotor_insts = [inst for inst, _ in rotors]
+    # Each copy's [link state; rotor state] (its sensed readings), one Multiplexer read
+    # by the measured_state selection and by the C++ transmission.
+    sensed = []
+    for k, (instance, rotor_inst) in enumerate(zip(instances, rotor_insts)):
+        link_state = plant.get_state_output_port(instance)
+        motor_state = plant.get_state_output_port(rotor_inst)
+        mux = inner.AddNamedSystem(f"{k}/sensed_mux" if batch else "sensed_mux",
+                                   Multiplexer([link_state.size(), motor_state.size()]))
+        inner.Connect(link_state, mux.get_input_port(0))
+        inner.Connect(motor_state, mux.get_input_port(1))
+        sensed.append(mux.get_output_port())
     if primitives:
         forces, torque_inputs, ext_inputs, spring_ports = _wire_primitives(
-            inner, plant, configs, layouts, instances, rotor_insts)
+            inner, plant, configs, layouts, instances, rotor_insts, sensed)
     else:
         forces = inner.AddNamedSystem("transmission", TransmissionForces(configs))
         inner.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
@@ -400,14 +406,11 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
         n_e = layout.n_elastic
         link_state = plant.get_state_output_port(instance)
         motor_state = plant.get_state_output_port(rotor_inst)
-        sensed = inner.AddNamedSystem(f"{pre}sensed_mux", Multiplexer([2 * layout.n, 2 * n_e]))
-        inner.Connect(link_state, sensed.get_input_port(0))
-        inner.Connect(motor_state, sensed.get_input_port(1))
         select = inner.AddNamedSystem(f"{pre}measured_selector",
                                       MatrixGain(measured_selection(layout)))
-        inner.Connect(sensed.get_output_port(), select.get_input_port())
+        inner.Connect(sensed[k], select.get_input_port())
         if batch:  # state_k = [q_k; v_k; theta_k; theta_dot_k]
-            state_port = sensed.get_output_port()
+            state_port = sensed[k]
         else:
             # state = [links' and environment's q; their v; theta; theta_dot] (the
             # continuous plant's layout): the plant state with the rotors moved last.
