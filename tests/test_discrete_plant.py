@@ -12,6 +12,7 @@ from pydrake.systems.analysis import Simulator
 from ej_drake.controllers.baseline import ZeroTorque
 from ej_drake.plant import make_elastic_plant
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
+from ej_drake.plant.transmission import PrimitiveTransmission
 from ej_drake.robot import load_robot
 from ej_drake.scenario import build_scenario, load_scenario, scenario_files, simulate
 from ej_drake.scenario.schema import LoadedScenario
@@ -124,12 +125,26 @@ def test_port_contract_and_rotors(robot):
         u = d.GetInputPort("motor_torque").get_index()
         for out in ("spring_torque", "measured_state", "link_state"):
             assert not d.HasDirectFeedthrough(u, d.GetOutputPort(out).get_index()), (p, out)
-    mbp = disc.plant
-    for b in mbp.GetBodyIndices(disc.rotor_instance):
+    assert disc.num_link_positions == cont.plant.num_positions()
+    # With the C++ transmission the rotors are not plant bodies; with the Python
+    # element they are, and carry no geometry.
+    py = make_discrete_elastic_plant(robot, 1e-3, transmission="python")
+    if isinstance(disc.joint_side, PrimitiveTransmission):
+        assert disc.rotor_instance is None and not disc.rotor_bodies
+        assert disc.plant.num_positions() == cont.plant.num_positions()
+    assert py.rotor_bodies and py.num_link_positions == cont.plant.num_positions()
+    mbp = py.plant
+    for b in mbp.GetBodyIndices(py.rotor_instance):
         body = mbp.get_body(b)
         assert not mbp.GetVisualGeometriesForBody(body), body.name()
         assert not mbp.GetCollisionGeometriesForBody(body), body.name()
-    assert disc.num_link_positions == cont.plant.num_positions()
+    for p in (disc, py):  # the motor state reads back what was set
+        ctx = p.diagram.CreateDefaultContext()
+        lay = p.layout
+        th = np.linspace(0.1, 0.2, lay.n_elastic)
+        p.set_state(ctx, np.zeros(lay.n), theta=th, theta_dot=-th)
+        np.testing.assert_array_equal(p.diagram.GetOutputPort("motor_state").Eval(ctx),
+                                      np.concatenate([th, -th]))
 
 
 @pytest.mark.parametrize("robot", ["hand_arm", "flexible_base_arm"])
@@ -255,42 +270,51 @@ def test_batch_copies_equal_their_runs_alone():
         build_batch([loadeds[0], other])
 
 
-def _closed_form(ep, seed=12):
-    """(x, u, ext, generalized force, tau_e) at a random state, written from the robot
-    spec: tau_e = psi(theta - q) + d_s (theta_dot - q_dot) on the elastic links,
-    u - tau_e - beta_c tanh(theta_dot / w_c) on the rotors (their viscous friction is
-    the rotor joints' damping), u - beta_c tanh(q_dot / w_c) on rigid joints,
-    -psi_p(q) on passive ones, plus tau_ext."""
+def _expected_forces(ep, q, v, th, thd, u, ext, n_link_v):
+    """The closed form written from the robot spec: tau_e = psi(theta - q) + d_s
+    (theta_dot - q_dot) on the elastic links, u - tau_e - beta_c tanh(theta_dot /
+    w_c) on the rotors (their viscous friction is damping, implicit in the step),
+    u - beta_c tanh(q_dot / w_c) on rigid joints, -psi_p(q) on passive ones, plus
+    tau_ext. Returns (link generalized force (n_link_v, plant order), rotor torques,
+    tau_e)."""
     from ej_drake.robot.spec import make_spring
 
-    cfg = ep.joint_side._cfgs[0]
     lay, spec = ep.layout, ep.robot.spec
+    links = np.zeros(n_link_v)
+    rotor, tau_e = np.zeros(lay.n_elastic), []
+    w_c = spec.coulomb_velocity_scale
+    for k, i in enumerate(lay.elastic):
+        js = spec.joints[lay.names[i]]
+        qi, vi = q[lay.q_start[i]], v[lay.v_start[i]]
+        t = float(make_spring(js.spring).torque(th[k] - qi)) + js.spring_damping * (thd[k] - vi)
+        tau_e.append(t)
+        links[lay.v_start[i]] = t
+        rotor[k] = u[lay.elastic_in_measured[k]] - t - js.motor_coulomb * np.tanh(thd[k] / w_c)
+    for k, i in enumerate(lay.rigid):
+        js = spec.joints[lay.names[i]]
+        links[lay.v_start[i]] = (u[lay.rigid_in_measured[k]]
+                                 - js.motor_coulomb * np.tanh(v[lay.v_start[i]] / w_c))
+    for i in lay.passive:
+        js = spec.joints[lay.names[i]]
+        links[lay.v_start[i]] = -float(make_spring(js.spring).torque(q[lay.q_start[i]]))
+    links[lay.v_start] += ext
+    return links, rotor, tau_e
+
+
+def _closed_form(ep, seed=12):
+    """(x, u, ext, generalized force, tau_e) at a random state of a plant whose rotors
+    are bodies (the Python element): :func:`_expected_forces` in the plant's order."""
+    cfg = ep.joint_side._cfgs[0]
+    lay = ep.layout
     rng = np.random.default_rng(seed)
     x = rng.uniform(-0.3, 0.3, cfg.nq + cfg.nv)
     u = rng.uniform(-5, 5, lay.n_measured)
     ext = rng.uniform(-2, 2, lay.n)
     q, v = x[: cfg.nq], x[cfg.nq:]
-    expected = np.zeros(cfg.nv)
-    tau_e = []
-    w_c = spec.coulomb_velocity_scale
-    for k, i in enumerate(lay.elastic):
-        js = spec.joints[lay.names[i]]
-        th, thd = q[cfg.rotor_q[k]], v[cfg.rotor_v[k]]
-        qi, vi = q[lay.q_start[i]], v[lay.v_start[i]]
-        t = float(make_spring(js.spring).torque(th - qi)) + js.spring_damping * (thd - vi)
-        tau_e.append(t)
-        expected[lay.v_start[i]] = t
-        expected[cfg.rotor_v[k]] = (u[lay.elastic_in_measured[k]] - t
-                                    - js.motor_coulomb * np.tanh(thd / w_c))
-    for k, i in enumerate(lay.rigid):
-        js = spec.joints[lay.names[i]]
-        expected[lay.v_start[i]] = (u[lay.rigid_in_measured[k]]
-                                    - js.motor_coulomb * np.tanh(v[lay.v_start[i]] / w_c))
-    for i in lay.passive:
-        js = spec.joints[lay.names[i]]
-        expected[lay.v_start[i]] = -float(make_spring(js.spring).torque(q[lay.q_start[i]]))
-    expected[lay.v_start] += ext
-    return x, u, ext, expected, tau_e
+    links, rotor, tau_e = _expected_forces(ep, q, v, q[cfg.rotor_q], v[cfg.rotor_v], u, ext,
+                                           cfg.nv)
+    links[cfg.rotor_v] = rotor
+    return x, u, ext, links, tau_e
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -330,39 +354,56 @@ LINEAR_ROBOTS = ["single_joint", "flexible_base_arm", "centauro_arm",
 @pytest.mark.parametrize("robot", LINEAR_ROBOTS)
 def test_primitive_transmission_closed_form(robot):
     """With linear springs the discrete plant's transmission is Drake C++ systems
-    (MatrixGain on [x; u; tau_ext], DoorHinge elements for the Coulomb friction): the
-    force it applies at a random state, read inside the plant (the applied
-    generalized force plus the DoorHinges' generalized forces, less the joint
-    damping), equals the closed form; spring_torque = tau_e; an unconnected external_torque is zero."""
+    (rotors in a LinearSystem, their Coulomb friction a SymbolicVectorSystem, a
+    MatrixGain for the links, DoorHinges on rigid joints) at a random state: the
+    links' force read inside the plant (applied generalized force plus the
+    DoorHinges' generalized forces, less the joint damping) and one rotor step
+    (implicit viscous friction) equal the closed form; spring_torque = tau_e; an
+    unconnected external_torque is zero."""
     from pydrake.multibody.tree import MultibodyForces
-
-    from ej_drake.plant.transmission import PrimitiveTransmission
 
     ep = make_discrete_elastic_plant(robot, 1e-3)
     assert isinstance(ep.joint_side, PrimitiveTransmission), robot
-    x, u, ext, expected, tau_e = _closed_form(ep)
+    lay, spec, h = ep.layout, ep.robot.spec, ep.time_step
+    rng = np.random.default_rng(12)
+    nq, nv = ep.plant.num_positions(), ep.plant.num_velocities()
+    x = rng.uniform(-0.3, 0.3, nq + nv)
+    th, thd = rng.uniform(-0.3, 0.3, (2, lay.n_elastic))
+    u = rng.uniform(-5, 5, lay.n_measured)
+    ext = rng.uniform(-2, 2, lay.n)
+    q, v = x[:nq], x[nq:]
+    links, rotor, tau_e = _expected_forces(ep, q, v, th, thd, u, ext, nv)
+    B = np.array([spec.joints[lay.names[i]].motor_inertia for i in lay.elastic])
+    fv = np.array([spec.joints[lay.names[i]].motor_viscous for i in lay.elastic])
+    thd_next = (thd + h / B * rotor) / (1.0 + h * fv / B)
     for connected in (True, False):
         ctx = ep.diagram.CreateDefaultContext()
         pc = ep.plant.GetMyContextFromRoot(ctx)
         ep.plant.SetPositionsAndVelocities(pc, x)
+        ep.set_state(ctx, q[lay.q_start], v[lay.v_start], theta=th, theta_dot=thd)
         ep.input_port("motor_torque").FixValue(ctx, u)
         if connected:
             ep.input_port("external_torque").FixValue(ctx, ext)
         applied = ep.plant.get_applied_generalized_force_input_port().Eval(pc)
         forces = MultibodyForces(ep.plant)
         ep.plant.CalcForceElementsContribution(pc, forces)  # gravity: body forces only
-        want = expected.copy()
-        v = x[ep.plant.num_positions():]
+        want = links.copy()
         for j in ep.plant.GetJointIndices():  # joint damping (implicit in the step) is
             joint = ep.plant.get_joint(j)     # among the force elements' contributions
             for a, d in enumerate(joint.GetDampingVector(pc)):
                 want[joint.velocity_start() + a] -= d * v[joint.velocity_start() + a]
         if not connected:
-            want[ep.layout.v_start] -= ext
+            want[lay.v_start] -= ext
         np.testing.assert_allclose(applied + forces.generalized_forces(), want, rtol=1e-12,
                                    atol=1e-9, err_msg=f"{robot}: force (ext {connected})")
         np.testing.assert_allclose(ep.output_port("spring_torque").Eval(ctx), tau_e,
                                    rtol=1e-12, atol=1e-9, err_msg=f"{robot}: spring torque")
+        if lay.n_elastic:
+            rotors = ep.motor_integrator
+            step = rotors.EvalUniquePeriodicDiscreteUpdate(
+                rotors.GetMyContextFromRoot(ctx)).get_vector().CopyToVector()
+            np.testing.assert_allclose(step, np.concatenate([th + h * thd_next, thd_next]),
+                                       rtol=1e-12, atol=1e-12, err_msg=f"{robot}: rotor step")
 
 
 def test_primitive_and_python_transmissions_simulate_alike():
@@ -374,9 +415,10 @@ def test_primitive_and_python_transmissions_simulate_alike():
         ctx = ep.diagram.CreateDefaultContext()
         rng = np.random.default_rng(0)
         ep.input_port("motor_torque").FixValue(ctx, rng.uniform(-5, 5, ep.layout.n_measured))
-        pc = ep.plant.GetMyContextFromRoot(ctx)
-        x0 = ep.plant.GetPositionsAndVelocities(pc)
-        ep.plant.SetPositionsAndVelocities(pc, x0 + rng.uniform(-0.1, 0.1, x0.size))
+        lay = ep.layout
+        q, v, th, thd = (rng.uniform(-0.1, 0.1, m) for m in (lay.n, lay.n, lay.n_elastic,
+                                                             lay.n_elastic))
+        ep.set_state(ctx, q, v, theta=th + q[lay.elastic], theta_dot=thd)
         Simulator(ep.diagram, ctx).AdvanceTo(0.3)
         runs.append(np.array(ep.output_port("state").Eval(ctx)))
     assert np.abs(runs[0]).max() > 0.05  # it moved

@@ -5,18 +5,28 @@ continuous plant (:mod:`ej_drake.plant.elastic_plant`), different insides:
 
 * MultibodyPlant with ``time_step`` = h (the control period), Drake's SAP solver,
   ``use_sampled_output_ports=False`` (outputs show the current state);
-* one rotor body per elastic joint, of inertia B about the joint's axis, on its own
-  revolute (or prismatic) joint to the world, in the model instance "rotors"
-  added after everything else (so its coordinates come last): no kinetic coupling
-  to the links, the reduced model of the papers (Spong). Rotors carry no geometry
-  (replays do not draw them);
-* the motor viscous friction and the passive joints' damping as joint damping
-  (implicit in SAP); the springs, the spring damping and the smoothed Coulomb
-  friction in one compiled force element evaluated once per step
-  (:mod:`ej_drake.plant.transmission`).
+* the rotors (inertia B each, no kinetic coupling to the links: the reduced model
+  of the papers, Spong), stepped with the links, in one of two ways:
 
-The motor torque enters through that element, which the plant's own discrete
-update evaluates at t_k: a controller feeding it is sampled at t_k and held for
+  - with linear springs (and Coulomb friction on rigid joints only where they are
+    revolute), Drake C++ systems (:class:`ej_drake.plant.transmission.PrimitiveTransmission`):
+    per robot a discrete ``LinearSystem`` holding [theta; theta_dot], which takes
+    the step SAP would take for a decoupled rotor body (viscous friction implicit),
+    a ``SymbolicVectorSystem`` for the rotors' tanh friction, ``MatrixGain`` s for
+    the links' generalized force and spring_torque, ``DoorHinge`` elements for the
+    rigid joints' Coulomb friction. The rotors are no plant bodies: each body costs
+    SAP about 1 us per step (the 7-DoF arm's plant alone: about 29 against 34 us
+    per step, best of several runs);
+  - otherwise (nonlinear springs, ``transmission="python"``) one rotor body per
+    elastic joint on its own revolute (or prismatic) joint to the world, in the
+    model instance "rotors" added after everything else (so its coordinates come
+    last), without geometry (replays do not draw them), the motor viscous friction
+    as joint damping, and the springs, spring damping and smoothed Coulomb friction
+    in one compiled force element (:mod:`ej_drake.plant.transmission`);
+* the passive joints' and rigid joints' damping as joint damping (implicit in SAP).
+
+The motor torque enters through the transmission, which the discrete updates
+evaluate at t_k: a controller feeding it is sampled at t_k and held for
 the step, the timing of a ZeroOrderHold at the same period (so the scenario builder
 adds none). The springs and the Coulomb friction are explicit:
 :func:`check_time_step` refuses a step h with the fastest spring mode's omega h
@@ -66,8 +76,8 @@ from ej_drake.plant.transmission import (
     TransmissionConfig,
     TransmissionForces,
     add_coulomb_hinge,
-    linear_transmission_matrices,
     primitives_apply,
+    rotor_step_matrices,
 )
 from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
 from ej_drake.robot.model_check import check_mass_matrix
@@ -164,88 +174,109 @@ def _instance_indices(plant, instance):
     return q.astype(int), v.astype(int)
 
 
-def _wire_primitives(inner, plant, configs, layouts, instances, rotor_insts, sensed):
-    """The transmission of Drake C++ systems (PrimitiveTransmission): returns (the
-    handle, motor torque inputs, external torque inputs, spring torque outputs), one
-    per robot: one small gain per robot on [its links' state; its rotors' state; u_k;
-    tau_ext_k] (a dense G over a batch's copies would cost O(K^2) per step), their
-    outputs gathered in the plant's velocity order, which must be [every copy's
-    links; every copy's rotors]; otherwise (environment bodies, a robot without
-    rotors) one G on [plant state; u; tau_ext]. ``sensed``: each copy's
-    [link state; rotor state] output port."""
-    K = len(configs)
-    nq, nv = plant.num_positions(), plant.num_velocities()
-    nx = nq + nv
-    G, Ss = linear_transmission_matrices(configs)
-    n_u = sum(lay.n_measured for lay in layouts)
-    idx = [(_instance_indices(plant, i), _instance_indices(plant, r))
-           for i, r in zip(instances, rotor_insts)]
-    order = np.concatenate([v for (_, v), _ in idx] + [v for _, (_, v) in idx])
-    # Per-copy gains wherever the plant allows them (then a copy of a batch computes
-    # bit for bit what it computes alone); they need rotors in every copy
-    # (Demultiplexer outputs are >= 1 wide) and no environment bodies.
-    local = np.array_equal(order, np.arange(nv)) and all(
-        lay.n_elastic > 0 for lay in layouts)
-    spring_ports, torque_inputs, gains = [], [], []
-    zero = [inner.AddNamedSystem(f"external_torque_{k}", PassThrough(np.zeros(lay.n)))
-            for k, lay in enumerate(layouts)]
-    ext_inputs = [z.get_input_port() for z in zero]
-    if not local:
-        inputs = inner.AddNamedSystem(
-            "transmission_inputs", Multiplexer([nx] + [lay.n_measured for lay in layouts]
-                                               + [lay.n for lay in layouts]))
-        inner.Connect(plant.get_state_output_port(), inputs.get_input_port(0))
-        gains.append(inner.AddNamedSystem("transmission", MatrixGain(G)))
-        inner.Connect(inputs.get_output_port(), gains[0].get_input_port())
-        inner.Connect(gains[0].get_output_port(), plant.get_applied_generalized_force_input_port())
-        for k in range(K):
-            inner.Connect(zero[k].get_output_port(), inputs.get_input_port(1 + K + k))
-            torque_inputs.append(inputs.get_input_port(1 + k))
-        state_port = [plant.get_state_output_port()] * K
-        S_local = Ss
-    else:
-        gather = inner.AddNamedSystem(
-            "transmission_forces", Multiplexer([len(v) for (_, v), _ in idx]
-                                               + [len(v) for _, (_, v) in idx]))
-        inner.Connect(gather.get_output_port(), plant.get_applied_generalized_force_input_port())
-        u0, e0 = nx, nx + n_u
-        state_port, S_local = [], []
-        for k, (((ql, vl), (qr, vr)), lay) in enumerate(zip(idx, layouts)):
-            cols = np.concatenate([ql, nq + vl, qr, nq + vr])  # [link state_k; rotor state_k]
-            ucols = np.arange(u0, u0 + lay.n_measured)
-            ecols = np.arange(e0, e0 + lay.n)
-            rows = np.concatenate([vl, vr])
-            Gk = G[np.ix_(rows, np.concatenate([cols, ucols, ecols]))]
-            outside = np.setdiff1d(np.arange(G.shape[1]), np.concatenate([cols, ucols, ecols]))
-            if np.any(G[np.ix_(rows, outside)]):  # (cannot happen: copies do not touch)
-                raise RuntimeError(f"batch copy {k}: its transmission reads another copy")
-            mux = inner.AddNamedSystem(f"{k}/transmission_inputs", Multiplexer(
-                [sensed[k].size(), lay.n_measured, lay.n]))
-            inner.Connect(sensed[k], mux.get_input_port(0))
-            inner.Connect(zero[k].get_output_port(), mux.get_input_port(2))
-            torque_inputs.append(mux.get_input_port(1))
-            gain = inner.AddNamedSystem(f"{k}/transmission", MatrixGain(Gk))
-            inner.Connect(mux.get_output_port(), gain.get_input_port())
-            split = inner.AddNamedSystem(f"{k}/transmission_split",
-                                         Demultiplexer([len(vl), len(vr)]))
-            inner.Connect(gain.get_output_port(), split.get_input_port())
-            inner.Connect(split.get_output_port(0), gather.get_input_port(k))
-            inner.Connect(split.get_output_port(1), gather.get_input_port(K + k))
-            gains.append(gain)
-            state_port.append(sensed[k])  # spring_torque from the state alone
-            S_local.append(Ss[k][:, cols])
-            u0 += lay.n_measured
-            e0 += lay.n
-    for k, S in enumerate(S_local):
-        if S.shape[0]:
-            g = inner.AddNamedSystem(f"spring_torque_{k}", MatrixGain(S))
-            inner.Connect(state_port[k], g.get_input_port())
-            spring_ports.append(g.get_output_port())
+def _wire_primitives(inner, plant, configs, layouts, instances, time_step, batch):
+    """The transmission and the rotors of Drake C++ systems (PrimitiveTransmission),
+    per robot: a discrete LinearSystem for its rotors, a SymbolicVectorSystem for
+    their Coulomb friction, a MatrixGain for its links' generalized force and one
+    for spring_torque (a dense gain over a batch's copies would cost O(K^2) per
+    step). Returns (the handle, motor torque inputs, external torque inputs, each
+    copy's sensed [link state; rotor state] port, rotor state ports)."""
+    from pydrake.symbolic import MakeVectorVariable, tanh
+    from pydrake.systems.primitives import LinearSystem, SymbolicVectorSystem
+
+    nv = plant.num_velocities()
+    h = float(time_step)
+    gains, spring_ports, rotor_systems, torque_inputs, ext_inputs = [], [], [], [], []
+    sensed_ports, motor_ports, force_ports, scatter = [], [], [], []
+    for k, (cfg, lay, instance) in enumerate(zip(configs, layouts, instances)):
+        pre = f"{k}/" if batch else ""
+        side = cfg.side
+        n_e, n_m = side.n_e, side.n_m
+        (ql, vl) = _instance_indices(plant, instance)
+        lq = {int(g): j for j, g in enumerate(ql)}
+        lv = {int(g): j for j, g in enumerate(vl)}
+        F, S, A, Bm = rotor_step_matrices(side, [lq[int(i)] for i in lay.q_start],
+                                          [lv[int(i)] for i in lay.v_start], h)
+        link_state = plant.get_state_output_port(instance)
+        nxl = link_state.size()
+        ext = inner.AddNamedSystem(f"{pre}external_torque_in", PassThrough(np.zeros(lay.n)))
+        ext_inputs.append(ext.get_input_port())
+        friction = n_e > 0 and bool(np.any(side.fc_e != 0.0))
+        # One Multiplexer [q; v; theta; theta_dot; u; tau_ext; g] read by the links'
+        # gain and by the rotors' step (g: the rotors' Coulomb torques, if any).
+        if n_e:
+            mux = inner.AddNamedSystem(f"{pre}sensed_mux", Multiplexer([nxl, 2 * n_e]))
+            inner.Connect(link_state, mux.get_input_port(0))
+            sensed = mux.get_output_port()
+        else:
+            sensed = link_state
+        fin = inner.AddNamedSystem(f"{pre}transmission_inputs", Multiplexer(
+            [sensed.size(), n_m, lay.n] + ([n_e] if friction else [])))
+        inner.Connect(sensed, fin.get_input_port(0))
+        inner.Connect(ext.get_output_port(), fin.get_input_port(2))
+        torque_inputs.append(fin.get_input_port(1))
+        n_in = fin.get_output_port().size()
+        gain = inner.AddNamedSystem(f"{pre}transmission", MatrixGain(
+            np.hstack([F, np.zeros((F.shape[0], n_in - F.shape[1]))])))
+        inner.Connect(fin.get_output_port(), gain.get_input_port())
+        if n_e:
+            # The rotors' step on fin's entries: [q; v] and u (and g) of Bm.
+            Bf = np.zeros((2 * n_e, n_in))
+            u0 = nxl + 2 * n_e
+            Bf[:, :nxl] = Bm[:, :nxl]
+            Bf[:, u0:u0 + n_m] = Bm[:, nxl:nxl + n_m]
+            if friction:
+                Bf[:, u0 + n_m + lay.n:] = Bm[:, nxl + n_m:]
+            rotors = inner.AddNamedSystem(f"{pre}rotors", LinearSystem(
+                A, Bf, np.eye(2 * n_e), np.zeros((2 * n_e, n_in)), h))
+            inner.Connect(fin.get_output_port(), rotors.get_input_port())
+            motor = rotors.get_output_port()
+            inner.Connect(motor, mux.get_input_port(1))
+            if friction:  # g = beta_c tanh(theta_dot / w_c), from the rotor state
+                x = MakeVectorVariable(2 * n_e, "x")
+                coul = inner.AddNamedSystem(f"{pre}rotor_coulomb", SymbolicVectorSystem(
+                    input=x, output=[float(side.fc_e[j]) * tanh(x[n_e + j] / side.w_c)
+                                     for j in range(n_e)]))
+                inner.Connect(motor, coul.get_input_port())
+                inner.Connect(coul.get_output_port(), fin.get_input_port(3))
+            rotor_systems.append(rotors)
+        else:
+            motor = inner.AddNamedSystem(f"{pre}motor_state_source",
+                                         ConstantVectorSource(np.zeros(0))).get_output_port()
+            rotor_systems.append(None)
+        gains.append(gain)
+        force_ports.append(gain.get_output_port())
+        scatter.append(vl)
+        if n_e:
+            sg = inner.AddNamedSystem(f"spring_torque_{k}", MatrixGain(S))
+            inner.Connect(sensed, sg.get_input_port())
+            spring_ports.append(sg.get_output_port())
         else:  # no elastic joint: an empty spring_torque
-            src = inner.AddNamedSystem(f"spring_torque_{k}", ConstantVectorSource(np.zeros(0)))
-            spring_ports.append(src.get_output_port())
-    return (PrimitiveTransmission(configs, gains, spring_ports), torque_inputs, ext_inputs,
-            spring_ports)
+            spring_ports.append(inner.AddNamedSystem(
+                f"spring_torque_{k}", ConstantVectorSource(np.zeros(0))).get_output_port())
+        sensed_ports.append(sensed)
+        motor_ports.append(motor)
+    # Every copy's link forces in the plant's velocity order (a scatter gain where
+    # environment bodies or the instances' order make it other than their sequence).
+    if len(force_ports) == 1:
+        forces = force_ports[0]
+    else:
+        gather = inner.AddNamedSystem("transmission_forces",
+                                      Multiplexer([len(v) for v in scatter]))
+        for k, port in enumerate(force_ports):
+            inner.Connect(port, gather.get_input_port(k))
+        forces = gather.get_output_port()
+    order = np.concatenate(scatter)
+    if np.array_equal(order, np.arange(nv)):
+        inner.Connect(forces, plant.get_applied_generalized_force_input_port())
+    else:
+        P = np.zeros((nv, len(order)))
+        P[order, np.arange(len(order))] = 1.0
+        put = inner.AddNamedSystem("transmission_scatter", MatrixGain(P))
+        inner.Connect(forces, put.get_input_port())
+        inner.Connect(put.get_output_port(), plant.get_applied_generalized_force_input_port())
+    handle = PrimitiveTransmission(configs, gains, spring_ports, rotor_systems)
+    return handle, torque_inputs, ext_inputs, sensed_ports, motor_ports, spring_ports
 
 
 def make_discrete_elastic_plant(
@@ -316,11 +347,14 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
     rotors = []
     for k, (robot, (robot_joints, elastic)) in enumerate(zip(robots, per_copy)):
         specs = robot.spec.joints
-        rotors.append(_add_rotors(plant, [(n, robot_joints[n]) for n in elastic],
-                                  [float(specs[n].motor_inertia) for n in elastic],
-                                  f"rotors_{k}" if batch else "rotors"))
-        for n, j in zip(elastic, rotors[-1][1]):
-            j.set_default_damping(float(specs[n].motor_viscous))
+        if primitives:  # the rotors are a LinearSystem (_wire_primitives)
+            rotors.append((None, []))
+        else:
+            rotors.append(_add_rotors(plant, [(n, robot_joints[n]) for n in elastic],
+                                      [float(specs[n].motor_inertia) for n in elastic],
+                                      f"rotors_{k}" if batch else "rotors"))
+            for n, j in zip(elastic, rotors[-1][1]):
+                j.set_default_damping(float(specs[n].motor_viscous))
         for n, joint in robot_joints.items():
             js = specs[n]
             # The continuous plant does not enforce joint limits (MultibodyPlant's
@@ -334,10 +368,8 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
                 joint.set_default_damping(float(js.link_damping) + float(js.motor_viscous))
             elif isinstance(js, PassiveElastic):
                 joint.set_default_damping(float(js.damping))
-        if primitives:  # the smoothed Coulomb friction as DoorHinge elements
+        if primitives:  # the rigid joints' smoothed Coulomb friction as DoorHinges
             w_c = float(robot.spec.coulomb_velocity_scale)
-            for n, j in zip(elastic, rotors[-1][1]):
-                add_coulomb_hinge(plant, j, float(specs[n].motor_coulomb), w_c)
             for n, joint in robot_joints.items():
                 if isinstance(specs[n], Rigid):
                     add_coulomb_hinge(plant, joint, float(specs[n].motor_coulomb), w_c)
@@ -372,21 +404,22 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
         layouts.append(layout)
     nx = nq + nv
     rotor_insts = [inst for inst, _ in rotors]
-    # Each copy's [link state; rotor state] (its sensed readings), one Multiplexer read
-    # by the measured_state selection and by the C++ transmission.
-    sensed = []
-    for k, (instance, rotor_inst) in enumerate(zip(instances, rotor_insts)):
-        link_state = plant.get_state_output_port(instance)
-        motor_state = plant.get_state_output_port(rotor_inst)
-        mux = inner.AddNamedSystem(f"{k}/sensed_mux" if batch else "sensed_mux",
-                                   Multiplexer([link_state.size(), motor_state.size()]))
-        inner.Connect(link_state, mux.get_input_port(0))
-        inner.Connect(motor_state, mux.get_input_port(1))
-        sensed.append(mux.get_output_port())
     if primitives:
-        forces, torque_inputs, ext_inputs, spring_ports = _wire_primitives(
-            inner, plant, configs, layouts, instances, rotor_insts, sensed)
+        forces, torque_inputs, ext_inputs, sensed, motor_ports, spring_ports = _wire_primitives(
+            inner, plant, configs, layouts, instances, time_step, batch)
     else:
+        # Each copy's [link state; rotor state] (its sensed readings), one Multiplexer
+        # read by the measured_state selection (and the batch's state output).
+        sensed, motor_ports = [], []
+        for k, (instance, rotor_inst) in enumerate(zip(instances, rotor_insts)):
+            link_state = plant.get_state_output_port(instance)
+            motor_state = plant.get_state_output_port(rotor_inst)
+            mux = inner.AddNamedSystem(f"{k}/sensed_mux" if batch else "sensed_mux",
+                                       Multiplexer([link_state.size(), motor_state.size()]))
+            inner.Connect(link_state, mux.get_input_port(0))
+            inner.Connect(motor_state, mux.get_input_port(1))
+            sensed.append(mux.get_output_port())
+            motor_ports.append(motor_state)
         forces = inner.AddNamedSystem("transmission", TransmissionForces(configs))
         inner.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
         inputs = inner.AddNamedSystem(
@@ -405,12 +438,17 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
         pre = f"{k}/" if batch else ""
         n_e = layout.n_elastic
         link_state = plant.get_state_output_port(instance)
-        motor_state = plant.get_state_output_port(rotor_inst)
+        motor_state = motor_ports[k]
         select = inner.AddNamedSystem(f"{pre}measured_selector",
                                       MatrixGain(measured_selection(layout)))
         inner.Connect(sensed[k], select.get_input_port())
         if batch:  # state_k = [q_k; v_k; theta_k; theta_dot_k]
             state_port = sensed[k]
+        elif primitives:  # [links' and environment's q; their v; theta; theta_dot]
+            mux = inner.AddNamedSystem("state_mux", Multiplexer([nx, 2 * n_e]))
+            inner.Connect(plant.get_state_output_port(), mux.get_input_port(0))
+            inner.Connect(motor_state, mux.get_input_port(1))
+            state_port = mux.get_output_port()
         else:
             # state = [links' and environment's q; their v; theta; theta_dot] (the
             # continuous plant's layout): the plant state with the rotors moved last.
@@ -430,12 +468,13 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
         inner.ExportOutput(select.get_output_port(), f"{pre}measured_state")
         inner.ExportOutput(state_port, f"{pre}state")
         handles.append(dict(robot=robot, layout=layout, instance=instance,
-                            rotor_instance=rotor_inst, port_prefix=pre))
+                            rotor_instance=rotor_inst, port_prefix=pre,
+                            motor_integrator=forces.rotor_systems[k] if primitives else None))
     inner.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     inner.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
     diagram = inner.Build()
     diagram.set_name(name)
     return diagram, [ElasticPlant(diagram=diagram, plant=plant, scene_graph=scene_graph,
-                                  joint_side=forces, motor_integrator=None,
+                                  joint_side=forces,
                                   time_step=float(time_step), batch_index=k if batch else -1,
                                   **h) for k, h in enumerate(handles)]

@@ -56,10 +56,12 @@ class ElasticPlant:
 
     Continuous plant: ``joint_side`` is the JointSide and ``motor_integrator`` the
     Integrator holding [theta; theta_dot]. Discrete plant
-    (:func:`ej_drake.plant.discrete_plant.make_discrete_elastic_plant`):
-    ``joint_side`` is the TransmissionForces element, the rotors are bodies of
-    ``plant`` in ``rotor_instance``, ``motor_integrator`` is None and ``time_step``
-    the plant's period."""
+    (:func:`ej_drake.plant.discrete_plant.make_discrete_elastic_plant`), ``time_step``
+    the plant's period: with the C++ transmission (PrimitiveTransmission)
+    ``motor_integrator`` is the discrete LinearSystem holding [theta; theta_dot]
+    (None without elastic joints) and ``rotor_instance`` None; with the Python
+    element (TransmissionForces) the rotors are bodies of ``plant`` in
+    ``rotor_instance`` and ``motor_integrator`` is None."""
 
     diagram: Diagram
     plant: MultibodyPlant
@@ -125,8 +127,13 @@ class ElasticPlant:
             names[mi + lay.n_elastic + k] = f"theta_dot[{lay.names[i]}]"
         return names
 
+    @property
+    def rotor_bodies(self) -> bool:
+        """True if the rotors are MultibodyPlant bodies (discrete plant, Python element)."""
+        return self.discrete and self.rotor_instance is not None
+
     def _num_rotors(self) -> int:
-        if not self.discrete:
+        if not self.rotor_bodies:
             return 0
         return sum(c.side.n_e for c in self.joint_side._cfgs)
 
@@ -149,7 +156,7 @@ class ElasticPlant:
             raise NotImplementedError("multibody_state of one copy of a batch")
         nq, nv = self.num_link_positions, self.num_link_velocities
         state = np.asarray(state)
-        if not self.discrete:
+        if not self.rotor_bodies:
             return state[: nq + nv]
         n_e = self.layout.n_elastic
         th, thd = state[nq + nv: nq + nv + n_e], state[nq + nv + n_e: nq + nv + 2 * n_e]
@@ -159,13 +166,15 @@ class ElasticPlant:
     def _motor(self, context):
         """[theta; theta_dot] from a root context."""
         n_e = self.layout.n_elastic
-        if self.discrete:
+        if self.rotor_bodies:
             pc = self.plant.GetMyContextFromRoot(context)
             return np.concatenate([self.plant.GetPositions(pc, self.rotor_instance),
                                    self.plant.GetVelocities(pc, self.rotor_instance)])
         if not n_e:
             return np.zeros(0)
         jc = self.motor_integrator.GetMyContextFromRoot(context)
+        if self.discrete:
+            return jc.get_discrete_state_vector().CopyToVector()
         return jc.get_continuous_state_vector().CopyToVector()
 
     def set_state(self, context, q, v=None, theta=None, theta_dot=None) -> None:
@@ -178,9 +187,12 @@ class ElasticPlant:
         if lay.n_elastic:
             th = q[lay.elastic] if theta is None else np.asarray(theta, float)
             thd = np.zeros(lay.n_elastic) if theta_dot is None else np.asarray(theta_dot, float)
-            if self.discrete:
+            if self.rotor_bodies:
                 self.plant.SetPositions(pc, self.rotor_instance, th)
                 self.plant.SetVelocities(pc, self.rotor_instance, thd)
+            elif self.discrete:
+                jc = self.motor_integrator.GetMyMutableContextFromRoot(context)
+                jc.SetDiscreteState(np.concatenate([th, thd]))
             else:
                 jc = self.motor_integrator.GetMyMutableContextFromRoot(context)
                 jc.SetContinuousState(np.concatenate([th, thd]))
@@ -221,8 +233,9 @@ class ElasticPlant:
     # -- energy ---------------------------------------------------------------
     def energy(self, context) -> float:
         """Total energy: link kinetic (incl. reflected inertia) + gravity potential +
-        motor kinetic + spring potentials (elastic and passive). In the discrete
-        plant the rotors are bodies, so the plant's kinetic energy holds theirs."""
+        motor kinetic + spring potentials (elastic and passive). Where the rotors
+        are plant bodies (discrete plant, Python element) the plant's kinetic energy
+        holds theirs."""
         if self.batch:
             raise NotImplementedError("energy of one copy of a batch (the plant holds all)")
         pc = self.plant.GetMyContextFromRoot(context)
@@ -234,7 +247,7 @@ class ElasticPlant:
         if lay.n_elastic:
             x = self._motor(context)
             theta, theta_dot = x[: lay.n_elastic], x[lay.n_elastic :]
-            if not self.discrete:
+            if not self.rotor_bodies:
                 e += 0.5 * np.sum(cfg.B * theta_dot**2)
             e += sum(s.potential(p) for s, p in zip(cfg.springs, theta - q[lay.elastic]))
         e += sum(s.potential(q[i]) for s, i in zip(cfg.passive_springs, lay.passive))

@@ -1,9 +1,11 @@
-"""The transmission forces of the discrete elastic-joint plant (one force element).
+"""The transmission of the discrete elastic-joint plant, in two forms.
 
-In the discrete plant (:mod:`ej_drake.plant.discrete_plant`) the rotors are bodies
-of the MultibodyPlant, each on its own joint to the world (no kinetic coupling to
-the links: the reduced model of Spong that the papers use). What MultibodyPlant
-does not model is this element, evaluated once per step from the plant's state
+:class:`PrimitiveTransmission` (linear springs): rotors and transmission of Drake
+C++ systems beside the MultibodyPlant (its docstring). :class:`TransmissionForces`
+(any spring; ``transmission="python"``): the rotors are bodies of the
+MultibodyPlant (:mod:`ej_drake.plant.discrete_plant`), each on its own joint to the
+world (no kinetic coupling to the links: the reduced model of Spong that the papers
+use). What MultibodyPlant does not model is this element, evaluated once per step from the plant's state
 and the motor torque, and applied as generalized force:
 
     tau_e = psi(theta - q) + d_s (theta_dot - q_dot)           (transmitted torque)
@@ -265,33 +267,94 @@ def linear_spring_constants(spring):
 
 class PrimitiveTransmission:
     """The transmission of the discrete plant made of Drake C++ systems, used when
-    every spring is linear and every joint with Coulomb friction is revolute
-    (:func:`primitives_apply`): per step no Python call at all.
+    every spring is linear and every rigid joint with Coulomb friction is revolute
+    (:func:`primitives_apply`): per step no Python call at all. Here the rotors are
+    not MultibodyPlant bodies (each body costs the plant's solver about 1 us per
+    step); per robot:
 
-    * the linear part of the module docstring's table, generalized force =
-      G [x; u_0..u_K-1; tau_ext_0..tau_ext_K-1], is one ``MatrixGain`` on one
-      ``Multiplexer``; each external_torque input enters through a ``PassThrough``
-      whose default is zero (unconnected: tau_ext = 0, as the Python element);
-    * the smoothed Coulomb friction beta_c tanh(w / w_c) of each rotor and rigid
-      joint is a Drake ``DoorHinge`` force element of the MultibodyPlant (its
-      dynamic friction term is exactly -k_df tanh(w / motion_threshold); spring,
-      static friction, viscous friction and catch set to 0), evaluated with the
-      other force elements at the start of the step, as the Python element is;
-    * spring_torque = S x, one ``MatrixGain`` per robot.
+    * the rotors: one discrete ``LinearSystem`` at the plant's period with state
+      [theta; theta_dot] and input [q; v; u; g(theta_dot)] (:func:`rotor_step_matrices`):
+      the step SAP takes for a decoupled body with implicit viscous damping,
+      theta_dot+ = (theta_dot + h/B (u_e - tau_e - g)) / (1 + h beta_v / B),
+      theta+ = theta + h theta_dot+ (springs and Coulomb term explicit, at t_k);
+    * the smoothed Coulomb friction of the rotors, g = beta_c tanh(theta_dot / w_c),
+      one ``SymbolicVectorSystem`` on the rotor state (absent without friction); on
+      rigid joints a Drake ``DoorHinge`` force element of the MultibodyPlant (its
+      dynamic-friction term is exactly -k_df tanh(w / motion_threshold); spring,
+      static friction, viscous friction and catch set to 0);
+    * the links' generalized force F [q; v; theta; theta_dot; u; tau_ext] and
+      spring_torque = S [q; v; theta; theta_dot], one ``MatrixGain`` each; each
+      external_torque input enters through a ``PassThrough`` whose default is zero
+      (unconnected: tau_ext = 0, as the Python element).
 
-    Same numbers as :class:`TransmissionForces` (tested); this object only holds the
-    configurations (``_cfgs``, read by the plant handles), the gains and the
-    spring_torque ports."""
+    The same numbers as :class:`TransmissionForces` with rotor bodies (tested); this
+    object holds the configurations (``_cfgs``, read by the plant handles; their
+    rotor indices are empty), the gains, the rotor systems and the spring_torque
+    ports."""
 
-    def __init__(self, cfgs, gains, spring_ports):
+    def __init__(self, cfgs, gains, spring_ports, rotor_systems=()):
         self._cfgs = list(cfgs)
-        self.gains = list(gains)  # the MatrixGain systems (one per robot, or one G)
+        self.gains = list(gains)  # each robot's link-force MatrixGain
         self.spring_ports = list(spring_ports)  # each robot's spring_torque output
+        self.rotor_systems = list(rotor_systems)  # each robot's rotor LinearSystem or None
+
+
+def rotor_step_matrices(side, q_local, v_local, h: float):
+    """Matrices of :class:`PrimitiveTransmission` for one robot, in its own
+    coordinates: ``q_local[i]``, ``v_local[i]`` are joint i's (layout order) index in
+    the robot's link state [q; v] (sizes nq_r, nv_r). With s = [q; v; theta;
+    theta_dot] (the robot's sensed vector) returns
+
+    * F (nv_r x (len(s) + n_m + n)): link generalized force = F [s; u; tau_ext]
+      (module docstring's table without the Coulomb terms; tau_ext robot-local);
+    * S (n_e x len(s)): tau_e = S s;
+    * A (2 n_e x 2 n_e), Bm (2 n_e x (nq_r + nv_r + n_m + n_e)): the rotors' step
+      x+ = A x + Bm [q; v; u; g] with x = [theta; theta_dot] and g the Coulomb
+      torques (class docstring).
+    """
+    n, n_e, n_m = side.n, side.n_e, side.n_m
+    nqr, nvr = int(max(q_local) + 1) if n else 0, int(max(v_local) + 1) if n else 0
+    T0, U0 = nqr + nvr, nqr + nvr + 2 * n_e
+    E0 = U0 + n_m
+    F = np.zeros((nvr, E0 + n))
+    S = np.zeros((n_e, T0 + 2 * n_e))
+    A = np.eye(2 * n_e)
+    Bm = np.zeros((2 * n_e, nqr + nvr + n_m + n_e))
+    for k, i in enumerate(side.elastic):
+        K = linear_spring_constants(side.springs[k])
+        D = float(side.d_s[k])
+        qi, vi = q_local[i], nqr + v_local[i]
+        S[k, T0 + k] += K
+        S[k, qi] -= K
+        S[k, T0 + n_e + k] += D
+        S[k, vi] -= D
+        F[v_local[i], :T0 + 2 * n_e] += S[k]
+        B = float(side.B[k])
+        a = 1.0 / (1.0 + h * float(side.fv_e[k]) / B)
+        c = a * h / B
+        r = n_e + k  # theta_dot_k's row
+        A[r, r] = a - c * D
+        A[r, k] = -c * K
+        Bm[r, qi] = c * K
+        Bm[r, vi] = c * D
+        Bm[r, nqr + nvr + side.elastic_in_measured[k]] = c
+        Bm[r, nqr + nvr + n_m + k] = -c
+        A[k] = h * A[r]
+        A[k, k] += 1.0
+        Bm[k] = h * Bm[r]
+    for k, i in enumerate(side.rigid):
+        F[v_local[i], U0 + side.rigid_in_measured[k]] += 1.0
+    for k, i in enumerate(side.passive):
+        F[v_local[i], q_local[i]] -= linear_spring_constants(side.passive_springs[k])
+    for i in range(n):
+        F[v_local[i], E0 + i] += 1.0
+    return F, S, A, Bm
 
 
 def primitives_apply(robot_joints_list, specs_list, springs_of) -> bool:
-    """True if every copy's springs are linear and every joint carrying Coulomb
-    friction (a rotor has its link joint's type) is a RevoluteJoint (DoorHinge's)."""
+    """True if every copy's springs are linear and every rigid joint carrying
+    Coulomb friction is a RevoluteJoint (DoorHinge's; the rotors' friction is a
+    SymbolicVectorSystem of any joint type)."""
     from pydrake.multibody.tree import RevoluteJoint
 
     from ej_drake.robot.spec import Elastic, PassiveElastic, Rigid
@@ -302,7 +365,7 @@ def primitives_apply(robot_joints_list, specs_list, springs_of) -> bool:
             if isinstance(js, (Elastic, PassiveElastic)):
                 if linear_spring_constants(springs_of(js)) is None:
                     return False
-            if isinstance(js, (Elastic, Rigid)) and float(js.motor_coulomb) != 0.0:
+            if isinstance(js, Rigid) and float(js.motor_coulomb) != 0.0:
                 if not isinstance(joint, RevoluteJoint):
                     return False
     return True
@@ -319,40 +382,3 @@ def add_coulomb_hinge(plant, joint, coulomb: float, w_c: float):
                           viscous_friction=0.0, catch_width=1.0, catch_torque=0.0,
                           motion_threshold=float(w_c))
     return plant.AddForceElement(DoorHinge(joint, cfg))
-
-
-def linear_transmission_matrices(cfgs):
-    """(G, [S_k]) of :class:`PrimitiveTransmission`: G maps [x; u_0..; ext_0..]
-    (x the plant state nq + nv) to the generalized force without the Coulomb terms;
-    S_k maps x to robot k's tau_e."""
-    c0 = cfgs[0]
-    nq, nv = c0.nq, c0.nv
-    nx = nq + nv
-    n_u = sum(c.side.n_m for c in cfgs)
-    G = np.zeros((nv, nx + n_u + sum(c.side.n for c in cfgs)))
-    Ss = []
-    u0, e0 = nx, nx + n_u
-    for c in cfgs:
-        s = c.side
-        S = np.zeros((s.n_e, nx))
-        for k, i in enumerate(s.elastic):
-            K = linear_spring_constants(s.springs[k])
-            D = float(s.d_s[k])
-            row = S[k]
-            row[c.rotor_q[k]] += K
-            row[c.q_link[i]] -= K
-            row[nq + c.rotor_v[k]] += D
-            row[nq + c.v_link[i]] -= D
-            G[c.v_link[i], :nx] += row
-            G[c.rotor_v[k], :nx] -= row
-            G[c.rotor_v[k], u0 + s.elastic_in_measured[k]] += 1.0
-        for k, i in enumerate(s.rigid):
-            G[c.v_link[i], u0 + s.rigid_in_measured[k]] += 1.0
-        for k, i in enumerate(s.passive):
-            G[c.v_link[i], c.q_link[i]] -= linear_spring_constants(s.passive_springs[k])
-        for i in range(s.n):
-            G[c.v_link[i], e0 + i] += 1.0
-        Ss.append(S)
-        u0 += s.n_m
-        e0 += s.n
-    return G, Ss
