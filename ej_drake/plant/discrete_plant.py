@@ -63,7 +63,6 @@ from pydrake.multibody.tree import PrismaticJoint, RevoluteJoint, SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import (
     ConstantVectorSource,
-    Demultiplexer,
     MatrixGain,
     Multiplexer,
     PassThrough,
@@ -115,7 +114,8 @@ def check_time_step(plant: MultibodyPlant, layout: JointLayout, side, h: float,
     Coulomb slope at rest (beta_c / w_c over B for a rotor, over M_jj for a rigid
     joint). Raises ValueError naming the joint and both numbers when either exceeds
     its limit."""
-    m_min = _min_link_inertia(plant)
+    if m_min is None:
+        m_min = _min_link_inertia(plant)
 
     def kappa_max(s):
         return float(s.max_stiffness) if math.isfinite(s.max_stiffness) else float(
@@ -180,7 +180,8 @@ def _wire_primitives(inner, plant, configs, layouts, instances, time_step, batch
     their Coulomb friction, a MatrixGain for its links' generalized force and one
     for spring_torque (a dense gain over a batch's copies would cost O(K^2) per
     step). Returns (the handle, motor torque inputs, external torque inputs, each
-    copy's sensed [link state; rotor state] port, rotor state ports)."""
+    copy's sensed [link state; rotor state] port, rotor state ports, spring_torque
+    ports)."""
     from pydrake.symbolic import MakeVectorVariable, tanh
     from pydrake.systems.primitives import LinearSystem, SymbolicVectorSystem
 
@@ -291,8 +292,9 @@ def make_discrete_elastic_plant(
     """Build the discrete elastic-joint plant Diagram of ``robot`` stepping every
     ``time_step`` s (module docstring); arguments as
     :func:`ej_drake.plant.make_elastic_plant`. ``transmission``: ``"auto"`` builds the
-    force element from Drake C++ systems where it can (linear springs, Coulomb
-    friction on revolute joints: :class:`ej_drake.plant.transmission.PrimitiveTransmission`),
+    rotors and transmission from Drake C++ systems where it can (linear springs,
+    Coulomb friction on rigid joints only where they are revolute:
+    :class:`ej_drake.plant.transmission.PrimitiveTransmission`),
     else the compiled Python element; ``"python"`` always the latter (the same
     numbers; for comparison)."""
     diagram, (handle,) = _build([robot], time_step, [payload], add_environment, name,
@@ -305,7 +307,7 @@ def make_discrete_elastic_plant(
 def make_discrete_elastic_plants(robots, time_step: float, payloads=None,
                                  name: str = "elastic_plants", transmission: str = "auto"):
     """K robots (a batch: independent copies, e.g. the points of a sweep) in one
-    discrete MultibodyPlant with one transmission element: (Diagram, [ElasticPlant]).
+    discrete MultibodyPlant, each with its own transmission: (Diagram, [ElasticPlant]).
     Copy k's ports are the port contract's names prefixed with ``"k/"``
     (``ElasticPlant.port(name)``); its ``state`` output is [q_k; v_k; theta_k;
     theta_dot_k]. The copies do not touch: collisions between them are filtered
@@ -443,6 +445,8 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
                                       MatrixGain(measured_selection(layout)))
         inner.Connect(sensed[k], select.get_input_port())
         if batch:  # state_k = [q_k; v_k; theta_k; theta_dot_k]
+            state_port = sensed[k]
+        elif primitives and link_state.size() == nx:  # the robot is the whole plant
             state_port = sensed[k]
         elif primitives:  # [links' and environment's q; their v; theta; theta_dot]
             mux = inner.AddNamedSystem("state_mux", Multiplexer([nx, 2 * n_e]))

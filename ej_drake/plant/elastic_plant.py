@@ -151,7 +151,8 @@ class ElasticPlant:
     def multibody_state(self, state) -> np.ndarray:
         """The MultibodyPlant's own state vector from a row of the ``state`` output
         [links' and environment's q; their v; theta; theta_dot]: that row's first
-        part (continuous plant), or with the rotors put in their place (discrete)."""
+        part (continuous plant; discrete plant with the rotor LinearSystem), or with
+        the rotors put in their place (discrete plant whose rotors are bodies)."""
         if self.batch:
             raise NotImplementedError("multibody_state of one copy of a batch")
         nq, nv = self.num_link_positions, self.num_link_velocities

@@ -5,8 +5,8 @@ C++ systems beside the MultibodyPlant (its docstring). :class:`TransmissionForce
 (any spring; ``transmission="python"``): the rotors are bodies of the
 MultibodyPlant (:mod:`ej_drake.plant.discrete_plant`), each on its own joint to the
 world (no kinetic coupling to the links: the reduced model of Spong that the papers
-use). What MultibodyPlant does not model is this element, evaluated once per step from the plant's state
-and the motor torque, and applied as generalized force:
+use). What MultibodyPlant does not model is this element, evaluated once per step
+from the plant's state and the motor torque, and applied as generalized force:
 
     tau_e = psi(theta - q) + d_s (theta_dot - q_dot)           (transmitted torque)
     link  (elastic):   tau_e                       + tau_ext
@@ -15,7 +15,8 @@ and the motor torque, and applied as generalized force:
     link  (passive):   -psi_p(q)                   + tau_ext
 
 The viscous friction beta_v and the passive joints' damping are MultibodyPlant
-joint damping, which its discrete solver treats implicitly. The springs, the spring
+joint damping, which its discrete solver treats implicitly (in
+PrimitiveTransmission's rotor step beta_v is implicit too). The springs, the spring
 damping and the smoothed Coulomb friction g(w) = beta_c tanh(w / w_c) are explicit
 (evaluated at the start of the step). Explicit terms bound the step: the fastest
 spring mode omega h and the Coulomb slope at rest, lambda h = (beta_c / w_c) h / I
@@ -310,10 +311,18 @@ def rotor_step_matrices(side, q_local, v_local, h: float):
     * S (n_e x len(s)): tau_e = S s;
     * A (2 n_e x 2 n_e), Bm (2 n_e x (nq_r + nv_r + n_m + n_e)): the rotors' step
       x+ = A x + Bm [q; v; u; g] with x = [theta; theta_dot] and g the Coulomb
-      torques (class docstring).
+      torques (class docstring; the plant spreads Bm's columns over its input
+      Multiplexer's [q; v; theta; theta_dot; u; tau_ext; g]).
+
+    Every joint has one position and one velocity (revolute or prismatic, as
+    :func:`ej_drake.robot.load.add_robot` allows), so nq_r = nv_r = n.
     """
     n, n_e, n_m = side.n, side.n_e, side.n_m
     nqr, nvr = int(max(q_local) + 1) if n else 0, int(max(v_local) + 1) if n else 0
+    if (nqr, nvr) != (n, n) or sorted(q_local) != list(range(n)):
+        raise ValueError(f"rotor_step_matrices: the robot's link state must be its n = {n} "
+                         f"joints' positions and velocities, got indices {list(q_local)}, "
+                         f"{list(v_local)}")
     T0, U0 = nqr + nvr, nqr + nvr + 2 * n_e
     E0 = U0 + n_m
     F = np.zeros((nvr, E0 + n))

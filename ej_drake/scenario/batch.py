@@ -2,14 +2,14 @@
 
 Sweeps run many short simulations of one scenario with a few fields changed
 (payload, gains, model error, noise seed). Each run pays fixed costs per simulated
-step (the Simulator's event handling, MultibodyPlant's discrete solve, the
-transmission element); in a batch, the K robots share one discrete
-MultibodyPlant (one SAP solve for all, collisions between the copies filtered
-out) and one transmission element, copies with the same trajectory entry share one
-trajectory source, and every copy keeps its own controller, estimator, noise,
-saturation and logger (:func:`wire_scenario`), so
-copy k's log is the same run as the scenario simulated alone on the discrete
-plant (tested).
+step (the Simulator's event handling, MultibodyPlant's discrete solve); in a
+batch, the K robots share one discrete MultibodyPlant (one SAP solve for all,
+collisions between the copies filtered out; each copy keeps its own rotors and
+transmission gains, so that it computes bit for bit what it computes alone),
+copies with the same trajectory entry share one trajectory source, and every copy
+keeps its own controller, estimator, noise, saturation and logger
+(:func:`wire_scenario`), so copy k's log is the same run as the scenario simulated
+alone on the discrete plant (tested).
 
 The copies must agree on what is shared: the plant is discrete (``plant:
 discrete``; a batch steps one plant), with the same time step (the control

@@ -119,8 +119,9 @@ class Scenario:
     control_period: float = 0.001
     # The simulated plant: "continuous" (Drake's error-controlled integrators; the
     # reference for claims, and what linearization and `ej-drake check` need) or
-    # "discrete" (MultibodyPlant stepping at the control period with Drake's SAP, the
-    # rotors beside it: several times faster, for sweeps; ej_drake/plant/discrete_plant.py).
+    # "discrete" (MultibodyPlant stepping at the control period with Drake's SAP; the
+    # rotors in a Drake LinearSystem, or plant bodies with nonlinear springs: several
+    # times faster, for sweeps; ej_drake/plant/discrete_plant.py).
     plant: str = "continuous"
     # Time step (s) of a discrete plant when control_period is 0 (continuous control);
     # 0 = 1 ms. With sampled control the plant steps at the control period.
