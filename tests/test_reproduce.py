@@ -253,3 +253,113 @@ def test_run_exaggerate_must_be_at_least_one(tmp_path, capsys):
     assert main(["run", "single_joint_step", "--exaggerate", "0.5", "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert "single_joint_step.yaml: --exaggerate: got 0.5 (finite and >= 1)" in err, err
+
+
+_WORKER_PAPER = '''
+import os
+from ej_drake.experiments.claims import Claim
+
+def replay_specs():
+    return []
+
+def run(out, progress=True):
+    if callable(progress):
+        progress("{name}: step 1")
+    if {fail}:
+        raise RuntimeError("stand-in experiment broke in a worker")
+    (out / "pid.txt").write_text(str(os.getpid()))
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [0, {value}])
+    fig.savefig(out / "fig1_line.png")
+    plt.close(fig)
+    return [Claim("{name}.one", "{name}", "a claim", "1", {value}, "-", "<= 1", {value} <= 1)]
+'''
+
+
+def _worker_papers(tmp_path, monkeypatch, fail=()):
+    """Two stand-in papers as importable files (spawned workers import them anew)."""
+    src = tmp_path / "src"
+    src.mkdir()
+    papers = {}
+    for name, value in (("alpha", 0.5), ("beta", 2.0)):
+        module = f"ej_worker_paper_{name}"
+        (src / f"{module}.py").write_text(_WORKER_PAPER.format(
+            name=name, value=value, fail=name in fail))
+        papers[name] = (module, "run")
+    monkeypatch.syspath_prepend(str(src))
+    monkeypatch.setattr(rp, "PAPERS", papers)
+    import ej_drake.experiments.artifacts as artifacts
+
+    monkeypatch.setattr(artifacts, "write_scenario_pictures", lambda out: [])
+    return papers
+
+
+def test_papers_run_in_worker_processes_with_the_results_of_a_run_alone(tmp_path, monkeypatch):
+    """--jobs 2: each paper runs in its own spawned process (its pid is not ours, nor
+    the other's), and writes the claims, figures and artifacts a one-process run
+    writes; the report says how many processes ran."""
+    import os
+
+    _worker_papers(tmp_path, monkeypatch)
+    runs = {}
+    for jobs in (1, 2):
+        out = tmp_path / f"jobs{jobs}"
+        assert rp.reproduce("all", out, jobs=jobs) == 0
+        runs[jobs] = out
+        for paper in ("alpha", "beta"):
+            art = json.loads((out / paper / "artifacts.json").read_text())
+            assert art["claims"] == 1 and art["figures"] == ["fig1_line.png"], (jobs, art)
+            assert "step 1" in (out / paper / "log.txt").read_text()
+    for paper in ("alpha", "beta"):
+        one, two = (json.loads((runs[j] / paper / "claims.json").read_text()) for j in (1, 2))
+        assert one == two, paper
+    pids = {int((runs[2] / p / "pid.txt").read_text()) for p in ("alpha", "beta")}
+    assert len(pids) == 2 and os.getpid() not in pids, pids
+    assert int((runs[1] / "alpha" / "pid.txt").read_text()) == os.getpid()
+    assert "2 worker processes" in (runs[2] / "report.md").read_text()
+    assert "1 worker process)" in (runs[1] / "report.md").read_text()
+
+
+def test_a_paper_failing_in_a_worker_is_reported_and_the_other_still_runs(tmp_path,
+                                                                          monkeypatch, capsys):
+    _worker_papers(tmp_path, monkeypatch, fail=("alpha",))
+    assert rp.reproduce("all", tmp_path / "out", jobs=2) == rp.EXIT_ERROR
+    art = json.loads((tmp_path / "out" / "alpha" / "artifacts.json").read_text())
+    assert "stand-in experiment broke in a worker" in art["error"]
+    assert json.loads((tmp_path / "out" / "beta" / "artifacts.json").read_text())["claims"] == 1
+    assert "alpha experiment failed" in capsys.readouterr().err
+
+
+def test_bad_jobs_is_refused(tmp_path, capsys):
+    from ej_drake.cli.main import main
+    from ej_drake.errors import ScenarioError
+
+    for bad in (0, -1, 1.5, True):
+        with pytest.raises(ScenarioError, match="--jobs"):
+            rp.reproduce("all", tmp_path, jobs=bad)
+    assert main(["reproduce", "--jobs", "0", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "--jobs" in err and ">= 1" in err, err
+    assert not (tmp_path / "o").exists()
+
+
+def test_overall_progress_with_stages_side_by_side(tmp_path):
+    """Two stages at once (papers in workers): each advances its own share, and
+    finishing one neither resets the other nor moves the bar back."""
+    import io
+
+    overall = rp.Overall({"a": 10.0, "b": 30.0}, stream=io.StringIO())
+    overall.start("a")
+    overall.start("b")
+    overall.within(0.5, stage="a")
+    overall.within(0.5, stage="b")
+    shown = overall.done + sum(overall.stages[k] * r[1] for k, r in overall._running.items())
+    assert shown == 20.0
+    overall.finish("a")
+    assert overall.done == 10.0 and overall._running["b"][1] == 0.5
+    assert overall.current == "b"
+    overall.finish()
+    assert overall.done == 40.0 and not overall._running and overall.current is None

@@ -2,7 +2,7 @@
 
     ej-drake list                         scenarios with one-line descriptions
     ej-drake run FILE [--duration T] [--out DIR] [--replay] [--exaggerate F]
-    ej-drake reproduce [--paper P] [--out DIR] [--strict]
+    ej-drake reproduce [--paper P] [--out DIR] [--strict] [--jobs N]
     ej-drake check FILE [--out DIR] [--no-audit] [--strict]   stability, passivity, energy
     ej-drake sweep FILE [--out DIR] [--scheduler ADDRESS | --workers N] [--full]
 
@@ -114,10 +114,21 @@ def cmd_run(args) -> int:
     return 0
 
 
+def default_jobs() -> int:
+    """``ej-drake reproduce``'s default --jobs: the cores this process may use, at
+    most one per paper."""
+    import os
+
+    from ej_drake.experiments.reproduce import PAPERS
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return max(1, min(cores or 1, len(PAPERS)))
+
+
 def cmd_reproduce(args) -> int:
     from ej_drake.experiments.reproduce import reproduce
 
-    return reproduce(paper=args.paper, out=Path(args.out), strict=args.strict)
+    return reproduce(paper=args.paper, out=Path(args.out), strict=args.strict, jobs=args.jobs)
 
 
 def cmd_check(args) -> int:
@@ -257,6 +268,9 @@ def make_parser() -> argparse.ArgumentParser:
                     help="one paper, all of them (default), or every shipped scenario")
     pp.add_argument("--out", default="results", help="output folder (default results/)")
     pp.add_argument("--strict", action="store_true", help="exit 1 if a claim does not hold")
+    pp.add_argument("--jobs", type=int, default=default_jobs(),
+                    help="papers run at once, each in its own process (default: the "
+                    f"machine's cores, at most one per paper: {default_jobs()} here)")
     pp.set_defaults(func=cmd_reproduce)
     pc = sub.add_parser("check", help="stability, passivity and energy checks of a scenario")
     pc.add_argument("file", help="scenario YAML (a path, or a shipped scenario's name)")

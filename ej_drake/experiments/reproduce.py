@@ -12,7 +12,11 @@ List[ReplaySpec]`` naming the runs to record as Meshcat replays
 :func:`~ej_drake.experiments.claims.default_summary`).
 
 The console shows one progress bar weighted by the expected time of each stage
-(:data:`EXPECTED_S`) and one line per finished paper. For every paper run,
+(:data:`EXPECTED_S`) and one line per finished paper. With ``jobs`` > 1 (``ej-drake
+reproduce --jobs N``; the command's default is the machine's cores, up to one per
+paper) the papers run in that many worker processes at once (each paper's results
+are the same as in a run alone: the papers share nothing), their stages advancing
+the one bar side by side. For every paper run,
 ``DIR/<paper>/`` receives its figures, ``claims.json``, ``report.md``,
 ``log.txt`` (the experiment's messages, warnings and Drake's log),
 ``replays/*.html``, ``diagrams/*.png|svg|dot`` and ``artifacts.json``; then
@@ -80,7 +84,9 @@ class Overall:
     """The overall progress bar of ``ej-drake reproduce``, weighted by the expected
     wall time of each stage (``stages``: name -> seconds, in running order). Inside a
     stage, :meth:`tick` advances with the time spent (up to 95 % of the stage's
-    weight until it ends) and :meth:`within` with a known fraction (a replay)."""
+    weight until it ends) and :meth:`within` with a known fraction (a replay).
+    Several stages may run at once (papers in worker processes): each method takes
+    the stage it is about (``stage``; by default the last one started)."""
 
     def __init__(self, stages: dict, stream=None):
         from ej_drake.progress import ProgressBar
@@ -88,29 +94,47 @@ class Overall:
         self.stages = dict(stages)
         self.total = float(sum(self.stages.values())) or 1.0
         self.done = 0.0
-        self.current, self.started, self._what = None, time.perf_counter(), ""
+        self.current = None
+        self._running = {}  # stage -> [started, fraction, what]
         self.bar = ProgressBar("reproduce", unit="expected s", lines=10, stream=stream)
         self.bar.update(0.0, self.total, "starting")
 
     def start(self, stage: str, what: str = "") -> None:
-        self.current, self.started = stage, time.perf_counter()
-        self._what = what or stage
-        self.within(0.0)
+        self.current = stage
+        self._running[stage] = [time.perf_counter(), 0.0, what or stage]
+        self.within(0.0, stage=stage)
 
-    def within(self, fraction: float, what: str = "") -> None:
-        w = self.stages.get(self.current, 0.0)
-        self.bar.update(self.done + w * min(max(fraction, 0.0), 1.0), self.total,
-                        what or self._what)
+    def within(self, fraction: float, what: str = "", stage: str = None) -> None:
+        stage = self.current if stage is None else stage
+        if stage in self._running:
+            run = self._running[stage]
+            run[1] = min(max(fraction, 0.0), 1.0)
+            if what:
+                run[2] = what
+        self._draw(what)
 
-    def tick(self, what: str = "") -> None:
-        w = self.stages.get(self.current, 0.0)
-        self.within(min((time.perf_counter() - self.started) / w, 0.95) if w > 0 else 0.0,
-                    what)
+    def _draw(self, what: str = "") -> None:
+        shown = self.done + sum(self.stages.get(k, 0.0) * r[1] for k, r in self._running.items())
+        label = " | ".join(r[2] for r in self._running.values()) or (what or "")
+        self.bar.update(shown, self.total, label)
 
-    def finish(self) -> None:
-        self.done += self.stages.get(self.current, 0.0)
-        self.within(0.0)
-        self.current = None
+    def tick(self, what: str = "", stage: str = None) -> None:
+        stage = self.current if stage is None else stage
+        w = self.stages.get(stage, 0.0)
+        run = self._running.get(stage)
+        if run is None:
+            return
+        self.within(min((time.perf_counter() - run[0]) / w, 0.95) if w > 0 else 0.0, what,
+                    stage=stage)
+
+    def finish(self, stage: str = None) -> None:
+        stage = self.current if stage is None else stage
+        if stage in self._running:
+            del self._running[stage]
+            self.done += self.stages.get(stage, 0.0)
+        if stage == self.current:
+            self.current = next(reversed(self._running), None) if self._running else None
+        self._draw()
 
     def message(self, line: str, stream=None) -> None:
         """One line above the bar (stdout unless ``stream``)."""
@@ -119,6 +143,103 @@ class Overall:
     def close(self) -> None:
         self.bar.update(self.total, self.total, "done")
         self.bar.close()
+
+
+class _QueueOverall:
+    """What a worker process's :func:`run_paper` sees as ``overall``: every call goes
+    to the parent's :class:`Overall` through ``queue`` as (method, stage, args)."""
+
+    def __init__(self, queue):
+        self.queue, self.current = queue, None
+
+    def start(self, stage: str, what: str = "") -> None:
+        self.current = stage
+        self.queue.put(("start", stage, (what,)))
+
+    def within(self, fraction: float, what: str = "") -> None:
+        self.queue.put(("within", self.current, (float(fraction), what)))
+
+    def tick(self, what: str = "") -> None:
+        self.queue.put(("tick", self.current, (what,)))
+
+    def finish(self) -> None:
+        self.queue.put(("finish", self.current, ()))
+
+    def message(self, line: str, stream=None) -> None:
+        self.queue.put(("message", None, (line, stream is sys.stderr)))
+
+
+_WORKER_QUEUE = None
+
+
+def _init_worker(queue) -> None:
+    global _WORKER_QUEUE
+    _WORKER_QUEUE = queue
+
+
+def _paper_in_worker(name: str, out: str, entry) -> dict:
+    """One paper in a worker process (:func:`run_papers_parallel`)."""
+    return run_paper(name, Path(out), _QueueOverall(_WORKER_QUEUE), entry=entry)
+
+
+def _apply(overall: Overall, item) -> None:
+    method, stage, args = item
+    if method == "message":
+        line, to_stderr = args
+        overall.message(line, sys.stderr if to_stderr else None)
+    elif method == "start":
+        overall.start(stage, *args)
+    else:
+        getattr(overall, method)(*args, stage=stage)
+
+
+def run_papers_parallel(names, out: Path, overall: Overall, jobs: int) -> list:
+    """Run the papers ``names`` in ``jobs`` worker processes (spawned: a fresh
+    interpreter each, nothing shared) into ``out``; their progress reaches
+    ``overall``. Returns their infos in the order of ``names``; a worker that dies
+    is reported as that paper's error, the others still run."""
+    import multiprocessing
+    import queue as queue_module
+    from concurrent.futures import ProcessPoolExecutor
+
+    ctx = multiprocessing.get_context("spawn")
+    q = ctx.Queue()
+    infos = {}
+    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
+                               initargs=(q,))
+    try:
+        futures = {pool.submit(_paper_in_worker, name, str(out), PAPERS[name]): name
+                   for name in names}
+        pending = set(futures)
+        while pending:
+            try:
+                _apply(overall, q.get(timeout=0.25))
+            except queue_module.Empty:
+                for stage in list(overall._running):
+                    overall.tick(stage=stage)
+            for f in [f for f in pending if f.done()]:
+                pending.discard(f)
+                name = futures[f]
+                try:
+                    infos[name] = f.result()
+                except Exception:  # the worker died (its own errors are in the info)
+                    infos[name] = {"paper": name, "claims": 0, "held": 0, "figures": [],
+                                   "replays": [], "experiment_s": 0.0, "wall_s": 0.0,
+                                   "warnings": 0, "error": "worker process:\n"
+                                   + traceback.format_exc()}
+                    _error(overall, f"ej-drake: {name} failed:\n{traceback.format_exc()}")
+        while True:  # what the workers sent last
+            try:
+                _apply(overall, q.get(timeout=0.1))
+            except queue_module.Empty:
+                break
+    except BaseException:  # Ctrl-C (or an error here): stop the workers, not wait for them
+        for process in list((getattr(pool, "_processes", None) or {}).values()):
+            process.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+    return [infos[name] for name in names]
 
 
 class _PaperLog:
@@ -180,12 +301,13 @@ def _paper_texts(name: str, module, claims) -> dict:
             "summary": hook(claims) if hook is not None else default_summary(claims)}
 
 
-def run_paper(name: str, out: Path, overall: "Overall" = None) -> dict:
+def run_paper(name: str, out: Path, overall: "Overall" = None, entry=None) -> dict:
     """Run one paper's experiment, its replays and diagram pictures into
     ``out/<name>/``; return what ``artifacts.json`` records. The experiment's
     messages, warnings and Drake's log go to ``out/<name>/log.txt``; ``overall``
     (the progress bar) advances through the stages ``name`` and ``name: replay
-    <spec>`` and gets one line when the paper is done."""
+    <spec>`` and gets one line when the paper is done. ``entry``: its (module,
+    function), by default ``PAPERS[name]``."""
     from ej_drake.experiments.artifacts import replay_specs_for, write_replay
     from ej_drake.experiments.claims import write_claims
 
@@ -196,7 +318,7 @@ def run_paper(name: str, out: Path, overall: "Overall" = None) -> dict:
             "experiment_s": 0.0, "wall_s": 0.0, "title": name, "model": "", "summary": "",
             "log": LOG, "warnings": 0}
     t0 = time.perf_counter()
-    module_name, function = PAPERS[name]
+    module_name, function = entry if entry is not None else PAPERS[name]
     specs = []
     with _PaperLog(folder / LOG) as log:
         def progress(message: str) -> None:
@@ -301,7 +423,8 @@ def expected_stages(names, out: Path, diagrams: bool) -> dict:
     return stages
 
 
-def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = False) -> int:
+def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = False,
+              jobs: int = 1) -> int:
     """Entry point of ``ej-drake reproduce``; returns the exit code. Everything is
     written into a temporary folder and moved into ``out`` at the end
     (:func:`ej_drake.outputs.staged_output`, scope "entries": another paper's folder
@@ -309,19 +432,22 @@ def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = Fa
     from ej_drake.errors import ScenarioError
     from ej_drake.outputs import staged_output
 
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
+        raise ScenarioError(f"got {jobs!r}", key="--jobs",
+                            allowed="a whole number >= 1 (worker processes)")
     if paper != "all" and paper != "scenarios" and paper not in PAPERS:
         raise ScenarioError(f"unknown paper '{paper}'", key="--paper",
                             allowed="all, scenarios, " + ", ".join(PAPERS))
     names = list(PAPERS) if paper == "all" else [paper]
     entries = ["scenarios"] if paper == "scenarios" else [*names, "claims.json", "report.md"]
     with staged_output(out, scope="entries", entries=entries) as tmp:
-        code, message = _reproduce_into(tmp, Path(out), paper, names, strict)
+        code, message = _reproduce_into(tmp, Path(out), paper, names, strict, jobs)
     for line in message:
         print(line)
     return code
 
 
-def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool):
+def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool, jobs: int = 1):
     """Run ``paper`` into ``tmp`` (the report also reads ``out``'s earlier results);
     returns (exit code, lines to print once the results are in ``out``)."""
     from ej_drake.experiments.report import write_report
@@ -333,7 +459,10 @@ def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool):
                  for name, m in summary.items()]
         return 0, lines + [f"results written to {out / 'scenarios'}"]
     overall = Overall(expected_stages(names, out, paper == "all"))
-    infos = [run_paper(name, tmp, overall) for name in names]
+    if jobs > 1 and len(names) > 1:
+        infos = run_papers_parallel(names, tmp, overall, min(jobs, len(names)))
+    else:
+        infos = [run_paper(name, tmp, overall) for name in names]
     errors = [i["paper"] for i in infos if i["error"]]
     extra = []
     if paper == "all":
@@ -354,7 +483,8 @@ def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool):
     overall.close()
     wall = time.perf_counter() - t_start
     extra.append(f"## Run time\n\n`ej-drake reproduce --paper {paper}` took {wall:.0f} s "
-                 "(wall time, this run).")
+                 f"(wall time, this run; {min(jobs, len(names))} worker process"
+                 f"{'es' if min(jobs, len(names)) > 1 else ''}).")
     from ej_drake.sweep.report import sweep_sections
 
     extra += sweep_sections(out)  # the sections of sweeps run into DIR (ej-drake sweep)
