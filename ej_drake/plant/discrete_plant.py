@@ -196,40 +196,32 @@ def _wire_primitives(inner, plant, configs, layouts, instances, time_step, batch
         (ql, vl) = _instance_indices(plant, instance)
         lq = {int(g): j for j, g in enumerate(ql)}
         lv = {int(g): j for j, g in enumerate(vl)}
-        F, S, A, Bm = rotor_step_matrices(side, [lq[int(i)] for i in lay.q_start],
-                                          [lv[int(i)] for i in lay.v_start], h)
+        F, S, A, B = rotor_step_matrices(side, [lq[int(i)] for i in lay.q_start],
+                                         [lv[int(i)] for i in lay.v_start], h)
         link_state = plant.get_state_output_port(instance)
-        nxl = link_state.size()
         ext = inner.AddNamedSystem(f"{pre}external_torque_in", PassThrough(np.zeros(lay.n)))
         ext_inputs.append(ext.get_input_port())
         friction = n_e > 0 and bool(np.any(side.fc_e != 0.0))
-        # One Multiplexer [q; v; theta; theta_dot; u; tau_ext; g] read by the links'
+        if not friction:  # no g columns
+            F, B = F[:, : F.shape[1] - n_e], B[:, : B.shape[1] - n_e]
+        # One Multiplexer w = [q; v; theta; theta_dot; u; tau_ext; g] read by the links'
         # gain and by the rotors' step (g: the rotors' Coulomb torques, if any).
+        sensed = link_state
         if n_e:
-            mux = inner.AddNamedSystem(f"{pre}sensed_mux", Multiplexer([nxl, 2 * n_e]))
+            mux = inner.AddNamedSystem(f"{pre}sensed_mux",
+                                       Multiplexer([link_state.size(), 2 * n_e]))
             inner.Connect(link_state, mux.get_input_port(0))
             sensed = mux.get_output_port()
-        else:
-            sensed = link_state
         fin = inner.AddNamedSystem(f"{pre}transmission_inputs", Multiplexer(
             [sensed.size(), n_m, lay.n] + ([n_e] if friction else [])))
         inner.Connect(sensed, fin.get_input_port(0))
         inner.Connect(ext.get_output_port(), fin.get_input_port(2))
         torque_inputs.append(fin.get_input_port(1))
-        n_in = fin.get_output_port().size()
-        gain = inner.AddNamedSystem(f"{pre}transmission", MatrixGain(
-            np.hstack([F, np.zeros((F.shape[0], n_in - F.shape[1]))])))
+        gain = inner.AddNamedSystem(f"{pre}transmission", MatrixGain(F))
         inner.Connect(fin.get_output_port(), gain.get_input_port())
         if n_e:
-            # The rotors' step on fin's entries: [q; v] and u (and g) of Bm.
-            Bf = np.zeros((2 * n_e, n_in))
-            u0 = nxl + 2 * n_e
-            Bf[:, :nxl] = Bm[:, :nxl]
-            Bf[:, u0:u0 + n_m] = Bm[:, nxl:nxl + n_m]
-            if friction:
-                Bf[:, u0 + n_m + lay.n:] = Bm[:, nxl + n_m:]
             rotors = inner.AddNamedSystem(f"{pre}rotors", LinearSystem(
-                A, Bf, np.eye(2 * n_e), np.zeros((2 * n_e, n_in)), h))
+                A, B, np.eye(2 * n_e), np.zeros((2 * n_e, B.shape[1])), h))
             inner.Connect(fin.get_output_port(), rotors.get_input_port())
             motor = rotors.get_output_port()
             inner.Connect(motor, mux.get_input_port(1))
@@ -240,21 +232,18 @@ def _wire_primitives(inner, plant, configs, layouts, instances, time_step, batch
                                      for j in range(n_e)]))
                 inner.Connect(motor, coul.get_input_port())
                 inner.Connect(coul.get_output_port(), fin.get_input_port(3))
+            spring = inner.AddNamedSystem(f"spring_torque_{k}", MatrixGain(S))
+            inner.Connect(sensed, spring.get_input_port())
             rotor_systems.append(rotors)
-        else:
+        else:  # no elastic joint: empty motor state and spring_torque
             motor = inner.AddNamedSystem(f"{pre}motor_state_source",
                                          ConstantVectorSource(np.zeros(0))).get_output_port()
+            spring = inner.AddNamedSystem(f"spring_torque_{k}", ConstantVectorSource(np.zeros(0)))
             rotor_systems.append(None)
         gains.append(gain)
         force_ports.append(gain.get_output_port())
         scatter.append(vl)
-        if n_e:
-            sg = inner.AddNamedSystem(f"spring_torque_{k}", MatrixGain(S))
-            inner.Connect(sensed, sg.get_input_port())
-            spring_ports.append(sg.get_output_port())
-        else:  # no elastic joint: an empty spring_torque
-            spring_ports.append(inner.AddNamedSystem(
-                f"spring_torque_{k}", ConstantVectorSource(np.zeros(0))).get_output_port())
+        spring_ports.append(spring.get_output_port())
         sensed_ports.append(sensed)
         motor_ports.append(motor)
     # Every copy's link forces in the plant's velocity order (a scatter gain where

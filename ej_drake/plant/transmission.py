@@ -274,7 +274,7 @@ class PrimitiveTransmission:
     step); per robot:
 
     * the rotors: one discrete ``LinearSystem`` at the plant's period with state
-      [theta; theta_dot] and input [q; v; u; g(theta_dot)] (:func:`rotor_step_matrices`):
+      [theta; theta_dot], reading the transmission's input (:func:`rotor_step_matrices`):
       the step SAP takes for a decoupled body with implicit viscous damping,
       theta_dot+ = (theta_dot + h/B (u_e - tau_e - g)) / (1 + h beta_v / B),
       theta+ = theta + h theta_dot+ (springs and Coulomb term explicit, at t_k);
@@ -303,61 +303,62 @@ class PrimitiveTransmission:
 def rotor_step_matrices(side, q_local, v_local, h: float):
     """Matrices of :class:`PrimitiveTransmission` for one robot, in its own
     coordinates: ``q_local[i]``, ``v_local[i]`` are joint i's (layout order) index in
-    the robot's link state [q; v] (sizes nq_r, nv_r). With s = [q; v; theta;
-    theta_dot] (the robot's sensed vector) returns
+    the robot's link state [q; v]. Every joint has one position and one velocity
+    (revolute or prismatic, as :func:`ej_drake.robot.load.add_robot` allows). With
+    s = [q; v; theta; theta_dot] (the robot's sensed vector) and the transmission's
+    input w = [s; u; tau_ext; g] (g the rotors' Coulomb torques) returns
 
-    * F (nv_r x (len(s) + n_m + n)): link generalized force = F [s; u; tau_ext]
-      (module docstring's table without the Coulomb terms; tau_ext robot-local);
+    * F (n x len(w)): the links' generalized force F w (module docstring's table
+      without the Coulomb terms, which are g on the rotors and DoorHinges on rigid
+      joints; tau_ext robot-local);
     * S (n_e x len(s)): tau_e = S s;
-    * A (2 n_e x 2 n_e), Bm (2 n_e x (nq_r + nv_r + n_m + n_e)): the rotors' step
-      x+ = A x + Bm [q; v; u; g] with x = [theta; theta_dot] and g the Coulomb
-      torques (class docstring; the plant spreads Bm's columns over its input
-      Multiplexer's [q; v; theta; theta_dot; u; tau_ext; g]).
+    * A (2 n_e x 2 n_e), B (2 n_e x len(w)): the rotors' step x+ = A x + B w with
+      x = [theta; theta_dot] (class docstring; B has no theta, theta_dot or tau_ext
+      columns).
 
-    Every joint has one position and one velocity (revolute or prismatic, as
-    :func:`ej_drake.robot.load.add_robot` allows), so nq_r = nv_r = n.
+    Without Coulomb friction on the rotors, the plant drops w's last n_e columns.
     """
     n, n_e, n_m = side.n, side.n_e, side.n_m
-    nqr, nvr = int(max(q_local) + 1) if n else 0, int(max(v_local) + 1) if n else 0
-    if (nqr, nvr) != (n, n) or sorted(q_local) != list(range(n)):
+    if sorted(q_local) != list(range(n)) or sorted(v_local) != list(range(n)):
         raise ValueError(f"rotor_step_matrices: the robot's link state must be its n = {n} "
                          f"joints' positions and velocities, got indices {list(q_local)}, "
                          f"{list(v_local)}")
-    T0, U0 = nqr + nvr, nqr + nvr + 2 * n_e
+    T0 = 2 * n  # theta's first column
+    U0 = T0 + 2 * n_e
     E0 = U0 + n_m
-    F = np.zeros((nvr, E0 + n))
-    S = np.zeros((n_e, T0 + 2 * n_e))
+    G0 = E0 + n
+    F = np.zeros((n, G0 + n_e))
+    S = np.zeros((n_e, U0))
     A = np.eye(2 * n_e)
-    Bm = np.zeros((2 * n_e, nqr + nvr + n_m + n_e))
+    B = np.zeros((2 * n_e, G0 + n_e))
     for k, i in enumerate(side.elastic):
         K = linear_spring_constants(side.springs[k])
         D = float(side.d_s[k])
-        qi, vi = q_local[i], nqr + v_local[i]
+        qi, vi = q_local[i], n + v_local[i]
         S[k, T0 + k] += K
         S[k, qi] -= K
         S[k, T0 + n_e + k] += D
         S[k, vi] -= D
-        F[v_local[i], :T0 + 2 * n_e] += S[k]
-        B = float(side.B[k])
-        a = 1.0 / (1.0 + h * float(side.fv_e[k]) / B)
-        c = a * h / B
-        r = n_e + k  # theta_dot_k's row
+        F[v_local[i], :U0] += S[k]
+        a = 1.0 / (1.0 + h * float(side.fv_e[k]) / float(side.B[k]))
+        c = a * h / float(side.B[k])
+        r = n_e + k  # theta_dot_k's row: a (theta_dot + h/B (u - tau_e - g))
         A[r, r] = a - c * D
         A[r, k] = -c * K
-        Bm[r, qi] = c * K
-        Bm[r, vi] = c * D
-        Bm[r, nqr + nvr + side.elastic_in_measured[k]] = c
-        Bm[r, nqr + nvr + n_m + k] = -c
-        A[k] = h * A[r]
+        B[r, qi] = c * K
+        B[r, vi] = c * D
+        B[r, U0 + side.elastic_in_measured[k]] = c
+        B[r, G0 + k] = -c
+        A[k] = h * A[r]  # theta_k's row: theta + h theta_dot+
         A[k, k] += 1.0
-        Bm[k] = h * Bm[r]
+        B[k] = h * B[r]
     for k, i in enumerate(side.rigid):
         F[v_local[i], U0 + side.rigid_in_measured[k]] += 1.0
     for k, i in enumerate(side.passive):
         F[v_local[i], q_local[i]] -= linear_spring_constants(side.passive_springs[k])
     for i in range(n):
         F[v_local[i], E0 + i] += 1.0
-    return F, S, A, Bm
+    return F, S, A, B
 
 
 def primitives_apply(robot_joints_list, specs_list, springs_of) -> bool:
