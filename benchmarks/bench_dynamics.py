@@ -47,7 +47,8 @@ def random_chain(n, seed=0):
     parent = plant.world_body()
     for i in range(n):
         body = plant.AddRigidBody(
-            f"b{i}", SpatialInertia.SolidBoxWithMass(rng.uniform(0.5, 2), 0.1, 0.1, 0.3))
+            f"b{i}", SpatialInertia.SolidBoxWithMass(rng.uniform(0.5, 2), 0.1, 0.1, 0.3)
+        )
         X = RigidTransform(RotationMatrix(RollPitchYaw(rng.uniform(-1, 1, 3))), [0, 0, 0.3])
         F = plant.AddFrame(FixedOffsetFrame(f"F{i}", parent.body_frame(), X))
         j = plant.AddJoint(RevoluteJoint(f"j{i}", F, body.body_frame(), rng.normal(size=3), 0.1))

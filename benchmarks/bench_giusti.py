@@ -51,15 +51,19 @@ def drake_inverse_dynamics_us(n_calls: int = 2000) -> float:
         plant.SetPositionsAndVelocities(ctx, x[k])
         plant.CalcInverseDynamics(ctx, a, forces)
         times[k] = time.perf_counter() - t0
-    return 1e6 * float(np.median(times[n_calls // 10:]))
+    return 1e6 * float(np.median(times[n_calls // 10 :]))
 
 
 def sawing_run(derivatives="estimate", reference=False, plant="continuous"):
     from ej_drake.experiments import giusti as g
     from ej_drake.scenario import build_scenario
 
-    v = g._variant(g._scenario("giusti_sawing_pdfc"), "fwd_idpb",
-                   controller={"derivatives": derivatives}, plant=plant)
+    v = g._variant(
+        g._scenario("giusti_sawing_pdfc"),
+        "fwd_idpb",
+        controller={"derivatives": derivatives},
+        plant=plant,
+    )
     if reference:
         from bench_plant import primitive_pd
 
@@ -84,31 +88,41 @@ def main():
     from ej_drake.experiments.giusti import control_step_times
 
     step = 1e6 * control_step_times(5000)
-    print(f"control_step_us={np.median(step):.1f}  (p90 {np.percentile(step, 90):.1f}, "
-          f"max {step.max():.0f}; paper 140 us max on a 1.8 GHz i5; "
-          f"Drake CalcInverseDynamics {drake_inverse_dynamics_us():.1f} us)")
+    print(
+        f"control_step_us={np.median(step):.1f}  (p90 {np.percentile(step, 90):.1f}, "
+        f"max {step.max():.0f}; paper 140 us max on a 1.8 GHz i5; "
+        f"Drake CalcInverseDynamics {drake_inverse_dynamics_us():.1f} us)"
+    )
     if "--no-sawing" in sys.argv:
         return
     sawing_run(plant="discrete")  # warm-up (the discrete plant's compiled element)
     T, wall, it = sawing_run()
-    print(f"sawing_realtime_factor={T / wall:.2f}  ({T:g} s simulated in {wall:.1f} s; "
-          f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
-          f"derivative evaluations, {it.get_num_step_shrinkages_from_error_control()} "
-          "error-control shrinkages)")
+    print(
+        f"sawing_realtime_factor={T / wall:.2f}  ({T:g} s simulated in {wall:.1f} s; "
+        f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
+        f"derivative evaluations, {it.get_num_step_shrinkages_from_error_control()} "
+        "error-control shrinkages)"
+    )
     T, wall, _ = sawing_run(plant="discrete")
-    print(f"sawing_discrete_realtime_factor={T / wall:.2f}  (CPU time {T / sawing_run.cpu:.2f}; "
-          "plant: discrete, MultibodyPlant stepping at the 1 ms control period)")
+    print(
+        f"sawing_discrete_realtime_factor={T / wall:.2f}  (CPU time {T / sawing_run.cpu:.2f}; "
+        "plant: discrete, MultibodyPlant stepping at the 1 ms control period)"
+    )
     # Beside it, the same run with model-based (15)-(16) derivatives instead of the
     # Kalman estimates (informative).
     T, wall, it = sawing_run("model")
-    print(f"sawing_model_derivatives_realtime_factor={T / wall:.2f}  ({wall:.1f} s; "
-          f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
-          "derivative evaluations)")
+    print(
+        f"sawing_model_derivatives_realtime_factor={T / wall:.2f}  ({wall:.1f} s; "
+        f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
+        "derivative evaluations)"
+    )
     # Drake's reference: the plant, sampling and integrator with a C++ controller.
     T, wall, it = sawing_run(reference=True)
-    print(f"sawing_drake_reference_factor={T / wall:.2f}  ({wall:.1f} s; "
-          f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
-          "derivative evaluations; motor PD of Drake primitives, no Kalman filter)")
+    print(
+        f"sawing_drake_reference_factor={T / wall:.2f}  ({wall:.1f} s; "
+        f"{it.get_num_steps_taken()} steps, {it.get_num_derivative_evaluations()} "
+        "derivative evaluations; motor PD of Drake primitives, no Kalman filter)"
+    )
 
 
 if __name__ == "__main__":

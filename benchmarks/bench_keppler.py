@@ -44,11 +44,17 @@ def main():
     logs = {}
 
     def extra(builder, built):
-        m = builder.AddNamedSystem("log_measured", VectorLogSink(
-            built.plant.diagram.GetOutputPort("measured_state").size(), publish_period=0.001))
+        m = builder.AddNamedSystem(
+            "log_measured",
+            VectorLogSink(
+                built.plant.diagram.GetOutputPort("measured_state").size(), publish_period=0.001
+            ),
+        )
         builder.Connect(built.plant.diagram.GetOutputPort("measured_state"), m.get_input_port())
-        d = builder.AddNamedSystem("log_des", VectorLogSink(
-            built.source.GetOutputPort("desired").size(), publish_period=0.001))
+        d = builder.AddNamedSystem(
+            "log_des",
+            VectorLogSink(built.source.GetOutputPort("desired").size(), publish_period=0.001),
+        )
         builder.Connect(built.source.GetOutputPort("desired"), d.get_input_port())
         logs["m"], logs["d"] = m, d
 
@@ -84,7 +90,7 @@ def main():
     tid = []
     qdd = np.zeros(plant.num_velocities())
     for k in range(len(X)):
-        q, qd = X[k, :n], X[k, 2 * n:3 * n]
+        q, qd = X[k, :n], X[k, 2 * n : 3 * n]
         plant.SetPositionsAndVelocities(pc, np.concatenate([q, qd]))
         t0 = time.perf_counter()
         plant.CalcInverseDynamics(pc, qdd, forces)
@@ -103,16 +109,22 @@ def main():
 
     print(f"control_step_us={np.median(times) * 1e6:.1f}")
     print(f"drake_inverse_dynamics_us={np.median(tid) * 1e6:.1f}")
-    print(f"eta_iterations_median={int(np.median(iters))} (max {max(iters)}, "
-          f"{len(times)} states of the tracking run)")
-    print(f"impact_realtime_factor={rtf:.2f} (median of {', '.join(f'{r:.2f}' for r in rtfs)};"
-          f" 2 s simulated; impact at {eps[0][0] if eps else float('nan'):.3f} s; load average "
-          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)")
-    print(f"impact_discrete_realtime_factor={drtf:.2f} (median of "
-          f"{', '.join(f'{r:.2f}' for r in drtfs)}; plant: discrete, SAP contact at 1 ms; "
-          f"impact at {deps[0][0] if deps else float('nan'):.3f} s; deviation of the hand's "
-          f"link positions from the continuous run: max "
-          f"{np.abs(dlog.q - log.q[: len(dlog.q)]).max():.2e} rad)")
+    print(
+        f"eta_iterations_median={int(np.median(iters))} (max {max(iters)}, "
+        f"{len(times)} states of the tracking run)"
+    )
+    print(
+        f"impact_realtime_factor={rtf:.2f} (median of {', '.join(f'{r:.2f}' for r in rtfs)};"
+        f" 2 s simulated; impact at {eps[0][0] if eps else float('nan'):.3f} s; load average "
+        f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs)"
+    )
+    print(
+        f"impact_discrete_realtime_factor={drtf:.2f} (median of "
+        f"{', '.join(f'{r:.2f}' for r in drtfs)}; plant: discrete, SAP contact at 1 ms; "
+        f"impact at {deps[0][0] if deps else float('nan'):.3f} s; deviation of the hand's "
+        f"link positions from the continuous run: max "
+        f"{np.abs(dlog.q - log.q[: len(dlog.q)]).max():.2e} rad)"
+    )
 
 
 if __name__ == "__main__":

@@ -135,10 +135,15 @@ def with_plant(loaded, plant):
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--duration", type=float, default=10.0)
-    ap.add_argument("--repeats", type=int, default=3,
-                    help="back-to-back runs of each plant (medians are printed)")
-    ap.add_argument("--reference", type=float, default=2.0,
-                    help="length (s) of the tight reference run")
+    ap.add_argument(
+        "--repeats",
+        type=int,
+        default=3,
+        help="back-to-back runs of each plant (medians are printed)",
+    )
+    ap.add_argument(
+        "--reference", type=float, default=2.0, help="length (s) of the tight reference run"
+    )
     args = ap.parse_args()
     T = args.duration
     loaded = load_scenario(scenarios_dir() / "centauro_arm_fast_pd.yaml")
@@ -178,8 +183,7 @@ def main():
         integration_scheme="runge_kutta3", accuracy=1e-7, max_step_size=1e-3
     )
     R = min(args.reference, T)
-    tight_log = simulate(build_scenario(LoadedScenario(tight, loaded.path), duration=R),
-                         duration=R)
+    tight_log = simulate(build_scenario(LoadedScenario(tight, loaded.path), duration=R), duration=R)
     k = len(tight_log.t)
     dev = np.abs(log.q[:k] - tight_log.q).max()
     ddev = np.abs(dlog.q[:k] - tight_log.q).max()
@@ -192,29 +196,39 @@ def main():
     err_ref = np.linalg.norm(ref_log.error, axis=1).max()
     print(f"scenario=centauro_arm_fast_pd duration={T}s control=1kHz")
     err_d = np.linalg.norm(dlog.error, axis=1).max()
-    print(f"max_error_norm ours={err:.4f} rad, discrete={err_d:.4f} rad, reference (no gravity "
-          f"comp.)={err_ref:.4f} rad")
-    print(f"integrator={loaded.scenario.simulator.integration_scheme} "
-          f"error_control={loaded.scenario.simulator.use_error_control}; "
-          f"max_deviation_from_tight_reference_rad: continuous={dev:.2e}, discrete={ddev:.2e} "
-          f"(first {R:g} s)")
+    print(
+        f"max_error_norm ours={err:.4f} rad, discrete={err_d:.4f} rad, reference (no gravity "
+        f"comp.)={err_ref:.4f} rad"
+    )
+    print(
+        f"integrator={loaded.scenario.simulator.integration_scheme} "
+        f"error_control={loaded.scenario.simulator.use_error_control}; "
+        f"max_deviation_from_tight_reference_rad: continuous={dev:.2e}, discrete={ddev:.2e} "
+        f"(first {R:g} s)"
+    )
     print(f"realtime_factor={ours:.2f}  (CPU time {ours_cpu:.2f}; best {best[0]:.2f})")
     print(f"discrete_realtime_factor={disc:.2f}  (CPU time {disc_cpu:.2f}; best {best[1]:.2f})")
-    print(f"discrete_over_continuous={ratio:.2f}  (runs continuous/discrete/reference: "
-          f"{samples})")
+    print(f"discrete_over_continuous={ratio:.2f}  (runs continuous/discrete/reference: {samples})")
     print(f"drake_reference_factor={ref:.2f}")
     print(f"ratio_ours_over_reference={ratio_ref:.2f}")
-    print(f"fixed_cost_us={fixed:.1f} (continuous), {fixed_d:.1f} (discrete): wall time per "
-          "simulated ms of everything but the plant (run minus plant alone; the plant alone "
-          f"{alone_us[0]:.1f} and {alone_us[1]:.1f} us)")
+    print(
+        f"fixed_cost_us={fixed:.1f} (continuous), {fixed_d:.1f} (discrete): wall time per "
+        "simulated ms of everything but the plant (run minus plant alone; the plant alone "
+        f"{alone_us[0]:.1f} and {alone_us[1]:.1f} us)"
+    )
     gains = {K: batch_gain(discrete, K, repeats=args.repeats) for K in (4, 8)}
-    print("batch_throughput_gain=" + ", ".join(f"{g:.2f} (K={K})" for K, g in gains.items())
-          + ": K copies in one Diagram and MultibodyPlant against K runs alone (build "
-          "included)")
-    print(f"targets: realtime_factor>=10 {'met' if ours >= 10 else 'NOT met'}; "
-          f"discrete>=20 {'met' if disc >= 20 else 'NOT met'}; ratio>=2 "
-          f"{'met' if ratio >= 2 else 'NOT met'}; deviation<=1e-4 "
-          f"{'met' if ddev <= 1e-4 else 'NOT met'}")
+    print(
+        "batch_throughput_gain="
+        + ", ".join(f"{g:.2f} (K={K})" for K, g in gains.items())
+        + ": K copies in one Diagram and MultibodyPlant against K runs alone (build "
+        "included)"
+    )
+    print(
+        f"targets: realtime_factor>=10 {'met' if ours >= 10 else 'NOT met'}; "
+        f"discrete>=20 {'met' if disc >= 20 else 'NOT met'}; ratio>=2 "
+        f"{'met' if ratio >= 2 else 'NOT met'}; deviation<=1e-4 "
+        f"{'met' if ddev <= 1e-4 else 'NOT met'}"
+    )
 
 
 if __name__ == "__main__":

@@ -68,29 +68,35 @@ def main() -> None:
         loaded = load_sweep(path)
         n = len(loaded.points())
         build_s, sim_s = point_cost(args.duration)
-        print(f"sweep benchmark: {n} points of giusti_payload_idpb (ID/PB, {args.duration:g} s "
-              f"simulated each, discrete plant); load average before "
-              f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores")
-        print(f"one point in this process (warm): build {build_s:.3f} s, simulate "
-              f"{sim_s:.3f} s")
+        print(
+            f"sweep benchmark: {n} points of giusti_payload_idpb (ID/PB, {args.duration:g} s "
+            f"simulated each, discrete plant); load average before "
+            f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cores"
+        )
+        print(f"one point in this process (warm): build {build_s:.3f} s, simulate {sim_s:.3f} s")
         rate = {}
         for workers in (1, 2):
             t0 = time.perf_counter()
-            info = run_sweep(loaded, Path(tmp) / f"out{workers}", workers=workers,
-                             progress=False, report=False)
+            info = run_sweep(
+                loaded, Path(tmp) / f"out{workers}", workers=workers, progress=False, report=False
+            )
             total = time.perf_counter() - t0
             if info["computed"] != n or info["failed"]:
                 raise SystemExit(f"benchmark sweep did not run cleanly: {info}")
             rate[workers] = n / info["compute_s"]
             per_point = read_table(Path(tmp) / f"out{workers}").column("wall_time").to_numpy()
-            print(f"{workers} worker{'s' if workers > 1 else ' '}: {rate[workers]:.2f} points/s "
-                  f"({info['compute_s']:.1f} s for {n} points after warm-up; {total:.1f} s "
-                  f"with cluster start and warm-up); a point took {per_point.mean():.3f} s on "
-                  "its worker (mean; longer than in this process when the cores are shared)")
+            print(
+                f"{workers} worker{'s' if workers > 1 else ' '}: {rate[workers]:.2f} points/s "
+                f"({info['compute_s']:.1f} s for {n} points after warm-up; {total:.1f} s "
+                f"with cluster start and warm-up); a point took {per_point.mean():.3f} s on "
+                "its worker (mean; longer than in this process when the cores are shared)"
+            )
     eff = rate[2] / (2 * rate[1])
     load = os.getloadavg()
-    print(f"efficiency at 2 workers: {eff:.2f} (target >= 0.85); load average after "
-          f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}")
+    print(
+        f"efficiency at 2 workers: {eff:.2f} (target >= 0.85); load average after "
+        f"{load[0]:.2f} {load[1]:.2f} {load[2]:.2f}"
+    )
 
 
 if __name__ == "__main__":

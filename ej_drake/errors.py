@@ -36,8 +36,9 @@ def _one_line(text: str) -> str:
 class ScenarioError(EjDrakeError, ValueError):
     """Bad input, located by file and dotted key (module docstring)."""
 
-    def __init__(self, message: str, file=None, key: Optional[str] = None,
-                 allowed: Optional[str] = None):
+    def __init__(
+        self, message: str, file=None, key: Optional[str] = None, allowed: Optional[str] = None
+    ):
         super().__init__(message)
         self.message = _one_line(message)
         self.file = None if file is None else str(file)
@@ -58,10 +59,10 @@ class ScenarioError(EjDrakeError, ValueError):
             return self
         key = self.key
         if prefix:
-            key = prefix if not key else (key if key.startswith(prefix + ".")
-                                          else f"{prefix}.{key}")
-        err = type(self)(self.message, None if file is None else str(file), key,
-                         self.allowed)
+            key = (
+                prefix if not key else (key if key.startswith(prefix + ".") else f"{prefix}.{key}")
+            )
+        err = type(self)(self.message, None if file is None else str(file), key, self.allowed)
         err.__cause__ = self.__cause__ or self
         return err
 
@@ -73,7 +74,7 @@ def located(err: BaseException, file=None, key: Optional[str] = None) -> Scenari
         return err.located(file, key)
     msg = str(err)
     if file is not None and msg.startswith(f"{file}: "):  # an older message named the file
-        msg = msg[len(f"{file}: "):]
+        msg = msg[len(f"{file}: ") :]
     new = ScenarioError(msg, file, key)
     new.__cause__ = err
     return new
@@ -103,15 +104,26 @@ class SimulationDiverged(EjDrakeError):
     value)] (largest in magnitude first), ``log`` (a RunLog up to the last logged
     sample, or None), ``file`` (the scenario file, if known)."""
 
-    def __init__(self, time: float, reason: str, entries: Sequence[Tuple[str, float]] = (),
-                 log=None, file=None, key: str = "divergence"):
+    def __init__(
+        self,
+        time: float,
+        reason: str,
+        entries: Sequence[Tuple[str, float]] = (),
+        log=None,
+        file=None,
+        key: str = "divergence",
+    ):
         self.time, self.reason, self.entries, self.log = float(time), reason, list(entries), log
         self.file = None if file is None else str(file)
         self.key = key
-        shown = ", ".join(f"{n} = {v:.3g}" if math.isfinite(v) else f"{n} = {v}"
-                          for n, v in self.entries[:4])
+        shown = ", ".join(
+            f"{n} = {v:.3g}" if math.isfinite(v) else f"{n} = {v}" for n, v in self.entries[:4]
+        )
         where = ": ".join(p for p in (self.file, key) if p)
-        super().__init__(_one_line(
-            f"{where}: the run diverged at t = {self.time:.6g} s: {reason}"
-            + (f"; largest state entries: {shown}" if shown else "")
-            + " (the scenario's divergence entry sets the bounds)"))
+        super().__init__(
+            _one_line(
+                f"{where}: the run diverged at t = {self.time:.6g} s: {reason}"
+                + (f"; largest state entries: {shown}" if shown else "")
+                + " (the scenario's divergence entry sets the bounds)"
+            )
+        )

@@ -38,23 +38,32 @@ def check_output_dir(out, option: str = "--out") -> Path:
     key = ``option``) otherwise."""
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise OutputError("is a file, not a folder", file=out, key=option,
-                          allowed="a folder, new or existing")
+        raise OutputError(
+            "is a file, not a folder", file=out, key=option, allowed="a folder, new or existing"
+        )
     probe = out
     while not probe.exists():
         if probe.parent == probe:
             break
         probe = probe.parent
     if probe.exists() and not probe.is_dir():
-        raise OutputError(f"the path goes through the file '{probe}'", file=out, key=option,
-                          allowed="a folder whose parents are folders")
+        raise OutputError(
+            f"the path goes through the file '{probe}'",
+            file=out,
+            key=option,
+            allowed="a folder whose parents are folders",
+        )
     try:
         out.mkdir(parents=True, exist_ok=True)
         with tempfile.NamedTemporaryFile(dir=out, prefix=".ej-drake-probe-"):
             pass
     except OSError as err:
-        raise OutputError(f"cannot write there: {err.strerror or err}", file=out, key=option,
-                          allowed="a folder you can write to") from None
+        raise OutputError(
+            f"cannot write there: {err.strerror or err}",
+            file=out,
+            key=option,
+            allowed="a folder you can write to",
+        ) from None
     return out
 
 
@@ -68,8 +77,7 @@ def _manifest(out: Path) -> list:
 
 def _write_manifest(out: Path, files: Iterable[str]) -> None:
     files = sorted(set(files))
-    (out / MANIFEST).write_text(json.dumps({"written_by": "ej-drake", "files": files},
-                                           indent=1))
+    (out / MANIFEST).write_text(json.dumps({"written_by": "ej-drake", "files": files}, indent=1))
 
 
 def _files_under(root: Path) -> list:
@@ -112,8 +120,12 @@ def commit(tmp: Path, out: Path, scope: str = "all") -> None:
     _write_manifest(out, kept + new)
 
 
-def mark_failed(out: Path, err: BaseException, entries: Optional[Iterable[str]] = None,
-                keep: Optional[dict] = None) -> Optional[Path]:
+def mark_failed(
+    out: Path,
+    err: BaseException,
+    entries: Optional[Iterable[str]] = None,
+    keep: Optional[dict] = None,
+) -> Optional[Path]:
     """After a failure: remove our earlier results (all, or those under the top-level
     ``entries``), write ``FAILED`` (the error; the traceback too for an error that is
     not ej-drake's own) and the ``keep`` files ({name: writer(path)}, e.g. the log of
@@ -125,8 +137,7 @@ def mark_failed(out: Path, err: BaseException, entries: Optional[Iterable[str]] 
         _remove_ours(out, gone)
         text = f"ej-drake failed: {type(err).__name__}: {' '.join(str(err).split())}\n"
         if not isinstance(err, EjDrakeError):
-            text += "\n" + "".join(traceback.format_exception(type(err), err,
-                                                                err.__traceback__))
+            text += "\n" + "".join(traceback.format_exception(type(err), err, err.__traceback__))
         path = out / FAILED
         path.write_text(text)
         written = [FAILED]
@@ -143,8 +154,13 @@ def mark_failed(out: Path, err: BaseException, entries: Optional[Iterable[str]] 
 
 
 @contextlib.contextmanager
-def staged_output(out, option: str = "--out", scope: str = "all",
-                  entries: Optional[Iterable[str]] = None, keep=None):
+def staged_output(
+    out,
+    option: str = "--out",
+    scope: str = "all",
+    entries: Optional[Iterable[str]] = None,
+    keep=None,
+):
     """Yield a temporary folder to write the results into; on success move them into
     ``out`` (:func:`commit`), on any exception :func:`mark_failed` and re-raise (the
     exception gets ``failed_marker``, the FAILED path). ``keep(err)`` may return

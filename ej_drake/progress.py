@@ -16,8 +16,7 @@ class ProgressBar:
     ``reproduce [###.......] 31% of ~200 s expected  62.1 s``.
     """
 
-    def __init__(self, label: str, width: int = 30, stream=None, unit: str = "s",
-                 lines: int = 4):
+    def __init__(self, label: str, width: int = 30, stream=None, unit: str = "s", lines: int = 4):
         self.label, self.width, self.unit, self.lines = label, width, unit, max(int(lines), 1)
         self.stream = sys.stderr if stream is None else stream
         self.start = time.perf_counter()

@@ -44,7 +44,9 @@ class _TagLoader(yaml.SafeLoader):
             if key in seen:
                 raise ConfigError(
                     f"key '{key}' is given twice in one mapping (lines {seen[key] + 1} and "
-                    f"{key_node.start_mark.line + 1})", key=str(key))
+                    f"{key_node.start_mark.line + 1})",
+                    key=str(key),
+                )
             seen[key] = key_node.start_mark.line
         return super().construct_mapping(node, deep=deep)
 
@@ -52,12 +54,16 @@ class _TagLoader(yaml.SafeLoader):
 # YAML 1.2's float syntax (PyYAML implements 1.1, where 5e-2 is a string).
 _TagLoader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
-    __import__("re").compile(r"""^(?:[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)
+    __import__("re").compile(
+        r"""^(?:[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)
         |[-+]?(?:[0-9][0-9_]*)\.[0-9_]*
         |[-+]?\.[0-9_]+(?:[eE][-+]?[0-9]+)?
         |[-+]?\.(?:inf|Inf|INF)
-        |\.(?:nan|NaN|NAN))$""", __import__("re").X),
-    list("-+0123456789."))
+        |\.(?:nan|NaN|NAN))$""",
+        __import__("re").X,
+    ),
+    list("-+0123456789."),
+)
 
 
 def _construct_tagged(loader, tag_suffix, node):
@@ -113,8 +119,12 @@ def _scan_depth(data: str) -> None:
     deeper than MAX_DEPTH. Runs on the token stream, which needs no recursion, so a
     5000-deep list is refused before PyYAML's recursive composer sees it."""
     depth, top_key, expect_key = 0, None, False
-    opening = (yaml.FlowSequenceStartToken, yaml.FlowMappingStartToken,
-               yaml.BlockSequenceStartToken, yaml.BlockMappingStartToken)
+    opening = (
+        yaml.FlowSequenceStartToken,
+        yaml.FlowMappingStartToken,
+        yaml.BlockSequenceStartToken,
+        yaml.BlockMappingStartToken,
+    )
     closing = (yaml.FlowSequenceEndToken, yaml.FlowMappingEndToken, yaml.BlockEndToken)
     for token in yaml.scan(data, Loader=_TagLoader):
         if isinstance(token, yaml.KeyToken):
@@ -125,9 +135,10 @@ def _scan_depth(data: str) -> None:
             depth += 1
             if depth > MAX_DEPTH:
                 raise ConfigError(
-                    f"nested deeper than {MAX_DEPTH} levels (line "
-                    f"{token.start_mark.line + 1})", key=top_key,
-                    allowed=f"at most {MAX_DEPTH}")
+                    f"nested deeper than {MAX_DEPTH} levels (line {token.start_mark.line + 1})",
+                    key=top_key,
+                    allowed=f"at most {MAX_DEPTH}",
+                )
         elif isinstance(token, closing):
             depth -= 1
 
@@ -138,11 +149,12 @@ def _depth_and_size(value, depth=0, counter=None):
     counter = [0] if counter is None else counter
     counter[0] += 1
     if counter[0] > MAX_VALUES:
-        raise ConfigError(f"more than {MAX_VALUES:,} values (aliases count each time they "
-                          "are used)", allowed=f"at most {MAX_VALUES:,}")
+        raise ConfigError(
+            f"more than {MAX_VALUES:,} values (aliases count each time they are used)",
+            allowed=f"at most {MAX_VALUES:,}",
+        )
     if depth > MAX_DEPTH:
-        raise ConfigError(f"nested deeper than {MAX_DEPTH} levels",
-                          allowed=f"at most {MAX_DEPTH}")
+        raise ConfigError(f"nested deeper than {MAX_DEPTH} levels", allowed=f"at most {MAX_DEPTH}")
     if isinstance(value, _Tagged):
         value = value.value
     if isinstance(value, dict):
@@ -176,9 +188,7 @@ def _check(tp, value, path: str, errors: list) -> None:
         return
     if isinstance(value, _Tagged):
         if value.tag != _type_name(tp):
-            errors.append(
-                f"{where}: unknown type tag '!{value.tag}'; expected !{_type_name(tp)}"
-            )
+            errors.append(f"{where}: unknown type tag '!{value.tag}'; expected !{_type_name(tp)}")
             return
         value = value.value
     origin = typing.get_origin(tp)
@@ -225,8 +235,7 @@ def _check(tp, value, path: str, errors: list) -> None:
         if value is None:
             return
         if not isinstance(value, dict):
-            errors.append(f"{where}: expected a mapping for {_type_name(tp)}, got "
-                          f"{_short(value)}")
+            errors.append(f"{where}: expected a mapping for {_type_name(tp)}, got {_short(value)}")
             return
         for k, v in value.items():
             sub = f"{path}.{k}" if path else str(k)
@@ -254,19 +263,24 @@ def load_typed(schema, filename: Optional[Union[str, Path]] = None, data: Option
         source = str(filename)
         path = Path(filename)
         if not path.is_file():
-            raise MissingFileError("no such file" if not path.exists() else "not a file",
-                                   file=source)
+            raise MissingFileError(
+                "no such file" if not path.exists() else "not a file", file=source
+            )
         if path.stat().st_size > MAX_BYTES:
-            raise ConfigError(f"the file has {path.stat().st_size:,} bytes",
-                              file=source, allowed=f"at most {MAX_BYTES:,}")
+            raise ConfigError(
+                f"the file has {path.stat().st_size:,} bytes",
+                file=source,
+                allowed=f"at most {MAX_BYTES:,}",
+            )
         try:
             data = path.read_text()
         except UnicodeDecodeError:
             raise ConfigError("not a text file (YAML is text)", file=source) from None
     if "\0" in data:
         raise ConfigError("not a text file (YAML is text)", file=source)
-    if not data.strip() or all(not ln.strip() or ln.lstrip().startswith("#")
-                               for ln in data.splitlines()):
+    if not data.strip() or all(
+        not ln.strip() or ln.lstrip().startswith("#") for ln in data.splitlines()
+    ):
         raise ConfigError("the file is empty", file=source)
     try:
         _scan_depth(data)  # before composing: PyYAML's composer recurses
@@ -274,8 +288,9 @@ def load_typed(schema, filename: Optional[Union[str, Path]] = None, data: Option
     except ConfigError as err:
         raise err.located(source) from None
     except RecursionError:
-        raise ConfigError(f"nested deeper than {MAX_DEPTH} levels", file=source,
-                          allowed=f"at most {MAX_DEPTH}") from None
+        raise ConfigError(
+            f"nested deeper than {MAX_DEPTH} levels", file=source, allowed=f"at most {MAX_DEPTH}"
+        ) from None
     except yaml.YAMLError as err:
         raise ConfigError(f"not valid YAML: {_one_line_yaml(err)}", file=source) from None
     try:

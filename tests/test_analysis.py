@@ -282,7 +282,11 @@ def test_giusti_storage_nonincreasing_on_exact_idpb_hold():
     loaded = load_scenario(scenarios_dir() / "giusti_payload_idpb.yaml")
     c = dataclasses.replace(loaded.scenario.controller, derivatives="model", friction="measured")
     sc = dataclasses.replace(
-        loaded.scenario, payload=None, sensor_noise=None, control_period=0.0, controller=c,
+        loaded.scenario,
+        payload=None,
+        sensor_noise=None,
+        control_period=0.0,
+        controller=c,
         trajectory=Hold(positions=[0.0, 0.3927, 0.0, 0.5, 0.0, 0.3, 0.0]),
         initial_offset=[0.01] * 7,
     )
@@ -294,7 +298,9 @@ def test_giusti_storage_nonincreasing_on_exact_idpb_hold():
     # A decaying transient makes many functions decrease (r without its jerk term
     # does too), so the negative here is the sign-flipped storage -V: it must fail.
     bad = audit_energy(
-        exact, dataclasses.replace(S, storage=lambda b, c: -S.storage(b, c)), np.zeros(7),
+        exact,
+        dataclasses.replace(S, storage=lambda b, c: -S.storage(b, c)),
+        np.zeros(7),
         duration=0.2,
     )
     assert not bad.holds and bad.relative_violation > 0.5, bad

@@ -11,7 +11,8 @@ from ej_drake.dynamics import gravity
 
 
 @pytest.mark.parametrize(
-    "robot", ["single_joint_fsj", "hand_arm", "centauro_arm", "flexible_base_arm"])
+    "robot", ["single_joint_fsj", "hand_arm", "centauro_arm", "flexible_base_arm"]
+)
 def test_compiled_motor_pd_equals_generic_and_closed_form(robot):
     model = ControllerModel.from_robot(robot)
     lay = model.layout
@@ -50,6 +51,9 @@ def test_cubic_inverse_full_range():
         for tau in np.linspace(-70, 70, 57):
             phi = cubic_inverse(k1, k3, tau)
             np.testing.assert_allclose(
-                phi * (k1 + k3 * phi * phi), tau, rtol=1e-13, atol=1e-12,
+                phi * (k1 + k3 * phi * phi),
+                tau,
+                rtol=1e-13,
+                atol=1e-12,
                 err_msg=f"k1={k1} k3={k3} tau={tau}",
             )

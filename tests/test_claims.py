@@ -12,27 +12,52 @@ import pytest
 
 #: Claims that hold (paper -> ids).
 HOLD = {
-    "ott": ["ott.position_accuracy", "ott.reference_error", "ott.stiffness", "ott.iterations",
-            "ott.estimate_tracks_base", "ott.passivity", "ott.asymptotic_stability"],
-    "keppler": ["keppler.desired_dynamics", "keppler.torque_limit", "keppler.lyapunov",
-                "keppler.impact_settling", "keppler.impact_vs_pd", "keppler.rigid_limit",
-                "keppler.passivity_observer", "keppler.collision_detected"],
-    "giusti": ["giusti.exact_convergence", "giusti.fast_fwd_best", "giusti.payload_bounded",
-               "giusti.id_vs_idpb_mismatch", "giusti.sawing_pd_degrades", "giusti.friction_id",
-               "giusti.control_time"],
+    "ott": [
+        "ott.position_accuracy",
+        "ott.reference_error",
+        "ott.stiffness",
+        "ott.iterations",
+        "ott.estimate_tracks_base",
+        "ott.passivity",
+        "ott.asymptotic_stability",
+    ],
+    "keppler": [
+        "keppler.desired_dynamics",
+        "keppler.torque_limit",
+        "keppler.lyapunov",
+        "keppler.impact_settling",
+        "keppler.impact_vs_pd",
+        "keppler.rigid_limit",
+        "keppler.passivity_observer",
+        "keppler.collision_detected",
+    ],
+    "giusti": [
+        "giusti.exact_convergence",
+        "giusti.fast_fwd_best",
+        "giusti.payload_bounded",
+        "giusti.id_vs_idpb_mismatch",
+        "giusti.sawing_pd_degrades",
+        "giusti.friction_id",
+        "giusti.control_time",
+    ],
 }
 #: Claims that do not hold, with the reason (the claim's note says more).
 FAIL = {
     "keppler.passivity": "the controller's model-based qdd, q3 (footnote 6) lack tau_ext, "
-                         "so its storage is not the passive one along a run with tau_ext",
+    "so its storage is not the passive one along a run with tau_ext",
     "giusti.sawing_fwd_robust": "fwd-ID/PB's peak-to-peak reaches 0.53 of PDFC's in the "
-                                "first phase (the claim asks <= 0.5)",
+    "first phase (the claim asks <= 0.5)",
 }
-FIGURES = {"ott": [f"fig{k}_" for k in range(4, 10)] + ["passivity"],
-           "keppler": ["keppler_fig4_tracking", "keppler_fig5_impact", "keppler_observer_gain",
-                       "keppler_observer_impact"],
-           "giusti": ["giusti_fig4_fast", "giusti_fig5_payload", "giusti_fig6_sawing",
-                      "giusti_readings"]}
+FIGURES = {
+    "ott": [f"fig{k}_" for k in range(4, 10)] + ["passivity"],
+    "keppler": [
+        "keppler_fig4_tracking",
+        "keppler_fig5_impact",
+        "keppler_observer_gain",
+        "keppler_observer_impact",
+    ],
+    "giusti": ["giusti_fig4_fast", "giusti_fig5_payload", "giusti_fig6_sawing", "giusti_readings"],
+}
 
 
 def _run(paper, out):
@@ -68,8 +93,11 @@ def _claim_cases():
     for paper, ids in HOLD.items():
         cases += [pytest.param(paper, cid, id=cid) for cid in ids]
     for cid, reason in FAIL.items():
-        cases.append(pytest.param(cid.split(".")[0], cid, id=cid, marks=pytest.mark.xfail(
-            strict=True, reason=reason)))
+        cases.append(
+            pytest.param(
+                cid.split(".")[0], cid, id=cid, marks=pytest.mark.xfail(strict=True, reason=reason)
+            )
+        )
     return sorted(cases, key=lambda c: c.values[0])  # one paper's claims together
 
 

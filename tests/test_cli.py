@@ -24,10 +24,18 @@ def test_list_shows_every_scenario_with_description(capsys):
 def test_run_writes_metrics_timeseries_and_plots(tmp_path):
     proc = subprocess.run(
         [
-            sys.executable, "-m", "ej_drake.cli.main", "run", "single_joint_step",
-            "--duration", "0.3", "--out", str(tmp_path),
+            sys.executable,
+            "-m",
+            "ej_drake.cli.main",
+            "run",
+            "single_joint_step",
+            "--duration",
+            "0.3",
+            "--out",
+            str(tmp_path),
         ],
-        capture_output=True, text=True,
+        capture_output=True,
+        text=True,
         cwd=tmp_path,  # the installed package, not the source tree in the cwd
     )
     assert proc.returncode == 0, proc.stderr
@@ -86,7 +94,10 @@ def test_readme_commands_work_from_any_folder(tmp_path):
         if "--help" in argv or "--version" in argv:
             proc = subprocess.run([cli, *argv], capture_output=True, text=True, cwd=tmp_path)
             assert proc.returncode == 0 and proc.stdout.startswith(("usage:", "ej-drake ")), (
-                command, proc.stdout[:200], proc.stderr[-500:])
+                command,
+                proc.stdout[:200],
+                proc.stderr[-500:],
+            )
             continue
         make_parser().parse_args(argv)  # every README line parses
         if argv[0] in ("list", "run", "check"):
@@ -108,7 +119,9 @@ def test_version_and_help_with_examples():
     cli = str(Path(sys.executable).parent / "ej-drake")
     proc = subprocess.run([cli, "--version"], capture_output=True, text=True)
     assert proc.returncode == 0 and proc.stdout.startswith(f"ej-drake {ej_drake.__version__} "), (
-        proc.stdout, proc.stderr)
+        proc.stdout,
+        proc.stderr,
+    )
     proc = subprocess.run([cli, "--help"], capture_output=True, text=True)
     assert proc.returncode == 0 and "examples:" in proc.stdout and "exit codes:" in proc.stdout
 
@@ -117,7 +130,12 @@ def test_closed_pipe_is_quiet():
     """`ej-drake list | head -1`: the reader leaves early; no BrokenPipeError traceback."""
     cli = str(Path(sys.executable).parent / "ej-drake")
     # Unbuffered, every line is written at once: the later ones meet a closed pipe.
-    proc = subprocess.run(f"'{cli}' list --all | head -1", shell=True, capture_output=True,
-                          text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    proc = subprocess.run(
+        f"'{cli}' list --all | head -1",
+        shell=True,
+        capture_output=True,
+        text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"},
+    )
     assert len(proc.stdout.splitlines()) == 1, proc.stdout
     assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr, proc.stderr

@@ -18,8 +18,14 @@ from ej_drake.scenario import build_scenario, load_scenario, scenario_files, sim
 from ej_drake.scenario.schema import LoadedScenario
 
 SCENARIOS = scenario_files(include_negative=True)
-ROBOTS = ["single_joint", "single_joint_fsj", "hand_arm", "flexible_base_arm", "centauro_arm",
-          "flexible_base_arm_3d"]
+ROBOTS = [
+    "single_joint",
+    "single_joint_fsj",
+    "hand_arm",
+    "flexible_base_arm",
+    "centauro_arm",
+    "flexible_base_arm_3d",
+]
 
 
 def _variant(name, **changes):
@@ -56,8 +62,13 @@ def test_pd_hold_agrees_with_the_continuous_plant():
     assert cont.q.shape == disc.q.shape
     np.testing.assert_allclose(disc.q, cont.q, rtol=0, atol=3e-4, err_msg="link positions")
     np.testing.assert_allclose(disc.theta, cont.theta, rtol=0, atol=3e-4, err_msg="motors")
-    np.testing.assert_allclose(disc.spring_torque, cont.spring_torque, rtol=0, atol=2.0,
-                               err_msg="spring torques (6000 Nm/rad x 3e-4 rad)")
+    np.testing.assert_allclose(
+        disc.spring_torque,
+        cont.spring_torque,
+        rtol=0,
+        atol=2.0,
+        err_msg="spring torques (6000 Nm/rad x 3e-4 rad)",
+    )
     assert np.abs(disc.q - cont.q).max() > 1e-7, "the two plants are not independent"
 
 
@@ -80,8 +91,9 @@ def test_passive_discrete_plant_does_not_gain_energy(name):
     oscillate it by O(omega h); measured 0.43 % on the flexible base) and has dropped
     at the end (friction, damping)."""
     n = len(load_scenario(name).scenario.trajectory.positions)
-    loaded = _variant(name, plant="discrete", controller=ZeroTorque(), saturate=False,
-                      initial_offset=[0.05] * n)
+    loaded = _variant(
+        name, plant="discrete", controller=ZeroTorque(), saturate=False, initial_offset=[0.05] * n
+    )
     built = build_scenario(loaded)
     sim = Simulator(built.diagram)
     ctx = sim.get_mutable_context()
@@ -143,8 +155,9 @@ def test_port_contract_and_rotors(robot):
         lay = p.layout
         th = np.linspace(0.1, 0.2, lay.n_elastic)
         p.set_state(ctx, np.zeros(lay.n), theta=th, theta_dot=-th)
-        np.testing.assert_array_equal(p.diagram.GetOutputPort("motor_state").Eval(ctx),
-                                      np.concatenate([th, -th]))
+        np.testing.assert_array_equal(
+            p.diagram.GetOutputPort("motor_state").Eval(ctx), np.concatenate([th, -th])
+        )
 
 
 @pytest.mark.parametrize("robot", ["hand_arm", "flexible_base_arm"])
@@ -176,10 +189,16 @@ def test_discrete_linearization_matches_one_step(robot):
         return d.EvalUniquePeriodicDiscreteUpdate(c).get_vector().CopyToVector()
 
     eps = 1e-6
-    A_fd = np.column_stack([(step(x0 + eps * e) - step(x0 - eps * e)) / (2 * eps)
-                            for e in np.eye(len(x0))])
-    np.testing.assert_allclose(lin.A(), A_fd, rtol=1e-5, atol=1e-6 * np.abs(A_fd).max(),
-                               err_msg="Linearize vs finite differences of one step")
+    A_fd = np.column_stack(
+        [(step(x0 + eps * e) - step(x0 - eps * e)) / (2 * eps) for e in np.eye(len(x0))]
+    )
+    np.testing.assert_allclose(
+        lin.A(),
+        A_fd,
+        rtol=1e-5,
+        atol=1e-6 * np.abs(A_fd).max(),
+        err_msg="Linearize vs finite differences of one step",
+    )
 
 
 def test_too_long_step_is_refused_with_both_numbers():
@@ -188,14 +207,18 @@ def test_too_long_step_is_refused_with_both_numbers():
     with pytest.raises(ValueError, match=r"j_arm1_3.*omega h = 1\.1\d* > 1"):
         make_discrete_elastic_plant("centauro_arm", 1.5e-3)
     robot = load_robot("hand_arm")
-    sticky = dataclasses.replace(robot, spec=dataclasses.replace(
-        robot.spec, coulomb_velocity_scale=1e-5))
+    sticky = dataclasses.replace(
+        robot, spec=dataclasses.replace(robot.spec, coulomb_velocity_scale=1e-5)
+    )
     with pytest.raises(ValueError, match=r"Coulomb.*lambda h = [\d.]+ > 1\.8"):
         make_discrete_elastic_plant(sticky, 1e-3)
     # Through a scenario: one line naming the file.
     loaded = _variant("centauro_arm_hold", plant="discrete", control_period=2e-3)
-    with pytest.raises(ValueError, match=r"centauro_arm_hold\.yaml: control_period: plant: "
-                                         r"discrete: time step"):
+    with pytest.raises(
+        ValueError,
+        match=r"centauro_arm_hold\.yaml: control_period: plant: "
+        r"discrete: time step",
+    ):
         build_scenario(loaded)
 
 
@@ -204,8 +227,9 @@ def test_bad_plant_keys(tmp_path):
 
     path = tmp_path / "s.yaml"
     path.write_text("robot: single_joint\nplant: quantum\n")
-    with pytest.raises(ValueError,
-                       match=r"s.yaml: plant: got 'quantum' \(continuous or discrete\)"):
+    with pytest.raises(
+        ValueError, match=r"s.yaml: plant: got 'quantum' \(continuous or discrete\)"
+    ):
         load(path)
     path.write_text("robot: single_joint\nplant: discrete\nplant_time_step: -1\n")
     with pytest.raises(ValueError, match=r"plant_time_step: got -1.0 \(finite and >= 0"):
@@ -225,7 +249,7 @@ def test_sampled_giusti_under_a_discrete_plant_does_not_hold_its_torque():
     terms = c.GetOutputPort("giusti_terms").Eval(cc)
     np.testing.assert_array_equal(c.GetOutputPort("motor_torque").Eval(cc), terms[:7])
     xv = c.EvalUniquePeriodicDiscreteUpdate(cc).get_vector(0).CopyToVector()
-    np.testing.assert_array_equal(xv, terms[7 + 3:])
+    np.testing.assert_array_equal(xv, terms[7 + 3 :])
 
 
 def test_batch_copies_equal_their_runs_alone():
@@ -259,8 +283,9 @@ def test_batch_copies_equal_their_runs_alone():
         alone = simulate(build_scenario(loaded))
         np.testing.assert_array_equal(log.t, alone.t)
         np.testing.assert_array_equal(log.q, alone.q, err_msg=f"copy {k}: link positions")
-        np.testing.assert_array_equal(log.motor_torque, alone.motor_torque,
-                                      err_msg=f"copy {k}: torques")
+        np.testing.assert_array_equal(
+            log.motor_torque, alone.motor_torque, err_msg=f"copy {k}: torques"
+        )
     assert np.abs(logs[0].q - logs[1].q).max() > 1e-4, "the payload changed nothing"
     cont = _variant("centauro_arm_fast_pd")
     with pytest.raises(ValueError, match="a batch needs plant: discrete"):
@@ -292,8 +317,9 @@ def _expected_forces(ep, q, v, th, thd, u, ext, n_link_v):
         rotor[k] = u[lay.elastic_in_measured[k]] - t - js.motor_coulomb * np.tanh(thd[k] / w_c)
     for k, i in enumerate(lay.rigid):
         js = spec.joints[lay.names[i]]
-        links[lay.v_start[i]] = (u[lay.rigid_in_measured[k]]
-                                 - js.motor_coulomb * np.tanh(v[lay.v_start[i]] / w_c))
+        links[lay.v_start[i]] = u[lay.rigid_in_measured[k]] - js.motor_coulomb * np.tanh(
+            v[lay.v_start[i]] / w_c
+        )
     for i in lay.passive:
         js = spec.joints[lay.names[i]]
         links[lay.v_start[i]] = -float(make_spring(js.spring).torque(q[lay.q_start[i]]))
@@ -310,9 +336,8 @@ def _closed_form(ep, seed=12):
     x = rng.uniform(-0.3, 0.3, cfg.nq + cfg.nv)
     u = rng.uniform(-5, 5, lay.n_measured)
     ext = rng.uniform(-2, 2, lay.n)
-    q, v = x[: cfg.nq], x[cfg.nq:]
-    links, rotor, tau_e = _expected_forces(ep, q, v, q[cfg.rotor_q], v[cfg.rotor_v], u, ext,
-                                           cfg.nv)
+    q, v = x[: cfg.nq], x[cfg.nq :]
+    links, rotor, tau_e = _expected_forces(ep, q, v, q[cfg.rotor_q], v[cfg.rotor_v], u, ext, cfg.nv)
     links[cfg.rotor_v] = rotor
     return x, u, ext, links, tau_e
 
@@ -333,22 +358,30 @@ def test_transmission_forces_closed_form(robot):
     forces.GetInputPort("external_torque").FixValue(ctx, ext)
     got = forces.GetOutputPort("generalized_force").Eval(ctx)
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-9, err_msg=f"{robot}: force")
-    np.testing.assert_allclose(forces.GetOutputPort("spring_torque").Eval(ctx), tau_e,
-                               rtol=1e-12, atol=1e-9, err_msg=f"{robot}: spring torque")
+    np.testing.assert_allclose(
+        forces.GetOutputPort("spring_torque").Eval(ctx),
+        tau_e,
+        rtol=1e-12,
+        atol=1e-9,
+        err_msg=f"{robot}: spring torque",
+    )
     ad = forces.ToAutoDiffXd()
     c_ad = ad.CreateDefaultContext()
     xu = InitializeAutoDiff(np.concatenate([x, u])).ravel()
     ad.GetInputPort("state_and_torque").FixValue(c_ad, xu)
     ad.GetInputPort("plant_state").FixValue(c_ad, xu[: len(x)])
     ad.GetInputPort("external_torque").FixValue(c_ad, ext)
-    np.testing.assert_allclose(ExtractValue(ad.GetOutputPort("generalized_force").Eval(c_ad))
-                               .ravel(), expected, rtol=1e-12, atol=1e-9,
-                               err_msg=f"{robot}: AutoDiffXd force")
+    np.testing.assert_allclose(
+        ExtractValue(ad.GetOutputPort("generalized_force").Eval(c_ad)).ravel(),
+        expected,
+        rtol=1e-12,
+        atol=1e-9,
+        err_msg=f"{robot}: AutoDiffXd force",
+    )
 
 
 # Robots whose springs are all linear: the transmission is made of Drake C++ parts.
-LINEAR_ROBOTS = ["single_joint", "flexible_base_arm", "centauro_arm",
-                 "flexible_base_arm_3d"]
+LINEAR_ROBOTS = ["single_joint", "flexible_base_arm", "centauro_arm", "flexible_base_arm_3d"]
 
 
 @pytest.mark.parametrize("robot", LINEAR_ROBOTS)
@@ -389,21 +422,39 @@ def test_primitive_transmission_closed_form(robot):
         ep.plant.CalcForceElementsContribution(pc, forces)  # gravity: body forces only
         want = links.copy()
         for j in ep.plant.GetJointIndices():  # joint damping (implicit in the step) is
-            joint = ep.plant.get_joint(j)     # among the force elements' contributions
+            joint = ep.plant.get_joint(j)  # among the force elements' contributions
             for a, d in enumerate(joint.GetDampingVector(pc)):
                 want[joint.velocity_start() + a] -= d * v[joint.velocity_start() + a]
         if not connected:
             want[lay.v_start] -= ext
-        np.testing.assert_allclose(applied + forces.generalized_forces(), want, rtol=1e-12,
-                                   atol=1e-9, err_msg=f"{robot}: force (ext {connected})")
-        np.testing.assert_allclose(ep.output_port("spring_torque").Eval(ctx), tau_e,
-                                   rtol=1e-12, atol=1e-9, err_msg=f"{robot}: spring torque")
+        np.testing.assert_allclose(
+            applied + forces.generalized_forces(),
+            want,
+            rtol=1e-12,
+            atol=1e-9,
+            err_msg=f"{robot}: force (ext {connected})",
+        )
+        np.testing.assert_allclose(
+            ep.output_port("spring_torque").Eval(ctx),
+            tau_e,
+            rtol=1e-12,
+            atol=1e-9,
+            err_msg=f"{robot}: spring torque",
+        )
         if lay.n_elastic:
             rotors = ep.motor_integrator
-            step = rotors.EvalUniquePeriodicDiscreteUpdate(
-                rotors.GetMyContextFromRoot(ctx)).get_vector().CopyToVector()
-            np.testing.assert_allclose(step, np.concatenate([th + h * thd_next, thd_next]),
-                                       rtol=1e-12, atol=1e-12, err_msg=f"{robot}: rotor step")
+            step = (
+                rotors.EvalUniquePeriodicDiscreteUpdate(rotors.GetMyContextFromRoot(ctx))
+                .get_vector()
+                .CopyToVector()
+            )
+            np.testing.assert_allclose(
+                step,
+                np.concatenate([th + h * thd_next, thd_next]),
+                rtol=1e-12,
+                atol=1e-12,
+                err_msg=f"{robot}: rotor step",
+            )
 
 
 def test_primitive_and_python_transmissions_simulate_alike():
@@ -416,8 +467,9 @@ def test_primitive_and_python_transmissions_simulate_alike():
         rng = np.random.default_rng(0)
         ep.input_port("motor_torque").FixValue(ctx, rng.uniform(-5, 5, ep.layout.n_measured))
         lay = ep.layout
-        q, v, th, thd = (rng.uniform(-0.1, 0.1, m) for m in (lay.n, lay.n, lay.n_elastic,
-                                                             lay.n_elastic))
+        q, v, th, thd = (
+            rng.uniform(-0.1, 0.1, m) for m in (lay.n, lay.n, lay.n_elastic, lay.n_elastic)
+        )
         ep.set_state(ctx, q, v, theta=th + q[lay.elastic], theta_dot=thd)
         Simulator(ep.diagram, ctx).AdvanceTo(0.3)
         runs.append(np.array(ep.output_port("state").Eval(ctx)))
@@ -429,7 +481,8 @@ def test_nonlinear_springs_keep_the_python_element_and_bad_transmission_is_refus
     from ej_drake.plant.transmission import TransmissionForces
 
     for robot in ("single_joint_fsj", "hand_arm"):  # FSJ-like springs
-        assert isinstance(make_discrete_elastic_plant(robot, 1e-3).joint_side,
-                          TransmissionForces), robot
+        assert isinstance(
+            make_discrete_elastic_plant(robot, 1e-3).joint_side, TransmissionForces
+        ), robot
     with pytest.raises(ValueError, match="'auto' or 'python'"):
         make_discrete_elastic_plant("single_joint", 1e-3, transmission="c++")

@@ -24,8 +24,20 @@ DOCS = REPO / "docs"
 SHIPPED = ["ej_drake", "models", "README.md", "docs", "tutorials"]
 #: The team's working notes, which are not part of the repository.
 PRIVATE_NOTES = re.compile(r"DESIGN\.md|MODEL_DATA|DRAKE_NOTES|\.\./shared|\bSTYLE(\.md|\s+\d)")
-TEXT_SUFFIXES = {".py", ".md", ".yaml", ".yml", ".urdf", ".sdf", ".xml", ".ipynb", ".txt",
-                 ".toml", ".css", ".json"}
+TEXT_SUFFIXES = {
+    ".py",
+    ".md",
+    ".yaml",
+    ".yml",
+    ".urdf",
+    ".sdf",
+    ".xml",
+    ".ipynb",
+    ".txt",
+    ".toml",
+    ".css",
+    ".json",
+}
 
 
 def markdown_files():
@@ -64,9 +76,21 @@ def anchors(path: Path) -> set:
 
 
 def test_the_docs_pages_exist():
-    names = ["index", "architecture", "port_contract", "scalars", "claims", "models",
-             "pydrake_pitfalls", "scenarios", "reliability", "api", "papers/keppler",
-             "papers/ott", "papers/giusti"]
+    names = [
+        "index",
+        "architecture",
+        "port_contract",
+        "scalars",
+        "claims",
+        "models",
+        "pydrake_pitfalls",
+        "scenarios",
+        "reliability",
+        "api",
+        "papers/keppler",
+        "papers/ott",
+        "papers/giusti",
+    ]
     missing = [n for n in names if not (DOCS / f"{n}.md").is_file()]
     assert not missing, f"docs pages missing: {missing}"
 
@@ -89,8 +113,10 @@ def test_every_relative_link_resolves(page):
 def test_link_check_sees_links_and_anchors(tmp_path):
     """The checker itself: it finds links outside code and reads headings' anchors."""
     page = tmp_path / "p.md"
-    page.write_text("# Top\n\n## The `x` part (y)\n\n[a](q.md) `[b](not.md)` [c](#top) "
-                    "[d](https://example.org)\n\n```\n[e](code.md)\n```\n")
+    page.write_text(
+        "# Top\n\n## The `x` part (y)\n\n[a](q.md) `[b](not.md)` [c](#top) "
+        "[d](https://example.org)\n\n```\n[e](code.md)\n```\n"
+    )
     assert relative_links(page) == ["q.md", "#top"]
     assert anchors(page) == {"top", "the-x-part-y"}
 
@@ -101,8 +127,12 @@ def _owned_files():
         files = [root] if root.is_file() else sorted(root.rglob("*"))
         for path in files:
             rel = path.relative_to(REPO).as_posix()
-            if ("_build" in path.parts or "__pycache__" in path.parts or not path.is_file()
-                    or path.suffix not in TEXT_SUFFIXES):
+            if (
+                "_build" in path.parts
+                or "__pycache__" in path.parts
+                or not path.is_file()
+                or path.suffix not in TEXT_SUFFIXES
+            ):
                 continue
             yield rel, path
 
@@ -143,17 +173,41 @@ def _spec_types():
     from ej_drake.sweep.spec import Axis, Case, Pendulum, Sample, Sweep
     from ej_drake.trajectories import FilteredStep, Hold, ViaPoints, ViaPointsFile
 
-    return [Scenario, Payload, Divergence, CheckSpec, MotorPd, KepplerPb, OttCompliance,
-            IdPb, ClassicalId, KinematicKalman, MomentumObserverSpec, SensorNoise,
-            ViaPoints, ViaPointsFile, FilteredStep, Hold, Sweep, Axis, Case, Sample, Pendulum]
+    return [
+        Scenario,
+        Payload,
+        Divergence,
+        CheckSpec,
+        MotorPd,
+        KepplerPb,
+        OttCompliance,
+        IdPb,
+        ClassicalId,
+        KinematicKalman,
+        MomentumObserverSpec,
+        SensorNoise,
+        ViaPoints,
+        ViaPointsFile,
+        FilteredStep,
+        Hold,
+        Sweep,
+        Axis,
+        Case,
+        Sample,
+        Pendulum,
+    ]
 
 
 def test_scenario_reference_documents_every_key():
     """docs/scenarios.md names every field of the scenario file, its sections, the
     controllers' entries, the trajectories and the sweep file."""
     documented = _documented("scenarios.md")
-    missing = [f"{cls.__name__}.{f.name}" for cls in _spec_types()
-               for f in dataclasses.fields(cls) if f.name not in documented]
+    missing = [
+        f"{cls.__name__}.{f.name}"
+        for cls in _spec_types()
+        for f in dataclasses.fields(cls)
+        if f.name not in documented
+    ]
     assert not missing, f"keys missing from docs/scenarios.md: {missing}"
 
 
@@ -166,8 +220,10 @@ def test_scenario_reference_lists_only_real_top_level_keys():
     table = text.split("## Top-level keys", 1)[1].split("\n#", 1)[0]
     rows = re.findall(r"^\| `([a-z_]+)` \|", table, re.M)
     fields = [f.name for f in dataclasses.fields(Scenario)]
-    assert sorted(rows) == sorted(fields), (sorted(set(rows) - set(fields)),
-                                            sorted(set(fields) - set(rows)))
+    assert sorted(rows) == sorted(fields), (
+        sorted(set(rows) - set(fields)),
+        sorted(set(fields) - set(rows)),
+    )
 
 
 # -- the robots page carries the robot files' numbers ------------------------------------
@@ -183,8 +239,14 @@ def _number(x: float) -> str:
     return re.escape(f"{x:g}")
 
 
-ROBOTS = ["single_joint", "single_joint_fsj", "hand_arm", "flexible_base_arm",
-          "flexible_base_arm_3d", "centauro_arm"]
+ROBOTS = [
+    "single_joint",
+    "single_joint_fsj",
+    "hand_arm",
+    "flexible_base_arm",
+    "flexible_base_arm_3d",
+    "centauro_arm",
+]
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
@@ -214,8 +276,11 @@ def test_robots_page_matches_the_robot_files(robot):
             wanted.add(f"{spring.stiffness:g}")
         elif isinstance(spring, Fsj):
             wanted.add(f"{math.degrees(spring.sigma):g} deg")
-    missing = [w for w in sorted(wanted)
-               if not re.search(r"(?<![\d.])" + re.escape(w) + r"(?![\d])", section)]
+    missing = [
+        w
+        for w in sorted(wanted)
+        if not re.search(r"(?<![\d.])" + re.escape(w) + r"(?![\d])", section)
+    ]
     assert not missing, f"docs/models.md, {robot}: {missing} not stated"
 
 
@@ -226,17 +291,28 @@ def _require_sphinx():
     missing = [m for m in ("sphinx", "myst_parser") if importlib.util.find_spec(m) is None]
     if not missing:
         return
-    message = f"SKIPPED: {', '.join(missing)} not installed; pip install -e \".[test]\""
+    message = f'SKIPPED: {", ".join(missing)} not installed; pip install -e ".[test]"'
     if os.environ.get("CI"):
-        pytest.fail(f"{', '.join(missing)} needed (CI is set); install: pip install \".[test]\"")
+        pytest.fail(f'{", ".join(missing)} needed (CI is set); install: pip install ".[test]"')
     warnings.warn(message, stacklevel=2)
     pytest.skip(message)
 
 
 #: Pages written by hand (the API reference is generated from docstrings).
-PAGES = ["index", "architecture", "port_contract", "scalars", "claims", "models",
-         "pydrake_pitfalls", "scenarios", "reliability", "papers/keppler", "papers/ott",
-         "papers/giusti"]
+PAGES = [
+    "index",
+    "architecture",
+    "port_contract",
+    "scalars",
+    "claims",
+    "models",
+    "pydrake_pitfalls",
+    "scenarios",
+    "reliability",
+    "papers/keppler",
+    "papers/ott",
+    "papers/giusti",
+]
 
 
 @pytest.mark.timeout(240)
@@ -248,23 +324,44 @@ def test_sphinx_build_has_no_warnings(tmp_path):
     _require_sphinx()
     out = tmp_path / "html"
     t0 = time.perf_counter()
-    r = subprocess.run([sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
-                        "-d", str(tmp_path / "doctrees"), str(DOCS), str(out)],
-                       capture_output=True, text=True, timeout=200)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "sphinx",
+            "-W",
+            "--keep-going",
+            "-q",
+            "-b",
+            "html",
+            "-d",
+            str(tmp_path / "doctrees"),
+            str(DOCS),
+            str(out),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=200,
+    )
     wall = time.perf_counter() - t0
     assert r.returncode == 0, f"sphinx-build -W failed:\n{r.stderr[-4000:]}"
     assert wall < 60, f"the docs build took {wall:.0f} s"
     api = (out / "api.html").read_text()
-    blocks = sum(len(re.findall(r"^\s*\.\. pydrake_system::", p.read_text(), re.M))
-                 for p in (REPO / "ej_drake").rglob("*.py"))
+    blocks = sum(
+        len(re.findall(r"^\s*\.\. pydrake_system::", p.read_text(), re.M))
+        for p in (REPO / "ej_drake").rglob("*.py")
+    )
     assert blocks >= 10, blocks
     assert api.count('<table class="pydrake-system') == blocks
     assert "<strong>ElasticPlant</strong>" in api and "<code class" in api
     unresolved = []
     for page in PAGES:
         html = (out / f"{page}.html").read_text()
-        for m in re.finditer(r'(<a [^>]*>)?<code class="xref py[^"]*"><span class="pre">'
-                             r'([^<]*)</span>', html):
+        for m in re.finditer(
+            r'(<a [^>]*>)?<code class="xref py[^"]*"><span class="pre">'
+            r"([^<]*)</span>",
+            html,
+        ):
             if not m.group(1):
                 unresolved.append(f"{page}: {m.group(2)}")
     assert not unresolved, f"cross-references that do not resolve: {unresolved}"

@@ -113,9 +113,13 @@ def test_ne_star_derivatives_along_trajectories(model):
 
     def at(t, order):
         qs = poly_state(dq, t)
-        return dyn.ne_star_derivatives(tree, qs[0], np.array(qs[1:order + 2]),
-                                       np.array(poly_state(dx, t)[:order + 1]),
-                                       np.array(poly_state(dy, t)[:order + 1]))
+        return dyn.ne_star_derivatives(
+            tree,
+            qs[0],
+            np.array(qs[1 : order + 2]),
+            np.array(poly_state(dx, t)[: order + 1]),
+            np.array(poly_state(dy, t)[: order + 1]),
+        )
 
     fd1 = (at(h, 0)[0] - at(-h, 0)[0]) / (2 * h)
     close(S[1], fd1, f"NE* 1st derivative n={n}", 1e-7)
@@ -123,14 +127,15 @@ def test_ne_star_derivatives_along_trajectories(model):
     close(S[2], fd2, f"NE* 2nd derivative n={n}", 1e-7)
     # reduces to EJNEA with x = qd, y = qdd
     d = random_state(n, seed + 2)
-    S_id = dyn.ne_star_derivatives(tree, d[0], np.array(d[1:4]), np.array(d[1:4]),
-                                   np.array(d[2:5]))
+    S_id = dyn.ne_star_derivatives(tree, d[0], np.array(d[1:4]), np.array(d[1:4]), np.array(d[2:5]))
     close(S_id, np.array(dyn.ejnea(tree, *d)), f"NE*(x=qd, y=qdd) = EJNEA n={n}", 1e-12)
     # switches: no gravity/damping equals subtracting g and D x series
-    S0 = dyn.ne_star_derivatives(tree, dq[0], np.array(dq[1:]), np.array(dx), np.array(dy),
-                                 gravity=False, damping=False)
-    Sg = dyn.ne_star_derivatives(tree, dq[0], np.array(dq[1:]), np.zeros((3, n)),
-                                 np.zeros((3, n)), damping=False)
+    S0 = dyn.ne_star_derivatives(
+        tree, dq[0], np.array(dq[1:]), np.array(dx), np.array(dy), gravity=False, damping=False
+    )
+    Sg = dyn.ne_star_derivatives(
+        tree, dq[0], np.array(dq[1:]), np.zeros((3, n)), np.zeros((3, n)), damping=False
+    )
     close(S - S0, Sg + tree.damping * np.array(dx), f"gravity/damping switches n={n}", 1e-12)
 
 
@@ -149,8 +154,12 @@ def test_forward_dynamics_round_trip(model):
         close(dyn.forward_dynamics(tree, d[0], d[1], tau), d[2], "forward_dynamics", 1e-9)
         # without gravity / damping: consistent with the switched ID
         tau0 = dyn.inverse_dynamics(tree, d[0], d[1], d[2], gravity=False, damping=False)
-        close(dyn.forward_dynamics(tree, d[0], d[1], tau0, gravity=False, damping=False), d[2],
-              "forward_dynamics without gravity/damping", 1e-9)
+        close(
+            dyn.forward_dynamics(tree, d[0], d[1], tau0, gravity=False, damping=False),
+            d[2],
+            "forward_dynamics without gravity/damping",
+            1e-9,
+        )
         # (15) literally: qdd = M^-1 (tau - n)
         M = dyn.mass_matrix(tree, d[0])
         nq = dyn.inverse_dynamics(tree, d[0], d[1], np.zeros(n))
@@ -171,8 +180,9 @@ def test_partitioned_forward_series_against_drake(model):
     n = tree.n
 
     def obj(a):
-        return np.array([AutoDiffXd(float(x), [1.0]) for x in np.ravel(a)],
-                        dtype=object).reshape(np.shape(a))
+        return np.array([AutoDiffXd(float(x), [1.0]) for x in np.ravel(a)], dtype=object).reshape(
+            np.shape(a)
+        )
 
     q, qd = random_state(n, seed + 100)[:2]
     TAU = np.random.default_rng(seed).uniform(-5, 5, (3, n))
@@ -183,17 +193,22 @@ def test_partitioned_forward_series_against_drake(model):
     for unknown in ([n - 1], list(range(n // 2, n)), list(range(0, n, 2)), list(range(n))):
         unknown = np.array(unknown)
         known = np.setdiff1d(np.arange(n), unknown)
-        rows = dyn.forward_series_partitioned(tree, q, qd, known, full[:, known], unknown,
-                                              TAU[:, unknown])
+        rows = dyn.forward_series_partitioned(
+            tree, q, qd, known, full[:, known], unknown, TAU[:, unknown]
+        )
         close(rows, full, f"partition {unknown.tolist()} vs full forward series", 1e-9)
         block = np.full((len(unknown), len(unknown)), np.nan)  # every entry is written
         forward_numba.crba_block(tree.idata, tree.fdata, q, tree.xm, tree.ic, unknown, block)
         close(block, M[np.ix_(unknown, unknown)], "M_uu vs Drake's CalcMassMatrix", 1e-10)
-        rows_ad = dyn.forward_series_partitioned(tree, obj(q), obj(qd), known,
-                                                 obj(full[:, known]), unknown,
-                                                 obj(TAU[:, unknown]))
-        close(np.vectorize(lambda a: a.value())(rows_ad).astype(float), rows,
-              "AutoDiffXd (generic) vs float (compiled)", 1e-9)
+        rows_ad = dyn.forward_series_partitioned(
+            tree, obj(q), obj(qd), known, obj(full[:, known]), unknown, obj(TAU[:, unknown])
+        )
+        close(
+            np.vectorize(lambda a: a.value())(rows_ad).astype(float),
+            rows,
+            "AutoDiffXd (generic) vs float (compiled)",
+            1e-9,
+        )
     # Wrong known rows move the solved rows (the partition reads them): the deepest
     # node is coupled to its ancestors.
     depth = [0] * n

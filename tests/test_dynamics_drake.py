@@ -37,19 +37,30 @@ def _check_against_drake(plant, tree, seed, label):
         close(dyn.mass_matrix(tree, q), M, f"{label}: CRBA mass matrix")
         eye = np.eye(n)
         z = np.zeros(n)
-        M_ne = np.stack([dyn.ne_star(tree, q, z, z, eye[j], gravity=False, damping=False)
-                         for j in range(n)], axis=1)
+        M_ne = np.stack(
+            [dyn.ne_star(tree, q, z, z, eye[j], gravity=False, damping=False) for j in range(n)],
+            axis=1,
+        )
         close(M_ne, M, f"{label}: M from NE* with unit vectors")
         close(dyn.coriolis_times(tree, q, v, v), Cv, f"{label}: C(q,qd) qd vs CalcBiasTerm")
         close(dyn.gravity(tree, q), -tau_g, f"{label}: g vs -CalcGravityGeneralizedForces")
-        close(dyn.inverse_dynamics(tree, q, v, vd), tau,
-              f"{label}: ID vs CalcInverseDynamics with force elements")
+        close(
+            dyn.inverse_dynamics(tree, q, v, vd),
+            tau,
+            f"{label}: ID vs CalcInverseDynamics with force elements",
+        )
         close(dyn.ne_star(tree, q, v, v, vd), tau, f"{label}: NE*(q,qd,qd,qdd) = ID")
         # switches: without damping, ID = M qdd + C qd + g
-        close(dyn.inverse_dynamics(tree, q, v, vd, damping=False), M @ vd + Cv - tau_g,
-              f"{label}: ID without damping")
-        close(dyn.inverse_dynamics(tree, q, v, vd, gravity=False, damping=False), M @ vd + Cv,
-              f"{label}: ID without gravity and damping")
+        close(
+            dyn.inverse_dynamics(tree, q, v, vd, damping=False),
+            M @ vd + Cv - tau_g,
+            f"{label}: ID without damping",
+        )
+        close(
+            dyn.inverse_dynamics(tree, q, v, vd, gravity=False, damping=False),
+            M @ vd + Cv,
+            f"{label}: ID without gravity and damping",
+        )
 
 
 @pytest.mark.parametrize("n_dof,seed,chain", CASES)
@@ -98,9 +109,11 @@ def test_christoffel_coriolis_matches_drake_mass_matrix_derivatives():
         close(ExtractValue(Mad), dyn.mass_matrix(tree, q), "M value")
         # NE* = M y + C x + g + D x
         y = random_state(n, seed + 50)[2]
-        close(dyn.ne_star(tree, q, v, x, y),
-              dyn.mass_matrix(tree, q) @ y + Cx_ref + dyn.gravity(tree, q) + tree.damping * x,
-              f"NE* decomposition, n={n}")
+        close(
+            dyn.ne_star(tree, q, v, x, y),
+            dyn.mass_matrix(tree, q) @ y + Cx_ref + dyn.gravity(tree, q) + tree.damping * x,
+            f"NE* decomposition, n={n}",
+        )
 
 
 ROBOTS = ["single_joint", "single_joint_fsj", "hand_arm", "flexible_base_arm", "centauro_arm"]
@@ -109,6 +122,7 @@ ROBOTS = ["single_joint", "single_joint_fsj", "hand_arm", "flexible_base_arm", "
 @pytest.mark.parametrize("name", ROBOTS)
 def test_order0_project_robots(name):
     import ej_drake.robot as robot_mod
+
     spec = robot_mod.load_robot(name)
     plant = robot_mod.make_multibody_plant(spec)
     tree = dyn.build_tree(plant)

@@ -46,9 +46,11 @@ def _all_outputs(tree, d, qd_override=None):
         "inverse_dynamics": dyn.inverse_dynamics(tree, q, qd, qdd),
         "ejnea": np.array(list(dyn.ejnea(tree, q, qd, qdd, q3, q4))),
         "ne_star_derivatives": dyn.ne_star_derivatives(
-            tree, q, np.array([qd, qdd, q3]), np.array([x, y, qd]), np.array([y, x, q3])),
+            tree, q, np.array([qd, qdd, q3]), np.array([x, y, qd]), np.array([y, x, q3])
+        ),
         "inverse_dynamics_derivatives": dyn.inverse_dynamics_derivatives(
-            tree, np.array([q, qd, qdd, q3, q4, qd])),
+            tree, np.array([q, qd, qdd, q3, q4, qd])
+        ),
         "mass_matrix": dyn.mass_matrix(tree, q),
         "gravity": dyn.gravity(tree, q),
         "coriolis_times": dyn.coriolis_times(tree, q, qd, x),
@@ -75,8 +77,11 @@ def test_float_path_equals_generic_float_path(model):
     """The generic module also runs on float64 arrays (direct call)."""
     tree, seed = model
     q, qd, qdd, q3, q4 = random_state(tree.n, seed + 1)
-    close(rnea_generic.id_series(tree, np.array([q, qd, qdd, q3, q4])),
-          np.array(dyn.ejnea(tree, q, qd, qdd, q3, q4)), "generic float vs numba EJNEA")
+    close(
+        rnea_generic.id_series(tree, np.array([q, qd, qdd, q3, q4])),
+        np.array(dyn.ejnea(tree, q, qd, qdd, q3, q4)),
+        "generic float vs numba EJNEA",
+    )
     close(rnea_generic.mass_matrix(tree, q), dyn.mass_matrix(tree, q), "NE* columns vs CRBA")
     # orders beyond the compiled workspace fall back to the generic path
     Q = np.array([q, qd, qdd, q3, q4, qd, qdd])  # order 4
@@ -131,6 +136,7 @@ ROBOTS = ["single_joint", "single_joint_fsj", "hand_arm", "flexible_base_arm", "
 @pytest.mark.parametrize("name", ROBOTS)
 def test_order1_project_robots(name):
     import ej_drake.robot as robot_mod
+
     plant = robot_mod.make_multibody_plant(robot_mod.load_robot(name))
     tree = dyn.build_tree(plant)
     pad = plant.ToAutoDiffXd()
@@ -141,8 +147,11 @@ def test_order1_project_robots(name):
     close(tau_dot, tau_dot_ref, f"{name}: tau_dot vs Drake AutoDiffXd", 1e-9)
     close(dyn.mass_matrix_dot(tree, d[0], d[1]), Mdot_ref, f"{name}: Mdot", 1e-9)
     d_ad = [InitializeAutoDiff(v).ravel() for v in d]
-    close(val(np.array(list(dyn.ejnea(tree, *d_ad)))), np.array(dyn.ejnea(tree, *d)),
-          f"{name}: AutoDiffXd path vs float path")
+    close(
+        val(np.array(list(dyn.ejnea(tree, *d_ad)))),
+        np.array(dyn.ejnea(tree, *d)),
+        f"{name}: AutoDiffXd path vs float path",
+    )
     qdd, q3 = dyn.forward_dynamics_derivatives(tree, d[0], d[1], tau, tau_dot)
     close(qdd, d[2], f"{name}: forward qdd", 1e-9)
     close(q3, d[3], f"{name}: forward q3", 1e-9)

@@ -57,10 +57,8 @@ def random_plant(n_dof, seed, *, chain=False, welds=True, gravity=None):
             parent = bodies[-1]
         else:
             parent = bodies[rng.integers(len(bodies))]
-        F = plant.AddFrame(
-            _offset_frame(f"F{k_body}", parent.body_frame(), random_pose(rng)))
-        M = plant.AddFrame(
-            _offset_frame(f"M{k_body}", body.body_frame(), random_pose(rng, 0.1)))
+        F = plant.AddFrame(_offset_frame(f"F{k_body}", parent.body_frame(), random_pose(rng)))
+        M = plant.AddFrame(_offset_frame(f"M{k_body}", body.body_frame(), random_pose(rng, 0.1)))
         kind = rng.random()
         is_weld = welds and kind < 0.2 and len(bodies) > 1
         if is_weld:
@@ -71,8 +69,9 @@ def random_plant(n_dof, seed, *, chain=False, welds=True, gravity=None):
             if kind < 0.7:
                 j = plant.AddJoint(RevoluteJoint(f"j{k_dof}", F, M, axis, damping))
             else:
-                j = plant.AddJoint(PrismaticJoint(
-                    f"j{k_dof}", F, M, axis, -np.inf, np.inf, damping))
+                j = plant.AddJoint(
+                    PrismaticJoint(f"j{k_dof}", F, M, axis, -np.inf, np.inf, damping)
+                )
             if rng.random() < 0.6:
                 a = plant.AddJointActuator(f"a{k_dof}", j)
                 a.set_default_rotor_inertia(rng.uniform(0.001, 0.05))

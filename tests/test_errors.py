@@ -109,20 +109,22 @@ def test_non_convex_spring(tmp_path):
 
 
 def test_negative_stiffness(tmp_path):
-    path = robot_yaml(
-        tmp_path, "!Elastic {spring: !Linear {stiffness: -5}, motor_inertia: 0.05}"
-    )
-    with pytest.raises(ValueError, match=r"robot.yaml: joints.joint.spring: spring stiffness is "
-                                         r"-5.0 \(finite and > 0\)"):
+    path = robot_yaml(tmp_path, "!Elastic {spring: !Linear {stiffness: -5}, motor_inertia: 0.05}")
+    with pytest.raises(
+        ValueError,
+        match=r"robot.yaml: joints.joint.spring: spring stiffness is "
+        r"-5.0 \(finite and > 0\)",
+    ):
         load_robot(path)
 
 
 def test_negative_inertia(tmp_path):
-    path = robot_yaml(
-        tmp_path, "!Elastic {spring: !Linear {stiffness: 100}, motor_inertia: -0.05}"
-    )
-    with pytest.raises(ValueError, match=r"robot.yaml: joints.joint.motor_inertia: got -0.05 "
-                                         r"\(finite and >= 0\)"):
+    path = robot_yaml(tmp_path, "!Elastic {spring: !Linear {stiffness: 100}, motor_inertia: -0.05}")
+    with pytest.raises(
+        ValueError,
+        match=r"robot.yaml: joints.joint.motor_inertia: got -0.05 "
+        r"\(finite and >= 0\)",
+    ):
         load_robot(path)
 
 
@@ -133,15 +135,21 @@ def test_negative_or_nan_spring_damping(tmp_path, value):
         f"!Elastic {{spring: !Linear {{stiffness: 100}}, motor_inertia: 0.05, "
         f"spring_damping: {value}}}",
     )
-    with pytest.raises(ValueError, match=r"robot.yaml: joints.joint.spring_damping: got .* "
-                                         r"\(finite and >= 0\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"robot.yaml: joints.joint.spring_damping: got .* "
+        r"\(finite and >= 0\)",
+    ):
         load_robot(path)
 
 
 def test_negative_spring_damping_scale(tmp_path):
     path = scenario_yaml(tmp_path, "robot: single_joint\nspring_damping_scale: -1.0\n")
-    with pytest.raises(ValueError, match=r"scenario.yaml: spring_damping_scale: got -1.0 "
-                                         r"\(finite and >= 0\)"):
+    with pytest.raises(
+        ValueError,
+        match=r"scenario.yaml: spring_damping_scale: got -1.0 "
+        r"\(finite and >= 0\)",
+    ):
         load_scenario(path)
 
 
@@ -162,8 +170,9 @@ def test_sigma_out_of_range(tmp_path):
 
 
 def test_unknown_robot_lists_shipped_ones():
-    with pytest.raises(FileNotFoundError,
-                       match=r"unknown robot 'r2d2' \(a robot YAML path, or shipped: .*hand_arm"):
+    with pytest.raises(
+        FileNotFoundError, match=r"unknown robot 'r2d2' \(a robot YAML path, or shipped: .*hand_arm"
+    ):
         load_robot("r2d2")
 
 
@@ -185,13 +194,17 @@ def test_cli_bad_input_exits_2_with_one_line(tmp_path):
         cwd=tmp_path,  # the installed package, not the source tree in the cwd
     )
     assert proc.returncode == 2 and "nothing_here.yaml: no such scenario file" in proc.stderr, (
-        proc.stderr)
+        proc.stderr
+    )
 
 
-@pytest.mark.parametrize("key,value,allowed", [
-    ("measurement", "sideways", "motor|link"),
-    ("virtual_derivatives", "both", "block|model|estimate"),
-])
+@pytest.mark.parametrize(
+    "key,value,allowed",
+    [
+        ("measurement", "sideways", "motor|link"),
+        ("virtual_derivatives", "both", "block|model|estimate"),
+    ],
+)
 def test_giusti_reading_keys_reject_unknown_values(tmp_path, key, value, allowed):
     """The Giusti keys that choose the signals: anything but the documented values
     exits 2 with one line naming the file, the key and the allowed values."""
@@ -205,9 +218,22 @@ def test_giusti_reading_keys_reject_unknown_values(tmp_path, key, value, allowed
         estimator: {{period: 0.001}}
         """,
     )
-    r = subprocess.run([sys.executable, "-m", "ej_drake.cli.main", "run", str(path),
-                        "--duration", "0.01", "--out", str(tmp_path / "out")],
-                       capture_output=True, text=True, cwd=tmp_path)
+    r = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "ej_drake.cli.main",
+            "run",
+            str(path),
+            "--duration",
+            "0.01",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "Traceback" not in r.stderr, r.stderr

@@ -42,8 +42,8 @@ def test_kalman_tracks_sinusoid_derivatives(period):
     spec = KinematicKalman(lowpass_cutoff=0.0, period=period)
     t, x = _run_filter(spec, SensorNoise(position_std=1e-4, velocity_std=2e-3))
     late = t > 1.0
-    acc = -W**2 * np.sin(W * t)
-    jerk = -W**3 * np.cos(W * t)
+    acc = -(W**2) * np.sin(W * t)
+    jerk = -(W**3) * np.cos(W * t)
     ea = np.sqrt(np.mean((x[0, late] - acc[late]) ** 2)) / np.sqrt(np.mean(acc[late] ** 2))
     ej = np.sqrt(np.mean((x[1, late] - jerk[late]) ** 2)) / np.sqrt(np.mean(jerk[late] ** 2))
     assert ea < 0.05, f"acceleration RMS error {ea:.3f} (period {period})"
@@ -73,15 +73,17 @@ def test_kalman_initial_state_and_sizes():
 def test_sensor_noise_has_the_set_std():
     b = DiagramBuilder()
     zero = b.AddSystem(ConstantVectorSource(np.zeros(4)))
-    port, _, _ = add_sensor_noise(b, zero.get_output_port(), 1, 1, SensorNoise(1e-3, 2e-2, 1e-3),
-                                  horizon=4.0)
+    port, _, _ = add_sensor_noise(
+        b, zero.get_output_port(), 1, 1, SensorNoise(1e-3, 2e-2, 1e-3), horizon=4.0
+    )
     log = LogVectorOutput(port, b, 1e-3)
     d = b.Build()
     sim = Simulator(d)
     sim.AdvanceTo(4.0)
     data = log.FindLog(sim.get_context()).data()
-    np.testing.assert_allclose(data.std(axis=1), [1e-3, 1e-3, 2e-2, 2e-2], rtol=0.1,
-                               err_msg="noise std per entry")
+    np.testing.assert_allclose(
+        data.std(axis=1), [1e-3, 1e-3, 2e-2, 2e-2], rtol=0.1, err_msg="noise std per entry"
+    )
 
 
 def test_friction_least_squares_recovers_coefficients():
@@ -139,7 +141,7 @@ def test_kalman_measurement_selection(measurement):
     B = kf.B()
     n, ne = 3, 2
     for j, k in ((0, 0), (1, None), (2, 1)):
-        cols = set(np.flatnonzero(np.any(B[4 * j:4 * j + 4] != 0, axis=0)))
+        cols = set(np.flatnonzero(np.any(B[4 * j : 4 * j + 4] != 0, axis=0)))
         if k is not None and measurement == "motor":
             expected = {n + k, 2 * n + ne + k}  # theta_k, theta_dot_k
         else:
@@ -162,10 +164,11 @@ def test_kalman_gain_matches_scipy_riccati(period):
 
     from ej_drake.estimation.kalman import chain_model
 
-    spec = KinematicKalman(snap_intensity=3e6, position_std=2e-4, velocity_std=5e-3,
-                           lowpass_cutoff=0.0, period=period)
+    spec = KinematicKalman(
+        snap_intensity=3e6, position_std=2e-4, velocity_std=5e-3, lowpass_cutoff=0.0, period=period
+    )
     A, G, C = chain_model()
-    V = np.diag([spec.position_std ** 2, spec.velocity_std ** 2])
+    V = np.diag([spec.position_std**2, spec.velocity_std**2])
     W = spec.snap_intensity * (G @ G.T)
     if period == 0:
         P = solve_continuous_are(A.T, C.T, W, V)
@@ -180,8 +183,12 @@ def test_kalman_gain_matches_scipy_riccati(period):
         L, Af = Ad @ P @ C.T @ np.linalg.inv(C @ P @ C.T + V), Ad
     kf = make_kinematic_kalman(spec, 1, 0)
     np.testing.assert_allclose(kf.B()[:4], L, rtol=1e-6, err_msg="Kalman gain L")
-    np.testing.assert_allclose(kf.A()[:4, :4], Af - L @ C, rtol=1e-6, atol=1e-9,
-                               err_msg="filter dynamics A - L C")
-    swapped = make_kinematic_kalman(dataclasses.replace(
-        spec, position_std=spec.velocity_std, velocity_std=spec.position_std), 1, 0)
+    np.testing.assert_allclose(
+        kf.A()[:4, :4], Af - L @ C, rtol=1e-6, atol=1e-9, err_msg="filter dynamics A - L C"
+    )
+    swapped = make_kinematic_kalman(
+        dataclasses.replace(spec, position_std=spec.velocity_std, velocity_std=spec.position_std),
+        1,
+        0,
+    )
     assert np.abs(swapped.B()[:4] - L).max() > 1e-2 * np.abs(L).max()

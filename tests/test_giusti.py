@@ -91,10 +91,12 @@ class DrakeRef:
     def id_along(self, Q, h=5e-4):
         """(tau, tau_dot, tau_ddot) of ID along q(t) = sum Q[k] t^k / k! by 5-point
         central differences (error O(h^4))."""
+
         def at(t):
             fac = [1, 1, 2, 6, 24, 120]
             qs = [sum(Q[k + i] * t**k / fac[k] for k in range(len(Q) - i)) for i in range(3)]
             return self.ID(*qs)
+
         m2, m1, t0, p1, p2 = (at(k * h) for k in (-2, -1, 0, 1, 2))
         d1 = (m2 - 8 * m1 + 8 * p1 - p2) / (12 * h)
         d2 = (-m2 + 16 * m1 - 30 * t0 + 16 * p1 - p2) / (12 * h**2)
@@ -123,8 +125,7 @@ def _evaluate(system, measured, desired, estimate=None):
 
 
 def _friction(model, w):
-    return model.motor_viscous * w + model.motor_coulomb * np.tanh(
-        w / model.coulomb_velocity_scale)
+    return model.motor_viscous * w + model.motor_coulomb * np.tanh(w / model.coulomb_velocity_scale)
 
 
 @pytest.mark.parametrize("measurement", ["motor", "link"])
@@ -170,35 +171,62 @@ def test_law_matches_closed_form(model, law, seed, measurement):
             tau, _, tdd = ref.id_along([q_d, qd_d, qdd_d, q3_d, 0 * q])
             ej = JK * tdd + J * qdd_d + tau
         expected = ej - JK * (M @ qa4 + ref.C_times(q, v, r) + lam * r) + f
-    system = GiustiController(model, law, k1, k2, k3, lam, p, friction="measured",
-                              measurement=measurement)
+    system = GiustiController(
+        model, law, k1, k2, k3, lam, p, friction="measured", measurement=measurement
+    )
     measured = np.concatenate([q, theta, v_link, theta_dot])
     u = _evaluate(system, measured, desired)
-    np.testing.assert_allclose(u, expected, rtol=1e-5, atol=1e-5 * np.abs(expected).max(),
-                               err_msg=f"{law}: controller vs closed form (seed {seed})")
+    np.testing.assert_allclose(
+        u,
+        expected,
+        rtol=1e-5,
+        atol=1e-5 * np.abs(expected).max(),
+        err_msg=f"{law}: controller vs closed form (seed {seed})",
+    )
     # The AutoDiffXd system computes the same torque.
     u_ad = _evaluate(system.ToAutoDiffXd(), measured, desired)
-    np.testing.assert_allclose([x.value() for x in u_ad], u, rtol=1e-10, atol=1e-9,
-                               err_msg=f"{law}: AutoDiffXd vs float")
+    np.testing.assert_allclose(
+        [x.value() for x in u_ad], u, rtol=1e-10, atol=1e-9, err_msg=f"{law}: AutoDiffXd vs float"
+    )
     if law in ("idpb", "id"):
         # With derivatives from the estimate port the same law results.
-        est = GiustiController(model, law, k1, k2, k3, lam, p, friction="measured",
-                               derivatives="estimate", measurement=measurement)
+        est = GiustiController(
+            model,
+            law,
+            k1,
+            k2,
+            k3,
+            lam,
+            p,
+            friction="measured",
+            derivatives="estimate",
+            measurement=measurement,
+        )
         u_est = _evaluate(est, measured, desired, np.concatenate([qdd, q3]))
-        np.testing.assert_allclose(u_est, u, rtol=1e-6, atol=1e-6,
-                                   err_msg=f"{law}: estimate port vs model-based")
+        np.testing.assert_allclose(
+            u_est, u, rtol=1e-6, atol=1e-6, err_msg=f"{law}: estimate port vs model-based"
+        )
 
 
 def test_friction_feedforward_uses_desired_velocity(model):
     rng = np.random.default_rng(5)
     q, v, theta, theta_dot, desired, K = _random_inputs(model, rng)
     measured = np.concatenate([q, theta, v, theta_dot])
-    a = _evaluate(GiustiController(model, "pdfc", KCB1, KCB2, KCB3, LAM, friction="desired"),
-                  measured, desired)
-    b = _evaluate(GiustiController(model, "pdfc", KCB1, KCB2, KCB3, LAM, friction="none"),
-                  measured, desired)
-    np.testing.assert_allclose(a - b, _friction(model, desired[2:4]), rtol=1e-12, atol=1e-12,
-                               err_msg="PDFC friction feedforward f(qd_d)")
+    a = _evaluate(
+        GiustiController(model, "pdfc", KCB1, KCB2, KCB3, LAM, friction="desired"),
+        measured,
+        desired,
+    )
+    b = _evaluate(
+        GiustiController(model, "pdfc", KCB1, KCB2, KCB3, LAM, friction="none"), measured, desired
+    )
+    np.testing.assert_allclose(
+        a - b,
+        _friction(model, desired[2:4]),
+        rtol=1e-12,
+        atol=1e-12,
+        err_msg="PDFC friction feedforward f(qd_d)",
+    )
 
 
 # ------------------------------------------------------------- closed loops
@@ -207,12 +235,22 @@ def _closed_loop(robot_path, law, offset, q_hold, control_period=0.0):
     from ej_drake.scenario import build_scenario
     from ej_drake.scenario.schema import LoadedScenario, Scenario
 
-    spec_cls = {"idpb": gm.IdPb, "fwd_idpb": gm.FwdIdPb, "id": gm.ClassicalId,
-                "pdfc": gm.Pdfc}[law]
-    spec = spec_cls(kcb1=[float(KCB1)], kcb2=[float(KCB2)], kcb3=[float(KCB3)], lam=LAM_LOOP,
-                    friction="measured")
-    sc = Scenario(description="test", robot=str(robot_path), controller=spec,
-                  control_period=control_period, initial_offset=list(offset), duration=1.0)
+    spec_cls = {"idpb": gm.IdPb, "fwd_idpb": gm.FwdIdPb, "id": gm.ClassicalId, "pdfc": gm.Pdfc}[law]
+    spec = spec_cls(
+        kcb1=[float(KCB1)],
+        kcb2=[float(KCB2)],
+        kcb3=[float(KCB3)],
+        lam=LAM_LOOP,
+        friction="measured",
+    )
+    sc = Scenario(
+        description="test",
+        robot=str(robot_path),
+        controller=spec,
+        control_period=control_period,
+        initial_offset=list(offset),
+        duration=1.0,
+    )
     sc.trajectory = _hold(q_hold)
     return build_scenario(LoadedScenario(sc, None))
 
@@ -249,8 +287,7 @@ def test_linearized_hold_is_stable(law, robot):
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
     assert ctx.num_discrete_state_groups() == 0, "Linearize needs a continuous loop"
-    lin = Linearize(built.diagram, ctx, InputPortSelection.kNoInput,
-                    OutputPortSelection.kNoOutput)
+    lin = Linearize(built.diagram, ctx, InputPortSelection.kNoInput, OutputPortSelection.kNoOutput)
     eig = np.linalg.eigvals(lin.A())
     assert np.all(eig.real < 0), f"{law} on {robot}: eigenvalues {np.sort_complex(eig)}"
 
@@ -261,10 +298,10 @@ def test_virtual_joint_state_rests_at_equilibrium(mixed_model):
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
     u = built.controller.GetOutputPort("motor_torque").Eval(
-        built.controller.GetMyContextFromRoot(ctx))
+        built.controller.GetMyContextFromRoot(ctx)
+    )
     g = built.plant.gravity_torque(ctx, np.array([0.3, -0.4]))
     np.testing.assert_allclose(u, g, atol=1e-6, err_msg="hold torque at rest")
-
 
 
 # ------------------------------------------- compiled path vs generic path
@@ -277,8 +314,9 @@ def _random_context(system, model, rng, nr):
     system.get_input_port(1).FixValue(ctx, desired)
     if system.HasInputPort("derivative_estimate"):
         system.GetInputPort("derivative_estimate").FixValue(ctx, rng.uniform(-3, 3, 4))
-    xv = np.concatenate([q[model.layout.rigid_in_measured] + rng.uniform(-0.01, 0.01, nr),
-                         rng.uniform(-1, 1, nr)])
+    xv = np.concatenate(
+        [q[model.layout.rigid_in_measured] + rng.uniform(-0.01, 0.01, nr), rng.uniform(-1, 1, nr)]
+    )
     if ctx.num_discrete_state_groups() == 2:  # sampled: [held u], [virtual motors]
         ctx.SetDiscreteState(1, xv)
     elif nr and not ctx.num_discrete_state_groups():
@@ -287,25 +325,44 @@ def _random_context(system, model, rng, nr):
 
 
 @pytest.mark.parametrize("robot", ["robot.yaml", "mixed.yaml"])
-@pytest.mark.parametrize("law,friction,derivatives,virtual,measurement", [
-    ("idpb", "measured", "estimate", "block", "motor"),
-    ("idpb", "measured", "estimate", "model", "link"),
-    ("fwd_idpb", "desired", "estimate", "block", "link"),
-    ("fwd_idpb", "desired", "estimate", "estimate", "motor"),
-    ("id", "none", "estimate", "block", "motor"), ("pdfc", "measured", "model", "block", "motor"),
-    ("pdfc", "desired", "model", "block", "link"), ("idpb", "desired", "model", "block", "motor"),
-    ("fwd_idpb", "measured", "model", "block", "link")])
+@pytest.mark.parametrize(
+    "law,friction,derivatives,virtual,measurement",
+    [
+        ("idpb", "measured", "estimate", "block", "motor"),
+        ("idpb", "measured", "estimate", "model", "link"),
+        ("fwd_idpb", "desired", "estimate", "block", "link"),
+        ("fwd_idpb", "desired", "estimate", "estimate", "motor"),
+        ("id", "none", "estimate", "block", "motor"),
+        ("pdfc", "measured", "model", "block", "motor"),
+        ("pdfc", "desired", "model", "block", "link"),
+        ("idpb", "desired", "model", "block", "motor"),
+        ("fwd_idpb", "measured", "model", "block", "link"),
+    ],
+)
 @pytest.mark.parametrize("period", [0.0, 1e-3])
-def test_compiled_law_matches_generic_path(robot, law, friction, derivatives, virtual,
-                                           measurement, period):
+def test_compiled_law_matches_generic_path(
+    robot, law, friction, derivatives, virtual, measurement, period
+):
     """The float system (one numba kernel) and the AutoDiffXd system (numpy) give the
     same [u; u_v] (and the sampled virtual motors' next state), including a Lambda
     schedule, every derivative source and both readings."""
     model = ControllerModel.from_robot(load_robot(DATA / robot))
-    system = GiustiController(model, law, KCB1, KCB2, KCB3, LAM, [40.0, 60.0],
-                              derivatives=derivatives, friction=friction,
-                              lam_times=[0.5], lam_scales=[0.25], period=period,
-                              virtual_derivatives=virtual, measurement=measurement)
+    system = GiustiController(
+        model,
+        law,
+        KCB1,
+        KCB2,
+        KCB3,
+        LAM,
+        [40.0, 60.0],
+        derivatives=derivatives,
+        friction=friction,
+        lam_times=[0.5],
+        lam_scales=[0.25],
+        period=period,
+        virtual_derivatives=virtual,
+        measurement=measurement,
+    )
     nr = 0 if law == "pdfc" else len(model.layout.rigid_in_measured)
     rng = np.random.default_rng(11)
     ctx, measured, desired, xv = _random_context(system, model, rng, nr)
@@ -319,21 +376,34 @@ def test_compiled_law_matches_generic_path(robot, law, friction, derivatives, vi
         ctx_ad.SetTime(t)
         u = system.GetOutputPort("giusti_terms").Eval(ctx)
         u_ad = [x.value() for x in ad.GetOutputPort("giusti_terms").Eval(ctx_ad)]
-        np.testing.assert_allclose(u, u_ad, rtol=1e-10, atol=1e-9,
-                                   err_msg=f"{law}/{friction}/{derivatives} on {robot}, t={t}")
+        np.testing.assert_allclose(
+            u,
+            u_ad,
+            rtol=1e-10,
+            atol=1e-9,
+            err_msg=f"{law}/{friction}/{derivatives} on {robot}, t={t}",
+        )
     if period > 0:
         # The sampled step: held torque (group 0) = the law's u, and the virtual
         # motors' next state (group 1), float and AutoDiffXd alike.
-        upd, upd_ad = (s.EvalUniquePeriodicDiscreteUpdate(c) for s, c in ((system, ctx),
-                                                                          (ad, ctx_ad)))
-        np.testing.assert_allclose(upd.get_vector(0).CopyToVector(),
-                                   system.GetOutputPort("giusti_terms").Eval(ctx)[:2],
-                                   rtol=1e-12, atol=1e-12, err_msg="held torque = u")
+        upd, upd_ad = (
+            s.EvalUniquePeriodicDiscreteUpdate(c) for s, c in ((system, ctx), (ad, ctx_ad))
+        )
+        np.testing.assert_allclose(
+            upd.get_vector(0).CopyToVector(),
+            system.GetOutputPort("giusti_terms").Eval(ctx)[:2],
+            rtol=1e-12,
+            atol=1e-12,
+            err_msg="held torque = u",
+        )
         for g in range(upd.num_groups()):
             np.testing.assert_allclose(
                 upd.get_vector(g).CopyToVector(),
-                [x.value() for x in upd_ad.get_vector(g).CopyToVector()], rtol=1e-12,
-                atol=1e-12, err_msg=f"sampled update group {g}: float vs AutoDiffXd")
+                [x.value() for x in upd_ad.get_vector(g).CopyToVector()],
+                rtol=1e-12,
+                atol=1e-12,
+                err_msg=f"sampled update group {g}: float vs AutoDiffXd",
+            )
 
 
 def test_sampled_virtual_motor_step_is_exact(mixed_model):
@@ -342,16 +412,27 @@ def test_sampled_virtual_motor_step_is_exact(mixed_model):
     from ej_drake.linalg import expm
 
     T, kv, jv = 1e-3, 100.0, 1e-3
-    system = GiustiController(mixed_model, "idpb", KCB1, KCB2, KCB3, LAM, period=T,
-                              friction="measured", virtual_stiffness=kv, virtual_inertia=jv)
+    system = GiustiController(
+        mixed_model,
+        "idpb",
+        KCB1,
+        KCB2,
+        KCB3,
+        LAM,
+        period=T,
+        friction="measured",
+        virtual_stiffness=kv,
+        virtual_inertia=jv,
+    )
     ctx, measured, _, xv = _random_context(system, mixed_model, np.random.default_rng(3), 1)
     u_v = system.GetOutputPort("giusti_terms").Eval(ctx)[2]
     q_r = measured[1]
     A = np.array([[0.0, 1.0, 0.0], [-kv / jv, 0.0, (u_v + kv * q_r) / jv], [0.0, 0.0, 0.0]])
     expected = (expm(A * T) @ np.array([xv[0], xv[1], 1.0]))[:2]
     new = system.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(1).CopyToVector()
-    np.testing.assert_allclose(new, expected, rtol=1e-9, atol=1e-12,
-                               err_msg="sampled virtual motor vs expm")
+    np.testing.assert_allclose(
+        new, expected, rtol=1e-9, atol=1e-12, err_msg="sampled virtual motor vs expm"
+    )
     # Sampled systems have discrete state (held torque, virtual motors), continuous
     # ones continuous virtual state.
     assert ctx.num_discrete_state_groups() == 2 and ctx.num_continuous_states() == 0
@@ -365,8 +446,7 @@ def test_sampled_closed_loop_converges(law):
     the mixed arm."""
     from ej_drake.scenario import simulate
 
-    built = _closed_loop(DATA / "mixed.yaml", law, [0.05, -0.05], [0.3, -0.4],
-                         control_period=1e-3)
+    built = _closed_loop(DATA / "mixed.yaml", law, [0.05, -0.05], [0.3, -0.4], control_period=1e-3)
     assert built.diagram.CreateDefaultContext().num_discrete_state_groups() >= 2
     log = simulate(built, duration=2.0)
     err = np.linalg.norm(log.error, axis=1)
@@ -417,10 +497,19 @@ def test_virtual_joint_rows_of_the_estimate(mixed_model, period):
         t = system.GetOutputPort("giusti_terms").Eval(ctx).copy()
         return np.array([x.value() for x in t]) if t.dtype == object else t
 
-    for system in (block_sys, block_sys.ToAutoDiffXd(), model_rows_sys,
-                   model_rows_sys.ToAutoDiffXd()):
-        np.testing.assert_allclose(terms(system, wrong), terms_model, rtol=1e-9, atol=1e-9,
-                                   err_msg="exact elastic rows, wrong rigid rows")
+    for system in (
+        block_sys,
+        block_sys.ToAutoDiffXd(),
+        model_rows_sys,
+        model_rows_sys.ToAutoDiffXd(),
+    ):
+        np.testing.assert_allclose(
+            terms(system, wrong),
+            terms_model,
+            rtol=1e-9,
+            atol=1e-9,
+            err_msg="exact elastic rows, wrong rigid rows",
+        )
     # Every row from the port: exact estimates give the model's law, wrong ones do not.
     np.testing.assert_allclose(terms(port_sys, exact), terms_model, rtol=1e-9, atol=1e-9)
     assert np.abs(terms(port_sys, wrong)[2:] - terms_model[2:]).max() > 1e-3
@@ -454,8 +543,16 @@ def test_block_rows_equal_forward_dynamics_with_exact_estimates(seed):
     lay = model.layout
     ie, ir = lay.elastic_in_measured, lay.rigid_in_measured
     n = lay.n_measured
-    system = GiustiController(model, "idpb", [8000.0], [1200.0], [60.0], [40.0],
-                              derivatives="estimate", measurement="link")
+    system = GiustiController(
+        model,
+        "idpb",
+        [8000.0],
+        [1200.0],
+        [60.0],
+        [40.0],
+        derivatives="estimate",
+        measurement="link",
+    )
     rng = np.random.default_rng(seed)
     q, v = rng.uniform(-1, 1, n), rng.uniform(-1, 1, n)
     K = np.array([s.stiffness_constant for s in model.springs])
@@ -481,8 +578,13 @@ def test_block_rows_equal_forward_dynamics_with_exact_estimates(seed):
     est[n + ir] = -1e3
     rows = system._block_derivatives(measured, xv, est)
     np.testing.assert_allclose(rows[ir], qdd[ir], rtol=1e-8, atol=1e-8, err_msg="qdd_r")
-    np.testing.assert_allclose(rows[n + ir], q3[ir], rtol=1e-4, atol=1e-4 * np.abs(q3).max(),
-                               err_msg="q3_r (finite difference in time)")
+    np.testing.assert_allclose(
+        rows[n + ir],
+        q3[ir],
+        rtol=1e-4,
+        atol=1e-4 * np.abs(q3).max(),
+        err_msg="q3_r (finite difference in time)",
+    )
     ad = np.array([AutoDiffXd(x, [1.0]) for x in measured])
     rows_ad = system._block_derivatives(ad, xv.astype(object), est.astype(object))
     values = [r.value() if hasattr(r, "value") else float(r) for r in rows_ad]
@@ -501,7 +603,10 @@ def test_block_rows_equal_forward_dynamics_with_exact_estimates(seed):
     np.testing.assert_allclose(
         system.GetOutputPort("giusti_terms").Eval(ctx),
         [x.value() for x in ad_sys.GetOutputPort("giusti_terms").Eval(ctx_ad)],
-        rtol=1e-10, atol=1e-8, err_msg="compiled vs generic step, block rows")
+        rtol=1e-10,
+        atol=1e-8,
+        err_msg="compiled vs generic step, block rows",
+    )
 
 
 def test_readings_diagnostic(tmp_path):
@@ -526,13 +631,22 @@ def test_readings_diagnostic(tmp_path):
     from ej_drake.analysis.loop import analysis_scenario
     from ej_drake.scenario import build_scenario, load_scenario
 
-    built = build_scenario(analysis_scenario(load_scenario("giusti_sawing_pdfc")),
-                           control_period=0.0, plant_robot=lambda r: r.without_coulomb())
+    built = build_scenario(
+        analysis_scenario(load_scenario("giusti_sawing_pdfc")),
+        control_period=0.0,
+        plant_robot=lambda r: r.without_coulomb(),
+    )
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
-    eig = np.linalg.eigvals(Linearize(built.diagram, ctx, InputPortSelection.kNoInput,
-                                      OutputPortSelection.kNoOutput,
-                                      equilibrium_check_tolerance=1e12).A())
+    eig = np.linalg.eigvals(
+        Linearize(
+            built.diagram,
+            ctx,
+            InputPortSelection.kNoInput,
+            OutputPortSelection.kNoOutput,
+            equilibrium_check_tolerance=1e12,
+        ).A()
+    )
     k = int(np.argmax(eig.real))
     cell = rows[0].split("|")[2].strip()
     assert cell == f"{eig[k].real:+.2f} ± {abs(eig[k].imag):.0f}j", (cell, eig[k])
@@ -560,13 +674,19 @@ def test_shipped_fast_fwd_idpb_loop_is_hurwitz_sliding():
     shipped = _scenario("giusti_fast_fwd_idpb")
     for side, stable in (("motor", True), ("link", False)):
         v = _variant(shipped, "fwd_idpb", controller={"measurement": side})
-        built = build_scenario(analysis_scenario(v), control_period=0.0,
-                               robot_map=lambda r: r.without_coulomb())
+        built = build_scenario(
+            analysis_scenario(v), control_period=0.0, robot_map=lambda r: r.without_coulomb()
+        )
         ctx = built.diagram.CreateDefaultContext()
         built.set_initial_conditions(ctx)
         assert ctx.num_discrete_state_groups() == 0
-        A = Linearize(built.diagram, ctx, InputPortSelection.kNoInput,
-                      OutputPortSelection.kNoOutput, equilibrium_check_tolerance=1e12).A()
+        A = Linearize(
+            built.diagram,
+            ctx,
+            InputPortSelection.kNoInput,
+            OutputPortSelection.kNoOutput,
+            equilibrium_check_tolerance=1e12,
+        ).A()
         re = np.linalg.eigvals(A).real.max()
         assert (re < 0) == stable, f"{side} reading: rightmost Re {re:+.3f}"
 
@@ -580,8 +700,12 @@ def test_sawing_lambda_schedule_reaches_the_torque():
     = 2 on every joint whose Lambda r term is not negligible."""
     from ej_drake.experiments import giusti as g
 
-    v = g._variant(g._scenario("giusti_sawing_pdfc"), "fwd_idpb",
-                   controller={"derivatives": "estimate"}, control_period=0.0)
+    v = g._variant(
+        g._scenario("giusti_sawing_pdfc"),
+        "fwd_idpb",
+        controller={"derivatives": "estimate"},
+        control_period=0.0,
+    )
     c = v.scenario.controller
     assert list(c.lam_times) == [7.0, 14.0] and list(c.lam_scales) == [0.5, 0.25], c
     from ej_drake.controllers.model import ControllerModel
@@ -609,8 +733,12 @@ def test_sawing_lambda_schedule_reaches_the_torque():
     np.testing.assert_array_equal(u(14.0), u17)
     big = np.abs(u3 - u10) > 1e-6 * np.abs(u3).max()
     assert big.sum() >= 4, (u3, u10)
-    np.testing.assert_allclose((u3 - u10)[big] / (u10 - u17)[big], 2.0, rtol=1e-9,
-                               err_msg="Lambda(t) = 1, 0.5, 0.25 times the same r")
+    np.testing.assert_allclose(
+        (u3 - u10)[big] / (u10 - u17)[big],
+        2.0,
+        rtol=1e-9,
+        err_msg="Lambda(t) = 1, 0.5, 0.25 times the same r",
+    )
 
 
 @pytest.mark.parametrize("law", ["idpb", "fwd_idpb"])
@@ -654,24 +782,45 @@ def test_mixed_arm_virtual_joint_law_matches_closed_form(mixed_model, law, measu
         ej = JK * tdd + J * qdd_d + tau
     u_law = ej - JK * (M @ qa4 + ref.C_times(q, w, r) + lam * r)
     f = mixed_model.motor_viscous * np.array([thd1, v[1]]) + mixed_model.motor_coulomb * np.tanh(
-        np.array([thd1, v[1]]) / mixed_model.coulomb_velocity_scale)
+        np.array([thd1, v[1]]) / mixed_model.coulomb_velocity_scale
+    )
     expected_u = np.array([u_law[0] + f[0], kv * (xv[0] - q[1]) + f[1]])
-    system = GiustiController(mixed_model, law, KCB1, KCB2, KCB3, LAM, friction="measured",
-                              measurement=measurement, virtual_stiffness=kv,
-                              virtual_inertia=jv)
+    system = GiustiController(
+        mixed_model,
+        law,
+        KCB1,
+        KCB2,
+        KCB3,
+        LAM,
+        friction="measured",
+        measurement=measurement,
+        virtual_stiffness=kv,
+        virtual_inertia=jv,
+    )
     ctx = system.CreateDefaultContext()
     system.get_input_port(0).FixValue(ctx, np.array([q[0], q[1], th1, v[0], v[1], thd1]))
     system.get_input_port(1).FixValue(ctx, desired)
     ctx.SetContinuousState(xv)
     terms = system.GetOutputPort("giusti_terms").Eval(ctx)
-    np.testing.assert_allclose(terms[:2], expected_u, rtol=1e-5,
-                               atol=1e-5 * np.abs(expected_u).max(), err_msg="applied torques")
-    np.testing.assert_allclose(terms[2], u_law[1], rtol=1e-5, atol=1e-5 * abs(u_law[1]),
-                               err_msg="virtual motor input u_v")
+    np.testing.assert_allclose(
+        terms[:2],
+        expected_u,
+        rtol=1e-5,
+        atol=1e-5 * np.abs(expected_u).max(),
+        err_msg="applied torques",
+    )
+    np.testing.assert_allclose(
+        terms[2], u_law[1], rtol=1e-5, atol=1e-5 * abs(u_law[1]), err_msg="virtual motor input u_v"
+    )
     # The virtual motor obeys J_v theta_v'' + K_v (theta_v - q_r) = u_v.
     xdot = system.EvalTimeDerivatives(ctx).CopyToVector()
-    np.testing.assert_allclose(xdot, [xv[1], (u_law[1] - kv * (xv[0] - q[1])) / jv],
-                               rtol=1e-5, atol=1e-3, err_msg="virtual motor dynamics")
+    np.testing.assert_allclose(
+        xdot,
+        [xv[1], (u_law[1] - kv * (xv[0] - q[1])) / jv],
+        rtol=1e-5,
+        atol=1e-3,
+        err_msg="virtual motor dynamics",
+    )
 
 
 def test_scenario_default_virtual_joint_is_the_papers(mixed_model):
@@ -686,12 +835,18 @@ def test_scenario_default_virtual_joint_is_the_papers(mixed_model):
     ctx = system.CreateDefaultContext()
     rng = np.random.default_rng(7)
     q, v = rng.uniform(-1, 1, 2), rng.uniform(-1, 1, 2)
-    system.get_input_port(0).FixValue(ctx, np.array([q[0], q[1], q[0] + 0.01, v[0], v[1],
-                                                     v[0] + 0.2]))
+    system.get_input_port(0).FixValue(
+        ctx, np.array([q[0], q[1], q[0] + 0.01, v[0], v[1], v[0] + 0.2])
+    )
     system.get_input_port(1).FixValue(ctx, rng.uniform(-1, 1, 10))
     xv = np.array([q[1] + 0.03, v[1] - 0.2])
     ctx.SetContinuousState(xv)
     u_v = system.GetOutputPort("giusti_terms").Eval(ctx)[2]
     xdot = system.EvalTimeDerivatives(ctx).CopyToVector()
-    np.testing.assert_allclose(xdot, [xv[1], (u_v - kv * (xv[0] - q[1])) / jv], rtol=1e-9,
-                               atol=1e-9, err_msg="virtual joint of a default scenario entry")
+    np.testing.assert_allclose(
+        xdot,
+        [xv[1], (u_v - kv * (xv[0] - q[1])) / jv],
+        rtol=1e-9,
+        atol=1e-9,
+        err_msg="virtual joint of a default scenario entry",
+    )

@@ -73,20 +73,30 @@ def test_A_and_a_match_finite_differences(model):
         return keppler_terms(model, qq, th, vv, thd, desired_shift(des, h), ctrl._damping).eta
 
     eps = 1e-6
-    J = np.column_stack([(eta(theta + eps * e, q, qd, 0) - eta(theta - eps * e, q, qd, 0))
-                         / (2 * eps) for e in np.eye(4)])
+    J = np.column_stack(
+        [
+            (eta(theta + eps * e, q, qd, 0) - eta(theta - eps * e, q, qd, 0)) / (2 * eps)
+            for e in np.eye(4)
+        ]
+    )
     np.testing.assert_allclose(np.linalg.inv(J), np.diag(T.A), atol=1e-7, err_msg="A")
-    drift = (eta(theta, q + eps * qd, qd + eps * T.qdd, eps)
-             - eta(theta, q - eps * qd, qd - eps * T.qdd, -eps)) / (2 * eps)
+    drift = (
+        eta(theta, q + eps * qd, qd + eps * T.qdd, eps)
+        - eta(theta, q - eps * qd, qd - eps * T.qdd, -eps)
+    ) / (2 * eps)
     np.testing.assert_allclose(-np.linalg.inv(J) @ drift, T.a, atol=1e-6, err_msg="a")
     np.testing.assert_allclose(T.A * T.eta_dot + T.a, thd, atol=1e-12, err_msg="(12)")
 
 
 def _hold_scenario(damping="constant", offset=(0.03, -0.02, 0.03, -0.03)):
     sc = Scenario(
-        description="test", robot="hand_arm", trajectory=Hold(positions=list(HOLD)),
-        initial_offset=list(offset), controller=KepplerPb(damping=damping),
-        control_period=0.0, saturate=False,
+        description="test",
+        robot="hand_arm",
+        trajectory=Hold(positions=list(HOLD)),
+        initial_offset=list(offset),
+        controller=KepplerPb(damping=damping),
+        control_period=0.0,
+        saturate=False,
     )
     return LoadedScenario(scenario=sc, path=None)
 
@@ -113,8 +123,7 @@ def test_linearized_hold_is_stable():
     built = build_scenario(_hold_scenario("constant", offset=(0, 0, 0, 0)))
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
-    lin = Linearize(built.diagram, ctx, InputPortSelection.kNoInput,
-                    OutputPortSelection.kNoOutput)
+    lin = Linearize(built.diagram, ctx, InputPortSelection.kNoInput, OutputPortSelection.kNoOutput)
     eig = np.linalg.eigvals(lin.A())
     assert eig.size == 16
     assert np.max(eig.real) < 0, f"eigenvalues {np.sort_complex(eig)}"
@@ -170,8 +179,9 @@ def test_refuses_non_convex_spring_and_bad_kp(model):
     with pytest.raises(ValueError, match="positive definite"):
         KepplerController(model, KepplerPb(kp=list(kp.ravel())))
     with pytest.raises(ValueError, match="symmetric"):
-        KepplerController(model, KepplerPb(kp=list((np.eye(4) + np.triu(np.ones((4, 4)), 1))
-                                                   .ravel())))
+        KepplerController(
+            model, KepplerPb(kp=list((np.eye(4) + np.triu(np.ones((4, 4)), 1)).ravel()))
+        )
 
 
 def test_torque_uses_friction_compensation(model):
@@ -181,7 +191,8 @@ def test_torque_uses_friction_compensation(model):
     u1 = keppler_torque(model, ctrl._KP, ctrl._damping, x, d, True)[0]
     u0 = keppler_torque(model, ctrl._KP, ctrl._damping, x, d, False)[0]
     f = model.motor_viscous * thd + model.motor_coulomb * np.tanh(
-        thd / model.coulomb_velocity_scale)
+        thd / model.coulomb_velocity_scale
+    )
     np.testing.assert_allclose(u1 - u0, f, atol=1e-12)
 
 
@@ -199,8 +210,15 @@ def test_fast_path_matches_generic(model, damping):
         q, theta, qd, thd, des = _random_state(seed)
         x, d = np.concatenate([q, theta, qd, thd]), np.concatenate(des)
         te = np.random.default_rng(seed).standard_normal(8) if seed % 2 else None
-        u, T, _ = keppler_torque(model, ctrl._KP, ctrl._damping, x, d, True,
-                                 tau_ext=None if te is None else (te[:4], te[4:]))
+        u, T, _ = keppler_torque(
+            model,
+            ctrl._KP,
+            ctrl._damping,
+            x,
+            d,
+            True,
+            tau_ext=None if te is None else (te[:4], te[4:]),
+        )
         status, uf, eta, eta_dot = fast(x, d, te)
         assert status == 0
         np.testing.assert_allclose(uf, u, rtol=0, atol=1e-11 * np.max(np.abs(u)))
@@ -211,8 +229,9 @@ def test_fast_path_matches_generic(model, damping):
     ctrl.GetInputPort("measured_state").FixValue(c, x)
     ctrl.GetInputPort("desired").FixValue(c, d)
     u0 = keppler_torque(model, ctrl._KP, ctrl._damping, x, d, True)[0]
-    np.testing.assert_allclose(ctrl.GetOutputPort("motor_torque").Eval(c), u0,
-                               atol=1e-11 * np.max(np.abs(u0)))
+    np.testing.assert_allclose(
+        ctrl.GetOutputPort("motor_torque").Eval(c), u0, atol=1e-11 * np.max(np.abs(u0))
+    )
 
 
 def test_modal_damping_cholesky_jacobi_matches_numpy_path():
@@ -246,8 +265,7 @@ def test_spring_scale_scales_plant_and_controller():
         assert s10.torque(phi) == pytest.approx(10 * base.torque(phi), rel=1e-14)
         assert s10.stiffness(phi) == pytest.approx(10 * base.stiffness(phi), rel=1e-14)
     ld = _hold_scenario("constant")
-    ld10 = LoadedScenario(scenario=dataclasses.replace(ld.scenario, spring_scale=10.0),
-                          path=None)
+    ld10 = LoadedScenario(scenario=dataclasses.replace(ld.scenario, spring_scale=10.0), path=None)
     b1, b10 = build_scenario(ld), build_scenario(ld10)
     for b, f in ((b1, 1.0), (b10, 10.0)):
         for s in list(b.plant.side_config.springs) + list(b.controller_model.springs):
@@ -266,8 +284,9 @@ def test_impact_pendulum_clear_at_rest_and_hits_on_swing(model):
 
     pivot = K.impact_geometry(K._hand_position(model))
     sc = dataclasses.replace(_hold_scenario("constant").scenario, initial_offset=[])
-    built = build_scenario(LoadedScenario(scenario=sc, path=None),
-                           add_environment=K.impact_environment(pivot))
+    built = build_scenario(
+        LoadedScenario(scenario=sc, path=None), add_environment=K.impact_environment(pivot)
+    )
     plant = built.plant.plant
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
@@ -309,16 +328,21 @@ def test_modal_damping_gives_each_mode_its_damping_ratio():
     D_fast, V = np.empty((4, 4)), np.empty((4, 4))
     assert modal_damping_chol(np.linalg.cholesky(M), K, xi, V, False, D_fast) > 0
     for D in (modal_damping_matrix(M, K, xi), D_fast):
-        np.testing.assert_allclose(Q.T @ D @ Q, np.diag(2.0 * xi * np.sqrt(lam)),
-                                   atol=1e-9 * np.sqrt(lam.max()))
+        np.testing.assert_allclose(
+            Q.T @ D @ Q, np.diag(2.0 * xi * np.sqrt(lam)), atol=1e-9 * np.sqrt(lam.max())
+        )
         # The damping ratio of each mode of the damped system, from its eigenvalues.
-        A = np.block([[np.zeros((4, 4)), np.eye(4)],
-                      [-np.linalg.solve(M, K), -np.linalg.solve(M, D)]])
+        A = np.block(
+            [[np.zeros((4, 4)), np.eye(4)], [-np.linalg.solve(M, K), -np.linalg.solve(M, D)]]
+        )
         s = np.linalg.eigvals(A)
         s = s[np.argsort(np.abs(s))][::2]  # one of each conjugate pair, by |s| = sqrt(lambda)
         np.testing.assert_allclose(np.sort(-s.real / np.abs(s)), np.sort(xi), rtol=1e-8)
-    np.testing.assert_allclose(modal_damping_matrix([[2.0]], [[800.0]], 0.7),
-                               [[2.0 * 0.7 * np.sqrt(800.0 * 2.0)]], rtol=1e-12)
+    np.testing.assert_allclose(
+        modal_damping_matrix([[2.0]], [[800.0]], 0.7),
+        [[2.0 * 0.7 * np.sqrt(800.0 * 2.0)]],
+        rtol=1e-12,
+    )
 
 
 def test_impact_settling_time_of_a_known_decay():

@@ -13,9 +13,7 @@ def test_expm_rotation_and_nilpotent_chain():
     A = np.diag(np.ones(3), 1)  # 4-state chain of integrators
     T = 0.37
     E = expm(A * T)
-    chain = np.array(
-        [[1, T, T**2 / 2, T**3 / 6], [0, 1, T, T**2 / 2], [0, 0, 1, T], [0, 0, 0, 1]]
-    )
+    chain = np.array([[1, T, T**2 / 2, T**3 / 6], [0, 1, T, T**2 / 2], [0, 0, 1, T], [0, 0, 0, 1]])
     np.testing.assert_allclose(E, chain, rtol=0, atol=1e-14, err_msg="chain")
     big = np.array([[-300.0, 20.0], [5.0, -2.0]])
     lam, V = np.linalg.eig(big)

@@ -32,20 +32,39 @@ def _live_file(tmp_path):
 
 
 def test_offline_replay_prints_no_listening_line(tmp_path):
-    proc = subprocess.run(CLI + ["run", "single_joint_step", "--replay", "--duration", "0.2",
-                                 "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    proc = subprocess.run(
+        CLI
+        + [
+            "run",
+            "single_joint_step",
+            "--replay",
+            "--duration",
+            "0.2",
+            "--out",
+            str(tmp_path / "out"),
+        ],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
     assert proc.returncode == 0, proc.stderr
     text = proc.stdout + proc.stderr
     assert "listening" not in text.lower() and "http://" not in text, (
-        f"an offline replay announced a Meshcat server:\n{text}")
+        f"an offline replay announced a Meshcat server:\n{text}"
+    )
     assert (tmp_path / "out" / "replay.html").stat().st_size > 1e6
 
 
 def test_meshcat_true_with_exaggerate_is_refused(tmp_path):
-    proc = subprocess.run(CLI + ["run", str(_live_file(tmp_path)), "--exaggerate", "10",
-                                 "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    proc = subprocess.run(
+        CLI
+        + ["run", str(_live_file(tmp_path)), "--exaggerate", "10", "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert proc.returncode == 2, (proc.returncode, proc.stderr)
     assert "meshcat" in proc.stderr and "--exaggerate" in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
@@ -81,10 +100,13 @@ class _Lines:
 
 def test_meshcat_true_serves_a_live_session_until_ctrl_c(tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen(CLI + ["run", str(_live_file(tmp_path)), "--duration", "0.5",
-                                   "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            cwd=tmp_path)
+    proc = subprocess.Popen(
+        CLI + ["run", str(_live_file(tmp_path)), "--duration", "0.5", "--out", str(out)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        cwd=tmp_path,
+    )
     stdout, stderr = _Lines(proc.stdout), _Lines(proc.stderr)
     try:
         m = stdout.wait_for(r"Meshcat: (http://\S+)", 120)
@@ -112,8 +134,9 @@ def test_meshcat_true_serves_a_live_session_until_ctrl_c(tmp_path):
         try:
             rc = proc.wait(timeout=30)
         except subprocess.TimeoutExpired:
-            raise AssertionError(f"still running 30 s after Ctrl-C; stdout {stdout.lines}, "
-                                 f"stderr {stderr.lines}") from None
+            raise AssertionError(
+                f"still running 30 s after Ctrl-C; stdout {stdout.lines}, stderr {stderr.lines}"
+            ) from None
     finally:
         if proc.poll() is None:
             proc.kill()
@@ -149,8 +172,12 @@ def test_run_live_records_and_replay_iframe_inlines_the_page(tmp_path, recwarn):
     from ej_drake.viz.replay import make_meshcat, save_replay
 
     meshcat = make_meshcat()
-    live = run_live(load_scenario(scenarios_dir() / "single_joint_step.yaml"), meshcat,
-                    duration=0.2, realtime_rate=0.0)
+    live = run_live(
+        load_scenario(scenarios_dir() / "single_joint_step.yaml"),
+        meshcat,
+        duration=0.2,
+        realtime_rate=0.0,
+    )
     assert live.log.t[-1] >= 0.2 - 1e-9
     page = meshcat.StaticHtml()
     assert "animation" in page.lower() and len(page) > 1e6

@@ -42,18 +42,29 @@ def test_importing_every_module_keeps_the_backend(tmp_path):
     env = dict(os.environ, MPLBACKEND=INLINE, PYTHONPATH=str(PACKAGE.parent))
     # cwd outside the checkout: `python -c` puts the cwd first on sys.path, which would
     # import the source tree instead of the package this test process imported.
-    proc = subprocess.run([sys.executable, "-c", IMPORT_EVERYTHING], capture_output=True,
-                          text=True, env=env, timeout=300, cwd=tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-c", IMPORT_EVERYTHING],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+        cwd=tmp_path,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     got = json.loads(proc.stdout.strip().splitlines()[-1])
     assert Path(got["file"]).resolve().parent == PACKAGE, got["file"]
     # Every subpackage was walked (a walk that stopped early would prove nothing).
-    for expected in ("ej_drake.viz.plots", "ej_drake.cli.main", "ej_drake.sweep.figures",
-                     "ej_drake.experiments.report"):
+    for expected in (
+        "ej_drake.viz.plots",
+        "ej_drake.cli.main",
+        "ej_drake.sweep.figures",
+        "ej_drake.experiments.report",
+    ):
         assert expected in got["modules"], f"{expected} was not imported: {got['modules']}"
     assert got["before"] == INLINE, got["before"]
     assert got["after"] == INLINE, (
-        f"importing ej_drake changed matplotlib's backend from {INLINE} to {got['after']}")
+        f"importing ej_drake changed matplotlib's backend from {INLINE} to {got['after']}"
+    )
     assert not got["pyplot"], "importing ej_drake imported matplotlib.pyplot"
 
 
@@ -68,11 +79,16 @@ def _offending_calls(path: Path) -> list:
         elif isinstance(node, ast.ImportFrom):
             mod = node.module or ""
             if mod.startswith("matplotlib.pyplot") or (
-                    mod == "matplotlib" and any(a.name == "pyplot" for a in node.names)):
+                mod == "matplotlib" and any(a.name == "pyplot" for a in node.names)
+            ):
                 found.append(f"from {mod} import ...")
-        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute)
-              and node.func.attr == "use" and isinstance(node.func.value, ast.Name)
-              and node.func.value.id in ("matplotlib", "mpl")):
+        elif (
+            isinstance(node, ast.Call)
+            and isinstance(node.func, ast.Attribute)
+            and node.func.attr == "use"
+            and isinstance(node.func.value, ast.Name)
+            and node.func.value.id in ("matplotlib", "mpl")
+        ):
             found.append(f"{node.func.value.id}.use(...)")
     return [f"{path.relative_to(PACKAGE.parent)}:{x}" for x in found]
 

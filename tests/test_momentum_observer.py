@@ -79,12 +79,21 @@ def test_momentum_and_beta_match_drake(model):
         Mdot = (M(q + h * qd) - M(q - h * qd)) / (2 * h)
         p, beta = momentum_and_beta(model.tree, q, qd, tau)
         np.testing.assert_allclose(p, M(q) @ qd, atol=1e-12, err_msg="p = M qd")
-        np.testing.assert_allclose(beta, tau + Mdot @ qd - Cqd - g - d * qd, atol=1e-8,
-                                   err_msg="beta = tau_J + C^T qd - g - D qd")
-        pa, ba = momentum_and_beta(model.tree, np.array([AutoDiffXd(v) for v in q]),
-                                   np.array([AutoDiffXd(v) for v in qd]), tau.astype(object))
-        np.testing.assert_allclose([v.value() for v in ba], beta, atol=1e-12,
-                                   err_msg="AutoDiffXd beta")
+        np.testing.assert_allclose(
+            beta,
+            tau + Mdot @ qd - Cqd - g - d * qd,
+            atol=1e-8,
+            err_msg="beta = tau_J + C^T qd - g - D qd",
+        )
+        pa, ba = momentum_and_beta(
+            model.tree,
+            np.array([AutoDiffXd(v) for v in q]),
+            np.array([AutoDiffXd(v) for v in qd]),
+            tau.astype(object),
+        )
+        np.testing.assert_allclose(
+            [v.value() for v in ba], beta, atol=1e-12, err_msg="AutoDiffXd beta"
+        )
 
 
 def test_residual_step_closed_form():
@@ -105,10 +114,14 @@ def test_residual_step_closed_form():
 
 def _hold_scenario(period, gain, fed=False, torque="model", duration=1.0):
     sc = Scenario(
-        robot="hand_arm", trajectory=Hold(positions=HOLD),
+        robot="hand_arm",
+        trajectory=Hold(positions=HOLD),
         controller=KepplerPb(damping="constant", external_torque="observer" if fed else "none"),
-        control_period=period, saturate=False, duration=duration,
-        observer=MomentumObserverSpec(gain=[gain], torque=torque))
+        control_period=period,
+        saturate=False,
+        duration=duration,
+        observer=MomentumObserverSpec(gain=[gain], torque=torque),
+    )
     sc.simulator.accuracy = 1e-8
     return LoadedScenario(sc)
 
@@ -123,8 +136,9 @@ def _run(loaded, source, T, robot_map=None, extra_observers=()):
         builder.Connect(s.get_output_port(0), built.plant.diagram.GetInputPort("external_torque"))
         for obs in extra_observers:
             builder.AddSystem(obs)
-            builder.ConnectToSame(built.observer.GetInputPort("measured_state"),
-                                  obs.GetInputPort("measured_state"))
+            builder.ConnectToSame(
+                built.observer.GetInputPort("measured_state"), obs.GetInputPort("measured_state")
+            )
             sinks = []
             for name in ("external_torque_estimate", "external_torque_rate_estimate"):
                 sink = builder.AddSystem(VectorLogSink(4, publish_period=0.001))
@@ -132,8 +146,9 @@ def _run(loaded, source, T, robot_map=None, extra_observers=()):
                 sinks.append(sink)
             store.append((obs, sinks))
         sink = builder.AddNamedSystem("log_rate", VectorLogSink(4, publish_period=0.001))
-        builder.Connect(built.observer.GetOutputPort("external_torque_rate_estimate"),
-                        sink.get_input_port())
+        builder.Connect(
+            built.observer.GetOutputPort("external_torque_rate_estimate"), sink.get_input_port()
+        )
         built.loggers["rate"] = sink
 
     built = build_scenario(loaded, extra=extra, robot_map=robot_map)
@@ -148,8 +163,13 @@ def _run(loaded, source, T, robot_map=None, extra_observers=()):
     lg = built.loggers["external_torque_estimate"].FindLog(ctx)
     out = [(lg.sample_times(), lg.data().T, built.loggers["rate"].FindLog(ctx).data().T)]
     for _, (s_r, s_rate) in store:
-        out.append((s_r.FindLog(ctx).sample_times(), s_r.FindLog(ctx).data().T,
-                    s_rate.FindLog(ctx).data().T))
+        out.append(
+            (
+                s_r.FindLog(ctx).sample_times(),
+                s_r.FindLog(ctx).data().T,
+                s_rate.FindLog(ctx).data().T,
+            )
+        )
     return out
 
 
@@ -160,21 +180,26 @@ def test_constant_tau_ext_first_order_response(period):
     K_O tau e^(-K_O t): K_O K_f tau (e^(-K_O t) - e^(-K_f t)) / (K_f - K_O)."""
     K, Kf = 100.0, 1000.0
     tau = np.array([2.0, -3.0, 1.5, 1.0])
-    (t, r, rate), = _run(_hold_scenario(period, K), ConstantVectorSource(tau), 0.05)
+    ((t, r, rate),) = _run(_hold_scenario(period, K), ConstantVectorSource(tau), 0.05)
     k = int(np.argmin(np.abs(t - 1.0 / K)))
     assert abs(t[k] - 1.0 / K) < 1e-9, t[k]
     # Sampled: the trapezoid mean of beta is O(T^2) (the arm starts moving under the
     # step; about 3e-4 relative at 1 ms, a quarter of it at 0.5 ms).
     rtol = 1e-4 if period == 0 else 1e-3
-    np.testing.assert_allclose(r[k], (1 - np.exp(-1.0)) * tau, rtol=rtol,
-                               err_msg=f"r(1/K_O), period {period}")
-    np.testing.assert_allclose(r, (1 - np.exp(-K * t))[:, None] * tau,
-                               atol=rtol * np.abs(tau).max(),
-                               err_msg="r(t) = (1 - e^(-K_O t)) tau_ext")
+    np.testing.assert_allclose(
+        r[k], (1 - np.exp(-1.0)) * tau, rtol=rtol, err_msg=f"r(1/K_O), period {period}"
+    )
+    np.testing.assert_allclose(
+        r,
+        (1 - np.exp(-K * t))[:, None] * tau,
+        atol=rtol * np.abs(tau).max(),
+        err_msg="r(t) = (1 - e^(-K_O t)) tau_ext",
+    )
     # (sampled: both residuals are exact steps for a constant input, the same values)
     expected = K * Kf / (Kf - K) * (np.exp(-K * t) - np.exp(-Kf * t))[:, None] * tau
-    np.testing.assert_allclose(rate, expected, atol=1e-3 * np.max(np.abs(expected)),
-                               err_msg="filtered rate")
+    np.testing.assert_allclose(
+        rate, expected, atol=1e-3 * np.max(np.abs(expected)), err_msg="filtered rate"
+    )
 
 
 def _sine_interval_means(t0, t1):
@@ -188,8 +213,9 @@ def test_sinusoidal_tau_ext_continuous_and_sampled():
     at its interval means (closed form); and the two versions agree."""
     K = 50.0
     sampled = MomentumObserver(ControllerModel.from_robot("hand_arm"), [K], period=0.001)
-    (t, r, _), (ts, rs, _) = _run(_hold_scenario(0.0, K), Sine(AMP, W, PHASE), 0.6,
-                                  extra_observers=[sampled])
+    (t, r, _), (ts, rs, _) = _run(
+        _hold_scenario(0.0, K), Sine(AMP, W, PHASE), 0.6, extra_observers=[sampled]
+    )
 
     def part(tt):
         return AMP * K / (K**2 + W**2) * (K * np.sin(W * tt + PHASE) - W * np.cos(W * tt + PHASE))
@@ -202,8 +228,9 @@ def test_sinusoidal_tau_ext_continuous_and_sampled():
         ref[k] = a * ref[k - 1] + (1 - a) * _sine_interval_means(ts[k - 1], ts[k])
     np.testing.assert_allclose(rs, ref, atol=1e-4, err_msg="sampled residual vs exact step")
     assert np.allclose(ts, t), "both logged every 1 ms"
-    np.testing.assert_allclose(rs, r, atol=1e-3 * np.max(AMP),
-                               err_msg="sampled and continuous residuals")
+    np.testing.assert_allclose(
+        rs, r, atol=1e-3 * np.max(AMP), err_msg="sampled and continuous residuals"
+    )
 
 
 def test_zero_residual_in_free_motion():
@@ -212,15 +239,22 @@ def test_zero_residual_in_free_motion():
     from ej_drake.scenario import load_scenario
 
     base = load_scenario("keppler_tracking_constant")
-    loaded = dataclasses.replace(base, scenario=dataclasses.replace(
-        base.scenario, observer=MomentumObserverSpec(gain=[100.0]), duration=1.2))
+    loaded = dataclasses.replace(
+        base,
+        scenario=dataclasses.replace(
+            base.scenario, observer=MomentumObserverSpec(gain=[100.0]), duration=1.2
+        ),
+    )
     sampled = MomentumObserver(ControllerModel.from_robot("hand_arm"), [100.0], period=0.001)
-    (t, r, rate), (_, rs, rates) = _run(loaded, ConstantVectorSource(np.zeros(4)), 1.2,
-                                        extra_observers=[sampled])
+    (t, r, rate), (_, rs, rates) = _run(
+        loaded, ConstantVectorSource(np.zeros(4)), 1.2, extra_observers=[sampled]
+    )
     assert np.max(np.abs(r)) < 1e-4, f"continuous residual in free motion {np.abs(r).max():.3e}"
     assert np.max(np.abs(rs)) < 1e-3, f"sampled residual in free motion {np.abs(rs).max():.3e}"
     assert np.max(np.abs(rate)) < 1e-1 and np.max(np.abs(rates)) < 1.0, (
-        np.abs(rate).max(), np.abs(rates).max())
+        np.abs(rate).max(),
+        np.abs(rates).max(),
+    )
 
 
 def test_sensor_torque_equals_model_torque():
@@ -229,10 +263,12 @@ def test_sensor_torque_equals_model_torque():
     the measured deflection give the same residual."""
     outs = {}
     for torque in ("model", "sensor"):
-        outs[torque] = _run(_hold_scenario(0.001, 100.0, torque=torque),
-                            Sine(AMP, W, PHASE), 0.2, robot_map=damped)[0][1]
-    np.testing.assert_allclose(outs["sensor"], outs["model"], atol=1e-10,
-                               err_msg="sensor vs model tau_J")
+        outs[torque] = _run(
+            _hold_scenario(0.001, 100.0, torque=torque), Sine(AMP, W, PHASE), 0.2, robot_map=damped
+        )[0][1]
+    np.testing.assert_allclose(
+        outs["sensor"], outs["model"], atol=1e-10, err_msg="sensor vs model tau_J"
+    )
     assert np.max(np.abs(outs["model"])) > 0.5
 
 
@@ -246,14 +282,18 @@ def _eval(system, inputs, state=None, time=0.0):
             ctx.SetContinuousState(state)
         else:
             ctx.SetDiscreteState(state)
-    out = {name: system.GetOutputPort(name).Eval(ctx)
-           for name in ("external_torque_estimate", "external_torque_rate_estimate")}
+    out = {
+        name: system.GetOutputPort(name).Eval(ctx)
+        for name in ("external_torque_estimate", "external_torque_rate_estimate")
+    }
     if system.num_continuous_states():
         out["next"] = system.EvalTimeDerivatives(ctx).CopyToVector()
     else:
         out["next"] = system.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector().CopyToVector()
-    return {k: np.array([v.value() if hasattr(v, "value") else v for v in np.ravel(x)])
-            for k, x in out.items()}
+    return {
+        k: np.array([v.value() if hasattr(v, "value") else v for v in np.ravel(x)])
+        for k, x in out.items()
+    }
 
 
 @pytest.mark.parametrize("period", [0.0, 0.001], ids=["continuous", "sampled"])
@@ -278,8 +318,13 @@ def test_compiled_path_matches_generic_autodiff(model, period, torque):
         f = _eval(obs, inputs, state, time)
         g = _eval(ad, inputs, state, time)
         for key in f:
-            np.testing.assert_allclose(f[key], g[key], rtol=1e-11, atol=1e-10,
-                                       err_msg=f"{key}, period {period}, torque {torque}")
+            np.testing.assert_allclose(
+                f[key],
+                g[key],
+                rtol=1e-11,
+                atol=1e-10,
+                err_msg=f"{key}, period {period}, torque {torque}",
+            )
 
 
 def test_observer_fed_keppler_torque_and_linearization():
@@ -293,8 +338,12 @@ def test_observer_fed_keppler_torque_and_linearization():
     x, d = _measured(4), np.concatenate([HOLD, np.zeros(16)])
     r, rate = np.array([1.0, -2.0, 0.5, 0.3]), np.array([30.0, 10.0, -20.0, 5.0])
     ctx = ctrl.CreateDefaultContext()
-    for name, v in (("measured_state", x), ("desired", d), ("external_torque_estimate", r),
-                    ("external_torque_rate_estimate", rate)):
+    for name, v in (
+        ("measured_state", x),
+        ("desired", d),
+        ("external_torque_estimate", r),
+        ("external_torque_rate_estimate", rate),
+    ):
         ctrl.GetInputPort(name).FixValue(ctx, v)
     u = ctrl.GetOutputPort("motor_torque").Eval(ctx)
     u_ref, _, _ = keppler_torque(m, ctrl._KP, ctrl._damping, x, d, True, tau_ext=(r, rate))
@@ -306,8 +355,7 @@ def test_observer_fed_keppler_torque_and_linearization():
     cx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(cx)
     built.diagram.ToAutoDiffXd()
-    lin = Linearize(built.diagram, cx, InputPortSelection.kNoInput,
-                    OutputPortSelection.kNoOutput)
+    lin = Linearize(built.diagram, cx, InputPortSelection.kNoInput, OutputPortSelection.kNoOutput)
     eig = np.linalg.eigvals(lin.A())
     assert eig.size == 24 and np.max(eig.real) < 0, np.sort_complex(eig)
 
@@ -324,12 +372,19 @@ def _jacobian_contact_torque(built, ctx):
     for i in range(results.num_point_pair_contacts()):
         info = results.point_pair_contact_info(i)
         f_B = info.contact_force()  # on body B, at the contact point, world frame
-        for body, sign in ((plant.get_body(info.bodyB_index()), 1.0),
-                           (plant.get_body(info.bodyA_index()), -1.0)):
+        for body, sign in (
+            (plant.get_body(info.bodyB_index()), 1.0),
+            (plant.get_body(info.bodyA_index()), -1.0),
+        ):
             p_BoC_B = body.EvalPoseInWorld(pc).inverse().multiply(info.contact_point())
             J = plant.CalcJacobianTranslationalVelocity(
-                pc, JacobianWrtVariable.kV, body.body_frame(), p_BoC_B, plant.world_frame(),
-                plant.world_frame())
+                pc,
+                JacobianWrtVariable.kV,
+                body.body_frame(),
+                p_BoC_B,
+                plant.world_frame(),
+                plant.world_frame(),
+            )
             tau += sign * J.T @ f_B
     return tau[built.plant.layout.v_start]
 
@@ -342,8 +397,12 @@ def impact():
     from ej_drake.experiments import keppler
 
     pivot = keppler.impact_geometry(keppler._hand_position(ControllerModel.from_robot("hand_arm")))
-    loaded = keppler._loaded("keppler_hold", trajectory=keppler._hold_traj(), initial_offset=[],
-                             observer=MomentumObserverSpec(gain=[100.0]))
+    loaded = keppler._loaded(
+        "keppler_hold",
+        trajectory=keppler._hold_traj(),
+        initial_offset=[],
+        observer=MomentumObserverSpec(gain=[100.0]),
+    )
     built = build_scenario(loaded, add_environment=keppler.impact_environment(pivot))
     sim = Simulator(built.diagram)
     ApplySimulatorConfig(loaded.scenario.simulator, sim)
@@ -370,8 +429,9 @@ def test_contact_torque_is_jacobian_transpose_of_contact_forces(impact):
     peak = max(np.abs(j).max() for _, j in pairs)
     assert peak > 10.0, peak
     for ours, expected in pairs:
-        np.testing.assert_allclose(ours, expected, rtol=0, atol=1e-9 * peak,
-                                   err_msg="generalized contact torque")
+        np.testing.assert_allclose(
+            ours, expected, rtol=0, atol=1e-9 * peak, err_msg="generalized contact torque"
+        )
 
 
 def test_sampled_residual_is_filtered_contact_torque(impact):
@@ -403,31 +463,49 @@ def test_filters_closed_form():
 
 def test_controller_without_observer_is_refused(tmp_path):
     path = tmp_path / "scenario.yaml"
-    path.write_text("robot: hand_arm\ntrajectory: !Hold {positions: [0.3, 0.2, 0.0, 1.3]}\n"
-                    "controller: !KepplerPb {external_torque: observer}\n")
+    path.write_text(
+        "robot: hand_arm\ntrajectory: !Hold {positions: [0.3, 0.2, 0.0, 1.3]}\n"
+        "controller: !KepplerPb {external_torque: observer}\n"
+    )
     from ej_drake.scenario import load_scenario
 
-    with pytest.raises(ValueError, match=r"scenario.yaml: observer: is missing; the controller "
-                                         r"reads external_torque_estimate"):
+    with pytest.raises(
+        ValueError,
+        match=r"scenario.yaml: observer: is missing; the controller "
+        r"reads external_torque_estimate",
+    ):
         build_scenario(load_scenario(path))
 
 
-@pytest.mark.parametrize("entry,expected", [
-    ("{gain: [0.0]}", "observer.gain: gain 'gain' is [0.0, 0.0, 0.0, 0.0] (finite and > 0"),
-    ("{gain: [-5.0]}", "observer.gain: gain 'gain' is [-5.0, -5.0, -5.0, -5.0] (finite and > 0"),
-    ("{gain: [.nan]}", "observer.gain: gain 'gain' has non-finite entries"),
-    ("{gain: [100.0, 100.0]}", "observer.gain: gain 'gain' has 2 entries; robot 'hand_arm' "
-     "needs 4"),
-    ("{gain: [100.0], rate_gain: [50.0]}", "observer.rate_gain: rate_gain [50.0, 50.0, 50.0, "
-     "50.0] with gain [100.0, 100.0, 100.0, 100.0] (above gain on every joint)"),
-    ("{torque: strain_gauge}", "observer.torque: got 'strain_gauge' (one of model|sensor)"),
-])
+@pytest.mark.parametrize(
+    "entry,expected",
+    [
+        ("{gain: [0.0]}", "observer.gain: gain 'gain' is [0.0, 0.0, 0.0, 0.0] (finite and > 0"),
+        (
+            "{gain: [-5.0]}",
+            "observer.gain: gain 'gain' is [-5.0, -5.0, -5.0, -5.0] (finite and > 0",
+        ),
+        ("{gain: [.nan]}", "observer.gain: gain 'gain' has non-finite entries"),
+        (
+            "{gain: [100.0, 100.0]}",
+            "observer.gain: gain 'gain' has 2 entries; robot 'hand_arm' needs 4",
+        ),
+        (
+            "{gain: [100.0], rate_gain: [50.0]}",
+            "observer.rate_gain: rate_gain [50.0, 50.0, 50.0, "
+            "50.0] with gain [100.0, 100.0, 100.0, 100.0] (above gain on every joint)",
+        ),
+        ("{torque: strain_gauge}", "observer.torque: got 'strain_gauge' (one of model|sensor)"),
+    ],
+)
 def test_bad_observer_entry_exits_2_naming_file_and_key(tmp_path, capsys, entry, expected):
     from ej_drake.cli.main import main
 
     path = tmp_path / "scenario.yaml"
-    path.write_text("robot: hand_arm\ntrajectory: !Hold {positions: [0.3, 0.2, 0.0, 1.3]}\n"
-                    f"controller: !KepplerPb {{external_torque: observer}}\nobserver: {entry}\n")
+    path.write_text(
+        "robot: hand_arm\ntrajectory: !Hold {positions: [0.3, 0.2, 0.0, 1.3]}\n"
+        f"controller: !KepplerPb {{external_torque: observer}}\nobserver: {entry}\n"
+    )
     assert main(["run", str(path), "--duration", "0.01", "--out", str(tmp_path / "o")]) == 2
     lines = capsys.readouterr().err.strip().splitlines()
     assert len(lines) == 1 and "scenario.yaml" in lines[0] and expected in lines[0], lines

@@ -75,21 +75,27 @@ def test_task_jacobian_matches_finite_differences(controller, tmp_path):
     q = np.r_[0.003, Q0 + 0.1]
     e, J, _ = task.evaluate(q, SET_POINT)
     h = 1e-7
-    J_fd = np.column_stack([
-        (task.evaluate(q + h * d, SET_POINT)[0] - task.evaluate(q - h * d, SET_POINT)[0])
-        / (2 * h) for d in np.eye(4)
-    ])
+    J_fd = np.column_stack(
+        [
+            (task.evaluate(q + h * d, SET_POINT)[0] - task.evaluate(q - h * d, SET_POINT)[0])
+            / (2 * h)
+            for d in np.eye(4)
+        ]
+    )
     np.testing.assert_allclose(J, J_fd, atol=1e-7, err_msg="planar de/dq")
     # spatial (6-D, rotation-vector error) on a rigid version of the 3-D hand_arm
     arm = models_dir() / "hand_arm" / "hand_arm.urdf"
     joints = ["shoulder_flexion", "shoulder_abduction", "upper_arm_rotation", "elbow_flexion"]
     path = tmp_path / "rigid_arm.yaml"
-    path.write_text(textwrap.dedent(f"""
+    path.write_text(
+        textwrap.dedent(f"""
         description: rigid 4-DoF arm
         model: {arm}
         base_body: stand
         joints:
-        """) + "".join(f"  {j}: !Rigid {{}}\n" for j in joints))
+        """)
+        + "".join(f"  {j}: !Rigid {{}}\n" for j in joints)
+    )
     task3 = OttTask(ControllerModel.from_robot(path), "hand", "spatial")
     assert task3.mode == "spatial" and task3.n_task == 6
     rng = np.random.default_rng(3)
@@ -97,10 +103,12 @@ def test_task_jacobian_matches_finite_differences(controller, tmp_path):
         q = rng.uniform(-1, 1, 4)
         f0 = task3.pose(rng.uniform(-1, 1, 4))
         _, J, _ = task3.evaluate(q, f0)
-        J_fd = np.column_stack([
-            (task3.evaluate(q + h * d, f0)[0] - task3.evaluate(q - h * d, f0)[0]) / (2 * h)
-            for d in np.eye(4)
-        ])
+        J_fd = np.column_stack(
+            [
+                (task3.evaluate(q + h * d, f0)[0] - task3.evaluate(q - h * d, f0)[0]) / (2 * h)
+                for d in np.eye(4)
+            ]
+        )
         np.testing.assert_allclose(J, J_fd, atol=2e-6, err_msg="spatial de/dq")
 
 
@@ -153,8 +161,10 @@ def test_controller_reads_only_arm_joints(controller):
     loaded = load_scenario(scenarios_dir() / "ott_move_3iter.yaml")
     built = build_scenario(loaded)
     c = built.controller
-    ports = {c.get_input_port(i).get_name(): c.get_input_port(i).size()
-             for i in range(c.num_input_ports())}
+    ports = {
+        c.get_input_port(i).get_name(): c.get_input_port(i).size()
+        for i in range(c.num_input_ports())
+    }
     assert ports == {"measured_state": 6, "desired": 15}, ports
     ctx = built.diagram.CreateDefaultContext()
     torques, gravities = [], []
@@ -234,8 +244,14 @@ def test_equilibrium_conditions_19_to_22_at_simulated_steady_state():
 
     sc.trajectory = Hold(positions=[0.02, -0.01, 0.0])
     F_ext = np.array([2.0, -3.0, 1.5])  # N, N, Nm in (x, z, angle)
-    _check_equilibrium_19_to_22(LoadedScenario(sc, loaded.path), F_ext, K_D, 5,
-                                tol=(1e-7, 1e-6, 1e-8, 1e-7), set_point=SET_POINT)
+    _check_equilibrium_19_to_22(
+        LoadedScenario(sc, loaded.path),
+        F_ext,
+        K_D,
+        5,
+        tol=(1e-7, 1e-6, 1e-8, 1e-7),
+        set_point=SET_POINT,
+    )
 
 
 def test_spatial_task_equilibrium_on_a_3d_flexible_base():
@@ -256,8 +272,9 @@ def test_spatial_task_equilibrium_on_a_3d_flexible_base():
     sc.simulator.accuracy = 1e-6
     K_d = np.asarray(sc.controller.stiffness, float)
     F_ext = np.array([4.0, -3.0, 6.0, 0.4, -0.3, 0.2])  # N and Nm on the task coordinates
-    built = _check_equilibrium_19_to_22(LoadedScenario(sc, loaded.path), F_ext, K_D=K_d,
-                                        iterations=5, tol=(1e-6, 1e-6, 1e-8, 1e-6))
+    built = _check_equilibrium_19_to_22(
+        LoadedScenario(sc, loaded.path), F_ext, K_D=K_d, iterations=5, tol=(1e-6, 1e-6, 1e-8, 1e-6)
+    )
     task = built.controller.task
     assert task.mode == "spatial" and task.n_task == 6 and len(task.passive) == 2
 
@@ -273,8 +290,10 @@ def _check_equilibrium_19_to_22(loaded, F_ext, K_D, iterations, tol, set_point=N
         # tau_ext = J(q)^T F_ext at the current configuration (Ott (2)), J = de/dq
         task = built.controller.task
         # the held set point (J of the rotation-vector error depends on it)
-        f0 = built.controller.set_point + np.asarray(
-            loaded.scenario.trajectory.positions, float)[: task.n_task]
+        f0 = (
+            built.controller.set_point
+            + np.asarray(loaded.scenario.trajectory.positions, float)[: task.n_task]
+        )
         n = built.plant.layout.n
 
         class Wrench(LeafSystem):
@@ -306,8 +325,7 @@ def _check_equilibrium_19_to_22(loaded, F_ext, K_D, iterations, tol, set_point=N
     tau_ext = J.T @ F_ext
     assert np.max(np.abs(log.v[-1])) < v_tol, log.v[-1]
     # (19): the base balances gravity, its spring and the external torque
-    np.testing.assert_allclose(g[ip], -task.K_b @ q[ip] + tau_ext[ip], atol=eq_tol,
-                               err_msg="(19)")
+    np.testing.assert_allclose(g[ip], -task.K_b @ q[ip] + tau_ext[ip], atol=eq_tol, err_msg="(19)")
     # (20): the arm joints balance gravity with the applied torque and tau_ext
     np.testing.assert_allclose(g[im], tau + tau_ext[im], atol=eq_tol, err_msg="(20)")
     # (22): x_b = x_b-bar(theta) (the controller's iterations)
@@ -377,8 +395,17 @@ def test_full_torque_matches_the_papers_formula(controller, model):
     d = np.zeros(15)
     d[:3] = offset
     controller.GetInputPort("desired").FixValue(c, d)
-    np.testing.assert_allclose(controller.GetOutputPort("base_estimate").Eval(c), x_b,
-                               rtol=1e-6, atol=1e-9, err_msg="x_b-bar, Ott (9)")
-    np.testing.assert_allclose(controller.GetOutputPort("motor_torque").Eval(c),
-                               tau_g + tau_c + tau_d, rtol=1e-6, atol=1e-6,
-                               err_msg="tau = g_m - J_m^T K_d e - J_m^T D_d J_m theta_dot")
+    np.testing.assert_allclose(
+        controller.GetOutputPort("base_estimate").Eval(c),
+        x_b,
+        rtol=1e-6,
+        atol=1e-9,
+        err_msg="x_b-bar, Ott (9)",
+    )
+    np.testing.assert_allclose(
+        controller.GetOutputPort("motor_torque").Eval(c),
+        tau_g + tau_c + tau_d,
+        rtol=1e-6,
+        atol=1e-6,
+        err_msg="tau = g_m - J_m^T K_d e - J_m^T D_d J_m theta_dot",
+    )

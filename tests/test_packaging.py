@@ -38,8 +38,11 @@ def test_the_wheel_ships_every_model_scenario_and_data_file(tmp_path):
 
     repo = Path(__file__).resolve().parents[1]  # the repository these tests belong to
     assert (repo / "pyproject.toml").is_file(), repo
-    r = subprocess.run([sys.executable, "-m", "pip", "wheel", "--no-deps",
-                        "-q", "-w", str(tmp_path), str(repo)], capture_output=True, text=True)
+    r = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(repo)],
+        capture_output=True,
+        text=True,
+    )
     assert r.returncode == 0, r.stderr
     (wheel,) = tmp_path.glob("ej_drake-*.whl")
     names = set(zipfile.ZipFile(wheel).namelist())
@@ -87,6 +90,7 @@ def test_house_rules_on_imports():
             broken += [f"{rel} imports {m}" for m in imports if m.startswith("ej_drake.cli")]
         for leaf in ("springs", "dynamics"):
             if rel.startswith(f"{leaf}/"):
-                broken += [f"{rel} imports {m}" for m in imports
-                           if not m.startswith(f"ej_drake.{leaf}")]
+                broken += [
+                    f"{rel} imports {m}" for m in imports if not m.startswith(f"ej_drake.{leaf}")
+                ]
     assert not broken, broken

@@ -24,8 +24,13 @@ def lossless(name):
     """The robot with every friction and damping term set to zero."""
     robot = copy.deepcopy(load_robot(name))
     for js in robot.spec.joints.values():
-        for field in ("motor_viscous", "motor_coulomb", "link_damping", "spring_damping",
-                      "damping"):
+        for field in (
+            "motor_viscous",
+            "motor_coulomb",
+            "link_damping",
+            "spring_damping",
+            "damping",
+        ):
             if hasattr(js, field):
                 setattr(js, field, 0.0)
     return robot
@@ -53,9 +58,7 @@ def test_energy_conserved_without_input_or_losses(name):
     ctx = sim.get_mutable_context()
     rng = np.random.default_rng(0)
     lay = ep.layout
-    q0 = ep.plant.GetPositions(ep.plant.GetMyContextFromRoot(ctx)) + 0.3 * rng.uniform(
-        -1, 1, lay.n
-    )
+    q0 = ep.plant.GetPositions(ep.plant.GetMyContextFromRoot(ctx)) + 0.3 * rng.uniform(-1, 1, lay.n)
     theta0 = q0[lay.elastic] + 0.05 * rng.uniform(-1, 1, lay.n_elastic)
     ep.set_state(ctx, q0, theta=theta0)
     ApplySimulatorConfig(
@@ -109,7 +112,7 @@ def test_spring_damping_dissipates_its_power():
         pc = ep.plant.GetMyContextFromRoot(ctx)
         q, v = ep.plant.GetPositions(pc), ep.plant.GetVelocities(pc)
         x = ep.diagram.GetOutputPort("motor_state").Eval(dctx)
-        th, thd = x[: lay.n_elastic], x[lay.n_elastic:]
+        th, thd = x[: lay.n_elastic], x[lay.n_elastic :]
         phid = thd - v[lay.elastic]
         expect = cfg.spring_torques(th - q[lay.elastic]) + cfg.d_s * phid
         np.testing.assert_allclose(sensor.Eval(dctx), expect, rtol=1e-12, atol=1e-12)
@@ -171,7 +174,10 @@ def test_link_accelerations_match_separate_multibody_plant(name):
         damping = np.array([ref.GetJointByName(n).default_damping() for n in lay.names])
         expected = np.linalg.solve(M, tau - c - g - damping * v)
         np.testing.assert_allclose(
-            qdd, expected, rtol=1e-9, atol=1e-9 * (1 + np.abs(expected).max()),
+            qdd,
+            expected,
+            rtol=1e-9,
+            atol=1e-9 * (1 + np.abs(expected).max()),
             err_msg=f"{name}: link accelerations differ",
         )
 
@@ -184,9 +190,7 @@ def test_single_joint_linearization_frequency():
     ep.set_state(ctx, [0.0])
     ep.diagram.GetInputPort("motor_torque").FixValue(ctx, [0.0])
     ep.diagram.GetInputPort("external_torque").FixValue(ctx, [0.0])
-    lin = Linearize(
-        ep.diagram, ctx, InputPortSelection.kNoInput, OutputPortSelection.kNoOutput
-    )
+    lin = Linearize(ep.diagram, ctx, InputPortSelection.kNoInput, OutputPortSelection.kNoOutput)
     eig = np.linalg.eigvals(lin.A())
     K = robot.spec.joints["joint"].spring.stiffness
     B = robot.spec.joints["joint"].motor_inertia
@@ -213,9 +217,13 @@ def test_autodiff_plant_matches_float_plant_and_finite_differences(name):
     ctx = d.CreateDefaultContext()
     rng = np.random.default_rng(8)
     q = 0.3 * rng.uniform(-1, 1, lay.n)
-    ep.set_state(ctx, q, rng.uniform(-1, 1, lay.n),
-                 q[lay.elastic] + 0.02 * rng.uniform(-1, 1, lay.n_elastic),
-                 rng.uniform(-1, 1, lay.n_elastic))
+    ep.set_state(
+        ctx,
+        q,
+        rng.uniform(-1, 1, lay.n),
+        q[lay.elastic] + 0.02 * rng.uniform(-1, 1, lay.n_elastic),
+        rng.uniform(-1, 1, lay.n_elastic),
+    )
     x0 = ctx.get_continuous_state_vector().CopyToVector()
     u0 = rng.uniform(-5, 5, lay.n_measured)
     nx, nu = len(x0), len(u0)
@@ -231,15 +239,28 @@ def test_autodiff_plant_matches_float_plant_and_finite_differences(name):
     ad.GetInputPort("motor_torque").FixValue(ctx_ad, xu[nx:])
     xdot_ad = ad.EvalTimeDerivatives(ctx_ad).CopyToVector()
     xdot = f(x0, u0)
-    np.testing.assert_allclose(ExtractValue(xdot_ad).ravel(), xdot, rtol=1e-10, atol=1e-10,
-                               err_msg=f"{name}: AutoDiffXd vs float derivatives")
+    np.testing.assert_allclose(
+        ExtractValue(xdot_ad).ravel(),
+        xdot,
+        rtol=1e-10,
+        atol=1e-10,
+        err_msg=f"{name}: AutoDiffXd vs float derivatives",
+    )
     h = 1e-6
     fd = np.column_stack(
-        [(f(x0 + h * e[:nx], u0 + h * e[nx:]) - f(x0 - h * e[:nx], u0 - h * e[nx:])) / (2 * h)
-         for e in np.eye(nx + nu)])
+        [
+            (f(x0 + h * e[:nx], u0 + h * e[nx:]) - f(x0 - h * e[:nx], u0 - h * e[nx:])) / (2 * h)
+            for e in np.eye(nx + nu)
+        ]
+    )
     grad = ExtractGradient(xdot_ad)
-    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-5 * max(1.0, np.abs(fd).max()),
-                               err_msg=f"{name}: d xdot / d(x, u) vs central differences")
+    np.testing.assert_allclose(
+        grad,
+        fd,
+        rtol=1e-5,
+        atol=1e-5 * max(1.0, np.abs(fd).max()),
+        err_msg=f"{name}: d xdot / d(x, u) vs central differences",
+    )
     assert np.abs(grad).max() > 1.0, "no derivative information"
 
 
@@ -271,7 +292,9 @@ def test_compiled_joint_side_equals_generic_path(name):
     for with_ext in (False, True):
         q = rng.uniform(-1, 1, lay.n)
         ep.set_state(
-            ctx, q, rng.uniform(-2, 2, lay.n),
+            ctx,
+            q,
+            rng.uniform(-2, 2, lay.n),
             q[lay.elastic] + 0.05 * rng.uniform(-1, 1, lay.n_elastic),
             rng.uniform(-0.05, 0.05, lay.n_elastic),
         )

@@ -101,25 +101,37 @@ def test_entry_point_registers_for_the_command_line(tmp_path):
     site = _module(tmp_path)
     dist = site / "ej_plugin_example-0.1.dist-info"
     dist.mkdir()
-    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: ej-plugin-example\n"
-                                   "Version: 0.1\n")
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: ej-plugin-example\nVersion: 0.1\n")
     (dist / "entry_points.txt").write_text(
-        "[ej_drake.controllers]\nconstant = ej_plugin_example:register\n")
+        "[ej_drake.controllers]\nconstant = ej_plugin_example:register\n"
+    )
     path = tmp_path / "s.yaml"
     path.write_text(SCENARIO.replace("torque: [2.5]", "torque: [1.5], gain: 0.0"))
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
-        [str(site), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep)}
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join([str(site), os.environ.get("PYTHONPATH", "")]).rstrip(
+            os.pathsep
+        ),
+    }
     cli = Path(sys.executable).parent / "ej-drake"
-    proc = subprocess.run([str(cli), "run", str(path), "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, cwd=tmp_path, env=env)
+    proc = subprocess.run(
+        [str(cli), "run", str(path), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env=env,
+    )
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
     assert metrics["max_motor_torque"] == [1.5], metrics
     # Without the plugin on the path the tag is unknown (exit 2, one line).
-    proc = subprocess.run([str(cli), "run", str(path), "--out", str(tmp_path / "o2")],
-                          capture_output=True, text=True, cwd=tmp_path)
-    assert proc.returncode == 2 and "unknown type tag '!ConstantTorque'" in proc.stderr, (
-        proc.stderr)
+    proc = subprocess.run(
+        [str(cli), "run", str(path), "--out", str(tmp_path / "o2")],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+    )
+    assert proc.returncode == 2 and "unknown type tag '!ConstantTorque'" in proc.stderr, proc.stderr
 
 
 def _package(root, name="my_arm"):
@@ -128,8 +140,9 @@ def _package(root, name="my_arm"):
 
     pkg = root / name
     (pkg / "urdf").mkdir(parents=True)
-    (pkg / "package.xml").write_text(f"<package format='2'><name>{name}</name>"
-                                     "<version>0.1.0</version></package>\n")
+    (pkg / "package.xml").write_text(
+        f"<package format='2'><name>{name}</name><version>0.1.0</version></package>\n"
+    )
     text = (models_dir() / "single_joint" / "single_joint.urdf").read_text()
     (pkg / "urdf" / "arm.urdf").write_text(text)
     return pkg

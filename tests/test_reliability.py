@@ -39,7 +39,9 @@ def test_scenario_error_carries_file_and_key(tmp_path):
     with pytest.raises(ScenarioError) as err:
         build_scenario(load_scenario(path))
     assert err.value.file == str(path.resolve()) and err.value.key == "controller.kd", (
-        err.value.file, err.value.key)
+        err.value.file,
+        err.value.key,
+    )
     assert str(err.value).startswith(f"{path.resolve()}: controller.kd: ")
 
 
@@ -80,8 +82,9 @@ def test_diverging_loop_stops_with_time_state_and_log(tmp_path):
 
 def test_divergence_bound_is_the_scenario_key(tmp_path):
     """A bound below the start (0.5 rad) stops at the first check; the default later."""
-    tight = build_scenario(load_scenario(write(
-        tmp_path, DIVERGING + "divergence: {max_state: 0.3}\n", "tight.yaml")))
+    tight = build_scenario(
+        load_scenario(write(tmp_path, DIVERGING + "divergence: {max_state: 0.3}\n", "tight.yaml"))
+    )
     wide = build_scenario(load_scenario(write(tmp_path, DIVERGING, "wide.yaml")))
     errors = []
     for built in (tight, wide):
@@ -95,8 +98,11 @@ def test_divergence_bound_is_the_scenario_key(tmp_path):
 def test_minimum_step_guard_stops_a_crawl(tmp_path):
     """With no state bound in reach, the error-controlled integrator's minimum step
     is what stops the blow-up (Drake throws; the guard names it)."""
-    built = build_scenario(load_scenario(write(
-        tmp_path, DIVERGING + "divergence: {max_state: 1.0e+300, min_step: 1.0e-8}\n")))
+    built = build_scenario(
+        load_scenario(
+            write(tmp_path, DIVERGING + "divergence: {max_state: 1.0e+300, min_step: 1.0e-8}\n")
+        )
+    )
     with pytest.raises(SimulationDiverged) as info:
         simulate(built)
     assert info.value.key == "divergence.min_step" and "min_step 1e-08 s" in str(info.value)
@@ -191,8 +197,9 @@ def test_internal_error_exits_3_with_the_traceback_in_a_file(tmp_path):
         sys.exit(main(["run", "single_joint_step", "--duration", "0.05",
                        "--out", {str(tmp_path / "out")!r}]))
     """)
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          cwd=tmp_path)
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path
+    )
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("ej-drake:")]
     assert proc.returncode == 3, proc.stderr
     assert "Traceback" not in proc.stderr + proc.stdout, proc.stderr
@@ -204,9 +211,13 @@ def test_internal_error_exits_3_with_the_traceback_in_a_file(tmp_path):
 
 def test_diverged_cli_run_keeps_the_log_next_to_failed(tmp_path):
     path = write(tmp_path, DIVERGING)
-    proc = subprocess.run([str(CLI), "run", str(path), "--out", str(tmp_path / "out")],
-                          capture_output=True, text=True, cwd=tmp_path,
-                          env={**os.environ, "COLUMNS": "200"})
+    proc = subprocess.run(
+        [str(CLI), "run", str(path), "--out", str(tmp_path / "out")],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        env={**os.environ, "COLUMNS": "200"},
+    )
     assert proc.returncode == 2, proc.stderr
     out = tmp_path / "out"
     assert (out / FAILED).is_file() and not (out / "run.npz").exists()

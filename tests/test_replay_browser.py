@@ -60,8 +60,9 @@ def test_replay_is_one_self_contained_file(single_joint_replay):
     r = single_joint_replay
     html = r.path.read_text()
     assert 1.0e6 < r.size_bytes < 6.0e6, f"replay.html is {r.size_bytes} bytes"
-    assert "<script src=\"http" not in html and "<script src='http" not in html, (
-        "the replay loads scripts from the network; StaticHtml should inline them")
+    assert '<script src="http' not in html and "<script src='http" not in html, (
+        "the replay loads scripts from the network; StaticHtml should inline them"
+    )
     assert abs(r.log.t[-1] - 1.0) < 2e-3, r.log.t[-1]
 
 
@@ -79,7 +80,8 @@ def test_replay_renders_and_plays_in_chromium(chromium, single_joint_replay, tmp
     n_changed = _changed(early, late)
     assert n_changed > 500, (
         f"screenshots at {EARLY_MS} and {LATE_MS} ms virtual time differ in only "
-        f"{n_changed} pixels: the animation does not play")
+        f"{n_changed} pixels: the animation does not play"
+    )
 
 
 def test_exaggeration_changes_the_drawing_not_the_physics(chromium, tmp_path):
@@ -90,9 +92,11 @@ def test_exaggeration_changes_the_drawing_not_the_physics(chromium, tmp_path):
     unscaled = record_replay(loaded, tmp_path / "x1.html", duration=T)
     assert scaled.passive_joints == ("base_joint",), scaled.passive_joints
     np.testing.assert_array_equal(
-        scaled.log.q, plain.q, err_msg="exaggeration changed the simulated motion")
+        scaled.log.q, plain.q, err_msg="exaggeration changed the simulated motion"
+    )
     np.testing.assert_allclose(
-        unscaled.log.q, plain.q, atol=1e-6, err_msg="recording changed the simulated motion")
+        unscaled.log.q, plain.q, atol=1e-6, err_msg="recording changed the simulated motion"
+    )
     deflection = float(np.max(np.abs(plain.q[:, 0])))
     assert 1e-4 < deflection < 0.02, f"base deflection {deflection} rad"
     a = _rgb(screenshot(unscaled.path, tmp_path / "x1.png", LATE_MS, chromium=chromium))
@@ -100,7 +104,8 @@ def test_exaggeration_changes_the_drawing_not_the_physics(chromium, tmp_path):
     n_changed = _changed(a, b)
     assert n_changed > 500, (
         f"x100 and x1 replays differ in only {n_changed} pixels at the end of the run "
-        f"(max base deflection {deflection:.2e} rad)")
+        f"(max base deflection {deflection:.2e} rad)"
+    )
 
 
 def test_exaggerate_must_be_at_least_one(tmp_path):
@@ -127,8 +132,14 @@ def _drawn_mask(chromium, tmp_path, name, camera, draw):
         empty.SetCameraPose(np.asarray(camera[0], float), np.asarray(camera[1], float))
     save_replay(empty, tmp_path / f"{name}_empty.html")
     del empty
-    blank = _rgb(screenshot(tmp_path / f"{name}_empty.html", tmp_path / f"{name}_empty.png",
-                            STILL_MS, chromium=chromium))
+    blank = _rgb(
+        screenshot(
+            tmp_path / f"{name}_empty.html",
+            tmp_path / f"{name}_empty.png",
+            STILL_MS,
+            chromium=chromium,
+        )
+    )
     html = draw(tmp_path / f"{name}.html")
     img = _rgb(screenshot(html, tmp_path / f"{name}.png", STILL_MS, chromium=chromium))
     return np.abs(img - blank).max(axis=2) > 12.0, img
@@ -146,9 +157,15 @@ def test_giusti_replay_camera_is_on_the_arm(chromium, tmp_path):
     built.set_initial_conditions(ctx)
     mbp = built.plant.plant
     q0 = mbp.GetPositions(mbp.GetMyContextFromRoot(ctx))
-    drawn, _ = _drawn_mask(chromium, tmp_path, "giusti_start", spec.camera, lambda path:
-                           replay_positions(built.plant.robot, [0.0], q0[None, :], path,
-                                            camera=spec.camera))
+    drawn, _ = _drawn_mask(
+        chromium,
+        tmp_path,
+        "giusti_start",
+        spec.camera,
+        lambda path: replay_positions(
+            built.plant.robot, [0.0], q0[None, :], path, camera=spec.camera
+        ),
+    )
     rows = np.nonzero(drawn.any(axis=1))[0]
     height = (rows.max() - rows.min()) / drawn.shape[0] if rows.size else 0.0
     # Meshcat's default camera: 0.4 % of the pixels, 16 % of the height; this one
@@ -167,13 +184,29 @@ def test_keppler_impact_replay_draws_the_rope(chromium, tmp_path):
     plant = make_elastic_plant("hand_arm", add_environment=spec.add_environment).plant
     q = plant.GetPositions(plant.CreateDefaultContext())  # rope at its release angle
     n_robot = len(q) - 1
-    robot_only, _ = _drawn_mask(chromium, tmp_path, "arm", spec.camera, lambda path:
-                                replay_positions("hand_arm", [0.0], q[None, :n_robot], path,
-                                                 camera=spec.camera))
+    robot_only, _ = _drawn_mask(
+        chromium,
+        tmp_path,
+        "arm",
+        spec.camera,
+        lambda path: replay_positions(
+            "hand_arm", [0.0], q[None, :n_robot], path, camera=spec.camera
+        ),
+    )
     with_pendulum, img = _drawn_mask(
-        chromium, tmp_path, "arm_pendulum", spec.camera, lambda path: replay_positions(
-            "hand_arm", [0.0], q[None, :], path, add_environment=spec.add_environment,
-            camera=spec.camera))
+        chromium,
+        tmp_path,
+        "arm_pendulum",
+        spec.camera,
+        lambda path: replay_positions(
+            "hand_arm",
+            [0.0],
+            q[None, :],
+            path,
+            add_environment=spec.add_environment,
+            camera=spec.camera,
+        ),
+    )
     pendulum = with_pendulum & ~robot_only
     ball = pendulum & (img[..., 0] > 1.8 * img[..., 1])  # the red sphere
     rows = lambda m: np.nonzero(m.any(axis=1))[0]  # noqa: E731
@@ -183,7 +216,8 @@ def test_keppler_impact_replay_draws_the_rope(chromium, tmp_path):
     # Without the rope the pendulum's pixels are the ball's (ratio 1); the 0.54 m
     # rope above the 0.12 m ball makes them several times taller.
     assert drawn_h > 2.5 * ball_h, (
-        f"the pendulum is drawn {drawn_h} px tall, its ball {ball_h} px: no rope")
+        f"the pendulum is drawn {drawn_h} px tall, its ball {ball_h} px: no rope"
+    )
 
 
 def test_a_hanging_browser_run_is_killed_and_tried_again(tmp_path):
@@ -207,8 +241,14 @@ fi
 cp {good} "$out"
 """)
     fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
-    png = screenshot(tmp_path / "page.html", tmp_path / "shot.png", 100, chromium=str(fake),
-                     timeout=3.0, attempts=2)
+    png = screenshot(
+        tmp_path / "page.html",
+        tmp_path / "shot.png",
+        100,
+        chromium=str(fake),
+        timeout=3.0,
+        attempts=2,
+    )
     assert png.read_bytes() == good.read_bytes()
     stat_file = Path(f"/proc/{int(child_pid.read_text())}/stat")
     for _ in range(50):  # the hung run's child was killed too (gone, or a zombie)
@@ -219,5 +259,11 @@ cp {good} "$out"
         raise AssertionError("the hung run's child process is still running")
     fake.write_text("#!/bin/sh\nexit 7\n")
     with pytest.raises(RuntimeError, match=r"2 run\(s\).*exit 7"):
-        screenshot(tmp_path / "page.html", tmp_path / "none.png", 100, chromium=str(fake),
-                   timeout=3.0, attempts=2)
+        screenshot(
+            tmp_path / "page.html",
+            tmp_path / "none.png",
+            100,
+            chromium=str(fake),
+            timeout=3.0,
+            attempts=2,
+        )

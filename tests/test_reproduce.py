@@ -41,14 +41,25 @@ def _fake_module(name, fail=False, hook=True):
         plt.close(fig)
         return [
             Claim("fake.good", "fake", "a claim that holds", "1", 1.0, "-", "<= 1", True),
-            Claim("fake.bad", "fake", "a claim that does not", "1", 2.0, "-", "<= 1", False,
-                  note="reported, not re-tuned", details="the numbers behind it: 2.0 > 1"),
+            Claim(
+                "fake.bad",
+                "fake",
+                "a claim that does not",
+                "1",
+                2.0,
+                "-",
+                "<= 1",
+                False,
+                note="reported, not re-tuned",
+                details="the numbers behind it: 2.0 > 1",
+            ),
         ]
 
     mod.run_fake = run
     if hook:
-        mod.replay_specs = lambda: [ReplaySpec("step", "single_joint_step", duration=0.2,
-                                               caption="stand-in replay")]
+        mod.replay_specs = lambda: [
+            ReplaySpec("step", "single_joint_step", duration=0.2, caption="stand-in replay")
+        ]
     sys.modules[name] = mod
     return mod
 
@@ -105,8 +116,11 @@ def relative_links(markdown: str) -> list:
     """The targets of the Markdown links and images that are relative paths (no
     scheme, no pure #anchor), without their #fragment."""
     targets = re.findall(r"!?\[[^\]]*\]\(([^)\s]+)\)", markdown)
-    return [t.split("#")[0] for t in targets
-            if not re.match(r"^[a-z][a-z0-9+.-]*:", t) and not t.startswith("#")]
+    return [
+        t.split("#")[0]
+        for t in targets
+        if not re.match(r"^[a-z][a-z0-9+.-]*:", t) and not t.startswith("#")
+    ]
 
 
 def test_every_relative_link_of_the_report_resolves(fake_paper, tmp_path):
@@ -124,7 +138,9 @@ def test_every_relative_link_of_the_report_resolves(fake_paper, tmp_path):
         for stale in ("DESIGN.md", "MODEL_DATA", "DRAKE_NOTES", "../shared"):
             assert stale not in text, f"{report} cites {stale}"
     assert relative_links("[a](x/y.png) ![b](z.html#top) [c](https://e.org) [d](#sec)") == [
-        "x/y.png", "z.html"]
+        "x/y.png",
+        "z.html",
+    ]
 
 
 def test_report_opens_with_a_summary_per_paper_and_short_notes(fake_paper, tmp_path):
@@ -160,11 +176,17 @@ def test_overall_progress_is_weighted_by_expected_time(tmp_path, monkeypatch):
     monkeypatch.setattr(rp, "_replay_names", lambda names: {n: ["r"] for n in names})
     monkeypatch.setattr(rp, "EXPECTED_S", {"a": 45.0, "b": 10.0})
     stages = rp.expected_stages(["a", "b"], tmp_path, diagrams=True)
-    assert stages == {"a": 45.0, "a: replay r": rp.REPLAY_S, "b": 10.0,
-                      "b: replay r": rp.REPLAY_S, "scenario diagrams": rp.SCENARIO_DIAGRAMS_S}
+    assert stages == {
+        "a": 45.0,
+        "a: replay r": rp.REPLAY_S,
+        "b": 10.0,
+        "b: replay r": rp.REPLAY_S,
+        "scenario diagrams": rp.SCENARIO_DIAGRAMS_S,
+    }
     (tmp_path / "b").mkdir()
-    (tmp_path / "b" / "artifacts.json").write_text(json.dumps(
-        {"experiment_s": 20.0, "error": "", "replays": [{"name": "r", "wall_s": 0.5}]}))
+    (tmp_path / "b" / "artifacts.json").write_text(
+        json.dumps({"experiment_s": 20.0, "error": "", "replays": [{"name": "r", "wall_s": 0.5}]})
+    )
     stages = rp.expected_stages(["a", "b"], tmp_path, diagrams=False)
     assert stages["b"] == 20.0 and stages["b: replay r"] == 0.5, stages
     stream = io.StringIO()
@@ -181,8 +203,11 @@ def test_strict_exits_1_when_a_claim_does_not_hold(fake_paper, tmp_path):
 def test_an_experiment_error_is_reported_and_exits_nonzero(monkeypatch, tmp_path):
     _fake_module("ej_fake_good", hook=False)
     _fake_module("ej_fake_broken", fail=True)
-    monkeypatch.setattr(rp, "PAPERS", {"broken": ("ej_fake_broken", "run_fake"),
-                                       "good": ("ej_fake_good", "run_fake")})
+    monkeypatch.setattr(
+        rp,
+        "PAPERS",
+        {"broken": ("ej_fake_broken", "run_fake"), "good": ("ej_fake_good", "run_fake")},
+    )
     try:
         code = rp.reproduce("all", tmp_path)
     finally:
@@ -255,7 +280,7 @@ def test_run_exaggerate_must_be_at_least_one(tmp_path, capsys):
     assert "single_joint_step.yaml: --exaggerate: got 0.5 (finite and >= 1)" in err, err
 
 
-_WORKER_PAPER = '''
+_WORKER_PAPER = """
 import os
 from ej_drake.experiments.claims import Claim
 
@@ -276,7 +301,7 @@ def run(out, progress=True):
     fig.savefig(out / "fig1_line.png")
     plt.close(fig)
     return [Claim("{name}.one", "{name}", "a claim", "1", {value}, "-", "<= 1", {value} <= 1)]
-'''
+"""
 
 
 def _worker_papers(tmp_path, monkeypatch, fail=()):
@@ -286,8 +311,9 @@ def _worker_papers(tmp_path, monkeypatch, fail=()):
     papers = {}
     for name, value in (("alpha", 0.5), ("beta", 2.0)):
         module = f"ej_worker_paper_{name}"
-        (src / f"{module}.py").write_text(_WORKER_PAPER.format(
-            name=name, value=value, fail=name in fail))
+        (src / f"{module}.py").write_text(
+            _WORKER_PAPER.format(name=name, value=value, fail=name in fail)
+        )
         papers[name] = (module, "run")
     monkeypatch.syspath_prepend(str(src))
     monkeypatch.setattr(rp, "PAPERS", papers)
@@ -323,8 +349,9 @@ def test_papers_run_in_worker_processes_with_the_results_of_a_run_alone(tmp_path
     assert "1 worker process)" in (runs[1] / "report.md").read_text()
 
 
-def test_a_paper_failing_in_a_worker_is_reported_and_the_other_still_runs(tmp_path,
-                                                                          monkeypatch, capsys):
+def test_a_paper_failing_in_a_worker_is_reported_and_the_other_still_runs(
+    tmp_path, monkeypatch, capsys
+):
     _worker_papers(tmp_path, monkeypatch, fail=("alpha",))
     assert rp.reproduce("all", tmp_path / "out", jobs=2) == rp.EXIT_ERROR
     art = json.loads((tmp_path / "out" / "alpha" / "artifacts.json").read_text())

@@ -51,6 +51,9 @@ def test_baseline_pd_holds_static_spring_deflection(scenario):
     # in slowly: tanh(v / 0.01) acts like a 200 Nms/rad damper near rest).
     ie = lay.elastic_in_measured
     np.testing.assert_allclose(
-        log.q[-1, lay.elastic], log.q_d[-1, ie], rtol=0, atol=1e-8,
+        log.q[-1, lay.elastic],
+        log.q_d[-1, ie],
+        rtol=0,
+        atol=1e-8,
         err_msg=f"{scenario}: rest position of the elastic joints",
     )

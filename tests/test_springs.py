@@ -45,34 +45,46 @@ def dense_grid(spring, num=4001):
 def test_inverse_round_trip_whole_range(spring):
     phi = dense_grid(spring)
     back = spring.deflection(spring.torque(phi))
-    np.testing.assert_allclose(back, phi, rtol=1e-12, atol=0,
-                               err_msg=f"{spring!r}: psi^-1(psi(phi)) != phi")
+    np.testing.assert_allclose(
+        back, phi, rtol=1e-12, atol=0, err_msg=f"{spring!r}: psi^-1(psi(phi)) != phi"
+    )
     # and the other way round over the whole torque range, scalar path too
     tau = np.linspace(-spring.max_torque, spring.max_torque, 1001)
-    np.testing.assert_allclose(spring.torque(spring.deflection(tau)), tau, rtol=1e-12,
-                               atol=1e-13 * spring.max_torque,
-                               err_msg=f"{spring!r}: psi(psi^-1(tau)) != tau")
+    np.testing.assert_allclose(
+        spring.torque(spring.deflection(tau)),
+        tau,
+        rtol=1e-12,
+        atol=1e-13 * spring.max_torque,
+        err_msg=f"{spring!r}: psi(psi^-1(tau)) != tau",
+    )
     for t in [spring.max_torque, -0.3 * spring.max_torque, 1e-10]:
         phi_s = spring.deflection(float(t))
         assert isinstance(phi_s, float), f"{spring!r}: scalar deflection not a float"
-        np.testing.assert_allclose(spring.torque(phi_s), t, rtol=1e-13,
-                                   err_msg=f"{spring!r}: scalar inverse at tau = {t}")
+        np.testing.assert_allclose(
+            spring.torque(phi_s), t, rtol=1e-13, err_msg=f"{spring!r}: scalar inverse at tau = {t}"
+        )
 
 
 def test_inverse_far_outside_working_range():
     s = FsjSpring(math.radians(5.0))
     for tau in [1e3, -1e5, 1e8, 1e-300, -1e-250]:
         phi = s.deflection(tau)
-        np.testing.assert_allclose(s.torque(phi), tau, rtol=1e-14,
-                                   err_msg=f"cubic inverse at tau = {tau}")
+        np.testing.assert_allclose(
+            s.torque(phi), tau, rtol=1e-14, err_msg=f"cubic inverse at tau = {tau}"
+        )
 
 
 def test_generic_newton_inverse_matches_closed_form():
     s = FsjSpring(math.radians(2.5))
     tau = np.linspace(-3 * s.max_torque, 3 * s.max_torque, 301)
     generic = Spring._deflection_float(s, tau)
-    np.testing.assert_allclose(generic, s.deflection(tau), rtol=2e-15, atol=1e-300,
-                               err_msg="safeguarded Newton vs closed-form cubic inverse")
+    np.testing.assert_allclose(
+        generic,
+        s.deflection(tau),
+        rtol=2e-15,
+        atol=1e-300,
+        err_msg="safeguarded Newton vs closed-form cubic inverse",
+    )
 
 
 @pytest.mark.parametrize("spring", all_springs(), ids=repr)
@@ -82,14 +94,28 @@ def test_autodiff_deflection_derivative_is_inverse_stiffness(spring):
         tau = AutoDiffXd(tau_val, np.array([1.0, -2.0]))
         phi = spring.deflection(tau)
         assert isinstance(phi, AutoDiffXd), f"{spring!r}: AutoDiffXd in, {type(phi)} out"
-        np.testing.assert_allclose(phi.value(), spring.deflection(tau_val), rtol=1e-15,
-                                   atol=1e-300, err_msg=f"{spring!r}: AD value at {tau_val}")
+        np.testing.assert_allclose(
+            phi.value(),
+            spring.deflection(tau_val),
+            rtol=1e-15,
+            atol=1e-300,
+            err_msg=f"{spring!r}: AD value at {tau_val}",
+        )
         k = spring.stiffness(phi.value())
-        np.testing.assert_allclose(phi.derivatives(), np.array([1.0, -2.0]) / k, rtol=1e-12,
-                                   err_msg=f"{spring!r}: d psi^-1/d tau != 1/kappa at {tau_val}")
+        np.testing.assert_allclose(
+            phi.derivatives(),
+            np.array([1.0, -2.0]) / k,
+            rtol=1e-12,
+            err_msg=f"{spring!r}: d psi^-1/d tau != 1/kappa at {tau_val}",
+        )
     # object arrays elementwise
-    arr = np.array([AutoDiffXd(0.1 * spring.max_torque, np.array([1.0])),
-                    AutoDiffXd(-0.2 * spring.max_torque, np.array([1.0]))], dtype=object)
+    arr = np.array(
+        [
+            AutoDiffXd(0.1 * spring.max_torque, np.array([1.0])),
+            AutoDiffXd(-0.2 * spring.max_torque, np.array([1.0])),
+        ],
+        dtype=object,
+    )
     out = spring.deflection(arr)
     assert out.dtype == object and out.shape == (2,)
 
@@ -108,20 +134,31 @@ def test_derivatives_against_finite_differences(spring):
     for f, df, what in pairs:
         fd = (np.asarray(f(phi + h)) - np.asarray(f(phi - h))) / (2 * h)
         scale = np.max(np.abs(np.asarray(df(phi)) * np.ones_like(phi))) + 1e-300
-        np.testing.assert_allclose(np.asarray(df(phi)) * np.ones_like(phi), fd, rtol=1e-7,
-                                   atol=1e-8 * scale, err_msg=f"{spring!r}: {what}")
+        np.testing.assert_allclose(
+            np.asarray(df(phi)) * np.ones_like(phi),
+            fd,
+            rtol=1e-7,
+            atol=1e-8 * scale,
+            err_msg=f"{spring!r}: {what}",
+        )
     assert spring.potential(0.0) == 0.0, f"{spring!r}: U(0) != 0"
 
 
 @pytest.mark.parametrize("spring", all_springs(), ids=repr)
 def test_autodiff_through_torque_gives_stiffness(spring):
     phi = AutoDiffXd(0.37 * spring.max_deflection, np.array([1.0]))
-    for f, df in [(spring.torque, spring.stiffness),
-                  (spring.stiffness, spring.stiffness_derivative),
-                  (spring.stiffness_derivative, spring.stiffness_second_derivative)]:
+    for f, df in [
+        (spring.torque, spring.stiffness),
+        (spring.stiffness, spring.stiffness_derivative),
+        (spring.stiffness_derivative, spring.stiffness_second_derivative),
+    ]:
         y = f(phi)
-        np.testing.assert_allclose(y.derivatives()[0], float(df(phi.value())), rtol=1e-13,
-                                   err_msg=f"{spring!r}: AutoDiffXd derivative of {f.__name__}")
+        np.testing.assert_allclose(
+            y.derivatives()[0],
+            float(df(phi.value())),
+            rtol=1e-13,
+            err_msg=f"{spring!r}: AutoDiffXd derivative of {f.__name__}",
+        )
 
 
 @pytest.mark.parametrize("spring", all_springs(), ids=repr)
@@ -129,24 +166,34 @@ def test_assumption_1_and_working_range(spring):
     g = spring.working_range_grid(2001)
     k = np.asarray(spring.stiffness(g)) * np.ones_like(g)
     assert spring.min_stiffness > 0
-    np.testing.assert_allclose(k.min(), spring.min_stiffness, rtol=1e-9,
-                               err_msg=f"{spring!r}: min_stiffness")
-    np.testing.assert_allclose(k.max(), spring.max_stiffness, rtol=1e-9,
-                               err_msg=f"{spring!r}: max_stiffness")
-    np.testing.assert_allclose(spring.torque(spring.max_deflection), spring.max_torque,
-                               rtol=1e-12, err_msg=f"{spring!r}: max_torque = psi(max_deflection)")
+    np.testing.assert_allclose(
+        k.min(), spring.min_stiffness, rtol=1e-9, err_msg=f"{spring!r}: min_stiffness"
+    )
+    np.testing.assert_allclose(
+        k.max(), spring.max_stiffness, rtol=1e-9, err_msg=f"{spring!r}: max_stiffness"
+    )
+    np.testing.assert_allclose(
+        spring.torque(spring.max_deflection),
+        spring.max_torque,
+        rtol=1e-12,
+        err_msg=f"{spring!r}: max_torque = psi(max_deflection)",
+    )
     U = spring.potential(g)
     assert np.all(U[g != 0] > 0), f"{spring!r}: U not positive definite"
     assert spring.check_assumption_1() > 0
 
 
 def test_fsj_family_numbers():
-    np.testing.assert_allclose([fsj_k0(math.radians(s)) for s in SIGMAS_DEG],
-                               [800.0, 400.0, 200.0, 100.0, 50.0], rtol=1e-12,
-                               err_msg="geometric sigma -> k0 map")
+    np.testing.assert_allclose(
+        [fsj_k0(math.radians(s)) for s in SIGMAS_DEG],
+        [800.0, 400.0, 200.0, 100.0, 50.0],
+        rtol=1e-12,
+        err_msg="geometric sigma -> k0 map",
+    )
     soft = FsjSpring(FSJ_SIGMA_MAX)
-    np.testing.assert_allclose(soft.max_deflection, 0.26, rtol=1e-12,
-                               err_msg="softest max deflection")
+    np.testing.assert_allclose(
+        soft.max_deflection, 0.26, rtol=1e-12, err_msg="softest max deflection"
+    )
     np.testing.assert_allclose(FSJ_MAX_TORQUE, 67.4856, rtol=1e-12, err_msg="max torque")
     mid = FsjSpring(math.radians(5.0))
     assert mid.k0 == pytest.approx(200.0) and mid.c3 == FSJ_C3
@@ -195,20 +242,30 @@ def test_factory_and_scaling():
     for factor in (10.0, 100.0, 1000.0):
         sc = f.scaled(factor)
         phi = np.linspace(-f.max_deflection, f.max_deflection, 11)
-        np.testing.assert_allclose(sc.torque(phi), factor * f.torque(phi), rtol=1e-14,
-                                   err_msg=f"scaled({factor}) torque")
+        np.testing.assert_allclose(
+            sc.torque(phi), factor * f.torque(phi), rtol=1e-14, err_msg=f"scaled({factor}) torque"
+        )
         assert sc.max_deflection == pytest.approx(f.max_deflection)
         assert sc.max_torque == pytest.approx(factor * f.max_torque)
         assert sc.min_stiffness == pytest.approx(factor * f.min_stiffness)
-    np.testing.assert_allclose(ScaledSpring(f, 3.0).scaled(2.0).torque(0.1),
-                               6.0 * f.torque(0.1), rtol=1e-14, err_msg="scaled of scaled")
+    np.testing.assert_allclose(
+        ScaledSpring(f, 3.0).scaled(2.0).torque(0.1),
+        6.0 * f.torque(0.1),
+        rtol=1e-14,
+        err_msg="scaled of scaled",
+    )
 
 
 def test_array_and_type_preservation():
     f = FsjSpring(math.radians(5.0))
     phi = np.linspace(-0.1, 0.1, 5)
-    for m in (f.torque, f.stiffness, f.stiffness_derivative, f.stiffness_second_derivative,
-              f.potential):
+    for m in (
+        f.torque,
+        f.stiffness,
+        f.stiffness_derivative,
+        f.stiffness_second_derivative,
+        f.potential,
+    ):
         assert np.shape(m(phi)) == (5,), m.__name__
         assert isinstance(m(AutoDiffXd(0.1, np.array([1.0]))), AutoDiffXd), m.__name__
     lin = LinearSpring(10.0)

@@ -78,7 +78,11 @@ def test_tiny_sweep_on_a_local_cluster_writes_table_figures_and_section(local_ru
     rows = table.to_pylist()
     assert [r["index"] for r in rows] == [0, 1, 2, 3]
     assert {(r["controller.kp.0"], r["controller.kd.0"]) for r in rows} == {
-        (10.0, 0.5), (10.0, 2.0), (30.0, 0.5), (30.0, 2.0)}
+        (10.0, 0.5),
+        (10.0, 2.0),
+        (30.0, 0.5),
+        (30.0, 2.0),
+    }
     for r in rows:
         assert r["status"] == "ok" and r["error"] == "", r
         assert r["worker"].startswith("tcp://127.0.0.1:"), f"not run on a dask worker: {r}"
@@ -90,9 +94,12 @@ def test_tiny_sweep_on_a_local_cluster_writes_table_figures_and_section(local_ru
     assert by[(30.0, 0.5)]["max_error_norm"] < by[(10.0, 0.5)]["max_error_norm"]
     csv = pacsv.read_csv(out / "table.csv")
     assert csv.num_rows == 4
-    np.testing.assert_allclose(csv.column("max_error_norm").to_numpy(),
-                               table.column("max_error_norm").to_numpy(), rtol=1e-12,
-                               err_msg="CSV and Parquet tables differ")
+    np.testing.assert_allclose(
+        csv.column("max_error_norm").to_numpy(),
+        table.column("max_error_norm").to_numpy(),
+        rtol=1e-12,
+        err_msg="CSV and Parquet tables differ",
+    )
     for k, kind in enumerate(("heatmap", "lines", "strip"), 1):
         png = next(out.glob(f"fig{k}_{kind}_*.png")).read_bytes()
         assert png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) > 5000, kind
@@ -106,16 +113,23 @@ def test_tiny_sweep_on_a_local_cluster_writes_table_figures_and_section(local_ru
 
 def test_a_point_equals_the_scenario_changed_by_hand_and_run_alone(local_run):
     loaded, out, _ = local_run
-    row = next(r for r in pq.read_table(out / "table.parquet").to_pylist()
-               if r["controller.kp.0"] == 30.0 and r["controller.kd.0"] == 2.0)
+    row = next(
+        r
+        for r in pq.read_table(out / "table.parquet").to_pylist()
+        if r["controller.kp.0"] == 30.0 and r["controller.kd.0"] == 2.0
+    )
     base = load_scenario("single_joint_step")
     sc = copy.deepcopy(base.scenario)
     sc.duration, sc.plant = 0.2, "discrete"
     sc.controller.kp, sc.controller.kd = [30.0], [2.0]
     log = simulate(build_scenario(LoadedScenario(sc, base.path)))
     m = tracking_metrics(log)
-    np.testing.assert_allclose(row["max_error_norm"], m["max_error_norm"], rtol=1e-9,
-                               err_msg="the sweep's point differs from the same run by hand")
+    np.testing.assert_allclose(
+        row["max_error_norm"],
+        m["max_error_norm"],
+        rtol=1e-9,
+        err_msg="the sweep's point differs from the same run by hand",
+    )
     np.testing.assert_allclose(row["peak_torque"], max(m["max_motor_torque"]), rtol=1e-9)
 
 
@@ -123,8 +137,13 @@ def test_a_point_equals_the_scenario_changed_by_hand_and_run_alone(local_run):
 def _start(args, log, cwd):
     # cwd outside the checkout: `python -m` puts the cwd first on sys.path, and the
     # source tree's ej_drake/ lacks the models and diagrams an installed package has.
-    return subprocess.Popen([sys.executable, "-m", *args], stdout=log, stderr=subprocess.STDOUT,
-                            start_new_session=True, cwd=cwd)
+    return subprocess.Popen(
+        [sys.executable, "-m", *args],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+        cwd=cwd,
+    )
 
 
 def _stop(proc) -> None:
@@ -143,21 +162,50 @@ def test_the_same_sweep_through_a_scheduler_and_worker_gives_the_same_table(loca
     log = open(tmp_path / "dask.log", "w")
     procs = []
     try:
-        procs.append(_start(["distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-                             "--port", "0", "--no-dashboard", "--scheduler-file",
-                             str(sched_file)], log, tmp_path))
+        procs.append(
+            _start(
+                [
+                    "distributed.cli.dask_scheduler",
+                    "--host",
+                    "127.0.0.1",
+                    "--port",
+                    "0",
+                    "--no-dashboard",
+                    "--scheduler-file",
+                    str(sched_file),
+                ],
+                log,
+                tmp_path,
+            )
+        )
         deadline = time.time() + 60
         while not sched_file.is_file() and time.time() < deadline:
             assert procs[0].poll() is None, (tmp_path / "dask.log").read_text()
             time.sleep(0.2)
         address = json.loads(sched_file.read_text())["address"]
         assert address.startswith("tcp://127.0.0.1:"), address
-        procs.append(_start(["distributed.cli.dask_worker", address, "--nworkers", "1",
-                             "--nthreads", "1", "--host", "127.0.0.1", "--no-dashboard"], log,
-                            tmp_path))
+        procs.append(
+            _start(
+                [
+                    "distributed.cli.dask_worker",
+                    address,
+                    "--nworkers",
+                    "1",
+                    "--nthreads",
+                    "1",
+                    "--host",
+                    "127.0.0.1",
+                    "--no-dashboard",
+                ],
+                log,
+                tmp_path,
+            )
+        )
         out = tmp_path / "out"
-        assert main(["sweep", str(loaded.path), "--out", str(out), "--scheduler", address,
-                     "--quiet"]) == 0
+        assert (
+            main(["sweep", str(loaded.path), "--out", str(out), "--scheduler", address, "--quiet"])
+            == 0
+        )
     finally:
         for p in reversed(procs):
             _stop(p)
@@ -180,22 +228,40 @@ metrics: [max_error_norm]
 
 
 def _lines(path: Path) -> list:
-    return [json.loads(x) for x in path.read_text().splitlines() if x.strip()] \
-        if path.is_file() else []
+    return (
+        [json.loads(x) for x in path.read_text().splitlines() if x.strip()]
+        if path.is_file()
+        else []
+    )
 
 
 def test_resume_after_killing_the_run_recomputes_only_the_missing_points(tmp_path):
     sweep = _write(tmp_path / "resumable.yaml", RESUMABLE)
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "ej_drake.cli.main", "sweep", str(sweep), "--out", str(out),
-         "--workers", "1", "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-        start_new_session=True, cwd=tmp_path)  # the installed package, not the source tree
+        [
+            sys.executable,
+            "-m",
+            "ej_drake.cli.main",
+            "sweep",
+            str(sweep),
+            "--out",
+            str(out),
+            "--workers",
+            "1",
+            "--quiet",
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        cwd=tmp_path,
+    )  # the installed package, not the source tree
     try:
         deadline = time.time() + 120
         while len(_lines(out / "rows.jsonl")) < 2 and time.time() < deadline:
-            assert proc.poll() is None, f"the sweep ended before it was killed: " \
-                f"{proc.stderr.read().decode()[-2000:]}"
+            assert proc.poll() is None, (
+                f"the sweep ended before it was killed: {proc.stderr.read().decode()[-2000:]}"
+            )
             time.sleep(0.05)
     finally:
         if proc.poll() is None:
@@ -276,14 +342,17 @@ def test_a_failing_point_is_a_row_with_its_error_and_the_sweep_goes_on(tmp_path)
 
 
 def _ott_point(tmp_path, scale: float):
-    sweep = _write(tmp_path / "ott.yaml", f"""\
+    sweep = _write(
+        tmp_path / "ott.yaml",
+        f"""\
 base: ott_move_3iter
 set: {{duration: 0.05}}
 diverged_error: 10.0
 axes:
   - {{path: passive_spring_scale, values: [{scale}]}}
 metrics: [ott_task_error, ott_alpha, ott_contraction]
-""")
+""",
+    )
     loaded = load_sweep(sweep)
     return run_point(loaded.plan, loaded.points()[0])
 
@@ -296,8 +365,12 @@ def test_where_ott_refuses_to_build_the_row_says_so_and_gives_alpha(tmp_path):
     assert np.isnan(row["ott_task_error"]), row
     ok = _ott_point(tmp_path, 1.0)
     assert ok["status"] == "ok", ok
-    np.testing.assert_allclose(row["ott_alpha"], 100.0 * ok["ott_alpha"], rtol=1e-9,
-                               err_msg="alpha_g + alpha_c must scale with 1 / K_b")
+    np.testing.assert_allclose(
+        row["ott_alpha"],
+        100.0 * ok["ott_alpha"],
+        rtol=1e-9,
+        err_msg="alpha_g + alpha_c must scale with 1 / K_b",
+    )
     assert ok["ott_task_error"] < 1e-2, ok
 
 
@@ -305,20 +378,30 @@ def test_where_ott_refuses_to_build_the_row_says_so_and_gives_alpha(tmp_path):
 BASE_OK = "base: single_joint_step\nmetrics: [max_error_norm]\n"
 
 
-@pytest.mark.parametrize("text, key", [
-    ("axes: [{path: controller.kd.0, valuez: [1.0]}]", "axes[0].valuez"),
-    ("axes: [{path: controller.kd.0, values: [fast]}]", "axes[0].values[0]"),
-    ("axes: [{path: controller.kd.0, values: []}]", "axes[0].values"),
-    ("axes: [{path: controller.kd.0, low: 1.0, high: 2.0, num: 0}]", "axes[0].num"),
-    ("axes: [{path: controller.kd.0, values: [.nan]}]", "axes[0].values"),
-    ("axes: [{path: controller.nope, values: [1.0]}]", "axes[0].path"),
-    ("axes: [{path: controller.kd.3, values: [1.0]}]", "axes[0].path"),
-    ("axes: [{path: saturate, values: [1.0]}]", "axes[0].path"),
-    ("axes: [{path: spring_scale, values: [-1.0]}]", "spring_scale"),
-    ("axes: [{path: controller.kd.0, values: [1.0]}]\nfigures: [!HeatMap {metric: max_error_norm, "
-     "x: controller.kd.0, y: payload.mass}]", "figures[0].y"),
-    ("cases: [{label: a, set: {controller: !MotorPd {kq: [1.0]}}}]", "cases[0].set.controller.kq"),
-])
+@pytest.mark.parametrize(
+    "text, key",
+    [
+        ("axes: [{path: controller.kd.0, valuez: [1.0]}]", "axes[0].valuez"),
+        ("axes: [{path: controller.kd.0, values: [fast]}]", "axes[0].values[0]"),
+        ("axes: [{path: controller.kd.0, values: []}]", "axes[0].values"),
+        ("axes: [{path: controller.kd.0, low: 1.0, high: 2.0, num: 0}]", "axes[0].num"),
+        ("axes: [{path: controller.kd.0, values: [.nan]}]", "axes[0].values"),
+        ("axes: [{path: controller.nope, values: [1.0]}]", "axes[0].path"),
+        ("axes: [{path: controller.kd.3, values: [1.0]}]", "axes[0].path"),
+        ("axes: [{path: saturate, values: [1.0]}]", "axes[0].path"),
+        ("axes: [{path: spring_scale, values: [-1.0]}]", "spring_scale"),
+        (
+            "axes: [{path: controller.kd.0, values: [1.0]}]\n"
+            "figures: [!HeatMap {metric: max_error_norm, "
+            "x: controller.kd.0, y: payload.mass}]",
+            "figures[0].y",
+        ),
+        (
+            "cases: [{label: a, set: {controller: !MotorPd {kq: [1.0]}}}]",
+            "cases[0].set.controller.kq",
+        ),
+    ],
+)
 def test_bad_sweep_files_exit_2_naming_file_and_key(tmp_path, capsys, text, key):
     path = _write(tmp_path / "bad.yaml", BASE_OK + text + "\n")
     assert main(["sweep", str(path), "--out", str(tmp_path / "out")]) == 2
@@ -329,30 +412,36 @@ def test_bad_sweep_files_exit_2_naming_file_and_key(tmp_path, capsys, text, key)
 
 
 def test_unknown_metric_and_missing_base_are_named(tmp_path):
-    path = _write(tmp_path / "m.yaml", "base: single_joint_step\nmetrics: [speed]\n"
-                  "axes: [{path: duration, values: [0.1]}]\n")
+    path = _write(
+        tmp_path / "m.yaml",
+        "base: single_joint_step\nmetrics: [speed]\naxes: [{path: duration, values: [0.1]}]\n",
+    )
     with pytest.raises(ConfigError, match=r"metrics\[0\]: unknown metric 'speed'"):
         load_sweep(path)
     path = _write(tmp_path / "b.yaml", "base: no_such_scenario\nmetrics: [max_error]\n")
     with pytest.raises(ConfigError, match=r"b.yaml: base: scenario 'no_such_scenario' not found"):
         load_sweep(path)
-    path = _write(tmp_path / "o.yaml", "base: single_joint_step\nmetrics: [ott_alpha]\n"
-                  "axes: [{path: duration, values: [0.1]}]\n")
+    path = _write(
+        tmp_path / "o.yaml",
+        "base: single_joint_step\nmetrics: [ott_alpha]\naxes: [{path: duration, values: [0.1]}]\n",
+    )
     with pytest.raises(ConfigError, match=r"metrics\[0\]: 'ott_alpha' needs an OttCompliance"):
         load_sweep(path)
 
 
 def test_workers_and_scheduler_together_exit_2(local_run, capsys):
     loaded, _, _ = local_run
-    assert main(["sweep", str(loaded.path), "--workers", "2", "--scheduler",
-                 "tcp://127.0.0.1:1"]) == 2
+    assert (
+        main(["sweep", str(loaded.path), "--workers", "2", "--scheduler", "tcp://127.0.0.1:1"]) == 2
+    )
     assert "not both" in capsys.readouterr().err
 
 
 # -- points, edits and ids ----------------------------------------------------------------
 def test_point_ids_are_stable_and_cases_skip_axes(tmp_path):
-    text = TINY.replace("axes:", "cases:\n  - {label: a}\n  - {label: b, skip_axes: "
-                        "[controller.kd.0]}\naxes:")
+    text = TINY.replace(
+        "axes:", "cases:\n  - {label: a}\n  - {label: b, skip_axes: [controller.kd.0]}\naxes:"
+    )
     path = _write(tmp_path / "s.yaml", text)
     one, two = load_sweep(path).points(), load_sweep(path).points()
     assert [p.id for p in one] == [p.id for p in two]
@@ -360,14 +449,17 @@ def test_point_ids_are_stable_and_cases_skip_axes(tmp_path):
     assert all("controller.kd.0" not in p.values for p in one if p.case == "b")
     other = _write(tmp_path / "o.yaml", text.replace("30.0", "31.0"))
     assert {p.id for p in load_sweep(other).points()} & {p.id for p in one} == {
-        p.id for p in one if p.values.get("controller.kp.0") == 10.0}
+        p.id for p in one if p.values.get("controller.kp.0") == 10.0
+    }
 
 
 def test_monte_carlo_draws_are_seeded_and_within_their_ranges(tmp_path):
-    text = ("base: single_joint_step\nmetrics: [max_error]\nsample: {count: 7, seed: 3}\n"
-            "axes:\n  - {path: controller.kp.0, low: 5.0, high: 50.0, spacing: log}\n"
-            "  - {path: sensor_noise.seed, values: [0, 1, 2]}\n"
-            "set: {sensor_noise: {position_std: 1.0e-4}}\n")
+    text = (
+        "base: single_joint_step\nmetrics: [max_error]\nsample: {count: 7, seed: 3}\n"
+        "axes:\n  - {path: controller.kp.0, low: 5.0, high: 50.0, spacing: log}\n"
+        "  - {path: sensor_noise.seed, values: [0, 1, 2]}\n"
+        "set: {sensor_noise: {position_std: 1.0e-4}}\n"
+    )
     path = _write(tmp_path / "mc.yaml", text)
     a, b = load_sweep(path).points(), load_sweep(path).points()
     assert len(a) == 7 and [p.values for p in a] == [p.values for p in b]
@@ -380,11 +472,13 @@ def test_monte_carlo_draws_are_seeded_and_within_their_ranges(tmp_path):
 def test_a_tag_switches_the_controller_keeping_its_gains_and_axes_set_entries(tmp_path):
     from ej_drake.sweep.run import point_scenario
 
-    text = ("base: giusti_payload_idpb\nmetrics: [max_error]\n"
-            "cases:\n  - {label: ID, set: {controller: !ClassicalId {extra_pole: [50.0]}}}\n"
-            "axes:\n  - {path: controller.lam.2, values: [33.0]}\n"
-            "  - {path: sensor_noise.seed, values: [4]}\n"
-            "  - {path: controller.kcb3, values: [7.0]}\n")
+    text = (
+        "base: giusti_payload_idpb\nmetrics: [max_error]\n"
+        "cases:\n  - {label: ID, set: {controller: !ClassicalId {extra_pole: [50.0]}}}\n"
+        "axes:\n  - {path: controller.lam.2, values: [33.0]}\n"
+        "  - {path: sensor_noise.seed, values: [4]}\n"
+        "  - {path: controller.kcb3, values: [7.0]}\n"
+    )
     loaded = load_sweep(_write(tmp_path / "g.yaml", text))
     (p,) = loaded.points()
     sc, _ = point_scenario(loaded.plan, p)
@@ -411,24 +505,38 @@ def test_controller_mass_scale_changes_the_controller_model_only():
     Ir = np.diag(wrong.controller_model.tree.reflected_inertia)
     M_true = mass_matrix(exact.controller_model.tree, q)
     M_ctrl = mass_matrix(wrong.controller_model.tree, q)
-    np.testing.assert_allclose(M_ctrl - Ir, 1.25 * (M_true - Ir), rtol=1e-12, atol=1e-12,
-                               err_msg="link inertias of the controller model not scaled")
+    np.testing.assert_allclose(
+        M_ctrl - Ir,
+        1.25 * (M_true - Ir),
+        rtol=1e-12,
+        atol=1e-12,
+        err_msg="link inertias of the controller model not scaled",
+    )
     # The simulated plant is the robot file's: Drake's mass matrix of the plant in the
     # sweep's diagram equals the exact model's (and the exact model equals Drake's).
     mbp = wrong.plant.plant
     ctx = mbp.CreateDefaultContext()
     mbp.SetPositions(ctx, wrong.plant.instance, q)
     M_plant = mbp.CalcMassMatrix(ctx)
-    np.testing.assert_allclose(M_plant[:7, :7], M_true, rtol=1e-9, atol=1e-12,
-                               err_msg="the simulated plant must keep the file's masses")
-    np.testing.assert_allclose(gravity(wrong.controller_model.tree, q),
-                               1.25 * gravity(exact.controller_model.tree, q), rtol=1e-12,
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        M_plant[:7, :7],
+        M_true,
+        rtol=1e-9,
+        atol=1e-12,
+        err_msg="the simulated plant must keep the file's masses",
+    )
+    np.testing.assert_allclose(
+        gravity(wrong.controller_model.tree, q),
+        1.25 * gravity(exact.controller_model.tree, q),
+        rtol=1e-12,
+        atol=1e-12,
+    )
     sc.controller_mass_scale = float("nan")
     from ej_drake.scenario.schema import check_scenario
 
-    with pytest.raises(ValueError,
-                       match=r"s.yaml: controller_mass_scale: got nan \(finite and > 0\)"):
+    with pytest.raises(
+        ValueError, match=r"s.yaml: controller_mass_scale: got nan \(finite and > 0\)"
+    ):
         check_scenario(sc, "s.yaml")
 
 
@@ -454,8 +562,11 @@ def test_passive_spring_scale_changes_plant_and_controller_base_stiffness():
 # -- shipped sweeps and the reproduction report -----------------------------------------------
 def test_every_shipped_sweep_loads_and_one_point_of_each_runs():
     files = sweep_files()
-    assert {p.stem for p in files} >= {"giusti_payload_mass_error", "keppler_impact_damping",
-                                       "ott_base_stiffness"}
+    assert {p.stem for p in files} >= {
+        "giusti_payload_mass_error",
+        "keppler_impact_damping",
+        "ott_base_stiffness",
+    }
     for path in files:
         loaded = load_sweep(path)
         full = load_sweep(path, full=True)
@@ -469,8 +580,9 @@ def test_every_shipped_sweep_loads_and_one_point_of_each_runs():
         assert row["status"] != "failed" or "Assumption" in row["error"], row
 
 
-def test_reproduce_report_includes_the_sections_of_sweeps_below_it(local_run, tmp_path,
-                                                                    monkeypatch):
+def test_reproduce_report_includes_the_sections_of_sweeps_below_it(
+    local_run, tmp_path, monkeypatch
+):
     import shutil
     import types
 
@@ -496,9 +608,11 @@ def test_energy_margin_metric_is_the_checks_audit(tmp_path):
     that point's scenario, and a controller without a storage function gives NaN."""
     from ej_drake.analysis.check import check_scenario
 
-    text = ("title: margin\nbase: keppler_hold\nset: {duration: 0.05}\n"
-            "axes:\n  - {path: controller.kp.0, values: [1000.0, 400.0]}\n"
-            "metrics: [energy_margin]\n")
+    text = (
+        "title: margin\nbase: keppler_hold\nset: {duration: 0.05}\n"
+        "axes:\n  - {path: controller.kp.0, values: [1000.0, 400.0]}\n"
+        "metrics: [energy_margin]\n"
+    )
     loaded = load_sweep(_write(tmp_path / "m.yaml", text))
     rows = [run_point(loaded.plan, p) for p in loaded.points()]
     assert all(r["status"] == "ok" for r in rows), rows
@@ -509,10 +623,13 @@ def test_energy_margin_metric_is_the_checks_audit(tmp_path):
         expected = check_scenario(sc, audit=True)["energy_margin"]
         assert row["energy_margin"] == pytest.approx(expected, abs=1e-12), (row, expected)
         assert row["energy_margin"] >= -1e-3, row  # Keppler's loop is passive (Prop. 2)
-    _write(tmp_path / "zero.yaml", "robot: single_joint\ncontroller: !ZeroTorque {}\n"
-           "duration: 0.05\n")
-    zero = ("title: zero\nbase: zero.yaml\n"
-            "axes:\n  - {path: spring_scale, values: [1.0]}\nmetrics: [energy_margin]\n")
+    _write(
+        tmp_path / "zero.yaml", "robot: single_joint\ncontroller: !ZeroTorque {}\nduration: 0.05\n"
+    )
+    zero = (
+        "title: zero\nbase: zero.yaml\n"
+        "axes:\n  - {path: spring_scale, values: [1.0]}\nmetrics: [energy_margin]\n"
+    )
     loaded = load_sweep(_write(tmp_path / "z.yaml", zero))
     (p,) = loaded.points()
     row = run_point(loaded.plan, p)

@@ -43,15 +43,18 @@ def parse_block(lines):
             continue
         if line.startswith("- "):
             if current is None:
-                raise SystemBlockError(f"line {number}: a port '{line}' before "
-                                       "input_ports: or output_ports:")
+                raise SystemBlockError(
+                    f"line {number}: a port '{line}' before input_ports: or output_ports:"
+                )
             out[current].append(line[2:].strip())
             continue
         key, sep, value = line.partition(":")
         key = key.strip()
         if not sep or key not in KEYS:
-            raise SystemBlockError(f"line {number}: '{line}' (expected one of "
-                                   f"{', '.join(k + ':' for k in KEYS)} or '- port')")
+            raise SystemBlockError(
+                f"line {number}: '{line}' (expected one of "
+                f"{', '.join(k + ':' for k in KEYS)} or '- port')"
+            )
         value = value.strip()
         if key == "name":
             if not value:
@@ -60,8 +63,9 @@ def parse_block(lines):
             current = None
         else:
             if value not in ("", "[]"):
-                raise SystemBlockError(f"line {number}: list the ports below {key}: as "
-                                       "'- port' lines")
+                raise SystemBlockError(
+                    f"line {number}: list the ports below {key}: as '- port' lines"
+                )
             current = key
     if out["name"] is None:
         raise SystemBlockError("no name: line")
@@ -132,8 +136,7 @@ class PydrakeSystem(Directive):
         try:
             block = parse_block(self.content)
         except SystemBlockError as err:
-            return [self.state_machine.reporter.warning(
-                f"pydrake_system: {err}", line=self.lineno)]
+            return [self.state_machine.reporter.warning(f"pydrake_system: {err}", line=self.lineno)]
         return [system_table(block)]
 
 

@@ -45,8 +45,12 @@ def markdown_downloads(app, doctree):
         if node.get("reftargetid"):
             continue  # an anchor in a file that is not a page: leave the warning
         download = addnodes.download_reference(
-            refdomain=None, reftarget=os.path.relpath(path, page), refdoc=env.docname,
-            reftype="myst", refexplicit=node.get("refexplicit", True))
+            refdomain=None,
+            reftarget=os.path.relpath(path, page),
+            refdoc=env.docname,
+            reftype="myst",
+            refexplicit=node.get("refexplicit", True),
+        )
         download["classes"] = list(node.get("classes", [])) + ["download"]
         download += node.children
         node.replace_self(download)

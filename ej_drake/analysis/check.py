@@ -77,8 +77,11 @@ def table_row(result: dict) -> str:
     )
     zeta = result.get("linearization", {}).get("min_damping_ratio")
     sl = result.get("sliding")
-    sliding = ("n/a (no Coulomb)" if sl is None else
-               f"{_fmt_bool(sl['hurwitz'])} ({_fmt_eig(sl['slowest_eigenvalue'])})")
+    sliding = (
+        "n/a (no Coulomb)"
+        if sl is None
+        else f"{_fmt_bool(sl['hurwitz'])} ({_fmt_eig(sl['slowest_eigenvalue'])})"
+    )
     return (
         f"| {result['scenario']} | {result['equilibrium']['description']} | {result['port']} | "
         f"{_fmt_bool(result['hurwitz'])} | {_fmt_eig(result['slowest_eigenvalue'])} | "
@@ -111,9 +114,7 @@ def check_scenario(
         "controller": type(sc.controller).__name__,
         "port": port,
         "input": "external_torque (tau_ext, robot-local, all joints)",
-        "loop": (
-            "continuous (control period 0, no sensor noise; sampling and noise not analysed)"
-        ),
+        "loop": ("continuous (control period 0, no sensor noise; sampling and noise not analysed)"),
         "tolerance": tol,
         "equilibrium": {
             "kind": eq.kind,
@@ -173,8 +174,10 @@ def check_scenario(
             result["sliding"] = _sliding_linearization(loaded, port, context, x_eq)
             result["hurwitz_sliding"] = result["sliding"]["hurwitz"]
             if not result["equilibrium"]["converged"]:
-                result["notes"].append("the sliding linearization is at the same "
-                                       "non-equilibrium state as the one at rest")
+                result["notes"].append(
+                    "the sliding linearization is at the same "
+                    "non-equilibrium state as the one at rest"
+                )
         pres = passivity(lin.A, lin.B, lin.C, lin.D, tol=tol, solver=solver)
         result["sdp"] = pres.sdp.to_json()
         result["sdp"]["verdict"] = pres.sdp.verdict
@@ -244,7 +247,7 @@ def _sliding_linearization(loaded, port, context, x_eq) -> dict:
         "slowest_eigenvalue": modal.to_json()["slowest_eigenvalue"],
         "slowest_mode_states": modal.slowest_states,
         "note": "plant and controller without motor Coulomb friction (the loop while the "
-                "motors slide), linearized at the same state",
+        "motors slide), linearized at the same state",
     }
 
 
@@ -257,26 +260,32 @@ def _keppler_known_torque_note(loaded, pres, tol) -> str:
     observer = getattr(loaded.scenario.controller, "external_torque", "none") == "observer"
     cause = "the lag of the estimate of tau_ext" if observer else "the unmeasured tau_ext"
     if observer:
-        head = ("Keppler: the controller reads a momentum observer's residual r (a first-order "
-                "lag of tau_ext) and its filtered rate in place of tau_ext and tau_ext_dot, so "
-                "its model-based "
-                "link acceleration and jerk (footnote 6) differ from the true ones while "
-                "tau_ext changes and the loop is (26) plus A^T B (a_dot_model - a_dot_true), "
-                "not exactly passive from tau_ext ")
+        head = (
+            "Keppler: the controller reads a momentum observer's residual r (a first-order "
+            "lag of tau_ext) and its filtered rate in place of tau_ext and tau_ext_dot, so "
+            "its model-based "
+            "link acceleration and jerk (footnote 6) differ from the true ones while "
+            "tau_ext changes and the loop is (26) plus A^T B (a_dot_model - a_dot_true), "
+            "not exactly passive from tau_ext "
+        )
     else:
-        head = ("Keppler: the implemented controller cannot measure tau_ext, so its "
-                "model-based link acceleration and jerk (footnote 6) omit tau_ext and "
-                "tau_ext_dot and the loop is (26) plus A^T B (a_dot_model - a_dot_true), not "
-                "exactly passive from tau_ext ")
+        head = (
+            "Keppler: the implemented controller cannot measure tau_ext, so its "
+            "model-based link acceleration and jerk (footnote 6) omit tau_ext and "
+            "tau_ext_dot and the loop is (26) plus A^T B (a_dot_model - a_dot_true), not "
+            "exactly passive from tau_ext "
+        )
     return (
-        head
-        + f"(frequency test: min Hermitian eig {f.min_hermitian_eig:+.3e} at "
+        head + f"(frequency test: min Hermitian eig {f.min_hermitian_eig:+.3e} at "
         f"w = {f.worst_frequency:.4g} rad/s, tolerance -{tol:g}). Diagnostic, same "
         "equilibrium and scaling: the audit-only controller given tau_ext and its rate "
         "(KepplerPb.known_external_torque, Keppler (31)'s assumption) has min Hermitian eig "
         f"{k['min_hermitian_eig']:+.3e} (at w = {k['worst_frequency']:.4g} rad/s): "
-        + (f"passive, so the failure is {cause}, not a sign or model error"
-           if k["min_hermitian_eig"] >= -tol else "not passive either")
+        + (
+            f"passive, so the failure is {cause}, not a sign or model error"
+            if k["min_hermitian_eig"] >= -tol
+            else "not passive either"
+        )
     )
 
 

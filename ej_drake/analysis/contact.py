@@ -26,8 +26,15 @@ from typing import Optional
 
 import numpy as np
 
-__all__ = ["contact_joint_torques", "detection_time", "distance_to", "first_contact",
-           "first_order_filter", "robot_contact_torque", "sampled_filter"]
+__all__ = [
+    "contact_joint_torques",
+    "detection_time",
+    "distance_to",
+    "first_contact",
+    "first_order_filter",
+    "robot_contact_torque",
+    "sampled_filter",
+]
 
 
 def robot_contact_torque(built, context) -> np.ndarray:
@@ -50,8 +57,11 @@ def distance_to(built, context, body, max_distance: float) -> float:
     pc = plant.GetMyContextFromRoot(context)
     mine = set(plant.GetCollisionGeometriesForBody(body))
     query = plant.get_geometry_query_input_port().Eval(pc)
-    d = [p.distance for p in query.ComputeSignedDistancePairwiseClosestPoints(max_distance)
-         if (p.id_A in mine) != (p.id_B in mine)]
+    d = [
+        p.distance
+        for p in query.ComputeSignedDistancePairwiseClosestPoints(max_distance)
+        if (p.id_A in mine) != (p.id_B in mine)
+    ]
     return float(min(d)) if d else float("inf")
 
 

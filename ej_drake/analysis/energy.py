@@ -294,6 +294,7 @@ def audit_energy(
             sum2 @ np.asarray(sine.get_output_port(i).Eval(sc_), float) for i in range(3)
         )
         return float(storage.supply_rate(built, ctx, tau, tau_d, tau_dd))
+
     rec = {
         "S0": storage.storage(built, context),
         "viol": -np.inf,

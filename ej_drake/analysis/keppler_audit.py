@@ -20,19 +20,29 @@ import numpy as np
 from ej_drake.controllers.keppler import keppler_torque
 from ej_drake.dynamics import mass_matrix
 
-__all__ = ["ClosedLoopPoint", "closed_loop_point", "desired_shift", "keppler_storage",
-           "lyapunov", "lyapunov_rate", "residual_link", "residual_motor",
-           "storage_along_plant"]
+__all__ = [
+    "ClosedLoopPoint",
+    "closed_loop_point",
+    "desired_shift",
+    "keppler_storage",
+    "lyapunov",
+    "lyapunov_rate",
+    "residual_link",
+    "residual_motor",
+    "storage_along_plant",
+]
 
 
 def desired_shift(desired5, h):
     """[q_d, ..., q4_d] at t + h from their values at t (Taylor, q4_d held)."""
     c = desired5
-    return [c[0] + c[1] * h + c[2] * h**2 / 2 + c[3] * h**3 / 6 + c[4] * h**4 / 24,
-            c[1] + c[2] * h + c[3] * h**2 / 2 + c[4] * h**3 / 6,
-            c[2] + c[3] * h + c[4] * h**2 / 2,
-            c[3] + c[4] * h,
-            c[4]]
+    return [
+        c[0] + c[1] * h + c[2] * h**2 / 2 + c[3] * h**3 / 6 + c[4] * h**4 / 24,
+        c[1] + c[2] * h + c[3] * h**2 / 2 + c[4] * h**3 / 6,
+        c[2] + c[3] * h + c[4] * h**2 / 2,
+        c[3] + c[4] * h,
+        c[4],
+    ]
 
 
 class ClosedLoopPoint:
@@ -61,8 +71,11 @@ class ClosedLoopPoint:
         dc = p.diagram.GetMyContextFromRoot(context)
         u = np.array(p.diagram.GetInputPort("motor_torque").Eval(dc), float)
         q, theta, qd, theta_dot = self.model.split_measured(self.x)
-        thdd = (u - cfg.transmitted_torques(theta - q, theta_dot - qd)
-                - smooth_friction(theta_dot, cfg.fv_e, cfg.fc_e, cfg.w_c)) / cfg.B
+        thdd = (
+            u
+            - cfg.transmitted_torques(theta - q, theta_dot - qd)
+            - smooth_friction(theta_dot, cfg.fv_e, cfg.fc_e, cfg.w_c)
+        ) / cfg.B
         self.motor_torque = u
         # d/dt of measured_state [q; theta; qd; theta_dot]
         self.xdot = np.concatenate([qdot, theta_dot, vdot, thdd])
@@ -71,8 +84,16 @@ class ClosedLoopPoint:
         s = self.ctrl._spec
         x = self.x + h * self.xdot
         d = np.concatenate(desired_shift(self.desired, h))
-        return keppler_torque(self.model, self.ctrl._KP, self.ctrl._damping, x, d,
-                              s.friction_compensation, s.eta_tolerance, s.eta_max_iterations)
+        return keppler_torque(
+            self.model,
+            self.ctrl._KP,
+            self.ctrl._damping,
+            x,
+            d,
+            s.friction_compensation,
+            s.eta_tolerance,
+            s.eta_max_iterations,
+        )
 
     def rate(self, f, h=1e-6):
         """d/dt f(terms) along the closed loop (central difference)."""
@@ -90,14 +111,14 @@ def lyapunov(model, KP, x, terms) -> float:
     qt_d, eta, eta_d = terms.q_tilde_dot, terms.eta, terms.eta_dot
     M_eta = model.motor_inertia * terms.A**2  # (15), diagonal
     U = sum(s.potential(p) for s, p in zip(model.springs, eta - terms.q_tilde))
-    return float(0.5 * qt_d @ M @ qt_d + 0.5 * eta_d @ (M_eta * eta_d) + U
-                 + 0.5 * eta @ KP @ eta)
+    return float(0.5 * qt_d @ M @ qt_d + 0.5 * eta_d @ (M_eta * eta_d) + U + 0.5 * eta @ KP @ eta)
 
 
 def lyapunov_rate(terms, KD) -> float:
     """Keppler (33): V-dot = -q~dot^T D q~dot - eta_dot^T K_D eta_dot."""
-    return float(-terms.q_tilde_dot @ terms.D @ terms.q_tilde_dot
-                 - terms.eta_dot @ KD @ terms.eta_dot)
+    return float(
+        -terms.q_tilde_dot @ terms.D @ terms.q_tilde_dot - terms.eta_dot @ KD @ terms.eta_dot
+    )
 
 
 def residual_link(point: ClosedLoopPoint):
@@ -109,8 +130,12 @@ def residual_link(point: ClosedLoopPoint):
     q, _, qd, _ = model.split_measured(point.x)
     M = mass_matrix(model.tree, q)
     qt_dd = point.qdd_plant - point.desired[2]
-    parts = [M @ qt_dd, coriolis_times(model.tree, q, qd, terms.q_tilde_dot),
-             terms.D @ terms.q_tilde_dot, -terms.psi_new]
+    parts = [
+        M @ qt_dd,
+        coriolis_times(model.tree, q, qd, terms.q_tilde_dot),
+        terms.D @ terms.q_tilde_dot,
+        -terms.psi_new,
+    ]
     r = sum(parts)
     return float(np.max(np.abs(r))), float(max(np.max(np.abs(p)) for p in parts))
 
@@ -121,8 +146,13 @@ def residual_motor(point: ClosedLoopPoint, h=1e-6):
     _, terms, KD = point.terms()
     eta_dd = point.rate(lambda u, t, k: t.eta_dot, h)
     B = point.model.motor_inertia
-    parts = [B * terms.A**2 * eta_dd, B * terms.A * terms.A_dot * terms.eta_dot,
-             terms.psi_new, KD @ terms.eta_dot, point.ctrl._KP @ terms.eta]
+    parts = [
+        B * terms.A**2 * eta_dd,
+        B * terms.A * terms.A_dot * terms.eta_dot,
+        terms.psi_new,
+        KD @ terms.eta_dot,
+        point.ctrl._KP @ terms.eta,
+    ]
     r = sum(parts)
     return float(np.max(np.abs(r))), float(max(np.max(np.abs(p)) for p in parts))
 
@@ -177,8 +207,9 @@ def known_torque_frequency_test(loaded, normalized, grid=None) -> dict:
     from ej_drake.controllers.keppler import KepplerController
 
     # The audit loop is given tau_ext itself (not an observer's estimate of it).
-    spec = dataclasses.replace(loaded.scenario.controller, known_external_torque=True,
-                               external_torque="none")
+    spec = dataclasses.replace(
+        loaded.scenario.controller, known_external_torque=True, external_torque="none"
+    )
     base = export_passivity_ports(loaded.scenario.check.port)
 
     def extra(builder, built):
@@ -188,8 +219,12 @@ def known_torque_frequency_test(loaded, normalized, grid=None) -> dict:
     from ej_drake.analysis.loop import analysis_scenario
     from ej_drake.scenario import build_scenario
 
-    built = build_scenario(analysis_scenario(loaded), control_period=0.0, extra=extra,
-                           controller=lambda model: KepplerController(model, spec))
+    built = build_scenario(
+        analysis_scenario(loaded),
+        control_period=0.0,
+        extra=extra,
+        controller=lambda model: KepplerController(model, spec),
+    )
     diagram = built.diagram
     ctx = diagram.CreateDefaultContext()
     n = built.plant.layout.n

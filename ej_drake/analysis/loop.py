@@ -54,8 +54,12 @@ def check_port(port: str, where=None) -> str:
     if port not in PORTS:
         from ej_drake.errors import ScenarioError
 
-        raise ScenarioError(f"unknown passivity port '{port}'", file=where, key="check.port",
-                            allowed="one of " + ", ".join(PORTS))
+        raise ScenarioError(
+            f"unknown passivity port '{port}'",
+            file=where,
+            key="check.port",
+            allowed="one of " + ", ".join(PORTS),
+        )
     return port
 
 
@@ -166,8 +170,9 @@ def export_passivity_ports(port: str, then: Optional[Callable] = None) -> Callab
     return extra
 
 
-def build_analysis_loop(loaded, port: str, extra: Optional[Callable] = None,
-                        robot_map: Optional[Callable] = None):
+def build_analysis_loop(
+    loaded, port: str, extra: Optional[Callable] = None, robot_map: Optional[Callable] = None
+):
     """The continuous loop (control period 0) with the passivity ports exported,
     through the one builder. ``extra`` runs after the ports are exported and may
     connect ``external_torque`` itself (then no ``passivity_input`` is exported);

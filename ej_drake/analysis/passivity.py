@@ -144,11 +144,21 @@ def normalize(A, B, C, D, grid=DEFAULT_GRID, hankel_tol: float = 1e-9) -> Normal
     Bs = B * S[None, :]
     Cs = (S[:, None] * C) / gamma
     Ds = (S[:, None] * D * S[None, :]) / gamma
+
     def transformed(Tm, Wm, hankel, dropped_states):
         """The scaled model in the state coordinates x = Tm z (Wm = left inverse)."""
         return NormalizedModel(
-            A=Wm @ A @ Tm, B=Wm @ Bs, C=Cs @ Tm, D=Ds, T=Tm, W=Wm, S=S, gamma=gamma,
-            hankel=hankel, balanced=hankel is not None, dropped_states=dropped_states,
+            A=Wm @ A @ Tm,
+            B=Wm @ Bs,
+            C=Cs @ Tm,
+            D=Ds,
+            T=Tm,
+            W=Wm,
+            S=S,
+            gamma=gamma,
+            hankel=hankel,
+            balanced=hankel is not None,
+            dropped_states=dropped_states,
         )
 
     hurwitz = n > 0 and bool(np.all(np.linalg.eigvals(A).real < 0))
@@ -332,17 +342,26 @@ def kyp_passivity_sdp(
             # P > 0 with A^T P + P A < 0 implies A Hurwitz, so no certificate exists;
             # the symbolic SDP of a large unstable model would only confirm it slowly.
             return _no_certificate(
-                "none", "not solved (A not Hurwitz)", tol, r, nm.dropped_states,
+                "none",
+                "not solved (A not Hurwitz)",
+                tol,
+                r,
+                nm.dropped_states,
                 f"A has an eigenvalue with real part {lam_max:+.4g} >= 0 and the model has "
                 f"{r} > {SDP_MAX_UNSTABLE_STATES} states: the solver is not called (the "
                 "strict KYP lemma requires A Hurwitz, so the SDP is infeasible)",
             )
     if r > SDP_MAX_STATES:
         return _no_certificate(
-            "none", "not solved (too many states)", tol, r, nm.dropped_states,
+            "none",
+            "not solved (too many states)",
+            tol,
+            r,
+            nm.dropped_states,
             f"the reduced model has {r} > {SDP_MAX_STATES} states: the SDP is not solved "
             "(its cost grows like states^6); no certificate, the frequency-domain test "
-            "decides alone")
+            "decides alone",
+        )
     last = None
     for name, slv in _solvers(solver):
         prog = MathematicalProgram()
@@ -370,8 +389,9 @@ def kyp_passivity_sdp(
         res = slv.Solve(prog, None, opts)
         status = str(res.get_solution_result()).split(".")[-1]
         if not res.is_success():
-            last = _no_certificate(name, status, tol, r, nm.dropped_states,
-                                   "the solver returned no solution")
+            last = _no_certificate(
+                name, status, tol, r, nm.dropped_states, "the solver returned no solution"
+            )
             continue
         t_opt = float(res.GetSolution(t))
         Pn = res.GetSolution(P) if r else np.zeros((0, 0))
@@ -398,15 +418,25 @@ def kyp_passivity_sdp(
             pmin if r else None,
             note,
         )
-    return last if last is not None else _no_certificate(
-        "none", "no SDP solver available", tol, r, nm.dropped_states,
-        "neither Clarabel nor SCS is available")
+    return (
+        last
+        if last is not None
+        else _no_certificate(
+            "none",
+            "no SDP solver available",
+            tol,
+            r,
+            nm.dropped_states,
+            "neither Clarabel nor SCS is available",
+        )
+    )
 
 
 def _no_certificate(solver, status, tol, states, dropped, note) -> SdpResult:
     """An SdpResult without a solution (not passive, nothing verified)."""
-    return SdpResult(False, solver, status, None, False, None, tol, states, dropped,
-                     None, None, note)
+    return SdpResult(
+        False, solver, status, None, False, None, tol, states, dropped, None, None, note
+    )
 
 
 @dataclasses.dataclass

@@ -138,7 +138,7 @@ def _plant_qdd(built, context) -> np.ndarray:
     pc = plant.GetMyContextFromRoot(context)
     xd = plant.EvalTimeDerivatives(pc).CopyToVector()
     lay = built.plant.layout
-    return xd[plant.num_positions():][lay.v_start]
+    return xd[plant.num_positions() :][lay.v_start]
 
 
 def link_acceleration_and_jerk(built, context, h: float = 1e-6):
@@ -176,7 +176,7 @@ def giusti_r(built, context):
     q, _, qd, _ = _measured(built, context)
     des = _desired(built, context)
     n = lay.n_measured
-    q_d, qd_d, qdd_d, q3_d = (des[k * n:(k + 1) * n] for k in range(4))
+    q_d, qd_d, qdd_d, q3_d = (des[k * n : (k + 1) * n] for k in range(4))
     qdd, q3 = link_acceleration_and_jerk(built, context)
     qdd, q3 = qdd[lay.measured], q3[lay.measured]
     e, e_d, e_dd, e3 = q - q_d, qd - qd_d, qdd - qdd_d, q3 - q3_d

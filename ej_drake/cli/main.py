@@ -53,8 +53,12 @@ def _positive_option(value, loaded, option, low=0.0, strict=True, allowed=None):
 
     ok = math.isfinite(value) and (value > low if strict else value >= low)
     if not ok:
-        raise ScenarioError(f"got {value!r}", file=loaded.path or loaded.name, key=option,
-                            allowed=allowed or f"finite and {'>' if strict else '>='} {low:g}")
+        raise ScenarioError(
+            f"got {value!r}",
+            file=loaded.path or loaded.name,
+            key=option,
+            allowed=allowed or f"finite and {'>' if strict else '>='} {low:g}",
+        )
 
 
 def cmd_list(args) -> int:
@@ -85,10 +89,13 @@ def cmd_run(args) -> int:
         if args.exaggerate is not None:
             from ej_drake.errors import ScenarioError
 
-            raise ScenarioError("is true, and --exaggerate draws an offline replay only",
-                                file=loaded.path or loaded.name, key="meshcat",
-                                allowed="meshcat: false with --exaggerate; the live "
-                                "session draws the simulated motion")
+            raise ScenarioError(
+                "is true, and --exaggerate draws an offline replay only",
+                file=loaded.path or loaded.name,
+                key="meshcat",
+                allowed="meshcat: false with --exaggerate; the live "
+                "session draws the simulated motion",
+            )
         from ej_drake.outputs import check_output_dir
         from ej_drake.viz import live as live_viz
 
@@ -98,15 +105,21 @@ def cmd_run(args) -> int:
 
     with staged_output(out, keep=_keep_diverged_log) as tmp:
         if live is None:
-            metrics = run_one(loaded, tmp, duration=args.duration,
-                              replay=args.replay or args.exaggerate is not None,
-                              exaggerate=1.0 if args.exaggerate is None else args.exaggerate)
+            metrics = run_one(
+                loaded,
+                tmp,
+                duration=args.duration,
+                replay=args.replay or args.exaggerate is not None,
+                exaggerate=1.0 if args.exaggerate is None else args.exaggerate,
+            )
         else:
-            metrics = live_viz.run_live_files(loaded, live, tmp, duration=args.duration,
-                                              replay=args.replay)
+            metrics = live_viz.run_live_files(
+                loaded, live, tmp, duration=args.duration, replay=args.replay
+            )
     print(
         f"{loaded.name}: max error norm {metrics['max_error_norm']:.3e} rad, "
-        f"wall {metrics['wall_time']:.1f} s -> {out}", flush=True
+        f"wall {metrics['wall_time']:.1f} s -> {out}",
+        flush=True,
     )
     if live is not None:
         live_viz.serve_until_interrupted(live)  # Ctrl-C after a finished run: exit 0
@@ -164,7 +177,8 @@ def _metrics_help() -> str:
 
     return "metrics a sweep file can name:\n" + "\n".join(
         f"  {name:22s} {m.description}" + (f" ({m.unit})" if m.unit else "")
-        for name, m in METRICS.items())
+        for name, m in METRICS.items()
+    )
 
 
 def cmd_sweep(args) -> int:
@@ -182,8 +196,11 @@ def cmd_sweep(args) -> int:
         loaded = load_sweep(args.file, full=args.full)
     except (ValueError, FileNotFoundError) as err:
         raise located(err, args.file) from err
-    out = Path(args.out) if args.out else (
-        Path("results") / "sweeps" / (loaded.name + ("_full" if args.full else "")))
+    out = (
+        Path(args.out)
+        if args.out
+        else (Path("results") / "sweeps" / (loaded.name + ("_full" if args.full else "")))
+    )
     # A sweep writes its table as it goes (an interrupted sweep resumes from it), so
     # it is not staged; its folder is checked before any point runs.
     check_output_dir(out)
@@ -191,15 +208,18 @@ def cmd_sweep(args) -> int:
 
     previous = _sigterm_interrupts()  # a terminated sweep still closes its cluster
     try:
-        info = run_sweep(loaded, out, scheduler=args.scheduler, workers=args.workers,
-                         progress=not args.quiet)
+        info = run_sweep(
+            loaded, out, scheduler=args.scheduler, workers=args.workers, progress=not args.quiet
+        )
     except ConnectionError as err:
         raise UserError(str(err)) from None
     finally:
         signal.signal(signal.SIGTERM, previous)
-    print(f"{loaded.name}: {info['points']} points ({info['computed']} computed, "
-          f"{info['reused']} reused; {info['failed']} failed, {info['diverged']} diverged) "
-          f"in {info['wall_s']:.0f} s -> {out / 'table.parquet'}, {out / 'section.md'}")
+    print(
+        f"{loaded.name}: {info['points']} points ({info['computed']} computed, "
+        f"{info['reused']} reused; {info['failed']} failed, {info['diverged']} diverged) "
+        f"in {info['wall_s']:.0f} s -> {out / 'table.parquet'}, {out / 'section.md'}"
+    )
     return 0
 
 
@@ -217,8 +237,7 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):
         msg = " ".join(str(message).split())
-        self.exit(EXIT_BAD_INPUT, f"ej-drake: error: {self.prog}: {msg} (see {self.prog} "
-                  "--help)\n")
+        self.exit(EXIT_BAD_INPUT, f"ej-drake: error: {self.prog}: {msg} (see {self.prog} --help)\n")
 
 
 EXAMPLES = """\
@@ -242,12 +261,18 @@ Documentation: docs/index.md in the repository.
 def make_parser() -> argparse.ArgumentParser:
     from ej_drake import __version__
 
-    p = _Parser(prog="ej-drake",
-                description="Simulate, check and reproduce the control of elastic-joint "
-                "robots (Keppler, Ott, Giusti) on Drake.",
-                epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--version", action="version",
-                   version=f"ej-drake {__version__} (pydrake {_drake_version()})")
+    p = _Parser(
+        prog="ej-drake",
+        description="Simulate, check and reproduce the control of elastic-joint "
+        "robots (Keppler, Ott, Giusti) on Drake.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument(
+        "--version",
+        action="version",
+        version=f"ej-drake {__version__} (pydrake {_drake_version()})",
+    )
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     pl = sub.add_parser("list", help="list the shipped scenarios")
     pl.add_argument("--all", action="store_true", help="include diagrams/negative/")
@@ -257,45 +282,77 @@ def make_parser() -> argparse.ArgumentParser:
     pr.add_argument("--duration", type=float, default=None, help="simulated time (s)")
     pr.add_argument("--out", default=None, help="output folder (default results/NAME)")
     pr.add_argument("--replay", action="store_true", help="write a Meshcat replay.html")
-    pr.add_argument("--exaggerate", type=float, default=None, metavar="F",
-                    help="in the replay, draw passive joints (a flexible base) F times "
-                    "farther from rest; the simulation is unchanged (implies --replay)")
+    pr.add_argument(
+        "--exaggerate",
+        type=float,
+        default=None,
+        metavar="F",
+        help="in the replay, draw passive joints (a flexible base) F times "
+        "farther from rest; the simulation is unchanged (implies --replay)",
+    )
     pr.set_defaults(func=cmd_run)
     pp = sub.add_parser("reproduce", help="run the paper experiments and write the report")
     from ej_drake.experiments.reproduce import PAPERS
 
-    pp.add_argument("--paper", default="all", choices=["all", *PAPERS, "scenarios"],
-                    help="one paper, all of them (default), or every shipped scenario")
+    pp.add_argument(
+        "--paper",
+        default="all",
+        choices=["all", *PAPERS, "scenarios"],
+        help="one paper, all of them (default), or every shipped scenario",
+    )
     pp.add_argument("--out", default="results", help="output folder (default results/)")
     pp.add_argument("--strict", action="store_true", help="exit 1 if a claim does not hold")
-    pp.add_argument("--jobs", type=int, default=default_jobs(),
-                    help="papers run at once, each in its own process (default: the "
-                    f"machine's cores, at most one per paper: {default_jobs()} here)")
+    pp.add_argument(
+        "--jobs",
+        type=int,
+        default=default_jobs(),
+        help="papers run at once, each in its own process (default: the "
+        f"machine's cores, at most one per paper: {default_jobs()} here)",
+    )
     pp.set_defaults(func=cmd_reproduce)
     pc = sub.add_parser("check", help="stability, passivity and energy checks of a scenario")
     pc.add_argument("file", help="scenario YAML (a path, or a shipped scenario's name)")
     pc.add_argument("--out", default=None, help="output folder (default results/check/NAME)")
-    pc.add_argument("--tolerance", type=float, default=1e-3,
-                    help="passivity tolerance, relative to the peak gain (default 1e-3)")
+    pc.add_argument(
+        "--tolerance",
+        type=float,
+        default=1e-3,
+        help="passivity tolerance, relative to the peak gain (default 1e-3)",
+    )
     pc.add_argument("--no-audit", action="store_true", help="skip the energy audit")
     pc.add_argument("--strict", action="store_true", help="exit 1 if a check fails")
     pc.set_defaults(func=cmd_check)
-    ps = sub.add_parser("sweep", help="a robustness sweep on dask (local or a cluster)",
-                        description="Run every point of a sweep file as a dask task and "
-                        "write DIR/table.parquet, table.csv, figures and section.md. An "
-                        "interrupted sweep resumes: points already in DIR are kept.",
-                        epilog=_metrics_help(),
-                        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ps = sub.add_parser(
+        "sweep",
+        help="a robustness sweep on dask (local or a cluster)",
+        description="Run every point of a sweep file as a dask task and "
+        "write DIR/table.parquet, table.csv, figures and section.md. An "
+        "interrupted sweep resumes: points already in DIR are kept.",
+        epilog=_metrics_help(),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     ps.add_argument("file", help="sweep YAML (a path, or a shipped sweep's name)")
-    ps.add_argument("--out", default=None,
-                    help="output folder (default results/sweeps/NAME, NAME_full with --full)")
-    ps.add_argument("--scheduler", default=None, metavar="ADDRESS",
-                    help="a running dask scheduler (tcp://host:8786); default: start a "
-                    "LocalCluster")
-    ps.add_argument("--workers", type=int, default=None, metavar="N",
-                    help="worker processes of the LocalCluster (default: one per core)")
-    ps.add_argument("--full", action="store_true",
-                    help="the sweep file's full size (for a cluster)")
+    ps.add_argument(
+        "--out",
+        default=None,
+        help="output folder (default results/sweeps/NAME, NAME_full with --full)",
+    )
+    ps.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDRESS",
+        help="a running dask scheduler (tcp://host:8786); default: start a LocalCluster",
+    )
+    ps.add_argument(
+        "--workers",
+        type=int,
+        default=None,
+        metavar="N",
+        help="worker processes of the LocalCluster (default: one per core)",
+    )
+    ps.add_argument(
+        "--full", action="store_true", help="the sweep file's full size (for a cluster)"
+    )
     ps.add_argument("--quiet", action="store_true", help="no progress bar")
     ps.set_defaults(func=cmd_sweep)
     return p
@@ -336,8 +393,11 @@ def main(argv=None) -> int:
         msg = " ".join(str(err).split())
         if len(msg) > 300:
             msg = msg[:300] + "..."
-        print(f"ej-drake: internal error: {type(err).__name__}: {msg} (traceback: "
-              f"{_internal_log(err)}; please report it)", file=sys.stderr)
+        print(
+            f"ej-drake: internal error: {type(err).__name__}: {msg} (traceback: "
+            f"{_internal_log(err)}; please report it)",
+            file=sys.stderr,
+        )
         return EXIT_INTERNAL
 
 

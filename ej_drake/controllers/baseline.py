@@ -17,7 +17,6 @@ psi^-1(g(q_d))). Unmeasured passive joints are taken at 0 in g.
     - motor_torque
 """
 
-
 import dataclasses
 from typing import List
 
@@ -58,10 +57,18 @@ def MotorPdController_(T):
             if self._fast is not None and T is float:  # the compiled step's arguments
                 t = model.tree
                 lay = model.layout
-                self._step_args = (t.idata, t.fbuf, t.flayout,
-                                   np.asarray(lay.measured, np.int64), self._kp, self._kd,
-                                   np.asarray(lay.elastic_in_measured, np.int64),
-                                   *self._fast, self._gravity, np.zeros(4 * max(t.n, 1)))
+                self._step_args = (
+                    t.idata,
+                    t.fbuf,
+                    t.flayout,
+                    np.asarray(lay.measured, np.int64),
+                    self._kp,
+                    self._kd,
+                    np.asarray(lay.elastic_in_measured, np.int64),
+                    *self._fast,
+                    self._gravity,
+                    np.zeros(4 * max(t.n, 1)),
+                )
             declare_contract_ports(self, T, model, self.CalcMotorTorque)
 
         def _construct_copy(self, other, converter=None):

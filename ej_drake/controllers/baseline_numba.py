@@ -38,8 +38,8 @@ def motor_pd_step(x, d, idata, fbuf, flayout, measured, kp, kd, ie, k1, k3, grav
     n_m = kp.shape[0]
     n_e = ie.shape[0]
     q = W[:n]
-    z = W[n:2 * n]
-    gv = W[2 * n:3 * n]
+    z = W[n : 2 * n]
+    gv = W[2 * n : 3 * n]
     for i in range(n):
         q[i] = 0.0
         z[i] = 0.0
@@ -47,7 +47,7 @@ def motor_pd_step(x, d, idata, fbuf, flayout, measured, kp, kd, ie, k1, k3, grav
     if gravity:
         for k in range(n_m):
             q[measured[k]] = d[k]
-        out1 = W[3 * n:4 * n].reshape(1, n)
+        out1 = W[3 * n : 4 * n].reshape(1, n)
         _nb.nestar0(idata, fd, g, work, sw, q, z, z, z, True, False, out1)
         for i in range(n):
             gv[i] = out1[0, i]
@@ -58,5 +58,4 @@ def motor_pd_step(x, d, idata, fbuf, flayout, measured, kp, kd, ie, k1, k3, grav
         k = ie[j]
         gk = gv[measured[k]]
         target = d[k] + cubic_inverse(k1[j], k3[j], gk)
-        out[k] = gk + kp[k] * (target - x[n_m + j]) + kd[k] * (d[n_m + k]
-                                                                 - x[2 * n_m + n_e + j])
+        out[k] = gk + kp[k] * (target - x[n_m + j]) + kd[k] * (d[n_m + k] - x[2 * n_m + n_e + j])

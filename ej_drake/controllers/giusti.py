@@ -132,33 +132,59 @@ def GiustiController_(T):
 
         _continuous_virtual = False  # GiustiControllerContinuous_ integrates them
 
-        def _construct(self, model, law, kcb1, kcb2, kcb3, lam, extra_pole=0.0,
-                       virtual_stiffness=100.0, virtual_inertia=1e-3, derivatives="model",
-                       friction="desired", lam_times=(), lam_scales=(), period=0.0,
-                       virtual_derivatives="block", measurement="motor", hold_torque=True,
-                       converter=None):
+        def _construct(
+            self,
+            model,
+            law,
+            kcb1,
+            kcb2,
+            kcb3,
+            lam,
+            extra_pole=0.0,
+            virtual_stiffness=100.0,
+            virtual_inertia=1e-3,
+            derivatives="model",
+            friction="desired",
+            lam_times=(),
+            lam_scales=(),
+            period=0.0,
+            virtual_derivatives="block",
+            measurement="motor",
+            hold_torque=True,
+            converter=None,
+        ):
             LeafSystem_[T].__init__(self, converter)
             if law not in LAWS:
                 raise ScenarioError(f"unknown Giusti law '{law}'", allowed=f"one of {LAWS}")
             if derivatives not in ("model", "estimate"):
-                raise ScenarioError(f"got '{derivatives}'", key="derivatives",
-                                    allowed="model or estimate")
+                raise ScenarioError(
+                    f"got '{derivatives}'", key="derivatives", allowed="model or estimate"
+                )
             if virtual_derivatives not in VIRTUAL_DERIVATIVES:
-                raise ScenarioError(f"got '{virtual_derivatives}'", key="virtual_derivatives",
-                                    allowed="one of " + "|".join(VIRTUAL_DERIVATIVES))
+                raise ScenarioError(
+                    f"got '{virtual_derivatives}'",
+                    key="virtual_derivatives",
+                    allowed="one of " + "|".join(VIRTUAL_DERIVATIVES),
+                )
             if measurement not in MEASUREMENTS:
-                raise ScenarioError(f"got '{measurement}'", key="measurement",
-                                    allowed="one of " + "|".join(MEASUREMENTS))
+                raise ScenarioError(
+                    f"got '{measurement}'",
+                    key="measurement",
+                    allowed="one of " + "|".join(MEASUREMENTS),
+                )
             self._virtual_derivatives = virtual_derivatives
             self._measurement = measurement
             self._hold_torque = bool(hold_torque)
             if friction not in ("measured", "desired", "none"):
-                raise ScenarioError(f"got '{friction}'", key="friction",
-                                    allowed="measured|desired|none")
+                raise ScenarioError(
+                    f"got '{friction}'", key="friction", allowed="measured|desired|none"
+                )
             lay = model.layout
             if lay.n != lay.n_measured:
-                raise ValueError(f"robot '{model.robot.name}': Giusti's controllers need every "
-                                 "joint measured (no passive joints)")
+                raise ValueError(
+                    f"robot '{model.robot.name}': Giusti's controllers need every "
+                    "joint measured (no passive joints)"
+                )
             self._model, self._law = model, law
             self._derivatives, self._friction = derivatives, friction
             names = lay.measured_names()
@@ -170,19 +196,26 @@ def GiustiController_(T):
             self._lam = model.check_gain("lam", lam, low=0.0, strict=True, unit="1/s")
             self._lam_times = np.asarray(lam_times, float)
             self._lam_scales = np.asarray(lam_scales, float)
-            if self._lam_times.shape != self._lam_scales.shape or not np.all(
-                    self._lam_scales > 0):
-                raise ScenarioError(f"lam_times {self._lam_times.tolist()}, lam_scales "
-                                    f"{self._lam_scales.tolist()}", key="lam_scales",
-                                    allowed="as many as lam_times, each > 0")
+            if self._lam_times.shape != self._lam_scales.shape or not np.all(self._lam_scales > 0):
+                raise ScenarioError(
+                    f"lam_times {self._lam_times.tolist()}, lam_scales {self._lam_scales.tolist()}",
+                    key="lam_scales",
+                    allowed="as many as lam_times, each > 0",
+                )
             if np.any(np.diff(self._lam_times) <= 0) or not np.all(np.isfinite(self._lam_times)):
-                raise ScenarioError(f"got {self._lam_times.tolist()}", key="lam_times",
-                                    allowed="finite and increasing, in s")
+                raise ScenarioError(
+                    f"got {self._lam_times.tolist()}",
+                    key="lam_times",
+                    allowed="finite and increasing, in s",
+                )
             self._lam_schedule = (self._lam_times.tolist(), [1.0] + self._lam_scales.tolist())
-            self._p = model.check_gain("extra_pole", extra_pole,
-                                       **({"low": 0.0, "strict": True} if law == "id" else {}))
-            for key, x in (("virtual_stiffness", virtual_stiffness),
-                           ("virtual_inertia", virtual_inertia)):
+            self._p = model.check_gain(
+                "extra_pole", extra_pole, **({"low": 0.0, "strict": True} if law == "id" else {})
+            )
+            for key, x in (
+                ("virtual_stiffness", virtual_stiffness),
+                ("virtual_inertia", virtual_inertia),
+            ):
                 if not (np.isfinite(x) and x > 0):
                     raise ScenarioError(f"got {x!r}", key=key, allowed="finite and > 0")
             self._kv, self._jv = float(virtual_stiffness), float(virtual_inertia)
@@ -211,13 +244,19 @@ def GiustiController_(T):
             self._sampled = self._period > 0 and self._hold_torque
             self._discrete = bool(self._nr) and self._period > 0  # sampled virtual motors
             self._xv_group = 1 if self._sampled else 0
-            declare_contract_ports(self, T, model,
-                                   None if self._sampled else self.CalcMotorTorque,
-                                   derivative_estimate=(derivatives == "estimate"))
+            declare_contract_ports(
+                self,
+                T,
+                model,
+                None if self._sampled else self.CalcMotorTorque,
+                derivative_estimate=(derivatives == "estimate"),
+            )
             # [u; u_v; next virtual state when sampled] (a diagnostic port when holding).
             self._terms = self.DeclareVectorOutputPort(
-                "giusti_terms", n + self._nr + (2 * self._nr if self._discrete else 0),
-                self.CalcTerms)
+                "giusti_terms",
+                n + self._nr + (2 * self._nr if self._discrete else 0),
+                self.CalcTerms,
+            )
             if self._sampled:
                 u_state = self.DeclareDiscreteState(n)
                 if self._nr:
@@ -233,8 +272,10 @@ def GiustiController_(T):
                 self._step = (np.cos(wT), np.sin(wT) / w, w * np.sin(wT))
             elif self._nr:
                 if not self._continuous_virtual:
-                    raise TypeError("continuous virtual motors need GiustiControllerContinuous_ "
-                                    "(construct through GiustiController(...))")
+                    raise TypeError(
+                        "continuous virtual motors need GiustiControllerContinuous_ "
+                        "(construct through GiustiController(...))"
+                    )
                 self.DeclareContinuousState(2 * self._nr)
             if law == "pdfc":
                 self._deriv = "model"  # reads none
@@ -245,28 +286,57 @@ def GiustiController_(T):
             self._float = T is float
             if self._float:  # the compiled path's constants and scratch
                 fv, fc = model.motor_viscous, model.motor_coulomb
-                self._P = np.ascontiguousarray(np.vstack(
-                    [K, J, self._JK, self._k1, self._k2, self._k3, self._lam, self._p, fv, fc]))
+                self._P = np.ascontiguousarray(
+                    np.vstack(
+                        [K, J, self._JK, self._k1, self._k2, self._k3, self._lam, self._p, fv, fc]
+                    )
+                )
                 self._out = np.zeros(self._terms.size())
                 self._xv0 = np.zeros(0)
                 self._est0 = np.zeros(2 * n)
                 self._C, self._F = _gnb.pack(
-                    [_LAW_CODE[law], _FRICTION_CODE[friction], _DERIV_CODE[self._deriv],
-                     int(measurement == "motor"), int(self._discrete)], ie, ir, self._P,
+                    [
+                        _LAW_CODE[law],
+                        _FRICTION_CODE[friction],
+                        _DERIV_CODE[self._deriv],
+                        int(measurement == "motor"),
+                        int(self._discrete),
+                    ],
+                    ie,
+                    ir,
+                    self._P,
                     self._step if self._discrete else (1.0, 0.0, 0.0),
-                    model.coulomb_velocity_scale, self._kv)
+                    model.coulomb_velocity_scale,
+                    self._kv,
+                )
                 nr = self._nr
                 self._u_scratch = np.zeros(n)
                 t = model.tree
                 self._tree_args = (t.idata, t.fbuf, t.flayout)
-                self._out_xv = self._out[n + nr:]  # giusti_terms' next virtual state
+                self._out_xv = self._out[n + nr :]  # giusti_terms' next virtual state
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._model, other._law, other._k1, other._k2, other._k3,
-                            other._lam, other._p, other._kv, other._jv, other._derivatives,
-                            other._friction, other._lam_times, other._lam_scales,
-                            other._period, other._virtual_derivatives, other._measurement,
-                            other._hold_torque, converter=converter)
+            Impl._construct(
+                self,
+                other._model,
+                other._law,
+                other._k1,
+                other._k2,
+                other._k3,
+                other._lam,
+                other._p,
+                other._kv,
+                other._jv,
+                other._derivatives,
+                other._friction,
+                other._lam_times,
+                other._lam_scales,
+                other._period,
+                other._virtual_derivatives,
+                other._measurement,
+                other._hold_torque,
+                converter=converter,
+            )
 
         def measurement(self) -> str:
             """The side fed back on the elastic joints, "motor" or "link"; the scenario
@@ -335,14 +405,15 @@ def GiustiController_(T):
             terms = self._law_terms(context)
             discrete_state.get_mutable_vector(0).SetFromVector(terms[: self._n])
             if self._discrete:
-                discrete_state.get_mutable_vector(1).SetFromVector(terms[self._n + self._nr:])
+                discrete_state.get_mutable_vector(1).SetFromVector(terms[self._n + self._nr :])
 
         def _UpdateVirtual(self, context, discrete_state):
             """Sampled virtual motors under a discrete plant (no held torque): their
             exact step, computed with the law (the last 2 n_r entries of
             giusti_terms, the evaluation that also gave the plant its torque)."""
             discrete_state.get_mutable_vector(0).SetFromVector(
-                self._terms.Eval(context)[self._n + self._nr:])
+                self._terms.Eval(context)[self._n + self._nr :]
+            )
 
         def _next_virtual_state(self, xv, u_v, q_r):
             """The exact step of the virtual motors over one period (generic scalars)."""
@@ -368,10 +439,18 @@ def GiustiController_(T):
             if xv is None:
                 xv = self._virtual_state(context) if self._nr else self._xv0
             _gnb.giusti_step(
-                self._C, *self._tree_args, x, self._desired_port.Eval(context), est, xv,
-                self._lam_scale(context), self._F, self._out,
+                self._C,
+                *self._tree_args,
+                x,
+                self._desired_port.Eval(context),
+                est,
+                xv,
+                self._lam_scale(context),
+                self._F,
+                self._out,
                 self._u_scratch if u_out is None else u_out,
-                self._out_xv if xv_out is None else xv_out)
+                self._out_xv if xv_out is None else xv_out,
+            )
             return self._out
 
         def _fed_back_velocity(self, x):
@@ -403,10 +482,11 @@ def GiustiController_(T):
             theta, theta_dot = 0.0 * q + q, 0.0 * v + v
             theta[ie], theta_dot[ie] = th_e, thd_e
             if self._nr:
-                theta[ir], theta_dot[ir] = xv[: self._nr], xv[self._nr:]
+                theta[ir], theta_dot[ir] = xv[: self._nr], xv[self._nr :]
             K = self._K
-            return forward_dynamics_derivatives(self._model.tree, q, v, K * (theta - q),
-                                                K * (theta_dot - v))
+            return forward_dynamics_derivatives(
+                self._model.tree, q, v, K * (theta - q), K * (theta_dot - v)
+            )
 
         def _virtual_rows_from_model(self, est, qdd_m, q3_m):
             """The estimate [qdd; q3] with the rigid joints' rows from the model."""
@@ -436,8 +516,11 @@ def GiustiController_(T):
             w_meas = 0.0 * q + v_link
             w_meas[ie] = thd_e
             w = {"measured": w_meas, "desired": qd_d, "none": None}[self._friction]
-            f = zero if w is None else _friction(w, m.motor_viscous, m.motor_coulomb,
-                                                  m.coulomb_velocity_scale)
+            f = (
+                zero
+                if w is None
+                else _friction(w, m.motor_viscous, m.motor_coulomb, m.coulomb_velocity_scale)
+            )
             e, e_d = q - q_d, v - qd_d
             if self._law == "pdfc":
                 u = -JK * self._lambda(context) * (k2 * e_d + k1 * e) + f
@@ -478,8 +561,9 @@ def GiustiController_(T):
                 # the law drives the virtual motor (no friction there).
                 u[ir] = self._kv * (theta[ir] - q[ir]) + f[ir]
                 if self._discrete:
-                    return np.concatenate([u, u_law[ir],
-                                           self._next_virtual_state(xv, u_law[ir], q[ir])])
+                    return np.concatenate(
+                        [u, u_law[ir], self._next_virtual_state(xv, u_law[ir], q[ir])]
+                    )
                 return np.concatenate([u, u_law[ir]])
             return u
 
@@ -508,7 +592,7 @@ def GiustiControllerContinuous_(T):
             nr = self._nr
             x = context.get_continuous_state_vector().CopyToVector()
             q = self._model.split_measured(self._measured_port.Eval(context))[0]
-            u_v = self._terms.Eval(context)[self._model.n_measured:]
+            u_v = self._terms.Eval(context)[self._model.n_measured :]
             th, thd = x[:nr], x[nr:]
             thdd = (u_v - self._kv * (th - q[self._ir])) / self._jv
             derivatives.get_mutable_vector().SetFromVector(np.concatenate([thd, thdd]))
@@ -519,10 +603,10 @@ def GiustiControllerContinuous_(T):
 def GiustiController(model, law, *args, period=0.0, **kwargs):
     """A float Giusti controller (arguments: :func:`GiustiController_`'s ``_construct``);
     the class with continuous virtual motors when the law has them and period is 0."""
-    continuous = (law != "pdfc" and len(model.layout.rigid_in_measured) > 0
-                  and float(period) == 0.0)
+    continuous = law != "pdfc" and len(model.layout.rigid_in_measured) > 0 and float(period) == 0.0
     cls = GiustiControllerContinuous_[None] if continuous else GiustiController_[None]
     return cls(model, law, *args, period=period, **kwargs)
+
 
 _LAW_OF = {"IdPb": "idpb", "FwdIdPb": "fwd_idpb", "ClassicalId": "id", "Pdfc": "pdfc"}
 
@@ -533,9 +617,21 @@ def build_giusti(spec, model, control_period: float = 0.0, holds_torque: bool = 
     ``holds_torque`` (sampled only) holds the torque in the controller's state."""
     law = _LAW_OF[type(spec).__name__]
     return GiustiController(
-        model, law, spec.kcb1, spec.kcb2, spec.kcb3, spec.lam,
-        getattr(spec, "extra_pole", [1.0]), spec.virtual_stiffness, spec.virtual_inertia,
-        spec.derivatives, spec.friction, spec.lam_times, spec.lam_scales,
-        period=control_period, virtual_derivatives=spec.virtual_derivatives,
-        measurement=spec.measurement, hold_torque=holds_torque,
+        model,
+        law,
+        spec.kcb1,
+        spec.kcb2,
+        spec.kcb3,
+        spec.lam,
+        getattr(spec, "extra_pole", [1.0]),
+        spec.virtual_stiffness,
+        spec.virtual_inertia,
+        spec.derivatives,
+        spec.friction,
+        spec.lam_times,
+        spec.lam_scales,
+        period=control_period,
+        virtual_derivatives=spec.virtual_derivatives,
+        measurement=spec.measurement,
+        hold_torque=holds_torque,
     )

@@ -32,18 +32,19 @@ from ej_drake.dynamics.tree import tree_views
 
 
 @njit(cache=True)
-def giusti_law(law, fric, idata, fd, g, work, sw, x, v, d, est, xv, P, lam_scale, wc, kv,
-               ie, ir, S, R, out):
+def giusti_law(
+    law, fric, idata, fd, g, work, sw, x, v, d, est, xv, P, lam_scale, wc, kv, ie, ir, S, R, out
+):
     n = d.shape[0] // 5
     ne = ie.shape[0]
     nr = xv.shape[0] // 2
     q = x[:n]
-    v_link = x[n + ne: 2 * n + ne]
+    v_link = x[n + ne : 2 * n + ne]
     q_d = d[:n]
-    qd_d = d[n: 2 * n]
-    qdd_d = d[2 * n: 3 * n]
-    q3_d = d[3 * n: 4 * n]
-    q4_d = d[4 * n: 5 * n]
+    qd_d = d[n : 2 * n]
+    qdd_d = d[2 * n : 3 * n]
+    q3_d = d[3 * n : 4 * n]
+    q4_d = d[4 * n : 5 * n]
     f = S[0]
     for j in range(n):
         w = v_link[j] if fric == 0 else qd_d[j]
@@ -64,7 +65,7 @@ def giusti_law(law, fric, idata, fd, g, work, sw, x, v, d, est, xv, P, lam_scale
             out[j] = -P[2, j] * P[6, j] * lam_scale * (P[4, j] * e_d + P[3, j] * e) + f[j]
         return
     qdd = est[:n]
-    q3 = est[n: 2 * n]
+    q3 = est[n : 2 * n]
     a = S[1]  # y (ID) or q_a4
     r = S[2]
     zero = S[3]
@@ -77,8 +78,7 @@ def giusti_law(law, fric, idata, fd, g, work, sw, x, v, d, est, xv, P, lam_scale
         k1, k2, k3 = P[3, j], P[4, j], P[5, j]
         if law == 0:
             p = P[7, j]
-            a[j] = (q4_d[j] - (k3 + p) * e3 - (k2 + p * k3) * e_dd - (k1 + p * k2) * e_d
-                    - p * k1 * e)
+            a[j] = q4_d[j] - (k3 + p) * e3 - (k2 + p * k3) * e_dd - (k1 + p * k2) * e_d - p * k1 * e
         else:
             a[j] = -q4_d[j] + k3 * e3 + k2 * e_dd + k1 * e_d
             r[j] = q3[j] + (-q3_d[j] + k3 * e_dd + k2 * e_d + k1 * e)
@@ -124,8 +124,7 @@ def virtual_motor_step(xv, u_v, q_r, c, s_over_w, w_s, kv, out):
 
 
 @njit(cache=True)
-def model_derivatives(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, K, ie, ir,
-                      TAU, out):
+def model_derivatives(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, K, ie, ir, TAU, out):
     """Giusti (15)-(16) into ``out`` (2, n) = [qdd; q3], with tau = K (theta - q),
     tau_dot = K (theta_dot - qd): measured motors on the elastic joints, the
     virtual motors ``xv`` on the rigid ones (tau = 0 there when xv is empty).
@@ -134,7 +133,7 @@ def model_derivatives(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, K, ie
     ne = ie.shape[0]
     nr = xv.shape[0] // 2
     q = x[:n]
-    v = x[n + ne: 2 * n + ne]
+    v = x[n + ne : 2 * n + ne]
     for j in range(n):
         TAU[0, j] = 0.0
         TAU[1, j] = 0.0
@@ -146,8 +145,7 @@ def model_derivatives(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, K, ie
         j = ir[k]
         TAU[0, j] = K[j] * (xv[k] - q[j])
         TAU[1, j] = K[j] * (xv[nr + k] - v[j])
-    _fnb.forward_series(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, q, v, TAU, True, True,
-                        out)
+    _fnb.forward_series(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, q, v, TAU, True, True, out)
 
 
 @njit(cache=True)
@@ -177,8 +175,31 @@ def fed_back_velocity(x, ie, motor, out):
 
 
 @njit(cache=True)
-def block_derivatives(idata, fd, g, work, sw, xm, ic, mm, muu, luu, rhs, tauc, q, v, est, xv,
-                      kv, ie, ir, KN, TU, Q2, out):
+def block_derivatives(
+    idata,
+    fd,
+    g,
+    work,
+    sw,
+    xm,
+    ic,
+    mm,
+    muu,
+    luu,
+    rhs,
+    tauc,
+    q,
+    v,
+    est,
+    xv,
+    kv,
+    ie,
+    ir,
+    KN,
+    TU,
+    Q2,
+    out,
+):
     """[qdd; q3] (2 n) into ``out``: the elastic rows from the estimate ``est``, the
     rigid rows from their own rows of the model with the virtual spring torques
     tau_v = K_v (theta_v - q_r), tau_v_dot = K_v (theta_v_dot - qd_r) (De Luca's
@@ -194,8 +215,29 @@ def block_derivatives(idata, fd, g, work, sw, xm, ic, mm, muu, luu, rhs, tauc, q
         j = ir[k]
         TU[0, k] = kv * (xv[k] - q[j])
         TU[1, k] = kv * (xv[nr + k] - v[j])
-    _fnb.forward_series_partitioned(idata, fd, g, work, sw, xm, ic, mm, muu, luu, rhs, tauc,
-                                    q, v, ie, KN, ir, TU, True, True, Q2)
+    _fnb.forward_series_partitioned(
+        idata,
+        fd,
+        g,
+        work,
+        sw,
+        xm,
+        ic,
+        mm,
+        muu,
+        luu,
+        rhs,
+        tauc,
+        q,
+        v,
+        ie,
+        KN,
+        ir,
+        TU,
+        True,
+        True,
+        Q2,
+    )
     for j in range(n):
         out[j] = Q2[0, j]
         out[n + j] = Q2[1, j]
@@ -213,8 +255,14 @@ def pack(codes, ie, ir, P, step, wc, kv):
     eight: numba's dispatch costs about 60 ns per argument, per control step."""
     n = P.shape[1]
     C = np.concatenate([np.asarray(codes, np.int64), [len(ie)], ie, ir]).astype(np.int64)
-    F = np.concatenate([np.ascontiguousarray(P).reshape(-1), np.asarray(step, float),
-                        [wc, kv], np.zeros(scratch_size(n, len(ie), len(ir)))])
+    F = np.concatenate(
+        [
+            np.ascontiguousarray(P).reshape(-1),
+            np.asarray(step, float),
+            [wc, kv],
+            np.zeros(scratch_size(n, len(ie), len(ir))),
+        ]
+    )
     return C, F
 
 
@@ -236,55 +284,101 @@ def giusti_step(C, idata, fbuf, flayout, x, d, est, xv, lam_scale, F, out, u_out
     fd, g, work, sw, xm, ic, mm, lm, tauc = tree_views(fbuf, flayout)
     n = d.shape[0] // 5
     nr_all = C.shape[0] - 6 - ne
-    ie = C[6:6 + ne]
-    ir = C[6 + ne:]
-    P = F[:10 * n].reshape(10, n)
-    step = F[10 * n:10 * n + 3]
+    ie = C[6 : 6 + ne]
+    ir = C[6 + ne :]
+    P = F[: 10 * n].reshape(10, n)
+    step = F[10 * n : 10 * n + 3]
     wc = F[10 * n + 3]
     kv = F[10 * n + 4]
-    W = F[10 * n + 5:]
+    W = F[10 * n + 5 :]
     o = 0
-    S = W[o:o + 8 * n].reshape(8, n)
+    S = W[o : o + 8 * n].reshape(8, n)
     o += 8 * n
-    R = W[o:o + 3 * n].reshape(3, n)
+    R = W[o : o + 3 * n].reshape(3, n)
     o += 3 * n
-    Q2 = W[o:o + 2 * n].reshape(2, n)
+    Q2 = W[o : o + 2 * n].reshape(2, n)
     o += 2 * n
-    TAU = W[o:o + 2 * n].reshape(2, n)
+    TAU = W[o : o + 2 * n].reshape(2, n)
     o += 2 * n
-    KN = W[o:o + 2 * ne].reshape(2, ne)
+    KN = W[o : o + 2 * ne].reshape(2, ne)
     o += 2 * ne
-    TU = W[o:o + 2 * nr_all].reshape(2, nr_all)
+    TU = W[o : o + 2 * nr_all].reshape(2, nr_all)
     o += 2 * nr_all
-    muu = W[o:o + nr_all * nr_all].reshape(nr_all, nr_all)
+    muu = W[o : o + nr_all * nr_all].reshape(nr_all, nr_all)
     o += nr_all * nr_all
-    luu = W[o:o + nr_all * nr_all].reshape(nr_all, nr_all)
+    luu = W[o : o + nr_all * nr_all].reshape(nr_all, nr_all)
     o += nr_all * nr_all
-    rhs = W[o:o + nr_all]
+    rhs = W[o : o + nr_all]
     o += nr_all
-    vel = W[o:o + n]
+    vel = W[o : o + n]
     o += n
-    ebuf = W[o:o + 2 * n]
+    ebuf = W[o : o + 2 * n]
     fed_back_velocity(x, ie, motor == 1, vel)
     if law != 3:
         if deriv == 0:
-            model_derivatives(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, P[0], ie, ir,
-                              TAU, Q2)
+            model_derivatives(
+                idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, P[0], ie, ir, TAU, Q2
+            )
             for j in range(n):
                 ebuf[j] = Q2[0, j]
                 ebuf[n + j] = Q2[1, j]
             est = ebuf
         elif deriv == 2:
-            model_derivatives(idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, P[0], ie, ir,
-                              TAU, Q2)
+            model_derivatives(
+                idata, fd, g, work, sw, xm, ic, mm, lm, tauc, x, xv, P[0], ie, ir, TAU, Q2
+            )
             merge_virtual_rows(est, Q2, ir, ebuf)
             est = ebuf
         elif deriv == 3:
-            block_derivatives(idata, fd, g, work, sw, xm, ic, mm, muu, luu, rhs, tauc, x[:n], vel,
-                              est, xv, kv, ie, ir, KN, TU, Q2, ebuf)
+            block_derivatives(
+                idata,
+                fd,
+                g,
+                work,
+                sw,
+                xm,
+                ic,
+                mm,
+                muu,
+                luu,
+                rhs,
+                tauc,
+                x[:n],
+                vel,
+                est,
+                xv,
+                kv,
+                ie,
+                ir,
+                KN,
+                TU,
+                Q2,
+                ebuf,
+            )
             est = ebuf
-    giusti_law(law, fric, idata, fd, g, work, sw, x, vel, d, est, xv, P, lam_scale, wc, kv,
-               ie, ir, S, R, out)
+    giusti_law(
+        law,
+        fric,
+        idata,
+        fd,
+        g,
+        work,
+        sw,
+        x,
+        vel,
+        d,
+        est,
+        xv,
+        P,
+        lam_scale,
+        wc,
+        kv,
+        ie,
+        ir,
+        S,
+        R,
+        out,
+    )
     for j in range(n):
         u_out[j] = out[j]
     nr = xv.shape[0] // 2
@@ -292,4 +386,4 @@ def giusti_step(C, idata, fbuf, flayout, x, d, est, xv, lam_scale, F, out, u_out
         q_r = rhs  # scratch of length n_r (the block solve is done)
         for k in range(nr):
             q_r[k] = x[ir[k]]
-        virtual_motor_step(xv, out[n:n + nr], q_r, step[0], step[1], step[2], kv, xv_out)
+        virtual_motor_step(xv, out[n : n + nr], q_r, step[0], step[1], step[2], kv, xv_out)

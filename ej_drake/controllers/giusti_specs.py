@@ -36,7 +36,9 @@ def check_hurwitz(kcb1, kcb2, kcb3, names):
             raise ScenarioError(
                 f"with kcb2, kcb3: joint '{name}': x^3 + {kcb3[j]:g} x^2 + {kcb2[j]:g} x + "
                 f"{kcb1[j]:g} is not Hurwitz; roots {np.array2string(roots, precision=4)}",
-                key="kcb1", allowed="every root with Re < 0, Giusti (14)")
+                key="kcb1",
+                allowed="every root with Re < 0, Giusti (14)",
+            )
 
 
 @dataclasses.dataclass

@@ -76,8 +76,14 @@ from ej_drake.controllers.keppler_eta import keppler_terms
 from ej_drake.errors import ScenarioError
 from ej_drake.scalars import SCALARS
 
-__all__ = ["KepplerPb", "KepplerController", "KepplerController_", "build_keppler",
-           "check_kp", "keppler_torque"]
+__all__ = [
+    "KepplerPb",
+    "KepplerController",
+    "KepplerController_",
+    "build_keppler",
+    "check_kp",
+    "keppler_torque",
+]
 
 
 @dataclasses.dataclass
@@ -132,18 +138,26 @@ def check_kp(kp, n: int) -> np.ndarray:
     elif arr.size == n * n:
         K = arr.reshape(n, n)
     else:
-        raise ScenarioError(f"Keppler K_P has {arr.size} entries", key="kp",
-                            allowed=f"{n} (diagonal) or {n * n}")
+        raise ScenarioError(
+            f"Keppler K_P has {arr.size} entries", key="kp", allowed=f"{n} (diagonal) or {n * n}"
+        )
     if not np.all(np.isfinite(K)):
-        raise ScenarioError(f"Keppler K_P has non-finite entries: {K.tolist()}", key="kp",
-                            allowed="finite")
+        raise ScenarioError(
+            f"Keppler K_P has non-finite entries: {K.tolist()}", key="kp", allowed="finite"
+        )
     if not np.allclose(K, K.T, rtol=0, atol=1e-12 * max(1.0, np.max(np.abs(K)))):
-        raise ScenarioError(f"Keppler K_P is not symmetric: {K.tolist()}", key="kp",
-                            allowed="symmetric positive definite, Keppler Ass. 5")
+        raise ScenarioError(
+            f"Keppler K_P is not symmetric: {K.tolist()}",
+            key="kp",
+            allowed="symmetric positive definite, Keppler Ass. 5",
+        )
     lam = np.linalg.eigvalsh(K)
     if np.min(lam) <= 0:
-        raise ScenarioError(f"Keppler K_P has eigenvalues {lam.tolist()}", key="kp",
-                            allowed="positive definite, Keppler Ass. 5")
+        raise ScenarioError(
+            f"Keppler K_P has eigenvalues {lam.tolist()}",
+            key="kp",
+            allowed="positive definite, Keppler Ass. 5",
+        )
     return K
 
 
@@ -165,29 +179,57 @@ def _check_model(model):
             ) from None
 
 
-def keppler_torque(model, KP, damping, x, desired, friction_compensation=True,
-                   tol=1e-12, max_iter=50, t=None, tau_ext=None):
+def keppler_torque(
+    model,
+    KP,
+    damping,
+    x,
+    desired,
+    friction_compensation=True,
+    tol=1e-12,
+    max_iter=50,
+    t=None,
+    tau_ext=None,
+):
     """(u, terms, K_D): Keppler (17)-(20) at measured state x and desired (any scalar).
     tau_ext: see :func:`ej_drake.controllers.keppler_eta.keppler_terms` (audits)."""
     q, theta, qd, theta_dot = model.split_measured(x)
     des = model.split_desired(desired)
-    terms = keppler_terms(model, q, theta, qd, theta_dot, des, damping, tol=tol,
-                          max_iter=max_iter, t=t, tau_ext=tau_ext)
+    terms = keppler_terms(
+        model,
+        q,
+        theta,
+        qd,
+        theta_dot,
+        des,
+        damping,
+        tol=tol,
+        max_iter=max_iter,
+        t=t,
+        tau_ext=tau_ext,
+    )
     from ej_drake.controllers.keppler_eta import values
 
     if damping.state_dependent:
-        KD = damping.motor_damping(model.motor_inertia, values(terms.A), values(terms.kappa_new),
-                                   KP)
+        KD = damping.motor_damping(
+            model.motor_inertia, values(terms.A), values(terms.kappa_new), KP
+        )
     else:
         KD = damping.motor_damping(None, None, None, KP)
     B = model.motor_inertia
     inv_At = 1.0 / terms.A  # A diagonal, A^-T = A^-1
-    u = (B * terms.a_dot  # (18)
-         + terms.psi_old - inv_At * terms.psi_new  # (19)
-         - inv_At * (KD @ terms.eta_dot + KP @ terms.eta))  # (20)
+    u = (
+        B * terms.a_dot  # (18)
+        + terms.psi_old
+        - inv_At * terms.psi_new  # (19)
+        - inv_At * (KD @ terms.eta_dot + KP @ terms.eta)
+    )  # (20)
     if friction_compensation:
-        u = u + model.motor_viscous * theta_dot + model.motor_coulomb * np.tanh(
-            theta_dot / model.coulomb_velocity_scale)
+        u = (
+            u
+            + model.motor_viscous * theta_dot
+            + model.motor_coulomb * np.tanh(theta_dot / model.coulomb_velocity_scale)
+        )
     return u, terms, KD
 
 
@@ -199,11 +241,14 @@ def _make_damping(spec: KepplerPb, model):
         for name, v in (("xi_d", xi_d), ("xi_kd", xi_kd)):
             if v.size not in (1, n):
                 raise ScenarioError(f"{v.size} entries", key=name, allowed=f"1 or {n}")
-        return ModalDamping(xi_d if xi_d.size > 1 else xi_d[0],
-                            xi_kd if xi_kd.size > 1 else xi_kd[0])
+        return ModalDamping(
+            xi_d if xi_d.size > 1 else xi_d[0], xi_kd if xi_kd.size > 1 else xi_kd[0]
+        )
     if spec.damping == "constant":
-        return ConstantDamping(model.check_gain("d", spec.d, low=0.0, strict=True),
-                               model.check_gain("kd", spec.kd, low=0.0, strict=True))
+        return ConstantDamping(
+            model.check_gain("d", spec.d, low=0.0, strict=True),
+            model.check_gain("kd", spec.kd, low=0.0, strict=True),
+        )
     raise ScenarioError(f"got '{spec.damping}'", key="damping", allowed="modal or constant")
 
 
@@ -220,39 +265,55 @@ def KepplerController_(T):
             self._KP = check_kp(spec.kp, model.n_measured)
             self._damping = _make_damping(spec, model)
             if spec.external_torque not in EXTERNAL_TORQUE:
-                raise ScenarioError(f"got '{spec.external_torque}'", key="external_torque",
-                                    allowed="one of " + "|".join(EXTERNAL_TORQUE))
+                raise ScenarioError(
+                    f"got '{spec.external_torque}'",
+                    key="external_torque",
+                    allowed="one of " + "|".join(EXTERNAL_TORQUE),
+                )
             if spec.external_torque != "none" and spec.known_external_torque:
-                raise ScenarioError("give external_torque: observer or "
-                                    "known_external_torque (audits), not both",
-                                    key="external_torque")
+                raise ScenarioError(
+                    "give external_torque: observer or known_external_torque (audits), not both",
+                    key="external_torque",
+                )
             if not (spec.eta_tolerance > 0 and spec.eta_max_iterations >= 1):
-                raise ScenarioError(f"eta_tolerance {spec.eta_tolerance!r}, eta_max_iterations "
-                                    f"{spec.eta_max_iterations!r}", key="eta_tolerance",
-                                    allowed="eta_tolerance > 0, eta_max_iterations >= 1")
+                raise ScenarioError(
+                    f"eta_tolerance {spec.eta_tolerance!r}, eta_max_iterations "
+                    f"{spec.eta_max_iterations!r}",
+                    key="eta_tolerance",
+                    allowed="eta_tolerance > 0, eta_max_iterations >= 1",
+                )
             declare_contract_ports(self, T, model, self.CalcMotorTorque)
-            self.DeclareVectorOutputPort("eta_state", BasicVector_[T](2 * model.n_measured),
-                                         self.CalcEtaState)
+            self.DeclareVectorOutputPort(
+                "eta_state", BasicVector_[T](2 * model.n_measured), self.CalcEtaState
+            )
             self._fast = None
             if T is float:  # compiled path (keppler_fast), tested against the generic one
                 from ej_drake.controllers.keppler_fast import FastKeppler
 
                 try:
-                    self._fast = FastKeppler(model, self._KP, self._damping,
-                                             spec.friction_compensation, spec.eta_tolerance,
-                                             spec.eta_max_iterations)
+                    self._fast = FastKeppler(
+                        model,
+                        self._KP,
+                        self._damping,
+                        spec.friction_compensation,
+                        spec.eta_tolerance,
+                        spec.eta_max_iterations,
+                    )
                 except TypeError:  # springs that are not cubic polynomials
                     self._fast = None
             self._tau_ext_port = None
             if spec.known_external_torque:
                 self._tau_ext_port = self.DeclareVectorInputPort(
-                    "external_torque_known", BasicVector_[T](2 * model.n_measured))
+                    "external_torque_known", BasicVector_[T](2 * model.n_measured)
+                )
             self._estimate_port = self._rate_port = None
             if spec.external_torque == "observer":
                 self._estimate_port = self.DeclareVectorInputPort(
-                    "external_torque_estimate", BasicVector_[T](model.n_measured))
+                    "external_torque_estimate", BasicVector_[T](model.n_measured)
+                )
                 self._rate_port = self.DeclareVectorInputPort(
-                    "external_torque_rate_estimate", BasicVector_[T](model.n_measured))
+                    "external_torque_rate_estimate", BasicVector_[T](model.n_measured)
+                )
             self._cache = None
 
         def _construct_copy(self, other, converter=None):
@@ -273,9 +334,18 @@ def KepplerController_(T):
         def _compute(self, context):
             x, d, tau_ext = self._inputs(context)
             s = self._spec
-            return keppler_torque(self._model, self._KP, self._damping, x, d,
-                                  s.friction_compensation, s.eta_tolerance,
-                                  s.eta_max_iterations, t=context.get_time(), tau_ext=tau_ext)
+            return keppler_torque(
+                self._model,
+                self._KP,
+                self._damping,
+                x,
+                d,
+                s.friction_compensation,
+                s.eta_tolerance,
+                s.eta_max_iterations,
+                t=context.get_time(),
+                tau_ext=tau_ext,
+            )
 
         def _compute_fast(self, context):
             """(u, eta, eta_dot) from the compiled path, or None (then the generic

@@ -91,8 +91,9 @@ class ModalDamping:
             if not (np.all(v > 0) and np.all(np.isfinite(v))):
                 from ej_drake.errors import ScenarioError
 
-                raise ScenarioError(f"modal damping factor is {v.tolist()}", key=name,
-                                    allowed="finite and > 0")
+                raise ScenarioError(
+                    f"modal damping factor is {v.tolist()}", key=name, allowed="finite and > 0"
+                )
         self._q_cache = None  # M(q) is reused across the fixed-point iterations
         self._M_cache = None
 

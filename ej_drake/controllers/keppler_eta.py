@@ -96,8 +96,20 @@ class KepplerTerms:
     iterations: int = 0  # fixed-point iterations used
 
 
-def keppler_terms(model, q, theta, qd, theta_dot, desired, damping, *, tol=1e-12,
-                  max_iter=50, t=None, tau_ext=None) -> KepplerTerms:
+def keppler_terms(
+    model,
+    q,
+    theta,
+    qd,
+    theta_dot,
+    desired,
+    damping,
+    *,
+    tol=1e-12,
+    max_iter=50,
+    t=None,
+    tau_ext=None,
+) -> KepplerTerms:
     """Keppler (7)-(13) and App. (41) at one state (see module docstring).
 
     Args:
@@ -132,8 +144,9 @@ def keppler_terms(model, q, theta, qd, theta_dot, desired, damping, *, tol=1e-12
     if tau_ext is None:
         qdd, q3 = forward_dynamics_derivatives(tree, q, qd, psi_old, psi_old_dot)
     else:
-        qdd, q3 = forward_dynamics_derivatives(tree, q, qd, psi_old + tau_ext[0],
-                                               psi_old_dot + tau_ext[1])
+        qdd, q3 = forward_dynamics_derivatives(
+            tree, q, qd, psi_old + tau_ext[0], psi_old_dot + tau_ext[1]
+        )
     # g + n and two time derivatives: NE*(q, qd, x = qd_d, y = qdd_d) with gravity.
     QD = np.array([qd, qdd, q3], dtype=dt)
     X = np.array([qd_d, qdd_d, q3_d], dtype=dt)
@@ -194,7 +207,23 @@ def keppler_terms(model, q, theta, qd, theta_dot, desired, damping, *, tol=1e-12
     a_dot = qdd + gamma_dot / chi - gamma * chi_dot / chi**2
     A_dot = kappa_new_dot / chi - kappa_new * chi_dot / chi**2
     return KepplerTerms(
-        q_tilde=qt, q_tilde_dot=qt_dot, q_tilde_ddot=qt_ddot, eta=eta, eta_dot=eta_dot,
-        psi_old=psi_old, psi_new=psi_new, chi=chi, kappa_new=kappa_new, A=A, a=a,
-        gamma=gamma, A_dot=A_dot, a_dot=a_dot, D=D, M=M, qdd=qdd, q3=q3, iterations=it,
+        q_tilde=qt,
+        q_tilde_dot=qt_dot,
+        q_tilde_ddot=qt_ddot,
+        eta=eta,
+        eta_dot=eta_dot,
+        psi_old=psi_old,
+        psi_new=psi_new,
+        chi=chi,
+        kappa_new=kappa_new,
+        A=A,
+        a=a,
+        gamma=gamma,
+        A_dot=A_dot,
+        a_dot=a_dot,
+        D=D,
+        M=M,
+        qdd=qdd,
+        q3=q3,
+        iterations=it,
     )

@@ -174,21 +174,52 @@ def _psi_inv(k1, k3, tau):
 
 
 @njit(cache=True)
-def keppler_kernel(idata, fd, g, work, sw, Xm, Ic, Mm, Lm, tauc, k1, k3, d_l, B, fv, fc, wc,
-                   fric, KP, modal, Dc, KDc, xi_d, xi_kd, tol, max_iter, x, des, tau_ext,
-                   u, eta_out, etad_out):
+def keppler_kernel(
+    idata,
+    fd,
+    g,
+    work,
+    sw,
+    Xm,
+    Ic,
+    Mm,
+    Lm,
+    tauc,
+    k1,
+    k3,
+    d_l,
+    B,
+    fv,
+    fc,
+    wc,
+    fric,
+    KP,
+    modal,
+    Dc,
+    KDc,
+    xi_d,
+    xi_kd,
+    tol,
+    max_iter,
+    x,
+    des,
+    tau_ext,
+    u,
+    eta_out,
+    etad_out,
+):
     """Keppler (7)-(20), float. Returns (status, iterations): status 0 ok, 1 the eta
     fixed point did not converge, 2 a spring has no inverse, 3 D or K_D not PD."""
     n = k1.shape[0]
     q = x[0:n]
-    theta = x[n:2 * n]
-    qd = x[2 * n:3 * n]
-    thd = x[3 * n:4 * n]
+    theta = x[n : 2 * n]
+    qd = x[2 * n : 3 * n]
+    thd = x[3 * n : 4 * n]
     q_d = des[0:n]
-    qd_d = des[n:2 * n]
-    qdd_d = des[2 * n:3 * n]
-    q3_d = des[3 * n:4 * n]
-    q4_d = des[4 * n:5 * n]
+    qd_d = des[n : 2 * n]
+    qdd_d = des[2 * n : 3 * n]
+    q3_d = des[3 * n : 4 * n]
+    q4_d = des[4 * n : 5 * n]
     phi_old = theta - q
     psi_old = phi_old * (k1 + k3 * phi_old * phi_old)
     chi = k1 + 3.0 * k3 * phi_old * phi_old
@@ -315,8 +346,10 @@ class FastKeppler:
     def __init__(self, model, KP, damping, friction_compensation, tol, max_iter):
         from ej_drake.controllers.keppler_damping import ModalDamping
 
-        coeffs = [s.cubic_coefficients() if hasattr(s, "cubic_coefficients") else None
-                  for s in model.springs]
+        coeffs = [
+            s.cubic_coefficients() if hasattr(s, "cubic_coefficients") else None
+            for s in model.springs
+        ]
         if any(c is None for c in coeffs):
             raise TypeError("FastKeppler needs cubic-polynomial springs")
         n = model.n_measured
@@ -341,8 +374,9 @@ class FastKeppler:
             self.xi_d = np.zeros(n)
             self.xi_kd = np.zeros(n)
             self.Dc = np.ascontiguousarray(damping.link_damping(None, None, None), dtype=float)
-            self.KDc = np.ascontiguousarray(damping.motor_damping(None, None, None, KP),
-                                            dtype=float)
+            self.KDc = np.ascontiguousarray(
+                damping.motor_damping(None, None, None, KP), dtype=float
+            )
         self.tol = float(tol)
         self.max_iter = int(max_iter)
         self._zero = np.zeros(2 * n)
@@ -357,10 +391,38 @@ class FastKeppler:
         t = self.tree
         te = self._zero if tau_ext is None else np.ascontiguousarray(tau_ext, dtype=float)
         status, it = keppler_kernel(
-            t.idata, t.fdata, t.gravity_vector, t.work, t.sw, t.xm, t.ic, t.mm, t.lm, t.tauc,
-            self.k1, self.k3, self.d_l, self.B, self.fv, self.fc, self.wc, self.fric, self.KP,
-            self.modal, self.Dc, self.KDc, self.xi_d, self.xi_kd, self.tol, self.max_iter,
-            np.ascontiguousarray(x, dtype=float), np.ascontiguousarray(desired, dtype=float),
-            te, self.u, self.eta, self.eta_dot)
+            t.idata,
+            t.fdata,
+            t.gravity_vector,
+            t.work,
+            t.sw,
+            t.xm,
+            t.ic,
+            t.mm,
+            t.lm,
+            t.tauc,
+            self.k1,
+            self.k3,
+            self.d_l,
+            self.B,
+            self.fv,
+            self.fc,
+            self.wc,
+            self.fric,
+            self.KP,
+            self.modal,
+            self.Dc,
+            self.KDc,
+            self.xi_d,
+            self.xi_kd,
+            self.tol,
+            self.max_iter,
+            np.ascontiguousarray(x, dtype=float),
+            np.ascontiguousarray(desired, dtype=float),
+            te,
+            self.u,
+            self.eta,
+            self.eta_dot,
+        )
         self.iterations = it
         return status, self.u, self.eta, self.eta_dot

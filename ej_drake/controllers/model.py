@@ -119,8 +119,15 @@ class ControllerModel:
         n_m = self.layout.n_measured
         return [d[k * n_m : (k + 1) * n_m] for k in range(5)]
 
-    def check_gain(self, name: str, value, size: int = None, low: float = None,
-                   strict: bool = False, unit: str = "") -> np.ndarray:
+    def check_gain(
+        self,
+        name: str,
+        value,
+        size: int = None,
+        low: float = None,
+        strict: bool = False,
+        unit: str = "",
+    ) -> np.ndarray:
         """A per-joint gain vector: length n_m (or ``size``; one value is repeated),
         finite, and >= ``low`` (> ``low`` with ``strict``) if given. Raises a
         ScenarioError keyed by ``name`` (the loader prefixes ``controller``)."""
@@ -137,13 +144,20 @@ class ControllerModel:
         if arr.shape != (size,):
             raise ScenarioError(
                 f"gain '{name}' has {arr.size} entries; robot '{self.robot.name}' needs {size}",
-                key=name, allowed=f"one per joint: {', '.join(self.layout.measured_names())}"
-                if size == self.layout.n_measured else f"{size} entries")
+                key=name,
+                allowed=f"one per joint: {', '.join(self.layout.measured_names())}"
+                if size == self.layout.n_measured
+                else f"{size} entries",
+            )
         bound = "" if low is None else f" and {'>' if strict else '>='} {low:g}"
         if not np.all(np.isfinite(arr)):
-            raise ScenarioError(f"gain '{name}' has non-finite entries: {arr.tolist()}",
-                                key=name, allowed=f"finite{bound}{unit}")
+            raise ScenarioError(
+                f"gain '{name}' has non-finite entries: {arr.tolist()}",
+                key=name,
+                allowed=f"finite{bound}{unit}",
+            )
         if low is not None and not np.all(arr > low if strict else arr >= low):
-            raise ScenarioError(f"gain '{name}' is {arr.tolist()}", key=name,
-                                allowed=f"finite{bound}{unit}")
+            raise ScenarioError(
+                f"gain '{name}' is {arr.tolist()}", key=name, allowed=f"finite{bound}{unit}"
+            )
         return arr

@@ -213,8 +213,11 @@ class OttTask:
         # R with K_b = R^T R (diagonal here), for the K_b-norms of Ott Sec. II-A.
         self.R = np.diag(np.sqrt(stiff)) if stiff else np.zeros((0, 0))
         if not fplant.HasFrameNamed(frame):
-            raise ScenarioError(f"'{frame}' is not a frame of robot '{model.robot.name}'",
-                                key="frame", allowed="a body or frame of the model")
+            raise ScenarioError(
+                f"'{frame}' is not a frame of robot '{model.robot.name}'",
+                key="frame",
+                allowed="a body or frame of the model",
+            )
         self.frame_name = frame
         self._frame = self.plant.GetFrameByName(frame)
         self._world = self.plant.world_frame()
@@ -232,23 +235,30 @@ class OttTask:
             joint = fplant.get_joint(j)
             if joint.num_velocities() == 0:
                 continue
-            R_WF = fplant.CalcRelativeTransform(
-                ctx, fplant.world_frame(), joint.frame_on_parent()
-            ).rotation().matrix()
+            R_WF = (
+                fplant.CalcRelativeTransform(ctx, fplant.world_frame(), joint.frame_on_parent())
+                .rotation()
+                .matrix()
+            )
             if isinstance(joint, RevoluteJoint):
                 axes.append(("r", R_WF @ joint.revolute_axis()))
             elif isinstance(joint, PrismaticJoint):
                 axes.append(("p", R_WF @ joint.translation_axis()))
         rev = [a for k, a in axes if k == "r"]
-        planar_ok = bool(rev) and all(abs(abs(a @ rev[0]) - 1.0) < 1e-9 for a in rev) and all(
-            abs(a @ rev[0]) < 1e-9 for k, a in axes if k == "p"
+        planar_ok = (
+            bool(rev)
+            and all(abs(abs(a @ rev[0]) - 1.0) < 1e-9 for a in rev)
+            and all(abs(a @ rev[0]) < 1e-9 for k, a in axes if k == "p")
         )
         if task not in ("auto", "planar", "spatial"):
             raise ScenarioError(f"got '{task}'", key="task", allowed="auto, planar or spatial")
         if task == "planar" and not planar_ok:
             raise ScenarioError(
                 f"robot '{self.model.robot.name}' is not planar (its joint axes are not all "
-                "parallel)", key="task", allowed="spatial or auto")
+                "parallel)",
+                key="task",
+                allowed="spatial or auto",
+            )
         mode = "planar" if (task == "planar" or (task == "auto" and planar_ok)) else "spatial"
         if mode == "spatial":
             return mode, None, None, None, None
@@ -257,9 +267,13 @@ class OttTask:
         u1 = ref - (ref @ n) * n
         u1 /= np.linalg.norm(u1)
         u2 = np.cross(n, u1)
-        R_WE = fplant.CalcRelativeTransform(
-            ctx, fplant.world_frame(), fplant.GetFrameByName(self.frame_name)
-        ).rotation().matrix()
+        R_WE = (
+            fplant.CalcRelativeTransform(
+                ctx, fplant.world_frame(), fplant.GetFrameByName(self.frame_name)
+            )
+            .rotation()
+            .matrix()
+        )
         # The frame axis most perpendicular to n defines the angle.
         k = int(np.argmin([abs(R_WE[:, i] @ n) for i in range(3)]))
         axis = np.zeros(3)
@@ -279,8 +293,9 @@ class OttTask:
         fplant = self.model.plant
         ctx = fplant.CreateDefaultContext()
         fplant.SetPositions(ctx, np.asarray(q, float))
-        X = fplant.CalcRelativeTransform(ctx, fplant.world_frame(), fplant.GetFrameByName(
-            self.frame_name))
+        X = fplant.CalcRelativeTransform(
+            ctx, fplant.world_frame(), fplant.GetFrameByName(self.frame_name)
+        )
         p, R = X.translation(), X.rotation().matrix()
         if self.mode == "planar":
             a = R @ self.axis
@@ -383,24 +398,31 @@ def OttComplianceController_(T):
                     f"'{model.robot.name}' has {model.n_measured} arm joints (Ott needs r <= n)"
                 )
             # K_d, D_d positive definite (diagonal, every entry > 0).
-            self._K_d = model.check_gain("stiffness", config.stiffness, n_task, low=0.0,
-                                         strict=True)
-            self._D_d = model.check_gain("damping", config.damping, n_task, low=0.0,
-                                         strict=True)
-            if config.iterations < 0 or (config.iterations == 0 and not config.reference
-                                         and len(task.passive)):
+            self._K_d = model.check_gain(
+                "stiffness", config.stiffness, n_task, low=0.0, strict=True
+            )
+            self._D_d = model.check_gain("damping", config.damping, n_task, low=0.0, strict=True)
+            if config.iterations < 0 or (
+                config.iterations == 0 and not config.reference and len(task.passive)
+            ):
                 raise ScenarioError(
-                    f"got {config.iterations}", key="iterations",
-                    allowed=">= 1 steps of Ott (9), or reference: true for x_b-bar = 0")
+                    f"got {config.iterations}",
+                    key="iterations",
+                    allowed=">= 1 steps of Ott (9), or reference: true for x_b-bar = 0",
+                )
             if not (np.isfinite(config.tolerance) and config.tolerance >= 0):
-                raise ScenarioError(f"got {config.tolerance!r}", key="tolerance",
-                                    allowed="finite and >= 0")
+                raise ScenarioError(
+                    f"got {config.tolerance!r}", key="tolerance", allowed="finite and >= 0"
+                )
             if config.set_point:
                 sp = np.asarray(config.set_point, float)
                 if sp.shape != (n_task,) or not np.all(np.isfinite(sp)):
                     raise ScenarioError(
                         f"{sp.size} entries; the {task.mode} task of frame '{config.frame}' "
-                        f"has {n_task}", key="set_point", allowed=f"{n_task} finite numbers")
+                        f"has {n_task}",
+                        key="set_point",
+                        allowed=f"{n_task} finite numbers",
+                    )
                 self._set_point = sp
             else:
                 self._set_point = task.default_set_point.copy()
@@ -409,21 +431,19 @@ def OttComplianceController_(T):
 
                 assumptions = check_assumptions(
                     OttTask(model, config.frame, config.task, model.plant.ToAutoDiffXd()),
-                    self._K_d, samples=config.assumption_samples,
+                    self._K_d,
+                    samples=config.assumption_samples,
                 )
                 if not assumptions.holds and not config.override_assumptions:
                     from ej_drake.controllers.ott_assumptions import AssumptionError
 
-                    raise AssumptionError(assumptions.message(model.robot.name),
-                                          report=assumptions)
+                    raise AssumptionError(assumptions.message(model.robot.name), report=assumptions)
             self.assumptions = assumptions
             declare_contract_ports(self, T, model, self.CalcMotorTorque)
             self.DeclareVectorOutputPort(
                 "base_estimate", BasicVector_[T](len(task.passive)), self.CalcBaseEstimate
             )
-            self.DeclareVectorOutputPort(
-                "task_error", BasicVector_[T](n_task), self.CalcTaskError
-            )
+            self.DeclareVectorOutputPort("task_error", BasicVector_[T](n_task), self.CalcTaskError)
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(

@@ -161,8 +161,12 @@ def check_assumptions(task, K_d, samples: int = 256, seed: int = 0) -> Assumptio
             a_c, worst_c = nc, q
         lip = max(lip, nl)
     return AssumptionReport(
-        alpha_g=a_g, alpha_c=a_c, contraction=lip, samples=samples,
-        worst_q_g=np.array(worst_g), worst_q_c=np.array(worst_c),
+        alpha_g=a_g,
+        alpha_c=a_c,
+        contraction=lip,
+        samples=samples,
+        worst_q_g=np.array(worst_g),
+        worst_q_c=np.array(worst_c),
     )
 
 
@@ -171,4 +175,3 @@ def contraction_at(task, q, f0, K_d) -> float:
     (equals ||R^-T (H_c - H_g) R^-1||_2)."""
     H_g, H_c = hessians(task, q, f0, K_d)
     return _k_norm_sym(H_c - H_g, np.linalg.inv(task.R))
-

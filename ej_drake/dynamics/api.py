@@ -54,8 +54,20 @@ def ne_star(tree, q, qd, x, y, *, gravity=True, damping=True):
         if not f:
             return _gen.ne_star(tree, q, qd, x, y, gravity=gravity, damping=damping)
     out = np.empty((1, tree.n))
-    _nb.nestar0(tree.idata, tree.fdata, tree.gravity_vector, tree.work, tree.sw,
-                q, qd, x, y, gravity, damping, out)
+    _nb.nestar0(
+        tree.idata,
+        tree.fdata,
+        tree.gravity_vector,
+        tree.work,
+        tree.sw,
+        q,
+        qd,
+        x,
+        y,
+        gravity,
+        damping,
+        out,
+    )
     return out[0]
 
 
@@ -66,8 +78,19 @@ def inverse_dynamics(tree, q, qd, qdd, *, gravity=True, damping=True):
         if not f:
             return _gen.ne_star(tree, q, qd, qd, qdd, gravity=gravity, damping=damping)
     out = np.empty((1, tree.n))
-    _nb.id0(tree.idata, tree.fdata, tree.gravity_vector, tree.work, tree.sw,
-            q, qd, qdd, gravity, damping, out)
+    _nb.id0(
+        tree.idata,
+        tree.fdata,
+        tree.gravity_vector,
+        tree.work,
+        tree.sw,
+        q,
+        qd,
+        qdd,
+        gravity,
+        damping,
+        out,
+    )
     return out[0]
 
 
@@ -90,8 +113,21 @@ def ne_star_derivatives(tree, q, QD, X, Y, *, gravity=True, damping=True):
     if P > MAX_COMPILED_ORDER + 1:
         return _gen.ne_star_series(tree, q, QD, X, Y, gravity=gravity, damping=damping)
     out = np.empty((P, tree.n))
-    _nb.nestar_series(tree.idata, tree.fdata, tree.gravity_vector, tree.work, tree.sw,
-                      q, QD, X, Y, False, gravity, damping, out)
+    _nb.nestar_series(
+        tree.idata,
+        tree.fdata,
+        tree.gravity_vector,
+        tree.work,
+        tree.sw,
+        q,
+        QD,
+        X,
+        Y,
+        False,
+        gravity,
+        damping,
+        out,
+    )
     return out
 
 
@@ -109,8 +145,9 @@ def inverse_dynamics_derivatives(tree, Q, *, gravity=True, damping=True):
     if P > MAX_COMPILED_ORDER + 1:
         return _gen.id_series(tree, Q, gravity=gravity, damping=damping)
     out = np.empty((P, tree.n))
-    _nb.id_series(tree.idata, tree.fdata, tree.gravity_vector, tree.work, tree.sw,
-                  Q, gravity, damping, out)
+    _nb.id_series(
+        tree.idata, tree.fdata, tree.gravity_vector, tree.work, tree.sw, Q, gravity, damping, out
+    )
     return out
 
 
@@ -127,12 +164,26 @@ def ejnea(tree, q, qd, qdd, q3, q4, *, gravity=True, damping=True):
     if not _fast(q, qd, qdd, q3, q4):
         f, (q, qd, qdd, q3, q4) = _prep(q, qd, qdd, q3, q4)
         if not f:
-            S = _gen.id_series(tree, np.array([q, qd, qdd, q3, q4]),
-                               gravity=gravity, damping=damping)
+            S = _gen.id_series(
+                tree, np.array([q, qd, qdd, q3, q4]), gravity=gravity, damping=damping
+            )
             return S[0], S[1], S[2]
     out = np.empty((3, tree.n))
-    _nb.ejnea(tree.idata, tree.fdata, tree.gravity_vector, tree.work, tree.sw,
-              q, qd, qdd, q3, q4, gravity, damping, out)
+    _nb.ejnea(
+        tree.idata,
+        tree.fdata,
+        tree.gravity_vector,
+        tree.work,
+        tree.sw,
+        q,
+        qd,
+        qdd,
+        q3,
+        q4,
+        gravity,
+        damping,
+        out,
+    )
     return out[0], out[1], out[2]
 
 
@@ -159,8 +210,11 @@ def mass_matrix_dot(tree, q, qd):
         Y[0, j] = 1.0
         QD = np.zeros((2, n), dtype=dt)
         QD[0] = qd
-        cols.append(ne_star_derivatives(tree, q, QD, np.zeros((2, n), dtype=dt), Y,
-                                        gravity=False, damping=False)[1])
+        cols.append(
+            ne_star_derivatives(
+                tree, q, QD, np.zeros((2, n), dtype=dt), Y, gravity=False, damping=False
+            )[1]
+        )
     return np.stack(cols, axis=1)
 
 

@@ -34,8 +34,15 @@ from .tree import MAX_COMPILED_ORDER
 
 def _forward_series_generic(tree, q, qd, TAU, gravity, damping):
     M = _gen.mass_matrix(tree, q)
-    dt = object if (np.asarray(TAU).dtype == object or np.asarray(q).dtype == object
-                    or np.asarray(qd).dtype == object) else float
+    dt = (
+        object
+        if (
+            np.asarray(TAU).dtype == object
+            or np.asarray(q).dtype == object
+            or np.asarray(qd).dtype == object
+        )
+        else float
+    )
     Q = [np.asarray(q, dtype=dt), np.asarray(qd, dtype=dt)]
     out = []
     for k in range(TAU.shape[0]):
@@ -63,28 +70,44 @@ def forward_series(tree, q, qd, TAU, *, gravity=True, damping=True):
     if TAU.shape[0] > MAX_COMPILED_ORDER + 1:
         return _forward_series_generic(tree, q, qd, TAU, gravity, damping)
     out = np.empty(TAU.shape)
-    _fnb.forward_series(tree.idata, tree.fdata, tree.gravity_vector, tree.work, tree.sw,
-                        tree.xm, tree.ic, tree.mm, tree.lm, tree.tauc, q, qd, TAU,
-                        gravity, damping, out)
+    _fnb.forward_series(
+        tree.idata,
+        tree.fdata,
+        tree.gravity_vector,
+        tree.work,
+        tree.sw,
+        tree.xm,
+        tree.ic,
+        tree.mm,
+        tree.lm,
+        tree.tauc,
+        q,
+        qd,
+        TAU,
+        gravity,
+        damping,
+        out,
+    )
     return out
 
 
 def forward_dynamics(tree, q, qd, tau, *, gravity=True, damping=True):
     """qdd = M^-1 (tau - C qd - g - D qd)  (Giusti (15)); shape (n,)."""
-    return forward_series(tree, q, qd, np.asarray(tau)[None], gravity=gravity,
-                          damping=damping)[0]
+    return forward_series(tree, q, qd, np.asarray(tau)[None], gravity=gravity, damping=damping)[0]
 
 
-def forward_dynamics_derivatives(tree, q, qd, tau, tau_dot, tau_ddot=None, *,
-                                 gravity=True, damping=True):
+def forward_dynamics_derivatives(
+    tree, q, qd, tau, tau_dot, tau_ddot=None, *, gravity=True, damping=True
+):
     """(qdd, q3) from (tau, tau_dot) (Giusti (15)-(16)); with tau_ddot also q4.
 
     Args: q, qd, tau, tau_dot[, tau_ddot]: (n,) each.
     Returns: tuple of (n,) arrays (qdd, q3) or (qdd, q3, q4).
     """
     rows = [tau, tau_dot] if tau_ddot is None else [tau, tau_dot, tau_ddot]
-    TAU = np.array(rows, dtype=object if any(np.asarray(r).dtype == object for r in rows)
-                   else float)
+    TAU = np.array(
+        rows, dtype=object if any(np.asarray(r).dtype == object for r in rows) else float
+    )
     out = forward_series(tree, q, qd, TAU, gravity=gravity, damping=damping)
     return tuple(out[k] for k in range(out.shape[0]))
 
@@ -99,8 +122,7 @@ def _partitioned_generic(tree, q, qd, known, KNOWN, unknown, TAU_U, gravity, dam
     for k in range(TAU_U.shape[0]):
         y = np.zeros(n, dtype=dt)
         y[known] = KNOWN[k]
-        r = _gen.id_series(tree, np.array(Q + [y], dtype=dt), gravity=gravity,
-                           damping=damping)[k]
+        r = _gen.id_series(tree, np.array(Q + [y], dtype=dt), gravity=gravity, damping=damping)[k]
         y = y.copy()
         y[unknown] = _gen.ldl_solve(Muu, TAU_U[k] - r[unknown])
         Q.append(y)
@@ -108,8 +130,9 @@ def _partitioned_generic(tree, q, qd, known, KNOWN, unknown, TAU_U, gravity, dam
     return np.array(out, dtype=dt)
 
 
-def forward_series_partitioned(tree, q, qd, known, KNOWN, unknown, TAU_U, *, gravity=True,
-                               damping=True):
+def forward_series_partitioned(
+    tree, q, qd, known, KNOWN, unknown, TAU_U, *, gravity=True, damping=True
+):
     """Block-partitioned forward-dynamics derivatives (module docstring).
 
     Args:
@@ -127,13 +150,30 @@ def forward_series_partitioned(tree, q, qd, known, KNOWN, unknown, TAU_U, *, gra
     if not _fast(q, qd, KNOWN, TAU_U) or TAU_U.shape[0] > MAX_COMPILED_ORDER + 1:
         f, (q, qd, KNOWN, TAU_U) = _prep(q, qd, KNOWN, TAU_U)
         if not f or TAU_U.shape[0] > MAX_COMPILED_ORDER + 1:
-            return _partitioned_generic(tree, q, qd, known, KNOWN, unknown, TAU_U, gravity,
-                                        damping)
+            return _partitioned_generic(tree, q, qd, known, KNOWN, unknown, TAU_U, gravity, damping)
     nu = len(unknown)
     out = np.empty((TAU_U.shape[0], tree.n))
     _fnb.forward_series_partitioned(
-        tree.idata, tree.fdata, tree.gravity_vector, tree.work, tree.sw, tree.xm, tree.ic,
-        tree.mm, np.empty((nu, nu)), np.empty((nu, nu)), np.empty(nu), tree.tauc, q, qd,
-        known, np.ascontiguousarray(KNOWN), unknown, np.ascontiguousarray(TAU_U), gravity,
-        damping, out)
+        tree.idata,
+        tree.fdata,
+        tree.gravity_vector,
+        tree.work,
+        tree.sw,
+        tree.xm,
+        tree.ic,
+        tree.mm,
+        np.empty((nu, nu)),
+        np.empty((nu, nu)),
+        np.empty(nu),
+        tree.tauc,
+        q,
+        qd,
+        known,
+        np.ascontiguousarray(KNOWN),
+        unknown,
+        np.ascontiguousarray(TAU_U),
+        gravity,
+        damping,
+        out,
+    )
     return out

@@ -255,8 +255,29 @@ def forward_series(idata, fd, g, work, sw, Xm, Ic, Mm, Lm, tauc, q, qd, TAU, gra
 
 
 @njit(cache=True)
-def forward_series_partitioned(idata, fd, g, work, sw, Xm, Ic, Mm, Muu, Luu, rhs, tauc, q, qd,
-                               known, KNOWN, unknown, TAU_U, grav, damp, out):
+def forward_series_partitioned(
+    idata,
+    fd,
+    g,
+    work,
+    sw,
+    Xm,
+    Ic,
+    Mm,
+    Muu,
+    Luu,
+    rhs,
+    tauc,
+    q,
+    qd,
+    known,
+    KNOWN,
+    unknown,
+    TAU_U,
+    grav,
+    damp,
+    out,
+):
     """Block-partitioned forward-dynamics derivatives (De Luca's mixed chains):
     rows ``known`` of q^(k+2) are given (KNOWN (P, n_k)); rows ``unknown`` solve
     the same rows of M q^(k+2) + r_k = tau^(k) with tau^(k) = TAU_U (P, n_u):

@@ -86,8 +86,11 @@ def ne_star_series(tree, q, QD, X, Y, *, gravity=True, damping=True):
         sx = xs[:, i, None] * Si
         V[i] = series_xform_motion(Ej, rj, xform_motion(E, r, Vp)) + sqd
         W[i] = series_xform_motion(Ej, rj, xform_motion(E, r, Wp)) + sx
-        A[i] = (series_xform_motion(Ej, rj, xform_motion(E, r, Ap)) + ys[:, i, None] * Si
-                + 0.5 * (cauchy(crm, W[i], sqd) + cauchy(crm, V[i], sx)))
+        A[i] = (
+            series_xform_motion(Ej, rj, xform_motion(E, r, Ap))
+            + ys[:, i, None] * Si
+            + 0.5 * (cauchy(crm, W[i], sqd) + cauchy(crm, V[i], sx))
+        )
         m, h, Io = tree.mass[i], tree.h[i], tree.Io[i]
         IV = inertia_times(m, h, Io, V[i])
         IW = inertia_times(m, h, Io, W[i])
@@ -115,14 +118,22 @@ def id_series(tree, Q, *, gravity=True, damping=True):
     """
     Q = np.asarray(Q)
     K = Q.shape[0] - 3
-    return ne_star_series(tree, Q[0], Q[1:K + 2], Q[1:K + 2], Q[2:K + 3],
-                          gravity=gravity, damping=damping)
+    return ne_star_series(
+        tree, Q[0], Q[1 : K + 2], Q[1 : K + 2], Q[2 : K + 3], gravity=gravity, damping=damping
+    )
 
 
 def ne_star(tree, q, qd, x, y, *, gravity=True, damping=True):
     """NE*(q, qd, x, y) = M(q) y + C(q, qd) x + g(q) + D x, shape (n,)."""
-    return ne_star_series(tree, q, np.asarray(qd)[None], np.asarray(x)[None],
-                          np.asarray(y)[None], gravity=gravity, damping=damping)[0]
+    return ne_star_series(
+        tree,
+        q,
+        np.asarray(qd)[None],
+        np.asarray(x)[None],
+        np.asarray(y)[None],
+        gravity=gravity,
+        damping=damping,
+    )[0]
 
 
 def mass_matrix(tree, q):
@@ -131,8 +142,7 @@ def mass_matrix(tree, q):
     dt = _dtype(q)
     z = np.zeros(n, dtype=dt)
     Y = np.eye(n)
-    cols = [ne_star(tree, q, z, z, Y[j].astype(dt), gravity=False, damping=False)
-            for j in range(n)]
+    cols = [ne_star(tree, q, z, z, Y[j].astype(dt), gravity=False, damping=False) for j in range(n)]
     return np.stack(cols, axis=1)
 
 

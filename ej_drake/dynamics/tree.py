@@ -126,7 +126,7 @@ class KinematicTree:
         self.fbuf = np.empty(sum(a.size for a in arrays))
         offsets, o = [], 0
         for k, a in zip(names, arrays):
-            view = self.fbuf[o:o + a.size].reshape(a.shape)
+            view = self.fbuf[o : o + a.size].reshape(a.shape)
             view[...] = a
             setattr(self, k, view)
             offsets.append(o)
@@ -275,8 +275,9 @@ def build_tree(plant, context=None) -> KinematicTree:
     # pose of node frame B'_i in Drake body frame of child body: R_CB', p_CB'
     node_in_body = []
     for k, j in enumerate(dof_joints):
-        axis = np.array(j.revolute_axis() if j.type_name() == "revolute" else
-                        j.translation_axis(), dtype=float)
+        axis = np.array(
+            j.revolute_axis() if j.type_name() == "revolute" else j.translation_axis(), dtype=float
+        )
         R0 = _rotation_z_to(axis)
         R_CM, p_CM = _pose(j.frame_on_child().GetFixedPoseInBodyFrame())
         node_in_body.append((R_CM @ R0, p_CM))
@@ -315,8 +316,11 @@ def build_tree(plant, context=None) -> KinematicTree:
             continue
         k = node_of[int(anc.index())]
         gravity_on.add(bool(plant.gravity_field().is_enabled(body.model_instance())))
-        M = (body.CalcSpatialInertiaInBodyFrame(context) if context is not None
-             else body.default_spatial_inertia())
+        M = (
+            body.CalcSpatialInertiaInBodyFrame(context)
+            if context is not None
+            else body.default_spatial_inertia()
+        )
         R_CB, p_CB = node_in_body[k]
         # pose of body in node frame
         R_NB = R_CB.T @ R_AB
@@ -327,8 +331,10 @@ def build_tree(plant, context=None) -> KinematicTree:
         Io[k] += Ik
 
     if len(gravity_on) > 1:
-        raise ValueError("gravity is disabled for some model instances only; the dynamics "
-                         "core supports one gravity field for the whole tree")
+        raise ValueError(
+            "gravity is disabled for some model instances only; the dynamics "
+            "core supports one gravity field for the whole tree"
+        )
     g_W = np.array(plant.gravity_field().gravity_vector(), dtype=float)
     if gravity_on == {False}:
         g_W = np.zeros(3)
@@ -364,13 +370,13 @@ def tree_views(fbuf, flayout):
     views of its ``fbuf`` (the layout ``flayout``), for fused compiled kernels."""
     n, p, m = flayout[0], flayout[1], flayout[2]
     o = flayout[3:]
-    fd = fbuf[o[0]:o[1]].reshape(n, NF)
-    g = fbuf[o[1]:o[2]]
-    work = fbuf[o[2]:o[3]].reshape(_NSLOT, p, m, 6)
-    sw = fbuf[o[3]:o[4]].reshape(_NSW, p, m)
-    xm = fbuf[o[4]:o[5]].reshape(n, 6, 6)
-    ic = fbuf[o[5]:o[6]].reshape(n, 6, 6)
-    mm = fbuf[o[6]:o[7]].reshape(n, n)
-    lm = fbuf[o[7]:o[8]].reshape(n, n)
-    tauc = fbuf[o[8]:o[9]].reshape(p, m)
+    fd = fbuf[o[0] : o[1]].reshape(n, NF)
+    g = fbuf[o[1] : o[2]]
+    work = fbuf[o[2] : o[3]].reshape(_NSLOT, p, m, 6)
+    sw = fbuf[o[3] : o[4]].reshape(_NSW, p, m)
+    xm = fbuf[o[4] : o[5]].reshape(n, 6, 6)
+    ic = fbuf[o[5] : o[6]].reshape(n, 6, 6)
+    mm = fbuf[o[6] : o[7]].reshape(n, n)
+    lm = fbuf[o[7] : o[8]].reshape(n, n)
+    tauc = fbuf[o[8] : o[9]].reshape(p, m)
     return fd, g, work, sw, xm, ic, mm, lm, tauc

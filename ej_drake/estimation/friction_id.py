@@ -40,5 +40,11 @@ def identify_friction(t, theta_dot, u, tau_e, J, min_speed: float = 0.05):
 def identify_from_log(log, model, min_speed: float = 0.05):
     """Friction of the elastic joints from a RunLog (``motor_torque`` as applied)."""
     ie = model.layout.elastic_in_measured
-    return identify_friction(log.t, log.theta_dot, log.motor_torque[:, ie], log.spring_torque,
-                             model.motor_inertia, min_speed)
+    return identify_friction(
+        log.t,
+        log.theta_dot,
+        log.motor_torque[:, ie],
+        log.spring_torque,
+        model.motor_inertia,
+        min_speed,
+    )

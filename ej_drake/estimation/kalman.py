@@ -64,11 +64,15 @@ def check_kalman(spec: KinematicKalman) -> None:
         if not (math.isfinite(x) and x > 0):
             raise ScenarioError(f"got {x!r}", key=name, allowed="finite and > 0")
     if not math.isfinite(spec.lowpass_cutoff):
-        raise ScenarioError(f"got {spec.lowpass_cutoff!r}", key="lowpass_cutoff",
-                            allowed="finite, in rad/s; <= 0 for no low-pass")
+        raise ScenarioError(
+            f"got {spec.lowpass_cutoff!r}",
+            key="lowpass_cutoff",
+            allowed="finite, in rad/s; <= 0 for no low-pass",
+        )
     if not (math.isfinite(spec.period) and spec.period >= 0):
-        raise ScenarioError(f"got {spec.period!r}", key="period",
-                            allowed="finite and >= 0, in s; 0 = continuous")
+        raise ScenarioError(
+            f"got {spec.period!r}", key="period", allowed="finite and >= 0, in s; 0 = continuous"
+        )
 
 
 def chain_model():
@@ -106,8 +110,9 @@ def measurement_columns(n_measured: int, elastic_in_measured, measurement: str):
     [q_m; theta; v_m; theta_dot] the filter reads: theta_k, theta_dot_k on the k-th
     elastic joint with ``measurement`` "motor", else q_j, v_j. (n_m, 2) int array."""
     if measurement not in MEASUREMENTS:
-        raise ValueError(f"measurement must be one of {'|'.join(MEASUREMENTS)}, got "
-                         f"'{measurement}'")
+        raise ValueError(
+            f"measurement must be one of {'|'.join(MEASUREMENTS)}, got '{measurement}'"
+        )
     ie = [int(j) for j in elastic_in_measured]
     n, ne = n_measured, len(ie)
     cols = np.array([[j, n + ne + j] for j in range(n)], dtype=np.int64)
@@ -117,8 +122,13 @@ def measurement_columns(n_measured: int, elastic_in_measured, measurement: str):
     return cols
 
 
-def make_kinematic_kalman(spec: KinematicKalman, n_measured: int, n_elastic: int,
-                          elastic_in_measured=None, measurement: str = "link") -> LinearSystem:
+def make_kinematic_kalman(
+    spec: KinematicKalman,
+    n_measured: int,
+    n_elastic: int,
+    elastic_in_measured=None,
+    measurement: str = "link",
+) -> LinearSystem:
     """The estimator as one LinearSystem from measured_state to [qdd; q3] (see module).
 
     ``elastic_in_measured`` (n_e indices among the measured joints) and
@@ -130,8 +140,9 @@ def make_kinematic_kalman(spec: KinematicKalman, n_measured: int, n_elastic: int
             raise ValueError("measurement 'motor' needs the elastic joints' indices")
         elastic_in_measured = []
     elif len(elastic_in_measured) != n_elastic:
-        raise ValueError(f"{len(elastic_in_measured)} elastic indices for {n_elastic} elastic "
-                         "joints")
+        raise ValueError(
+            f"{len(elastic_in_measured)} elastic indices for {n_elastic} elastic joints"
+        )
     cols_of = measurement_columns(n_measured, elastic_in_measured, measurement)
     n = n_measured
     L, Aj = kalman_gain(spec)

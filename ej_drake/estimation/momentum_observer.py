@@ -99,9 +99,17 @@ from ej_drake.errors import ScenarioError
 from ej_drake.estimation import momentum_observer_numba as _onb
 from ej_drake.scalars import SCALARS
 
-__all__ = ["MomentumObserver", "MomentumObserverContinuous_", "MomentumObserverSpec",
-           "MomentumObserver_", "TORQUES", "make_momentum_observer", "momentum_and_beta",
-           "residual_step", "transmitted_torque"]
+__all__ = [
+    "MomentumObserver",
+    "MomentumObserverContinuous_",
+    "MomentumObserverSpec",
+    "MomentumObserver_",
+    "TORQUES",
+    "make_momentum_observer",
+    "momentum_and_beta",
+    "residual_step",
+    "transmitted_torque",
+]
 
 TORQUES = ("model", "sensor")
 
@@ -127,7 +135,8 @@ def _check_model(model):
         raise ValueError(
             f"the momentum observer needs every joint elastic and measured; robot "
             f"'{model.robot.name}' has {lay.n} joints, {lay.n_elastic} elastic, "
-            f"{lay.n_measured} measured")
+            f"{lay.n_measured} measured"
+        )
 
 
 def _check_gain(model, name, value):
@@ -154,8 +163,15 @@ def momentum_and_beta(tree, q, qd, tau_J):
     q = np.asarray(q, dtype=dt)
     qd = np.asarray(qd, dtype=dt)
     z = 0.0 * qd
-    S = ne_star_derivatives(tree, q, np.array([qd, z]), np.array([z, -qd]), np.array([qd, z]),
-                            gravity=False, damping=True)
+    S = ne_star_derivatives(
+        tree,
+        q,
+        np.array([qd, z]),
+        np.array([z, -qd]),
+        np.array([qd, z]),
+        gravity=False,
+        damping=True,
+    )
     return S[0], tau_J + S[1] - gravity(tree, q)
 
 
@@ -194,7 +210,9 @@ def _fast_args(model, torque):
         "k1": np.array([c[0] if c else 0.0 for c in coeffs], float),
         "k3": np.array([c[1] if c else 0.0 for c in coeffs], float),
         "d_s": np.zeros(n) if d_s is None else np.ascontiguousarray(d_s, dtype=float),
-        "zero": np.zeros(n), "terms": np.empty((2, n)), "p": np.empty(n),
+        "zero": np.zeros(n),
+        "terms": np.empty((2, n)),
+        "p": np.empty(n),
     }
 
 
@@ -207,27 +225,34 @@ def MomentumObserver_(T):
 
         _continuous = False  # MomentumObserverContinuous_ integrates z, z_f
 
-        def _construct(self, model, gain, rate_gain=(1000.0,), torque="model", period=0.0,
-                       converter=None):
+        def _construct(
+            self, model, gain, rate_gain=(1000.0,), torque="model", period=0.0, converter=None
+        ):
             LeafSystem_[T].__init__(self, converter)
             _check_model(model)
             if torque not in TORQUES:
-                raise ScenarioError(f"got '{torque}'", key="torque",
-                                    allowed="one of " + "|".join(TORQUES))
+                raise ScenarioError(
+                    f"got '{torque}'", key="torque", allowed="one of " + "|".join(TORQUES)
+                )
             K = _check_gain(model, "gain", gain)
             Kf = _check_gain(model, "rate_gain", rate_gain)
             if np.any(Kf <= K):
-                raise ScenarioError(f"rate_gain {Kf.tolist()} with gain {K.tolist()}",
-                                    key="rate_gain", allowed="above gain on every joint")
+                raise ScenarioError(
+                    f"rate_gain {Kf.tolist()} with gain {K.tolist()}",
+                    key="rate_gain",
+                    allowed="above gain on every joint",
+                )
             if not (period >= 0 and math.isfinite(period)):
-                raise ScenarioError(f"got {period!r}", key="period",
-                                    allowed="finite and >= 0, 0 = continuous")
+                raise ScenarioError(
+                    f"got {period!r}", key="period", allowed="finite and >= 0, 0 = continuous"
+                )
             self._model, self._K, self._Kf = model, K, Kf
             self._rate_scale = K * Kf / (Kf - K)
             self._torque, self._period = torque, float(period)
             n = self._n = model.n_measured
             self._measured_port = self.DeclareVectorInputPort(
-                "measured_state", BasicVector_[T](model.measured_state_size))
+                "measured_state", BasicVector_[T](model.measured_state_size)
+            )
             self._tau_port = None
             if torque == "sensor":
                 self._tau_port = self.DeclareVectorInputPort("spring_torque", BasicVector_[T](n))
@@ -237,18 +262,28 @@ def MomentumObserver_(T):
                 calc_r, calc_rate = self.CalcResidualSampled, self.CalcRateSampled
             else:
                 if not self._continuous:
-                    raise TypeError("a continuous momentum observer needs "
-                                    "MomentumObserverContinuous_ (use MomentumObserver(...))")
+                    raise TypeError(
+                        "a continuous momentum observer needs "
+                        "MomentumObserverContinuous_ (use MomentumObserver(...))"
+                    )
                 self.DeclareContinuousState(2 * n)
                 calc_r, calc_rate = self.CalcResidual, self.CalcRate
             self.DeclareVectorOutputPort("external_torque_estimate", BasicVector_[T](n), calc_r)
-            self.DeclareVectorOutputPort("external_torque_rate_estimate", BasicVector_[T](n),
-                                         calc_rate)
+            self.DeclareVectorOutputPort(
+                "external_torque_rate_estimate", BasicVector_[T](n), calc_rate
+            )
             self._fast = _fast_args(model, torque) if T is float else None
 
         def _construct_copy(self, other, converter=None):
-            Impl._construct(self, other._model, other._K, other._Kf, other._torque,
-                            other._period, converter=converter)
+            Impl._construct(
+                self,
+                other._model,
+                other._K,
+                other._Kf,
+                other._torque,
+                other._period,
+                converter=converter,
+            )
 
         def gain(self) -> np.ndarray:
             """K_O (n,), 1/s."""
@@ -272,9 +307,16 @@ def MomentumObserver_(T):
             f = self._fast
             if f is not None:
                 tau = self._tau_port.Eval(context) if self._tau_port is not None else f["zero"]
-                _onb.observer_terms(*f["tree"], f["k1"], f["k3"], f["d_s"],
-                                    self._measured_port.Eval(context), tau,
-                                    self._tau_port is not None, f["terms"])
+                _onb.observer_terms(
+                    *f["tree"],
+                    f["k1"],
+                    f["k3"],
+                    f["d_s"],
+                    self._measured_port.Eval(context),
+                    tau,
+                    self._tau_port is not None,
+                    f["terms"],
+                )
                 return f["terms"]
             m = self._model
             q, theta, qd, theta_dot = m.split_measured(self._measured_port.Eval(context))
@@ -313,7 +355,7 @@ def MomentumObserver_(T):
             s = context.get_discrete_state_vector().CopyToVector()
             P = self._p_beta(context)
             dt = context.get_time() - s[4 * n]
-            r0, rf0, p0, b0 = s[:n], s[n:2 * n], s[2 * n:3 * n], s[3 * n:4 * n]
+            r0, rf0, p0, b0 = s[:n], s[n : 2 * n], s[2 * n : 3 * n], s[3 * n : 4 * n]
             if self._fast is not None:
                 r, r_f = np.empty(n), np.empty(n)
                 _onb.sampled_residual(r0, p0, b0, P, self._K, float(dt), r)
@@ -334,7 +376,8 @@ def MomentumObserver_(T):
             r, r_f, P = self._sampled(context)
             t = 0.0 * r[0] + context.get_time()
             discrete_state.get_mutable_vector().SetFromVector(
-                np.concatenate([r, r_f, P[0], P[1], [t]]))
+                np.concatenate([r, r_f, P[0], P[1], [t]])
+            )
 
         def initialize_state(self, context):
             """r = r_f = 0 at the context's state (the robot at rest with tau_ext = 0):
@@ -370,14 +413,12 @@ def MomentumObserverContinuous_(T):
         def DoCalcTimeDerivatives(self, context, derivatives):
             P = self._p_beta(context)
             r, r_f = self._residuals(context, P[0])
-            derivatives.get_mutable_vector().SetFromVector(
-                np.concatenate([P[1] + r, P[1] + r_f]))
+            derivatives.get_mutable_vector().SetFromVector(np.concatenate([P[1] + r, P[1] + r_f]))
 
     return Impl
 
 
-def MomentumObserver(model, gain, rate_gain=(1000.0,), torque: str = "model",
-                     period: float = 0.0):
+def MomentumObserver(model, gain, rate_gain=(1000.0,), torque: str = "model", period: float = 0.0):
     """A float momentum observer for ``model`` (a ControllerModel): sampled at
     ``period`` (s) > 0, continuous at 0 (the class with continuous state)."""
     cls = MomentumObserverContinuous_[None] if float(period) == 0.0 else MomentumObserver_[None]

@@ -24,7 +24,7 @@ def momentum(idata, fd, g, work, sw, x, out):
     """p = M(q) qd (n,) into out from measured_state x [q; theta; qd; theta_dot]."""
     n = out.shape[0]
     q = x[0:n].copy()
-    qd = x[2 * n:3 * n].copy()
+    qd = x[2 * n : 3 * n].copy()
     z = np.zeros(n)
     P = np.empty((1, n))
     nestar0(idata, fd, g, work, sw, q, z, z, qd, False, False, P)
@@ -38,7 +38,7 @@ def observer_terms(idata, fd, g, work, sw, k1, k3, d_s, x, tau_sensor, use_senso
     - D qd; tau_J = tau_sensor if use_sensor else k1 phi + k3 phi^3 + d_s phi_dot."""
     n = out.shape[1]
     q = x[0:n].copy()
-    qd = x[2 * n:3 * n].copy()
+    qd = x[2 * n : 3 * n].copy()
     QD = np.zeros((2, n))
     X = np.zeros((2, n))
     Y = np.zeros((2, n))
@@ -72,5 +72,6 @@ def sampled_residual(r, p0, beta0, terms, K, dt, out):
             continue
         a = np.exp(-K[i] * dt)
         gain = -np.expm1(-K[i] * dt) / dt
-        out[i] = a * r[i] + gain * (terms[0, i] - p0[i]) - (1.0 - a) * 0.5 * (beta0[i]
-                                                                             + terms[1, i])
+        out[i] = (
+            a * r[i] + gain * (terms[0, i] - p0[i]) - (1.0 - a) * 0.5 * (beta0[i] + terms[1, i])
+        )

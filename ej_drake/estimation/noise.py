@@ -65,10 +65,10 @@ def check_noise(spec: SensorNoise) -> None:
         x = getattr(spec, name)
         if not (isinstance(x, (int, float)) and math.isfinite(x) and x >= 0):
             raise ScenarioError(f"got {x!r}", key=name, allowed="finite and >= 0")
-    if not (isinstance(spec.period, (int, float)) and math.isfinite(spec.period)
-            and spec.period > 0):
-        raise ScenarioError(f"got {spec.period!r}", key="period",
-                            allowed="finite and > 0, in s")
+    if not (
+        isinstance(spec.period, (int, float)) and math.isfinite(spec.period) and spec.period > 0
+    ):
+        raise ScenarioError(f"got {spec.period!r}", key="period", allowed="finite and > 0, in s")
     if isinstance(spec.seed, bool) or not isinstance(spec.seed, int) or spec.seed < 0:
         raise ScenarioError(f"got {spec.seed!r}", key="seed", allowed="an integer >= 0")
 
@@ -113,8 +113,12 @@ def NoiseSource_(T):
             LeafSystem_[T].__init__(self, converter)
             self._size, self._period, self._seed = int(size), float(period), int(seed)
             self._samples = _Samples(self._size, self._seed)
-            self.DeclareVectorOutputPort("y0", BasicVector_[T](self._size), self.CalcSample,
-                                         prerequisites_of_calc={self.time_ticket()})
+            self.DeclareVectorOutputPort(
+                "y0",
+                BasicVector_[T](self._size),
+                self.CalcSample,
+                prerequisites_of_calc={self.time_ticket()},
+            )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._size, other._period, other._seed, converter=converter)
@@ -154,8 +158,15 @@ def make_noise_source(size: int, spec: "SensorNoise", horizon: float = math.inf)
     return NoiseSource(size, spec.period, spec.seed), math.inf
 
 
-def add_sensor_noise(builder, measured_port, n_measured: int, n_elastic: int, spec: SensorNoise,
-                     name: str = "sensor_noise", horizon: float = math.inf):
+def add_sensor_noise(
+    builder,
+    measured_port,
+    n_measured: int,
+    n_elastic: int,
+    spec: SensorNoise,
+    name: str = "sensor_noise",
+    horizon: float = math.inf,
+):
     """Insert the noise after ``measured_port`` for a run of ``horizon`` s (inf: any
     length); returns (noisy output port, source, the horizon the source covers)."""
     size = 2 * (n_measured + n_elastic)

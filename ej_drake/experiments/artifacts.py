@@ -52,8 +52,13 @@ def _keppler_defaults() -> List[ReplaySpec]:
     change, only the tracking replay is made (and the report says so)."""
     from ej_drake.experiments import keppler
 
-    specs = [ReplaySpec("keppler_tracking", "keppler_tracking",
-                        caption="Keppler Fig. 4 run: septic tracking, modal damping")]
+    specs = [
+        ReplaySpec(
+            "keppler_tracking",
+            "keppler_tracking",
+            caption="Keppler Fig. 4 run: septic tracking, modal damping",
+        )
+    ]
     try:
         from ej_drake.controllers.model import ControllerModel
 
@@ -63,12 +68,17 @@ def _keppler_defaults() -> List[ReplaySpec]:
     except (AttributeError, TypeError) as err:
         specs[0].caption += f" (no impact replay: {err})"
         return specs
-    specs.append(ReplaySpec(
-        "keppler_impact", "keppler_hold", duration=2.0,
-        overrides={"trajectory": hold, "initial_offset": []}, add_environment=env,
-        camera=([hand[0] + 0.9, hand[1] - 0.9, hand[2] + 0.3], list(hand)),
-        caption="Keppler Fig. 5: 3 kg rope pendulum hits the hand while the arm holds",
-    ))
+    specs.append(
+        ReplaySpec(
+            "keppler_impact",
+            "keppler_hold",
+            duration=2.0,
+            overrides={"trajectory": hold, "initial_offset": []},
+            add_environment=env,
+            camera=([hand[0] + 0.9, hand[1] - 0.9, hand[2] + 0.3], list(hand)),
+            caption="Keppler Fig. 5: 3 kg rope pendulum hits the hand while the arm holds",
+        )
+    )
     return specs
 
 
@@ -79,9 +89,15 @@ GIUSTI_CAMERA = ([0.48, 0.88, 0.17], [-0.12, 0.12, -0.08])
 
 
 def _giusti_defaults() -> List[ReplaySpec]:
-    return [ReplaySpec("giusti_fast_fwd_idpb", "giusti_fast_fwd_idpb", duration=4.0,
-                       camera=GIUSTI_CAMERA,
-                       caption="Giusti Table IV fast trajectory, fwd-ID/PB (first 4 s)")]
+    return [
+        ReplaySpec(
+            "giusti_fast_fwd_idpb",
+            "giusti_fast_fwd_idpb",
+            duration=4.0,
+            camera=GIUSTI_CAMERA,
+            caption="Giusti Table IV fast trajectory, fwd-ID/PB (first 4 s)",
+        )
+    ]
 
 
 #: Replays of papers whose experiment module has no ``replay_specs`` hook (yet).
@@ -117,8 +133,9 @@ def _loaded(spec: ReplaySpec):
     return LoadedScenario(sc, loaded.path)
 
 
-def write_replay(spec: ReplaySpec, out: Path,
-                 progress: Optional[Callable[[float, float], None]] = None) -> dict:
+def write_replay(
+    spec: ReplaySpec, out: Path, progress: Optional[Callable[[float, float], None]] = None
+) -> dict:
     """Record one replay into ``out/replays/`` and draw its diagram into
     ``out/diagrams/``; return a summary (paths relative to ``out``, size, times).
     ``progress(t, T)`` is called during the simulation."""
@@ -129,9 +146,14 @@ def write_replay(spec: ReplaySpec, out: Path,
     t0 = time.perf_counter()
     suffix = "" if spec.exaggerate == 1.0 else f"_x{spec.exaggerate:g}"
     replay = record_replay(
-        _loaded(spec), out / "replays" / f"{spec.name}{suffix}.html", duration=spec.duration,
-        exaggerate=spec.exaggerate, add_environment=spec.add_environment, extra=spec.extra,
-        progress=progress, camera=spec.camera,
+        _loaded(spec),
+        out / "replays" / f"{spec.name}{suffix}.html",
+        duration=spec.duration,
+        exaggerate=spec.exaggerate,
+        add_environment=spec.add_environment,
+        extra=spec.extra,
+        progress=progress,
+        camera=spec.camera,
     )
     wall = time.perf_counter() - t0
     pic = save_diagram_picture(replay.built.diagram, out / "diagrams" / spec.name)
@@ -162,12 +184,15 @@ def write_scenario_pictures(out: Path) -> List[dict]:
     rows = []
     for path in scenario_files():
         loaded = load_scenario(path)
-        pic = save_diagram_picture(build_scenario(loaded).diagram, out / "diagrams" / loaded.name,
-                                   full_svg=False)
-        rows.append({
-            "scenario": loaded.name,
-            "png": None if pic.png is None else str(pic.png.relative_to(out)),
-            "dot": str(pic.dot.relative_to(out)),
-            "note": pic.note,
-        })
+        pic = save_diagram_picture(
+            build_scenario(loaded).diagram, out / "diagrams" / loaded.name, full_svg=False
+        )
+        rows.append(
+            {
+                "scenario": loaded.name,
+                "png": None if pic.png is None else str(pic.png.relative_to(out)),
+                "dot": str(pic.dot.relative_to(out)),
+                "note": pic.note,
+            }
+        )
     return rows

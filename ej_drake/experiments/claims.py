@@ -59,8 +59,12 @@ def _fmt(x) -> str:
     return str(x)
 
 
-def report_markdown(claims: List[Claim], title: str = "ej-drake reproduction report",
-                    summary: str = "", model: str = "") -> str:
+def report_markdown(
+    claims: List[Claim],
+    title: str = "ej-drake reproduction report",
+    summary: str = "",
+    model: str = "",
+) -> str:
     """The claims as Markdown: title, summary, set-up, the table (id, statement,
     paper, ours, threshold, holds, note) and the details as footnotes."""
     held = sum(c.holds for c in claims)
@@ -111,8 +115,11 @@ def claims_table(claims: List[Claim], footnotes: bool = True) -> List[str]:
 
 def claims_footnotes(claims: List[Claim]) -> List[str]:
     """Markdown footnotes with every claim's details (referenced by :func:`claims_table`)."""
-    return [f"[^{_footnote_label(c)}]: {c.id}: {' '.join(c.details.split())}"
-            for c in claims if c.details]
+    return [
+        f"[^{_footnote_label(c)}]: {c.id}: {' '.join(c.details.split())}"
+        for c in claims
+        if c.details
+    ]
 
 
 def claims_from_json(path: Path) -> List[Claim]:
@@ -126,7 +133,7 @@ def claims_from_json(path: Path) -> List[Claim]:
 
 
 def join_and(items: Iterable[str]) -> str:
-    """"a", "a and b", "a, b and c"."""
+    """ "a", "a and b", "a, b and c"."""
     items = [s for s in items if s]
     if len(items) <= 1:
         return "".join(items)

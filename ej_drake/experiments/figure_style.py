@@ -9,8 +9,9 @@ from typing import Iterable, Sequence
 import numpy as np
 
 
-def log_floor(ax, series: Iterable, factor: float = 0.3, percentile: float = 0.2,
-              skip: float = 0.02) -> None:
+def log_floor(
+    ax, series: Iterable, factor: float = 0.3, percentile: float = 0.2, skip: float = 0.02
+) -> None:
     """A log y-axis from ``factor`` x the ``percentile``-th percentile of the positive
     values of ``series``, leaving out the first ``skip`` of each (an error that starts
     at exactly 0, or a zero crossing of a signed error, would otherwise stretch the
@@ -18,7 +19,7 @@ def log_floor(ax, series: Iterable, factor: float = 0.3, percentile: float = 0.2
     parts = []
     for s in series:
         s = np.abs(np.asarray(s, float)).ravel()
-        parts.append(s[int(skip * len(s)):])
+        parts.append(s[int(skip * len(s)) :])
     values = np.concatenate(parts) if parts else np.zeros(0)
     values = values[np.isfinite(values) & (values > 0)]
     if values.size:

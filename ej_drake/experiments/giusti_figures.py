@@ -63,8 +63,9 @@ def fig5_payload(path: Path, runs: dict) -> None:
     styles = {2.0: "-", 4.0: "--"}
     fig, (ax_e, ax_x) = _figure(2)
     for (law, mass), r in runs.items():
-        kw = dict(color=COLORS[law], ls=styles.get(mass, ":"), lw=0.9,
-                  label=f"{LABELS[law]}, {mass:g} kg")
+        kw = dict(
+            color=COLORS[law], ls=styles.get(mass, ":"), lw=0.9, label=f"{LABELS[law]}, {mass:g} kg"
+        )
         ax_e.plot(r["t"], r["e_norm"], **kw)
         ax_x.plot(r["ee_t"], r["ee_norm"], **kw)
     ax_e.set_ylabel(E_LABEL)
@@ -88,16 +89,25 @@ def fig6_sawing(path: Path, runs: dict, phases, scales) -> None:
     shade = {0.5: "orange", 0.25: "red"}
     for (a, b), s in zip(phases, scales):
         if s != 1.0:
-            ax.axvspan(a, b, color=shade.get(s, "gold"), alpha=0.15, lw=0,
-                       label=f"$\\Lambda$ at {100 * s:g} %")
+            ax.axvspan(
+                a,
+                b,
+                color=shade.get(s, "gold"),
+                alpha=0.15,
+                lw=0,
+                label=f"$\\Lambda$ at {100 * s:g} %",
+            )
     for law, r in runs.items():
         ax.plot(r["t"], r["e_norm"], color=COLORS[law], lw=0.8, label=LABELS[law])
     ax.set_ylabel(E_LABEL)
     ax.set_xlabel("t (s)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=4, loc="upper left")
-    fig.suptitle("Giusti Fig. 6: sawing (Table II), Lambda to 50 % and to 25 % online\n"
-                 "(the text's reading; the caption's 'of 25 % (orange) and of 50 % (red)' "
-                 "would be 75 %/50 %)", fontsize=9)
+    fig.suptitle(
+        "Giusti Fig. 6: sawing (Table II), Lambda to 50 % and to 25 % online\n"
+        "(the text's reading; the caption's 'of 25 % (orange) and of 50 % (red)' "
+        "would be 75 %/50 %)",
+        fontsize=9,
+    )
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)

@@ -64,32 +64,49 @@ def readings(out_dir: Path) -> List:
     from ej_drake.robot import Elastic
 
     ls = loops()
-    table = {name: [_worst_mode(with_reading(v, m, r), sliding=True) for m, r in READINGS]
-             for name, v in ls.items()}
+    table = {
+        name: [_worst_mode(with_reading(v, m, r), sliding=True) for m, r in READINGS]
+        for name, v in ls.items()
+    }
     damped = {}
     for name, v in ls.items():
         link = with_reading(v, "link", "block")
-        damped[name] = [_worst_mode(link, sliding=True, plant_robot=lambda rb, d=d: rb.with_joints(
-            Elastic, link_damping=lambda js: js.link_damping + d)) for d in LINK_DAMPING_GRID]
+        damped[name] = [
+            _worst_mode(
+                link,
+                sliding=True,
+                plant_robot=lambda rb, d=d: rb.with_joints(
+                    Elastic, link_damping=lambda js: js.link_damping + d
+                ),
+            )
+            for d in LINK_DAMPING_GRID
+        ]
     pdfc = "(PDFC reads no derivatives: its two rows per reading are the same loop.)"
     rows = [
-        "# Giusti: which signals the 1 kHz loops read (diagnostic, not a claim)", "",
+        "# Giusti: which signals the 1 kHz loops read (diagnostic, not a claim)",
+        "",
         "Rightmost eigenvalue (1/s ± rad/s) of each sampled claim's loop, its continuous "
         "counterpart linearized at t = 0 with the motors sliding (no Coulomb slope). "
         "'motor': the Kalman filter reads the motor position and velocity and the law feeds "
         "back the motor velocity on the elastic joints (Giusti IV-C; shipped). 'link': both "
         "read the link side. 'block': the rigid joints' rows of [qdd; q3] from De Luca's "
         "partition with the filter's elastic rows (shipped); 'model': from the full "
-        f"(15)-(16) with the measured spring torques. {pdfc}", "",
+        f"(15)-(16) with the measured spring torques. {pdfc}",
+        "",
         "| loop | " + " | ".join(f"{m}, {r}" for m, r in READINGS) + " |",
-        "|---|" + "---|" * len(READINGS)]
+        "|---|" + "---|" * len(READINGS),
+    ]
     for name, zs in table.items():
         rows.append(f"| {name} | " + " | ".join(_cell(z) for z in zs) + " |")
-    rows += ["", "With the link reading (block rows), link-side viscous damping added on "
-             "joints 1-4 (the plant has none; its springs carry 0.05 Nms/rad): how much the "
-             "non-collocated feedback would need.", "",
-             "| loop | " + " | ".join(f"d_l {d:g}" for d in LINK_DAMPING_GRID) + " |",
-             "|---|" + "---|" * len(LINK_DAMPING_GRID)]
+    rows += [
+        "",
+        "With the link reading (block rows), link-side viscous damping added on "
+        "joints 1-4 (the plant has none; its springs carry 0.05 Nms/rad): how much the "
+        "non-collocated feedback would need.",
+        "",
+        "| loop | " + " | ".join(f"d_l {d:g}" for d in LINK_DAMPING_GRID) + " |",
+        "|---|" + "---|" * len(LINK_DAMPING_GRID),
+    ]
     for name, zs in damped.items():
         rows.append(f"| {name} | " + " | ".join(_cell(z) for z in zs) + " |")
     out_dir = Path(out_dir)
@@ -109,8 +126,12 @@ def _figure(path: Path, table, damped) -> None:
     x = np.arange(len(names))
     w = 0.8 / len(READINGS)
     for k, (m, r) in enumerate(READINGS):
-        a1.bar(x + (k - 1.5) * w, [table[nm][k][0] for nm in names], w,
-               label=f"{m} reading, {r} rows" + (" (shipped)" if (m, r) == READINGS[0] else ""))
+        a1.bar(
+            x + (k - 1.5) * w,
+            [table[nm][k][0] for nm in names],
+            w,
+            label=f"{m} reading, {r} rows" + (" (shipped)" if (m, r) == READINGS[0] else ""),
+        )
     a1.set_xticks(x, [nm.replace(" ", "\n", 1) for nm in names], fontsize=8)
     a1.set_ylabel("rightmost Re(eigenvalue) (1/s); > 0 unstable")
     a1.legend(fontsize=8)
@@ -125,6 +146,5 @@ def _figure(path: Path, table, damped) -> None:
     for ax in (a1, a2):
         ax.axhline(0.0, color="k", lw=0.8)
         ax.grid(alpha=0.3)
-    fig.suptitle("Giusti's 1 kHz loops, motors sliding: the reading decides stability "
-                 "(diagnostic)")
+    fig.suptitle("Giusti's 1 kHz loops, motors sliding: the reading decides stability (diagnostic)")
     fig.savefig(path, dpi=120)

@@ -62,8 +62,9 @@ PEND_MASS, PEND_RADIUS, ROPE, RELEASE = 3.0, 0.06, 0.6, np.radians(45.0)
 def _loaded(name, **changes):
     loaded = load_scenario(name)  # a shipped scenario (works when installed)
     if changes:
-        loaded = dataclasses.replace(loaded, scenario=dataclasses.replace(loaded.scenario,
-                                                                           **changes))
+        loaded = dataclasses.replace(
+            loaded, scenario=dataclasses.replace(loaded.scenario, **changes)
+        )
     return loaded
 
 
@@ -127,28 +128,44 @@ def impact_environment(pivot, mass: float = PEND_MASS):
 
     def env(plant):
         plant.set_contact_model(ContactModel.kPoint)
-        F = plant.AddFrame(FixedOffsetFrame("rope_pivot", plant.world_frame(),
-                                            RigidTransform(pivot)))
+        F = plant.AddFrame(
+            FixedOffsetFrame("rope_pivot", plant.world_frame(), RigidTransform(pivot))
+        )
         # Sphere centre at [0, 0, -ROPE] in the body frame (origin at the pivot).
         inst = plant.AddModelInstance("rope_pendulum")
-        body = plant.AddRigidBody("rope_pendulum", inst, SpatialInertia.SolidSphereWithMass(
-            float(mass), PEND_RADIUS).Shift([0.0, 0.0, ROPE]))  # about the pivot: CoM at -ROPE
+        body = plant.AddRigidBody(
+            "rope_pendulum",
+            inst,
+            SpatialInertia.SolidSphereWithMass(float(mass), PEND_RADIUS).Shift([0.0, 0.0, ROPE]),
+        )  # about the pivot: CoM at -ROPE
         j = plant.AddJoint(RevoluteJoint("rope", F, body.body_frame(), [1.0, 0.0, 0.0]))
         j.set_default_angle(RELEASE)  # sphere on the +y side
         props = ProximityProperties()
-        AddContactMaterial(dissipation=CONTACT_DISSIPATION,
-                           point_stiffness=CONTACT_STIFFNESS,
-                           friction=CoulombFriction(0.5, 0.5), properties=props)
-        plant.RegisterCollisionGeometry(body, RigidTransform([0.0, 0.0, -ROPE]),
-                                        Sphere(PEND_RADIUS), "pendulum_sphere", props)
-        plant.RegisterVisualGeometry(body, RigidTransform([0.0, 0.0, -ROPE]),
-                                     Sphere(PEND_RADIUS), "pendulum_visual",
-                                     np.array([0.8, 0.2, 0.2, 1.0]))
+        AddContactMaterial(
+            dissipation=CONTACT_DISSIPATION,
+            point_stiffness=CONTACT_STIFFNESS,
+            friction=CoulombFriction(0.5, 0.5),
+            properties=props,
+        )
+        plant.RegisterCollisionGeometry(
+            body, RigidTransform([0.0, 0.0, -ROPE]), Sphere(PEND_RADIUS), "pendulum_sphere", props
+        )
+        plant.RegisterVisualGeometry(
+            body,
+            RigidTransform([0.0, 0.0, -ROPE]),
+            Sphere(PEND_RADIUS),
+            "pendulum_visual",
+            np.array([0.8, 0.2, 0.2, 1.0]),
+        )
         # The rope, pivot to sphere: drawn only (no mass, no collision geometry).
         rope = ROPE - PEND_RADIUS
-        plant.RegisterVisualGeometry(body, RigidTransform([0.0, 0.0, -rope / 2]),
-                                     Cylinder(0.006, rope), "rope_visual",
-                                     np.array([0.95, 0.8, 0.15, 1.0]))
+        plant.RegisterVisualGeometry(
+            body,
+            RigidTransform([0.0, 0.0, -rope / 2]),
+            Cylinder(0.006, rope),
+            "rope_visual",
+            np.array([0.95, 0.8, 0.15, 1.0]),
+        )
 
     return env
 
@@ -247,35 +264,53 @@ def run_keppler(out, progress=True) -> List[Claim]:
     _, res, _ = _run_with_probe(b, 2.5, 0.01, lambda p, t: residual_link(p))
     rel = max(r for r, _ in res) / max(s for _, s in res)
     per_state = max(r / s for r, s in res if s > 0)
-    claims.append(Claim(
-        "keppler.desired_dynamics", "keppler",
-        "Along the tracking run (continuous control, tau_ext = 0) the link dynamics are "
-        "the desired dynamics (6)", "identity by construction (7)", float(rel), "relative",
-        "<= 1e-6", bool(rel <= 1e-6),
-        "Largest residual |M q~dd + C q~d + D q~d - psi(eta - q~)| over the run, divided by "
-        "the run's largest term; qdd from Drake's MultibodyPlant.",
-        details="251 states, every 10 ms, modal D. Largest per-state ratio (0/0 at the "
-        f"initial rest state): {per_state:.3g}."))
+    claims.append(
+        Claim(
+            "keppler.desired_dynamics",
+            "keppler",
+            "Along the tracking run (continuous control, tau_ext = 0) the link dynamics are "
+            "the desired dynamics (6)",
+            "identity by construction (7)",
+            float(rel),
+            "relative",
+            "<= 1e-6",
+            bool(rel <= 1e-6),
+            "Largest residual |M q~dd + C q~d + D q~d - psi(eta - q~)| over the run, divided by "
+            "the run's largest term; qdd from Drake's MultibodyPlant.",
+            details="251 states, every 10 ms, modal D. Largest per-state ratio (0/0 at the "
+            f"initial rest state): {per_state:.3g}.",
+        )
+    )
     say(f"keppler.desired_dynamics {rel:.3e} ({time.perf_counter() - t_start:.1f} s)")
 
     # -- torque limit, sampled tracking run (commanded torque) -----------------
-    b = build_scenario(_loaded("keppler_tracking"),
-                       extra=lambda builder, bb: _log_command(builder, bb))
+    b = build_scenario(
+        _loaded("keppler_tracking"), extra=lambda builder, bb: _log_command(builder, bb)
+    )
     log, _, ctx = _run_with_probe(b, 2.5, 2.5, None)
     u_cmd = b.loggers["command"].FindLog(ctx).data().T
     umax = float(np.max(np.abs(u_cmd)))
     vmax = np.degrees(np.abs(log.v).max(axis=0))
-    claims.append(Claim(
-        "keppler.torque_limit", "keppler",
-        "With K_P = diag(1000, 900, 750, 750) the tracking run's motor torques stay within "
-        "65 Nm", "<= 65 Nm", umax, "Nm", "<= 65", bool(umax <= 65.0),
-        f"Largest commanded |u| of the 1 ms sampled run; the links reach peak speeds of "
-        f"{np.round(vmax).astype(int).tolist()} deg/s (paper [190, 73, 103, 114]). Our model "
-        "is exact and friction is compensated, while the paper's error is dominated by "
-        "unmodelled friction.",
-        details=f"Max commanded |u| per joint {np.round(np.abs(u_cmd).max(0), 1).tolist()} Nm; "
-        f"max |q~| per joint {np.round(np.degrees(np.abs(log.error).max(0)), 3).tolist()} "
-        "deg."))
+    claims.append(
+        Claim(
+            "keppler.torque_limit",
+            "keppler",
+            "With K_P = diag(1000, 900, 750, 750) the tracking run's motor torques stay within "
+            "65 Nm",
+            "<= 65 Nm",
+            umax,
+            "Nm",
+            "<= 65",
+            bool(umax <= 65.0),
+            f"Largest commanded |u| of the 1 ms sampled run; the links reach peak speeds of "
+            f"{np.round(vmax).astype(int).tolist()} deg/s (paper [190, 73, 103, 114]). Our model "
+            "is exact and friction is compensated, while the paper's error is dominated by "
+            "unmodelled friction.",
+            details=f"Max commanded |u| per joint {np.round(np.abs(u_cmd).max(0), 1).tolist()} Nm; "
+            f"max |q~| per joint {np.round(np.degrees(np.abs(log.error).max(0)), 3).tolist()} "
+            "deg.",
+        )
+    )
     figure_tracking(log, u_cmd, out)
     say(f"keppler.torque_limit {umax:.2f} Nm ({time.perf_counter() - t_start:.1f} s)")
 
@@ -289,23 +324,34 @@ def run_keppler(out, progress=True) -> List[Claim]:
     incr = float(np.max(np.diff(V)))
     rate_err = float(np.max(np.abs(Vd_fd - Vd_33)) / np.max(np.abs(Vd_33)))
     ok = incr <= 1e-6 * V.max() and rate_err <= 1e-4
-    claims.append(Claim(
-        "keppler.lyapunov", "keppler",
-        "With constant D, K_D, V (32) never increases and V-dot equals (33)",
-        "V-dot = -q~d' D q~d - eta_d' K_D eta_d", rate_err, "relative", "<= 1e-4 (and max "
-        "increase of V <= 1e-6 max V)", bool(ok),
-        "Relative difference between V-dot by central differences along Drake's plant "
-        "derivative and (33), every 5 ms of the constant-gain tracking run.",
-        details=f"Max V increase between 5 ms samples {incr:.3e} J (V(0) = {V[0]:.4g} J, max "
-        f"{V.max():.4g} J)."))
-    say(f"keppler.lyapunov rate_err {rate_err:.3e} incr {incr:.3e} "
-        f"({time.perf_counter() - t_start:.1f} s)")
+    claims.append(
+        Claim(
+            "keppler.lyapunov",
+            "keppler",
+            "With constant D, K_D, V (32) never increases and V-dot equals (33)",
+            "V-dot = -q~d' D q~d - eta_d' K_D eta_d",
+            rate_err,
+            "relative",
+            "<= 1e-4 (and max increase of V <= 1e-6 max V)",
+            bool(ok),
+            "Relative difference between V-dot by central differences along Drake's plant "
+            "derivative and (33), every 5 ms of the constant-gain tracking run.",
+            details=f"Max V increase between 5 ms samples {incr:.3e} J (V(0) = {V[0]:.4g} J, max "
+            f"{V.max():.4g} J).",
+        )
+    )
+    say(
+        f"keppler.lyapunov rate_err {rate_err:.3e} incr {incr:.3e} "
+        f"({time.perf_counter() - t_start:.1f} s)"
+    )
 
     # -- passivity (31) ----------------------------------------------------------
     passivity = {}
     claims.append(_passivity(passivity))
-    say(f"keppler.passivity margin {claims[-1].measured:.3g}, audit with tau_ext known "
-        f"{passivity['known']:.3g} ({time.perf_counter() - t_start:.1f} s)")
+    say(
+        f"keppler.passivity margin {claims[-1].measured:.3g}, audit with tau_ext known "
+        f"{passivity['known']:.3g} ({time.perf_counter() - t_start:.1f} s)"
+    )
 
     # -- impact -----------------------------------------------------------------
     logk, epk, _ = _impact_run("keppler_hold")
@@ -321,43 +367,71 @@ def run_keppler(out, progress=True) -> List[Claim]:
         s_ = _settle(log, t_imp, t_next)
         win = log.t >= t_imp
         peak = float(np.degrees(np.abs(log.error[win])).max())
-        txt = (f"impact at t = {t_imp:.3f} s, contact for {1e3 * (eps[0][1] - t_imp):.0f} ms, "
-               f"{len(eps)} contact episode(s)"
-               + (f", window ends at the next contact t = {t_next:.3f} s" if t_next else
-                  f", no further contact until t = {log.t[-1]:.2f} s")
-               + f"; peak error after impact {peak:.2f} deg")
+        txt = (
+            f"impact at t = {t_imp:.3f} s, contact for {1e3 * (eps[0][1] - t_imp):.0f} ms, "
+            f"{len(eps)} contact episode(s)"
+            + (
+                f", window ends at the next contact t = {t_next:.3f} s"
+                if t_next
+                else f", no further contact until t = {log.t[-1]:.2f} s"
+            )
+            + f"; peak error after impact {peak:.2f} deg"
+        )
         return s_, t_imp, peak, txt
 
     sk, tk, peak_k, txt_k = episode(logk, epk)
     sp, tp, peak_p, txt_p = episode(logp, epp)
     figure_impact(logk, tk, logp, tp, out, sk, sp)
-    band = ("the +-1 deg band is checked from the first contact to the next one or the end "
-            "of the 2 s run")
-    claims.append(Claim(
-        "keppler.impact_settling", "keppler",
-        "After the 3 kg pendulum hits the holding arm, every link error is within +-1 deg "
-        "no later than 0.3 s after the impact", "about 0.2 s", sk, "s", "<= 0.3",
-        bool(sk <= 0.3),
-        (f"First contact at t = {tk:.3f} s, peak link error {peak_k:.1f} deg; {band}."
-         if tk is not None else "The pendulum never touched the arm."),
-        details=f"{txt_k}. Keppler modal damping (xi_D 0.5, xi_KD 0.7), 1 ms sampling, 65 Nm "
-        f"saturation. Pendulum: a {PEND_MASS:g} kg sphere (r {PEND_RADIUS:g} m) on a rigid "
-        f"{ROPE:g} m rope (revolute about world x), released from 45 deg, touches the hand "
-        "head on at -25 deg on its upswing; at rest (rope vertical) it is 0.26 m clear of the "
-        f"hand. Drake point contact (Hunt-Crossley), {CONTACT_STIFFNESS:.0e} N/m and "
-        f"{CONTACT_DISSIPATION} s/m per geometry (2e5 N/m combined), mu 0.5. 2 s simulated in "
-        f"{wall_k:.2f} s wall (realtime factor {logk.t[-1] / wall_k:.1f} this run, load "
-        "dependent)."))
-    claims.append(Claim(
-        "keppler.impact_vs_pd", "keppler",
-        "The motor PD needs at least twice as long to enter the +-1 deg band (or never does)",
-        "PD oscillates (Fig. 5)", sp, "s", ">= 2 x Keppler", bool(sp >= 2 * sk),
-        f"The baseline motor PD under the same pendulum (peak error {peak_p:.1f} deg) against "
-        f"Keppler's {sk:.3f} s.",
-        details=f"MotorPd kp 300, kd 20 Nms/rad with gravity compensation (motor set point "
-        f"shifted by psi^-1(g(q_d)), hand_arm_hold.yaml); {txt_p}."))
-    say(f"keppler.impact settling: Keppler {sk:.3f} s, motor PD {sp:.3f} s "
-        f"({time.perf_counter() - t_start:.1f} s)")
+    band = (
+        "the +-1 deg band is checked from the first contact to the next one or the end "
+        "of the 2 s run"
+    )
+    claims.append(
+        Claim(
+            "keppler.impact_settling",
+            "keppler",
+            "After the 3 kg pendulum hits the holding arm, every link error is within +-1 deg "
+            "no later than 0.3 s after the impact",
+            "about 0.2 s",
+            sk,
+            "s",
+            "<= 0.3",
+            bool(sk <= 0.3),
+            (
+                f"First contact at t = {tk:.3f} s, peak link error {peak_k:.1f} deg; {band}."
+                if tk is not None
+                else "The pendulum never touched the arm."
+            ),
+            details=f"{txt_k}. Keppler modal damping (xi_D 0.5, xi_KD 0.7), 1 ms sampling, 65 Nm "
+            f"saturation. Pendulum: a {PEND_MASS:g} kg sphere (r {PEND_RADIUS:g} m) on a rigid "
+            f"{ROPE:g} m rope (revolute about world x), released from 45 deg, touches the hand "
+            "head on at -25 deg on its upswing; at rest (rope vertical) it is 0.26 m clear of the "
+            f"hand. Drake point contact (Hunt-Crossley), {CONTACT_STIFFNESS:.0e} N/m and "
+            f"{CONTACT_DISSIPATION} s/m per geometry (2e5 N/m combined), mu 0.5. 2 s simulated in "
+            f"{wall_k:.2f} s wall (realtime factor {logk.t[-1] / wall_k:.1f} this run, load "
+            "dependent).",
+        )
+    )
+    claims.append(
+        Claim(
+            "keppler.impact_vs_pd",
+            "keppler",
+            "The motor PD needs at least twice as long to enter the +-1 deg band (or never does)",
+            "PD oscillates (Fig. 5)",
+            sp,
+            "s",
+            ">= 2 x Keppler",
+            bool(sp >= 2 * sk),
+            f"The baseline motor PD under the same pendulum (peak error {peak_p:.1f} deg) against "
+            f"Keppler's {sk:.3f} s.",
+            details=f"MotorPd kp 300, kd 20 Nms/rad with gravity compensation (motor set point "
+            f"shifted by psi^-1(g(q_d)), hand_arm_hold.yaml); {txt_p}.",
+        )
+    )
+    say(
+        f"keppler.impact settling: Keppler {sk:.3f} s, motor PD {sp:.3f} s "
+        f"({time.perf_counter() - t_start:.1f} s)"
+    )
 
     claims.append(_rigid_limit(say))
 
@@ -372,8 +446,10 @@ def run_keppler(out, progress=True) -> List[Claim]:
 
 
 #: The paper, as the report names it.
-TITLE = ("Keppler, Lakatos, Ott, Albu-Schäffer (CDC 2016), passivity-based tracking with "
-         "nonlinear springs")
+TITLE = (
+    "Keppler, Lakatos, Ott, Albu-Schäffer (CDC 2016), passivity-based tracking with "
+    "nonlinear springs"
+)
 #: The set-up every claim shares (the report says it once, in the paper's section).
 MODEL = (
     "hand_arm, a DLR Hand-Arm-like 4-joint arm with Floating Spring Joints at sigma = 5 deg "
@@ -384,21 +460,26 @@ MODEL = (
     "(IV-D) use continuous control, all but (6) with constant D = 10, K_D = 20 Nms/rad. "
     "Impact: a 3 kg sphere on a rigid 0.6 m rope, released from 45 deg, hits the hand head "
     "on (Drake point contact, continuous plant); the baseline is a gravity-compensated motor "
-    "PD (kp 300, kd 20 Nms/rad).")
+    "PD (kp 300, kd 20 Nms/rad)."
+)
 
 _PHRASES = {
     "keppler.desired_dynamics": lambda c: "the link dynamics are the desired ones (6)",
     "keppler.torque_limit": lambda c: f"tracking needs {c.measured:.0f} of the 65 Nm",
     "keppler.lyapunov": lambda c: "V (32) never increases",
     "keppler.passivity": lambda c: "passivity (31) holds",
-    "keppler.impact_settling": lambda c: (f"the arm is back within +-1 deg {c.measured:.2f} s "
-                                          "after a 3 kg pendulum hits it (paper: about 0.2 s)"),
+    "keppler.impact_settling": lambda c: (
+        f"the arm is back within +-1 deg {c.measured:.2f} s "
+        "after a 3 kg pendulum hits it (paper: about 0.2 s)"
+    ),
     "keppler.impact_vs_pd": lambda c: f"a motor PD takes {c.measured:.2f} s",
     "keppler.rigid_limit": lambda c: "the torques approach PD+ as the springs stiffen",
-    "keppler.passivity_observer": lambda c: ("passivity holds once a momentum observer's "
-                                             "estimate of tau_ext feeds the controller"),
-    "keppler.collision_detected": lambda c: (f"that observer detects the impact "
-                                             f"{1e3 * c.measured:.1f} ms after the first contact"),
+    "keppler.passivity_observer": lambda c: (
+        "passivity holds once a momentum observer's estimate of tau_ext feeds the controller"
+    ),
+    "keppler.collision_detected": lambda c: (
+        f"that observer detects the impact {1e3 * c.measured:.1f} ms after the first contact"
+    ),
 }
 
 
@@ -407,10 +488,14 @@ def summary(claims: List[Claim]) -> str:
     does not and why)."""
     from ej_drake.experiments.claims import failed_sentences, held_sentence
 
-    return " ".join(s for s in (
-        held_sentence(claims, "On a Hand-Arm-like arm with nonlinear springs, ", _PHRASES),
-        failed_sentences(claims, {"keppler.passivity": "Passivity (31)"}))
-        if s)
+    return " ".join(
+        s
+        for s in (
+            held_sentence(claims, "On a Hand-Arm-like arm with nonlinear springs, ", _PHRASES),
+            failed_sentences(claims, {"keppler.passivity": "Passivity (31)"}),
+        )
+        if s
+    )
 
 
 RIGID_SCALES = (1.0, 10.0, 100.0, 1000.0)
@@ -445,8 +530,9 @@ def _rigid_limit(say) -> Claim:
         b = build_scenario(_loaded("keppler_tracking_constant", spring_scale=f))
 
         def probe(p, t):
-            u, terms, KD = keppler_torque(p.model, p.ctrl._KP, p.ctrl._damping, p.x,
-                                          np.concatenate(p.desired), False)
+            u, terms, KD = keppler_torque(
+                p.model, p.ctrl._KP, p.ctrl._damping, p.x, np.concatenate(p.desired), False
+            )
             u_pd = pd_plus_torque(p.model, p.ctrl._KP, terms.D + KD, p.x, p.desired)
             return float(np.max(np.abs(u - u_pd))), float(np.max(np.abs(u_pd)))
 
@@ -454,25 +540,34 @@ def _rigid_limit(say) -> Claim:
         _, P, _ = _run_with_probe(b, b.scenario.duration, 0.005, probe)
         walls[f] = time.perf_counter() - t0
         rel[f] = max(d for d, _ in P) / max(m for _, m in P)
-        say(f"keppler.rigid_limit x{f:g}: max |u - u_PD+| / max |u_PD+| = {rel[f]:.3e} "
-            f"({walls[f]:.1f} s)")
+        say(
+            f"keppler.rigid_limit x{f:g}: max |u - u_PD+| / max |u_PD+| = {rel[f]:.3e} "
+            f"({walls[f]:.1f} s)"
+        )
     steps = [rel[f] for f in RIGID_SCALES[1:]]
     ok = all(b_ < a_ for a_, b_ in zip(steps, steps[1:]))
     factors = f"{rel[10.0] / rel[100.0]:.2g} and {rel[100.0] / rel[1000.0]:.2g}"
     return Claim(
-        "keppler.rigid_limit", "keppler",
+        "keppler.rigid_limit",
+        "keppler",
         "With spring stiffness scaled by 10, 100, 1000 the torques approach PD+ (IV-D)",
-        "PD+ in the limit", float(rel[1000.0]), "relative (x1000)", "decreasing at each step",
+        "PD+ in the limit",
+        float(rel[1000.0]),
+        "relative (x1000)",
+        "decreasing at each step",
         bool(ok),
         "max |u - u_PD+| / max |u_PD+| along the constant-gain tracking run at stiffness x1 / "
-        "x10 / x100 / x1000: " + " / ".join(f"{rel[f]:.3g}" for f in RIGID_SCALES)
+        "x10 / x100 / x1000: "
+        + " / ".join(f"{rel[f]:.3g}" for f in RIGID_SCALES)
         + f", a factor {factors} per decade, slower than 1/kappa.",
         details="keppler_tracking_constant.yaml (constant D = 10, K_D = 20 Nms/rad, continuous "
         "control, no saturation, RK3 accuracy 1e-7, error controlled); the springs of plant "
         "and controller scaled alike (Scenario.spring_scale); PD+ = (M + B) qdd_d + C qd_d + g "
         "- K_P q~ - (D + K_D) q~dot at the same measured states every 5 ms, both without "
         "friction compensation. Wall time per scale "
-        + " / ".join(f"{walls[f]:.0f}" for f in RIGID_SCALES) + " s (this run).")
+        + " / ".join(f"{walls[f]:.0f}" for f in RIGID_SCALES)
+        + " s (this run).",
+    )
 
 
 def _lyap_probe(p, t):
@@ -486,8 +581,7 @@ def _lyap_probe(p, t):
 
 def _log_command(builder, built):
     port = built.controller.GetOutputPort("motor_torque")
-    sink = builder.AddNamedSystem("log_command", VectorLogSink(port.size(),
-                                                               publish_period=0.001))
+    sink = builder.AddNamedSystem("log_command", VectorLogSink(port.size(), publish_period=0.001))
     builder.Connect(port, sink.get_input_port())
     built.loggers["command"] = sink
 
@@ -514,8 +608,9 @@ def _passivity_run(known: bool, observer_gain=None, dt=0.0005):
             mux = builder.AddNamedSystem("tau_ext_known", Multiplexer([n, n]))
             builder.Connect(s.get_output_port(0), mux.get_input_port(0))
             builder.Connect(s.get_output_port(1), mux.get_input_port(1))
-            builder.Connect(mux.get_output_port(0),
-                            built.controller.GetInputPort("external_torque_known"))
+            builder.Connect(
+                mux.get_output_port(0), built.controller.GetInputPort("external_torque_known")
+            )
 
     loaded = _loaded("keppler_tracking_constant")
     own = None
@@ -526,8 +621,11 @@ def _passivity_run(known: bool, observer_gain=None, dt=0.0005):
         from ej_drake.estimation.momentum_observer import MomentumObserverSpec
 
         spec = dataclasses.replace(loaded.scenario.controller, external_torque="observer")
-        loaded = _loaded("keppler_tracking_constant", controller=spec,
-                         observer=MomentumObserverSpec(gain=[float(observer_gain)]))
+        loaded = _loaded(
+            "keppler_tracking_constant",
+            controller=spec,
+            observer=MomentumObserverSpec(gain=[float(observer_gain)]),
+        )
     b = build_scenario(loaded, extra=extra, controller=own)
 
     def probe(p, t):
@@ -535,9 +633,15 @@ def _passivity_run(known: bool, observer_gain=None, dt=0.0005):
         if known:
             tau_dot = amp * freq * np.cos(freq * t + phase)
             s_ = p.ctrl._spec
-            _, terms, KD = keppler_torque(p.model, p.ctrl._KP, p.ctrl._damping, p.x,
-                                          np.concatenate(p.desired), s_.friction_compensation,
-                                          tau_ext=(tau, tau_dot))
+            _, terms, KD = keppler_torque(
+                p.model,
+                p.ctrl._KP,
+                p.ctrl._damping,
+                p.x,
+                np.concatenate(p.desired),
+                s_.friction_compensation,
+                tau_ext=(tau, tau_dot),
+            )
             # eta does not depend on qdd; its plant rate is the same either way.
         else:
             _, terms, KD = p.terms()
@@ -566,17 +670,26 @@ def _passivity(results=None) -> Claim:
     if margin <= 1e-6:
         note = "S - S(0) stays below the supplied energy along the whole run."
     elif m_k > 1e-6:
-        note = (f"Fails (margin {margin:.2g}), and also for the audit-only controller given "
-                f"tau_ext and its rate (margin {m_k:.2g}).")
+        note = (
+            f"Fails (margin {margin:.2g}), and also for the audit-only controller given "
+            f"tau_ext and its rate (margin {m_k:.2g})."
+        )
     else:
-        note = ("The controller as the paper implements it takes qdd and q3 from its model "
-                "(footnote 6), which lacks the unmeasured tau_ext; the resulting error in a_dot "
-                f"(18) injects up to {inj:.2g} J. Given tau_ext and its rate (an audit-only "
-                f"controller), the margin is {m_k:.2g}.")
+        note = (
+            "The controller as the paper implements it takes qdd and q3 from its model "
+            "(footnote 6), which lacks the unmeasured tau_ext; the resulting error in a_dot "
+            f"(18) injects up to {inj:.2g} J. Given tau_ext and its rate (an audit-only "
+            f"controller), the margin is {m_k:.2g}."
+        )
     return Claim(
-        "keppler.passivity", "keppler",
+        "keppler.passivity",
+        "keppler",
         "With a random smooth tau_ext, S(t) - S(0) <= int q~dot' tau_ext (31)",
-        "passive tau_ext -> q~dot", margin, "relative to max S", "<= 1e-6", bool(margin <= 1e-6),
+        "passive tau_ext -> q~dot",
+        margin,
+        "relative to max S",
+        "<= 1e-6",
+        bool(margin <= 1e-6),
         note,
         details="Margin = max over t of (S(t) - S(0) - supply(t)) / max S, S = (27) + (28) with "
         "eta_dot the rate of eta (7) along Drake's plant, supply int q~dot' tau_ext (trapezoid, "
@@ -587,4 +700,5 @@ def _passivity(results=None) -> Claim:
         "M_eta eta_dd + C_eta eta_d + psi = A'u_bar + A'B(a_dot_model - a_dot_true). Injected "
         f"energy (S - S(0) - supply + dissipation) up to {inj:.3g} J, max S {smax:.3g} J. "
         "Audit (KepplerPb.known_external_torque: exact qdd, q3 from the given tau_ext and its "
-        f"rate): margin {m_k:.2e}, injected {inj_k:.2e} J, max S {s_k:.3g} J.")
+        f"rate): margin {m_k:.2e}, injected {inj_k:.2e} J, max S {s_k:.3g} J.",
+    )

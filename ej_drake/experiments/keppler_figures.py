@@ -20,8 +20,15 @@ def _joint_legend(fig, ax, n, top=0.93):
     """The joints' colours once, above the panels (``ax`` holds one line per joint
     first, n joints); the panels keep their own legends for bands and limits."""
     handles, labels = ax.get_legend_handles_labels()
-    fig.legend(handles[:n], labels[:n], loc="upper center", ncol=n, fontsize=8,
-               bbox_to_anchor=(0.5, top), frameon=False)
+    fig.legend(
+        handles[:n],
+        labels[:n],
+        loc="upper center",
+        ncol=n,
+        fontsize=8,
+        bbox_to_anchor=(0.5, top),
+        frameon=False,
+    )
     fig.tight_layout(rect=(0, 0, 1, top - 0.025))
 
 
@@ -39,8 +46,14 @@ def figure_tracking(log, u_cmd, out):
         ax[1].plot(log.t, np.degrees(log.error[:, j]), color=c)
         ax[2].plot(np.linspace(log.t[0], log.t[-1], len(u_cmd)), u_cmd[:, j], color=c)
     for j in range(len(names)):
-        ax[0].plot(log.t, np.degrees(log.q_d[:, j]), color="k", ls=":", lw=0.9,
-                   label="desired $q_d$ (dotted)" if j == 0 else None)
+        ax[0].plot(
+            log.t,
+            np.degrees(log.q_d[:, j]),
+            color="k",
+            ls=":",
+            lw=0.9,
+            label="desired $q_d$ (dotted)" if j == 0 else None,
+        )
     limit_lines(ax[2], U_MAX, f"motor torque limit $\\pm${U_MAX:g} Nm")
     ax[2].set_ylim(-1.3 * U_MAX, 1.3 * U_MAX)
     ax[0].set_ylabel("link position $q$ (deg)")
@@ -48,7 +61,7 @@ def figure_tracking(log, u_cmd, out):
     ax[2].set_ylabel("commanded motor\ntorque $u$ (Nm)")
     ax[2].set_xlabel("t (s)")
     handles, labels = ax[0].get_legend_handles_labels()
-    ax[0].legend(handles[len(names):], labels[len(names):], fontsize=8, loc="center right")
+    ax[0].legend(handles[len(names) :], labels[len(names) :], fontsize=8, loc="center right")
     ax[2].legend(fontsize=8, loc="lower right")
     for a in ax:
         a.grid(alpha=0.3)
@@ -67,8 +80,10 @@ def figure_impact(logk, tk, logp, tp, out, settle_k=None, settle_p=None):
 
     names = _joint_names(logk)
     fig, ax = figure(2, 2, sharex=True, sharey="row", figsize=(11, 7.5))
-    runs = ((logp, tp, settle_p, "motor PD (the paper's reference)"),
-            (logk, tk, settle_k, "Keppler's controller (modal damping)"))
+    runs = (
+        (logp, tp, settle_p, "motor PD (the paper's reference)"),
+        (logk, tk, settle_k, "Keppler's controller (modal damping)"),
+    )
     for col, (log, t_imp, settle, title) in enumerate(runs):
         top, bottom = ax[0, col], ax[1, col]
         for j, name in enumerate(names):
@@ -77,23 +92,33 @@ def figure_impact(logk, tk, logp, tp, out, settle_k=None, settle_p=None):
         top.axhspan(-1, 1, color="g", alpha=0.15, label="$\\pm$1 deg band")
         if t_imp is not None:
             for a in (top, bottom):
-                a.axvline(t_imp, color="k", lw=0.8,
-                          label=f"first contact, t = {t_imp:.3f} s" if a is top else None)
+                a.axvline(
+                    t_imp,
+                    color="k",
+                    lw=0.8,
+                    label=f"first contact, t = {t_imp:.3f} s" if a is top else None,
+                )
             if settle is not None and np.isfinite(settle):
-                top.axvline(t_imp + settle, color="k", ls="--", lw=0.8,
-                            label=f"in the band {settle:.3f} s after it")
+                top.axvline(
+                    t_imp + settle,
+                    color="k",
+                    ls="--",
+                    lw=0.8,
+                    label=f"in the band {settle:.3f} s after it",
+                )
         limit_lines(bottom, U_MAX, f"motor torque limit $\\pm${U_MAX:g} Nm")
         top.set_title(title)
         bottom.set_xlabel("t (s)")
         handles, labels = top.get_legend_handles_labels()
-        top.legend(handles[len(names):], labels[len(names):], fontsize=8, loc="lower right")
+        top.legend(handles[len(names) :], labels[len(names) :], fontsize=8, loc="lower right")
         for a in (top, bottom):
             a.grid(alpha=0.3)
     ax[0, 0].set_ylabel("link error $\\tilde q$ (deg)")
     ax[1, 0].set_ylabel("applied motor torque $u$ (Nm)")
     ax[1, 0].set_ylim(-1.3 * U_MAX, 1.3 * U_MAX)
     ax[1, 1].legend(fontsize=8, loc="lower right")
-    fig.suptitle("Keppler Fig. 5 (ours): a 3 kg rope pendulum hits the arm while it holds "
-                 "its posture")
+    fig.suptitle(
+        "Keppler Fig. 5 (ours): a 3 kg rope pendulum hits the arm while it holds its posture"
+    )
     _joint_legend(fig, ax[0, 0], len(names), top=0.93)
     fig.savefig(out / "keppler_fig5_impact.png", dpi=100)

@@ -87,14 +87,16 @@ def _monitors(gains, period, store):
     def extra(builder, built):
         for K in gains:
             obs = builder.AddNamedSystem(
-                f"observer_{K:g}",
-                MomentumObserver(built.controller_model, [K], period=period))
-            builder.ConnectToSame(built.controller.GetInputPort("measured_state"),
-                                  obs.GetInputPort("measured_state"))
+                f"observer_{K:g}", MomentumObserver(built.controller_model, [K], period=period)
+            )
+            builder.ConnectToSame(
+                built.controller.GetInputPort("measured_state"), obs.GetInputPort("measured_state")
+            )
             port = obs.GetOutputPort("external_torque_estimate")
             sink = builder.AddNamedSystem(
                 f"log_observer_{K:g}",
-                VectorLogSink(port.size(), publish_period=built.scenario.log_period))
+                VectorLogSink(port.size(), publish_period=built.scenario.log_period),
+            )
             builder.Connect(port, sink.get_input_port())
             store[K] = (obs, sink)
 
@@ -121,8 +123,13 @@ def _simulate(built, T, monitors=()):
 
 def _hold(seed, **changes):
     k = _keppler()
-    return k._loaded("keppler_hold", trajectory=k._hold_traj(), initial_offset=[],
-                     sensor_noise=SensorNoise(seed=seed), **changes)
+    return k._loaded(
+        "keppler_hold",
+        trajectory=k._hold_traj(),
+        initial_offset=[],
+        sensor_noise=SensorNoise(seed=seed),
+        **changes,
+    )
 
 
 def _window(t, lo, hi):
@@ -134,13 +141,15 @@ def noise_costs() -> dict:
     {K: (n,)}, "torque_std_none": (n,)}, stds in Nm."""
     store = {}
     loaded = _hold(NOISE_SEED)
-    built = build_scenario(loaded, extra=_monitors(GAINS, loaded.scenario.control_period, store),
-                           duration=NOISE_DURATION)
+    built = build_scenario(
+        loaded,
+        extra=_monitors(GAINS, loaded.scenario.control_period, store),
+        duration=NOISE_DURATION,
+    )
     ctx = _simulate(built, NOISE_DURATION, store.values())
     log = collect_log(built, ctx)
     w = _window(log.t, *NOISE_WINDOW)
-    out = {"residual_std": {}, "torque_std": {},
-           "torque_std_none": log.motor_torque[w].std(axis=0)}
+    out = {"residual_std": {}, "torque_std": {}, "torque_std_none": log.motor_torque[w].std(axis=0)}
     for K, (_, sink) in store.items():
         lg = sink.FindLog(ctx)
         out["residual_std"][K] = lg.data().T[_window(lg.sample_times(), *NOISE_WINDOW)].std(axis=0)
@@ -167,8 +176,12 @@ def impact_run() -> dict:
     store = {}
     loaded = _hold(IMPACT_SEED)
     period = loaded.scenario.control_period
-    built = build_scenario(loaded, add_environment=k.impact_environment(pivot),
-                           extra=_monitors(GAINS, period, store), duration=IMPACT_DURATION)
+    built = build_scenario(
+        loaded,
+        add_environment=k.impact_environment(pivot),
+        extra=_monitors(GAINS, period, store),
+        duration=IMPACT_DURATION,
+    )
     sim, ctx = _start(built, store.values())
     guard = Guard(built)
     body = built.plant.plant.GetBodyByName("rope_pendulum")
@@ -187,8 +200,13 @@ def impact_run() -> dict:
     for K, (_, sink) in store.items():
         lg = sink.FindLog(ctx)
         r[K] = (lg.sample_times(), lg.data().T)
-    return {"t": np.array(times), "tau_c": np.array(taus), "r": r, "period": period,
-            "log": collect_log(built, ctx)}
+    return {
+        "t": np.array(times),
+        "tau_c": np.array(taus),
+        "r": r,
+        "period": period,
+        "log": collect_log(built, ctx),
+    }
 
 
 def _ticks(t, period):
@@ -234,10 +252,16 @@ def frequency_test(gains=GAINS) -> dict:
             lk = l0
         else:
             spec = dataclasses.replace(base.scenario.controller, external_torque="observer")
-            lk = lin(k._loaded("keppler_hold", controller=spec,
-                               observer=MomentumObserverSpec(gain=[K])))
-        G = frequency_response(lk.A, lk.B * nm.S[None, :], nm.S[:, None] * lk.C / nm.gamma,
-                               nm.S[:, None] * lk.D * nm.S[None, :] / nm.gamma, w)
+            lk = lin(
+                k._loaded("keppler_hold", controller=spec, observer=MomentumObserverSpec(gain=[K]))
+            )
+        G = frequency_response(
+            lk.A,
+            lk.B * nm.S[None, :],
+            nm.S[:, None] * lk.C / nm.gamma,
+            nm.S[:, None] * lk.D * nm.S[None, :] / nm.gamma,
+            w,
+        )
         lam = np.linalg.eigvalsh(0.5 * (G + np.conj(np.transpose(G, (0, 2, 1)))))[:, 0]
         i = int(np.argmin(lam))
         out[K] = (float(lam[i]), float(w[i]))
@@ -250,8 +274,15 @@ def impact_metrics(imp: dict, noise: dict) -> dict:
     :data:`FALSE_ALARM_RULE`)."""
     t, tau_c, period = imp["t"], imp["tau_c"], imp["period"]
     t_c = first_contact(t, tau_c)
-    m = {"t_c": t_c, "delay": {}, "false_alarms": {}, "threshold": {}, "error": {},
-         "contact_error": {}, "continuous_gap": {}}
+    m = {
+        "t_c": t_c,
+        "delay": {},
+        "false_alarms": {},
+        "threshold": {},
+        "error": {},
+        "contact_error": {},
+        "continuous_gap": {},
+    }
     ticks = _ticks(t, period)
     for K in GAINS:
         tk, rk = imp["r"][K]
@@ -276,9 +307,11 @@ def impact_metrics(imp: dict, noise: dict) -> dict:
 #: A false alarm (documented rule): an alarm at a 1 ms sample where the noise-free
 #: residual, Drake's contact torque through the observer's exact sampled filter, is
 #: below half the threshold on every joint (no contact in the residual).
-FALSE_ALARM_RULE = ("an alarm at a 1 ms sample where Drake's contact torque through the "
-                    "observer's exact sampled filter (the noise-free residual) is below half "
-                    "the threshold on every joint")
+FALSE_ALARM_RULE = (
+    "an alarm at a 1 ms sample where Drake's contact torque through the "
+    "observer's exact sampled filter (the noise-free residual) is below half "
+    "the threshold on every joint"
+)
 
 
 def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
@@ -296,12 +329,16 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
     noise = noise_costs()
     say("keppler.observer noise runs done")
     freq = frequency_test()
-    say("keppler.observer frequency test: " + ", ".join(
-        f"{'none' if g is None else f'K_O {g:g}'} {v[0]:+.2e}" for g, v in freq.items()))
+    say(
+        "keppler.observer frequency test: "
+        + ", ".join(f"{'none' if g is None else f'K_O {g:g}'} {v[0]:+.2e}" for g, v in freq.items())
+    )
     imp = impact_run()
     m = impact_metrics(imp, noise)
-    say(f"keppler.collision_detected delay {1e3 * m['delay'][CLAIM_GAIN]:.1f} ms, "
-        f"{m['false_alarms'][CLAIM_GAIN]} false alarm(s)")
+    say(
+        f"keppler.collision_detected delay {1e3 * m['delay'][CLAIM_GAIN]:.1f} ms, "
+        f"{m['false_alarms'][CLAIM_GAIN]} false alarm(s)"
+    )
     _figure_gain(out, margins, passivity, noise, m["delay"], freq)
     _figure_impact(out, imp, m["t_c"], noise)
     K = CLAIM_GAIN
@@ -309,59 +346,82 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
         f"K_O {g:g}: margin {margins[g]:.3g} (max S {smax[g]:.3g} J, max of S - S(0) - supply "
         f"+ dissipation {injected[g]:.3g} J), motor torque noise std "
         f"{np.max(noise['torque_std'][g]):.3g} Nm, residual noise std "
-        f"{np.max(noise['residual_std'][g]):.3g} Nm" for g in GAINS)
+        f"{np.max(noise['residual_std'][g]):.3g} Nm"
+        for g in GAINS
+    )
     fr = ", ".join(f"{g:g}: {freq[g][0]:+.2e} at {freq[g][1]:.3g} rad/s" for g in GAINS)
-    claims = [Claim(
-        "keppler.passivity_observer", "keppler",
-        "With a momentum observer's estimate of tau_ext and its rate (K_O = 100 1/s) in the "
-        "model-based qdd, q3 (footnote 6), S(t) - S(0) <= int q~dot' tau_ext (31) on the "
-        "keppler.passivity run", "passive tau_ext -> q~dot", margins[K], "relative to max S",
-        "<= 1e-2", bool(margins[K] <= 1e-2),
-        "The keppler.passivity run with the controller fed by a continuous momentum observer "
-        f"(its residual for tau_ext): margin {margins[K]:.2g}, against "
-        f"{passivity['none']:.2g} without the estimate. The price is noise: at rest the motor "
-        f"torque's std is {np.max(noise['torque_std'][K]):.2g} Nm, against "
-        f"{np.max(noise['torque_std_none']):.2g} Nm without the estimate.",
-        details="The run and audit of keppler.passivity (S = (27) + (28) with eta_dot along "
-        "Drake's plant, supply trapezoid every 0.5 ms; 3 Nm sines at 1-5 Hz, seed 0; constant "
-        "D = 10, K_D = 20) with the controller fed by a continuous observer "
-        "(KepplerPb.external_torque observer: r in place of tau_ext, its filtered rate "
-        "(rate_gain 1000 1/s) in place of tau_ext_dot; tau_J = psi(theta - q) from the "
-        f"measured deflection). Margin with tau_ext known (audit) {passivity['known']:.2e}. "
-        f"Per K_O (other gains probed every 1 ms): {table}. Noise: keppler_hold at rest with "
-        "sensor noise (1e-4 rad, 2e-3 rad/s, seed 1), std over 0.5-1.5 s, max over joints. S "
-        "is the paper's storage, without the observer's states. The loop linearized at the "
-        "hold (keppler_hold.yaml; the frequency test of ej-drake check: min Hermitian "
-        "eigenvalue of the scaled G(jw), passive if >= -1e-3): without the estimate "
-        f"{freq[None][0]:+.2e} at {freq[None][1]:.3g} rad/s; with it, per K_O {fr}.")]
+    claims = [
+        Claim(
+            "keppler.passivity_observer",
+            "keppler",
+            "With a momentum observer's estimate of tau_ext and its rate (K_O = 100 1/s) in the "
+            "model-based qdd, q3 (footnote 6), S(t) - S(0) <= int q~dot' tau_ext (31) on the "
+            "keppler.passivity run",
+            "passive tau_ext -> q~dot",
+            margins[K],
+            "relative to max S",
+            "<= 1e-2",
+            bool(margins[K] <= 1e-2),
+            "The keppler.passivity run with the controller fed by a continuous momentum observer "
+            f"(its residual for tau_ext): margin {margins[K]:.2g}, against "
+            f"{passivity['none']:.2g} without the estimate. The price is noise: at rest the motor "
+            f"torque's std is {np.max(noise['torque_std'][K]):.2g} Nm, against "
+            f"{np.max(noise['torque_std_none']):.2g} Nm without the estimate.",
+            details="The run and audit of keppler.passivity (S = (27) + (28) with eta_dot along "
+            "Drake's plant, supply trapezoid every 0.5 ms; 3 Nm sines at 1-5 Hz, seed 0; constant "
+            "D = 10, K_D = 20) with the controller fed by a continuous observer "
+            "(KepplerPb.external_torque observer: r in place of tau_ext, its filtered rate "
+            "(rate_gain 1000 1/s) in place of tau_ext_dot; tau_J = psi(theta - q) from the "
+            f"measured deflection). Margin with tau_ext known (audit) {passivity['known']:.2e}. "
+            f"Per K_O (other gains probed every 1 ms): {table}. Noise: keppler_hold at rest with "
+            "sensor noise (1e-4 rad, 2e-3 rad/s, seed 1), std over 0.5-1.5 s, max over joints. S "
+            "is the paper's storage, without the observer's states. The loop linearized at the "
+            "hold (keppler_hold.yaml; the frequency test of ej-drake check: min Hermitian "
+            "eigenvalue of the scaled G(jw), passive if >= -1e-3): without the estimate "
+            f"{freq[None][0]:+.2e} at {freq[None][1]:.3g} rad/s; with it, per K_O {fr}.",
+        )
+    ]
     ok = m["delay"][K] <= 0.01 and m["false_alarms"][K] == 0
     t_c = "never" if m["t_c"] is None else f"at t = {m['t_c']:.4f} s"
-    claims.append(Claim(
-        "keppler.collision_detected", "keppler",
-        "In the pendulum impact with sensor noise, a threshold of 5 standard deviations on "
-        "|r| (K_O = 100 1/s, 1 ms) detects the impact within 10 ms of the first contact, with "
-        "no false alarm over the 2 s run", None, m["delay"][K], "s",
-        "<= 0.01, no false alarm", bool(ok),
-        f"First contact (Drake's contact torque on the arm, 0.1 ms samples) {t_c}; the "
-        "threshold is 5 standard deviations of the residual in a contact-free hold with the "
-        f"same noise; {m['false_alarms'][K]} false alarm(s).",
-        details="The delay is to the first 1 ms observer sample with |r_j| over its threshold "
-        "on some joint; first contact: the first 0.1 ms state sample with a nonzero contact "
-        "torque (MultibodyPlant's generalized contact forces on the arm's joints); thresholds "
-        f"{np.round(m['threshold'][K], 3).tolist()} Nm per joint (noise seed 1; this run seed "
-        f"0); false alarm: {FALSE_ALARM_RULE}. The paper's controller (not fed) holds the arm; "
-        "the observer monitors. Per K_O "
-        + ", ".join(f"{g:g}: delay {1e3 * m['delay'][g]:.1f} ms, {m['false_alarms'][g]} false "
-                    "alarm(s)" for g in GAINS)
-        + ". Residual against Drake's contact torque through the exact sampled filter "
-        "(max over the run / peak): " + ", ".join(f"{m['error'][g]:.2g}" for g in GAINS)
-        + " (in the 20 ms after the first contact: "
-        + ", ".join(f"{m['contact_error'][g]:.2g}" for g in GAINS)
-        + "; the differences are the sensor noise); the sampled and the continuous filter "
-        "differ by " + ", ".join(f"{m['continuous_gap'][g]:.2g}" for g in GAINS)
-        + f" of the peak. Peak contact torque {np.round(np.abs(imp['tau_c']).max(0), 1).tolist()}"
-        f" Nm, peak residual at K_O 100 {np.round(np.abs(imp['r'][K][1]).max(0), 1).tolist()} "
-        "Nm."))
+    claims.append(
+        Claim(
+            "keppler.collision_detected",
+            "keppler",
+            "In the pendulum impact with sensor noise, a threshold of 5 standard deviations on "
+            "|r| (K_O = 100 1/s, 1 ms) detects the impact within 10 ms of the first contact, with "
+            "no false alarm over the 2 s run",
+            None,
+            m["delay"][K],
+            "s",
+            "<= 0.01, no false alarm",
+            bool(ok),
+            f"First contact (Drake's contact torque on the arm, 0.1 ms samples) {t_c}; the "
+            "threshold is 5 standard deviations of the residual in a contact-free hold with the "
+            f"same noise; {m['false_alarms'][K]} false alarm(s).",
+            details="The delay is to the first 1 ms observer sample with |r_j| over its threshold "
+            "on some joint; first contact: the first 0.1 ms state sample with a nonzero contact "
+            "torque (MultibodyPlant's generalized contact forces on the arm's joints); thresholds "
+            f"{np.round(m['threshold'][K], 3).tolist()} Nm per joint (noise seed 1; this run seed "
+            f"0); false alarm: {FALSE_ALARM_RULE}. The paper's controller (not fed) holds the arm; "
+            "the observer monitors. Per K_O "
+            + ", ".join(
+                f"{g:g}: delay {1e3 * m['delay'][g]:.1f} ms, {m['false_alarms'][g]} false alarm(s)"
+                for g in GAINS
+            )
+            + ". Residual against Drake's contact torque through the exact sampled filter "
+            "(max over the run / peak): "
+            + ", ".join(f"{m['error'][g]:.2g}" for g in GAINS)
+            + " (in the 20 ms after the first contact: "
+            + ", ".join(f"{m['contact_error'][g]:.2g}" for g in GAINS)
+            + "; the differences are the sensor noise); the sampled and the continuous filter "
+            "differ by "
+            + ", ".join(f"{m['continuous_gap'][g]:.2g}" for g in GAINS)
+            + " of the peak. Peak contact torque "
+            + f"{np.round(np.abs(imp['tau_c']).max(0), 1).tolist()}"
+            f" Nm, peak residual at K_O 100 {np.round(np.abs(imp['r'][K][1]).max(0), 1).tolist()} "
+            "Nm.",
+        )
+    )
     return claims
 
 
@@ -379,21 +439,34 @@ def _figure_gain(out, margins, passivity, noise, delay, freq):
     fig, ax = _figure(4, height=2.2)
     a = ax[0, 0]
     floor = 1e-13  # a margin of 0 (S - S(0) <= supply at every probe) is drawn here
-    a.loglog(K, [max(margins[g], floor) for g in GAINS], "o-",
-             label="observer-fed controller (a margin of 0 drawn at 1e-13)")
+    a.loglog(
+        K,
+        [max(margins[g], floor) for g in GAINS],
+        "o-",
+        label="observer-fed controller (a margin of 0 drawn at 1e-13)",
+    )
     a.axhline(passivity["none"], color="r", ls="--", lw=0.8, label="no estimate (footnote 6)")
-    a.axhline(max(passivity["known"], floor), color="g", ls=":", lw=0.8,
-              label="tau_ext known (audit)")
+    a.axhline(
+        max(passivity["known"], floor), color="g", ls=":", lw=0.8, label="tau_ext known (audit)"
+    )
     a.axhline(1e-2, color="k", lw=0.6, label="claim threshold 1e-2")
     a.set_ylabel("passivity margin\n(S - S0 - supply)/max S", fontsize=8)
     a.legend(fontsize=6)
     a = ax[1, 0]
-    a.loglog(K, [np.max(noise["torque_std"][g]) for g in GAINS], "s-",
-             label="motor torque u, fed (std, max over joints)")
-    a.axhline(np.max(noise["torque_std_none"]), color="k", ls="--", lw=0.8,
-              label="motor torque u, not fed")
-    a.loglog(K, [np.max(noise["residual_std"][g]) for g in GAINS], "o-",
-             label="residual r (std)")
+    a.loglog(
+        K,
+        [np.max(noise["torque_std"][g]) for g in GAINS],
+        "s-",
+        label="motor torque u, fed (std, max over joints)",
+    )
+    a.axhline(
+        np.max(noise["torque_std_none"]),
+        color="k",
+        ls="--",
+        lw=0.8,
+        label="motor torque u, not fed",
+    )
+    a.loglog(K, [np.max(noise["residual_std"][g]) for g in GAINS], "o-", label="residual r (std)")
     a.set_ylabel("noise std (Nm)", fontsize=8)
     a.legend(fontsize=6)
     a = ax[2, 0]
@@ -424,13 +497,18 @@ def _figure_impact(out, imp, t_c, noise):
     for j in range(tau_c.shape[1]):
         a = ax[j, 0]
         a.plot(t[w], tau_c[w, j], color="k", lw=0.8, label="Drake contact torque")
-        a.plot(t[w], lpf[w, j], color="0.5", ls="--", lw=0.8,
-               label=f"K_O/(s + K_O), K_O = {CLAIM_GAIN:g}")
+        a.plot(
+            t[w],
+            lpf[w, j],
+            color="0.5",
+            ls="--",
+            lw=0.8,
+            label=f"K_O/(s + K_O), K_O = {CLAIM_GAIN:g}",
+        )
         for g, c in zip(GAINS, ("tab:purple", "tab:blue", "tab:red", "tab:orange")):
             tk, rk = imp["r"][g]
             tw = _window(tk, t0, t0 + 0.06)
-            a.step(tk[tw], rk[tw, j], where="post", color=c, lw=0.9,
-                   label=f"residual K_O = {g:g}")
+            a.step(tk[tw], rk[tw, j], where="post", color=c, lw=0.9, label=f"residual K_O = {g:g}")
         thr = SIGMAS * noise["residual_std"][CLAIM_GAIN][j]
         a.axhspan(-thr, thr, color="g", alpha=0.15)
         if t_c is not None:
@@ -439,6 +517,9 @@ def _figure_impact(out, imp, t_c, noise):
         a.grid(alpha=0.3)
     ax[0, 0].legend(fontsize=6, ncol=3)
     ax[-1, 0].set_xlabel("t (s)")
-    fig.suptitle("Pendulum impact: observer residuals and Drake's contact torque\n"
-                 "(green band: detection threshold at K_O = 100)", fontsize=10)
+    fig.suptitle(
+        "Pendulum impact: observer residuals and Drake's contact torque\n"
+        "(green band: detection threshold at K_O = 100)",
+        fontsize=10,
+    )
     fig.savefig(out / "keppler_observer_impact.png", dpi=100)

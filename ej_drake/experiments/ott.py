@@ -162,9 +162,11 @@ def _simulate(key: str, loaded, extra=None, tau_ext=None, say=None) -> OttRun:
     log = simulate(built)
     run = _post(key, built, log, tau_ext)
     if say is not None:
-        say(f"ott {key}: {loaded.scenario.duration:.1f} s simulated in "
+        say(
+            f"ott {key}: {loaded.scenario.duration:.1f} s simulated in "
             f"{time.perf_counter() - t0:.1f} s: e_t(T) = {run.e_t[-1]:.3e} m, "
-            f"e_r(T) = {run.e_r[-1]:.3e} rad")
+            f"e_r(T) = {run.e_r[-1]:.3e} rad"
+        )
     return run
 
 
@@ -189,14 +191,21 @@ def _post(key, built, log, tau_ext=None) -> OttRun:
     else:
         tau = np.array([np.asarray(tau_ext(t), float).reshape(-1) for t in log.t])
     return OttRun(
-        name=key, built=built, log=log, f0=f0, e=E, x_b=log.q[:, task.passive],
-        x_bar=XB, tau_ext=tau,
+        name=key,
+        built=built,
+        log=log,
+        f0=f0,
+        e=E,
+        x_b=log.q[:, task.passive],
+        x_bar=XB,
+        tau_ext=tau,
     )
 
 
 # -- analysis -------------------------------------------------------------------
-def static_equilibrium(controller, q_guess, f0, tau_ext, iterations: int = 20,
-                       tol: float = 1e-12) -> tuple:
+def static_equilibrium(
+    controller, q_guess, f0, tau_ext, iterations: int = 20, tol: float = 1e-12
+) -> tuple:
     """Closed-loop rest point of Ott (1) with (10)-(14): q (n) with
     g(q) = [-K_b x_b; tau(theta)] + tau_ext (theta_dot = 0, the controller's own k
     iterations), by Newton with a central-difference Jacobian. Uses the
@@ -211,10 +220,8 @@ def static_equilibrium(controller, q_guess, f0, tau_ext, iterations: int = 20,
         if cfg.reference:
             x_bar = np.zeros(len(ip))
         else:
-            x_bar = task.base_estimate(theta, f0, controller._K_d, cfg.iterations,
-                                       cfg.tolerance)
-        tau, _ = task.torque(x_bar, theta, np.zeros(len(im)), f0, controller._K_d,
-                             controller._D_d)
+            x_bar = task.base_estimate(theta, f0, controller._K_d, cfg.iterations, cfg.tolerance)
+        tau, _ = task.torque(x_bar, theta, np.zeros(len(im)), f0, controller._K_d, controller._D_d)
         u = np.zeros(len(q))
         u[ip] = -task.K_b @ q[ip]
         u[im] = tau
@@ -252,8 +259,14 @@ def exact_equilibrium(run: OttRun) -> dict:
     e = built.controller.task.evaluate(q, run.f0[-1])[0]
     lin = linearize_continuous(diagram, context)
     modes = modal_summary(lin.A, lin.state_names)
-    return {"q": q, "residual": res, "e": e, "A": lin.A, "modes": modes,
-            "xdot_residual": lin.residual}
+    return {
+        "q": q,
+        "residual": res,
+        "e": e,
+        "A": lin.A,
+        "modes": modes,
+        "xdot_residual": lin.residual,
+    }
 
 
 def storage_function(run: OttRun, tolerance: float = 1e-14) -> dict:
@@ -286,8 +299,11 @@ def storage_function(run: OttRun, tolerance: float = 1e-14) -> dict:
         q_bar = task.assemble(x_bar, theta)
         plant.SetPositions(ctx, q_bar)
         e_bar, J_bar, _ = task.evaluate(q_bar, f0)
-        V_0 = 0.5 * x_bar @ task.K_b @ x_bar + plant.CalcPotentialEnergy(ctx) - 0.5 * e_bar @ (
-            c._K_d * e_bar)
+        V_0 = (
+            0.5 * x_bar @ task.K_b @ x_bar
+            + plant.CalcPotentialEnergy(ctx)
+            - 0.5 * e_bar @ (c._K_d * e_bar)
+        )
         V[k] = kin + V_k + V_g - V_0
         # D(theta) of (14) at the controller's own estimate (what it applies)
         x_k = task.base_estimate(theta, f0, c._K_d, cfg.iterations, cfg.tolerance)
@@ -331,17 +347,24 @@ def run_ott(out: Path, progress=True) -> List[Claim]:
         def tau_fn(t, tau_map=tau_map):
             return EE_TORQUE * float(second_order_step_response(t)[0]) * tau_map
 
-        torques[k] = _simulate(f"torque/{k}", loaded, extra=_add_ee_torque(EE_TORQUE),
-                               tau_ext=tau_fn, say=say)
+        torques[k] = _simulate(
+            f"torque/{k}", loaded, extra=_add_ee_torque(EE_TORQUE), tau_ext=tau_fn, say=say
+        )
     say("ott: passivity under a random smooth tau_ext")
     m5 = moves["5iter"]
     q5 = list(map(float, m5.log.q[-1, m5.log.measured]))
     n = m5.built.plant.layout.n
     pp = random_torque_trajectory(n, PASSIVITY_DURATION)
-    pas_loaded = _loaded("ott_torque_5iter", initial_offset=q5, duration=PASSIVITY_DURATION,
-                         log_period=0.002)
-    pas = _simulate("passivity/5iter", pas_loaded, extra=_add_trajectory_torque(pp),
-                    tau_ext=lambda t: pp.value(t).ravel(), say=say)
+    pas_loaded = _loaded(
+        "ott_torque_5iter", initial_offset=q5, duration=PASSIVITY_DURATION, log_period=0.002
+    )
+    pas = _simulate(
+        "passivity/5iter",
+        pas_loaded,
+        extra=_add_trajectory_torque(pp),
+        tau_ext=lambda t: pp.value(t).ravel(),
+        say=say,
+    )
     S = storage_function(pas)
     say("ott: exact equilibria and linearization")
     eq = {f"move/{k}": exact_equilibrium(r) for k, r in moves.items()}
@@ -390,19 +413,24 @@ MODEL = (
     "docs/papers/ott.md in the repository). K_d = diag(100, 100, 50), D_d = diag(20, 20, 10), "
     "continuous control. The move shifts the virtual equilibrium 0.5 m along x through "
     "1/(s^2 + 2 s + 1); the torque test then applies 5 Nm about the end effector through the "
-    "same filter; steady-state numbers are read at the end of each 25 s run.")
+    "same filter; steady-state numbers are read at the end of each 25 s run."
+)
 
 _PHRASES = {
-    "ott.position_accuracy": lambda c: (f"3 iterations of (9) end the 0.5 m move "
-                                        f"{c.measured:.1e} m from the target (paper: "
-                                        "< 1.8e-5 m)"),
-    "ott.reference_error": lambda c: (f"a controller that ignores the base errs "
-                                      f"{c.measured:,.0f} times more"),
-    "ott.stiffness": lambda c: (f"a 5 Nm torque turns the end effector by {c.measured:.3f} rad "
-                                "as K_d,r = 50 Nm/rad prescribes"),
+    "ott.position_accuracy": lambda c: (
+        f"3 iterations of (9) end the 0.5 m move "
+        f"{c.measured:.1e} m from the target (paper: "
+        "< 1.8e-5 m)"
+    ),
+    "ott.reference_error": lambda c: (
+        f"a controller that ignores the base errs {c.measured:,.0f} times more"
+    ),
+    "ott.stiffness": lambda c: (
+        f"a 5 Nm torque turns the end effector by {c.measured:.3f} rad "
+        "as K_d,r = 50 Nm/rad prescribes"
+    ),
     "ott.iterations": lambda c: "5 iterations shrink the residual further",
-    "ott.estimate_tracks_base": lambda c: ("the quasi-static estimate matches the base "
-                                           "deflection"),
+    "ott.estimate_tracks_base": lambda c: "the quasi-static estimate matches the base deflection",
     "ott.passivity": lambda c: "the storage function V is passive under a random torque",
     "ott.asymptotic_stability": lambda c: "the linearized loop is asymptotically stable",
 }
@@ -412,12 +440,16 @@ def summary(claims: List[Claim]) -> str:
     """The report's plain-language summary of Ott's claims."""
     from ej_drake.experiments.claims import failed_sentences, held_sentence
 
-    return " ".join(s for s in (
-        held_sentence(claims, "On a planar 3-link arm on an elastic base, ", _PHRASES),
-        failed_sentences(claims),
-        "The model data are estimates (Ott's Fig. 2 is not in the text) and the control is "
-        "continuous, so our numbers compare with the paper's bounds, not with its curves.")
-        if s)
+    return " ".join(
+        s
+        for s in (
+            held_sentence(claims, "On a planar 3-link arm on an elastic base, ", _PHRASES),
+            failed_sentences(claims),
+            "The model data are estimates (Ott's Fig. 2 is not in the text) and the control is "
+            "continuous, so our numbers compare with the paper's bounds, not with its curves.",
+        )
+        if s
+    )
 
 
 def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
@@ -425,41 +457,61 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     m3, m5, mr = moves["3iter"], moves["5iter"], moves["reference"]
     e3, er = float(m3.e_t[-1]), float(mr.e_t[-1])
     eq3 = float(np.hypot(*eq["move/3iter"]["e"][:2]))
-    claims.append(Claim(
-        id="ott.position_accuracy", paper=PAPER,
-        statement="Steady-state translational error of the 0.5 m move with 3 iterations of (9)",
-        paper_value="< 1.8e-5 m", measured=e3, unit="m", threshold="< 1.8e-5",
-        holds=bool(e3 < 1.8e-5),
-        note=f"e_t at t = {m3.t[-1]:.0f} s; the exact closed-loop rest point gives {eq3:.3g} m.",
-        details=f"e_r at t = {m3.t[-1]:.0f} s: {float(m3.e_r[-1]):.3g} rad.",
-    ))
+    claims.append(
+        Claim(
+            id="ott.position_accuracy",
+            paper=PAPER,
+            statement="Steady-state translational error of the 0.5 m move with 3 iterations of (9)",
+            paper_value="< 1.8e-5 m",
+            measured=e3,
+            unit="m",
+            threshold="< 1.8e-5",
+            holds=bool(e3 < 1.8e-5),
+            note=f"e_t at t = {m3.t[-1]:.0f} s; the exact closed-loop rest point gives "
+            f"{eq3:.3g} m.",
+            details=f"e_r at t = {m3.t[-1]:.0f} s: {float(m3.e_r[-1]):.3g} rad.",
+        )
+    )
     ratio = er / e3 if e3 > 0 else math.inf
-    claims.append(Claim(
-        id="ott.reference_error", paper=PAPER,
-        statement="The reference controller's (x_b-bar = 0) steady-state error is >= 100 x "
-        "the proposed controller's (3 iterations), 0.5 m move",
-        paper_value="considerable vs. < 1.8e-5 m", measured=ratio, unit="-",
-        threshold=">= 100", holds=bool(ratio >= 100),
-        note=f"e_t at t = {mr.t[-1]:.0f} s: reference {er:.3g} m, proposed {e3:.3g} m.",
-        details=f"e_r: reference {float(mr.e_r[-1]):.3g} rad, proposed "
-        f"{float(m3.e_r[-1]):.3g} rad.",
-    ))
+    claims.append(
+        Claim(
+            id="ott.reference_error",
+            paper=PAPER,
+            statement="The reference controller's (x_b-bar = 0) steady-state error is >= 100 x "
+            "the proposed controller's (3 iterations), 0.5 m move",
+            paper_value="considerable vs. < 1.8e-5 m",
+            measured=ratio,
+            unit="-",
+            threshold=">= 100",
+            holds=bool(ratio >= 100),
+            note=f"e_t at t = {mr.t[-1]:.0f} s: reference {er:.3g} m, proposed {e3:.3g} m.",
+            details=f"e_r: reference {float(mr.e_r[-1]):.3g} rad, proposed "
+            f"{float(m3.e_r[-1]):.3g} rad.",
+        )
+    )
     t3, t5 = torques["3iter"], torques["5iter"]
     er3, et3 = float(t3.e_r[-1]), float(t3.e_t[-1])
     target = PAPER_STIFFNESS_DEFLECTION  # the paper's number (5 Nm on 50 Nm/rad)
     ok = abs(er3 - target) <= 0.01 * target and et3 <= 1e-4
     tr = torques["reference"]
-    claims.append(Claim(
-        id="ott.stiffness", paper=PAPER,
-        statement="With the filtered 5 Nm end-effector torque, e_r -> 0.1 rad (K_d,r = 50 Nm/rad) "
-        "within 1 % and e_t <= 1e-4 m (3 iterations)",
-        paper_value="e_r = 0.1 rad, e_t ~ 0", measured=er3, unit="rad",
-        threshold="|e_r - 0.1| <= 1e-3 and e_t <= 1e-4 m", holds=bool(ok),
-        note=f"e_r at the end of the 25 s torque run; e_t there is {et3:.3g} m.",
-        details=f"5 iterations: e_r = {float(t5.e_r[-1]):.6g} rad, e_t = "
-        f"{float(t5.e_t[-1]):.3g} m; reference: e_r = {float(tr.e_r[-1]):.4g} rad, e_t = "
-        f"{float(tr.e_t[-1]):.3g} m.",
-    ))
+    claims.append(
+        Claim(
+            id="ott.stiffness",
+            paper=PAPER,
+            statement="With the filtered 5 Nm end-effector torque, e_r -> 0.1 rad "
+            "(K_d,r = 50 Nm/rad) "
+            "within 1 % and e_t <= 1e-4 m (3 iterations)",
+            paper_value="e_r = 0.1 rad, e_t ~ 0",
+            measured=er3,
+            unit="rad",
+            threshold="|e_r - 0.1| <= 1e-3 and e_t <= 1e-4 m",
+            holds=bool(ok),
+            note=f"e_r at the end of the 25 s torque run; e_t there is {et3:.3g} m.",
+            details=f"5 iterations: e_r = {float(t5.e_r[-1]):.6g} rad, e_t = "
+            f"{float(t5.e_t[-1]):.3g} m; reference: e_r = {float(tr.e_r[-1]):.4g} rad, e_t = "
+            f"{float(tr.e_t[-1]):.3g} m.",
+        )
+    )
     et5 = float(t5.e_t[-1])
     r35 = et5 / et3 if et3 > 0 else math.inf
     c = t3.built.controller
@@ -467,60 +519,87 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     local = contraction_at(_ad_task(c), q_fin, t3.f0[-1], c._K_d)
     eq_t3 = float(np.hypot(*eq["torque/3iter"]["e"][:2]))
     eq_t5 = float(np.hypot(*eq["torque/5iter"]["e"][:2]))
-    claims.append(Claim(
-        id="ott.iterations", paper=PAPER,
-        statement="5 iterations of (9) leave a smaller steady-state translational residual than "
-        "3 (5 Nm torque test, Fig. 9)",
-        paper_value="reduced with 5 iterations", measured=r35, unit="- (e_t(5) / e_t(3))",
-        threshold="< 1", holds=bool(et5 < et3),
-        note=f"e_t(3) = {et3:.3g} m, e_t(5) = {et5:.3g} m; the contraction factor of T at the "
-        f"final state is {local:.3g} per iteration.",
-        details="Per-iteration contraction (e_t(5)/e_t(3))^(1/2) = "
-        f"{math.sqrt(r35) if math.isfinite(r35) else float('nan'):.3g}; local contraction "
-        f"factor ||dT/dx_b||_K = {local:.3g}; exact equilibria: e_t(3) = {eq_t3:.3g} m, "
-        f"e_t(5) = {eq_t5:.3g} m.",
-    ))
+    claims.append(
+        Claim(
+            id="ott.iterations",
+            paper=PAPER,
+            statement="5 iterations of (9) leave a smaller steady-state translational residual "
+            "than "
+            "3 (5 Nm torque test, Fig. 9)",
+            paper_value="reduced with 5 iterations",
+            measured=r35,
+            unit="- (e_t(5) / e_t(3))",
+            threshold="< 1",
+            holds=bool(et5 < et3),
+            note=f"e_t(3) = {et3:.3g} m, e_t(5) = {et5:.3g} m; the contraction factor of T at the "
+            f"final state is {local:.3g} per iteration.",
+            details="Per-iteration contraction (e_t(5)/e_t(3))^(1/2) = "
+            f"{math.sqrt(r35) if math.isfinite(r35) else float('nan'):.3g}; local contraction "
+            f"factor ||dT/dx_b||_K = {local:.3g}; exact equilibria: e_t(3) = {eq_t3:.3g} m, "
+            f"e_t(5) = {eq_t5:.3g} m.",
+        )
+    )
     dev = float(np.max(np.abs(m5.x_bar[-1] - m5.x_b[-1])))
-    claims.append(Claim(
-        id="ott.estimate_tracks_base", paper=PAPER,
-        statement="At steady state the quasi-static estimate x_b-bar(theta) (5 iterations) "
-        "matches the true base deflection x_b",
-        paper_value="very good estimate (Fig. 7)", measured=dev, unit="rad",
-        threshold="<= 1e-6", holds=bool(dev <= 1e-6),
-        note=f"|x_b-bar - x_b| at the end of the 25 s move, where x_b = "
-        f"{float(m5.x_b[-1, 0]):.4g} rad; with 3 iterations "
-        f"{float(np.max(np.abs(m3.x_bar[-1] - m3.x_b[-1]))):.2g} rad.",
-        details=f"t = {m5.t[-1]:.0f} s: x_b = {float(m5.x_b[-1, 0]):.6g} rad, x_b-bar = "
-        f"{float(m5.x_bar[-1, 0]):.6g} rad.",
-    ))
+    claims.append(
+        Claim(
+            id="ott.estimate_tracks_base",
+            paper=PAPER,
+            statement="At steady state the quasi-static estimate x_b-bar(theta) (5 iterations) "
+            "matches the true base deflection x_b",
+            paper_value="very good estimate (Fig. 7)",
+            measured=dev,
+            unit="rad",
+            threshold="<= 1e-6",
+            holds=bool(dev <= 1e-6),
+            note=f"|x_b-bar - x_b| at the end of the 25 s move, where x_b = "
+            f"{float(m5.x_b[-1, 0]):.4g} rad; with 3 iterations "
+            f"{float(np.max(np.abs(m3.x_bar[-1] - m3.x_b[-1]))):.2g} rad.",
+            details=f"t = {m5.t[-1]:.0f} s: x_b = {float(m5.x_b[-1, 0]):.6g} rad, x_b-bar = "
+            f"{float(m5.x_bar[-1, 0]):.6g} rad.",
+        )
+    )
     dV = float(S["V"][-1] - S["V"][0])
     sup = float(S["supply"][-1])
     dis = float(S["dissipation"][-1])
-    claims.append(Claim(
-        id="ott.passivity", paper=PAPER,
-        statement="Along a run with a random smooth tau_ext, V(T) - V(0) <= int_0^T qd^T tau_ext "
-        "(storage function V of Sec. III-B, (23))",
-        paper_value="passive (Prop. 1)", measured=dV - sup, unit="J",
-        threshold="<= 0 (V(T) - V(0) - supply)", holds=bool(dV <= sup),
-        note=f"{PASSIVITY_DURATION:.0f} s of a seeded random torque on every joint (base "
-        f"included), 5 iterations: V(T) - V(0) = {dV:.3g} J against a supply of {sup:.3g} J.",
-        details=f"Seed {PASSIVITY_SEED}; dissipation = {dis:.4g} J; balance of (23) V(T) - "
-        f"V(0) - supply + dissipation = {dV - sup + dis:.3g} J (trapezoid rule, 2 ms).",
-    ))
+    claims.append(
+        Claim(
+            id="ott.passivity",
+            paper=PAPER,
+            statement="Along a run with a random smooth tau_ext, "
+            "V(T) - V(0) <= int_0^T qd^T tau_ext "
+            "(storage function V of Sec. III-B, (23))",
+            paper_value="passive (Prop. 1)",
+            measured=dV - sup,
+            unit="J",
+            threshold="<= 0 (V(T) - V(0) - supply)",
+            holds=bool(dV <= sup),
+            note=f"{PASSIVITY_DURATION:.0f} s of a seeded random torque on every joint (base "
+            f"included), 5 iterations: V(T) - V(0) = {dV:.3g} J against a supply of {sup:.3g} J.",
+            details=f"Seed {PASSIVITY_SEED}; dissipation = {dis:.4g} J; balance of (23) V(T) - "
+            f"V(0) - supply + dissipation = {dV - sup + dis:.3g} J (trapezoid rule, 2 ms).",
+        )
+    )
     modes = eq["move/3iter"]["modes"]
     lam = float(modes.slowest.real)
-    claims.append(Claim(
-        id="ott.asymptotic_stability", paper=PAPER,
-        statement="Drake Linearize of the continuous closed loop (3 iterations) at the final "
-        "equilibrium of the move has all eigenvalues in the open left half-plane",
-        paper_value="asymptotically stable (Prop. 1)", measured=lam, unit="1/s (max Re lambda)",
-        threshold="< 0", holds=bool(modes.hurwitz),
-        note=f"{len(modes.eigenvalues)} states, linearized at the exact rest point; the "
-        f"least damped mode has a damping ratio of {np.nanmin(modes.damping_ratios):.3g}.",
-        details=f"Static residual {eq['move/3iter']['residual']:.2g} Nm, max |x_dot| = "
-        f"{eq['move/3iter']['xdot_residual']:.2g}; all six runs: max Re lambda = "
-        + ", ".join(f"{k} {float(v['modes'].slowest.real):.3g}" for k, v in eq.items()) + ".",
-    ))
+    claims.append(
+        Claim(
+            id="ott.asymptotic_stability",
+            paper=PAPER,
+            statement="Drake Linearize of the continuous closed loop (3 iterations) at the final "
+            "equilibrium of the move has all eigenvalues in the open left half-plane",
+            paper_value="asymptotically stable (Prop. 1)",
+            measured=lam,
+            unit="1/s (max Re lambda)",
+            threshold="< 0",
+            holds=bool(modes.hurwitz),
+            note=f"{len(modes.eigenvalues)} states, linearized at the exact rest point; the "
+            f"least damped mode has a damping ratio of {np.nanmin(modes.damping_ratios):.3g}.",
+            details=f"Static residual {eq['move/3iter']['residual']:.2g} Nm, max |x_dot| = "
+            f"{eq['move/3iter']['xdot_residual']:.2g}; all six runs: max Re lambda = "
+            + ", ".join(f"{k} {float(v['modes'].slowest.real):.3g}" for k, v in eq.items())
+            + ".",
+        )
+    )
     return claims
 
 
@@ -537,8 +616,13 @@ def replay_specs():
     0.5 m move with 3 iterations; the base deflection (about 4 mrad) is drawn x100."""
     from ej_drake.experiments.artifacts import ReplaySpec
 
-    return [ReplaySpec(
-        "ott_move_3iter", MOVES["3iter"], duration=10.0, exaggerate=100.0,
-        camera=([0.35, -2.0, 0.7], [0.35, 0.0, 0.45]),
-        caption="Ott Figs. 4-7: 0.5 m move, 3 iterations of (9)",
-    )]
+    return [
+        ReplaySpec(
+            "ott_move_3iter",
+            MOVES["3iter"],
+            duration=10.0,
+            exaggerate=100.0,
+            camera=([0.35, -2.0, 0.7], [0.35, 0.0, 0.45]),
+            caption="Ott Figs. 4-7: 0.5 m move, 3 iterations of (9)",
+        )
+    ]

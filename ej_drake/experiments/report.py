@@ -65,14 +65,20 @@ def _summary_lines(papers, found) -> List[str]:
 def _files(folder: Path, p: str, info: dict) -> List[str]:
     """Links to the paper's other files (log, tables, result JSON)."""
     shown = set(info.get("figures") or [])
-    names = sorted(f.name for f in folder.glob("*") if f.is_file()
-                   and f.name not in _NOT_LISTED and f.name not in shown)
+    names = sorted(
+        f.name
+        for f in folder.glob("*")
+        if f.is_file() and f.name not in _NOT_LISTED and f.name not in shown
+    )
     return [f"[{n}]({p}/{n})" for n in names]
 
 
-def write_report(out: Path, papers: Iterable[str],
-                 extra_sections: Iterable[str] = (), earlier: Optional[Path] = None
-                 ) -> List[Claim]:
+def write_report(
+    out: Path,
+    papers: Iterable[str],
+    extra_sections: Iterable[str] = (),
+    earlier: Optional[Path] = None,
+) -> List[Claim]:
     """Write ``out/claims.json`` and ``out/report.md`` from the papers' folders;
     return every claim. Papers without results are listed as not run."""
     out = Path(out)
@@ -105,15 +111,23 @@ def write_report(out: Path, papers: Iterable[str],
             lines.append(f"| {p} | - | - | - | - | not run |")
             continue
         status = "error (see below)" if info.get("error") else "ran"
-        lines.append(f"| {p} | {len(pc)} | {sum(c.holds for c in pc)} | {info['started']} | "
-                     f"{info['wall_s']:.0f} s | {status} |")
-    reports = ", ".join(f"[{p}/report.md]({p}/report.md)" for p in papers
-                        if (where[p] / p / "report.md").is_file())
-    lines += ["", "## Claims", "",
-              "The note says how our run differs from the paper's, or why a claim fails. The "
-              "numbers behind each note are the footnotes of the paper's own report"
-              + (f" ({reports})" if reports else "") + " and the `details` in `claims.json`.",
-              ""]
+        lines.append(
+            f"| {p} | {len(pc)} | {sum(c.holds for c in pc)} | {info['started']} | "
+            f"{info['wall_s']:.0f} s | {status} |"
+        )
+    reports = ", ".join(
+        f"[{p}/report.md]({p}/report.md)" for p in papers if (where[p] / p / "report.md").is_file()
+    )
+    lines += [
+        "",
+        "## Claims",
+        "",
+        "The note says how our run differs from the paper's, or why a claim fails. The "
+        "numbers behind each note are the footnotes of the paper's own report"
+        + (f" ({reports})" if reports else "")
+        + " and the `details` in `claims.json`.",
+        "",
+    ]
     lines += claims_table(claims, footnotes=False)
 
     for p in papers:
@@ -123,8 +137,10 @@ def write_report(out: Path, papers: Iterable[str],
         lines += ["", f"## {p}", ""]
         if info.get("model"):
             lines += [f"Set-up: {info['model']}", ""]
-        lines.append(f"Experiment {info['experiment_s']:.0f} s, replays and diagrams "
-                     f"{info['wall_s'] - info['experiment_s']:.0f} s (wall time on this machine).")
+        lines.append(
+            f"Experiment {info['experiment_s']:.0f} s, replays and diagrams "
+            f"{info['wall_s'] - info['experiment_s']:.0f} s (wall time on this machine)."
+        )
         if info.get("error"):
             lines += ["", "**Error:**", "", "```", info["error"].rstrip(), "```"]
         if info.get("figures"):
@@ -134,21 +150,32 @@ def write_report(out: Path, papers: Iterable[str],
         if files:
             lines += ["", "Files: " + ", ".join(files) + "."]
         if info.get("replays"):
-            lines += ["", "Replays (Meshcat, self-contained HTML; open in a browser) and "
-                      "diagrams (Graphviz from Drake):", "",
-                      "| replay | scenario | shows | simulated | size | diagram |",
-                      "|---|---|---|---|---|---|"]
+            lines += [
+                "",
+                "Replays (Meshcat, self-contained HTML; open in a browser) and "
+                "diagrams (Graphviz from Drake):",
+                "",
+                "| replay | scenario | shows | simulated | size | diagram |",
+                "|---|---|---|---|---|---|",
+            ]
             for r in info["replays"]:
                 shows = r["caption"]
                 if r["exaggerate"] != 1.0:
-                    shows += (f" ({', '.join(r['exaggerated_joints'])} drawn x{r['exaggerate']:g}"
-                              "; physics unchanged)")
-                diagram = f"[png]({p}/{r['diagram_png']})" if r["diagram_png"] else (
-                    f"[dot]({p}/{r['diagram_dot']}) {r['diagram_note']}")
+                    shows += (
+                        f" ({', '.join(r['exaggerated_joints'])} drawn x{r['exaggerate']:g}"
+                        "; physics unchanged)"
+                    )
+                diagram = (
+                    f"[png]({p}/{r['diagram_png']})"
+                    if r["diagram_png"]
+                    else (f"[dot]({p}/{r['diagram_dot']}) {r['diagram_note']}")
+                )
                 if r.get("diagram_svg"):
                     diagram += f", [full svg]({p}/{r['diagram_svg']})"
-                lines.append(f"| [{r['name']}]({p}/{r['replay']}) | `{r['scenario']}` | {shows} | "
-                             f"{r['simulated_s']:.1f} s | {_mb(r['replay_bytes'])} | {diagram} |")
+                lines.append(
+                    f"| [{r['name']}]({p}/{r['replay']}) | `{r['scenario']}` | {shows} | "
+                    f"{r['simulated_s']:.1f} s | {_mb(r['replay_bytes'])} | {diagram} |"
+                )
     for section in extra_sections:
         lines += [""] + section.rstrip().splitlines()
     (out / "report.md").write_text("\n".join(lines) + "\n")

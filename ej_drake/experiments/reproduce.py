@@ -124,8 +124,9 @@ class Overall:
         run = self._running.get(stage)
         if run is None:
             return
-        self.within(min((time.perf_counter() - run[0]) / w, 0.95) if w > 0 else 0.0, what,
-                    stage=stage)
+        self.within(
+            min((time.perf_counter() - run[0]) / w, 0.95) if w > 0 else 0.0, what, stage=stage
+        )
 
     def finish(self, stage: str = None) -> None:
         stage = self.current if stage is None else stage
@@ -205,11 +206,13 @@ def run_papers_parallel(names, out: Path, overall: Overall, jobs: int) -> list:
     ctx = multiprocessing.get_context("spawn")
     q = ctx.Queue()
     infos = {}
-    pool = ProcessPoolExecutor(max_workers=jobs, mp_context=ctx, initializer=_init_worker,
-                               initargs=(q,))
+    pool = ProcessPoolExecutor(
+        max_workers=jobs, mp_context=ctx, initializer=_init_worker, initargs=(q,)
+    )
     try:
-        futures = {pool.submit(_paper_in_worker, name, str(out), PAPERS[name]): name
-                   for name in names}
+        futures = {
+            pool.submit(_paper_in_worker, name, str(out), PAPERS[name]): name for name in names
+        }
         pending = set(futures)
         while pending:
             try:
@@ -223,10 +226,17 @@ def run_papers_parallel(names, out: Path, overall: Overall, jobs: int) -> list:
                 try:
                     infos[name] = f.result()
                 except Exception:  # the worker died (its own errors are in the info)
-                    infos[name] = {"paper": name, "claims": 0, "held": 0, "figures": [],
-                                   "replays": [], "experiment_s": 0.0, "wall_s": 0.0,
-                                   "warnings": 0, "error": "worker process:\n"
-                                   + traceback.format_exc()}
+                    infos[name] = {
+                        "paper": name,
+                        "claims": 0,
+                        "held": 0,
+                        "figures": [],
+                        "replays": [],
+                        "experiment_s": 0.0,
+                        "wall_s": 0.0,
+                        "warnings": 0,
+                        "error": "worker process:\n" + traceback.format_exc(),
+                    }
                     _error(overall, f"ej-drake: {name} failed:\n{traceback.format_exc()}")
         while True:  # what the workers sent last
             try:
@@ -297,8 +307,11 @@ def _paper_texts(name: str, module, claims) -> dict:
     from ej_drake.experiments.claims import default_summary
 
     hook = getattr(module, "summary", None)
-    return {"title": getattr(module, "TITLE", name), "model": getattr(module, "MODEL", ""),
-            "summary": hook(claims) if hook is not None else default_summary(claims)}
+    return {
+        "title": getattr(module, "TITLE", name),
+        "model": getattr(module, "MODEL", ""),
+        "summary": hook(claims) if hook is not None else default_summary(claims),
+    }
 
 
 def run_paper(name: str, out: Path, overall: "Overall" = None, entry=None) -> dict:
@@ -313,14 +326,27 @@ def run_paper(name: str, out: Path, overall: "Overall" = None, entry=None) -> di
 
     folder = out / name
     folder.mkdir(parents=True, exist_ok=True)
-    info = {"paper": name, "started": datetime.datetime.now().isoformat(timespec="seconds"),
-            "claims": 0, "held": 0, "figures": [], "replays": [], "error": "",
-            "experiment_s": 0.0, "wall_s": 0.0, "title": name, "model": "", "summary": "",
-            "log": LOG, "warnings": 0}
+    info = {
+        "paper": name,
+        "started": datetime.datetime.now().isoformat(timespec="seconds"),
+        "claims": 0,
+        "held": 0,
+        "figures": [],
+        "replays": [],
+        "error": "",
+        "experiment_s": 0.0,
+        "wall_s": 0.0,
+        "title": name,
+        "model": "",
+        "summary": "",
+        "log": LOG,
+        "warnings": 0,
+    }
     t0 = time.perf_counter()
     module_name, function = entry if entry is not None else PAPERS[name]
     specs = []
     with _PaperLog(folder / LOG) as log:
+
         def progress(message: str) -> None:
             log.write(message)
             if overall is not None:
@@ -349,9 +375,15 @@ def run_paper(name: str, out: Path, overall: "Overall" = None, entry=None) -> di
             if overall is not None:
                 overall.start(stage)
             try:
-                info["replays"].append(write_replay(
-                    spec, folder, progress=None if overall is None else
-                    (lambda t, T: overall.within(t / T if T > 0 else 1.0))))
+                info["replays"].append(
+                    write_replay(
+                        spec,
+                        folder,
+                        progress=None
+                        if overall is None
+                        else (lambda t, T: overall.within(t / T if T > 0 else 1.0)),
+                    )
+                )
                 log.write(f"{stage}: {info['replays'][-1]['wall_s']:.1f} s")
             except Exception:
                 info["error"] += f"replay {spec.name}:\n{traceback.format_exc()}"
@@ -379,8 +411,10 @@ def _done_line(info: dict) -> str:
     """The console line of a finished paper."""
     name = info["paper"]
     n = len(info["replays"])
-    times = (f"experiment {info['experiment_s']:.0f} s, {n} replay{'s' if n != 1 else ''} "
-             f"{info['wall_s'] - info['experiment_s']:.0f} s")
+    times = (
+        f"experiment {info['experiment_s']:.0f} s, {n} replay{'s' if n != 1 else ''} "
+        f"{info['wall_s'] - info['experiment_s']:.0f} s"
+    )
     extra = f"; {info['warnings']} warning(s) in {name}/{LOG}" if info["warnings"] else ""
     if info["error"] and not info["claims"]:
         return f"{name}: experiment failed ({times}; see report.md){extra}"
@@ -423,8 +457,9 @@ def expected_stages(names, out: Path, diagrams: bool) -> dict:
     return stages
 
 
-def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = False,
-              jobs: int = 1) -> int:
+def reproduce(
+    paper: str = "all", out: Path = Path("results"), strict: bool = False, jobs: int = 1
+) -> int:
     """Entry point of ``ej-drake reproduce``; returns the exit code. Everything is
     written into a temporary folder and moved into ``out`` at the end
     (:func:`ej_drake.outputs.staged_output`, scope "entries": another paper's folder
@@ -433,11 +468,15 @@ def reproduce(paper: str = "all", out: Path = Path("results"), strict: bool = Fa
     from ej_drake.outputs import staged_output
 
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
-        raise ScenarioError(f"got {jobs!r}", key="--jobs",
-                            allowed="a whole number >= 1 (worker processes)")
+        raise ScenarioError(
+            f"got {jobs!r}", key="--jobs", allowed="a whole number >= 1 (worker processes)"
+        )
     if paper != "all" and paper != "scenarios" and paper not in PAPERS:
-        raise ScenarioError(f"unknown paper '{paper}'", key="--paper",
-                            allowed="all, scenarios, " + ", ".join(PAPERS))
+        raise ScenarioError(
+            f"unknown paper '{paper}'",
+            key="--paper",
+            allowed="all, scenarios, " + ", ".join(PAPERS),
+        )
     names = list(PAPERS) if paper == "all" else [paper]
     entries = ["scenarios"] if paper == "scenarios" else [*names, "claims.json", "report.md"]
     with staged_output(out, scope="entries", entries=entries) as tmp:
@@ -455,8 +494,10 @@ def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool, jobs:
     t_start = time.perf_counter()
     if paper == "scenarios":
         summary = reproduce_scenarios(tmp / "scenarios")
-        lines = [f"{name:32s} max error norm {m['max_error_norm']:.3e} rad"
-                 for name, m in summary.items()]
+        lines = [
+            f"{name:32s} max error norm {m['max_error_norm']:.3e} rad"
+            for name, m in summary.items()
+        ]
         return 0, lines + [f"results written to {out / 'scenarios'}"]
     overall = Overall(expected_stages(names, out, paper == "all"))
     if jobs > 1 and len(names) > 1:
@@ -472,30 +513,36 @@ def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool, jobs:
         try:
             rows = write_scenario_pictures(tmp)
             notes = sorted({r["note"] for r in rows if r["note"]})
-            extra.append("## Scenario diagrams\n\nEvery shipped scenario's Diagram "
-                         "(`diagrams/*.yaml`, built by the one builder): "
-                         + ", ".join(f"[{r['scenario']}]({r['png'] or r['dot']})" for r in rows)
-                         + "." + "".join(f" {n}" for n in notes))
+            extra.append(
+                "## Scenario diagrams\n\nEvery shipped scenario's Diagram "
+                "(`diagrams/*.yaml`, built by the one builder): "
+                + ", ".join(f"[{r['scenario']}]({r['png'] or r['dot']})" for r in rows)
+                + "."
+                + "".join(f" {n}" for n in notes)
+            )
         except Exception:
             errors.append("scenario diagrams")
             _error(overall, f"ej-drake: scenario diagrams failed:\n{traceback.format_exc()}")
         overall.finish()
     overall.close()
     wall = time.perf_counter() - t_start
-    extra.append(f"## Run time\n\n`ej-drake reproduce --paper {paper}` took {wall:.0f} s "
-                 f"(wall time, this run; {min(jobs, len(names))} worker process"
-                 f"{'es' if min(jobs, len(names)) > 1 else ''}).")
+    extra.append(
+        f"## Run time\n\n`ej-drake reproduce --paper {paper}` took {wall:.0f} s "
+        f"(wall time, this run; {min(jobs, len(names))} worker process"
+        f"{'es' if min(jobs, len(names)) > 1 else ''})."
+    )
     from ej_drake.sweep.report import sweep_sections
 
     extra += sweep_sections(out)  # the sections of sweeps run into DIR (ej-drake sweep)
     write_report(tmp, list(PAPERS), extra_sections=extra, earlier=out)
     run_claims = sum(i["claims"] for i in infos)
     run_held = sum(i["held"] for i in infos)
-    lines = [f"{run_held} of {run_claims} claims of this run hold ({', '.join(names)}); "
-             f"{wall:.0f} s; report: {out / 'report.md'}"]
+    lines = [
+        f"{run_held} of {run_claims} claims of this run hold ({', '.join(names)}); "
+        f"{wall:.0f} s; report: {out / 'report.md'}"
+    ]
     if errors:
-        print(f"ej-drake: errors in {', '.join(errors)} (see {out / 'report.md'})",
-              file=sys.stderr)
+        print(f"ej-drake: errors in {', '.join(errors)} (see {out / 'report.md'})", file=sys.stderr)
         return EXIT_ERROR, lines
     if strict and run_held < run_claims:
         return EXIT_STRICT, lines

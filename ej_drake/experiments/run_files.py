@@ -9,8 +9,14 @@ from pathlib import Path
 from ej_drake.progress import ProgressBar
 
 
-def run_one(loaded, out: Path, duration=None, replay: bool = False, quiet: bool = False,
-            exaggerate: float = 1.0):
+def run_one(
+    loaded,
+    out: Path,
+    duration=None,
+    replay: bool = False,
+    quiet: bool = False,
+    exaggerate: float = 1.0,
+):
     """Simulate one loaded scenario and write metrics.json, run.npz and plots (and
     replay.html with ``replay``; passive joints drawn ``exaggerate`` times farther
     from rest, a drawing option only)."""
@@ -33,9 +39,11 @@ def _simulate_one(loaded, out, duration, replay, exaggerate, bar):
     if replay:
         from ej_drake.viz.replay import record_replay
 
-        log = record_replay(loaded, out / "replay.html", duration=duration,
-                            exaggerate=exaggerate, progress=progress).log
+        log = record_replay(
+            loaded, out / "replay.html", duration=duration, exaggerate=exaggerate, progress=progress
+        ).log
     else:
-        log = simulate(build_scenario(loaded, duration=duration), duration=duration,
-                       progress=progress)
+        log = simulate(
+            build_scenario(loaded, duration=duration), duration=duration, progress=progress
+        )
     return log

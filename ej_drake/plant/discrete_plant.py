@@ -97,7 +97,8 @@ def _min_link_inertia(plant: MultibodyPlant, samples: int = 64) -> np.ndarray:
     hi = np.where(np.isfinite(hi), hi, np.pi)
     rng = np.random.default_rng(0)
     postures = [plant.GetPositions(ctx), np.zeros(plant.num_positions())] + [
-        rng.uniform(lo, hi) for _ in range(samples)]
+        rng.uniform(lo, hi) for _ in range(samples)
+    ]
     m_min = np.full(plant.num_velocities(), np.inf)
     for q in postures:
         plant.SetPositions(ctx, q)
@@ -105,8 +106,9 @@ def _min_link_inertia(plant: MultibodyPlant, samples: int = 64) -> np.ndarray:
     return m_min
 
 
-def check_time_step(plant: MultibodyPlant, layout: JointLayout, side, h: float,
-                    m_min: Optional[np.ndarray] = None):
+def check_time_step(
+    plant: MultibodyPlant, layout: JointLayout, side, h: float, m_min: Optional[np.ndarray] = None
+):
     """(omega_max h, lambda_max h) of the explicit terms at step h: the fastest spring
     mode (per elastic joint omega^2 = kappa_max (1/M_jj + 1/B), per passive joint
     kappa_max / M_jj; kappa_max the spring's largest stiffness over its working
@@ -118,17 +120,27 @@ def check_time_step(plant: MultibodyPlant, layout: JointLayout, side, h: float,
         m_min = _min_link_inertia(plant)
 
     def kappa_max(s):
-        return float(s.max_stiffness) if math.isfinite(s.max_stiffness) else float(
-            s.stiffness(0.0))
+        return float(s.max_stiffness) if math.isfinite(s.max_stiffness) else float(s.stiffness(0.0))
 
-    springs = [(math.sqrt(kappa_max(s) * (1.0 / m_min[layout.v_start[i]] + 1.0 / side.B[k])),
-                layout.names[i]) for k, (s, i) in enumerate(zip(side.springs, layout.elastic))]
-    springs += [(math.sqrt(kappa_max(s) / m_min[layout.v_start[i]]), layout.names[i])
-                for s, i in zip(side.passive_springs, layout.passive)]
-    slopes = [(side.fc_e[k] / side.w_c / side.B[k], layout.names[i] + " (rotor)")
-              for k, i in enumerate(layout.elastic)]
-    slopes += [(side.fc_r[k] / side.w_c / m_min[layout.v_start[i]], layout.names[i])
-               for k, i in enumerate(layout.rigid)]
+    springs = [
+        (
+            math.sqrt(kappa_max(s) * (1.0 / m_min[layout.v_start[i]] + 1.0 / side.B[k])),
+            layout.names[i],
+        )
+        for k, (s, i) in enumerate(zip(side.springs, layout.elastic))
+    ]
+    springs += [
+        (math.sqrt(kappa_max(s) / m_min[layout.v_start[i]]), layout.names[i])
+        for s, i in zip(side.passive_springs, layout.passive)
+    ]
+    slopes = [
+        (side.fc_e[k] / side.w_c / side.B[k], layout.names[i] + " (rotor)")
+        for k, i in enumerate(layout.elastic)
+    ]
+    slopes += [
+        (side.fc_r[k] / side.w_c / m_min[layout.v_start[i]], layout.names[i])
+        for k, i in enumerate(layout.rigid)
+    ]
     omega, s_name = max(springs, default=(0.0, ""))
     lam, c_name = max(slopes, default=(0.0, ""))
     if omega * h > SPRING_STEP_LIMIT:
@@ -136,14 +148,16 @@ def check_time_step(plant: MultibodyPlant, layout: JointLayout, side, h: float,
             f"plant: discrete: time step {h:g} s is too long for joint '{s_name}': its spring "
             f"mode has omega h = {omega * h:.3g} > {SPRING_STEP_LIMIT:g} (omega = {omega:.4g} "
             f"rad/s; the explicit springs need a step <= {SPRING_STEP_LIMIT / omega:.3g} s); "
-            "use a shorter control period or plant: continuous")
+            "use a shorter control period or plant: continuous"
+        )
     if lam * h > COULOMB_STEP_LIMIT:
         raise ValueError(
             f"plant: discrete: time step {h:g} s is too long for joint '{c_name}': its "
             f"Coulomb friction's slope at rest gives lambda h = {lam * h:.3g} > "
             f"{COULOMB_STEP_LIMIT:g} (beta_c / w_c / inertia = {lam:.4g} 1/s; the explicit "
             f"friction needs a step <= {COULOMB_STEP_LIMIT / lam:.3g} s); use a shorter "
-            "control period, a larger coulomb_velocity_scale, or plant: continuous")
+            "control period, a larger coulomb_velocity_scale, or plant: continuous"
+        )
     return omega * h, lam * h
 
 
@@ -155,14 +169,21 @@ def _add_rotors(plant: MultibodyPlant, layout_joints, inertias, instance_name="r
         # Rotational inertia B about the axis (a thin disc: B/2, B/2, B); 1 kg on
         # the axis (it does not move, so the mass only sets the rotor's weight,
         # which the world joint carries).
-        body = plant.AddRigidBody(f"{name}_rotor", inst,
-                                  SpatialInertia(1.0, np.zeros(3), UnitInertia(B / 2, B / 2, B)))
+        body = plant.AddRigidBody(
+            f"{name}_rotor", inst, SpatialInertia(1.0, np.zeros(3), UnitInertia(B / 2, B / 2, B))
+        )
         if isinstance(joint, PrismaticJoint):
-            j = plant.AddJoint(PrismaticJoint(f"{name}_rotor", plant.world_frame(),
-                                              body.body_frame(), [0.0, 0.0, 1.0]))
+            j = plant.AddJoint(
+                PrismaticJoint(
+                    f"{name}_rotor", plant.world_frame(), body.body_frame(), [0.0, 0.0, 1.0]
+                )
+            )
         else:
-            j = plant.AddJoint(RevoluteJoint(f"{name}_rotor", plant.world_frame(),
-                                             body.body_frame(), [0.0, 0.0, 1.0]))
+            j = plant.AddJoint(
+                RevoluteJoint(
+                    f"{name}_rotor", plant.world_frame(), body.body_frame(), [0.0, 0.0, 1.0]
+                )
+            )
         joints.append(j)
     return inst, joints
 
@@ -196,8 +217,9 @@ def _wire_primitives(inner, plant, configs, layouts, instances, time_step, batch
         (ql, vl) = _instance_indices(plant, instance)
         lq = {int(g): j for j, g in enumerate(ql)}
         lv = {int(g): j for j, g in enumerate(vl)}
-        F, S, A, B = rotor_step_matrices(side, [lq[int(i)] for i in lay.q_start],
-                                         [lv[int(i)] for i in lay.v_start], h)
+        F, S, A, B = rotor_step_matrices(
+            side, [lq[int(i)] for i in lay.q_start], [lv[int(i)] for i in lay.v_start], h
+        )
         link_state = plant.get_state_output_port(instance)
         ext = inner.AddNamedSystem(f"{pre}external_torque_in", PassThrough(np.zeros(lay.n)))
         ext_inputs.append(ext.get_input_port())
@@ -208,36 +230,48 @@ def _wire_primitives(inner, plant, configs, layouts, instances, time_step, batch
         # gain and by the rotors' step (g: the rotors' Coulomb torques, if any).
         sensed = link_state
         if n_e:
-            mux = inner.AddNamedSystem(f"{pre}sensed_mux",
-                                       Multiplexer([link_state.size(), 2 * n_e]))
+            mux = inner.AddNamedSystem(
+                f"{pre}sensed_mux", Multiplexer([link_state.size(), 2 * n_e])
+            )
             inner.Connect(link_state, mux.get_input_port(0))
             sensed = mux.get_output_port()
-        fin = inner.AddNamedSystem(f"{pre}transmission_inputs", Multiplexer(
-            [sensed.size(), n_m, lay.n] + ([n_e] if friction else [])))
+        fin = inner.AddNamedSystem(
+            f"{pre}transmission_inputs",
+            Multiplexer([sensed.size(), n_m, lay.n] + ([n_e] if friction else [])),
+        )
         inner.Connect(sensed, fin.get_input_port(0))
         inner.Connect(ext.get_output_port(), fin.get_input_port(2))
         torque_inputs.append(fin.get_input_port(1))
         gain = inner.AddNamedSystem(f"{pre}transmission", MatrixGain(F))
         inner.Connect(fin.get_output_port(), gain.get_input_port())
         if n_e:
-            rotors = inner.AddNamedSystem(f"{pre}rotors", LinearSystem(
-                A, B, np.eye(2 * n_e), np.zeros((2 * n_e, B.shape[1])), h))
+            rotors = inner.AddNamedSystem(
+                f"{pre}rotors",
+                LinearSystem(A, B, np.eye(2 * n_e), np.zeros((2 * n_e, B.shape[1])), h),
+            )
             inner.Connect(fin.get_output_port(), rotors.get_input_port())
             motor = rotors.get_output_port()
             inner.Connect(motor, mux.get_input_port(1))
             if friction:  # g = beta_c tanh(theta_dot / w_c), from the rotor state
                 x = MakeVectorVariable(2 * n_e, "x")
-                coul = inner.AddNamedSystem(f"{pre}rotor_coulomb", SymbolicVectorSystem(
-                    input=x, output=[float(side.fc_e[j]) * tanh(x[n_e + j] / side.w_c)
-                                     for j in range(n_e)]))
+                coul = inner.AddNamedSystem(
+                    f"{pre}rotor_coulomb",
+                    SymbolicVectorSystem(
+                        input=x,
+                        output=[
+                            float(side.fc_e[j]) * tanh(x[n_e + j] / side.w_c) for j in range(n_e)
+                        ],
+                    ),
+                )
                 inner.Connect(motor, coul.get_input_port())
                 inner.Connect(coul.get_output_port(), fin.get_input_port(3))
             spring = inner.AddNamedSystem(f"spring_torque_{k}", MatrixGain(S))
             inner.Connect(sensed, spring.get_input_port())
             rotor_systems.append(rotors)
         else:  # no elastic joint: empty motor state and spring_torque
-            motor = inner.AddNamedSystem(f"{pre}motor_state_source",
-                                         ConstantVectorSource(np.zeros(0))).get_output_port()
+            motor = inner.AddNamedSystem(
+                f"{pre}motor_state_source", ConstantVectorSource(np.zeros(0))
+            ).get_output_port()
             spring = inner.AddNamedSystem(f"spring_torque_{k}", ConstantVectorSource(np.zeros(0)))
             rotor_systems.append(None)
         gains.append(gain)
@@ -251,8 +285,7 @@ def _wire_primitives(inner, plant, configs, layouts, instances, time_step, batch
     if len(force_ports) == 1:
         forces = force_ports[0]
     else:
-        gather = inner.AddNamedSystem("transmission_forces",
-                                      Multiplexer([len(v) for v in scatter]))
+        gather = inner.AddNamedSystem("transmission_forces", Multiplexer([len(v) for v in scatter]))
         for k, port in enumerate(force_ports):
             inner.Connect(port, gather.get_input_port(k))
         forces = gather.get_output_port()
@@ -286,15 +319,19 @@ def make_discrete_elastic_plant(
     :class:`ej_drake.plant.transmission.PrimitiveTransmission`),
     else the compiled Python element; ``"python"`` always the latter (the same
     numbers; for comparison)."""
-    diagram, (handle,) = _build([robot], time_step, [payload], add_environment, name,
-                                transmission)
+    diagram, (handle,) = _build([robot], time_step, [payload], add_environment, name, transmission)
     if builder is not None:
         builder.AddSystem(diagram)
     return handle
 
 
-def make_discrete_elastic_plants(robots, time_step: float, payloads=None,
-                                 name: str = "elastic_plants", transmission: str = "auto"):
+def make_discrete_elastic_plants(
+    robots,
+    time_step: float,
+    payloads=None,
+    name: str = "elastic_plants",
+    transmission: str = "auto",
+):
     """K robots (a batch: independent copies, e.g. the points of a sweep) in one
     discrete MultibodyPlant, each with its own transmission: (Diagram, [ElasticPlant]).
     Copy k's ports are the port contract's names prefixed with ``"k/"``
@@ -311,14 +348,18 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
     if transmission not in ("auto", "python"):
         raise ValueError(f"transmission must be 'auto' or 'python', got {transmission!r}")
     if not (isinstance(time_step, (int, float)) and math.isfinite(time_step) and time_step > 0):
-        raise ValueError(f"plant: discrete needs a time step > 0 (the control period), got "
-                         f"{time_step}")
+        raise ValueError(
+            f"plant: discrete needs a time step > 0 (the control period), got {time_step}"
+        )
     robots = [r if isinstance(r, Robot) else load_robot(r) for r in robots]
     K = len(robots)
     batch = K > 1
     inner = DiagramBuilder()
-    config = MultibodyPlantConfig(time_step=float(time_step), discrete_contact_approximation="sap",
-                                  use_sampled_output_ports=False)
+    config = MultibodyPlantConfig(
+        time_step=float(time_step),
+        discrete_contact_approximation="sap",
+        use_sampled_output_ports=False,
+    )
     plant, scene_graph = AddMultibodyPlant(config, inner)
     instances = [add_robot(plant, r, p) for r, p in zip(robots, payloads)]
     if add_environment is not None:
@@ -326,24 +367,33 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
     # Rotors after every robot and the environment, so that their coordinates come last.
     per_copy = []
     for robot, instance in zip(robots, instances):
-        robot_joints = {plant.get_joint(j).name(): plant.get_joint(j)
-                        for j in plant.GetJointIndices(instance)
-                        if plant.get_joint(j).num_velocities() > 0}
+        robot_joints = {
+            plant.get_joint(j).name(): plant.get_joint(j)
+            for j in plant.GetJointIndices(instance)
+            if plant.get_joint(j).num_velocities() > 0
+        }
         elastic = [n for n, js in robot.spec.joints.items() if isinstance(js, Elastic)]
         elastic.sort(key=lambda n: int(robot_joints[n].index()))  # the layout's order
         per_copy.append((robot_joints, elastic))
     primitives = transmission == "auto" and primitives_apply(
-        [rj for rj, _ in per_copy], [r.spec.joints for r in robots],
-        lambda js: make_spring(js.spring))
+        [rj for rj, _ in per_copy],
+        [r.spec.joints for r in robots],
+        lambda js: make_spring(js.spring),
+    )
     rotors = []
     for k, (robot, (robot_joints, elastic)) in enumerate(zip(robots, per_copy)):
         specs = robot.spec.joints
         if primitives:  # the rotors are a LinearSystem (_wire_primitives)
             rotors.append((None, []))
         else:
-            rotors.append(_add_rotors(plant, [(n, robot_joints[n]) for n in elastic],
-                                      [float(specs[n].motor_inertia) for n in elastic],
-                                      f"rotors_{k}" if batch else "rotors"))
+            rotors.append(
+                _add_rotors(
+                    plant,
+                    [(n, robot_joints[n]) for n in elastic],
+                    [float(specs[n].motor_inertia) for n in elastic],
+                    f"rotors_{k}" if batch else "rotors",
+                )
+            )
             for n, j in zip(elastic, rotors[-1][1]):
                 j.set_default_damping(float(specs[n].motor_viscous))
         for n, joint in robot_joints.items():
@@ -351,10 +401,12 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
             # The continuous plant does not enforce joint limits (MultibodyPlant's
             # continuous mode has none); SAP would make them constraints. Same
             # physics, and no constraint for the solver: drop them.
-            joint.set_position_limits([-np.inf] * joint.num_positions(),
-                                      [np.inf] * joint.num_positions())
-            joint.set_velocity_limits([-np.inf] * joint.num_velocities(),
-                                      [np.inf] * joint.num_velocities())
+            joint.set_position_limits(
+                [-np.inf] * joint.num_positions(), [np.inf] * joint.num_positions()
+            )
+            joint.set_velocity_limits(
+                [-np.inf] * joint.num_velocities(), [np.inf] * joint.num_velocities()
+            )
             if isinstance(js, Rigid):  # link damping + the motor's viscous friction
                 joint.set_default_damping(float(js.link_damping) + float(js.motor_viscous))
             elif isinstance(js, PassiveElastic):
@@ -367,8 +419,10 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
     if batch:  # independent copies: no contact between them
         from pydrake.geometry import CollisionFilterDeclaration
 
-        sets = [plant.CollectRegisteredGeometries(
-            [plant.get_body(b) for b in plant.GetBodyIndices(i)]) for i in instances]
+        sets = [
+            plant.CollectRegisteredGeometries([plant.get_body(b) for b in plant.GetBodyIndices(i)])
+            for i in instances
+        ]
         manager = scene_graph.collision_filter_manager()
         for a in range(K):
             for b in range(a + 1, K):
@@ -378,13 +432,16 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
     n_rot = sum(len(e) for _, e in per_copy)
     configs, layouts = [], []
     m_min = _min_link_inertia(plant)  # once for every copy
-    for robot, instance, (_, elastic), (_, rotor_joints) in zip(robots, instances, per_copy,
-                                                             rotors):
+    for robot, instance, (_, elastic), (_, rotor_joints) in zip(
+        robots, instances, per_copy, rotors
+    ):
         layout = JointLayout.from_plant(plant, robot, instance)
         check_mass_matrix(plant, layout, robot.model_path)
         if [layout.names[i] for i in layout.elastic] != elastic:
-            raise RuntimeError(f"rotor order {elastic} differs from the layout's elastic "
-                               f"joints {[layout.names[i] for i in layout.elastic]}")
+            raise RuntimeError(
+                f"rotor order {elastic} differs from the layout's elastic "
+                f"joints {[layout.names[i] for i in layout.elastic]}"
+            )
         rotor_q = [j.position_start() for j in rotor_joints]
         rotor_v = [j.velocity_start() for j in rotor_joints]
         if rotor_q and (min(rotor_q) < nq - n_rot or min(rotor_v) < nv - n_rot):
@@ -397,7 +454,8 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
     rotor_insts = [inst for inst, _ in rotors]
     if primitives:
         forces, torque_inputs, ext_inputs, sensed, motor_ports, spring_ports = _wire_primitives(
-            inner, plant, configs, layouts, instances, time_step, batch)
+            inner, plant, configs, layouts, instances, time_step, batch
+        )
     else:
         # Each copy's [link state; rotor state] (its sensed readings), one Multiplexer
         # read by the measured_state selection (and the batch's state output).
@@ -405,8 +463,10 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
         for k, (instance, rotor_inst) in enumerate(zip(instances, rotor_insts)):
             link_state = plant.get_state_output_port(instance)
             motor_state = plant.get_state_output_port(rotor_inst)
-            mux = inner.AddNamedSystem(f"{k}/sensed_mux" if batch else "sensed_mux",
-                                       Multiplexer([link_state.size(), motor_state.size()]))
+            mux = inner.AddNamedSystem(
+                f"{k}/sensed_mux" if batch else "sensed_mux",
+                Multiplexer([link_state.size(), motor_state.size()]),
+            )
             inner.Connect(link_state, mux.get_input_port(0))
             inner.Connect(motor_state, mux.get_input_port(1))
             sensed.append(mux.get_output_port())
@@ -414,24 +474,29 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
         forces = inner.AddNamedSystem("transmission", TransmissionForces(configs))
         inner.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
         inputs = inner.AddNamedSystem(
-            "transmission_inputs", Multiplexer([nx] + [lay.n_measured for lay in layouts]))
+            "transmission_inputs", Multiplexer([nx] + [lay.n_measured for lay in layouts])
+        )
         inner.Connect(plant.get_state_output_port(), inputs.get_input_port(0))
         inner.Connect(inputs.get_output_port(), forces.GetInputPort("state_and_torque"))
-        inner.Connect(forces.GetOutputPort("generalized_force"),
-                      plant.get_applied_generalized_force_input_port())
+        inner.Connect(
+            forces.GetOutputPort("generalized_force"),
+            plant.get_applied_generalized_force_input_port(),
+        )
         sfx = [f"_{k}" if batch else "" for k in range(K)]
         torque_inputs = [inputs.get_input_port(k + 1) for k in range(K)]
         ext_inputs = [forces.GetInputPort(f"external_torque{x}") for x in sfx]
         spring_ports = [forces.GetOutputPort(f"spring_torque{x}") for x in sfx]
     handles = []
     for k, (robot, instance, layout, (rotor_inst, _)) in enumerate(
-            zip(robots, instances, layouts, rotors)):
+        zip(robots, instances, layouts, rotors)
+    ):
         pre = f"{k}/" if batch else ""
         n_e = layout.n_elastic
         link_state = plant.get_state_output_port(instance)
         motor_state = motor_ports[k]
-        select = inner.AddNamedSystem(f"{pre}measured_selector",
-                                      MatrixGain(measured_selection(layout)))
+        select = inner.AddNamedSystem(
+            f"{pre}measured_selector", MatrixGain(measured_selection(layout))
+        )
         inner.Connect(sensed[k], select.get_input_port())
         if batch:  # state_k = [q_k; v_k; theta_k; theta_dot_k]
             state_port = sensed[k]
@@ -447,8 +512,12 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
             # continuous plant's layout): the plant state with the rotors moved last.
             nql, nvl = nq - n_e, nv - n_e
             S = np.zeros((nq + nv, nq + nv))
-            rows = list(range(nql)) + list(range(nq, nq + nvl)) + list(range(nql, nq)) + list(
-                range(nq + nvl, nq + nv))
+            rows = (
+                list(range(nql))
+                + list(range(nq, nq + nvl))
+                + list(range(nql, nq))
+                + list(range(nq + nvl, nq + nv))
+            )
             S[np.arange(nq + nv), rows] = 1.0
             state = inner.AddNamedSystem("state_selector", MatrixGain(S))
             inner.Connect(plant.get_state_output_port(), state.get_input_port())
@@ -460,14 +529,29 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
         inner.ExportOutput(spring_ports[k], f"{pre}spring_torque")
         inner.ExportOutput(select.get_output_port(), f"{pre}measured_state")
         inner.ExportOutput(state_port, f"{pre}state")
-        handles.append(dict(robot=robot, layout=layout, instance=instance,
-                            rotor_instance=rotor_inst, port_prefix=pre,
-                            motor_integrator=forces.rotor_systems[k] if primitives else None))
+        handles.append(
+            dict(
+                robot=robot,
+                layout=layout,
+                instance=instance,
+                rotor_instance=rotor_inst,
+                port_prefix=pre,
+                motor_integrator=forces.rotor_systems[k] if primitives else None,
+            )
+        )
     inner.ExportOutput(scene_graph.get_query_output_port(), "query_object")
     inner.ExportOutput(plant.get_contact_results_output_port(), "contact_results")
     diagram = inner.Build()
     diagram.set_name(name)
-    return diagram, [ElasticPlant(diagram=diagram, plant=plant, scene_graph=scene_graph,
-                                  joint_side=forces,
-                                  time_step=float(time_step), batch_index=k if batch else -1,
-                                  **h) for k, h in enumerate(handles)]
+    return diagram, [
+        ElasticPlant(
+            diagram=diagram,
+            plant=plant,
+            scene_graph=scene_graph,
+            joint_side=forces,
+            time_step=float(time_step),
+            batch_index=k if batch else -1,
+            **h,
+        )
+        for k, h in enumerate(handles)
+    ]

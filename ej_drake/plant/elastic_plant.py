@@ -160,8 +160,8 @@ class ElasticPlant:
         if not self.rotor_bodies:
             return state[: nq + nv]
         n_e = self.layout.n_elastic
-        th, thd = state[nq + nv: nq + nv + n_e], state[nq + nv + n_e: nq + nv + 2 * n_e]
-        return np.concatenate([state[:nq], th, state[nq: nq + nv], thd])
+        th, thd = state[nq + nv : nq + nv + n_e], state[nq + nv + n_e : nq + nv + 2 * n_e]
+        return np.concatenate([state[:nq], th, state[nq : nq + nv], thd])
 
     # -- contexts -------------------------------------------------------------
     def _motor(self, context):
@@ -169,8 +169,12 @@ class ElasticPlant:
         n_e = self.layout.n_elastic
         if self.rotor_bodies:
             pc = self.plant.GetMyContextFromRoot(context)
-            return np.concatenate([self.plant.GetPositions(pc, self.rotor_instance),
-                                   self.plant.GetVelocities(pc, self.rotor_instance)])
+            return np.concatenate(
+                [
+                    self.plant.GetPositions(pc, self.rotor_instance),
+                    self.plant.GetVelocities(pc, self.rotor_instance),
+                ]
+            )
         if not n_e:
             return np.zeros(0)
         jc = self.motor_integrator.GetMyContextFromRoot(context)
@@ -318,13 +322,12 @@ def make_elastic_plant(
     inner.Connect(plant.get_state_output_port(instance), sensed.get_input_port(0))
     inner.Connect(motors.get_output_port(), sensed.get_input_port(1))
     side_in = inner.AddNamedSystem(
-        "joint_side_inputs", Multiplexer([2 * layout.n + 2 * n_e, layout.n_measured]))
+        "joint_side_inputs", Multiplexer([2 * layout.n + 2 * n_e, layout.n_measured])
+    )
     inner.Connect(sensed.get_output_port(), side_in.get_input_port(0))
     inner.Connect(side_in.get_output_port(), side.GetInputPort("state_and_torque"))
     inner.Connect(sensed.get_output_port(), side.GetInputPort("link_and_motor_state"))
-    mux = inner.AddNamedSystem(
-        "state_mux", Multiplexer([plant.num_multibody_states(), 2 * n_e])
-    )
+    mux = inner.AddNamedSystem("state_mux", Multiplexer([plant.num_multibody_states(), 2 * n_e]))
     inner.Connect(plant.get_state_output_port(), mux.get_input_port(0))
     inner.Connect(motors.get_output_port(), mux.get_input_port(1))
     inner.ExportInput(side_in.get_input_port(1), "motor_torque")

@@ -109,9 +109,7 @@ class _JointSideConfig:
         return tau + self.d_s * phi_dot if self.has_spring_damping else tau
 
     def passive_torques(self, q_p):
-        return np.array(
-            [s.torque(p) for s, p in zip(self.passive_springs, q_p)], dtype=q_p.dtype
-        )
+        return np.array([s.torque(p) for s, p in zip(self.passive_springs, q_p)], dtype=q_p.dtype)
 
 
 @TemplateSystem.define("JointSide_", T_list=SCALARS)
@@ -130,13 +128,18 @@ def JointSide_(T):
             self._cfg = c = config
             n, n_e, n_m = c.n, c.n_e, c.n_m
             self._in_port = self.DeclareVectorInputPort(
-                "state_and_torque", BasicVector_[T](2 * n + 2 * n_e + n_m))
+                "state_and_torque", BasicVector_[T](2 * n + 2 * n_e + n_m)
+            )
             self._sensed_port = self.DeclareVectorInputPort(
-                "link_and_motor_state", BasicVector_[T](2 * n + 2 * n_e))
+                "link_and_motor_state", BasicVector_[T](2 * n + 2 * n_e)
+            )
             self._ext_port = self.DeclareVectorInputPort("external_torque", BasicVector_[T](n))
             self.DeclareVectorOutputPort(
-                "spring_torque", n_e, self.CalcSpringTorque,
-                prerequisites_of_calc={self._sensed_port.ticket()})
+                "spring_torque",
+                n_e,
+                self.CalcSpringTorque,
+                prerequisites_of_calc={self._sensed_port.ticket()},
+            )
             self.DeclareVectorOutputPort(
                 "rates_and_force", 2 * n_e + c.nv_full, self.CalcRatesAndForce
             )
@@ -148,8 +151,13 @@ def JointSide_(T):
             """(q, v, theta, theta_dot, u) from state_and_torque."""
             c = self._cfg
             n, n_e = c.n, c.n_e
-            return (x[:n], x[n:2 * n], x[2 * n:2 * n + n_e], x[2 * n + n_e:2 * n + 2 * n_e],
-                    x[2 * n + 2 * n_e:])
+            return (
+                x[:n],
+                x[n : 2 * n],
+                x[2 * n : 2 * n + n_e],
+                x[2 * n + n_e : 2 * n + 2 * n_e],
+                x[2 * n + 2 * n_e :],
+            )
 
         def CalcSpringTorque(self, context, output):
             c = self._cfg
@@ -163,8 +171,9 @@ def JointSide_(T):
             c = self._cfg
             x = self._in_port.Eval(context)
             if c.fast is not None and x.dtype == float:
-                ext = (self._ext_port.Eval(context) if self._ext_port.HasValue(context)
-                       else c.zero_ext)
+                ext = (
+                    self._ext_port.Eval(context) if self._ext_port.HasValue(context) else c.zero_ext
+                )
                 rates_and_force(x, ext, output.get_mutable_value(), *c.fast)
                 return
             q, v, theta, theta_dot, u = self._split(x)
@@ -179,9 +188,7 @@ def JointSide_(T):
                 theta_ddot = (u[c.elastic_in_measured] - tau_e - f) / c.B
             if c.has_rigid:
                 w = v[c.rigid]
-                tau[c.rigid] = u[c.rigid_in_measured] - smooth_friction(
-                    w, c.fv_r, c.fc_r, c.w_c
-                )
+                tau[c.rigid] = u[c.rigid_in_measured] - smooth_friction(w, c.fv_r, c.fc_r, c.w_c)
             if c.has_passive:
                 tau[c.passive] = -c.passive_torques(q[c.passive]) - c.d_p * v[c.passive]
             if self._ext_port.HasValue(context):  # unconnected: tau_ext = 0

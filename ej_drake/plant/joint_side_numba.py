@@ -52,8 +52,8 @@ def rates_and_force(x, ext, out, ip, fp):
     x = [q; v; theta; theta_dot; u] (JointSide's state_and_torque) and ext (n)."""
     n, n_e, n_r, n_p, nv_full, identity = ip[0], ip[1], ip[2], ip[3], ip[4], ip[5]
     link = x[: 2 * n]
-    motor = x[2 * n: 2 * n + 2 * n_e]
-    u = x[2 * n + 2 * n_e:]
+    motor = x[2 * n : 2 * n + 2 * n_e]
+    u = x[2 * n + 2 * n_e :]
     o = 6
     el = ip[o : o + n_e]
     o += n_e

@@ -79,15 +79,26 @@ class TransmissionConfig:
     def _pack(self, coeffs, pcoeffs):
         s = self
         c = self.side
-        ip = np.concatenate([
-            [c.n, c.n_e, len(c.rigid), len(c.passive), s.nq, s.nv],
-            s.q_link[c.elastic], s.v_link[c.elastic], s.rotor_q, s.rotor_v,
-            c.elastic_in_measured, s.v_link[c.rigid], c.rigid_in_measured,
-            s.q_link[c.passive], s.v_link[c.passive], s.v_link]).astype(np.int64)
+        ip = np.concatenate(
+            [
+                [c.n, c.n_e, len(c.rigid), len(c.passive), s.nq, s.nv],
+                s.q_link[c.elastic],
+                s.v_link[c.elastic],
+                s.rotor_q,
+                s.rotor_v,
+                c.elastic_in_measured,
+                s.v_link[c.rigid],
+                c.rigid_in_measured,
+                s.q_link[c.passive],
+                s.v_link[c.passive],
+                s.v_link,
+            ]
+        ).astype(np.int64)
         k = np.array(coeffs, float).reshape(-1, 2)
         pk = np.array(pcoeffs, float).reshape(-1, 2)
-        fp = np.concatenate([[c.w_c], k[:, 0], k[:, 1], c.d_s, c.fc_e, c.fc_r,
-                             pk[:, 0], pk[:, 1]]).astype(np.float64)
+        fp = np.concatenate(
+            [[c.w_c], k[:, 0], k[:, 1], c.d_s, c.fc_e, c.fc_r, pk[:, 0], pk[:, 1]]
+        ).astype(np.float64)
         return ip, fp
 
 
@@ -99,40 +110,40 @@ def transmission_forces(x, u, ext, out, tau_out, ip, fp, clear):
     (the first robot of a batch; environment bodies get no force here)."""
     n, ne, nr, npas, nq = ip[0], ip[1], ip[2], ip[3], ip[4]
     o = 6
-    qe = ip[o:o + ne]
+    qe = ip[o : o + ne]
     o += ne
-    ve = ip[o:o + ne]
+    ve = ip[o : o + ne]
     o += ne
-    rq = ip[o:o + ne]
+    rq = ip[o : o + ne]
     o += ne
-    rv = ip[o:o + ne]
+    rv = ip[o : o + ne]
     o += ne
-    em = ip[o:o + ne]
+    em = ip[o : o + ne]
     o += ne
-    vr = ip[o:o + nr]
+    vr = ip[o : o + nr]
     o += nr
-    rm = ip[o:o + nr]
+    rm = ip[o : o + nr]
     o += nr
-    qp = ip[o:o + npas]
+    qp = ip[o : o + npas]
     o += npas
-    vp = ip[o:o + npas]
+    vp = ip[o : o + npas]
     o += npas
-    vl = ip[o:o + n]
+    vl = ip[o : o + n]
     w_c = fp[0]
     f = 1
-    k1 = fp[f:f + ne]
+    k1 = fp[f : f + ne]
     f += ne
-    k3 = fp[f:f + ne]
+    k3 = fp[f : f + ne]
     f += ne
-    d_s = fp[f:f + ne]
+    d_s = fp[f : f + ne]
     f += ne
-    fc_e = fp[f:f + ne]
+    fc_e = fp[f : f + ne]
     f += ne
-    fc_r = fp[f:f + nr]
+    fc_r = fp[f : f + nr]
     f += nr
-    pk1 = fp[f:f + npas]
+    pk1 = fp[f : f + npas]
     f += npas
-    pk3 = fp[f:f + npas]
+    pk3 = fp[f : f + npas]
     if clear:
         for j in range(out.shape[0]):
             out[j] = 0.0
@@ -177,15 +188,20 @@ def TransmissionForces_(T):
             self._in_port = self.DeclareVectorInputPort("state_and_torque", BasicVector_[T](o))
             self._x_port = self.DeclareVectorInputPort("plant_state", BasicVector_[T](nx))
             suffix = (lambda k: "") if K == 1 else (lambda k: f"_{k}")
-            self._ext_ports = [self.DeclareVectorInputPort(
-                f"external_torque{suffix(k)}", BasicVector_[T](ck.side.n))
-                for k, ck in enumerate(cs)]
+            self._ext_ports = [
+                self.DeclareVectorInputPort(
+                    f"external_torque{suffix(k)}", BasicVector_[T](ck.side.n)
+                )
+                for k, ck in enumerate(cs)
+            ]
             self.DeclareVectorOutputPort("generalized_force", c.nv, self.CalcForce)
             for k, ck in enumerate(cs):
                 self.DeclareVectorOutputPort(
-                    f"spring_torque{suffix(k)}", ck.side.n_e,
+                    f"spring_torque{suffix(k)}",
+                    ck.side.n_e,
                     lambda context, output, k=k: self.CalcSpringTorque(context, output, k),
-                    prerequisites_of_calc={self._x_port.ticket()})
+                    prerequisites_of_calc={self._x_port.ticket()},
+                )
             self._taus = [np.zeros(ck.side.n_e) for ck in cs]
             self._fast = all(ck.fast is not None for ck in cs)
 
@@ -204,9 +220,15 @@ def TransmissionForces_(T):
                 out = output.get_mutable_value()
                 for k, ck in enumerate(self._cfgs):
                     ext = self._ext(context, k)
-                    transmission_forces(x, xu[self._u_slices[k]],
-                                        ck.zero_ext if ext is None else ext, out,
-                                        self._taus[k], *ck.fast, k == 0)
+                    transmission_forces(
+                        x,
+                        xu[self._u_slices[k]],
+                        ck.zero_ext if ext is None else ext,
+                        out,
+                        self._taus[k],
+                        *ck.fast,
+                        k == 0,
+                    )
                 return
             total = None
             for k, ck in enumerate(self._cfgs):
@@ -221,7 +243,7 @@ def TransmissionForces_(T):
         def _spring(c, x):
             """(tau_e, theta_dot) of one robot, any scalar type."""
             s = c.side
-            q, v = x[: c.nq], x[c.nq:]
+            q, v = x[: c.nq], x[c.nq :]
             th, thd = q[c.rotor_q], v[c.rotor_v]
             ql, vl = q[c.q_link[s.elastic]], v[c.v_link[s.elastic]]
             return s.transmitted_torques(th - ql, thd - vl), thd
@@ -231,7 +253,7 @@ def TransmissionForces_(T):
             s = c.side
             zero = 0.0 * x[0]
             out = np.array([zero] * c.nv, dtype=x.dtype) if x.dtype == object else np.zeros(c.nv)
-            q, v = x[: c.nq], x[c.nq:]
+            q, v = x[: c.nq], x[c.nq :]
             if ext is not None:
                 for i in range(s.n):
                     out[c.v_link[i]] = out[c.v_link[i]] + ext[i]
@@ -243,8 +265,9 @@ def TransmissionForces_(T):
                     out[c.rotor_v[k]] = u[s.elastic_in_measured[k]] - tau[k] - g[k]
             for k, i in enumerate(s.rigid):
                 w = v[c.v_link[i]]
-                out[c.v_link[i]] = (out[c.v_link[i]] + u[s.rigid_in_measured[k]]
-                                    - s.fc_r[k] * np.tanh(w / s.w_c))
+                out[c.v_link[i]] = (
+                    out[c.v_link[i]] + u[s.rigid_in_measured[k]] - s.fc_r[k] * np.tanh(w / s.w_c)
+                )
             if s.has_passive:
                 yp = np.array([q[c.q_link[i]] for i in s.passive], dtype=x.dtype)
                 tp = s.passive_torques(yp)
@@ -259,6 +282,7 @@ TransmissionForces = TransmissionForces_[None]
 
 
 # --- The same element from Drake's C++ parts (linear springs, revolute joints) ---
+
 
 def linear_spring_constants(spring):
     """K (Nm/rad) of a spring whose torque is exactly K phi, else None."""
@@ -320,9 +344,11 @@ def rotor_step_matrices(side, q_local, v_local, h: float):
     """
     n, n_e, n_m = side.n, side.n_e, side.n_m
     if sorted(q_local) != list(range(n)) or sorted(v_local) != list(range(n)):
-        raise ValueError(f"rotor_step_matrices: the robot's link state must be its n = {n} "
-                         f"joints' positions and velocities, got indices {list(q_local)}, "
-                         f"{list(v_local)}")
+        raise ValueError(
+            f"rotor_step_matrices: the robot's link state must be its n = {n} "
+            f"joints' positions and velocities, got indices {list(q_local)}, "
+            f"{list(v_local)}"
+        )
     T0 = 2 * n  # theta's first column
     U0 = T0 + 2 * n_e
     E0 = U0 + n_m
@@ -387,8 +413,14 @@ def add_coulomb_hinge(plant, joint, coulomb: float, w_c: float):
 
     if coulomb == 0.0:
         return None
-    cfg = DoorHingeConfig(spring_zero_angle_rad=0.0, spring_constant=0.0,
-                          dynamic_friction_torque=float(coulomb), static_friction_torque=0.0,
-                          viscous_friction=0.0, catch_width=1.0, catch_torque=0.0,
-                          motion_threshold=float(w_c))
+    cfg = DoorHingeConfig(
+        spring_zero_angle_rad=0.0,
+        spring_constant=0.0,
+        dynamic_friction_torque=float(coulomb),
+        static_friction_torque=0.0,
+        viscous_friction=0.0,
+        catch_width=1.0,
+        catch_torque=0.0,
+        motion_threshold=float(w_c),
+    )
     return plant.AddForceElement(DoorHinge(joint, cfg))

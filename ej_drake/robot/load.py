@@ -9,7 +9,6 @@ controller uses as its model. :class:`JointLayout` is the one place where the
 ordering of measured, elastic, rigid and passive joints is decided.
 """
 
-
 import dataclasses
 import importlib.resources
 from pathlib import Path
@@ -77,7 +76,7 @@ class Robot:
         :meth:`package_map`."""
         model = self.spec.model
         if model.startswith("package://"):
-            name, _, rel = model[len("package://"):].partition("/")
+            name, _, rel = model[len("package://") :].partition("/")
             pm = self.package_map()
             if not pm.Contains(name):
                 return Path(model)  # not a file; load_robot names the package
@@ -106,9 +105,11 @@ class Robot:
         have ``changes`` applied; a value that is callable gets the entry and
         returns the new field value."""
         joints = {
-            name: dataclasses.replace(js, **{k: v(js) if callable(v) else v
-                                             for k, v in changes.items()})
-            if isinstance(js, kind) else js
+            name: dataclasses.replace(
+                js, **{k: v(js) if callable(v) else v for k, v in changes.items()}
+            )
+            if isinstance(js, kind)
+            else js
             for name, js in self.spec.joints.items()
         }
         return dataclasses.replace(self, spec=dataclasses.replace(self.spec, joints=joints))
@@ -125,8 +126,10 @@ class Robot:
             return self
         if not (factor > 0 and np.isfinite(factor)):
             raise RobotError(f"got {factor!r}", key="mass_scale", allowed="finite and > 0")
-        return dataclasses.replace(self, spec=dataclasses.replace(
-            self.spec, mass_scale=self.spec.mass_scale * float(factor)))
+        return dataclasses.replace(
+            self,
+            spec=dataclasses.replace(self.spec, mass_scale=self.spec.mass_scale * float(factor)),
+        )
 
     def without_coulomb(self) -> "Robot":
         """A copy with every motor Coulomb coefficient set to 0: the loop while the
@@ -154,8 +157,9 @@ def load_robot(name_or_path: Union[str, Path]) -> Robot:
         path = models_dir() / str(name_or_path) / ROBOT_FILE
         if not path.is_file():
             raise MissingFileError(
-                f"unknown robot '{name_or_path}'", allowed="a robot YAML path, or shipped: "
-                + ", ".join(robot_names()))
+                f"unknown robot '{name_or_path}'",
+                allowed="a robot YAML path, or shipped: " + ", ".join(robot_names()),
+            )
         name = str(name_or_path)
     spec = load_typed(RobotSpec, path)
     robot = Robot(name=name, spec=spec, directory=path.parent.resolve(), file=path)
@@ -163,28 +167,36 @@ def load_robot(name_or_path: Union[str, Path]) -> Robot:
         raise RobotError("is empty", file=path, key="model", allowed="a URDF or SDF file")
     for name, folder in spec.packages.items():
         if not (robot.directory / folder).is_dir():
-            raise MissingFileError(f"package folder '{folder}' does not exist", file=path,
-                                   key=f"packages.{name}")
+            raise MissingFileError(
+                f"package folder '{folder}' does not exist", file=path, key=f"packages.{name}"
+            )
     if robot.spec.model.startswith("package://"):
-        package = robot.spec.model[len("package://"):].split("/", 1)[0]
+        package = robot.spec.model[len("package://") :].split("/", 1)[0]
         if not robot.package_map().Contains(package):
             raise MissingFileError(
-                f"package '{package}' of '{robot.spec.model}' is unknown", file=path,
-                key="model", allowed="ej_drake_models, a name under packages:, or one "
-                "on ROS_PACKAGE_PATH")
+                f"package '{package}' of '{robot.spec.model}' is unknown",
+                file=path,
+                key="model",
+                allowed="ej_drake_models, a name under packages:, or one on ROS_PACKAGE_PATH",
+            )
     if not robot.model_path.is_file():
         raise MissingFileError(
             f"model file '{robot.spec.model}' not found (looked at {robot.model_path})",
-            file=path, key="model")
+            file=path,
+            key="model",
+        )
     _check_spec_values(robot, path)
     return robot
 
 
 def _check_spring(spring, path, key: str) -> None:
-    if isinstance(spring, Linear) and not (np.isfinite(spring.stiffness)
-                                           and spring.stiffness > 0):
-        raise RobotError(f"spring stiffness is {spring.stiffness!r}", file=path, key=key,
-                         allowed="finite and > 0")
+    if isinstance(spring, Linear) and not (np.isfinite(spring.stiffness) and spring.stiffness > 0):
+        raise RobotError(
+            f"spring stiffness is {spring.stiffness!r}",
+            file=path,
+            key=key,
+            allowed="finite and > 0",
+        )
     if isinstance(spring, Scaled):
         _check_spring(spring.base, path, f"{key}.base")
     if isinstance(spring, (Fsj, Cubic, Scaled)):
@@ -198,6 +210,7 @@ def _check_spring(spring, path, key: str) -> None:
 
 def _check_spec_values(robot: Robot, path: Path) -> None:
     """Physical sanity of every joint entry; messages name file, joint and field."""
+
     def need(ok, key, value, allowed):
         if not ok:
             raise RobotError(f"got {value!r}", file=path, key=key, allowed=allowed)
@@ -205,26 +218,52 @@ def _check_spec_values(robot: Robot, path: Path) -> None:
     for jname, js in robot.spec.joints.items():
         where = f"joints.{jname}"
         fields = dataclasses.asdict(js)
-        for key in ("motor_inertia", "motor_viscous", "motor_coulomb", "link_damping",
-                    "spring_damping", "damping"):
+        for key in (
+            "motor_inertia",
+            "motor_viscous",
+            "motor_coulomb",
+            "link_damping",
+            "spring_damping",
+            "damping",
+        ):
             if key in fields:  # NaN and inf fail too
-                need(np.isfinite(fields[key]) and fields[key] >= 0, f"{where}.{key}",
-                     fields[key], "finite and >= 0")
+                need(
+                    np.isfinite(fields[key]) and fields[key] >= 0,
+                    f"{where}.{key}",
+                    fields[key],
+                    "finite and >= 0",
+                )
         for key in ("torque_limit", "velocity_limit"):
             if fields.get(key) is not None:
                 need(fields[key] > 0, f"{where}.{key}", fields[key], "> 0, or leave it out")
         if isinstance(js, Elastic):
-            need(js.motor_inertia > 0, f"{where}.motor_inertia", js.motor_inertia,
-                 "finite and > 0, in kg m^2")
+            need(
+                js.motor_inertia > 0,
+                f"{where}.motor_inertia",
+                js.motor_inertia,
+                "finite and > 0, in kg m^2",
+            )
         if isinstance(js, (Elastic, PassiveElastic)):
             _check_spring(js.spring, path, f"{where}.spring")
     spec = robot.spec
-    need(np.isfinite(spec.coulomb_velocity_scale) and spec.coulomb_velocity_scale > 0,
-         "coulomb_velocity_scale", spec.coulomb_velocity_scale, "finite and > 0, in rad/s")
-    need(spec.mass_scale > 0 and np.isfinite(spec.mass_scale), "mass_scale",
-         spec.mass_scale, "finite and > 0")
-    need(len(spec.gravity) == 3 and all(np.isfinite(g) for g in spec.gravity), "gravity",
-         spec.gravity, "3 finite numbers, in m/s^2")
+    need(
+        np.isfinite(spec.coulomb_velocity_scale) and spec.coulomb_velocity_scale > 0,
+        "coulomb_velocity_scale",
+        spec.coulomb_velocity_scale,
+        "finite and > 0, in rad/s",
+    )
+    need(
+        spec.mass_scale > 0 and np.isfinite(spec.mass_scale),
+        "mass_scale",
+        spec.mass_scale,
+        "finite and > 0",
+    )
+    need(
+        len(spec.gravity) == 3 and all(np.isfinite(g) for g in spec.gravity),
+        "gravity",
+        spec.gravity,
+        "3 finite numbers, in m/s^2",
+    )
     for jname, value in spec.default_positions.items():
         need(np.isfinite(value), f"default_positions.{jname}", value, "finite")
 
@@ -241,9 +280,7 @@ class Payload:
     offset: List[float] = dataclasses.field(default_factory=lambda: [0.0, 0.0, 0.0])
 
 
-def add_robot(
-    plant: MultibodyPlant, robot: Robot, payload: Optional[Payload] = None
-):
+def add_robot(plant: MultibodyPlant, robot: Robot, payload: Optional[Payload] = None):
     """Parse the robot into ``plant`` (not finalized) and apply its spec.
 
     Sets joint damping (link_damping, Giusti (2) D), adds a JointActuator with
@@ -267,24 +304,31 @@ def add_robot(
     except RuntimeError as err:  # Drake's parser: "FILE:LINE: error: ..."
         raise parse_error(err, robot.model_path) from None
     if len(instances) != 1:
-        raise RobotError(f"expected one model, found {len(instances)}", file=robot.model_path,
-                         key="model")
+        raise RobotError(
+            f"expected one model, found {len(instances)}", file=robot.model_path, key="model"
+        )
     instance = instances[0]
     if spec.base_body:
         try:
             body = plant.GetBodyByName(spec.base_body, instance)
         except RuntimeError:
-            raise RobotError(f"'{spec.base_body}' is not a body of the model", file=where,
-                             key="base_body", allowed="a link of " + robot.model_path.name
-                             ) from None
+            raise RobotError(
+                f"'{spec.base_body}' is not a body of the model",
+                file=where,
+                key="base_body",
+                allowed="a link of " + robot.model_path.name,
+            ) from None
         plant.WeldFrames(plant.world_frame(), body.body_frame(), RigidTransform())
     free = free_bodies(plant, instance)
     if free:
         raise RobotError(
             f"body '{free[0]}' of {robot.model_path.name} is attached to nothing; Drake "
             "would give it a 6-DoF floating joint (a quaternion, nq != nv), and ej-drake "
-            "supports fixed-base robots only", file=where, key="base_body",
-            allowed="name the body to weld to the world, or weld it in the model")
+            "supports fixed-base robots only",
+            file=where,
+            key="base_body",
+            allowed="name the body to weld to the world, or weld it in the model",
+        )
     plant.mutable_gravity_field().set_gravity_vector(np.asarray(spec.gravity, float))
 
     model_joints = {
@@ -296,19 +340,26 @@ def add_robot(
     if unknown:
         raise RobotError(
             f"names joint(s) {unknown} that the model {robot.model_path.name} lacks",
-            file=where, key=f"joints.{unknown[0]}",
-            allowed=f"the model's joints: {', '.join(sorted(model_joints))}")
+            file=where,
+            key=f"joints.{unknown[0]}",
+            allowed=f"the model's joints: {', '.join(sorted(model_joints))}",
+        )
     missing = sorted(set(model_joints) - set(spec.joints))
     if missing:
         raise RobotError(
             f"joint(s) {missing} of the model have no entry in the elasticity spec",
-            file=where, key="joints", allowed="give each !Elastic, !Rigid or !PassiveElastic")
+            file=where,
+            key="joints",
+            allowed="give each !Elastic, !Rigid or !PassiveElastic",
+        )
     for jname, joint in model_joints.items():
         if not isinstance(joint, (RevoluteJoint, PrismaticJoint)):
             raise RobotError(
-                f"joint '{jname}' is a {joint.type_name()} joint", file=robot.model_path,
-                key=f"joints.{jname}", allowed="revolute or prismatic joints: only they can "
-                "be elastic, rigid or passive")
+                f"joint '{jname}' is a {joint.type_name()} joint",
+                file=robot.model_path,
+                key=f"joints.{jname}",
+                allowed="revolute or prismatic joints: only they can be elastic, rigid or passive",
+            )
         js = spec.joints[jname]
         damping = js.link_damping if isinstance(js, (Elastic, Rigid)) else 0.0
         joint.set_default_damping(float(damping))
@@ -318,17 +369,23 @@ def add_robot(
             act.set_default_gear_ratio(1.0)
     for jname, value in spec.default_positions.items():
         if jname not in model_joints:
-            raise RobotError(f"'{jname}' is not a joint of the model", file=where,
-                             key=f"default_positions.{jname}",
-                             allowed=", ".join(sorted(model_joints)))
+            raise RobotError(
+                f"'{jname}' is not a joint of the model",
+                file=where,
+                key=f"default_positions.{jname}",
+                allowed=", ".join(sorted(model_joints)),
+            )
         model_joints[jname].set_default_positions([float(value)])
     if payload is not None and payload.mass > 0:
         try:
             body = plant.GetBodyByName(payload.body, instance)
         except RuntimeError:
             names = sorted(plant.get_body(b).name() for b in plant.GetBodyIndices(instance))
-            raise ScenarioError(f"'{payload.body}' is not a body of '{robot.name}'",
-                                key="payload.body", allowed=", ".join(names)) from None
+            raise ScenarioError(
+                f"'{payload.body}' is not a body of '{robot.name}'",
+                key="payload.body",
+                allowed=", ".join(names),
+            ) from None
         mass = plant.AddRigidBody(
             "payload",
             instance,

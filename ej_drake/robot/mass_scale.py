@@ -76,8 +76,9 @@ def scaled_model_text(path: Path, factor: float) -> tuple:
                     if el is not None and el.text:
                         el.text = _fmt(factor * float(el.text))
     if count == 0:
-        raise ValueError(f"{path}: mass_scale {factor:g} given but the model has no "
-                         "<inertial> masses to scale")
+        raise ValueError(
+            f"{path}: mass_scale {factor:g} given but the model has no <inertial> masses to scale"
+        )
     for mesh in root.iter("mesh"):  # URDF
         if "filename" in mesh.attrib:
             mesh.set("filename", _absolute(mesh.get("filename"), path.parent))

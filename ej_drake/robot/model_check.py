@@ -60,8 +60,11 @@ def _inertials(root, kind):
             m = inertial.find("mass")
             mass = None if m is None else m.text
             i = inertial.find("inertia")
-            moments = {} if i is None else {
-                k: (i.find(k).text if i.find(k) is not None else "0") for k in _INERTIA_KEYS}
+            moments = (
+                {}
+                if i is None
+                else {k: (i.find(k).text if i.find(k) is not None else "0") for k in _INERTIA_KEYS}
+            )
         yield name, mass, moments
 
 
@@ -73,36 +76,49 @@ def check_inertials(path: Path) -> None:
     try:
         root = ET.parse(path).getroot()
     except ET.ParseError as err:
-        raise RobotError(f"line {err.position[0]}: not valid XML ({err})", file=path,
-                         key="model") from None
+        raise RobotError(
+            f"line {err.position[0]}: not valid XML ({err})", file=path, key="model"
+        ) from None
     for name, mass_text, moments in _inertials(root, kind):
         key = f"links.{name}"
         if mass_text is not None:
             mass = _number(mass_text, path, f"{key}.mass")
             if not (math.isfinite(mass) and mass >= 0):
-                raise RobotError(f"got {mass!r}", file=path, key=f"{key}.mass",
-                                 allowed="finite and >= 0, in kg")
+                raise RobotError(
+                    f"got {mass!r}", file=path, key=f"{key}.mass", allowed="finite and >= 0, in kg"
+                )
         if not moments:
             continue
         v = {k: _number(t, path, f"{key}.inertia.{k}") for k, t in moments.items()}
         if not all(math.isfinite(x) for x in v.values()):
-            raise RobotError(f"non-finite entries {v}", file=path, key=f"{key}.inertia",
-                             allowed="finite")
-        inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]],
-                            [v["ixy"], v["iyy"], v["iyz"]],
-                            [v["ixz"], v["iyz"], v["izz"]]])
+            raise RobotError(
+                f"non-finite entries {v}", file=path, key=f"{key}.inertia", allowed="finite"
+            )
+        inertia = np.array(
+            [
+                [v["ixx"], v["ixy"], v["ixz"]],
+                [v["ixy"], v["iyy"], v["iyz"]],
+                [v["ixz"], v["iyz"], v["izz"]],
+            ]
+        )
         lam = np.sort(np.linalg.eigvalsh(inertia))
         scale = max(float(np.abs(lam).max()), 1e-300)
         shown = ", ".join(f"{x:.4g}" for x in lam)
         if lam[0] < -TOLERANCE * scale:
-            raise RobotError(f"principal moments {shown}: one is negative", file=path,
-                             key=f"{key}.inertia",
-                             allowed="positive semi-definite, in kg m^2")
+            raise RobotError(
+                f"principal moments {shown}: one is negative",
+                file=path,
+                key=f"{key}.inertia",
+                allowed="positive semi-definite, in kg m^2",
+            )
         if lam[0] + lam[1] < lam[2] * (1 - TOLERANCE) - TOLERANCE * scale:
             raise RobotError(
                 f"principal moments {shown} violate the triangle inequality "
-                f"({lam[0]:.4g} + {lam[1]:.4g} < {lam[2]:.4g})", file=path,
-                key=f"{key}.inertia", allowed="I1 + I2 >= I3, as every real body has")
+                f"({lam[0]:.4g} + {lam[1]:.4g} < {lam[2]:.4g})",
+                file=path,
+                key=f"{key}.inertia",
+                allowed="I1 + I2 >= I3, as every real body has",
+            )
 
 
 _DRAKE_LOCATION = re.compile(r"^(?P<file>[^\s:]+):(?P<line>\d+): (?:error|warning): ")
@@ -116,7 +132,7 @@ def parse_error(err: Exception, path: Path) -> RobotError:
     line = None
     m = _DRAKE_LOCATION.match(text)
     if m:
-        line, text = m.group("line"), text[m.end():]
+        line, text = m.group("line"), text[m.end() :]
     named = re.search(r"\b(Joint|joint|Link|link|Body|body) '([^']+)'", text)
     if named:
         kind = "joints" if named.group(1).lower() == "joint" else "links"
@@ -131,11 +147,15 @@ def parse_error(err: Exception, path: Path) -> RobotError:
 def free_bodies(plant, instance) -> List[str]:
     """Names of the bodies of ``instance`` that no joint attaches (before Finalize):
     Drake would give each a floating joint."""
-    attached = {int(plant.get_joint(j).child_body().index())
-                for j in plant.GetJointIndices(instance)}
+    attached = {
+        int(plant.get_joint(j).child_body().index()) for j in plant.GetJointIndices(instance)
+    }
     world = int(plant.world_body().index())
-    return [plant.get_body(b).name() for b in plant.GetBodyIndices(instance)
-            if int(b) not in attached and int(b) != world]
+    return [
+        plant.get_body(b).name()
+        for b in plant.GetBodyIndices(instance)
+        if int(b) not in attached and int(b) != world
+    ]
 
 
 def check_mass_matrix(plant, layout, model_path: Path) -> None:
@@ -158,5 +178,7 @@ def check_mass_matrix(plant, layout, model_path: Path) -> None:
     raise RobotError(
         f"the mass matrix is singular (smallest eigenvalue {lam[0]:.3g}) along joint "
         f"'{layout.names[j]}': the links it moves have no mass or inertia about its axis",
-        file=model_path, key=f"links.{link}.mass",
-        allowed="a mass > 0 and an inertia about the joint axis on every moving link")
+        file=model_path,
+        key=f"links.{link}.mass",
+        allowed="a mass > 0 and an inertia about the joint axis on every moving link",
+    )

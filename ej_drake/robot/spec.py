@@ -16,7 +16,6 @@ for every non-welded joint of the model, whether it is
 All quantities are on the link side of the gearbox, SI units, radians.
 """
 
-
 import dataclasses
 from typing import Dict, List, Optional, Union
 

@@ -62,8 +62,10 @@ def _check_shared(loadeds: Sequence[LoadedScenario]):
             raise ValueError(f"{where}: plant: a batch needs plant: discrete, got '{sc.plant}'")
         for key in ("control_period", "plant_time_step", "log_period"):
             if getattr(sc, key) != getattr(first, key):
-                raise ValueError(f"{where}: {key}: {getattr(sc, key)} differs from copy 0's "
-                                 f"{getattr(first, key)} (a batch shares one plant and clock)")
+                raise ValueError(
+                    f"{where}: {key}: {getattr(sc, key)} differs from copy 0's "
+                    f"{getattr(first, key)} (a batch shares one plant and clock)"
+                )
         if sc.simulator.start_time != first.simulator.start_time:
             raise ValueError(f"{where}: simulator.start_time differs from copy 0's")
 
@@ -82,15 +84,26 @@ def build_batch(loadeds: Sequence[LoadedScenario], duration: Optional[float] = N
     builder = DiagramBuilder()
     try:
         plant_diagram, plants = make_discrete_elastic_plants(
-            [r for r, _ in robots], step, [ld.scenario.payload for ld in loadeds])
+            [r for r, _ in robots], step, [ld.scenario.payload for ld in loadeds]
+        )
     except ValueError as err:
         raise ValueError(f"{first.path or first.name}: {err}") from err
     builder.AddSystem(plant_diagram)
     copies, sources = [], []
     for k, (ld, plant, (_, ctrl_robot)) in enumerate(zip(loadeds, plants, robots)):
         run = ld.scenario.duration if duration is None else duration
-        copies.append(wire_scenario(builder, ld, plant, ctrl_robot, period, duration=run,
-                                    prefix=f"{k}/", shared_sources=sources))
+        copies.append(
+            wire_scenario(
+                builder,
+                ld,
+                plant,
+                ctrl_robot,
+                period,
+                duration=run,
+                prefix=f"{k}/",
+                shared_sources=sources,
+            )
+        )
     diagram = builder.Build()
     diagram.set_name(f"batch_of_{len(copies)}")
     for c in copies:
@@ -106,9 +119,11 @@ def simulate_batch(batch: Batch, duration: Optional[float] = None) -> List[RunLo
     T = max(ends)
     horizon = min(c.horizon for c in batch.copies)
     if sc0.simulator.start_time + T > horizon * (1 + 1e-12):
-        raise ValueError(f"batch: simulating to {sc0.simulator.start_time + T:g} s but a copy "
-                         f"was built for runs up to {horizon:g} s; build_batch(..., "
-                         f"duration={T:g})")
+        raise ValueError(
+            f"batch: simulating to {sc0.simulator.start_time + T:g} s but a copy "
+            f"was built for runs up to {horizon:g} s; build_batch(..., "
+            f"duration={T:g})"
+        )
     from ej_drake.scenario.run import Guard, make_simulator
 
     guard = Guard(batch.copies[0], builts=batch.copies, diagram=batch.diagram)
@@ -127,7 +142,14 @@ def simulate_batch(batch: Batch, duration: Optional[float] = None) -> List[RunLo
     for c, end in zip(batch.copies, ends):
         log = collect_log(c, context, wall / len(batch.copies))
         keep = log.t <= sc0.simulator.start_time + end + 1e-12
-        logs.append(dataclasses.replace(log, **{
-            f.name: getattr(log, f.name)[keep] for f in dataclasses.fields(log)
-            if isinstance(getattr(log, f.name), np.ndarray) and f.name != "measured"}))
+        logs.append(
+            dataclasses.replace(
+                log,
+                **{
+                    f.name: getattr(log, f.name)[keep]
+                    for f in dataclasses.fields(log)
+                    if isinstance(getattr(log, f.name), np.ndarray) and f.name != "measured"
+                },
+            )
+        )
     return logs

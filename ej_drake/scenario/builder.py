@@ -118,8 +118,10 @@ def plant_step(loaded: LoadedScenario, control_period: float) -> float:
         if sc.plant_time_step not in (0.0, control_period):
             raise ScenarioError(
                 f"{sc.plant_time_step:g} s differs from control_period {control_period:g} s",
-                file=loaded.path or loaded.name, key="plant_time_step",
-                allowed="0: a discrete plant steps at the control period")
+                file=loaded.path or loaded.name,
+                key="plant_time_step",
+                allowed="0: a discrete plant steps at the control period",
+            )
         return float(control_period)
     return float(sc.plant_time_step) if sc.plant_time_step > 0 else DEFAULT_PLANT_STEP
 
@@ -184,8 +186,9 @@ def scale_springs(robot: Robot, factor: float) -> Robot:
         return robot
     if not (factor > 0 and np.isfinite(factor)):
         raise ValueError(f"spring_scale must be finite and > 0, got {factor}")
-    return robot.with_joints(Elastic, spring=lambda js: Scaled(base=js.spring,
-                                                              factor=float(factor)))
+    return robot.with_joints(
+        Elastic, spring=lambda js: Scaled(base=js.spring, factor=float(factor))
+    )
 
 
 def build_scenario(
@@ -231,17 +234,20 @@ def build_scenario(
         # A step too long for the springs or friction: the period that set it is at fault.
         with section(loaded, "control_period" if period > 0 else "plant_time_step"):
             try:
-                plant = make_discrete_elastic_plant(robot, step, payload=loaded.scenario.payload,
-                                                    add_environment=add_environment)
+                plant = make_discrete_elastic_plant(
+                    robot, step, payload=loaded.scenario.payload, add_environment=add_environment
+                )
             except ScenarioError as err:
                 raise err.located(loaded.path or loaded.name) from err
     else:
         with section(loaded):
-            plant = make_elastic_plant(robot, payload=loaded.scenario.payload,
-                                       add_environment=add_environment)
+            plant = make_elastic_plant(
+                robot, payload=loaded.scenario.payload, add_environment=add_environment
+            )
     builder.AddSystem(plant.diagram)
-    built = wire_scenario(builder, loaded, plant, ctrl_robot, period, controller=controller,
-                          duration=duration)
+    built = wire_scenario(
+        builder, loaded, plant, ctrl_robot, period, controller=controller, duration=duration
+    )
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
 
@@ -262,8 +268,11 @@ def scenario_robots(loaded: LoadedScenario, plant_robot=None, robot_map=None):
     optional maps applied (see :func:`build_scenario`)."""
     sc = loaded.scenario
     robot = _resolve_robot(sc.robot, loaded)
-    ctrl_robot = (_resolve_robot(sc.controller_robot, loaded, "controller_robot")
-                  if sc.controller_robot else robot)
+    ctrl_robot = (
+        _resolve_robot(sc.controller_robot, loaded, "controller_robot")
+        if sc.controller_robot
+        else robot
+    )
     # Model error the controller has and the plant has not (its links' masses).
     ctrl_robot = ctrl_robot.with_mass_scale(sc.controller_mass_scale)
     if robot_map is not None:
@@ -284,9 +293,12 @@ def check_inside_limits(loaded: LoadedScenario, plant: ElasticPlant, info) -> No
     file = loaded.path or loaded.name
     offset = loaded.scenario.initial_offset
     if offset and len(offset) != len(cols):
-        raise ScenarioError(f"{len(offset)} entries; robot '{plant.robot.name}' has "
-                            f"{len(cols)} measured joint(s)", file=file, key="initial_offset",
-                            allowed="one per measured joint: " + ", ".join(names))
+        raise ScenarioError(
+            f"{len(offset)} entries; robot '{plant.robot.name}' has {len(cols)} measured joint(s)",
+            file=file,
+            key="initial_offset",
+            allowed="one per measured joint: " + ", ".join(names),
+        )
     if not (np.any(np.isfinite(lo)) or np.any(np.isfinite(hi))):
         return
     rows = [] if info.via_positions is None else list(info.via_positions)
@@ -296,21 +308,35 @@ def check_inside_limits(loaded: LoadedScenario, plant: ElasticPlant, info) -> No
             if not lo[j] - 1e-12 <= x <= hi[j] + 1e-12:
                 raise ScenarioError(
                     f"position {x:g} of joint '{names[j]}' is outside its limits",
-                    file=file, key="trajectory", allowed=f"[{lo[j]:g}, {hi[j]:g}] rad, from "
-                    f"{plant.robot.model_path.name}")
+                    file=file,
+                    key="trajectory",
+                    allowed=f"[{lo[j]:g}, {hi[j]:g}] rad, from {plant.robot.model_path.name}",
+                )
     if offset:
         start = np.asarray(info.q_initial, float) + np.asarray(offset, float)
         for j, x in enumerate(start):
             if not lo[j] - 1e-12 <= x <= hi[j] + 1e-12:
                 raise ScenarioError(
                     f"the start {x:g} of joint '{names[j]}' (q_d(0) + offset) is outside its "
-                    "limits", file=file, key="initial_offset",
-                    allowed=f"[{lo[j]:g}, {hi[j]:g}] rad, from {plant.robot.model_path.name}")
+                    "limits",
+                    file=file,
+                    key="initial_offset",
+                    allowed=f"[{lo[j]:g}, {hi[j]:g}] rad, from {plant.robot.model_path.name}",
+                )
 
 
-def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: ElasticPlant,
-                  ctrl_robot: Robot, period: float, *, controller=None, duration=None,
-                  prefix: str = "", shared_sources: Optional[list] = None) -> BuiltScenario:
+def wire_scenario(
+    builder: DiagramBuilder,
+    loaded: LoadedScenario,
+    plant: ElasticPlant,
+    ctrl_robot: Robot,
+    period: float,
+    *,
+    controller=None,
+    duration=None,
+    prefix: str = "",
+    shared_sources: Optional[list] = None,
+) -> BuiltScenario:
     """Add one scenario's trajectory, controller, estimator, noise, saturation and run
     logger around ``plant`` (already in ``builder``) and return the handles (without
     the Diagram). ``prefix`` names the systems of one copy of a batch
@@ -324,7 +350,8 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
             raise ScenarioError(
                 f"controller robot '{ctrl_robot.name}' has joints "
                 f"{model.layout.measured_names()}, the plant '{plant.robot.name}' has "
-                f"{plant.layout.measured_names()}")
+                f"{plant.layout.measured_names()}"
+            )
     n_m = plant.layout.n_measured
     key = (repr(sc.trajectory), n_m, str(loaded.base_dir))
     shared = [(src, inf) for k, src, inf in (shared_sources or []) if k == key]
@@ -343,8 +370,9 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
         with section(loaded, "controller"):
             # A discrete plant samples the controller itself (its update reads the
             # torque at t_k): sampled controllers then must not hold it a second time.
-            controller = build_controller(sc.controller, model, period,
-                                          holds_torque=not plant.discrete)
+            controller = build_controller(
+                sc.controller, model, period, holds_torque=not plant.discrete
+            )
     else:
         controller = make_own(model)
     builder.AddNamedSystem(f"{prefix}controller", controller)
@@ -355,23 +383,32 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
     horizon = float("inf")
     if sc.sensor_noise is not None:
         measured_port, _, covered = add_sensor_noise(
-            builder, measured_port, n_m, plant.layout.n_elastic, sc.sensor_noise,
-            horizon=start + run_length, name=f"{prefix}sensor_noise",
+            builder,
+            measured_port,
+            n_m,
+            plant.layout.n_elastic,
+            sc.sensor_noise,
+            horizon=start + run_length,
+            name=f"{prefix}sensor_noise",
         )
         horizon = covered
     builder.Connect(measured_port, controller.GetInputPort("measured_state"))
     estimator = None
     if controller.HasInputPort("derivative_estimate"):
         if sc.estimator is None:
-            raise ScenarioError("is missing; the controller reads derivative_estimate",
-                                file=loaded.path or loaded.name, key="estimator",
-                                allowed="a KinematicKalman entry, or derivatives: model")
+            raise ScenarioError(
+                "is missing; the controller reads derivative_estimate",
+                file=loaded.path or loaded.name,
+                key="estimator",
+                allowed="a KinematicKalman entry, or derivatives: model",
+            )
         # The filter reads the side the controller feeds back: a controller says which
         # with a measurement() method ("motor" | "link"; Giusti's), else the link.
         side = controller.measurement() if hasattr(controller, "measurement") else "link"
         with section(loaded, "estimator"):
-            kalman = make_kinematic_kalman(sc.estimator, n_m, plant.layout.n_elastic,
-                                           plant.layout.elastic_in_measured, side)
+            kalman = make_kinematic_kalman(
+                sc.estimator, n_m, plant.layout.n_elastic, plant.layout.elastic_in_measured, side
+            )
         estimator = builder.AddNamedSystem(f"{prefix}estimator", kalman)
         builder.Connect(measured_port, estimator.get_input_port())
         builder.Connect(estimator.get_output_port(), controller.GetInputPort("derivative_estimate"))
@@ -379,17 +416,21 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
     # controllers with an external_torque_estimate input ---
     observer = None
     if controller.HasInputPort("external_torque_estimate") and sc.observer is None:
-        raise ScenarioError("is missing; the controller reads external_torque_estimate",
-                            file=loaded.path or loaded.name, key="observer",
-                            allowed="a momentum observer entry")
+        raise ScenarioError(
+            "is missing; the controller reads external_torque_estimate",
+            file=loaded.path or loaded.name,
+            key="observer",
+            allowed="a momentum observer entry",
+        )
     if sc.observer is not None:
         with section(loaded, "observer"):
             observer = make_momentum_observer(sc.observer, model, period)
         builder.AddNamedSystem(f"{prefix}observer", observer)
         builder.Connect(measured_port, observer.GetInputPort("measured_state"))
         if observer.HasInputPort("spring_torque"):  # a joint torque sensor
-            builder.Connect(plant.output_port("spring_torque"),
-                            observer.GetInputPort("spring_torque"))
+            builder.Connect(
+                plant.output_port("spring_torque"), observer.GetInputPort("spring_torque")
+            )
         for name in ("external_torque_estimate", "external_torque_rate_estimate"):
             if controller.HasInputPort(name):
                 builder.Connect(observer.GetOutputPort(name), controller.GetInputPort(name))
@@ -416,26 +457,32 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
     # One logger for the run: [state; desired; applied motor torque] through a C++
     # Multiplexer (one publish event per log period instead of three);
     # BuiltScenario.log_data splits it.
-    ports = [("state", plant.output_port("state")),
-             ("desired", source.GetOutputPort("desired")), ("motor_torque", torque_port)]
+    ports = [
+        ("state", plant.output_port("state")),
+        ("desired", source.GetOutputPort("desired")),
+        ("motor_torque", torque_port),
+    ]
     sizes = [p.size() for _, p in ports]
     mux = builder.AddNamedSystem(f"{prefix}log_mux", Multiplexer(sizes))
     for k, (_, port) in enumerate(ports):
         builder.Connect(port, mux.get_input_port(k))
     sink = builder.AddNamedSystem(
-        f"{prefix}log_run", VectorLogSink(sum(sizes), publish_period=sc.log_period))
+        f"{prefix}log_run", VectorLogSink(sum(sizes), publish_period=sc.log_period)
+    )
     builder.Connect(mux.get_output_port(), sink.get_input_port())
     loggers = {RUN_LOG: sink}
     if observer is not None:
         est = observer.GetOutputPort("external_torque_estimate")
         obs_sink = builder.AddNamedSystem(
             f"{prefix}log_external_torque_estimate",
-            VectorLogSink(est.size(), publish_period=sc.log_period))
+            VectorLogSink(est.size(), publish_period=sc.log_period),
+        )
         builder.Connect(est, obs_sink.get_input_port())
         loggers["external_torque_estimate"] = obs_sink
     offsets = np.cumsum([0] + sizes)
-    blocks = {name: slice(int(a), int(b)) for (name, _), a, b in zip(ports, offsets[:-1],
-                                                                     offsets[1:])}
+    blocks = {
+        name: slice(int(a), int(b)) for (name, _), a, b in zip(ports, offsets[:-1], offsets[1:])
+    }
 
     return BuiltScenario(
         loaded=loaded,
@@ -452,4 +499,3 @@ def wire_scenario(builder: DiagramBuilder, loaded: LoadedScenario, plant: Elasti
         horizon=horizon,
         log_blocks=blocks,
     )
-

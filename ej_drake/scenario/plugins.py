@@ -61,8 +61,10 @@ def register_controller(config_type: type, builder: Callable, sampled: bool = Fa
     name = config_type.__name__
     taken = {t.__name__: t for t in registry.controller_types()}
     if name in taken and taken[name] is not config_type:
-        raise ValueError(f"register_controller: the tag !{name} is taken by "
-                         f"{taken[name].__module__}.{name}; name the class differently")
+        raise ValueError(
+            f"register_controller: the tag !{name} is taken by "
+            f"{taken[name].__module__}.{name}; name the class differently"
+        )
     registry.add_builder(config_type, builder, sampled=sampled)
     spec = Union[tuple(registry.controller_types())]
     # The scenario's field type is what both YAML loaders read (ours through the

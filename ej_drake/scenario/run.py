@@ -70,8 +70,14 @@ class Guard:
     #: Wall time (s) between checks and progress refreshes.
     REFRESH = 0.25
 
-    def __init__(self, built: BuiltScenario, spec=None, grid: Optional[float] = None,
-                 builts=None, diagram=None):
+    def __init__(
+        self,
+        built: BuiltScenario,
+        spec=None,
+        grid: Optional[float] = None,
+        builts=None,
+        diagram=None,
+    ):
         self.built = built
         self.diagram = built.diagram if diagram is None else diagram
         self.builts = [built] if builts is None else list(builts)
@@ -90,8 +96,11 @@ class Guard:
         x = _state_vector(context)
         if x.size and not np.all(np.abs(x) <= self.spec.max_state):  # NaN fails too
             worst = float(np.nanmax(np.abs(x))) if np.any(np.isfinite(x)) else float("nan")
-            what = ("a state entry is not finite" if not np.all(np.isfinite(x)) else
-                    f"a state entry reached {worst:.3g} > max_state {self.spec.max_state:g}")
+            what = (
+                "a state entry is not finite"
+                if not np.all(np.isfinite(x))
+                else f"a state entry reached {worst:.3g} > max_state {self.spec.max_state:g}"
+            )
             raise self.diverged(context, what, "divergence.max_state")
 
     def diverged(self, context, reason: str, key: str = "divergence") -> SimulationDiverged:
@@ -144,8 +153,10 @@ def _blowup(err: RuntimeError, spec) -> Optional[str]:
     """The reason if Drake's error means a blown-up state, else None."""
     text = " ".join(str(err).split())
     if "smaller than minimum" in text or "minimum step size" in text:
-        return (f"the integrator needed a step below min_step {spec.min_step:g} s "
-                "(the state is blowing up)")
+        return (
+            f"the integrator needed a step below min_step {spec.min_step:g} s "
+            "(the state is blowing up)"
+        )
     if "NaN" in text or "nan" in text.split() or "not finite" in text:
         return f"Drake found a NaN: {text[:160]}"
     return None
@@ -174,8 +185,12 @@ def _named_state(diagram, context, builts):
                 if id(b.plant.diagram) != id(system):
                     continue
                 x = b.plant.output_port("state").Eval(sub)
-                named += list(zip((b.plant.port_prefix + n for n in b.plant.state_names()),
-                                  np.asarray(x, float)))
+                named += list(
+                    zip(
+                        (b.plant.port_prefix + n for n in b.plant.state_names()),
+                        np.asarray(x, float),
+                    )
+                )
             done.add(id(system))
             continue
         x = _state_vector(sub)
@@ -190,13 +205,17 @@ def _inside(log: RunLog, bound: float) -> RunLog:
     x = np.hstack([log.q, log.v, log.theta, log.theta_dot])
     bad = ~np.all(np.abs(x) <= bound, axis=1)
     n = int(np.argmax(bad)) if np.any(bad) else len(log.t)
-    return dataclasses.replace(log, **{
-        f.name: getattr(log, f.name)[:n] for f in dataclasses.fields(log)
-        if isinstance(getattr(log, f.name), np.ndarray) and f.name != "measured"})
+    return dataclasses.replace(
+        log,
+        **{
+            f.name: getattr(log, f.name)[:n]
+            for f in dataclasses.fields(log)
+            if isinstance(getattr(log, f.name), np.ndarray) and f.name != "measured"
+        },
+    )
 
 
-def make_simulator(built: BuiltScenario, config=None, guard: Optional[Guard] = None,
-                   diagram=None):
+def make_simulator(built: BuiltScenario, config=None, guard: Optional[Guard] = None, diagram=None):
     """A Simulator of the built diagram (or ``diagram``, a loop built around it) with
     the scenario's SimulatorConfig (or ``config``) and the divergence guard
     installed; returns (simulator, guard)."""
@@ -236,7 +255,10 @@ def advance(
         raise ScenarioError(
             f"simulating to t = {sc.simulator.start_time + T:g} s, but the diagram was built "
             f"for runs up to t = {built.horizon:g} s (sensor noise is drawn in advance)",
-            file=where, key="duration", allowed=f"build_scenario(..., duration={T:g})")
+            file=where,
+            key="duration",
+            allowed=f"build_scenario(..., duration={T:g})",
+        )
     simulator, guard = make_simulator(built)
     context = simulator.get_mutable_context()
     context.SetTime(sc.simulator.start_time)
@@ -282,7 +304,7 @@ def collect_log(built: BuiltScenario, context, wall_time: float = 0.0) -> RunLog
     q = x[:, qi]
     v = x[:, vi]
     n_e = lay.n_elastic
-    motor = x[:, mi: mi + 2 * n_e]
+    motor = x[:, mi : mi + 2 * n_e]
 
     def aligned(name):
         times, d = built.log_data(name, context)

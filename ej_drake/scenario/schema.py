@@ -6,7 +6,6 @@ and Drake's own ``SimulatorConfig``. Controllers are picked by YAML tag
 (``controller: !MotorPd {kp: [...], kd: [...]}``).
 """
 
-
 import dataclasses
 import math
 from pathlib import Path
@@ -156,9 +155,11 @@ def resolve_scenario_path(name: Union[str, Path]) -> Path:
     for candidate in (scenarios_dir() / str(name), scenarios_dir() / f"{name}.yaml"):
         if candidate.is_file():
             return candidate
-    raise MissingFileError("no such scenario file" if not path.is_dir() else
-                           "a folder, not a scenario file", file=name,
-                           allowed="a YAML path or a shipped name, see `ej-drake list`")
+    raise MissingFileError(
+        "no such scenario file" if not path.is_dir() else "a folder, not a scenario file",
+        file=name,
+        allowed="a YAML path or a shipped name, see `ej-drake list`",
+    )
 
 
 def load_scenario(path: Union[str, Path]) -> "LoadedScenario":
@@ -195,18 +196,41 @@ def check_simulator(config: SimulatorConfig, where, key: str = "simulator") -> N
 
     schemes = GetIntegrationSchemes()
     if config.integration_scheme not in schemes:
-        raise ScenarioError(f"unknown integration scheme '{config.integration_scheme}'",
-                            file=where, key=f"{key}.integration_scheme",
-                            allowed="one of " + ", ".join(schemes))
+        raise ScenarioError(
+            f"unknown integration scheme '{config.integration_scheme}'",
+            file=where,
+            key=f"{key}.integration_scheme",
+            allowed="one of " + ", ".join(schemes),
+        )
     c = config
-    _need(_finite(c.max_step_size) and c.max_step_size > 0, where, f"{key}.max_step_size",
-          c.max_step_size, "finite and > 0, in s")
-    _need(_finite(c.accuracy) and c.accuracy > 0, where, f"{key}.accuracy", c.accuracy,
-          "finite and > 0")
-    _need(_finite(c.start_time) and c.start_time >= 0, where, f"{key}.start_time",
-          c.start_time, "finite and >= 0, in s")
-    _need(_finite(c.target_realtime_rate) and c.target_realtime_rate >= 0, where,
-          f"{key}.target_realtime_rate", c.target_realtime_rate, "finite and >= 0")
+    _need(
+        _finite(c.max_step_size) and c.max_step_size > 0,
+        where,
+        f"{key}.max_step_size",
+        c.max_step_size,
+        "finite and > 0, in s",
+    )
+    _need(
+        _finite(c.accuracy) and c.accuracy > 0,
+        where,
+        f"{key}.accuracy",
+        c.accuracy,
+        "finite and > 0",
+    )
+    _need(
+        _finite(c.start_time) and c.start_time >= 0,
+        where,
+        f"{key}.start_time",
+        c.start_time,
+        "finite and >= 0, in s",
+    )
+    _need(
+        _finite(c.target_realtime_rate) and c.target_realtime_rate >= 0,
+        where,
+        f"{key}.target_realtime_rate",
+        c.target_realtime_rate,
+        "finite and >= 0",
+    )
 
 
 def check_duration(duration, log_period, where, key: str = "duration") -> None:
@@ -216,8 +240,11 @@ def check_duration(duration, log_period, where, key: str = "duration") -> None:
     if _finite(log_period) and log_period > 0 and duration / log_period > MAX_LOG_SAMPLES:
         raise ScenarioError(
             f"{duration:g} s would log {duration / log_period:.3g} samples of "
-            f"log_period {log_period:g} s", file=where, key=key,
-            allowed=f"at most {MAX_LOG_SAMPLES:,} samples: shorten it or raise log_period")
+            f"log_period {log_period:g} s",
+            file=where,
+            key=key,
+            allowed=f"at most {MAX_LOG_SAMPLES:,} samples: shorten it or raise log_period",
+        )
 
 
 def check_scenario(scenario: Scenario, where) -> None:
@@ -227,46 +254,107 @@ def check_scenario(scenario: Scenario, where) -> None:
     Sweeps call it again after changing fields of a loaded scenario."""
     sc = scenario
     if not sc.robot:
-        raise ScenarioError("is empty; name a robot", file=where, key="robot",
-                            allowed=_robot_hint())
-    _need(_finite(sc.log_period) and sc.log_period > 0, where, "log_period", sc.log_period,
-          "finite and > 0, in s")
+        raise ScenarioError(
+            "is empty; name a robot", file=where, key="robot", allowed=_robot_hint()
+        )
+    _need(
+        _finite(sc.log_period) and sc.log_period > 0,
+        where,
+        "log_period",
+        sc.log_period,
+        "finite and > 0, in s",
+    )
     check_duration(sc.duration, sc.log_period, where)
-    _need(_finite(sc.control_period) and sc.control_period >= 0, where, "control_period",
-          sc.control_period, "finite and >= 0, in s; 0 = continuous")
-    for key, low in (("spring_scale", 0), ("passive_spring_scale", 0),
-                     ("controller_mass_scale", 0)):
+    _need(
+        _finite(sc.control_period) and sc.control_period >= 0,
+        where,
+        "control_period",
+        sc.control_period,
+        "finite and >= 0, in s; 0 = continuous",
+    )
+    for key, low in (
+        ("spring_scale", 0),
+        ("passive_spring_scale", 0),
+        ("controller_mass_scale", 0),
+    ):
         value = getattr(sc, key)
         _need(_finite(value) and value > low, where, key, value, "finite and > 0")
-    _need(_finite(sc.spring_damping_scale) and sc.spring_damping_scale >= 0, where,
-          "spring_damping_scale", sc.spring_damping_scale, "finite and >= 0")
+    _need(
+        _finite(sc.spring_damping_scale) and sc.spring_damping_scale >= 0,
+        where,
+        "spring_damping_scale",
+        sc.spring_damping_scale,
+        "finite and >= 0",
+    )
     if sc.plant not in ("continuous", "discrete"):
-        raise ScenarioError(f"got '{sc.plant}'", file=where, key="plant",
-                            allowed="continuous or discrete")
-    _need(_finite(sc.plant_time_step) and sc.plant_time_step >= 0, where, "plant_time_step",
-          sc.plant_time_step, "finite and >= 0, in s")
-    _need(all(_finite(x) for x in sc.initial_offset), where, "initial_offset",
-          sc.initial_offset, "finite numbers, in rad")
+        raise ScenarioError(
+            f"got '{sc.plant}'", file=where, key="plant", allowed="continuous or discrete"
+        )
+    _need(
+        _finite(sc.plant_time_step) and sc.plant_time_step >= 0,
+        where,
+        "plant_time_step",
+        sc.plant_time_step,
+        "finite and >= 0, in s",
+    )
+    _need(
+        all(_finite(x) for x in sc.initial_offset),
+        where,
+        "initial_offset",
+        sc.initial_offset,
+        "finite numbers, in rad",
+    )
     if sc.payload is not None:
         p = sc.payload
-        _need(_finite(p.mass) and p.mass > 0, where, "payload.mass", p.mass,
-              "finite and > 0, in kg; leave out the payload for none")
+        _need(
+            _finite(p.mass) and p.mass > 0,
+            where,
+            "payload.mass",
+            p.mass,
+            "finite and > 0, in kg; leave out the payload for none",
+        )
         if not p.body:
-            raise ScenarioError("is empty", file=where, key="payload.body",
-                                allowed="a body (link) of the robot")
-        _need(len(p.offset) == 3 and all(_finite(x) for x in p.offset), where,
-              "payload.offset", p.offset, "3 finite numbers, in m")
+            raise ScenarioError(
+                "is empty", file=where, key="payload.body", allowed="a body (link) of the robot"
+            )
+        _need(
+            len(p.offset) == 3 and all(_finite(x) for x in p.offset),
+            where,
+            "payload.offset",
+            p.offset,
+            "3 finite numbers, in m",
+        )
     check_simulator(sc.simulator, where)
     d = sc.divergence
-    _need(_finite(d.max_state) and d.max_state > 0, where, "divergence.max_state",
-          d.max_state, "finite and > 0")
-    _need(_finite(d.min_step) and d.min_step > 0, where, "divergence.min_step", d.min_step,
-          "finite and > 0, in s")
+    _need(
+        _finite(d.max_state) and d.max_state > 0,
+        where,
+        "divergence.max_state",
+        d.max_state,
+        "finite and > 0",
+    )
+    _need(
+        _finite(d.min_step) and d.min_step > 0,
+        where,
+        "divergence.min_step",
+        d.min_step,
+        "finite and > 0, in s",
+    )
     ck = sc.check
-    _need(_finite(ck.excitation_deflection) and ck.excitation_deflection > 0, where,
-          "check.excitation_deflection", ck.excitation_deflection, "finite and > 0, in rad")
-    _need(_finite(ck.audit_duration) and ck.audit_duration > 0, where, "check.audit_duration",
-          ck.audit_duration, "finite and > 0, in s")
+    _need(
+        _finite(ck.excitation_deflection) and ck.excitation_deflection > 0,
+        where,
+        "check.excitation_deflection",
+        ck.excitation_deflection,
+        "finite and > 0, in rad",
+    )
+    _need(
+        _finite(ck.audit_duration) and ck.audit_duration > 0,
+        where,
+        "check.audit_duration",
+        ck.audit_duration,
+        "finite and > 0, in s",
+    )
     if sc.sensor_noise is not None:
         from ej_drake.estimation.noise import check_noise
 

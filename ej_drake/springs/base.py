@@ -171,7 +171,8 @@ class Spring(abc.ABC):
                 raise ValueError(f"{name}: max_deflection = {max_deflection} rad must be > 0")
             self.max_deflection = float(max_deflection)
             self.max_torque = (
-                float(self.torque(self.max_deflection)) if math.isfinite(max_deflection)
+                float(self.torque(self.max_deflection))
+                if math.isfinite(max_deflection)
                 else math.inf
             )
         elif max_torque is not None:

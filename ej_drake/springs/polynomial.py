@@ -167,8 +167,11 @@ class CubicSpring(Spring):
             if max_torque is not None and max_torque >= (2.0 / 3.0) * k1 * phi_star:
                 max_deflection, max_torque = phi_star, None  # reported as failing below
             if max_deflection is None or not max_deflection < phi_star:
-                rng = ("an unbounded working range" if max_deflection is None
-                       else f"the working range |phi| <= {float(max_deflection):.6g} rad")
+                rng = (
+                    "an unbounded working range"
+                    if max_deflection is None
+                    else f"the working range |phi| <= {float(max_deflection):.6g} rad"
+                )
                 raise ValueError(
                     f"{name}: k3 = {k3} Nm/rad^3 < 0 makes the potential non-convex on "
                     f"{rng}: kappa = k1 + 3 k3 phi^2 reaches 0 at phi = +/-{phi_star:.6g} "
@@ -177,8 +180,11 @@ class CubicSpring(Spring):
                 )
         self._set_working_range(max_deflection, max_torque, num_samples=3)
         # kappa is even and monotone in |phi|: exact extremes over the range.
-        k_edge = (float(self.stiffness(self.max_deflection)) if math.isfinite(self.max_deflection)
-                  else math.inf)
+        k_edge = (
+            float(self.stiffness(self.max_deflection))
+            if math.isfinite(self.max_deflection)
+            else math.inf
+        )
         self.min_stiffness, self.max_stiffness = (k1, k_edge) if k3 >= 0 else (k_edge, k1)
 
     def cubic_coefficients(self):

@@ -51,22 +51,30 @@ def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
             client = Client(scheduler, timeout="30s")
         except OSError as err:
             raise ConnectionError(
-                f"cannot reach the dask scheduler at {scheduler}: {err}") from None
+                f"cannot reach the dask scheduler at {scheduler}: {err}"
+            ) from None
         try:
             try:
                 client.wait_for_workers(1, timeout=WORKER_TIMEOUT)
             except TimeoutError:
-                raise ConnectionError(f"no dask worker joined the scheduler at {scheduler} "
-                                      f"within {WORKER_TIMEOUT:g} s") from None
+                raise ConnectionError(
+                    f"no dask worker joined the scheduler at {scheduler} "
+                    f"within {WORKER_TIMEOUT:g} s"
+                ) from None
             n = len(client.scheduler_info(n_workers=-1)["workers"])
             yield client, f"the scheduler at {scheduler} ({n} worker(s) at the start)"
         finally:
             client.close()
         return
     n = workers or default_workers()
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                           host="127.0.0.1", dashboard_address=None,
-                           silence_logs=logging.ERROR)
+    cluster = LocalCluster(
+        n_workers=n,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+        silence_logs=logging.ERROR,
+    )
     try:
         client = Client(cluster)
         try:
@@ -77,9 +85,14 @@ def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
         cluster.close()
 
 
-def run_sweep(loaded, out: Path, scheduler: Optional[str] = None,
-              workers: Optional[int] = None, progress: bool = True,
-              report: bool = True) -> dict:
+def run_sweep(
+    loaded,
+    out: Path,
+    scheduler: Optional[str] = None,
+    workers: Optional[int] = None,
+    progress: bool = True,
+    report: bool = True,
+) -> dict:
     """Run (or resume) a loaded sweep into ``out``; returns what ``runs.json``
     records of this run: points total / computed / reused, failed and diverged
     counts, the wall time (s) and the cluster.
@@ -94,8 +107,13 @@ def run_sweep(loaded, out: Path, scheduler: Optional[str] = None,
     points = loaded.points()
     store = ResultStore(out, loaded)
     todo = [p for p in points if p.id not in store.rows]
-    info = {"started": time.strftime("%Y-%m-%dT%H:%M:%S"), "points": len(points),
-            "computed": 0, "reused": len(points) - len(todo), "cluster": "none (resumed)"}
+    info = {
+        "started": time.strftime("%Y-%m-%dT%H:%M:%S"),
+        "points": len(points),
+        "computed": 0,
+        "reused": len(points) - len(todo),
+        "cluster": "none (resumed)",
+    }
     if todo:
         with dask_client(scheduler, workers) as (client, what):
             info["cluster"] = what
@@ -104,9 +122,12 @@ def run_sweep(loaded, out: Path, scheduler: Optional[str] = None,
             plan_f = client.scatter(plan, broadcast=True, hash=False)
             bar = ProgressBar(loaded.name, unit="points", lines=10) if progress else None
             t_run = time.perf_counter()
-            futures = {client.submit(run_point, plan_f, p, pure=False,
-                                     key=f"ej-drake-point-{loaded.hash[:8]}-{p.id}"): p
-                       for p in todo}
+            futures = {
+                client.submit(
+                    run_point, plan_f, p, pure=False, key=f"ej-drake-point-{loaded.hash[:8]}-{p.id}"
+                ): p
+                for p in todo
+            }
             info.update(_collect(futures, client, store, bar, t_run))
             if bar is not None:
                 bar.close()
@@ -142,16 +163,23 @@ def _collect(futures: dict, client, store, bar, t_run: float) -> dict:
                 row = fut.result()
             except Exception as err:  # the task itself died (its worker lost mid-point)
                 p = futures[fut]
-                row = {"point_id": p.id, "index": p.index, "case": p.case, **p.values,
-                       "status": "failed", "error": f"task lost: {type(err).__name__}: {err}"}
+                row = {
+                    "point_id": p.id,
+                    "index": p.index,
+                    "case": p.case,
+                    **p.values,
+                    "status": "failed",
+                    "error": f"task lost: {type(err).__name__}: {err}",
+                }
             store.append(row)
             done += 1
             not_ok += row.get("status") != "ok"
             if bar is not None:
                 elapsed = time.perf_counter() - t_run
                 eta = elapsed / done * (total - done)
-                bar.update(done, total, f"ETA {eta:.0f} s"
-                           + (f", {not_ok} not ok" if not_ok else ""))
+                bar.update(
+                    done, total, f"ETA {eta:.0f} s" + (f", {not_ok} not ok" if not_ok else "")
+                )
     except BaseException:
         client.cancel(list(futures))
         raise

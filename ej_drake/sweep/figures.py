@@ -111,16 +111,23 @@ def heat_map(loaded, rows, spec: HeatMap, path: Path) -> dict:
             ax.scatter(px[~ok], py[~ok], marker="x", c="k", s=18)
             if spec.threshold is not None and ok.sum() >= 3:
                 try:
-                    ax.tricontour(px[ok], py[ok], pv[ok], levels=[spec.threshold],
-                                  colors="r", linewidths=1.5)
+                    ax.tricontour(
+                        px[ok], py[ok], pv[ok], levels=[spec.threshold], colors="r", linewidths=1.5
+                    )
                 except (ValueError, RuntimeError):  # degenerate triangulation
                     pass
                 boundary[label] = (int((pv[ok] > spec.threshold).sum()), int(ok.sum()))
             ax.set_xlabel(_label(loaded, spec.x))
         else:
             masked = np.ma.masked_invalid(Z)
-            mappable = ax.pcolormesh(np.arange(len(xs) + 1) - 0.5, np.arange(len(ys) + 1) - 0.5,
-                                     masked, norm=norm, cmap="viridis", shading="flat")
+            mappable = ax.pcolormesh(
+                np.arange(len(xs) + 1) - 0.5,
+                np.arange(len(ys) + 1) - 0.5,
+                masked,
+                norm=norm,
+                cmap="viridis",
+                shading="flat",
+            )
             for i in range(len(ys)):
                 for j in range(len(xs)):
                     if math.isnan(Z[i, j]):
@@ -140,11 +147,19 @@ def heat_map(loaded, rows, spec: HeatMap, path: Path) -> dict:
     if mappable is not None:
         fig.colorbar(mappable, ax=list(axes), label=_metric_label(spec.metric))
     fig.savefig(path, dpi=110)
-    caption = (f"{spec.metric} ({spec.reduce} over the other axes) over {spec.x} x {spec.y}"
-               + (f"; line: {spec.metric} = {spec.threshold:g}" if spec.threshold is not None
-                  else "") + "; x: no value (failed), inf: never settled")
-    return {"file": path.name, "caption": caption, "boundary": boundary, "kind": "heat map",
-            "metric": spec.metric, "threshold": spec.threshold}
+    caption = (
+        f"{spec.metric} ({spec.reduce} over the other axes) over {spec.x} x {spec.y}"
+        + (f"; line: {spec.metric} = {spec.threshold:g}" if spec.threshold is not None else "")
+        + "; x: no value (failed), inf: never settled"
+    )
+    return {
+        "file": path.name,
+        "caption": caption,
+        "boundary": boundary,
+        "kind": "heat map",
+        "metric": spec.metric,
+        "threshold": spec.threshold,
+    }
 
 
 def _boundary_line(ax, Z, threshold: float) -> None:
@@ -156,8 +171,14 @@ def _boundary_line(ax, Z, threshold: float) -> None:
     Zc = np.where(np.isposinf(Z), big, Z)
     Zc = np.ma.masked_invalid(Zc)
     if Zc.count() and Zc.min() < threshold < Zc.max():
-        ax.contour(np.arange(Z.shape[1]), np.arange(Z.shape[0]), Zc, levels=[threshold],
-                   colors="r", linewidths=2)
+        ax.contour(
+            np.arange(Z.shape[1]),
+            np.arange(Z.shape[0]),
+            Zc,
+            levels=[threshold],
+            colors="r",
+            linewidths=2,
+        )
 
 
 def _crossing(xs, ys, threshold, log_x):
@@ -178,21 +199,40 @@ def lines(loaded, rows, spec: Lines, path: Path) -> dict:
     crossings, failed_x, colors, crossings_style = {}, [], {}, []
     for label in _cases(loaded, rows, spec.x):
         sub = [r for r in rows if r["case"] == label]
-        has_series = spec.series and all(r.get(spec.series) is not None
-                                         and not math.isnan(r[spec.series]) for r in sub)
+        has_series = spec.series and all(
+            r.get(spec.series) is not None and not math.isnan(r[spec.series]) for r in sub
+        )
         series = sorted({r[spec.series] for r in sub}) if has_series else [None]
         for s in series:
             ss = [r for r in sub if s is None or r[spec.series] == s]
             xs = sorted({r[spec.x] for r in ss})
-            ys = [_reduce([_value(r, spec.metric) for r in ss if r[spec.x] == x], spec.reduce)
-                  for x in xs]
-            name = " ".join(p for p in (label, "" if s is None else
-                                        f"{loaded.axis(spec.series).label or spec.series}"
-                                        f" = {s:.3g}") if p) or spec.metric
+            ys = [
+                _reduce([_value(r, spec.metric) for r in ss if r[spec.x] == x], spec.reduce)
+                for x in xs
+            ]
+            name = (
+                " ".join(
+                    p
+                    for p in (
+                        label,
+                        ""
+                        if s is None
+                        else f"{loaded.axis(spec.series).label or spec.series} = {s:.3g}",
+                    )
+                    if p
+                )
+                or spec.metric
+            )
             y = np.array(ys, float)
             k = len(crossings_style)
-            (line,) = ax.plot(xs, np.where(np.isfinite(y), y, np.nan), marker="osD^v"[k % 5],
-                              ms=4, ls=("-", "--", "-.", ":")[k % 4], label=name)
+            (line,) = ax.plot(
+                xs,
+                np.where(np.isfinite(y), y, np.nan),
+                marker="osD^v"[k % 5],
+                ms=4,
+                ls=("-", "--", "-.", ":")[k % 4],
+                label=name,
+            )
             crossings_style.append(line.get_color())
             failed_x += [x for x, v in zip(xs, ys) if math.isnan(v)]
             if spec.threshold is not None:
@@ -204,8 +244,13 @@ def lines(loaded, rows, spec: Lines, path: Path) -> dict:
             if x is not None:
                 ax.axvline(x, color=colors[name], ls=":", lw=1)
     if failed_x:
-        ax.plot(failed_x, [0.02] * len(failed_x), "kx", transform=ax.get_xaxis_transform(),
-                label="failed (no value)")
+        ax.plot(
+            failed_x,
+            [0.02] * len(failed_x),
+            "kx",
+            transform=ax.get_xaxis_transform(),
+            label="failed (no value)",
+        )
     if spec.log_x:
         ax.set_xscale("log")
     if spec.log_y:
@@ -215,21 +260,40 @@ def lines(loaded, rows, spec: Lines, path: Path) -> dict:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=7)
     fig.savefig(path, dpi=110)
-    caption = (f"{spec.metric} ({spec.reduce}) against {spec.x}"
-               + (f"; dashed: {spec.threshold:g}, dotted: where each line crosses it"
-                  if spec.threshold is not None else "")
-               + ("; x at the bottom: failed points" if failed_x else ""))
-    return {"file": path.name, "caption": caption, "crossings": crossings, "kind": "lines",
-            "metric": spec.metric, "threshold": spec.threshold}
+    caption = (
+        f"{spec.metric} ({spec.reduce}) against {spec.x}"
+        + (
+            f"; dashed: {spec.threshold:g}, dotted: where each line crosses it"
+            if spec.threshold is not None
+            else ""
+        )
+        + ("; x at the bottom: failed points" if failed_x else "")
+    )
+    return {
+        "file": path.name,
+        "caption": caption,
+        "crossings": crossings,
+        "kind": "lines",
+        "metric": spec.metric,
+        "threshold": spec.threshold,
+    }
 
 
 def strip(loaded, rows, spec: Strip, path: Path) -> dict:
-    sel = [r for r in rows if all(r.get(k) is not None and abs(r[k] - v) <= 1e-12 * max(1, abs(v))
-                                  for k, v in spec.where.items())]
+    sel = [
+        r
+        for r in rows
+        if all(
+            r.get(k) is not None and abs(r[k] - v) <= 1e-12 * max(1, abs(v))
+            for k, v in spec.where.items()
+        )
+    ]
     cases = _cases(loaded, sel, *([spec.x] if spec.x else []))
     xs = sorted({r[spec.x] for r in sel if r["case"] in cases}) if spec.x else [None]
-    fig = Figure(figsize=(min(10.0, max(5.0, 0.6 * len(xs) * max(len(cases), 1) + 2)), 4.0),
-                 layout="constrained")
+    fig = Figure(
+        figsize=(min(10.0, max(5.0, 0.6 * len(xs) * max(len(cases), 1) + 2)), 4.0),
+        layout="constrained",
+    )
     ax = fig.subplots()
     rng = np.random.default_rng(0)
     width = 0.8 / max(len(cases), 1)
@@ -237,18 +301,37 @@ def strip(loaded, rows, spec: Strip, path: Path) -> dict:
     for k, label in enumerate(cases):
         color = f"C{k}"
         for j, x in enumerate(xs):
-            vals = np.array([_value(r, spec.metric) for r in sel if r["case"] == label
-                             and (x is None or r[spec.x] == x)], float)
+            vals = np.array(
+                [
+                    _value(r, spec.metric)
+                    for r in sel
+                    if r["case"] == label and (x is None or r[spec.x] == x)
+                ],
+                float,
+            )
             ok = vals[np.isfinite(vals)]
             dropped += vals.size - ok.size
             if not ok.size:
                 continue
             pos = j + (k - (len(cases) - 1) / 2) * width
-            ax.boxplot([ok], positions=[pos], widths=width * 0.8, showfliers=False,
-                       medianprops={"color": color}, boxprops={"color": color},
-                       whiskerprops={"color": color}, capprops={"color": color})
-            ax.scatter(pos + rng.uniform(-width / 4, width / 4, ok.size), ok, s=10,
-                       color=color, alpha=0.7, label=label if j == 0 else None)
+            ax.boxplot(
+                [ok],
+                positions=[pos],
+                widths=width * 0.8,
+                showfliers=False,
+                medianprops={"color": color},
+                boxprops={"color": color},
+                whiskerprops={"color": color},
+                capprops={"color": color},
+            )
+            ax.scatter(
+                pos + rng.uniform(-width / 4, width / 4, ok.size),
+                ok,
+                s=10,
+                color=color,
+                alpha=0.7,
+                label=label if j == 0 else None,
+            )
     ax.set_xticks(range(len(xs)), [f"{x:.3g}" for x in xs] if spec.x else [""])
     if spec.x:
         ax.set_xlabel(_label(loaded, spec.x))
@@ -260,11 +343,19 @@ def strip(loaded, rows, spec: Strip, path: Path) -> dict:
     ax.grid(True, axis="y", alpha=0.3)
     fig.savefig(path, dpi=110)
     where = ", ".join(f"{k} = {v:g}" for k, v in spec.where.items())
-    caption = (f"{spec.metric} of every point" + (f" with {where}" if where else "")
-               + (f", spread over {spec.over}" if spec.over else "")
-               + (f"; {dropped} point(s) without a finite value not drawn" if dropped else ""))
-    return {"file": path.name, "caption": caption, "kind": "strip", "metric": spec.metric,
-            "threshold": None}
+    caption = (
+        f"{spec.metric} of every point"
+        + (f" with {where}" if where else "")
+        + (f", spread over {spec.over}" if spec.over else "")
+        + (f"; {dropped} point(s) without a finite value not drawn" if dropped else "")
+    )
+    return {
+        "file": path.name,
+        "caption": caption,
+        "kind": "strip",
+        "metric": spec.metric,
+        "threshold": None,
+    }
 
 
 def write_figures(loaded, table, out: Path) -> List[Dict]:

@@ -86,12 +86,17 @@ def _resolve_base(spec: Sweep, path: Path):
     try:
         base_path = local if local.is_file() else resolve_scenario_path(spec.base)
     except FileNotFoundError:
-        _fail(path, "base", f"scenario '{spec.base}' not found (a shipped name, see "
-              "`ej-drake list`, or a path relative to the sweep file)")
+        _fail(
+            path,
+            "base",
+            f"scenario '{spec.base}' not found (a shipped name, see "
+            "`ej-drake list`, or a path relative to the sweep file)",
+        )
     base_path = base_path.resolve()
     shipped = scenarios_dir().resolve()
-    ref = (str(base_path.relative_to(shipped)) if base_path.is_relative_to(shipped)
-           else str(base_path))
+    ref = (
+        str(base_path.relative_to(shipped)) if base_path.is_relative_to(shipped) else str(base_path)
+    )
     return base_path, ref
 
 
@@ -116,8 +121,9 @@ def _check_axes(spec: Sweep, path: Path) -> None:
         if a.values and ranged:
             _fail(path, key, "give values or low/high, not both")
         if not a.values and not ranged:
-            _fail(path, f"{key}.values", f"axis '{a.path}' is empty: give values or "
-                  "low, high and num")
+            _fail(
+                path, f"{key}.values", f"axis '{a.path}' is empty: give values or low, high and num"
+            )
         if ranged:
             if a.low is None or a.high is None:
                 _fail(path, key, "give both low and high")
@@ -126,8 +132,9 @@ def _check_axes(spec: Sweep, path: Path) -> None:
             if a.spacing == "log" and not a.low > 0:
                 _fail(path, f"{key}.low", f"log spacing needs low > 0, got {a.low}")
             if spec.sample is None and not a.num >= 1:
-                _fail(path, f"{key}.num", f"axis '{a.path}' is empty: num must be >= 1, "
-                      f"got {a.num}")
+                _fail(
+                    path, f"{key}.num", f"axis '{a.path}' is empty: num must be >= 1, got {a.num}"
+                )
         if a.full_num < 0:
             _fail(path, f"{key}.full_num", f"must be >= 0, got {a.full_num}")
         if a.full_num and not ranged:
@@ -153,8 +160,11 @@ def _check_cases(spec: Sweep, path: Path) -> None:
         labels.add(c.label)
         for j, s in enumerate(c.skip_axes):
             if s not in axis_paths:
-                _fail(path, f"cases[{i}].skip_axes[{j}]", f"'{s}' is not an axis path "
-                      f"({', '.join(sorted(axis_paths)) or 'no axes'})")
+                _fail(
+                    path,
+                    f"cases[{i}].skip_axes[{j}]",
+                    f"'{s}' is not an axis path ({', '.join(sorted(axis_paths)) or 'no axes'})",
+                )
 
 
 def _check_settings(spec: Sweep, path: Path) -> None:
@@ -164,8 +174,9 @@ def _check_settings(spec: Sweep, path: Path) -> None:
         v = getattr(spec, key)
         if not (v > 0 and math.isfinite(v)):
             _fail(path, key, f"must be finite and > 0, got {v}")
-    if spec.pendulum is not None and not (spec.pendulum.mass > 0
-                                          and math.isfinite(spec.pendulum.mass)):
+    if spec.pendulum is not None and not (
+        spec.pendulum.mass > 0 and math.isfinite(spec.pendulum.mass)
+    ):
         _fail(path, "pendulum.mass", f"must be finite and > 0 (kg), got {spec.pendulum.mass}")
     if not spec.metrics:
         _fail(path, "metrics", f"is empty; name what to measure ({', '.join(METRICS)})")
@@ -180,8 +191,11 @@ def _check_settings(spec: Sweep, path: Path) -> None:
     for i, f in enumerate(spec.figures):
         key = f"figures[{i}]"
         if f.metric not in metrics:
-            _fail(path, f"{key}.metric", f"'{f.metric}' is not one of the sweep's metrics "
-                  f"({', '.join(sorted(metrics))})")
+            _fail(
+                path,
+                f"{key}.metric",
+                f"'{f.metric}' is not one of the sweep's metrics ({', '.join(sorted(metrics))})",
+            )
         names = {"x": f.x}
         if isinstance(f, HeatMap):
             names["y"] = f.y
@@ -196,8 +210,11 @@ def _check_settings(spec: Sweep, path: Path) -> None:
             if isinstance(f, Strip) and k == "x" and not v:
                 continue
             if v not in axis_paths:
-                _fail(path, f"{key}.{k}", f"'{v}' is not an axis path "
-                      f"({', '.join(sorted(axis_paths)) or 'no axes'})")
+                _fail(
+                    path,
+                    f"{key}.{k}",
+                    f"'{v}' is not an axis path ({', '.join(sorted(axis_paths)) or 'no axes'})",
+                )
         if isinstance(f, HeatMap) and f.x == f.y:
             _fail(path, f"{key}.y", "must differ from x")
         if isinstance(f, (HeatMap, Lines)) and f.reduce not in REDUCERS:
@@ -208,8 +225,12 @@ def sweep_hash(path: Path, base_path: Path, full: bool) -> str:
     """sha256 of the sweep file, its base scenario file, the ej-drake version and
     the size (default / --full): results of different sweeps are never mixed."""
     h = hashlib.sha256()
-    for part in (path.read_bytes(), base_path.read_bytes(), ej_drake.__version__.encode(),
-                 b"full" if full else b"default"):
+    for part in (
+        path.read_bytes(),
+        base_path.read_bytes(),
+        ej_drake.__version__.encode(),
+        b"full" if full else b"default",
+    ):
         h.update(len(part).to_bytes(8, "little"))
         h.update(part)
     return h.hexdigest()
@@ -235,15 +256,27 @@ def load_sweep(path: Union[str, Path], full: bool = False) -> LoadedSweep:
     _check_cases(spec, path)
     _check_settings(spec, path)
     edits = pts.edits_from_fragment(spec.set, raw.get("set") or {})
-    case_edits = {c.label: pts.edits_from_fragment(c.set, (raw["cases"][i] or {}).get("set") or {})
-                  for i, c in enumerate(spec.cases)}
+    case_edits = {
+        c.label: pts.edits_from_fragment(c.set, (raw["cases"][i] or {}).get("set") or {})
+        for i, c in enumerate(spec.cases)
+    }
     digest = sweep_hash(path, base_path, full)
-    plan = Plan(key=digest, version=ej_drake.__version__, base_ref=base_ref, edits=edits,
-                case_edits=case_edits, metrics=list(spec.metrics), pendulum=spec.pendulum,
-                diverged_error=spec.diverged_error, settling_band=spec.settling_band,
-                check_interval=spec.check_interval, source=str(path))
-    loaded = LoadedSweep(spec=spec, path=path.resolve(), base_path=base_path, plan=plan,
-                         full=full, hash=digest)
+    plan = Plan(
+        key=digest,
+        version=ej_drake.__version__,
+        base_ref=base_ref,
+        edits=edits,
+        case_edits=case_edits,
+        metrics=list(spec.metrics),
+        pendulum=spec.pendulum,
+        diverged_error=spec.diverged_error,
+        settling_band=spec.settling_band,
+        check_interval=spec.check_interval,
+        source=str(path),
+    )
+    loaded = LoadedSweep(
+        spec=spec, path=path.resolve(), base_path=base_path, plan=plan, full=full, hash=digest
+    )
     _check_points(loaded)
     return loaded
 
@@ -255,12 +288,16 @@ def resolve_sweep_path(name: Union[str, Path]) -> Path:
     p = Path(name)
     if p.is_file():
         return p
-    for candidate in (scenarios_dir() / "sweeps" / str(name),
-                      scenarios_dir() / "sweeps" / f"{name}.yaml"):
+    for candidate in (
+        scenarios_dir() / "sweeps" / str(name),
+        scenarios_dir() / "sweeps" / f"{name}.yaml",
+    ):
         if candidate.is_file():
             return candidate
-    raise FileNotFoundError(f"sweep file '{name}' not found (shipped sweeps: "
-                            f"{', '.join(p.stem for p in sweep_files()) or 'none'})")
+    raise FileNotFoundError(
+        f"sweep file '{name}' not found (shipped sweeps: "
+        f"{', '.join(p.stem for p in sweep_files()) or 'none'})"
+    )
 
 
 def sweep_files() -> List[Path]:
@@ -286,16 +323,21 @@ def _check_points(loaded: LoadedSweep) -> None:
         kind = type(base.scenario.controller).__name__
         for j, m in enumerate(spec.metrics):
             if METRICS[m].needs == "ott" and kind != "OttCompliance":
-                _fail(path, f"metrics[{j}]", f"'{m}' needs an OttCompliance controller; "
-                      + (f"case '{label}' has {kind}" if label else f"the base has {kind}"))
+                _fail(
+                    path,
+                    f"metrics[{j}]",
+                    f"'{m}' needs an OttCompliance controller; "
+                    + (f"case '{label}' has {kind}" if label else f"the base has {kind}"),
+                )
     for i, a in enumerate(spec.axes):  # paths first, on the base with the edits
         if a.path.split(".")[0] == pts.PENDULUM:
             if spec.pendulum is None:
                 _fail(path, f"axes[{i}].path", f"'{a.path}' needs a pendulum: section")
         label = next((c.label for c in spec.cases if a.path not in c.skip_axes), "")
         try:
-            point_scenario(loaded.plan, pts.Point(0, "", label, {}), cache=False,
-                           check=False, probe=a.path)
+            point_scenario(
+                loaded.plan, pts.Point(0, "", label, {}), cache=False, check=False, probe=a.path
+            )
         except ValueError as err:
             _fail(path, f"axes[{i}].path", str(err))
     for p in loaded.points():

@@ -47,11 +47,13 @@ def _settling_time(run, plan) -> float:
 
 def _impact_metric(index):
     """(settling time, impact time, peak error) entry ``index`` of the impact run."""
+
     def fn(run, plan):
         from ej_drake.experiments.keppler import impact_settling
 
-        return impact_settling(run.log, run.episodes or [],
-                               band_deg=math.degrees(plan.settling_band))[index]
+        return impact_settling(
+            run.log, run.episodes or [], band_deg=math.degrees(plan.settling_band)
+        )[index]
 
     return fn
 
@@ -69,8 +71,9 @@ def _ott_task_errors(run):
     n_task = c.task.n_task
     f0 = c.set_point + run.log.desired[-1, :n_task]
     e = c.task.evaluate(run.log.q[-1], f0)[0]
-    return float(np.hypot(e[0], e[1])) if n_task == 3 else float(np.linalg.norm(e[:3])), \
-        float(abs(e[2])) if n_task == 3 else float(np.linalg.norm(e[3:]))
+    return float(np.hypot(e[0], e[1])) if n_task == 3 else float(np.linalg.norm(e[:3])), float(
+        abs(e[2])
+    ) if n_task == 3 else float(np.linalg.norm(e[3:]))
 
 
 def _report_of(run=None, error=None):
@@ -117,7 +120,7 @@ def _local_contraction(run, plan):
         return NAN
     cfg, model = c._config, c.task.model
     task = OttTask(model, cfg.frame, cfg.task, model.plant.ToAutoDiffXd())
-    f0 = c.set_point + run.log.desired[-1, :c.task.n_task]
+    f0 = c.set_point + run.log.desired[-1, : c.task.n_task]
     return float(contraction_at(task, run.log.q[-1], f0, c._K_d))
 
 
@@ -137,51 +140,99 @@ def _energy_margin(run, plan):
     margin = result.get("energy_margin")
     return NAN if margin is None else float(margin)
 
+
 METRICS: Dict[str, Metric] = {
-    "max_error_norm": Metric("rad", "max over time of ||q - q_d|| (measured joints)",
-                             lambda r, p: float(_error_norm(r).max())),
-    "max_error": Metric("rad", "max over time and joints of |q - q_d|",
-                        lambda r, p: float(np.abs(r.log.error).max())),
-    "final_error_norm": Metric("rad", "||q - q_d|| at the end of the run",
-                               lambda r, p: float(_error_norm(r)[-1])),
-    "rms_error_norm": Metric("rad", "root mean square over time of ||q - q_d||",
-                             lambda r, p: float(np.sqrt(np.mean(_error_norm(r) ** 2)))),
-    "settling_time": Metric("s", "time after which every |q - q_d| stays within "
-                            "settling_band (inf: not by the end)", _settling_time),
-    "peak_torque": Metric("Nm", "max over time and joints of the applied |motor torque|",
-                          lambda r, p: float(np.abs(r.log.motor_torque).max())),
+    "max_error_norm": Metric(
+        "rad",
+        "max over time of ||q - q_d|| (measured joints)",
+        lambda r, p: float(_error_norm(r).max()),
+    ),
+    "max_error": Metric(
+        "rad",
+        "max over time and joints of |q - q_d|",
+        lambda r, p: float(np.abs(r.log.error).max()),
+    ),
+    "final_error_norm": Metric(
+        "rad", "||q - q_d|| at the end of the run", lambda r, p: float(_error_norm(r)[-1])
+    ),
+    "rms_error_norm": Metric(
+        "rad",
+        "root mean square over time of ||q - q_d||",
+        lambda r, p: float(np.sqrt(np.mean(_error_norm(r) ** 2))),
+    ),
+    "settling_time": Metric(
+        "s",
+        "time after which every |q - q_d| stays within settling_band (inf: not by the end)",
+        _settling_time,
+    ),
+    "peak_torque": Metric(
+        "Nm",
+        "max over time and joints of the applied |motor torque|",
+        lambda r, p: float(np.abs(r.log.motor_torque).max()),
+    ),
     "energy_margin": Metric(
-        "", "ej-drake check's energy audit of the point's loop (continuous, noise-free): "
+        "",
+        "ej-drake check's energy audit of the point's loop (continuous, noise-free): "
         "minus the largest relative violation of S(t) - S(0) <= supply (>= -0.001 holds; "
-        "NaN without a storage function); a few seconds per point", _energy_margin),
-    "diverged": Metric("", "the run diverged (state not finite or |q - q_d| > "
-                       "diverged_error)", lambda r, p: bool(r.diverged), kind="bool"),
+        "NaN without a storage function); a few seconds per point",
+        _energy_margin,
+    ),
+    "diverged": Metric(
+        "",
+        "the run diverged (state not finite or |q - q_d| > diverged_error)",
+        lambda r, p: bool(r.diverged),
+        kind="bool",
+    ),
     "impact_settling_time": Metric(
-        "s", "after the pendulum's first contact, the time until every link error stays "
+        "s",
+        "after the pendulum's first contact, the time until every link error stays "
         "within settling_band, up to the next contact (inf: not by then)",
-        _impact_metric(0), needs="pendulum"),
-    "impact_time": Metric("s", "time of the pendulum's first contact", _impact_metric(1),
-                          needs="pendulum"),
-    "impact_contacts": Metric("", "number of contact episodes of the pendulum with the arm",
-                              lambda r, p: float(len(r.episodes or [])), needs="pendulum"),
-    "impact_peak_error": Metric("deg", "largest link error after the first contact",
-                                _impact_metric(2), needs="pendulum"),
+        _impact_metric(0),
+        needs="pendulum",
+    ),
+    "impact_time": Metric(
+        "s", "time of the pendulum's first contact", _impact_metric(1), needs="pendulum"
+    ),
+    "impact_contacts": Metric(
+        "",
+        "number of contact episodes of the pendulum with the arm",
+        lambda r, p: float(len(r.episodes or [])),
+        needs="pendulum",
+    ),
+    "impact_peak_error": Metric(
+        "deg", "largest link error after the first contact", _impact_metric(2), needs="pendulum"
+    ),
     "ott_task_error": Metric(
-        "m", "Ott: translational task error |f(q) - f_0| at the end (steady state)",
-        lambda r, p: _ott_task_errors(r)[0], needs="ott"),
+        "m",
+        "Ott: translational task error |f(q) - f_0| at the end (steady state)",
+        lambda r, p: _ott_task_errors(r)[0],
+        needs="ott",
+    ),
     "ott_orientation_error": Metric(
-        "rad", "Ott: orientation task error at the end", lambda r, p: _ott_task_errors(r)[1],
-        needs="ott"),
+        "rad",
+        "Ott: orientation task error at the end",
+        lambda r, p: _ott_task_errors(r)[1],
+        needs="ott",
+    ),
     "ott_contraction": Metric(
-        "", "Ott: sampled sup of the K_b-norm of dT/dx_b, the contraction factor of the "
+        "",
+        "Ott: sampled sup of the K_b-norm of dT/dx_b, the contraction factor of the "
         "base estimate T (8) (< 1: a contraction); also for a refused controller",
-        _contraction, needs="ott", on_error=_contraction_err),
+        _contraction,
+        needs="ott",
+        on_error=_contraction_err,
+    ),
     "ott_alpha": Metric(
-        "", "Ott: alpha_g + alpha_c, the sampled Assumption 1-2 bound (< 1: the controller "
-        "builds); also for a refused controller", _alpha, needs="ott",
-        on_error=_alpha_on_error),
+        "",
+        "Ott: alpha_g + alpha_c, the sampled Assumption 1-2 bound (< 1: the controller "
+        "builds); also for a refused controller",
+        _alpha,
+        needs="ott",
+        on_error=_alpha_on_error,
+    ),
     "ott_local_contraction": Metric(
-        "", "Ott: K_b-norm of dT/dx_b at the final state", _local_contraction, needs="ott"),
+        "", "Ott: K_b-norm of dT/dx_b at the final state", _local_contraction, needs="ott"
+    ),
 }
 
 

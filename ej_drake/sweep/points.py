@@ -81,7 +81,8 @@ def _retyped(current, cls):
     new = cls()
     if current is not None and dataclasses.is_dataclass(current) and dataclasses.is_dataclass(new):
         shared = {f.name for f in dataclasses.fields(new)} & {
-            f.name for f in dataclasses.fields(current)}
+            f.name for f in dataclasses.fields(current)
+        }
         for name in shared:
             setattr(new, name, copy.deepcopy(getattr(current, name)))
     return new
@@ -140,8 +141,10 @@ def resolve(root, path: str) -> Tuple[Any, Any, Any]:
             return obj, part, fields[part]
         hint, obj = fields[part], getattr(obj, part)
         if obj is None:
-            raise ValueError(f"{'.'.join(parts[:k + 1])} is not set in the scenario "
-                             "(None); give it in the sweep's set: first")
+            raise ValueError(
+                f"{'.'.join(parts[: k + 1])} is not set in the scenario "
+                "(None); give it in the sweep's set: first"
+            )
     raise AssertionError("unreachable")
 
 
@@ -168,8 +171,10 @@ def convert(value: float, hint, current) -> Any:
     if origin in (list, typing.List):
         (item,) = typing.get_args(hint) or (float,)
         return [convert(value, item, None)]
-    raise ValueError(f"is a {getattr(hint, '__name__', hint)} field; axes set numbers "
-                     "(use a case's set: to change it)")
+    raise ValueError(
+        f"is a {getattr(hint, '__name__', hint)} field; axes set numbers "
+        "(use a case's set: to change it)"
+    )
 
 
 def set_path(root, path: str, value: float) -> None:

@@ -34,8 +34,7 @@ def _command(loaded) -> str:
     from ej_drake.sweep.load import sweep_files
 
     shipped = {p.resolve() for p in sweep_files()}
-    name = (f"diagrams/sweeps/{loaded.path.name}" if loaded.path in shipped
-            else str(loaded.path))
+    name = f"diagrams/sweeps/{loaded.path.name}" if loaded.path in shipped else str(loaded.path)
     return f"ej-drake sweep {name}" + (" --full" if loaded.full else "")
 
 
@@ -48,8 +47,7 @@ def _stats(values) -> str:
     vals = np.array([v for v in values if v is not None and not math.isnan(v)], float)
     if not vals.size:
         return "-"
-    return f"{_fmt(float(vals.min()))} / {_fmt(float(np.median(vals)))} / " \
-           f"{_fmt(float(vals.max()))}"
+    return f"{_fmt(float(vals.min()))} / {_fmt(float(np.median(vals)))} / {_fmt(float(vals.max()))}"
 
 
 def _axes_text(loaded) -> str:
@@ -75,8 +73,11 @@ def write_section(loaded, table, out: Path, figures: List[dict], runs: List[dict
     lines = [f"## Sweep: {loaded.title}", ""]
     if spec.description:
         lines += [" ".join(spec.description.split()), ""]
-    worker_s = sum(r.get("wall_time") or 0.0 for r in rows
-                   if isinstance(r.get("wall_time"), float) and math.isfinite(r["wall_time"]))
+    worker_s = sum(
+        r.get("wall_time") or 0.0
+        for r in rows
+        if isinstance(r.get("wall_time"), float) and math.isfinite(r["wall_time"])
+    )
     lines += [
         f"`{_command(loaded)}` ({size}): base scenario `{spec.base}`, "
         + (f"{len(cases)} case(s) x " if spec.cases else "")
@@ -91,15 +92,25 @@ def write_section(loaded, table, out: Path, figures: List[dict], runs: List[dict
     metrics = columns(loaded.plan)
     numeric = [m for m in metrics if METRICS[m].kind == "float"]
     head = ["case", "points", "ok", "diverged", "failed"] + [
-        f"{m} ({METRICS[m].unit})" if METRICS[m].unit else m for m in numeric]
-    lines += ["Per case: point counts, and each metric's min / median / max over the "
-              "points that have a value.", "",
-              "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        f"{m} ({METRICS[m].unit})" if METRICS[m].unit else m for m in numeric
+    ]
+    lines += [
+        "Per case: point counts, and each metric's min / median / max over the "
+        "points that have a value.",
+        "",
+        "| " + " | ".join(head) + " |",
+        "|" + "---|" * len(head),
+    ]
     for c in cases:
         sub = [r for r in rows if r["case"] == c]
         counts = Counter(r["status"] for r in sub)
-        cells = [c or "(base)", str(len(sub)), str(counts["ok"]), str(counts["diverged"]),
-                 str(counts["failed"])] + [_stats([r.get(m) for r in sub]) for m in numeric]
+        cells = [
+            c or "(base)",
+            str(len(sub)),
+            str(counts["ok"]),
+            str(counts["diverged"]),
+            str(counts["failed"]),
+        ] + [_stats([r.get(m) for r in sub]) for m in numeric]
         lines.append("| " + " | ".join(x.replace("|", "\\|") for x in cells) + " |")
     bounds = []
     for k, f in enumerate(figures, 1):
@@ -107,31 +118,49 @@ def write_section(loaded, table, out: Path, figures: List[dict], runs: List[dict
             continue
         if "boundary" in f:
             what = ", ".join(f"{c or '(base)'} {a} of {n}" for c, (a, n) in f["boundary"].items())
-            bounds.append(f"- Figure {k} ({f['metric']} > {f['threshold']:g}, "
-                          f"{'points' if mc else 'cells'} above the line): {what or 'no data'}.")
+            bounds.append(
+                f"- Figure {k} ({f['metric']} > {f['threshold']:g}, "
+                f"{'points' if mc else 'cells'} above the line): {what or 'no data'}."
+            )
         if "crossings" in f:
-            what = ", ".join(f"{c}: {'none' if x is None else f'{x:.3g}'}"
-                             for c, x in f["crossings"].items())
-            bounds.append(f"- Figure {k} (where {f['metric']} crosses {f['threshold']:g}): "
-                          f"{what or 'no data'}.")
+            what = ", ".join(
+                f"{c}: {'none' if x is None else f'{x:.3g}'}" for c, x in f["crossings"].items()
+            )
+            bounds.append(
+                f"- Figure {k} (where {f['metric']} crosses {f['threshold']:g}): "
+                f"{what or 'no data'}."
+            )
     if bounds:
         lines += ["", "Boundaries (thresholds fixed in the sweep file before the run):", ""]
         lines += bounds
     base = str(loaded.base_path)
-    bad = Counter((r["case"], r["status"],
-                   _short((r.get("error") or "").replace(base, loaded.base_path.name)))
-                  for r in rows if r["status"] != "ok")
+    bad = Counter(
+        (
+            r["case"],
+            r["status"],
+            _short((r.get("error") or "").replace(base, loaded.base_path.name)),
+        )
+        for r in rows
+        if r["status"] != "ok"
+    )
     if bad:
-        lines += ["", "Points that did not run to a normal end (status, reason; "
-                  "the table has every reason in full):", ""]
+        lines += [
+            "",
+            "Points that did not run to a normal end (status, reason; "
+            "the table has every reason in full):",
+            "",
+        ]
         for (c, status, why), n in bad.most_common(8):
             lines.append(f"- {n} x {status}{f' ({c})' if c else ''}: {why}")
         if len(bad) > 8:
             lines.append(f"- ... and {len(bad) - 8} other reasons")
     for k, f in enumerate(figures, 1):
         lines += ["", f"![Figure {k}]({f['file']})", "", f"*Figure {k}: {f['caption']}.*"]
-    lines += ["", f"Table: [{PARQUET}]({PARQUET}), [{CSV}]({CSV}) (one row per point: axis "
-              "values, metrics, status, error, simulated and wall time, worker)."]
+    lines += [
+        "",
+        f"Table: [{PARQUET}]({PARQUET}), [{CSV}]({CSV}) (one row per point: axis "
+        "values, metrics, status, error, simulated and wall time, worker).",
+    ]
     text = "\n".join(lines) + "\n"
     (Path(out) / SECTION).write_text(text)
     return text

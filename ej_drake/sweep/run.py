@@ -59,8 +59,9 @@ def _target(path: str, scenario, pendulum):
     return scenario, path
 
 
-def point_scenario(plan, point, cache: bool = True, check: bool = True,
-                   probe: Optional[str] = None):
+def point_scenario(
+    plan, point, cache: bool = True, check: bool = True, probe: Optional[str] = None
+):
     """(LoadedScenario, Pendulum or None) of a point: the base with the sweep's and
     the case's edits and the point's axis values, checked like a scenario file.
     ``probe``: only check that this axis path names a numeric field (ValueError
@@ -154,8 +155,10 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
                 diverged, reason = True, f"state not finite at t = {ctx.get_time():.3f} s"
             elif e.size and np.abs(e).max() > plan.diverged_error:
                 diverged = True
-                reason = (f"link error {np.abs(e).max():.3g} rad > {plan.diverged_error:g} rad "
-                          f"at t = {ctx.get_time():.3f} s; stopped")
+                reason = (
+                    f"link error {np.abs(e).max():.3g} rad > {plan.diverged_error:g} rad "
+                    f"at t = {ctx.get_time():.3f} s; stopped"
+                )
             if diverged:
                 break
     except RuntimeError as err:  # Drake's integrators give up on a blown-up state
@@ -192,8 +195,10 @@ def run_point(plan, point) -> dict:
     run, error = None, None
     try:
         if plan.version != ej_drake.__version__:
-            raise RuntimeError(f"this worker runs ej-drake {ej_drake.__version__}, the "
-                               f"sweep was started with {plan.version}")
+            raise RuntimeError(
+                f"this worker runs ej-drake {ej_drake.__version__}, the "
+                f"sweep was started with {plan.version}"
+            )
         loaded, pendulum = point_scenario(plan, point)
         run = simulate_point(loaded, pendulum, plan)
     except Exception as err:  # a row with its reason, never the end of the sweep
@@ -212,8 +217,11 @@ def run_point(plan, point) -> dict:
         row["status"], row["error"] = "diverged", run.reason or "diverged"
     else:
         row["status"], row["error"] = "ok", ""
-    row["sim_time"] = float(run.log.t[-1] - run.log.t[0]) if (
-        run is not None and len(run.log.t)) else float("nan")
+    row["sim_time"] = (
+        float(run.log.t[-1] - run.log.t[0])
+        if (run is not None and len(run.log.t))
+        else float("nan")
+    )
     row["wall_time"] = time.perf_counter() - t0
     row["worker"] = _worker_name()
     return row

@@ -57,17 +57,28 @@ class ResultStore:
                     f"{str(m.get('hash'))[:12]}); this sweep ({ld.path.name}, "
                     f"{'full' if ld.full else 'default'} size) has hash {ld.hash[:12]}: the "
                     "sweep file, its base scenario, the size or the version changed. Use "
-                    "another --out, or delete the folder to start over")
+                    "another --out, or delete the folder to start over"
+                )
             return
         if (self.out / ROWS).exists():
-            raise SweepFolderError(f"{self.out} has {ROWS} but no {MANIFEST}; not resuming "
-                                   "rows of an unknown sweep (use another --out)")
-        path.write_text(json.dumps({
-            "sweep": str(ld.path), "base": str(ld.base_path), "hash": ld.hash,
-            "size": "full" if ld.full else "default", "ej_drake": ej_drake.__version__,
-            "points": len(ld.points()),
-            "created": datetime.datetime.now().isoformat(timespec="seconds"),
-        }, indent=2))
+            raise SweepFolderError(
+                f"{self.out} has {ROWS} but no {MANIFEST}; not resuming "
+                "rows of an unknown sweep (use another --out)"
+            )
+        path.write_text(
+            json.dumps(
+                {
+                    "sweep": str(ld.path),
+                    "base": str(ld.base_path),
+                    "hash": ld.hash,
+                    "size": "full" if ld.full else "default",
+                    "ej_drake": ej_drake.__version__,
+                    "points": len(ld.points()),
+                    "created": datetime.datetime.now().isoformat(timespec="seconds"),
+                },
+                indent=2,
+            )
+        )
 
     def _read_rows(self) -> Dict[str, dict]:
         path = self.out / ROWS
@@ -100,10 +111,18 @@ class ResultStore:
         rows = [self.rows[p.id] for p in points if p.id in self.rows]
         cols = {"point_id": pa.string(), "index": pa.int64(), "case": pa.string()}
         cols.update({a: pa.float64() for a in axes})
-        cols.update({m: pa.bool_() if metric_kinds[m] == "bool" else pa.float64()
-                     for m in metric_columns})
-        cols.update({"status": pa.string(), "error": pa.string(), "sim_time": pa.float64(),
-                     "wall_time": pa.float64(), "worker": pa.string()})
+        cols.update(
+            {m: pa.bool_() if metric_kinds[m] == "bool" else pa.float64() for m in metric_columns}
+        )
+        cols.update(
+            {
+                "status": pa.string(),
+                "error": pa.string(),
+                "sim_time": pa.float64(),
+                "wall_time": pa.float64(),
+                "worker": pa.string(),
+            }
+        )
         data = {}
         for name, typ in cols.items():
             values = [r.get(name) for r in rows]

@@ -50,8 +50,9 @@ def _check_filter_params(natural_frequency, damping_ratio, where):
 
     w, z = float(natural_frequency), float(damping_ratio)
     if not (w > 0 and math.isfinite(w)):
-        raise ScenarioError(f"{where}: got {w}", key="natural_frequency",
-                            allowed="finite and > 0, in rad/s")
+        raise ScenarioError(
+            f"{where}: got {w}", key="natural_frequency", allowed="finite and > 0, in rad/s"
+        )
     if not (z > 0 and math.isfinite(z)):
         raise ScenarioError(f"{where}: got {z}", key="damping_ratio", allowed="finite and > 0")
     return w, z
@@ -135,8 +136,9 @@ def FilteredStepSource_(T):
         ``ToAutoDiffXd()`` (not to Expression).
         """
 
-        def _construct(self, start, goal, t0, natural_frequency=1.0, damping_ratio=1.0,
-                       converter=None):
+        def _construct(
+            self, start, goal, t0, natural_frequency=1.0, damping_ratio=1.0, converter=None
+        ):
             LeafSystem_[T].__init__(self, converter=converter)
             start = np.asarray(start, dtype=float).reshape(-1)
             goal = np.asarray(goal, dtype=float).reshape(-1)
@@ -152,20 +154,31 @@ def FilteredStepSource_(T):
             )
             self.num_joints = start.size
             self.DeclareVectorOutputPort(
-                "desired", 5 * self.num_joints, self._calc_desired,
+                "desired",
+                5 * self.num_joints,
+                self._calc_desired,
                 prerequisites_of_calc={self.time_ticket()},
             )
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(
-                self, other.start, other.goal, other.t0, other.natural_frequency,
-                other.damping_ratio, converter=converter,
+                self,
+                other.start,
+                other.goal,
+                other.t0,
+                other.natural_frequency,
+                other.damping_ratio,
+                converter=converter,
             )
 
         def _calc_desired(self, context, output):
             y = filtered_step_desired(
-                context.get_time(), self.start, self.goal, self.t0,
-                self.natural_frequency, self.damping_ratio,
+                context.get_time(),
+                self.start,
+                self.goal,
+                self.t0,
+                self.natural_frequency,
+                self.damping_ratio,
             )
             if T is not float:
                 y = np.array([v if isinstance(v, T) else T(float(v)) for v in y], dtype=object)

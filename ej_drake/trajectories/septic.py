@@ -86,20 +86,29 @@ def _check_via_points(times, positions, num_joints: Optional[int], where: str):
     if len(times) == 0:
         raise bad("times", "at least one via point is needed (times is empty)")
     if len(positions) != len(times):
-        raise bad("positions", f"{len(times)} times but {len(positions)} positions rows",
-                  "one row per via point")
+        raise bad(
+            "positions",
+            f"{len(times)} times but {len(positions)} positions rows",
+            "one row per via point",
+        )
     n = num_joints if num_joints is not None else len(positions[0])
     for i, row in enumerate(positions):
         if len(row) != n:
-            raise bad(f"positions[{i}]", f"via point {i} (t = {times[i]:g} s) has "
-                      f"{len(row)} entries", f"{n}, one per joint")
+            raise bad(
+                f"positions[{i}]",
+                f"via point {i} (t = {times[i]:g} s) has {len(row)} entries",
+                f"{n}, one per joint",
+            )
     for i, t in enumerate(times):
         if not np.isfinite(t):
             raise bad(f"times[{i}]", f"{t} is not finite")
     for i in range(1, len(times)):
         if not times[i] > times[i - 1]:
-            raise bad("times", f"times[{i}] = {times[i]:g} s <= times[{i - 1}] = "
-                      f"{times[i - 1]:g} s", "strictly increasing")
+            raise bad(
+                "times",
+                f"times[{i}] = {times[i]:g} s <= times[{i - 1}] = {times[i - 1]:g} s",
+                "strictly increasing",
+            )
     P = np.array(positions, dtype=float).reshape(len(times), n)
     if not np.all(np.isfinite(P)):
         i = int(np.argwhere(~np.isfinite(P))[0, 0])

@@ -168,8 +168,7 @@ def resolve_data_file(file: str, base_dir: Optional[str] = None) -> str:
     tried.append(str(pkg))
     if pkg.is_file():
         return str(pkg)
-    raise MissingFileError(f"ViaPointsFile.file: {file!r} not found; tried {tried}",
-                           key="file")
+    raise MissingFileError(f"ViaPointsFile.file: {file!r} not found; tried {tried}", key="file")
 
 
 def load_via_points_file(file: str, base_dir: Optional[str] = None) -> ViaPoints:
@@ -187,8 +186,9 @@ def _check_len(values, n, what):
     field (``what`` is "Spec.field")."""
     key = what.rsplit(".", 1)[-1]
     if len(values) != n:
-        raise ScenarioError(f"{what} has {len(values)} entries", key=key,
-                            allowed=f"{n}, one per measured joint")
+        raise ScenarioError(
+            f"{what} has {len(values)} entries", key=key, allowed=f"{n}, one per measured joint"
+        )
     arr = np.asarray(values, dtype=float)
     if not np.all(np.isfinite(arr)):
         raise ScenarioError(f"{what} has a non-finite entry", key=key, allowed="finite")
@@ -234,16 +234,26 @@ def make_trajectory_source(spec, num_joints: int, base_dir: Optional[str] = None
         if hu is not None and not (math.isfinite(hu) and hu >= times[-1]):
             raise ScenarioError(
                 f"{where}: hold_until = {hu:g} s is before the last via point "
-                f"times[{len(times) - 1}] = {times[-1]:g} s", key="hold_until",
-                allowed="finite and >= the last via point's time")
+                f"times[{len(times) - 1}] = {times[-1]:g} s",
+                key="hold_until",
+                allowed="finite and >= the last via point's time",
+            )
         t_end = hu if (hu is not None and hu > times[-1]) else times[-1] + DEFAULT_HOLD_AFTER
         t_start = 0.0 if times[0] > 0 else None
         pp = septic_via_point_trajectory(times, P, t_start=t_start, t_end=t_end, num_joints=n)
         system = desired_source_from_trajectory(pp, name="via_point_trajectory")
         info = TrajectoryInfo(
-            kind="via_points", num_joints=n, q_initial=P[0].copy(), q_final=P[-1].copy(),
-            t_start=float(times[0]), t_end=float(pp.end_time()), trajectory=pp,
-            via_times=times, via_positions=P, source_file=source_file, spec=spec,
+            kind="via_points",
+            num_joints=n,
+            q_initial=P[0].copy(),
+            q_final=P[-1].copy(),
+            t_start=float(times[0]),
+            t_end=float(pp.end_time()),
+            trajectory=pp,
+            via_times=times,
+            via_positions=P,
+            source_file=source_file,
+            spec=spec,
         )
         return system, info
 
@@ -252,11 +262,15 @@ def make_trajectory_source(spec, num_joints: int, base_dir: Optional[str] = None
         goal = _check_len(spec.goal, n, "FilteredStep.goal")
         if not math.isfinite(spec.t0):
             raise ScenarioError(f"got {spec.t0}", key="t0", allowed="finite, in s")
-        system = FilteredStepSource(start, goal, spec.t0, spec.natural_frequency,
-                                    spec.damping_ratio)
+        system = FilteredStepSource(
+            start, goal, spec.t0, spec.natural_frequency, spec.damping_ratio
+        )
         system.set_name("filtered_step")
         info = TrajectoryInfo(
-            kind="filtered_step", num_joints=n, q_initial=start, q_final=goal,
+            kind="filtered_step",
+            num_joints=n,
+            q_initial=start,
+            q_final=goal,
             t_start=float(spec.t0),
             t_end=float(spec.t0 + 10.0 / (spec.damping_ratio * spec.natural_frequency)),
             spec=spec,
@@ -264,11 +278,21 @@ def make_trajectory_source(spec, num_joints: int, base_dir: Optional[str] = None
         return system, info
 
     if isinstance(spec, Hold):
-        q = (np.zeros(n) if len(spec.positions) == 0
-             else _check_len(spec.positions, n, "Hold.positions"))
+        q = (
+            np.zeros(n)
+            if len(spec.positions) == 0
+            else _check_len(spec.positions, n, "Hold.positions")
+        )
         system = hold_source(q)
-        info = TrajectoryInfo(kind="hold", num_joints=n, q_initial=q, q_final=q.copy(),
-                              t_start=0.0, t_end=0.0, spec=spec)
+        info = TrajectoryInfo(
+            kind="hold",
+            num_joints=n,
+            q_initial=q,
+            q_final=q.copy(),
+            t_start=0.0,
+            t_end=0.0,
+            spec=spec,
+        )
         return system, info
 
     raise TypeError(

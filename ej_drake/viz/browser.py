@@ -54,8 +54,9 @@ def _complete_png(path: Path) -> bool:
 def _run_chromium(cmd, timeout: float):
     """(exit code or None if killed after ``timeout``, stderr) of one Chromium run,
     in its own process group so that a hang leaves no browser behind."""
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+    proc = subprocess.Popen(
+        cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
     try:
         _, err = proc.communicate(timeout=timeout)
         return proc.returncode, err
@@ -91,11 +92,20 @@ def screenshot(
         if png.exists():
             png.unlink()
         profile = tempfile.mkdtemp(prefix="ej_drake_chromium_")
-        cmd = [exe, "--headless", "--disable-gpu", "--disable-background-networking",
-               "--disable-component-update", "--disable-sync", "--no-first-run",
-               "--hide-scrollbars", f"--user-data-dir={profile}", f"--screenshot={png}",
-               f"--window-size={int(window[0])},{int(window[1])}",
-               f"--virtual-time-budget={int(virtual_time_ms)}"]
+        cmd = [
+            exe,
+            "--headless",
+            "--disable-gpu",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--no-first-run",
+            "--hide-scrollbars",
+            f"--user-data-dir={profile}",
+            f"--screenshot={png}",
+            f"--window-size={int(window[0])},{int(window[1])}",
+            f"--virtual-time-budget={int(virtual_time_ms)}",
+        ]
         if hasattr(os, "geteuid") and os.geteuid() == 0:
             cmd.insert(1, "--no-sandbox")  # Chromium refuses to run as root with the sandbox
         try:
@@ -104,7 +114,9 @@ def screenshot(
             shutil.rmtree(profile, ignore_errors=True)
         if _complete_png(png):
             return png
-        failures.append(f"{'killed after %g s' % timeout if code is None else f'exit {code}'}: "
-                        + err[-1500:])
-    raise RuntimeError(f"chromium wrote no screenshot of {html} in {len(failures)} run(s): "
-                       + " | ".join(failures))
+        failures.append(
+            f"{'killed after %g s' % timeout if code is None else f'exit {code}'}: " + err[-1500:]
+        )
+    raise RuntimeError(
+        f"chromium wrote no screenshot of {html} in {len(failures)} run(s): " + " | ".join(failures)
+    )

@@ -26,8 +26,12 @@ class DiagramPicture:
 
 
 def _render(dot_exe: str, source: Path, target: Path, fmt: str, timeout: float) -> None:
-    proc = subprocess.run([dot_exe, f"-T{fmt}", str(source), "-o", str(target)],
-                          capture_output=True, text=True, timeout=timeout)
+    proc = subprocess.run(
+        [dot_exe, f"-T{fmt}", str(source), "-o", str(target)],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+    )
     if proc.returncode != 0 or not target.is_file():
         raise RuntimeError(f"dot -T{fmt} {source} failed ({proc.returncode}): {proc.stderr}")
 
@@ -56,8 +60,10 @@ def save_diagram_picture(
     dot_path.write_text(diagram.GetGraphvizString(max_depth=max_depth))
     exe = dot_exe or shutil.which("dot")
     if exe is None:
-        return DiagramPicture(dot_path, note="Graphviz `dot` not found (apt-get install "
-                              "graphviz); wrote the .dot file only")
+        return DiagramPicture(
+            dot_path,
+            note="Graphviz `dot` not found (apt-get install graphviz); wrote the .dot file only",
+        )
     png = stem.with_suffix(".png")
     _render(exe, dot_path, png, "png", timeout)
     svg = None

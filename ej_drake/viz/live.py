@@ -42,8 +42,7 @@ def start_live_meshcat(stream=None, host: str = "localhost"):
     with drake_info_silenced():
         meshcat = Meshcat(params)
     stream = sys.stdout if stream is None else stream
-    print(f"Meshcat: {meshcat.web_url()} (live: open it in a browser)", file=stream,
-          flush=True)
+    print(f"Meshcat: {meshcat.web_url()} (live: open it in a browser)", file=stream, flush=True)
     return meshcat
 
 
@@ -66,10 +65,15 @@ class LiveRun:
     built: object
 
 
-def run_live(loaded, meshcat, duration: Optional[float] = None, *,
-             realtime_rate: float = REALTIME_RATE,
-             progress: Optional[Callable[[float, float], None]] = None,
-             **build_kwargs) -> LiveRun:
+def run_live(
+    loaded,
+    meshcat,
+    duration: Optional[float] = None,
+    *,
+    realtime_rate: float = REALTIME_RATE,
+    progress: Optional[Callable[[float, float], None]] = None,
+    **build_kwargs,
+) -> LiveRun:
     """Simulate ``loaded`` with a MeshcatVisualizer on ``meshcat``: the browser shows
     the robot as it moves (at ``realtime_rate``; 0 = as fast as possible) and the run
     is recorded and published, so it can be replayed from the browser's Animation
@@ -89,8 +93,14 @@ def run_live(loaded, meshcat, duration: Optional[float] = None, *,
     return LiveRun(log, built)
 
 
-def run_live_files(loaded, meshcat, out: Path, duration: Optional[float] = None,
-                   replay: bool = False, quiet: bool = False) -> dict:
+def run_live_files(
+    loaded,
+    meshcat,
+    out: Path,
+    duration: Optional[float] = None,
+    replay: bool = False,
+    quiet: bool = False,
+) -> dict:
     """:func:`run_live`, then the files of a plain ``ej-drake run`` (metrics.json,
     run.npz, tracking.png, torques.png; replay.html from the live recording with
     ``replay``) in ``out``. Returns the metrics."""
@@ -102,8 +112,7 @@ def run_live_files(loaded, meshcat, out: Path, duration: Optional[float] = None,
     out.mkdir(parents=True, exist_ok=True)
     bar = None if quiet else ProgressBar(loaded.name)
     try:
-        log = run_live(loaded, meshcat, duration,
-                       progress=None if bar is None else bar.update).log
+        log = run_live(loaded, meshcat, duration, progress=None if bar is None else bar.update).log
     finally:
         if bar is not None:
             bar.close()
@@ -115,8 +124,12 @@ def run_live_files(loaded, meshcat, out: Path, duration: Optional[float] = None,
 def serve_until_interrupted(meshcat, stream=None, poll: float = 0.2) -> None:
     """Keep ``meshcat`` serving until Ctrl-C (SIGINT); then return quietly."""
     stream = sys.stderr if stream is None else stream
-    print("Meshcat keeps serving (the run replays from the browser's Animation controls); "
-          "Ctrl-C to stop", file=stream, flush=True)
+    print(
+        "Meshcat keeps serving (the run replays from the browser's Animation controls); "
+        "Ctrl-C to stop",
+        file=stream,
+        flush=True,
+    )
     try:
         while True:
             time.sleep(poll)
@@ -184,7 +197,13 @@ def replay_iframe(replay, height: int = 420):
 
     if hasattr(replay, "path"):
         replay = replay.path
-    text = Path(replay).read_text() if isinstance(replay, Path) or (
-        isinstance(replay, str) and not replay.lstrip().startswith("<")) else str(replay)
-    return HTML(f'<div><iframe srcdoc="{html.escape(text, quote=True)}" width="100%" '
-                f'height="{int(height)}" style="border: 1px solid #ccc"></iframe></div>')
+    text = (
+        Path(replay).read_text()
+        if isinstance(replay, Path)
+        or (isinstance(replay, str) and not replay.lstrip().startswith("<"))
+        else str(replay)
+    )
+    return HTML(
+        f'<div><iframe srcdoc="{html.escape(text, quote=True)}" width="100%" '
+        f'height="{int(height)}" style="border: 1px solid #ccc"></iframe></div>'
+    )

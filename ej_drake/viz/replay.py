@@ -127,8 +127,14 @@ def record_replay(
     if exaggerate == 1.0:
         meshcat = make_meshcat()
         _set_camera(meshcat, camera)
-        built = build_scenario(loaded, meshcat=meshcat, add_environment=add_environment,
-                               extra=extra, controller=controller, duration=duration)
+        built = build_scenario(
+            loaded,
+            meshcat=meshcat,
+            add_environment=add_environment,
+            extra=extra,
+            controller=controller,
+            duration=duration,
+        )
         built.visualizer.StartRecording(False)
         log = simulate(built, duration=duration, progress=progress)
         built.visualizer.StopRecording()
@@ -136,15 +142,25 @@ def record_replay(
         save_replay(meshcat, out_path)
         return Replay(out_path, out_path.stat().st_size, log, built)
 
-    built = build_scenario(loaded, add_environment=add_environment, extra=extra,
-                           controller=controller, duration=duration)
+    built = build_scenario(
+        loaded,
+        add_environment=add_environment,
+        extra=extra,
+        controller=controller,
+        duration=duration,
+    )
     log, positions = _simulate_with_positions(built, duration, progress)
     lay = built.plant.layout
     passive = np.asarray(lay.q_start, int)[np.asarray(lay.passive, int)]
     replay_positions(
-        built.plant.robot, log.t, positions, out_path,
-        payload=loaded.scenario.payload, add_environment=add_environment,
-        scale={int(i): exaggerate for i in passive}, camera=camera,
+        built.plant.robot,
+        log.t,
+        positions,
+        out_path,
+        payload=loaded.scenario.payload,
+        add_environment=add_environment,
+        scale={int(i): exaggerate for i in passive},
+        camera=camera,
         reference_plant=built.plant.plant,
     )
     names = tuple(lay.names[i] for i in lay.passive)
@@ -222,7 +238,8 @@ def replay_positions(
     # The simulated plant may hold rotor bodies after the links (the discrete plant);
     # they are not drawn.
     if reference_plant is not None and list(reference_plant.GetPositionNames())[
-            : plant.num_positions()] != list(plant.GetPositionNames()):
+        : plant.num_positions()
+    ] != list(plant.GetPositionNames()):
         raise ValueError("the drawing plant's positions differ from the simulated plant's")
     for i, factor in (scale or {}).items():
         Q[:, i] *= factor
@@ -231,8 +248,9 @@ def replay_positions(
     source = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(t, Q.T)))
     to_pose = builder.AddSystem(MultibodyPositionToGeometryPose(plant))
     builder.Connect(source.get_output_port(), to_pose.get_input_port())
-    builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(
-        plant.get_source_id()))
+    builder.Connect(
+        to_pose.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id())
+    )
     meshcat = make_meshcat()
     _set_camera(meshcat, camera)
     params = MeshcatVisualizerParams()
