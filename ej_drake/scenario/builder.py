@@ -66,6 +66,9 @@ class BuiltScenario:
     # Columns of the run logger (loggers[RUN_LOG]) holding "state", "desired" and
     # "motor_torque" (log_data).
     log_blocks: Dict[str, slice] = dataclasses.field(default_factory=dict)
+    # id(root context) -> (context, LogStore): the samples a long run's logger moved
+    # to disk (ej_drake.scenario.run.drain_log); read back by collect_log.
+    log_streams: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     def log_data(self, name: str, context):
         """(sample times (N,), data (N, size)) of a logged signal: "state",

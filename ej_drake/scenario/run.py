@@ -4,13 +4,25 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from ej_drake.errors import ScenarioError, SimulationDiverged
-from ej_drake.scenario.builder import BuiltScenario
+from ej_drake.scenario.builder import RUN_LOG, BuiltScenario
+from ej_drake.scenario.logstore import LogStore, write_error
+
+#: Fields of a RunLog that are time series (rows = samples), in file order.
+SERIES = ("t", "q", "v", "theta", "theta_dot", "desired", "motor_torque", "spring_torque")
+
+#: Bytes the run logger may hold in memory before its samples move to disk (a
+#: :class:`~ej_drake.scenario.logstore.LogStore`); runs that log less stay in memory.
+LOG_CHUNK_BYTES = 4 * 2**20
+
+#: Rows per block when the package itself passes over a log (metrics, plots, npz).
+BLOCK_ROWS = 16384
 
 
 @dataclasses.dataclass
@@ -22,6 +34,12 @@ class RunLog:
     applied (after sampling and saturation), spring_torque (N, n_e) the transmitted
     torque psi(phi) + d_s phi_dot (Nm), and
     ``measured`` (indices of the measured joints in q).
+
+    A long run's series live on disk (``store``, a
+    :class:`~ej_drake.scenario.logstore.LogStore`; the run logger moved its samples
+    there every :data:`LOG_CHUNK_BYTES`): the attributes are then read-only memory
+    maps, ndarrays that read lazily. :meth:`blocks` passes over a log in row blocks
+    without holding it in memory; :meth:`save_npz` writes it the same way.
     """
 
     t: np.ndarray
@@ -35,6 +53,8 @@ class RunLog:
     measured: np.ndarray
     joint_names: list
     wall_time: float = 0.0
+    # The files behind a long run's series (None: every series is in memory).
+    store: Optional[LogStore] = dataclasses.field(default=None, repr=False, compare=False)
 
     @property
     def q_d(self) -> np.ndarray:
@@ -45,12 +65,63 @@ class RunLog:
         """Link tracking error q_m - q_d (N, n_m)."""
         return self.q[:, self.measured] - self.q_d
 
+    def __len__(self) -> int:
+        return len(self.t)
+
+    def _stored(self, name: str) -> bool:
+        """True if series ``name`` is (a prefix of) the store's file, unchanged."""
+        if self.store is None or self.store.rows == 0:
+            return False
+        a = getattr(self, name)
+        return isinstance(a, np.memmap) and np.shares_memory(a, self.store.mapped(name))
+
+    def blocks(self, names=SERIES, rows: int = BLOCK_ROWS):
+        """Yield (start, {name: rows [start, start + rows) of that series}) over the
+        whole log; series on disk are read from their files, block by block."""
+        n = len(self.t)
+        stored = {name: self._stored(name) for name in names}
+        for start in range(0, max(n, 1), rows):
+            stop = min(n, start + rows)
+            yield (
+                start,
+                {
+                    name: self.store.read(name, start, stop)
+                    if stored[name]
+                    else getattr(self, name)[start:stop]
+                    for name in names
+                },
+            )
+
+    def head(self, n: int) -> "RunLog":
+        """The first ``n`` samples (views, no copy)."""
+        return dataclasses.replace(self, **{k: getattr(self, k)[:n] for k in SERIES})
+
     def save_npz(self, path) -> None:
-        np.savez_compressed(
-            path,
-            **{k: v for k, v in dataclasses.asdict(self).items() if isinstance(v, np.ndarray)},
-            joint_names=np.array(self.joint_names),
-        )
+        """Write the log as a compressed ``.npz`` (``np.load`` reads it: one array per
+        series plus ``measured`` and ``joint_names``), block by block."""
+        import zipfile
+
+        path = Path(path)
+        try:
+            with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
+                for name in SERIES:
+                    a = getattr(self, name)
+                    with zf.open(f"{name}.npy", "w", force_zip64=True) as f:
+                        header = np.lib.format.header_data_from_array_1_0(
+                            np.empty((0,) + a.shape[1:], dtype=a.dtype)
+                        )
+                        header["shape"] = a.shape
+                        np.lib.format.write_array_header_1_0(f, header)
+                        for _, block in self.blocks((name,)):
+                            f.write(np.ascontiguousarray(block[name], dtype=a.dtype).tobytes())
+                for name, value in (
+                    ("measured", np.asarray(self.measured)),
+                    ("joint_names", np.array(self.joint_names)),
+                ):
+                    with zf.open(f"{name}.npy", "w") as f:
+                        np.lib.format.write_array(f, value, allow_pickle=False)
+        except OSError as err:
+            raise write_error(Path(err.filename or path), err, "run.npz") from None
 
 
 class Guard:
@@ -143,6 +214,8 @@ class Guard:
                 raise self.diverged(simulator.get_context(), reason, key) from None
             wall = time.perf_counter() - t0
             self.check(context)
+            for b in self.builts:
+                drain_log(b, context)
             if progress is not None:
                 progress(context.get_time() - start, total)
             rate = (target - now) / max(wall, 1e-6)  # simulated s per wall s
@@ -202,17 +275,12 @@ def _named_state(diagram, context, builts):
 def _inside(log: RunLog, bound: float) -> RunLog:
     """The samples of ``log`` before the first one whose link or motor state is not
     finite or exceeds ``bound``."""
-    x = np.hstack([log.q, log.v, log.theta, log.theta_dot])
-    bad = ~np.all(np.abs(x) <= bound, axis=1)
-    n = int(np.argmax(bad)) if np.any(bad) else len(log.t)
-    return dataclasses.replace(
-        log,
-        **{
-            f.name: getattr(log, f.name)[:n]
-            for f in dataclasses.fields(log)
-            if isinstance(getattr(log, f.name), np.ndarray) and f.name != "measured"
-        },
-    )
+    for start, b in log.blocks(("q", "v", "theta", "theta_dot")):
+        x = np.hstack([b["q"], b["v"], b["theta"], b["theta_dot"]])
+        bad = ~np.all(np.abs(x) <= bound, axis=1)
+        if np.any(bad):
+            return log.head(start + int(np.argmax(bad)))
+    return log
 
 
 def make_simulator(built: BuiltScenario, config=None, guard: Optional[Guard] = None, diagram=None):
@@ -296,15 +364,70 @@ def spring_torques(built: BuiltScenario, q, theta, v, theta_dot) -> np.ndarray:
     return np.column_stack(cols) if cols else np.zeros((len(q), 0))
 
 
-def collect_log(built: BuiltScenario, context, wall_time: float = 0.0) -> RunLog:
-    """Read the VectorLogSinks of a simulated diagram into a RunLog."""
-    t, x = built.log_data("state", context)
+def _series(built: BuiltScenario, t, x, desired, torque) -> dict:
+    """The RunLog series of logged rows: times t (N,), plant state x (N, size),
+    desired (N, 5 n_m) and applied torque (N, n_m)."""
     lay = built.plant.layout
     qi, vi, mi = built.plant.state_layout()
     q = x[:, qi]
     v = x[:, vi]
     n_e = lay.n_elastic
     motor = x[:, mi : mi + 2 * n_e]
+    return dict(
+        t=t,
+        q=q,
+        v=v,
+        theta=motor[:, :n_e],
+        theta_dot=motor[:, n_e:],
+        desired=desired,
+        motor_torque=torque,
+        spring_torque=spring_torques(built, q, motor[:, :n_e], v, motor[:, n_e:]),
+    )
+
+
+def _stream(built: BuiltScenario, context) -> Optional[LogStore]:
+    entry = built.log_streams.get(id(context))
+    return entry[1] if entry is not None and entry[0] is context else None
+
+
+def drain_log(built: BuiltScenario, context, force: bool = False) -> None:
+    """Move the run logger's samples into the run's :class:`LogStore` (made on the
+    first call for this context) once they hold :data:`LOG_CHUNK_BYTES` (or at once
+    with ``force``) and clear the logger, so that memory stays flat however long
+    the run. :func:`collect_log` reads the store and what the logger still holds."""
+    blocks = built.log_blocks
+    if not all(k in blocks for k in ("state", "desired", "motor_torque")):
+        return  # a logger layout this cannot split: the samples stay in memory
+    log = built.loggers[RUN_LOG].FindMutableLog(context)
+    n = log.num_samples()
+    if n == 0 or (not force and n * log.get_input_size() * 8 < LOG_CHUNK_BYTES):
+        return
+    store = _stream(built, context)
+    data = log.data().T
+    rows = _series(
+        built,
+        np.array(log.sample_times()),
+        data[:, blocks["state"]],
+        data[:, blocks["desired"]],
+        data[:, blocks["motor_torque"]],
+    )
+    if store is None:
+        store = LogStore({k: (None if a.ndim == 1 else a.shape[1]) for k, a in rows.items()})
+        built.log_streams[id(context)] = (context, store)
+    store.append(rows)
+    log.Clear()
+
+
+def collect_log(built: BuiltScenario, context, wall_time: float = 0.0) -> RunLog:
+    """Read the run logger of a simulated diagram (and, for a long run, the samples
+    it moved to disk) into a RunLog."""
+    lay = built.plant.layout
+    meta = dict(measured=np.asarray(lay.measured), joint_names=list(lay.names), wall_time=wall_time)
+    store = _stream(built, context)
+    if store is not None:
+        drain_log(built, context, force=True)
+        return RunLog(**{k: store.mapped(k) for k in SERIES}, **meta, store=store)
+    t, x = built.log_data("state", context)
 
     def aligned(name):
         times, d = built.log_data(name, context)
@@ -314,16 +437,4 @@ def collect_log(built: BuiltScenario, context, wall_time: float = 0.0) -> RunLog
             return np.zeros((len(t), d.shape[1] if d.ndim == 2 else 0))
         return np.array([np.interp(t, times, col) for col in d.T]).T
 
-    return RunLog(
-        t=t,
-        q=q,
-        v=v,
-        theta=motor[:, :n_e],
-        theta_dot=motor[:, n_e:],
-        desired=aligned("desired"),
-        motor_torque=aligned("motor_torque"),
-        spring_torque=spring_torques(built, q, motor[:, :n_e], v, motor[:, n_e:]),
-        measured=np.asarray(lay.measured),
-        joint_names=list(lay.names),
-        wall_time=wall_time,
-    )
+    return RunLog(**_series(built, t, x, aligned("desired"), aligned("motor_torque")), **meta)

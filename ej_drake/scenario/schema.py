@@ -56,7 +56,9 @@ class Divergence:
     min_step: float = 1.0e-8
 
 
-#: Most samples one run may log (duration / log_period); beyond, memory runs out.
+#: Most samples one run may log (duration / log_period): a long run's log streams to
+#: disk (ej_drake/scenario/logstore.py), and this bounds its files (about 0.5 kB a
+#: sample for the 7-DoF arm).
 MAX_LOG_SAMPLES = 5_000_000
 
 
