@@ -13,6 +13,8 @@ Two users:
 
 An offline recording (``ej-drake run --replay``, ``ej-drake reproduce``) uses
 :func:`ej_drake.viz.replay.make_meshcat` instead, whose server nobody connects to.
+Every Meshcat here is made and used on the main thread and kept until the process
+exits (:mod:`ej_drake.viz.meshcat_servers`).
 """
 
 from __future__ import annotations
@@ -30,17 +32,17 @@ REALTIME_RATE = 1.0
 
 
 def start_live_meshcat(stream=None, host: str = "localhost"):
-    """A Meshcat server for a browser, on Drake's default port (7000, or the next
-    free one up to 7099). Prints ``Meshcat: URL ...`` once on ``stream`` (stdout by
-    default); Drake's own "listening" line for the same URL is not repeated."""
-    from pydrake.geometry import Meshcat, MeshcatParams
+    """The Meshcat server for a browser, on Drake's default port (7000, or the next
+    free one up to 7099). Prints ``Meshcat: URL ...`` on ``stream`` (stdout by
+    default); Drake's own "listening" line for the same URL is not repeated.
 
-    from ej_drake.viz.replay import drake_info_silenced
+    It is the process's one ``"live"`` server on ``host``
+    (:func:`ej_drake.viz.meshcat_servers.shared_meshcat`): a second call returns the
+    same server (same URL), cleared; it is kept until the process exits, so that it
+    is never destroyed on another thread. Main thread only."""
+    from ej_drake.viz.meshcat_servers import LIVE, shared_meshcat
 
-    params = MeshcatParams()
-    params.host = host
-    with drake_info_silenced():
-        meshcat = Meshcat(params)
+    meshcat = shared_meshcat(LIVE, host=host, port=None, quiet=True)
     stream = sys.stdout if stream is None else stream
     print(f"Meshcat: {meshcat.web_url()} (live: open it in a browser)", file=stream, flush=True)
     return meshcat
@@ -78,9 +80,17 @@ def run_live(
     the robot as it moves (at ``realtime_rate``; 0 = as fast as possible) and the run
     is recorded and published, so it can be replayed from the browser's Animation
     controls afterwards. ``build_kwargs`` go to ``build_scenario`` (add_environment,
-    controller, ...). The physics is the scenario's: only the pacing differs."""
-    from ej_drake.scenario import build_scenario, simulate
+    controller, ...). The physics is the scenario's: only the pacing differs.
 
+    ``meshcat`` (e.g. pydrake's ``StartMeshcat()``) is kept until the process exits
+    (:func:`ej_drake.viz.meshcat_servers.keep_until_exit`): the run's diagram holds
+    it too, and must never be the last owner of a Meshcat that the garbage collector
+    frees on another thread. Main thread only
+    (:class:`~ej_drake.viz.meshcat_servers.MeshcatThreadError`)."""
+    from ej_drake.scenario import build_scenario, simulate
+    from ej_drake.viz.meshcat_servers import keep_until_exit
+
+    keep_until_exit(meshcat)
     if realtime_rate:
         loaded = live_scenario(loaded, realtime_rate)
     built = build_scenario(loaded, meshcat=meshcat, duration=duration, **build_kwargs)

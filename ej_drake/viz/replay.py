@@ -44,21 +44,23 @@ def drake_info_silenced():
 
 
 def make_meshcat(quiet: bool = True):
-    """A Meshcat server on a free local port (no browser is opened).
+    """The Meshcat server that offline recordings draw into, blank (no browser is
+    opened).
 
-    The server of an offline recording is only used to build ``StaticHtml()`` and
-    dies with the process, so by default (``quiet``) its "Meshcat listening for
-    connections at http://localhost:NNNN" line is not printed. A live session
-    (:mod:`ej_drake.viz.live`) passes ``quiet=False``: there the URL is the point."""
-    from pydrake.geometry import Meshcat, MeshcatParams
+    It is the process's one ``"offline"`` server
+    (:func:`ej_drake.viz.meshcat_servers.shared_meshcat`): made on the first call, on
+    a free local port, then cleared and reused by every later call, and kept until
+    the process exits, because Drake's Meshcat must be destroyed on the thread that
+    made it (docs/pydrake_pitfalls.md). Two calls therefore return the *same*
+    server: finish with one recording (``save_replay``) before starting the next.
+    Main thread only (:class:`~ej_drake.viz.meshcat_servers.MeshcatThreadError`).
 
-    params = MeshcatParams()
-    params.port = 0  # any free port
-    params.host = "localhost"
-    if not quiet:
-        return Meshcat(params)
-    with drake_info_silenced():
-        return Meshcat(params)
+    Nobody connects to it, so by default (``quiet``) its "Meshcat listening for
+    connections at http://localhost:NNNN" line is not printed when it starts; a
+    live session uses :func:`ej_drake.viz.live.start_live_meshcat` instead."""
+    from ej_drake.viz.meshcat_servers import OFFLINE, shared_meshcat
+
+    return shared_meshcat(OFFLINE, quiet=quiet)
 
 
 def save_replay(meshcat, path: Path) -> Path:
