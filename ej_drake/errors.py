@@ -11,6 +11,10 @@
   :class:`RobotError` (robot spec or model), :class:`MissingFileError` (also a
   ``FileNotFoundError``) and :class:`OutputError` (an output folder that cannot be
   written) are ScenarioErrors.
+* :class:`PluginError` (a ``TypeError``): :func:`ej_drake.register_controller`
+  refused a controller of a user's (a config field the scenario loader cannot read,
+  a field without a default, a builder that is not callable, a taken tag); a
+  programming error of the plugin, named by its class and field.
 * :class:`SimulationDiverged`: a run left its bounds (state norm, NaN, step size,
   step count); it names the simulated time and the largest state entries and keeps
   the log up to there.
@@ -95,6 +99,23 @@ class MissingFileError(ScenarioError, FileNotFoundError):
 
 class OutputError(ScenarioError):
     """An output path cannot be written (``file`` is the path, ``key`` the option)."""
+
+
+class PluginError(EjDrakeError, TypeError):
+    """:func:`ej_drake.register_controller` refused a controller (one line naming the
+    config class, the field and what works).
+
+    A programming error in the plugin's Python, found when it registers, before any
+    scenario file is read: hence a ``TypeError`` (the config type or the builder is
+    not one the loader can use) and not a :class:`ScenarioError`, whose ``file`` and
+    ``key`` point into a user's input file. It is an :class:`EjDrakeError`, so the
+    command line reports a refused entry-point plugin as one line with exit code 2
+    (the user's plugin is wrong, not ej-drake), not as an internal error."""
+
+
+class TagTakenError(PluginError, ValueError):
+    """The config class's name (its YAML tag) is taken by another registered class;
+    also a ``ValueError``, as before there was a PluginError."""
 
 
 class SimulationDiverged(EjDrakeError):

@@ -9,7 +9,9 @@ with ``file: path.to.key: what is wrong``; only then does it call Drake.
 
 from __future__ import annotations
 
+import collections.abc
 import dataclasses
+import enum
 import types
 import typing
 from pathlib import Path
@@ -308,3 +310,202 @@ def load_typed(schema, filename: Optional[Union[str, Path]] = None, data: Option
         return yaml_load_typed(schema=schema, data=data)
     except (RuntimeError, ValueError, TypeError) as err:
         raise ConfigError(str(err), file=source) from None
+
+
+# --- What a schema may declare (ej_drake.register_controller checks a plugin's) ---
+#
+# Determined by reading pydrake/common/yaml.py (Drake 1.51, _merge_yaml_dict_item_into_target
+# and _create_from_schema) and by loading every case through load_typed (the tests in
+# tests/test_plugins.py): Drake reads a field through dataclasses.Field.type, and
+# :func:`_check` above walks the same types through their annotations.
+
+#: The field types both loaders read, as documented (docs/scenarios.md, "Your own
+#: controller"): each entry is what :func:`type_problem` accepts.
+READABLE_TYPES = (
+    "float, int, bool, str; numpy.ndarray (numbers, any shape); List[T] or list[T]; "
+    "Dict[str, T] or dict[str, T]; Optional[T] (T | None); a dataclass whose fields "
+    "all have defaults and readable types; a Union of such dataclasses (picked by "
+    "tag); a Drake config struct (e.g. SimulatorConfig); T is any of these, and a "
+    "list or dict inside a list, a dict or an Optional is spelled list[...] or "
+    "dict[...] (Drake cannot create typing.List or typing.Dict)"
+)
+
+_ANY_READABLE = "float, int, bool, str, List[...], Dict[str, ...], Optional[...], a dataclass"
+
+
+def _spell(tp) -> str:
+    """A type as it is written in Python (``List[float]``, ``list``, ``numpy.ndarray``)."""
+    if isinstance(tp, str):
+        return tp
+    if tp is Any:  # a class since Python 3.11
+        return "Any"
+    if isinstance(tp, type) and typing.get_origin(tp) is None:
+        module = getattr(tp, "__module__", "builtins")
+        return tp.__qualname__ if module == "builtins" else f"{module}.{tp.__qualname__}"
+    return repr(tp).replace("typing.", "")
+
+
+def _guess_item(values) -> str:
+    """The scalar type a default's entries suggest (float if they say nothing)."""
+    values = list(values)
+    for tp in (bool, int, str):
+        if values and all(type(v) is tp for v in values):
+            return tp.__name__
+    return "float"
+
+
+def _is_drake_struct(tp) -> bool:
+    return (
+        isinstance(tp, type)
+        and getattr(tp, "__module__", "").startswith("pydrake")
+        and isinstance(getattr(tp, "__fields__", None), (list, tuple))
+    )
+
+
+def _suggest(tp, default) -> str:
+    """A type that works in place of the unreadable ``tp``."""
+    origin = typing.get_origin(tp)
+    if tp in (list, tuple, set, frozenset) or origin in (tuple, set, frozenset):
+        return f"List[{_guess_item(default if isinstance(default, (list, tuple)) else [])}]"
+    if origin is list:  # bare typing.List
+        return f"List[{_guess_item(default if isinstance(default, list) else [])}]"
+    if tp is dict or origin in (dict, collections.abc.Mapping, collections.abc.MutableMapping):
+        args = typing.get_args(tp)
+        if len(args) == 2:
+            return f"Dict[str, {_spell(args[1])}]"
+        return f"Dict[str, {_guess_item(default.values() if isinstance(default, dict) else [])}]"
+    if isinstance(tp, type):
+        if issubclass(tp, np.bool_):
+            return "bool"
+        if issubclass(tp, np.integer):
+            return "int"
+        if issubclass(tp, np.number):
+            return "float"
+        if issubclass(tp, (Path, bytes, enum.Enum)):
+            return "str"
+        if issubclass(tp, np.ndarray) or origin is np.ndarray:
+            return "numpy.ndarray"
+    if origin is np.ndarray:
+        return "numpy.ndarray"
+    if origin is typing.Literal:
+        return "str"
+    return _ANY_READABLE
+
+
+def resolved_fields(cls) -> list:
+    """The dataclass ``cls``'s fields with their types as objects: a string
+    annotation (``from __future__ import annotations``) is resolved and written
+    back into ``Field.type``, which is what Drake's loader reads. Raises NameError
+    (or whatever resolving raises) if an annotation names nothing."""
+    fields = dataclasses.fields(cls)
+    if any(isinstance(f.type, str) for f in fields):
+        hints = typing.get_type_hints(cls)
+        for f in fields:
+            if isinstance(f.type, str):
+                f.type = hints[f.name]
+    return list(fields)
+
+
+def type_problem(tp, default=dataclasses.MISSING, inner=False, _seen=()) -> Optional[tuple]:
+    """None if both loaders (Drake's ``yaml_load_typed`` and :func:`_check`) read a
+    field of type ``tp`` (:data:`READABLE_TYPES`), else ``(key, problem, use)``:
+    ``key`` the dotted key below the field where the problem is ("" = the field
+    itself), ``problem`` what is wrong and ``use`` a type that works (None: the
+    problem says what to do). ``default`` is
+    the field's default (it suggests the element type of a bare ``list``);
+    ``inner``: ``tp`` sits inside a list, a dict or an Optional, where Drake creates
+    a fresh value of it."""
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+
+    def cannot(use=None):
+        use = use or _suggest(tp, default)
+        if inner:  # Drake creates the value: builtin spellings only
+            use = use.replace("List[", "list[").replace("Dict[", "dict[")
+        return "", f"type '{_spell(tp)}' cannot be read from a scenario file", use
+
+    def wrap(found, template):
+        # An unreadable element: name the field's whole type, and mend the element.
+        if found is None or found[0] or found[2] in (None, _ANY_READABLE):
+            return found
+        why = "; " + found[1].split("(", 1)[1].rstrip(")") if "Drake cannot" in found[1] else ""
+        problem = f"type '{_spell(tp)}' cannot be read from a scenario file{why}"
+        return "", problem, template % found[2]
+
+    if isinstance(tp, str):
+        return "", f"annotation '{tp}' is not resolved", "a type, not a string"
+    if tp in (float, int, bool, str) or tp is np.ndarray:
+        return None
+    if _is_union(tp):
+        members = [m for m in args if m is not type(None)]
+        if len(members) == 1:
+            if args[-1] is not type(None):  # Drake's Optional is Union[T, None] only
+                inside = _spell(members[0])
+                return (
+                    "",
+                    f"type 'Union[None, {inside}]' (None first) cannot be read from a "
+                    "scenario file",
+                    f"Optional[{inside}]",
+                )
+            return wrap(type_problem(members[0], inner=True, _seen=_seen), "Optional[%s]")
+        if not all(dataclasses.is_dataclass(m) or _is_drake_struct(m) for m in members):
+            return cannot("one type, Optional[T], or a Union of dataclasses picked by tag")
+        names = [m.__name__ for m in members]
+        if len(set(names)) != len(names):
+            return cannot("a Union of dataclasses with different class names (the tags)")
+        for m in members:
+            found = type_problem(m, inner=True, _seen=_seen)
+            if found is not None:
+                return found
+        return None
+    if origin in (list, dict):
+        if len(args) != (1 if origin is list else 2):
+            return cannot()
+        if origin is dict and args[0] is not str:
+            return cannot(f"Dict[str, {_spell(args[1])}]")
+        written = _spell(tp)
+        head = written.split("[", 1)[0]
+        if inner and not isinstance(tp, types.GenericAlias):  # typing.List[...], Dict[...]
+            return (
+                "",
+                f"type '{written}' cannot be read inside a list, a dict or an Optional "
+                "(Drake cannot create typing.List or typing.Dict there)",
+                head.lower() + written[len(head) :],
+            )
+        template = f"{head}[%s]" if origin is list else f"{head}[str, %s]"
+        return wrap(type_problem(args[-1], inner=True, _seen=_seen), template)
+    if _is_drake_struct(tp):
+        return None
+    if dataclasses.is_dataclass(tp) and isinstance(tp, type):
+        if tp in _seen:
+            return "", f"dataclass {tp.__name__} contains itself", "a dataclass that does not"
+        try:
+            fields = resolved_fields(tp)
+        except Exception as err:
+            return "", f"annotations of {tp.__name__} cannot be resolved ({err})", "real types"
+        for f in fields:
+            found = field_problem(tp, f, _seen + (tp,))
+            if found is not None:
+                key, problem, use = found
+                return f".{f.name}{key}", problem, use
+        return None
+    return cannot()
+
+
+def field_problem(cls, field: dataclasses.Field, _seen=()) -> Optional[tuple]:
+    """:func:`type_problem` of one field of the dataclass ``cls`` (its type already
+    resolved, :func:`resolved_fields`), plus the default every field needs: Drake
+    creates ``cls()`` and fills in the keys a file gives."""
+    if field.default is dataclasses.MISSING and field.default_factory is dataclasses.MISSING:
+        return (
+            "",
+            f"has no default (give every field of {cls.__name__} a default: the scenario "
+            f"loader creates {cls.__name__}() and sets the keys a file gives)",
+            None,
+        )
+    default = field.default
+    if default is dataclasses.MISSING:
+        try:
+            default = field.default_factory()
+        except Exception:
+            default = dataclasses.MISSING
+    return type_problem(field.type, default, _seen=_seen)

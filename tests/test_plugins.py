@@ -5,6 +5,7 @@ import json
 import os
 import subprocess
 import sys
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -175,3 +176,310 @@ def test_package_urls_resolve_through_drakes_package_map(tmp_path, monkeypatch):
     monkeypatch.delenv("ROS_PACKAGE_PATH")
     with pytest.raises(FileNotFoundError, match=r"robot.yaml: model: package 'my_arm' of "):
         load_robot(spec)
+
+
+# --- register_controller refuses what the scenario loader cannot read (issue 27) ---
+
+
+@pytest.fixture
+def clean_registry():
+    """Registrations of a test are undone after it (the registry and the scenario's
+    controller field are process-wide)."""
+    from ej_drake.controllers import registry
+    from ej_drake.scenario.schema import Scenario
+
+    builders, sampled = dict(registry._BUILDERS), set(registry._SAMPLED)
+    annotation = Scenario.__annotations__["controller"]
+    field_type = Scenario.__dataclass_fields__["controller"].type
+    yield registry
+    registry._BUILDERS.clear()
+    registry._BUILDERS.update(builders)
+    registry._SAMPLED.clear()
+    registry._SAMPLED.update(sampled)
+    Scenario.__annotations__["controller"] = annotation
+    Scenario.__dataclass_fields__["controller"].type = field_type
+
+
+def _config(annotation, default, name="MyCfg", field="kp"):
+    import dataclasses
+
+    if callable(default) and not isinstance(default, type):
+        spec = dataclasses.field(default_factory=default)
+    else:
+        spec = dataclasses.field(default=default)
+    return dataclasses.make_dataclass(name, [(field, annotation, spec)])
+
+
+def _build(config, model):  # never called: these configs are only loaded
+    raise AssertionError("not built")
+
+
+def _refused(config_type, builder=_build):
+    from ej_drake.errors import PluginError
+
+    with pytest.raises(PluginError) as info:
+        ej_drake.register_controller(config_type, builder)
+    text = str(info.value)
+    assert "\n" not in text and text.startswith("register_controller: "), text
+    return text
+
+
+def _inner_factory():
+    import dataclasses
+
+    return dataclasses.make_dataclass("Inner", [("kp", list, dataclasses.field(default=None))])
+
+
+REFUSED = [
+    # (annotation, default, the line after "register_controller: ")
+    (
+        list,
+        lambda: [80.0],
+        "MyCfg.kp: type 'list' cannot be read from a scenario file (use List[float])",
+    ),
+    (
+        list,
+        lambda: [1, 2],
+        "MyCfg.kp: type 'list' cannot be read from a scenario file (use List[int])",
+    ),
+    (
+        typing.List,
+        lambda: [1.0],
+        "MyCfg.kp: type 'List' cannot be read from a scenario file (use List[float])",
+    ),
+    (
+        tuple,
+        (1.0, 2.0),
+        "MyCfg.kp: type 'tuple' cannot be read from a scenario file (use List[float])",
+    ),
+    (
+        typing.Tuple[float, float],
+        (1.0, 2.0),
+        "type 'Tuple[float, float]' cannot be read from a scenario file (use List[float])",
+    ),
+    (
+        dict,
+        lambda: {"a": 1.0},
+        "MyCfg.kp: type 'dict' cannot be read from a scenario file (use Dict[str, float])",
+    ),
+    (typing.Dict[int, float], lambda: {}, "(use Dict[str, float])"),
+    (
+        typing.Mapping[str, float],
+        lambda: {},
+        "type 'Mapping[str, float]' cannot be read from a scenario file (use Dict[str, float])",
+    ),
+    (
+        typing.List[typing.List[float]],
+        lambda: [],
+        "type 'List[List[float]]' cannot be read from a scenario file; Drake cannot "
+        "create typing.List or typing.Dict there (use List[list[float]])",
+    ),
+    (typing.Dict[str, typing.List[float]], lambda: {}, "(use Dict[str, list[float]])"),
+    (typing.Optional[typing.List[float]], None, "(use Optional[list[float]])"),
+    (
+        typing.Optional[list],
+        None,
+        "type 'Optional[list]' cannot be read from a scenario file (use Optional[list[float]])",
+    ),
+    (
+        typing.Union[None, float],
+        None,
+        "type 'Union[None, float]' (None first) cannot be read from a scenario file "
+        "(use Optional[float])",
+    ),
+    (
+        typing.Union[float, str],
+        1.0,
+        "(use one type, Optional[T], or a Union of dataclasses picked by tag)",
+    ),
+    (
+        typing.Any,
+        1.0,
+        "MyCfg.kp: type 'Any' cannot be read from a scenario file (use float, int, bool, "
+        "str, List[...], Dict[str, ...], Optional[...], a dataclass)",
+    ),
+    (
+        Path,
+        Path("x"),
+        "MyCfg.kp: type 'pathlib.Path' cannot be read from a scenario file (use str)",
+    ),
+    (bytes, b"", "(use str)"),
+    (typing.Literal["a", "b"], "a", "(use str)"),
+    (
+        np.float64,
+        1.0,
+        "MyCfg.kp: type 'numpy.float64' cannot be read from a scenario file (use float)",
+    ),
+    (
+        _inner_factory(),
+        _inner_factory(),
+        "MyCfg.kp.kp: type 'list' cannot be read from a scenario file (use List[float])",
+    ),
+]
+
+
+@pytest.mark.parametrize("annotation, default, line", REFUSED, ids=lambda x: repr(x)[:40])
+def test_register_controller_refuses_unreadable_field_types(
+    clean_registry, annotation, default, line
+):
+    before = clean_registry.controller_types()
+    text = _refused(_config(annotation, default))
+    assert text.startswith("register_controller: MyCfg.kp") and text.endswith(line), text
+    assert clean_registry.controller_types() == before  # nothing registered
+
+
+def test_register_controller_refuses_missing_defaults_and_bad_builders(clean_registry):
+    import dataclasses
+
+    from ej_drake.errors import EjDrakeError, PluginError, ScenarioError, TagTakenError
+
+    no_default = dataclasses.make_dataclass("NoDefault", [("kp", typing.List[float])])
+    assert _refused(no_default) == (
+        "register_controller: NoDefault.kp: has no default (give every field of NoDefault "
+        "a default: the scenario loader creates NoDefault() and sets the keys a file gives)"
+    )
+    inner = dataclasses.make_dataclass("Gains", [("kd", float)])
+    outer = _config(inner, None, name="Outer", field="gains")
+    assert _refused(outer).startswith("register_controller: Outer.gains.kd: has no default")
+
+    # Not a dataclass type (a class, an instance): a TypeError, as before.
+    text = _refused(int)
+    assert "is not a dataclass type" in text
+    with pytest.raises(TypeError, match="not a dataclass"):
+        ej_drake.register_controller(_config(float, 1.0)(), _build)
+
+    assert _refused(_config(float, 1.0, name="Cfg"), builder=42) == (
+        "register_controller: Cfg: the builder 42 is not callable "
+        "(use a function builder(config, model) -> System)"
+    )
+
+    def post_init(self):
+        raise ValueError("kp must be positive")
+
+    raises = dataclasses.make_dataclass(
+        "Raises", [("kp", float, -1.0)], namespace={"__post_init__": post_init}
+    )
+    assert _refused(raises).startswith(
+        "register_controller: Raises() raises ValueError: kp must be positive"
+    )
+
+    # A built-in tag: a TagTakenError, also a ValueError (as before).
+    clash = _config(typing.List[float], lambda: [1.0], name="MotorPd")
+    with pytest.raises(TagTakenError) as info:
+        ej_drake.register_controller(clash, _build)
+    assert isinstance(info.value, ValueError) and isinstance(info.value, PluginError)
+    assert str(info.value) == (
+        "register_controller: the tag !MotorPd is taken by "
+        "ej_drake.controllers.baseline.MotorPd; name the class differently"
+    )
+    # A programming error: ej-drake's own (exit 2 in the CLI), a TypeError, and not
+    # bad input of a scenario file.
+    assert issubclass(PluginError, EjDrakeError) and issubclass(PluginError, TypeError)
+    assert not issubclass(PluginError, ScenarioError)
+
+
+ACCEPTED = [
+    # (annotation, default, YAML value, loaded value)
+    (float, 1.0, "2", 2.0),
+    (int, 1, "3", 3),
+    (bool, True, "false", False),
+    (str, "a", "b", "b"),
+    (typing.List[float], lambda: [1.0], "[80.0]", [80.0]),
+    (list[int], lambda: [], "[1, 2]", [1, 2]),
+    (typing.List[list[float]], lambda: [], "[[1.0], [2.0, 3.0]]", [[1.0], [2.0, 3.0]]),
+    (typing.Dict[str, float], lambda: {}, "{a: 1.5}", {"a": 1.5}),
+    (dict[str, list[float]], lambda: {}, "{a: [1.5]}", {"a": [1.5]}),
+    (typing.Optional[float], None, "2.5", 2.5),
+    (typing.Optional[float], 1.0, "null", None),
+    (typing.Optional[list[float]], None, "[1.0]", [1.0]),
+    (np.ndarray, lambda: np.zeros(2), "[1.0, 2.0]", [1.0, 2.0]),
+    (typing.Optional[np.ndarray], None, "[[1.0, 2.0]]", [[1.0, 2.0]]),
+]
+
+
+@pytest.mark.parametrize("annotation, default, text, value", ACCEPTED, ids=lambda x: repr(x)[:40])
+def test_register_controller_accepts_what_the_loader_reads(
+    clean_registry, tmp_path, annotation, default, text, value
+):
+    """Each accepted type really loads from a scenario file, and a wrong value is
+    the loader's located one-line error (exit 2), never an internal error."""
+    from ej_drake.errors import ConfigError
+
+    ej_drake.register_controller(_config(annotation, default), _build)
+    path = tmp_path / "s.yaml"
+    path.write_text(f"robot: single_joint\ncontroller: !MyCfg {{kp: {text}}}\n")
+    loaded = load_scenario(path).scenario.controller
+    got = loaded.kp.tolist() if isinstance(loaded.kp, np.ndarray) else loaded.kp
+    assert got == value and type(got) is type(value), (got, value)
+    if annotation not in (str, typing.Optional[float]):
+        path.write_text("robot: single_joint\ncontroller: !MyCfg {kp: {x: [a]}}\n")
+        with pytest.raises(ConfigError, match=r"s\.yaml: controller\.kp"):
+            load_scenario(path)
+
+
+def test_register_controller_accepts_nested_dataclasses_unions_and_string_annotations(
+    clean_registry, tmp_path, monkeypatch
+):
+    """``from __future__ import annotations`` (string annotations, which Drake's
+    loader does not resolve) works: register_controller resolves them."""
+    import types
+
+    module = types.ModuleType("ej_plugin_future")
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    exec(
+        "from __future__ import annotations\n"
+        "import dataclasses\n"
+        "from typing import List, Optional, Union\n"
+        "from pydrake.systems.analysis import SimulatorConfig\n"
+        "@dataclasses.dataclass\n"
+        "class Low:\n"
+        "    kp: List[float] = dataclasses.field(default_factory=lambda: [1.0])\n"
+        "@dataclasses.dataclass\n"
+        "class High:\n"
+        "    kd: float = 2.0\n"
+        "@dataclasses.dataclass\n"
+        "class Staged:\n"
+        "    stages: List[Low] = dataclasses.field(default_factory=list)\n"
+        "    mode: Union[Low, High] = dataclasses.field(default_factory=Low)\n"
+        "    extra: Optional[High] = None\n"
+        "    inner: SimulatorConfig = dataclasses.field(default_factory=SimulatorConfig)\n",
+        module.__dict__,
+    )
+    ej_drake.register_controller(module.Staged, _build)
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "robot: single_joint\ncontroller: !Staged\n  stages: [{kp: [3.0]}]\n"
+        "  mode: !High {kd: 4.0}\n  extra: {kd: 5.0}\n  inner: {accuracy: 0.5}\n"
+    )
+    c = load_scenario(path).scenario.controller
+    assert c.stages == [module.Low([3.0])] and c.mode == module.High(4.0)
+    assert c.extra == module.High(5.0) and c.inner.accuracy == 0.5
+
+
+def test_refused_entry_point_names_the_plugin(clean_registry, monkeypatch):
+    """A plugin's refused registration, loaded through its entry point, is one
+    PluginError line naming the entry point and the distribution (the CLI: exit 2)."""
+    from ej_drake.errors import PluginError
+    from ej_drake.scenario import plugins
+
+    def register():
+        ej_drake.register_controller(_config(list, lambda: [80.0], name="MyPd"), _build)
+
+    class EntryPoint:
+        name, value = "my_pd", "my_package.controllers:register"
+        dist = type("Dist", (), {"name": "my-package"})()
+
+        def load(self):
+            return register
+
+    import importlib.metadata
+
+    monkeypatch.setattr(plugins, "_entry_points_loaded", False)
+    monkeypatch.setattr(importlib.metadata, "entry_points", lambda group: [EntryPoint()])
+    with pytest.raises(PluginError) as info:
+        plugins.load_entry_points()
+    assert str(info.value) == (
+        "ej_drake.controllers entry point 'my_pd = my_package.controllers:register' of "
+        "my-package: register_controller: MyPd.kp: type 'list' cannot be read from a "
+        "scenario file (use List[float])"
+    )
