@@ -483,3 +483,144 @@ def test_refused_entry_point_names_the_plugin(clean_registry, monkeypatch):
         "my-package: register_controller: MyPd.kp: type 'list' cannot be read from a "
         "scenario file (use List[float])"
     )
+
+
+# --- the module docstring's example, installed as a package and run as written ---
+
+
+def _literal_blocks(doc: str) -> list:
+    """The reST literal blocks (after a line ending in ``::``) of a docstring."""
+    import textwrap
+
+    lines, blocks, i = doc.splitlines(), [], 0
+    while i < len(lines):
+        if lines[i].rstrip().endswith("::"):
+            j, body = i + 1, []
+            while j < len(lines) and (not lines[j].strip() or lines[j].startswith("    ")):
+                body.append(lines[j])
+                j += 1
+            blocks.append(textwrap.dedent("\n".join(body)).strip("\n") + "\n")
+            i = j
+        else:
+            i += 1
+    return blocks
+
+
+def _fresh_env(root: Path, module_text: str, entry_points_text: str) -> Path:
+    """A new virtual environment at ``root/venv`` that sees this interpreter's
+    packages (ej_drake, drake, setuptools) through a .pth file, with the package
+    ``my_package`` (``my_package/controllers.py`` = module_text, entry points as in
+    entry_points_text) pip-installed into it: its python."""
+    import site
+    import sysconfig
+
+    src = root / "src"
+    (src / "my_package").mkdir(parents=True)
+    (src / "my_package" / "__init__.py").write_text("")
+    (src / "my_package" / "controllers.py").write_text(module_text)
+    (src / "pyproject.toml").write_text(
+        '[build-system]\nrequires = ["setuptools>=68"]\nbuild-backend = "setuptools.build_meta"\n\n'
+        '[project]\nname = "my-package"\nversion = "0.1"\n\n'
+        '[tool.setuptools]\npackages = ["my_package"]\n\n' + entry_points_text
+    )
+    venv = root / "venv"
+    subprocess.run(
+        [sys.executable, "-m", "venv", "--without-pip", str(venv)], check=True, timeout=300
+    )
+    python = venv / "bin" / "python"
+    purelib = subprocess.run(
+        [str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+    ).stdout.strip()
+    # addsitedir (not a plain path line) also runs the .pth files there: the
+    # editable install of ej_drake is one.
+    ours = [sysconfig.get_paths()["purelib"], *site.getsitepackages()]
+    (Path(purelib) / "ej_drake_test_parent.pth").write_text(
+        "".join(f"import site; site.addsitedir({p!r})\n" for p in dict.fromkeys(ours))
+    )
+    proc = subprocess.run(
+        [str(python), "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation"]
+        + ["--no-index", str(src)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    # The plugin's entry point is found in the new environment, from its own
+    # site-packages (pip wrote the metadata there), and not in this one.
+    proc = subprocess.run(
+        [
+            str(python),
+            "-c",
+            "from importlib.metadata import entry_points\n"
+            "for ep in entry_points(group='ej_drake.controllers'):\n"
+            "    print(ep.name, ep.value, ep.dist.name, ep.dist._path)\n",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    found = [line.split() for line in proc.stdout.splitlines()]
+    assert [f[:3] for f in found] == [["my_pd", "my_package.controllers:register", "my-package"]]
+    assert found[0][3].startswith(purelib), found
+    from importlib.metadata import entry_points
+
+    assert not [ep for ep in entry_points(group="ej_drake.controllers") if ep.name == "my_pd"]
+    return python
+
+
+EXAMPLE_SCENARIO = """\
+robot: single_joint
+trajectory: !Hold {positions: [0.1]}
+controller: !MyPd {kp: [80.0], kd: [8.0]}
+control_period: 0.0
+duration: 0.2
+"""
+
+
+@pytest.mark.timeout(3000)
+def test_docstring_example_installed_as_a_package_runs_from_the_command_line(tmp_path):
+    """The example of ej_drake/scenario/plugins.py as written: its module and its
+    entry-point table in a package, pip-installed into a fresh environment;
+    ``ej-drake run`` on a scenario with ``!MyPd`` writes metrics.json (exit 0). The
+    same package with ``kp: list`` is refused: exit 2 and one line naming MyPd.kp."""
+    from ej_drake.scenario import plugins
+
+    blocks = _literal_blocks(plugins.__doc__)
+    module = next(b for b in blocks if "def register():" in b)
+    table = next(b for b in blocks if 'entry-points."ej_drake.controllers"' in b)
+    assert "kp: List[float] = " in module and 'my_pd = "my_package.controllers:register"' in table
+    scenario = tmp_path / "my_pd.yaml"
+    scenario.write_text(EXAMPLE_SCENARIO)
+
+    def run(python, out):
+        return subprocess.run(
+            [str(python), "-m", "ej_drake.cli.main", "run", str(scenario), "--out", str(out)],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+            timeout=900,
+        )
+
+    python = _fresh_env(tmp_path / "good", module, table)
+    proc = run(python, tmp_path / "out")
+    assert proc.returncode == 0, proc.stdout + proc.stderr
+    metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
+    assert np.isfinite(metrics["max_motor_torque"][0]) and metrics["max_motor_torque"][0] > 0
+
+    bad = module.replace("kp: List[float] = ", "kp: list = ")
+    python = _fresh_env(tmp_path / "bad", bad, table)
+    proc = run(python, tmp_path / "out_bad")
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert proc.stderr.count("\n") == 1 and "Traceback" not in proc.stderr, proc.stderr
+    assert proc.stderr.startswith("ej-drake: error: "), proc.stderr
+    assert proc.stderr.rstrip().endswith(
+        "register_controller: MyPd.kp: type 'list' cannot be read from a scenario file "
+        "(use List[float])"
+    ), proc.stderr
+    assert "'my_pd = my_package.controllers:register' of my-package" in proc.stderr
+    assert not (tmp_path / "out_bad").exists()
