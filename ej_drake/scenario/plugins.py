@@ -82,15 +82,12 @@ is read, and a refused one makes ``ej-drake`` exit with code 2 and that line::
 from __future__ import annotations
 
 import dataclasses
-import typing
-from typing import Callable, Union
+from typing import Callable
 
 from ej_drake.controllers import registry
+from ej_drake.scenario.entry_points import ENTRY_POINT_GROUP, load_entry_points
 
-#: Entry-point group whose callables register controllers (module docstring).
-ENTRY_POINT_GROUP = "ej_drake.controllers"
-
-_entry_points_loaded = False
+__all__ = ["ENTRY_POINT_GROUP", "load_entry_points", "register_controller"]
 
 
 def register_controller(config_type: type, builder: Callable, sampled: bool = False) -> None:
@@ -114,7 +111,7 @@ def register_controller(config_type: type, builder: Callable, sampled: bool = Fa
     and that line. String annotations (``from __future__ import annotations``) are
     resolved and written into the dataclass fields, which Drake's loader reads."""
     from ej_drake.errors import PluginError, TagTakenError
-    from ej_drake.scenario.schema import Scenario
+    from ej_drake.scenario.schema import use_controller_types
     from ej_drake.typed_yaml import field_problem, resolved_fields
 
     if not (isinstance(config_type, type) and dataclasses.is_dataclass(config_type)):
@@ -155,33 +152,4 @@ def register_controller(config_type: type, builder: Callable, sampled: bool = Fa
             f"{taken[name].__module__}.{name}; name the class differently"
         )
     registry.add_builder(config_type, builder, sampled=sampled)
-    spec = Union[tuple(registry.controller_types())]
-    # The scenario's field type is what both YAML loaders read (ours through the
-    # annotations, Drake's through the dataclass field).
-    Scenario.__annotations__["controller"] = spec
-    Scenario.__dataclass_fields__["controller"].type = spec
-    typing.get_type_hints(Scenario)  # fails here, not at the first load, if unusable
-
-
-def load_entry_points() -> None:
-    """Run every ``ej_drake.controllers`` entry point once (module docstring). A
-    refused registration is re-raised naming the entry point and its distribution;
-    anything else a plugin raises is passed on as it is (a bug of the plugin)."""
-    global _entry_points_loaded
-    if _entry_points_loaded:
-        return
-    _entry_points_loaded = True
-    from importlib.metadata import entry_points
-
-    from ej_drake.errors import PluginError
-
-    for ep in entry_points(group=ENTRY_POINT_GROUP):
-        try:
-            ep.load()()
-        except PluginError as err:  # one line naming the plugin too (exit 2 in the CLI)
-            dist = getattr(ep, "dist", None)
-            where = f" of {dist.name}" if dist is not None else ""
-            new = type(err)(
-                f"{ENTRY_POINT_GROUP} entry point '{ep.name} = {ep.value}'{where}: {err}"
-            )
-            raise new from err
+    use_controller_types(registry.controller_types())

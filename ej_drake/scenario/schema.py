@@ -164,10 +164,23 @@ def resolve_scenario_path(name: Union[str, Path]) -> Path:
     )
 
 
+def use_controller_types(types) -> None:
+    """Make the scenario's ``controller`` field the Union of ``types`` (the registered
+    controller configs, :func:`ej_drake.scenario.plugins.register_controller`): the
+    field type is what both YAML loaders read (ours through the annotations, Drake's
+    through the dataclass field)."""
+    import typing
+
+    spec = Union[tuple(types)]
+    Scenario.__annotations__["controller"] = spec
+    Scenario.__dataclass_fields__["controller"].type = spec
+    typing.get_type_hints(Scenario)  # fails here, not at the first load, if unusable
+
+
 def load_scenario(path: Union[str, Path]) -> "LoadedScenario":
     """Load a scenario file (a path or a shipped name). Raises a ScenarioError
     (ConfigError, MissingFileError) naming the file and the key."""
-    from ej_drake.scenario.plugins import load_entry_points
+    from ej_drake.scenario.entry_points import load_entry_points
 
     load_entry_points()  # controllers registered by installed packages
     path = resolve_scenario_path(path)
