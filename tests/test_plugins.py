@@ -318,7 +318,9 @@ REFUSED = [
 ]
 
 
-@pytest.mark.parametrize("annotation, default, line", REFUSED, ids=lambda x: repr(x)[:40])
+@pytest.mark.parametrize(
+    "annotation, default, line", REFUSED, ids=[f"{k}-{c[0]!r}"[:40] for k, c in enumerate(REFUSED)]
+)
 def test_register_controller_refuses_unreadable_field_types(
     clean_registry, annotation, default, line
 ):
@@ -397,7 +399,11 @@ ACCEPTED = [
 ]
 
 
-@pytest.mark.parametrize("annotation, default, text, value", ACCEPTED, ids=lambda x: repr(x)[:40])
+@pytest.mark.parametrize(
+    "annotation, default, text, value",
+    ACCEPTED,
+    ids=[f"{k}-{c[0]!r}"[:40] for k, c in enumerate(ACCEPTED)],
+)
 def test_register_controller_accepts_what_the_loader_reads(
     clean_registry, tmp_path, annotation, default, text, value
 ):
@@ -474,7 +480,9 @@ def test_refused_entry_point_names_the_plugin(clean_registry, monkeypatch):
 
     import importlib.metadata
 
-    monkeypatch.setattr(plugins, "_entry_points_loaded", False)
+    from ej_drake.scenario import entry_points
+
+    monkeypatch.setattr(entry_points, "_entry_points_loaded", False)
     monkeypatch.setattr(importlib.metadata, "entry_points", lambda group: [EntryPoint()])
     with pytest.raises(PluginError) as info:
         plugins.load_entry_points()
