@@ -2,6 +2,7 @@
 
 from ej_drake.scenario.builder import BuiltScenario, build_scenario
 from ej_drake.scenario.catalog import scenario_files, scenarios_dir
+from ej_drake.scenario.changes import with_changes
 from ej_drake.scenario.run import RunLog, collect_log, simulate
 from ej_drake.scenario.schema import LoadedScenario, Scenario, load_scenario
 
@@ -16,4 +17,5 @@ __all__ = [
     "scenario_files",
     "scenarios_dir",
     "simulate",
+    "with_changes",
 ]
