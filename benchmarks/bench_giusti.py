@@ -55,11 +55,11 @@ def drake_inverse_dynamics_us(n_calls: int = 2000) -> float:
 
 
 def sawing_run(derivatives="estimate", reference=False, plant="continuous"):
-    from ej_drake.experiments import giusti as g
-    from ej_drake.scenario import build_scenario
+    from ej_drake.experiments.giusti_setup import variant
+    from ej_drake.scenario import build_scenario, load_scenario
 
-    v = g._variant(
-        g._scenario("giusti_sawing_pdfc"),
+    v = variant(
+        load_scenario("giusti_sawing_pdfc"),
         "fwd_idpb",
         controller={"derivatives": derivatives},
         plant=plant,
@@ -67,7 +67,7 @@ def sawing_run(derivatives="estimate", reference=False, plant="continuous"):
     if reference:
         from bench_plant import primitive_pd
 
-        pd = g._scenario("centauro_arm_fast_pd").scenario.controller
+        pd = load_scenario("centauro_arm_fast_pd").scenario.controller
         built = build_scenario(v, controller=lambda model: primitive_pd(pd, model))
     else:
         built = build_scenario(v)

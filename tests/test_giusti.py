@@ -668,12 +668,12 @@ def test_shipped_fast_fwd_idpb_loop_is_hurwitz_sliding():
     from pydrake.systems.primitives import Linearize
 
     from ej_drake.analysis.loop import analysis_scenario
-    from ej_drake.experiments.giusti import _scenario, _variant
-    from ej_drake.scenario import build_scenario
+    from ej_drake.experiments.giusti_setup import variant
+    from ej_drake.scenario import build_scenario, load_scenario
 
-    shipped = _scenario("giusti_fast_fwd_idpb")
+    shipped = load_scenario("giusti_fast_fwd_idpb")
     for side, stable in (("motor", True), ("link", False)):
-        v = _variant(shipped, "fwd_idpb", controller={"measurement": side})
+        v = variant(shipped, "fwd_idpb", controller={"measurement": side})
         built = build_scenario(
             analysis_scenario(v), control_period=0.0, robot_map=lambda r: r.without_coulomb()
         )
@@ -698,10 +698,11 @@ def test_sawing_lambda_schedule_reaches_the_torque():
     the same inputs at every time, u = u_0 - J K^-1 Lambda(t) r, so u(3) = u(6.999),
     u(7) = u(13.999), and (u(3) - u(10)) / (u(10) - u(17)) = (1 - 0.5) / (0.5 - 0.25)
     = 2 on every joint whose Lambda r term is not negligible."""
-    from ej_drake.experiments import giusti as g
+    from ej_drake.experiments.giusti_setup import variant
+    from ej_drake.scenario import load_scenario
 
-    v = g._variant(
-        g._scenario("giusti_sawing_pdfc"),
+    v = variant(
+        load_scenario("giusti_sawing_pdfc"),
         "fwd_idpb",
         controller={"derivatives": "estimate"},
         control_period=0.0,

@@ -23,41 +23,17 @@ filter's continuous-time equivalent, no noise) at the start posture, sliding
 same loop with the link velocity fed back: the non-collocated reading.
 """
 
-import copy
-import dataclasses
 import time
 from pathlib import Path
 from typing import List
 
 import numpy as np
 
-from ej_drake.controllers import giusti as gm
 from ej_drake.experiments.claims import Claim, join_and
+from ej_drake.experiments.giusti_setup import variant, worst_mode
+from ej_drake.scenario.schema import load_scenario
 
 PHASES = [(0.0, 7.0), (7.0, 14.0), (14.0, 20.0)]
-
-
-def _scenario(name):
-    from ej_drake.scenario import load_scenario, scenario_files
-
-    return load_scenario(next(p for p in scenario_files() if p.stem == name))
-
-
-def _variant(loaded, law, **changes):
-    """The scenario with the controller law switched (gains kept) and fields changed."""
-    from ej_drake.scenario.schema import LoadedScenario
-
-    sc = copy.deepcopy(loaded.scenario)
-    cls = {"pdfc": gm.Pdfc, "idpb": gm.IdPb, "fwd_idpb": gm.FwdIdPb, "id": gm.ClassicalId}[law]
-    fields = {f.name: getattr(sc.controller, f.name) for f in dataclasses.fields(gm.IdPb)}
-    ctrl_changes = changes.pop("controller", {})
-    fields.update(ctrl_changes)
-    sc.controller = cls(**fields)
-    if law == "pdfc":
-        sc.controller.derivatives = "model"  # PDFC reads no derivatives
-    for k, v in changes.items():
-        setattr(sc, k, v)
-    return LoadedScenario(sc, loaded.path)
 
 
 def _run(loaded):
@@ -111,50 +87,6 @@ def ee_error(model, log, step: int = 1, body: str = "arm_ee"):
     return log.t[idx], np.array(err)
 
 
-def _worst_mode(loaded, sliding=False, plant_robot=None):
-    """(Re, |Im|) of the rightmost eigenvalue of the continuous counterpart of the
-    closed loop, linearized at the start state (t = 0, at rest on q_d(0)). The
-    counterpart is ``ej-drake check``'s (:func:`ej_drake.analysis.loop.analysis_scenario`):
-    control_period 0, no sensor noise, the sampled Kalman filter replaced by its
-    continuous-time equivalent (same poles up to O(T)).
-
-    At rest the plant's smoothed Coulomb friction beta_c tanh(w / w_c) has the
-    slope beta_c / w_c (640 Nms/rad on joints 1-4), which locks the motors in the
-    linearization; while a motor slides that slope is zero. ``sliding=True``
-    linearizes the plant without the Coulomb term (the controller unchanged): the
-    loop as it is during a motion. ``plant_robot`` (a Robot -> Robot map) alters
-    the simulated robot further, after the Coulomb term is removed (the
-    sensitivity diagnostic)."""
-    from pydrake.systems.framework import InputPortSelection, OutputPortSelection
-    from pydrake.systems.primitives import Linearize
-
-    from ej_drake.analysis.loop import analysis_scenario
-    from ej_drake.scenario import build_scenario
-
-    def simulated(robot):
-        robot = robot.without_coulomb() if sliding else robot
-        return plant_robot(robot) if plant_robot is not None else robot
-
-    built = build_scenario(analysis_scenario(loaded), control_period=0.0, plant_robot=simulated)
-    ctx = built.diagram.CreateDefaultContext()
-    built.set_initial_conditions(ctx)
-    # Never Linearize a mixed diagram (see docs/pydrake_pitfalls.md).
-    if ctx.num_discrete_state_groups():
-        raise RuntimeError("continuous counterpart still has discrete state")
-    # The trajectory is at rest at t = 0, but friction feedforward and the
-    # initial virtual-motor state leave residuals: linearize anyway (a Jacobian).
-    lin = Linearize(
-        built.diagram,
-        ctx,
-        InputPortSelection.kNoInput,
-        OutputPortSelection.kNoOutput,
-        equilibrium_check_tolerance=1e12,
-    )
-    eig = np.linalg.eigvals(lin.A())
-    k = int(np.argmax(eig.real))
-    return float(eig[k].real), float(abs(eig[k].imag))
-
-
 def _claim(id_, statement, paper_value, measured, unit, threshold, holds, note="", details=""):
     return Claim(
         id=id_,
@@ -171,11 +103,11 @@ def _claim(id_, statement, paper_value, measured, unit, threshold, holds, note="
 
 
 def exact_convergence() -> List[Claim]:
-    fast = _scenario("giusti_fast_fwd_idpb")
+    fast = load_scenario("giusti_fast_fwd_idpb")
     worst = {}
     for meas in ("link", "motor"):
         for law in ("idpb", "fwd_idpb"):
-            v = _variant(
+            v = variant(
                 fast,
                 law,
                 controller={"derivatives": "model", "friction": "measured", "measurement": meas},
@@ -211,12 +143,8 @@ def exact_convergence() -> List[Claim]:
 def _link_reading(loaded):
     """The same loop with the link velocity fed back (and filtered) instead of the
     motor's: the non-collocated reading (a diagnostic beside the claims)."""
-    ctrl = {
-        f.name: getattr(loaded.scenario.controller, f.name) for f in dataclasses.fields(gm.IdPb)
-    }
-    ctrl["measurement"] = "link"
     law = _LAW_OF[type(loaded.scenario.controller).__name__]
-    return _variant(loaded, law, controller=ctrl)
+    return variant(loaded, law, controller={"measurement": "link"})
 
 
 _LAW_OF = {"Pdfc": "pdfc", "IdPb": "idpb", "FwdIdPb": "fwd_idpb", "ClassicalId": "id"}
@@ -227,7 +155,7 @@ def _readings_note(loops):
     and with the link reading (diagnostic), in one sentence."""
     cells = []
     for name, v in loops.items():
-        m, l = _worst_mode(v, sliding=True), _worst_mode(_link_reading(v), sliding=True)
+        m, l = worst_mode(v, sliding=True), worst_mode(_link_reading(v), sliding=True)
         cells.append(f"{name} {m[0]:+.2f} (link reading {l[0]:+.2f})")
     return (
         "Rightmost eigenvalue of the continuous counterpart at t = 0, motors sliding "
@@ -238,10 +166,10 @@ def _readings_note(loops):
 def fast(out_dir: Path) -> List[Claim]:
     from ej_drake.experiments import giusti_figures
 
-    fastsc = _scenario("giusti_fast_fwd_idpb")
+    fastsc = load_scenario("giusti_fast_fwd_idpb")
     peaks, runs, loops = {}, {}, {}
     for law in ("pdfc", "idpb", "fwd_idpb"):
-        v = loops[LABEL[law]] = _variant(fastsc, law)
+        v = loops[LABEL[law]] = variant(fastsc, law)
         log, en, cmd, ee_t, ee = _run_detailed(v)
         peaks[law] = en.max()
         runs[law] = dict(
@@ -290,16 +218,14 @@ def _torque_limits(loaded):
 def payload(out_dir: Path) -> List[Claim]:
     from ej_drake.experiments import giusti_figures
 
-    base = _scenario("giusti_payload_idpb")
+    base = load_scenario("giusti_payload_idpb")
     res, runs, loops = {}, {}, {}
     for mass in (2.0, 4.0):
         for law in ("idpb", "fwd_idpb", "id"):
             if law == "id" and mass != 4.0:
                 continue
-            pl = copy.deepcopy(base.scenario.payload)
-            pl.mass = mass
             ctrl = {"extra_pole": [100.0]} if law == "id" else {}
-            v = _variant(base, law, payload=pl, controller=ctrl)
+            v = variant(base, law, payload__mass=mass, controller=ctrl)
             if mass == 4.0:
                 loops[f"{LABEL[law]} 4 kg"] = v
             log, en, _, ee_t, ee = _run_detailed(v)
@@ -354,11 +280,11 @@ def payload(out_dir: Path) -> List[Claim]:
 def sawing(out_dir: Path) -> List[Claim]:
     from ej_drake.experiments import giusti_figures
 
-    base = _scenario("giusti_sawing_pdfc")
+    base = load_scenario("giusti_sawing_pdfc")
     pp, runs, loops = {}, {}, {}
     for law in ("pdfc", "fwd_idpb"):
-        ctrl = {"derivatives": "estimate"}  # PDFC reads none (_variant)
-        v = loops[LABEL[law]] = _variant(base, law, controller=ctrl)
+        ctrl = {"derivatives": "estimate"}  # PDFC reads none (variant)
+        v = loops[LABEL[law]] = variant(base, law, controller=ctrl)
         log, en = _run(v)
         e = log.error
         pp[law] = []
@@ -444,11 +370,11 @@ def _model_based_hold(control_period: float):
     from ej_drake.trajectories import make_trajectory_source
     from ej_drake.trajectories.specs import Hold
 
-    base = _scenario("giusti_fast_fwd_idpb")
+    base = load_scenario("giusti_fast_fwd_idpb")
     n = len(base.scenario.controller.lam)
     _, info = make_trajectory_source(base.scenario.trajectory, n, base_dir=base.base_dir)
     hold = Hold(positions=[float(x) for x in info.evaluate(0.0)[:n]])
-    v = _variant(
+    v = variant(
         base,
         "fwd_idpb",
         controller={"derivatives": "model"},
@@ -463,8 +389,8 @@ def _model_based_hold(control_period: float):
 
 
 def friction_identification() -> List[Claim]:
-    base = _scenario("giusti_fast_fwd_idpb")
-    v = _variant(base, "fwd_idpb", duration=6.0)  # the shipped loop, as the paper ran it
+    base = load_scenario("giusti_fast_fwd_idpb")
+    v = variant(base, "fwd_idpb", duration=6.0)  # the shipped loop, as the paper ran it
     bv, bc, err, emax, m = _identify(v)
     ie = m.layout.elastic_in_measured
     # The model-based (15)-(16) loop cannot identify here: at 1 kHz it is unstable on
@@ -505,7 +431,7 @@ def control_step_times(n: int = 2000):
     desired trajectory and the Kalman estimate are re-evaluated too."""
     from ej_drake.scenario import build_scenario
 
-    built = build_scenario(_scenario("giusti_fast_fwd_idpb"))
+    built = build_scenario(load_scenario("giusti_fast_fwd_idpb"))
     ctx = built.diagram.CreateDefaultContext()
     built.set_initial_conditions(ctx)
     c = built.controller

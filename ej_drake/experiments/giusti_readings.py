@@ -3,7 +3,7 @@
 Not a claim. For each sampled claim's loop (sawing PDFC and fwd-ID/PB, fast ID/PB
 and fwd-ID/PB, 4 kg payload ID/PB) the rightmost eigenvalue of its continuous
 counterpart, linearized at t = 0 with the motors sliding (no Coulomb slope;
-:func:`ej_drake.experiments.giusti._worst_mode`), for
+:func:`ej_drake.experiments.giusti_setup.worst_mode`), for
 
 * the reading on the elastic joints: ``measurement`` motor (Giusti Sec. IV-C: the
   Kalman filter reads the motor; the law's velocity feedback is the motor's too) or
@@ -22,6 +22,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import List
 
+from ej_drake.experiments.giusti_setup import variant, worst_mode
+from ej_drake.scenario.changes import with_changes
+from ej_drake.scenario.schema import load_scenario
+
 READINGS = (("motor", "block"), ("motor", "model"), ("link", "block"), ("link", "model"))
 #: Link-side viscous damping added on joints 1-4 (Nms/rad), with the link reading.
 LINK_DAMPING_GRID = (0.0, 3.0, 10.0, 30.0, 100.0)
@@ -29,29 +33,22 @@ LINK_DAMPING_GRID = (0.0, 3.0, 10.0, 30.0, 100.0)
 
 def loops():
     """The five sampled claims' loops as shipped (name -> LoadedScenario)."""
-    from ej_drake.experiments.giusti import _scenario, _variant
-
-    saw, fast = _scenario("giusti_sawing_pdfc"), _scenario("giusti_fast_fwd_idpb")
-    pay = _scenario("giusti_payload_idpb")
+    saw, fast = load_scenario("giusti_sawing_pdfc"), load_scenario("giusti_fast_fwd_idpb")
+    pay = load_scenario("giusti_payload_idpb")
     return {
-        "sawing PDFC": _variant(saw, "pdfc"),
-        "sawing fwd-ID/PB": _variant(saw, "fwd_idpb", controller={"derivatives": "estimate"}),
-        "fast ID/PB": _variant(fast, "idpb"),
-        "fast fwd-ID/PB": _variant(fast, "fwd_idpb"),
-        "payload 4 kg ID/PB": _variant(pay, "idpb"),
+        "sawing PDFC": variant(saw, "pdfc"),
+        "sawing fwd-ID/PB": variant(saw, "fwd_idpb", controller={"derivatives": "estimate"}),
+        "fast ID/PB": variant(fast, "idpb"),
+        "fast fwd-ID/PB": variant(fast, "fwd_idpb"),
+        "payload 4 kg ID/PB": variant(pay, "idpb"),
     }
 
 
 def with_reading(loaded, measurement: str, virtual: str):
     """The loop with ``controller.measurement`` and ``virtual_derivatives`` set."""
-    import copy
-
-    from ej_drake.scenario.schema import LoadedScenario
-
-    sc = copy.deepcopy(loaded.scenario)
-    sc.controller.measurement = measurement
-    sc.controller.virtual_derivatives = virtual
-    return LoadedScenario(sc, loaded.path)
+    return with_changes(
+        loaded, controller__measurement=measurement, controller__virtual_derivatives=virtual
+    )
 
 
 def _cell(z) -> str:
@@ -60,19 +57,18 @@ def _cell(z) -> str:
 
 def readings(out_dir: Path) -> List:
     """Compute both tables, write the .md and .png; returns no claims."""
-    from ej_drake.experiments.giusti import _worst_mode
     from ej_drake.robot import Elastic
 
     ls = loops()
     table = {
-        name: [_worst_mode(with_reading(v, m, r), sliding=True) for m, r in READINGS]
+        name: [worst_mode(with_reading(v, m, r), sliding=True) for m, r in READINGS]
         for name, v in ls.items()
     }
     damped = {}
     for name, v in ls.items():
         link = with_reading(v, "link", "block")
         damped[name] = [
-            _worst_mode(
+            worst_mode(
                 link,
                 sliding=True,
                 plant_robot=lambda rb, d=d: rb.with_joints(
