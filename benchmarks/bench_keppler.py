@@ -38,9 +38,10 @@ def main():
 
     from ej_drake.controllers.keppler import KepplerController
     from ej_drake.experiments import keppler as K
+    from ej_drake.scenario import load_scenario
     from ej_drake.scenario.builder import build_scenario
 
-    loaded = K._loaded("keppler_tracking")
+    loaded = load_scenario("keppler_tracking")
     logs = {}
 
     def extra(builder, built):

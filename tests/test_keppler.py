@@ -280,9 +280,9 @@ def test_spring_scale_scales_plant_and_controller():
 def test_impact_pendulum_clear_at_rest_and_hits_on_swing(model):
     """The pendulum of the impact experiment is clear of the arm at rest and at
     release, and first touches the hand at the designed rope angle (Drake contact)."""
-    from ej_drake.experiments import keppler as K
+    from ej_drake.experiments import keppler_setup as K
 
-    pivot = K.impact_geometry(K._hand_position(model))
+    pivot = K.impact_geometry(K.hand_position(model))
     sc = dataclasses.replace(_hold_scenario("constant").scenario, initial_offset=[])
     built = build_scenario(
         LoadedScenario(scenario=sc, path=None), add_environment=K.impact_environment(pivot)
@@ -301,8 +301,8 @@ def test_impact_pendulum_clear_at_rest_and_hits_on_swing(model):
     assert rope.get_angle(pc) == pytest.approx(K.RELEASE)
     assert contacts(K.RELEASE) == 0
     assert contacts(0.0) == 0, "pendulum at rest touches the arm"
-    hand = K._hand_position(model)
-    gap = np.linalg.norm(K._rope_angle_position(pivot, 0.0) - hand) - 2 * K.PEND_RADIUS
+    hand = K.hand_position(model)
+    gap = np.linalg.norm(K.rope_angle_position(pivot, 0.0) - hand) - 2 * K.PEND_RADIUS
     assert gap > 0.2
     assert contacts(K.HIT_ANGLE + np.radians(0.5)) == 0
     assert contacts(K.HIT_ANGLE - np.radians(0.5)) == 1

@@ -28,7 +28,9 @@ class ReplaySpec:
     scenario's name (``diagrams/<scenario>.yaml``); duration: simulated time (s,
     None = the scenario's); exaggerate: factor on passive-joint positions in the
     drawing only (Ott's 5 mrad base deflection); overrides: Scenario fields
-    replaced before building (e.g. ``{"initial_offset": [...]}``);
+    changed before building, as keywords of
+    :func:`ej_drake.scenario.changes.with_changes` (e.g. ``{"initial_offset": [...]}``,
+    ``{"simulator__accuracy": 1e-6}``);
     add_environment / extra: as for ``build_scenario`` (an impacting body, a
     disturbance); camera: ``(position, target)`` in world coordinates (m);
     caption: one line for the report.
@@ -47,10 +49,11 @@ class ReplaySpec:
 
 def _keppler_defaults() -> List[ReplaySpec]:
     """Keppler's Fig. 4 tracking run and the Fig. 5 impact (the 3 kg rope pendulum
-    swinging into the hand), from ``ej_drake.experiments.keppler``'s own impact set-up.
+    swinging into the hand), from the Keppler experiment's own impact set-up
+    (:mod:`ej_drake.experiments.keppler_setup`).
     Stand-in until keppler.py defines ``replay_specs()``; if its impact helpers
     change, only the tracking replay is made (and the report says so)."""
-    from ej_drake.experiments import keppler
+    from ej_drake.experiments import keppler_setup as keppler
 
     specs = [
         ReplaySpec(
@@ -62,9 +65,9 @@ def _keppler_defaults() -> List[ReplaySpec]:
     try:
         from ej_drake.controllers.model import ControllerModel
 
-        hand = keppler._hand_position(ControllerModel.from_robot("hand_arm"))
+        hand = keppler.hand_position(ControllerModel.from_robot("hand_arm"))
         env = keppler.impact_environment(keppler.impact_geometry(hand))
-        hold = keppler._hold_traj()
+        hold = keppler.hold_traj()
     except (AttributeError, TypeError) as err:
         specs[0].caption += f" (no impact replay: {err})"
         return specs
@@ -117,20 +120,10 @@ def replay_specs_for(paper: str, module) -> List[ReplaySpec]:
 
 
 def _loaded(spec: ReplaySpec):
-    import copy
+    """The spec's shipped scenario with its ``overrides`` (``with_changes`` keywords)."""
+    from ej_drake.scenario.changes import with_changes
 
-    from ej_drake.scenario import load_scenario, scenarios_dir
-    from ej_drake.scenario.schema import LoadedScenario
-
-    loaded = load_scenario(scenarios_dir() / f"{spec.scenario}.yaml")
-    if not spec.overrides:
-        return loaded
-    sc = copy.deepcopy(loaded.scenario)
-    for key, value in spec.overrides.items():
-        if not hasattr(sc, key):
-            raise ValueError(f"ReplaySpec {spec.name!r}: Scenario has no field {key!r}")
-        setattr(sc, key, value)
-    return LoadedScenario(sc, loaded.path)
+    return with_changes(spec.scenario, **spec.overrides)
 
 
 def write_replay(

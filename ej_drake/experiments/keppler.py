@@ -12,7 +12,8 @@ Scenarios (fixed before the results were seen):
 * impact (Fig. 5): hold at [0.3, 0.2, 0, 1.3] rad; a 3 kg sphere (r = 0.06 m)
   on a 0.6 m rigid rope (revolute joint about world x) released from 45 deg
   swings through its lowest point (0.26 m clear of the hand) and hits the hand
-  head on at -25 deg on its upswing, then bounces away (:func:`impact_geometry`);
+  head on at -25 deg on its upswing, then bounces away
+  (:func:`~ej_drake.experiments.keppler_setup.impact_geometry`);
   Drake point contact (Hunt-Crossley, 2e5 N/m and 0.2 s/m combined) between the
   pendulum sphere and the arm's collision geometry. Keppler controller vs the
   baseline motor PD of ``diagrams/hand_arm_hold.yaml`` (kp 300, kd 20, gravity
@@ -28,152 +29,40 @@ Scenarios (fixed before the results were seen):
 
 from __future__ import annotations
 
-import dataclasses
 import time
 from pathlib import Path
 from typing import List
 
 import numpy as np
-from pydrake.geometry import ProximityProperties, Sphere
-from pydrake.math import RigidTransform
-from pydrake.multibody.tree import RevoluteJoint, SpatialInertia
-from pydrake.systems.primitives import Sine, VectorLogSink
+from pydrake.systems.primitives import VectorLogSink
 
-from ej_drake.analysis.keppler_audit import (
-    closed_loop_point,
-    lyapunov,
-    lyapunov_rate,
-    residual_link,
-    storage_along_plant,
-)
+from ej_drake.analysis.keppler_audit import lyapunov, lyapunov_rate, residual_link
 from ej_drake.controllers.keppler import keppler_torque
 from ej_drake.experiments.claims import Claim
 from ej_drake.experiments.keppler_figures import figure_impact, figure_tracking
-from ej_drake.scenario import load_scenario
+from ej_drake.experiments.keppler_setup import (
+    CONTACT_DISSIPATION,
+    CONTACT_STIFFNESS,
+    PEND_MASS,
+    PEND_RADIUS,
+    ROPE,
+    hand_position,
+    hold_traj,
+    impact_environment,
+    impact_geometry,
+    passivity_run,
+    run_with_probe,
+)
 from ej_drake.scenario.builder import build_scenario
-from ej_drake.scenario.run import collect_log, make_simulator
+from ej_drake.scenario.changes import with_changes
 
 __all__ = ["run_keppler"]
-
-HOLD = np.array([0.3, 0.2, 0.0, 1.3])
-PEND_MASS, PEND_RADIUS, ROPE, RELEASE = 3.0, 0.06, 0.6, np.radians(45.0)
-
-
-def _loaded(name, **changes):
-    loaded = load_scenario(name)  # a shipped scenario (works when installed)
-    if changes:
-        loaded = dataclasses.replace(
-            loaded, scenario=dataclasses.replace(loaded.scenario, **changes)
-        )
-    return loaded
-
-
-def _run_with_probe(built, T, probe_dt, probe, controller_log=False):
-    """Simulate to T, calling probe(point, t) every probe_dt; return (log, probes, wall)."""
-    sim, guard = make_simulator(built)
-    ctx = sim.get_mutable_context()
-    built.set_initial_conditions(ctx)
-    sim.Initialize()
-    out = []
-    t0 = time.perf_counter()
-    ts = np.arange(0.0, T + 1e-12, probe_dt) if probe is not None else [T]
-    for t in ts:
-        guard.advance_to(sim, t)
-        if probe is not None:
-            out.append(probe(closed_loop_point(built, ctx), t))
-    wall = time.perf_counter() - t0
-    return collect_log(built, ctx, wall), out, ctx
-
-
-def _hand_position(model):
-    plant = model.plant
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, HOLD)
-    X = plant.GetBodyByName("forearm").EvalPoseInWorld(ctx)
-    return X.multiply(np.array([0.0, 0.0, -0.30]))
-
-
-HAND_RADIUS = 0.06  # the hand's collision sphere (hand_arm.urdf)
-# Drake point contact (Hunt-Crossley): the pendulum's and the arm's geometries each
-# 4e5 N/m, 0.2 s/m (hand_arm.urdf), i.e. 2e5 N/m and 0.2 s/m combined.
-CONTACT_STIFFNESS, CONTACT_DISSIPATION = 4.0e5, 0.2
-HIT_ANGLE = np.radians(-25.0)  # rope angle at first touch (released from +45 deg)
-
-
-def _rope_angle_position(pivot, a):
-    """Sphere centre (world) at rope angle a (revolute about world x: [0, L sin a, -L cos a])."""
-    return pivot + ROPE * np.array([0.0, np.sin(a), -np.cos(a)])
-
-
-def impact_geometry(p_hand):
-    """Pivot of the rope pendulum for the hand centre p_hand (world).
-
-    The pendulum swings in the world y-z plane through the hand centre. Released at
-    +45 deg (sphere on the +y side), it passes its lowest point and touches the
-    hand on the way up at HIT_ANGLE = -25 deg, head on (the centre line along the
-    sphere's velocity), then bounces back. Its rest position (rope vertical) is
-    clear of the hand, so it does not keep pressing on it after the hit."""
-    t_hit = -np.array([0.0, np.cos(HIT_ANGLE), np.sin(HIT_ANGLE)])  # velocity direction
-    p_sphere = p_hand - (HAND_RADIUS + PEND_RADIUS) * t_hit
-    return p_sphere - ROPE * np.array([0.0, np.sin(HIT_ANGLE), -np.cos(HIT_ANGLE)])
-
-
-def impact_environment(pivot, mass: float = PEND_MASS):
-    """add_environment callback: Drake point contact and the rope pendulum (a sphere
-    of ``mass`` kg, 3 by default, on a rigid 0.6 m rope, revolute joint 'rope' about
-    world x at pivot, default angle +45 deg)."""
-    from pydrake.geometry import AddContactMaterial, Cylinder
-    from pydrake.multibody.plant import ContactModel, CoulombFriction
-    from pydrake.multibody.tree import FixedOffsetFrame
-
-    def env(plant):
-        plant.set_contact_model(ContactModel.kPoint)
-        F = plant.AddFrame(
-            FixedOffsetFrame("rope_pivot", plant.world_frame(), RigidTransform(pivot))
-        )
-        # Sphere centre at [0, 0, -ROPE] in the body frame (origin at the pivot).
-        inst = plant.AddModelInstance("rope_pendulum")
-        body = plant.AddRigidBody(
-            "rope_pendulum",
-            inst,
-            SpatialInertia.SolidSphereWithMass(float(mass), PEND_RADIUS).Shift([0.0, 0.0, ROPE]),
-        )  # about the pivot: CoM at -ROPE
-        j = plant.AddJoint(RevoluteJoint("rope", F, body.body_frame(), [1.0, 0.0, 0.0]))
-        j.set_default_angle(RELEASE)  # sphere on the +y side
-        props = ProximityProperties()
-        AddContactMaterial(
-            dissipation=CONTACT_DISSIPATION,
-            point_stiffness=CONTACT_STIFFNESS,
-            friction=CoulombFriction(0.5, 0.5),
-            properties=props,
-        )
-        plant.RegisterCollisionGeometry(
-            body, RigidTransform([0.0, 0.0, -ROPE]), Sphere(PEND_RADIUS), "pendulum_sphere", props
-        )
-        plant.RegisterVisualGeometry(
-            body,
-            RigidTransform([0.0, 0.0, -ROPE]),
-            Sphere(PEND_RADIUS),
-            "pendulum_visual",
-            np.array([0.8, 0.2, 0.2, 1.0]),
-        )
-        # The rope, pivot to sphere: drawn only (no mass, no collision geometry).
-        rope = ROPE - PEND_RADIUS
-        plant.RegisterVisualGeometry(
-            body,
-            RigidTransform([0.0, 0.0, -rope / 2]),
-            Cylinder(0.006, rope),
-            "rope_visual",
-            np.array([0.95, 0.8, 0.15, 1.0]),
-        )
-
-    return env
 
 
 def _impact_run(name, T=2.0, plant="continuous"):
     """(log, contact episodes, built) of the impact run (``plant`` continuous, as the
     claims, or discrete: the benchmark's fast figure)."""
-    return impact_run(_loaded(name, trajectory=_hold_traj(), initial_offset=[], plant=plant), T)
+    return impact_run(with_changes(name, trajectory=hold_traj(), initial_offset=[], plant=plant), T)
 
 
 def impact_run(loaded, T=2.0, mass: float = PEND_MASS):
@@ -182,11 +71,11 @@ def impact_run(loaded, T=2.0, mass: float = PEND_MASS):
     its hand, simulated for T s (robustness sweeps vary the mass)."""
     from ej_drake.controllers.model import ControllerModel
 
-    pivot = impact_geometry(_hand_position(ControllerModel.from_robot("hand_arm")))
+    pivot = impact_geometry(hand_position(ControllerModel.from_robot("hand_arm")))
     env = impact_environment(pivot, mass)
 
     built = build_scenario(loaded, add_environment=env)
-    log, _, ctx = _run_with_probe(built, T, T, None)
+    log, _, ctx = run_with_probe(built, T, T, None)
     # Contact episodes from Drake's contact results at every logged sample.
     mbp = built.plant.plant
     pc = mbp.GetMyMutableContextFromRoot(built.diagram.CreateDefaultContext())
@@ -210,12 +99,6 @@ def _contact_episodes(t, contact):
     if start is not None:
         eps.append((float(start), float(t[-1])))
     return eps
-
-
-def _hold_traj():
-    from ej_drake.trajectories import Hold
-
-    return Hold(positions=list(HOLD))
 
 
 def impact_settling(log, episodes, band_deg: float = 1.0):
@@ -260,8 +143,8 @@ def run_keppler(out, progress=True) -> List[Claim]:
     t_start = time.perf_counter()
 
     # -- desired link dynamics (6), continuous tracking run --------------------
-    b = build_scenario(_loaded("keppler_tracking", control_period=0.0, saturate=False))
-    _, res, _ = _run_with_probe(b, 2.5, 0.01, lambda p, t: residual_link(p))
+    b = build_scenario(with_changes("keppler_tracking", control_period=0.0, saturate=False))
+    _, res, _ = run_with_probe(b, 2.5, 0.01, lambda p, t: residual_link(p))
     rel = max(r for r, _ in res) / max(s for _, s in res)
     per_state = max(r / s for r, s in res if s > 0)
     claims.append(
@@ -285,9 +168,9 @@ def run_keppler(out, progress=True) -> List[Claim]:
 
     # -- torque limit, sampled tracking run (commanded torque) -----------------
     b = build_scenario(
-        _loaded("keppler_tracking"), extra=lambda builder, bb: _log_command(builder, bb)
+        with_changes("keppler_tracking"), extra=lambda builder, bb: _log_command(builder, bb)
     )
-    log, _, ctx = _run_with_probe(b, 2.5, 2.5, None)
+    log, _, ctx = run_with_probe(b, 2.5, 2.5, None)
     u_cmd = b.loggers["command"].FindLog(ctx).data().T
     umax = float(np.max(np.abs(u_cmd)))
     vmax = np.degrees(np.abs(log.v).max(axis=0))
@@ -315,9 +198,9 @@ def run_keppler(out, progress=True) -> List[Claim]:
     say(f"keppler.torque_limit {umax:.2f} Nm ({time.perf_counter() - t_start:.1f} s)")
 
     # -- Lyapunov (32)-(33), constant D and K_D --------------------------------
-    b = build_scenario(_loaded("keppler_tracking_constant"))
+    b = build_scenario(with_changes("keppler_tracking_constant"))
 
-    _, L, _ = _run_with_probe(b, 2.5, 0.005, _lyap_probe)
+    _, L, _ = run_with_probe(b, 2.5, 0.005, _lyap_probe)
     V = np.array([v[0] for v in L])
     Vd_fd = np.array([v[1] for v in L])
     Vd_33 = np.array([v[2] for v in L])
@@ -527,7 +410,7 @@ def _rigid_limit(say) -> Claim:
     measured states, every 5 ms."""
     rel, walls = {}, {}
     for f in RIGID_SCALES:
-        b = build_scenario(_loaded("keppler_tracking_constant", spring_scale=f))
+        b = build_scenario(with_changes("keppler_tracking_constant", spring_scale=f))
 
         def probe(p, t):
             u, terms, KD = keppler_torque(
@@ -537,7 +420,7 @@ def _rigid_limit(say) -> Claim:
             return float(np.max(np.abs(u - u_pd))), float(np.max(np.abs(u_pd)))
 
         t0 = time.perf_counter()
-        _, P, _ = _run_with_probe(b, b.scenario.duration, 0.005, probe)
+        _, P, _ = run_with_probe(b, b.scenario.duration, 0.005, probe)
         walls[f] = time.perf_counter() - t0
         rel[f] = max(d for d, _ in P) / max(m for _, m in P)
         say(
@@ -586,85 +469,11 @@ def _log_command(builder, built):
     built.loggers["command"] = sink
 
 
-def _passivity_run(known: bool, observer_gain=None, dt=0.0005):
-    """The passivity run: (margin, max S, max injected energy); known: the audit-only
-    controller that is given tau_ext and its rate (Keppler (31)'s assumption);
-    observer_gain K_O (1/s): the controller fed by a continuous momentum observer
-    (``external_torque: observer``); dt: probe period (s)."""
-    from ej_drake.controllers.keppler import KepplerController
-
-    rng = np.random.default_rng(0)
-    n = 4
-    amp = np.full(n, 3.0)
-    freq = 2 * np.pi * rng.uniform(1.0, 5.0, n)
-    phase = rng.uniform(0, 2 * np.pi, n)
-
-    def extra(builder, built):
-        from pydrake.systems.primitives import Multiplexer
-
-        s = builder.AddNamedSystem("tau_ext", Sine(amp, freq, phase))
-        builder.Connect(s.get_output_port(0), built.plant.diagram.GetInputPort("external_torque"))
-        if known:
-            mux = builder.AddNamedSystem("tau_ext_known", Multiplexer([n, n]))
-            builder.Connect(s.get_output_port(0), mux.get_input_port(0))
-            builder.Connect(s.get_output_port(1), mux.get_input_port(1))
-            builder.Connect(
-                mux.get_output_port(0), built.controller.GetInputPort("external_torque_known")
-            )
-
-    loaded = _loaded("keppler_tracking_constant")
-    own = None
-    if known:
-        spec = dataclasses.replace(loaded.scenario.controller, known_external_torque=True)
-        own = lambda model: KepplerController(model, spec)  # noqa: E731
-    elif observer_gain is not None:
-        from ej_drake.estimation.momentum_observer import MomentumObserverSpec
-
-        spec = dataclasses.replace(loaded.scenario.controller, external_torque="observer")
-        loaded = _loaded(
-            "keppler_tracking_constant",
-            controller=spec,
-            observer=MomentumObserverSpec(gain=[float(observer_gain)]),
-        )
-    b = build_scenario(loaded, extra=extra, controller=own)
-
-    def probe(p, t):
-        tau = amp * np.sin(freq * t + phase)
-        if known:
-            tau_dot = amp * freq * np.cos(freq * t + phase)
-            s_ = p.ctrl._spec
-            _, terms, KD = keppler_torque(
-                p.model,
-                p.ctrl._KP,
-                p.ctrl._damping,
-                p.x,
-                np.concatenate(p.desired),
-                s_.friction_compensation,
-                tau_ext=(tau, tau_dot),
-            )
-            # eta does not depend on qdd; its plant rate is the same either way.
-        else:
-            _, terms, KD = p.terms()
-        S, diss = storage_along_plant(p, terms, KD)
-        return S, float(terms.q_tilde_dot @ tau), diss
-
-    _, P, _ = _run_with_probe(b, 2.5, dt, probe)
-    P = np.array(P)
-
-    def cum(w):
-        return np.concatenate([[0.0], np.cumsum(0.5 * (w[1:] + w[:-1]) * dt)])
-
-    S, supply, diss = P[:, 0], cum(P[:, 1]), cum(P[:, 2])
-    margin = float(np.max((S - S[0]) - supply) / S.max())
-    injected = float(np.max(S - S[0] - supply + diss))
-    return margin, float(S.max()), injected
-
-
 def _passivity(results=None) -> Claim:
     """The keppler.passivity claim; results (a dict) receives the margins "none"
     (the controller as implemented) and "known" (the audit-only one)."""
-    margin, smax, inj = _passivity_run(False)
-    m_k, s_k, inj_k = _passivity_run(True)
+    margin, smax, inj = passivity_run(False)
+    m_k, s_k, inj_k = passivity_run(True)
     if results is not None:
         results.update(none=margin, known=m_k)
     if margin <= 1e-6:

@@ -57,7 +57,15 @@ from ej_drake.analysis.contact import (
 from ej_drake.estimation.momentum_observer import MomentumObserver, MomentumObserverSpec
 from ej_drake.estimation.noise import SensorNoise
 from ej_drake.experiments.claims import Claim
+from ej_drake.experiments.keppler_setup import (
+    hand_position,
+    hold_traj,
+    impact_environment,
+    impact_geometry,
+    passivity_run,
+)
 from ej_drake.scenario.builder import build_scenario
+from ej_drake.scenario.changes import with_changes
 from ej_drake.scenario.run import Guard, collect_log, make_simulator
 
 __all__ = ["GAINS", "observer_claims"]
@@ -72,12 +80,6 @@ NOISE_DURATION, NOISE_WINDOW = 1.5, (0.5, 1.5)
 FINE_STEP = 1e-4  # s, the contact torque's sampling near a contact
 NEAR = 0.02  # m, "near": the pendulum within this of the arm
 IMPACT_DURATION = 2.0
-
-
-def _keppler():
-    from ej_drake.experiments import keppler
-
-    return keppler
 
 
 def _monitors(gains, period, store):
@@ -122,10 +124,9 @@ def _simulate(built, T, monitors=()):
 
 
 def _hold(seed, **changes):
-    k = _keppler()
-    return k._loaded(
+    return with_changes(
         "keppler_hold",
-        trajectory=k._hold_traj(),
+        trajectory=hold_traj(),
         initial_offset=[],
         sensor_noise=SensorNoise(seed=seed),
         **changes,
@@ -171,14 +172,13 @@ def impact_run() -> dict:
     loggers), the control period and the run's log."""
     from ej_drake.controllers.model import ControllerModel
 
-    k = _keppler()
-    pivot = k.impact_geometry(k._hand_position(ControllerModel.from_robot("hand_arm")))
+    pivot = impact_geometry(hand_position(ControllerModel.from_robot("hand_arm")))
     store = {}
     loaded = _hold(IMPACT_SEED)
     period = loaded.scenario.control_period
     built = build_scenario(
         loaded,
-        add_environment=k.impact_environment(pivot),
+        add_environment=impact_environment(pivot),
         extra=_monitors(GAINS, period, store),
         duration=IMPACT_DURATION,
     )
@@ -234,8 +234,7 @@ def frequency_test(gains=GAINS) -> dict:
         normalize,
     )
 
-    k = _keppler()
-    base = k._loaded("keppler_hold")
+    base = with_changes("keppler_hold")
 
     def lin(loaded):
         b = build_analysis_loop(loaded, "tracking_error_velocity")
@@ -253,7 +252,9 @@ def frequency_test(gains=GAINS) -> dict:
         else:
             spec = dataclasses.replace(base.scenario.controller, external_torque="observer")
             lk = lin(
-                k._loaded("keppler_hold", controller=spec, observer=MomentumObserverSpec(gain=[K]))
+                with_changes(
+                    "keppler_hold", controller=spec, observer=MomentumObserverSpec(gain=[K])
+                )
             )
         G = frequency_response(
             lk.A,
@@ -318,13 +319,12 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
     """Run the observer experiments, write the two figures into out, return the
     claims keppler.passivity_observer and keppler.collision_detected.
     passivity: {"none": margin, "known": margin} of keppler.passivity."""
-    k = _keppler()
     out = Path(out)
     margins, injected, smax = {}, {}, {}
     for K in GAINS:
         # The claim's gain with keppler.passivity's own 0.5 ms probes, the others 1 ms.
         dt = 0.0005 if K == CLAIM_GAIN else 0.001
-        margins[K], smax[K], injected[K] = k._passivity_run(False, observer_gain=K, dt=dt)
+        margins[K], smax[K], injected[K] = passivity_run(False, observer_gain=K, dt=dt)
         say(f"keppler.passivity_observer K_O = {K:g}: margin {margins[K]:.3e}")
     noise = noise_costs()
     say("keppler.observer noise runs done")
