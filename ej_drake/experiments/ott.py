@@ -22,7 +22,6 @@ exact closed-loop rest point (Newton on the static equilibrium equations) for co
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import json
 import math
@@ -34,13 +33,10 @@ import numpy as np
 
 from ej_drake.experiments.claims import Claim
 from ej_drake.experiments.ott_figures import figures
+from ej_drake.experiments.ott_setup import EE_TORQUE, PAPER_STIFFNESS_DEFLECTION, OttRun
+from ej_drake.scenario.changes import with_changes
 
 PAPER = "ott"
-#: Ott Sec. IV: end-effector torque of the stiffness test (Nm) and K_{d,r} (Nm/rad).
-EE_TORQUE = 5.0
-#: Ott Sec. IV: the 5 Nm torque turns the end effector by 0.1 rad (the claim's target).
-PAPER_STIFFNESS_DEFLECTION = 0.1
-K_DR = 50.0
 #: Seed and size of the random smooth tau_ext of the passivity run.
 PASSIVITY_SEED = 2006
 PASSIVITY_DURATION = 10.0
@@ -53,53 +49,6 @@ TORQUES = {
     "5iter": "ott_torque_5iter",
     "reference": "ott_torque_reference",
 }
-
-
-@dataclasses.dataclass
-class OttRun:
-    """One simulated run with the task-space quantities of Ott's figures.
-
-    t (N,); q, v (N, n) robot coordinates (base first); f0 (N, 3) set point;
-    e (N, 3) true task error f(x_b, theta) - f_0 (m, m, rad); x_b (N, m);
-    x_bar (N, m) the controller's estimate; tau_ext (N, n) applied external
-    torque (zeros if none).
-    """
-
-    name: str
-    built: object
-    log: object
-    f0: np.ndarray
-    e: np.ndarray
-    x_b: np.ndarray
-    x_bar: np.ndarray
-    tau_ext: np.ndarray
-
-    @property
-    def t(self) -> np.ndarray:
-        return self.log.t
-
-    @property
-    def e_t(self) -> np.ndarray:
-        """Translational error sqrt(e_x^2 + e_z^2) (m)."""
-        return np.hypot(self.e[:, 0], self.e[:, 1])
-
-    @property
-    def e_r(self) -> np.ndarray:
-        """Orientation error (rad)."""
-        return self.e[:, 2]
-
-
-def _loaded(name: str, **overrides):
-    from ej_drake.scenario import load_scenario, scenarios_dir
-    from ej_drake.scenario.schema import LoadedScenario
-
-    loaded = load_scenario(scenarios_dir() / f"{name}.yaml")
-    if not overrides:
-        return loaded
-    sc = copy.deepcopy(loaded.scenario)
-    for key, value in overrides.items():
-        setattr(sc, key, value)
-    return LoadedScenario(sc, loaded.path)
 
 
 def ee_torque_map(controller) -> np.ndarray:
@@ -334,13 +283,13 @@ def run_ott(out: Path, progress=True) -> List[Claim]:
     say = progress_logger(progress)
     t_start = time.perf_counter()
     say("ott: 0.5 m move (Figs. 4-7)")
-    moves = {k: _simulate(f"move/{k}", _loaded(name), say=say) for k, name in MOVES.items()}
+    moves = {k: _simulate(f"move/{k}", with_changes(name), say=say) for k, name in MOVES.items()}
     say("ott: 5 Nm end-effector torque (Figs. 8-9)")
     torques = {}
     for k, name in TORQUES.items():
         m = moves[k]
         q_final = list(map(float, m.log.q[-1, m.log.measured]))
-        loaded = _loaded(name, initial_offset=q_final)
+        loaded = with_changes(name, initial_offset=q_final)
         tau_map = ee_torque_map(m.built.controller)
         from ej_drake.trajectories.filters import second_order_step_response
 
@@ -355,7 +304,7 @@ def run_ott(out: Path, progress=True) -> List[Claim]:
     q5 = list(map(float, m5.log.q[-1, m5.log.measured]))
     n = m5.built.plant.layout.n
     pp = random_torque_trajectory(n, PASSIVITY_DURATION)
-    pas_loaded = _loaded(
+    pas_loaded = with_changes(
         "ott_torque_5iter", initial_offset=q5, duration=PASSIVITY_DURATION, log_period=0.002
     )
     pas = _simulate(

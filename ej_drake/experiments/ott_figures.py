@@ -6,12 +6,11 @@ matplotlib's object API (no backend change); called by
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Dict, List
+from typing import Dict, List
 
 import numpy as np
 
-if TYPE_CHECKING:  # the runs are made by ej_drake.experiments.ott
-    from ej_drake.experiments.ott import OttRun
+from ej_drake.experiments.ott_setup import EE_TORQUE, K_DR, OttRun
 
 #: The paper's steady-state bound of the 0.5 m move with 3 iterations (Sec. IV).
 PAPER_POSITION_BOUND = 1.8e-5
@@ -23,7 +22,6 @@ def figures(out: Path, moves: Dict[str, OttRun], torques: Dict[str, OttRun], pas
     passivity balance. The error figures show a linear and a log panel; the log
     panel's floor is set from the data (:func:`log_floor`), not by round-off."""
     from ej_drake.experiments.figure_style import log_floor
-    from ej_drake.experiments.ott import EE_TORQUE, K_DR  # loaded: it calls this
     from ej_drake.viz.plots import figure
 
     paths = []
