@@ -35,7 +35,6 @@ continuous loop, then refined by Newton steps (:func:`set_equilibrium`).
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 from typing import Callable, Optional
 
@@ -112,15 +111,15 @@ def analysis_scenario(loaded):
     state) and with a sampled estimator replaced by its continuous-time
     equivalent (:func:`continuous_estimator`). The control period is
     overridden to 0 at build time."""
-    from ej_drake.scenario.schema import LoadedScenario
+    from ej_drake.scenario.changes import with_changes
 
-    sc = copy.deepcopy(loaded.scenario)
-    sc.plant = "continuous"  # the analyses linearize the continuous loop
-    if getattr(sc, "sensor_noise", None) is not None:
-        sc.sensor_noise = None
-    if getattr(sc, "estimator", None) is not None:
-        sc.estimator = continuous_estimator(sc.estimator)
-    return LoadedScenario(scenario=sc, path=loaded.path)
+    sc = loaded.scenario
+    return with_changes(
+        loaded,
+        plant="continuous",  # the analyses linearize the continuous loop
+        sensor_noise=None,
+        estimator=continuous_estimator(sc.estimator),
+    )
 
 
 def equilibrium_of(loaded, n_measured: int) -> Equilibrium:

@@ -19,7 +19,6 @@ exits (:mod:`ej_drake.viz.meshcat_servers`).
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import sys
 import time
@@ -51,12 +50,11 @@ def start_live_meshcat(stream=None, host: str = "localhost"):
 def live_scenario(loaded, realtime_rate: float = REALTIME_RATE):
     """A copy of ``loaded`` whose simulator keeps pace with the wall clock
     (``target_realtime_rate``), unless the scenario file set a rate of its own."""
-    from ej_drake.scenario.schema import LoadedScenario
+    from ej_drake.scenario.changes import with_changes
 
-    sc = copy.deepcopy(loaded.scenario)
-    if not sc.simulator.target_realtime_rate:
-        sc.simulator.target_realtime_rate = float(realtime_rate)
-    return LoadedScenario(sc, loaded.path)
+    if loaded.scenario.simulator.target_realtime_rate:
+        return with_changes(loaded)
+    return with_changes(loaded, simulator__target_realtime_rate=float(realtime_rate))
 
 
 @dataclasses.dataclass
