@@ -29,6 +29,8 @@ from another.
 
 from __future__ import annotations
 
+import contextlib
+import logging
 import threading
 from typing import Optional
 
@@ -41,6 +43,22 @@ LIVE = "live"
 _SHARED: dict = {}
 #: Every Meshcat this process keeps alive until exit (the shared ones included).
 _KEPT: list = []
+
+
+@contextlib.contextmanager
+def drake_info_silenced():
+    """Drake's ``INFO`` messages off inside the block (warnings still shown).
+
+    pydrake forwards Drake's C++ log to the Python logger ``"drake"`` and follows its
+    level; the block raises it to WARNING and restores the previous level after."""
+    logger = logging.getLogger("drake")
+    previous = logger.level
+    if logger.getEffectiveLevel() < logging.WARNING:
+        logger.setLevel(logging.WARNING)
+    try:
+        yield
+    finally:
+        logger.setLevel(previous)
 
 
 class MeshcatThreadError(RuntimeError):
@@ -117,8 +135,6 @@ def shared_meshcat(
         clear_meshcat(meshcat)
         return meshcat
     from pydrake.geometry import Meshcat, MeshcatParams
-
-    from ej_drake.viz.replay import drake_info_silenced
 
     params = MeshcatParams()
     params.host = host

@@ -15,9 +15,7 @@ The simulated physics never sees the factor.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import logging
 from pathlib import Path
 from typing import Callable, Optional, Sequence
 
@@ -25,22 +23,6 @@ import numpy as np
 
 #: Meshcat frame period of the recordings (s); Drake's default.
 PUBLISH_PERIOD = 1.0 / 64.0
-
-
-@contextlib.contextmanager
-def drake_info_silenced():
-    """Drake's ``INFO`` messages off inside the block (warnings still shown).
-
-    pydrake forwards Drake's C++ log to the Python logger ``"drake"`` and follows its
-    level; the block raises it to WARNING and restores the previous level after."""
-    logger = logging.getLogger("drake")
-    previous = logger.level
-    if logger.getEffectiveLevel() < logging.WARNING:
-        logger.setLevel(logging.WARNING)
-    try:
-        yield
-    finally:
-        logger.setLevel(previous)
 
 
 def make_meshcat(quiet: bool = True):
