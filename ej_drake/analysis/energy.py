@@ -31,8 +31,8 @@ A controller with the audit-only input ``external_torque_known`` (Keppler's
 ``known_external_torque``) gets [tau_ext; tau_ext_dot] of the excitation on it.
 
 Storage functions come from a registry keyed by the controller's scenario
-config type (:data:`STORAGE_FUNCTIONS`, :func:`register_storage`): each
-controller adds one entry, a :class:`StorageFunction`, in
+config type (:data:`~ej_drake.analysis.storage.STORAGE_FUNCTIONS`, :func:`~ej_drake.analysis.storage.register_storage`): each
+controller adds one entry, a :class:`~ej_drake.analysis.storage.StorageFunction`, in
 :mod:`ej_drake.analysis.storage`. A controller system may instead carry a
 ``storage_function`` attribute holding one.
 """
@@ -42,59 +42,19 @@ from __future__ import annotations
 import copy
 import dataclasses
 import time
-from typing import Callable, Dict, Optional
+from typing import Optional
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 from pydrake.systems.primitives import MatrixGain, Sine
 
 from ej_drake.analysis.loop import check_port
-
-
-@dataclasses.dataclass
-class StorageFunction:
-    """A controller's storage function and the supply it is passive for.
-
-    ``storage(built, context) -> float`` evaluates S at the root ``context`` of
-    the scenario diagram ``built`` (a BuiltScenario). ``port`` names the output
-    of the supply rate y^T tau_ext (see :mod:`ej_drake.analysis.loop`).
-    ``along_trajectory``: False audits at the final hold (a time-invariant
-    storage); True audits along the scenario's own trajectory from its initial
-    conditions (a tracking storage such as Keppler's S).
-    """
-
-    storage: Callable
-    port: str = "link_velocity"
-    along_trajectory: bool = False
-    reference: str = ""
-    #: None: the supply rate is y^T tau_ext for ``port``. Else
-    #: ``supply_rate(built, context, tau, tau_dot, tau_ddot) -> float`` (W), with
-    #: tau_ext and its first two time derivatives at ``context`` (e.g. Giusti's
-    #: r^T (K J^-1 tau_ext + tau_ext_ddot)); integrated by the trapezoid rule.
-    supply_rate: Optional[Callable] = None
-    #: What the supply is, for the report.
-    supply: str = ""
-
-
-#: controller config type (the scenario's ``controller`` entry) -> StorageFunction
-STORAGE_FUNCTIONS: Dict[type, StorageFunction] = {}
-
-
-def register_storage(config_type: type, storage: StorageFunction) -> None:
-    """Register the storage function of a controller config type."""
-    check_port(storage.port, f"storage of {config_type.__name__}")
-    STORAGE_FUNCTIONS[config_type] = storage
-
-
-def storage_for(built) -> Optional[StorageFunction]:
-    """The storage function of a built scenario's controller, or None."""
-    import ej_drake.analysis.storage  # noqa: F401  (registers the controllers' entries)
-
-    spec = built.scenario.controller
-    fn = STORAGE_FUNCTIONS.get(type(spec))
-    if fn is None:
-        fn = getattr(built.controller, "storage_function", None)
-    return fn
+from ej_drake.analysis.storage import (  # noqa: F401  (re-exported for callers)
+    STORAGE_FUNCTIONS,
+    StorageFunction,
+    register_storage,
+    storage_for,
+)
 
 
 # -- the supply integral ---------------------------------------------------------------

@@ -1,6 +1,6 @@
 """Storage functions of the controllers, one registry entry each.
 
-Each entry is a :class:`~ej_drake.analysis.energy.StorageFunction` registered
+Each entry is a :class:`StorageFunction` registered
 for the controller's scenario config type. ``storage(built, context)`` gets the
 BuiltScenario and the root Context of its diagram and returns S (J). The energy
 audit (:func:`ej_drake.analysis.energy.audit_energy`) checks
@@ -15,9 +15,56 @@ scenario entry and ``built.controller_model`` for gains and model quantities,
 
 from __future__ import annotations
 
+import dataclasses
+from typing import Callable, Dict, Optional
+
 import numpy as np
 
-from ej_drake.analysis.energy import StorageFunction, register_storage
+from ej_drake.analysis.loop import check_port
+
+
+@dataclasses.dataclass
+class StorageFunction:
+    """A controller's storage function and the supply it is passive for.
+
+    ``storage(built, context) -> float`` evaluates S at the root ``context`` of
+    the scenario diagram ``built`` (a BuiltScenario). ``port`` names the output
+    of the supply rate y^T tau_ext (see :mod:`ej_drake.analysis.loop`).
+    ``along_trajectory``: False audits at the final hold (a time-invariant
+    storage); True audits along the scenario's own trajectory from its initial
+    conditions (a tracking storage such as Keppler's S).
+    """
+
+    storage: Callable
+    port: str = "link_velocity"
+    along_trajectory: bool = False
+    reference: str = ""
+    #: None: the supply rate is y^T tau_ext for ``port``. Else
+    #: ``supply_rate(built, context, tau, tau_dot, tau_ddot) -> float`` (W), with
+    #: tau_ext and its first two time derivatives at ``context`` (e.g. Giusti's
+    #: r^T (K J^-1 tau_ext + tau_ext_ddot)); integrated by the trapezoid rule.
+    supply_rate: Optional[Callable] = None
+    #: What the supply is, for the report.
+    supply: str = ""
+
+
+#: controller config type (the scenario's ``controller`` entry) -> StorageFunction
+STORAGE_FUNCTIONS: Dict[type, StorageFunction] = {}
+
+
+def register_storage(config_type: type, storage: StorageFunction) -> None:
+    """Register the storage function of a controller config type."""
+    check_port(storage.port, f"storage of {config_type.__name__}")
+    STORAGE_FUNCTIONS[config_type] = storage
+
+
+def storage_for(built) -> Optional[StorageFunction]:
+    """The storage function of a built scenario's controller, or None."""
+    spec = built.scenario.controller
+    fn = STORAGE_FUNCTIONS.get(type(spec))
+    if fn is None:
+        fn = getattr(built.controller, "storage_function", None)
+    return fn
 
 
 def _desired(built, context) -> np.ndarray:
