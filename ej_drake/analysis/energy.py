@@ -31,7 +31,8 @@ A controller with the audit-only input ``external_torque_known`` (Keppler's
 ``known_external_torque``) gets [tau_ext; tau_ext_dot] of the excitation on it.
 
 Storage functions come from a registry keyed by the controller's scenario
-config type (:data:`~ej_drake.analysis.storage.STORAGE_FUNCTIONS`, :func:`~ej_drake.analysis.storage.register_storage`): each
+config type (:data:`~ej_drake.analysis.storage.STORAGE_FUNCTIONS`,
+:func:`~ej_drake.analysis.storage.register_storage`): each
 controller adds one entry, a :class:`~ej_drake.analysis.storage.StorageFunction`, in
 :mod:`ej_drake.analysis.storage`. A controller system may instead carry a
 ``storage_function`` attribute holding one.
