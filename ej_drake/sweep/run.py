@@ -128,7 +128,7 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
     """Build and simulate a point's scenario (checking for divergence every
     ``plan.check_interval`` s of simulated time; a diverging run stops there)."""
     from ej_drake.scenario import build_scenario
-    from ej_drake.scenario.run import collect_log, make_simulator
+    from ej_drake.scenario.run import collect_log, drain_log, make_simulator
 
     sc = loaded.scenario
     if pendulum is not None:
@@ -150,6 +150,7 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
     try:
         for k in range(1, steps + 1):
             sim.AdvanceTo(start + min(sc.duration, k * plan.check_interval))
+            drain_log(built, ctx)  # a long point's log moves to disk: memory stays flat
             e, x = _error_now(built, ctx)
             if not np.all(np.isfinite(x)):
                 diverged, reason = True, f"state not finite at t = {ctx.get_time():.3f} s"
