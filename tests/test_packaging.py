@@ -94,3 +94,19 @@ def test_house_rules_on_imports():
                     f"{rel} imports {m}" for m in imports if not m.startswith(f"ej_drake.{leaf}")
                 ]
     assert not broken, broken
+
+
+def test_every_import_follows_the_layer_contracts():
+    """import-linter's contracts in pyproject.toml (the layers of docs/architecture.md,
+    the papers' controllers independent of each other, no import cycle between two
+    sibling modules), over every import, top level or inside a function."""
+    import shutil
+    import subprocess
+    import sys
+
+    repo = Path(__file__).resolve().parents[1]
+    exe = Path(sys.executable).with_name("lint-imports")
+    cmd = [str(exe)] if exe.is_file() else [shutil.which("lint-imports") or "lint-imports"]
+    r = subprocess.run(cmd, cwd=repo, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-2000:]
+    assert "Contracts: 3 kept, 0 broken." in r.stdout, r.stdout[-2000:]
