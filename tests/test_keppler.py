@@ -9,16 +9,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
-from ej_drake.controllers.keppler import KepplerController, KepplerPb, keppler_torque
-from ej_drake.controllers.keppler_eta import keppler_terms
-from ej_drake.controllers.model import ControllerModel
-from ej_drake.dynamics import gravity, ne_star
-from ej_drake.experiments.keppler_audit import (
+from ej_drake.analysis.keppler_audit import (
     closed_loop_point,
     desired_shift,
     residual_link,
     residual_motor,
 )
+from ej_drake.controllers.keppler import KepplerController, KepplerPb, keppler_torque
+from ej_drake.controllers.keppler_eta import keppler_terms
+from ej_drake.controllers.model import ControllerModel
+from ej_drake.dynamics import gravity, ne_star
 from ej_drake.scenario.builder import build_scenario
 from ej_drake.scenario.schema import LoadedScenario, Scenario
 from ej_drake.springs import Spring
