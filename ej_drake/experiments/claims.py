@@ -19,9 +19,84 @@ from pathlib import Path
 from typing import Iterable, List, Optional
 
 
+@dataclasses.dataclass(frozen=True)
+class Check:
+    """A claim's test, written once: ``text`` is what the report shows as the
+    threshold, ``passed`` whether the measured value passes it. Made by
+    :func:`at_most`, :func:`below`, :func:`at_least`, :func:`above`,
+    :func:`decreasing`, :func:`condition` and :func:`all_of`, each from the value and
+    one limit, so the text and the test cannot disagree."""
+
+    text: str
+    passed: bool
+
+
+def _compare(value, op: str, limit, what: str, unit: str, shown: Optional[str]) -> Check:
+    """``value op limit``. A ``limit`` given as text is shown as written; a number
+    computed from the run (``2 * s_keppler``) needs ``shown``, the rule in words."""
+    if isinstance(limit, str):
+        bound, shown = float(limit), limit if shown is None else shown
+    elif shown is None:
+        raise ValueError("a computed limit needs `shown`, the rule in words")
+    else:
+        bound = float(limit)
+    passed = {
+        "<=": value <= bound,
+        "<": value < bound,
+        ">=": value >= bound,
+        ">": value > bound,
+    }[op]
+    head = f"{what} " if what else ""
+    return Check(f"{head}{op} {shown}{unit}", bool(passed))
+
+
+def at_most(value, limit, what: str = "", unit: str = "", shown: Optional[str] = None) -> Check:
+    """``value <= limit`` (text ``[what ]<= limit[unit]``)."""
+    return _compare(value, "<=", limit, what, unit, shown)
+
+
+def below(value, limit, what: str = "", unit: str = "", shown: Optional[str] = None) -> Check:
+    """``value < limit``."""
+    return _compare(value, "<", limit, what, unit, shown)
+
+
+def at_least(value, limit, what: str = "", unit: str = "", shown: Optional[str] = None) -> Check:
+    """``value >= limit``."""
+    return _compare(value, ">=", limit, what, unit, shown)
+
+
+def above(value, limit, what: str = "", unit: str = "", shown: Optional[str] = None) -> Check:
+    """``value > limit``."""
+    return _compare(value, ">", limit, what, unit, shown)
+
+
+def decreasing(values) -> Check:
+    """Every value below the one before it."""
+    values = list(values)
+    return Check("decreasing at each step", all(b < a for a, b in zip(values, values[1:])))
+
+
+def condition(text: str, passed) -> Check:
+    """A test that is not a bound on one number (an ordering, "no false alarm"),
+    stated once as ``text`` beside the expression that decides it."""
+    return Check(text, bool(passed))
+
+
+def all_of(first: Check, *more: Check, sep: str = " and ", aside: bool = False) -> Check:
+    """Every check passes; text ``first<sep>more...`` or, with ``aside``,
+    ``first (and more...)``."""
+    rest = sep.join(c.text for c in more)
+    text = (
+        f"{first.text} (and {rest})" if aside else sep.join([first.text] + [c.text for c in more])
+    )
+    return Check(text, first.passed and all(c.passed for c in more))
+
+
 @dataclasses.dataclass
 class Claim:
-    """One reproduced statement of a paper."""
+    """One reproduced statement of a paper. Experiments make it with
+    :meth:`Claim.of` from a :class:`Check`, which gives both ``threshold`` and
+    ``holds``."""
 
     id: str  # e.g. "ott.position_accuracy"
     paper: str  # "keppler" | "ott" | "giusti"
@@ -33,6 +108,33 @@ class Claim:
     holds: bool  # whether measured passes the threshold
     note: str = ""  # one or two sentences: how ours differs, why it fails
     details: str = ""  # the numbers behind the note (claims.json, report footnote)
+
+    @classmethod
+    def of(
+        cls,
+        id: str,
+        paper: str,
+        statement: str,
+        paper_value: Optional[str],
+        measured: Optional[float],
+        unit: str,
+        check: Check,
+        note: str = "",
+        details: str = "",
+    ) -> "Claim":
+        """The claim whose threshold and verdict are ``check``'s."""
+        return cls(
+            id,
+            paper,
+            statement,
+            paper_value,
+            measured,
+            unit,
+            check.text,
+            check.passed,
+            note,
+            details,
+        )
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)

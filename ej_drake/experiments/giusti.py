@@ -29,7 +29,15 @@ from typing import List
 
 import numpy as np
 
-from ej_drake.experiments.claims import Claim, join_and
+from ej_drake.experiments.claims import (
+    Claim,
+    above,
+    all_of,
+    at_least,
+    at_most,
+    condition,
+    join_and,
+)
 from ej_drake.experiments.giusti_setup import variant, worst_mode
 from ej_drake.scenario.schema import load_scenario
 
@@ -87,16 +95,19 @@ def ee_error(model, log, step: int = 1, body: str = "arm_ee"):
     return log.t[idx], np.array(err)
 
 
-def _claim(id_, statement, paper_value, measured, unit, threshold, holds, note="", details=""):
-    return Claim(
+#: giusti.sawing_fwd_robust: fwd-ID/PB's peak-to-peak over PDFC's, at most, per phase.
+PHASE_LIMIT = "0.5"
+
+
+def _claim(id_, statement, paper_value, measured, unit, check, note="", details=""):
+    return Claim.of(
         id=id_,
         paper="giusti",
         statement=statement,
         paper_value=paper_value,
         measured=float(measured),
         unit=unit,
-        threshold=threshold,
-        holds=bool(holds),
+        check=check,
         note=note,
         details=details,
     )
@@ -127,8 +138,7 @@ def exact_convergence() -> List[Claim]:
             "e -> 0",
             m,
             "rad",
-            "<= 1e-5",
-            m <= 1e-5,
+            at_most(m, "1e-5"),
             "Sec. III's loop (exact model, continuous control, link readings, model-based "
             "(15)-(16)) on Table IV from 0.05 rad off; max |e| over the last 20 %: ID/PB "
             f"{worst[('link', 'idpb')]:.1e}, fwd-ID/PB {worst[('link', 'fwd_idpb')]:.1e} rad.",
@@ -177,7 +187,9 @@ def fast(out_dir: Path) -> List[Claim]:
         )
     limit = float(_torque_limits(fastsc)[0])
     giusti_figures.fig4_fast(out_dir / "giusti_fig4_fast.png", runs, limit)
-    holds = peaks["fwd_idpb"] <= peaks["idpb"] <= peaks["pdfc"]
+    order = condition(
+        "max|e|: fwd <= ID/PB <= PDFC", peaks["fwd_idpb"] <= peaks["idpb"] <= peaks["pdfc"]
+    )
     sat = {law: float(np.mean(np.abs(r["u1_cmd"]) > limit)) for law, r in runs.items()}
     if max(sat.values()) == 0.0:
         saturation = f"Unlike the paper's run, joint 1 never asks for more than its {limit:g} Nm."
@@ -194,8 +206,7 @@ def fast(out_dir: Path) -> List[Claim]:
             "fwd-ID/PB < ID/PB < PDFC",
             peaks["fwd_idpb"],
             "rad",
-            "max|e|: fwd <= ID/PB <= PDFC",
-            holds,
+            order,
             f"max |e|: PDFC {peaks['pdfc']:.4f}, ID/PB {peaks['idpb']:.4f}, fwd-ID/PB "
             f"{peaks['fwd_idpb']:.4f} rad. {saturation}",
             details=f"Joint 1 commanded beyond {limit:g} Nm: PDFC {100 * sat['pdfc']:.1f} %, ID/PB "
@@ -235,14 +246,18 @@ def payload(out_dir: Path) -> List[Claim]:
             res[(law, mass)] = (en.max(), q1, q2, np.all(np.isfinite(en)))
             runs[(law, mass)] = dict(t=log.t, e_norm=en, ee_t=ee_t, ee_norm=ee)
     giusti_figures.fig5_payload(out_dir / "giusti_fig5_payload.png", runs)
-    ok = all(
-        res[(law, m)][0] <= 0.1
-        and res[(law, m)][2] <= 1.5 * res[(law, m)][1] + 1e-3
-        and res[(law, m)][3]
-        for law in ("idpb", "fwd_idpb")
-        for m in (2.0, 4.0)
-    )
     worst = max(res[(law, m)][0] for law in ("idpb", "fwd_idpb") for m in (2.0, 4.0))
+    bounded = all_of(
+        at_most(worst, "0.1", what="max|e|"),
+        condition(
+            "no growth over the 2nd half",
+            all(
+                res[(law, m)][2] <= 1.5 * res[(law, m)][1] + 1e-3 and res[(law, m)][3]
+                for law in ("idpb", "fwd_idpb")
+                for m in (2.0, 4.0)
+            ),
+        ),
+    )
     detail = "; ".join(
         f"{LABEL[law]} {m:g} kg {res[(law, m)][0]:.4f}"
         for law in ("idpb", "fwd_idpb")
@@ -257,8 +272,7 @@ def payload(out_dir: Path) -> List[Claim]:
             "no instability",
             worst,
             "rad",
-            "max|e| <= 0.1 and no growth over the 2nd half",
-            ok,
+            bounded,
             "Largest max |e| of the four runs (ID/PB and fwd-ID/PB, 2 and 4 kg); 'no "
             "growth': each run's last-quarter max <= 1.5 x its third-quarter max + 1 mrad.",
             details=f"max |e| (rad): {detail}. {readings}",
@@ -269,8 +283,7 @@ def payload(out_dir: Path) -> List[Claim]:
             None,
             ratio,
             "-",
-            "ID max|e| / ID/PB max|e| > 1",
-            ratio > 1,
+            above(ratio, "1", what="ID max|e| / ID/PB max|e|"),
             f"max |e|: classical ID (8) {res[('id', 4.0)][0]:.4f} rad, ID/PB "
             f"{res[('idpb', 4.0)][0]:.4f} rad; ID's fourth pole at 100 rad/s is ours.",
         ),
@@ -307,7 +320,7 @@ def sawing(out_dir: Path) -> List[Claim]:
         f"{pp['fwd_idpb'][2]:.4f} rad."
     )
     lam = ("100 %", "50 %", "25 %")
-    over = [(p, r) for p, r in zip(lam, ratios) if r > 0.5]
+    over = [(p, r) for p, r in zip(lam, ratios) if r > float(PHASE_LIMIT)]
     fwd = (
         f"fwd-ID/PB's peak-to-peak goes {pp['fwd_idpb'][0]:.3f} -> {pp['fwd_idpb'][2]:.3f} "
         f"rad (x{r_fwd:.2f}; paper x1.41)"
@@ -315,7 +328,8 @@ def sawing(out_dir: Path) -> List[Claim]:
     if over:
         fwd += (
             f", but at {join_and(p for p, _ in over)} Lambda it is "
-            f"{join_and(f'{r:.2f}' for _, r in over)} of PDFC's (the claim asks at most 0.5)."
+            f"{join_and(f'{r:.2f}' for _, r in over)} of PDFC's "
+            f"(the claim asks at most {PHASE_LIMIT})."
         )
     else:
         fwd += f" and stays at most {rel:.2f} of PDFC's."
@@ -326,8 +340,7 @@ def sawing(out_dir: Path) -> List[Claim]:
             "0.128 -> 0.205 rad (x1.6)",
             r_pd,
             "-",
-            ">= 1.3",
-            r_pd >= 1.3,
+            at_least(r_pd, "1.3"),
             f"PDFC's peak-to-peak (largest joint, from 1 s after each switch) goes "
             f"{pp['pdfc'][0]:.3f} -> {pp['pdfc'][2]:.3f} rad from 100 % to 25 % Lambda.",
             details=f"{per_phase} {_readings_note(loops)}",
@@ -338,8 +351,9 @@ def sawing(out_dir: Path) -> List[Claim]:
             "0.046 -> 0.065 rad (x1.41)",
             r_fwd,
             "-",
-            "<= 1.6 and fwd/PDFC <= 0.5 per phase",
-            r_fwd <= 1.6 and rel <= 0.5,
+            all_of(
+                at_most(r_fwd, "1.6"), at_most(rel, PHASE_LIMIT, what="fwd/PDFC", unit=" per phase")
+            ),
             fwd,
             details=f"fwd/PDFC peak-to-peak per phase {', '.join(f'{x:.3f}' for x in ratios)} "
             f"(largest {rel:.3f}); ratio 25 %/100 %: fwd-ID/PB {r_fwd:.2f}, PDFC {r_pd:.2f}. "
@@ -404,8 +418,7 @@ def friction_identification() -> List[Claim]:
             None,
             100 * err,
             "%",
-            "<= 5",
-            err <= 0.05,
+            at_most(100 * err, "5"),
             "Largest relative error of the elastic joints' viscous and Coulomb motor "
             "friction, identified from the first 6 s of the shipped Table IV loop "
             "(fwd-ID/PB, 1 kHz, Kalman estimates, sensor noise).",
@@ -457,8 +470,7 @@ def control_time() -> List[Claim]:
             "0.14 ms (max, 1.8 GHz i5)",
             med,
             "us",
-            "<= 140 (median)",
-            med <= 140,
+            at_most(med, "140", unit=" (median)"),
             f"Median over {len(times)} sampled fwd-ID/PB steps through Drake (Python + "
             f"numba, this machine); the maximum was {worst:.0f} us, while the paper "
             "reports its maximum on the robot's PC.",

@@ -38,7 +38,7 @@ from pydrake.systems.primitives import VectorLogSink
 
 from ej_drake.analysis.keppler_audit import lyapunov, lyapunov_rate, residual_link
 from ej_drake.controllers.keppler import keppler_torque
-from ej_drake.experiments.claims import Claim
+from ej_drake.experiments.claims import Claim, all_of, at_least, at_most, decreasing
 from ej_drake.experiments.keppler_figures import figure_impact, figure_tracking
 from ej_drake.experiments.keppler_setup import (
     CONTACT_DISSIPATION,
@@ -148,7 +148,7 @@ def run_keppler(out, progress=True) -> List[Claim]:
     rel = max(r for r, _ in res) / max(s for _, s in res)
     per_state = max(r / s for r, s in res if s > 0)
     claims.append(
-        Claim(
+        Claim.of(
             "keppler.desired_dynamics",
             "keppler",
             "Along the tracking run (continuous control, tau_ext = 0) the link dynamics are "
@@ -156,8 +156,7 @@ def run_keppler(out, progress=True) -> List[Claim]:
             "identity by construction (7)",
             float(rel),
             "relative",
-            "<= 1e-6",
-            bool(rel <= 1e-6),
+            at_most(rel, "1e-6"),
             "Largest residual |M q~dd + C q~d + D q~d - psi(eta - q~)| over the run, divided by "
             "the run's largest term; qdd from Drake's MultibodyPlant.",
             details="251 states, every 10 ms, modal D. Largest per-state ratio (0/0 at the "
@@ -175,7 +174,7 @@ def run_keppler(out, progress=True) -> List[Claim]:
     umax = float(np.max(np.abs(u_cmd)))
     vmax = np.degrees(np.abs(log.v).max(axis=0))
     claims.append(
-        Claim(
+        Claim.of(
             "keppler.torque_limit",
             "keppler",
             "With K_P = diag(1000, 900, 750, 750) the tracking run's motor torques stay within "
@@ -183,8 +182,7 @@ def run_keppler(out, progress=True) -> List[Claim]:
             "<= 65 Nm",
             umax,
             "Nm",
-            "<= 65",
-            bool(umax <= 65.0),
+            at_most(umax, "65"),
             f"Largest commanded |u| of the 1 ms sampled run; the links reach peak speeds of "
             f"{np.round(vmax).astype(int).tolist()} deg/s (paper [190, 73, 103, 114]). Our model "
             "is exact and friction is compensated, while the paper's error is dominated by "
@@ -206,17 +204,19 @@ def run_keppler(out, progress=True) -> List[Claim]:
     Vd_33 = np.array([v[2] for v in L])
     incr = float(np.max(np.diff(V)))
     rate_err = float(np.max(np.abs(Vd_fd - Vd_33)) / np.max(np.abs(Vd_33)))
-    ok = incr <= 1e-6 * V.max() and rate_err <= 1e-4
     claims.append(
-        Claim(
+        Claim.of(
             "keppler.lyapunov",
             "keppler",
             "With constant D, K_D, V (32) never increases and V-dot equals (33)",
             "V-dot = -q~d' D q~d - eta_d' K_D eta_d",
             rate_err,
             "relative",
-            "<= 1e-4 (and max increase of V <= 1e-6 max V)",
-            bool(ok),
+            all_of(
+                at_most(rate_err, "1e-4"),
+                at_most(incr, 1e-6 * V.max(), what="max increase of V", shown="1e-6 max V"),
+                aside=True,
+            ),
             "Relative difference between V-dot by central differences along Drake's plant "
             "derivative and (33), every 5 ms of the constant-gain tracking run.",
             details=f"Max V increase between 5 ms samples {incr:.3e} J (V(0) = {V[0]:.4g} J, max "
@@ -270,7 +270,7 @@ def run_keppler(out, progress=True) -> List[Claim]:
         "of the 2 s run"
     )
     claims.append(
-        Claim(
+        Claim.of(
             "keppler.impact_settling",
             "keppler",
             "After the 3 kg pendulum hits the holding arm, every link error is within +-1 deg "
@@ -278,8 +278,7 @@ def run_keppler(out, progress=True) -> List[Claim]:
             "about 0.2 s",
             sk,
             "s",
-            "<= 0.3",
-            bool(sk <= 0.3),
+            at_most(sk, "0.3"),
             (
                 f"First contact at t = {tk:.3f} s, peak link error {peak_k:.1f} deg; {band}."
                 if tk is not None
@@ -296,15 +295,14 @@ def run_keppler(out, progress=True) -> List[Claim]:
         )
     )
     claims.append(
-        Claim(
+        Claim.of(
             "keppler.impact_vs_pd",
             "keppler",
             "The motor PD needs at least twice as long to enter the +-1 deg band (or never does)",
             "PD oscillates (Fig. 5)",
             sp,
             "s",
-            ">= 2 x Keppler",
-            bool(sp >= 2 * sk),
+            at_least(sp, 2 * sk, shown="2 x Keppler"),
             f"The baseline motor PD under the same pendulum (peak error {peak_p:.1f} deg) against "
             f"Keppler's {sk:.3f} s.",
             details=f"MotorPd kp 300, kd 20 Nms/rad with gravity compensation (motor set point "
@@ -428,17 +426,15 @@ def _rigid_limit(say) -> Claim:
             f"({walls[f]:.1f} s)"
         )
     steps = [rel[f] for f in RIGID_SCALES[1:]]
-    ok = all(b_ < a_ for a_, b_ in zip(steps, steps[1:]))
     factors = f"{rel[10.0] / rel[100.0]:.2g} and {rel[100.0] / rel[1000.0]:.2g}"
-    return Claim(
+    return Claim.of(
         "keppler.rigid_limit",
         "keppler",
         "With spring stiffness scaled by 10, 100, 1000 the torques approach PD+ (IV-D)",
         "PD+ in the limit",
         float(rel[1000.0]),
         "relative (x1000)",
-        "decreasing at each step",
-        bool(ok),
+        decreasing(steps),
         "max |u - u_PD+| / max |u_PD+| along the constant-gain tracking run at stiffness x1 / "
         "x10 / x100 / x1000: "
         + " / ".join(f"{rel[f]:.3g}" for f in RIGID_SCALES)
@@ -476,7 +472,8 @@ def _passivity(results=None) -> Claim:
     m_k, s_k, inj_k = passivity_run(True)
     if results is not None:
         results.update(none=margin, known=m_k)
-    if margin <= 1e-6:
+    check = at_most(margin, "1e-6")
+    if check.passed:
         note = "S - S(0) stays below the supplied energy along the whole run."
     elif m_k > 1e-6:
         note = (
@@ -490,15 +487,14 @@ def _passivity(results=None) -> Claim:
             f"(18) injects up to {inj:.2g} J. Given tau_ext and its rate (an audit-only "
             f"controller), the margin is {m_k:.2g}."
         )
-    return Claim(
+    return Claim.of(
         "keppler.passivity",
         "keppler",
         "With a random smooth tau_ext, S(t) - S(0) <= int q~dot' tau_ext (31)",
         "passive tau_ext -> q~dot",
         margin,
         "relative to max S",
-        "<= 1e-6",
-        bool(margin <= 1e-6),
+        check,
         note,
         details="Margin = max over t of (S(t) - S(0) - supply(t)) / max S, S = (27) + (28) with "
         "eta_dot the rate of eta (7) along Drake's plant, supply int q~dot' tau_ext (trapezoid, "

@@ -56,7 +56,7 @@ from ej_drake.analysis.contact import (
 )
 from ej_drake.estimation.momentum_observer import MomentumObserver, MomentumObserverSpec
 from ej_drake.estimation.noise import SensorNoise
-from ej_drake.experiments.claims import Claim
+from ej_drake.experiments.claims import Claim, all_of, at_most, condition
 from ej_drake.experiments.keppler_setup import (
     hand_position,
     hold_traj,
@@ -351,7 +351,7 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
     )
     fr = ", ".join(f"{g:g}: {freq[g][0]:+.2e} at {freq[g][1]:.3g} rad/s" for g in GAINS)
     claims = [
-        Claim(
+        Claim.of(
             "keppler.passivity_observer",
             "keppler",
             "With a momentum observer's estimate of tau_ext and its rate (K_O = 100 1/s) in the "
@@ -360,8 +360,7 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
             "passive tau_ext -> q~dot",
             margins[K],
             "relative to max S",
-            "<= 1e-2",
-            bool(margins[K] <= 1e-2),
+            at_most(margins[K], "1e-2"),
             "The keppler.passivity run with the controller fed by a continuous momentum observer "
             f"(its residual for tau_ext): margin {margins[K]:.2g}, against "
             f"{passivity['none']:.2g} without the estimate. The price is noise: at rest the motor "
@@ -381,10 +380,9 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
             f"{freq[None][0]:+.2e} at {freq[None][1]:.3g} rad/s; with it, per K_O {fr}.",
         )
     ]
-    ok = m["delay"][K] <= 0.01 and m["false_alarms"][K] == 0
     t_c = "never" if m["t_c"] is None else f"at t = {m['t_c']:.4f} s"
     claims.append(
-        Claim(
+        Claim.of(
             "keppler.collision_detected",
             "keppler",
             "In the pendulum impact with sensor noise, a threshold of 5 standard deviations on "
@@ -393,8 +391,11 @@ def observer_claims(out, say, passivity: Dict[str, float]) -> List[Claim]:
             None,
             m["delay"][K],
             "s",
-            "<= 0.01, no false alarm",
-            bool(ok),
+            all_of(
+                at_most(m["delay"][K], "0.01"),
+                condition("no false alarm", m["false_alarms"][K] == 0),
+                sep=", ",
+            ),
             f"First contact (Drake's contact torque on the arm, 0.1 ms samples) {t_c}; the "
             "threshold is 5 standard deviations of the residual in a contact-free hold with the "
             f"same noise; {m['false_alarms'][K]} false alarm(s).",

@@ -31,7 +31,7 @@ from typing import List
 
 import numpy as np
 
-from ej_drake.experiments.claims import Claim
+from ej_drake.experiments.claims import Claim, all_of, at_least, at_most, below
 from ej_drake.experiments.ott_figures import figures
 from ej_drake.experiments.ott_setup import EE_TORQUE, PAPER_STIFFNESS_DEFLECTION, OttRun
 from ej_drake.scenario.changes import with_changes
@@ -407,15 +407,14 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     e3, er = float(m3.e_t[-1]), float(mr.e_t[-1])
     eq3 = float(np.hypot(*eq["move/3iter"]["e"][:2]))
     claims.append(
-        Claim(
+        Claim.of(
             id="ott.position_accuracy",
             paper=PAPER,
             statement="Steady-state translational error of the 0.5 m move with 3 iterations of (9)",
             paper_value="< 1.8e-5 m",
             measured=e3,
             unit="m",
-            threshold="< 1.8e-5",
-            holds=bool(e3 < 1.8e-5),
+            check=below(e3, "1.8e-5"),
             note=f"e_t at t = {m3.t[-1]:.0f} s; the exact closed-loop rest point gives "
             f"{eq3:.3g} m.",
             details=f"e_r at t = {m3.t[-1]:.0f} s: {float(m3.e_r[-1]):.3g} rad.",
@@ -423,7 +422,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     )
     ratio = er / e3 if e3 > 0 else math.inf
     claims.append(
-        Claim(
+        Claim.of(
             id="ott.reference_error",
             paper=PAPER,
             statement="The reference controller's (x_b-bar = 0) steady-state error is >= 100 x "
@@ -431,8 +430,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
             paper_value="considerable vs. < 1.8e-5 m",
             measured=ratio,
             unit="-",
-            threshold=">= 100",
-            holds=bool(ratio >= 100),
+            check=at_least(ratio, "100"),
             note=f"e_t at t = {mr.t[-1]:.0f} s: reference {er:.3g} m, proposed {e3:.3g} m.",
             details=f"e_r: reference {float(mr.e_r[-1]):.3g} rad, proposed "
             f"{float(m3.e_r[-1]):.3g} rad.",
@@ -441,10 +439,9 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     t3, t5 = torques["3iter"], torques["5iter"]
     er3, et3 = float(t3.e_r[-1]), float(t3.e_t[-1])
     target = PAPER_STIFFNESS_DEFLECTION  # the paper's number (5 Nm on 50 Nm/rad)
-    ok = abs(er3 - target) <= 0.01 * target and et3 <= 1e-4
     tr = torques["reference"]
     claims.append(
-        Claim(
+        Claim.of(
             id="ott.stiffness",
             paper=PAPER,
             statement="With the filtered 5 Nm end-effector torque, e_r -> 0.1 rad "
@@ -453,8 +450,10 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
             paper_value="e_r = 0.1 rad, e_t ~ 0",
             measured=er3,
             unit="rad",
-            threshold="|e_r - 0.1| <= 1e-3 and e_t <= 1e-4 m",
-            holds=bool(ok),
+            check=all_of(
+                at_most(abs(er3 - target), 0.01 * target, what="|e_r - 0.1|", shown="1e-3"),
+                at_most(et3, "1e-4", what="e_t", unit=" m"),
+            ),
             note=f"e_r at the end of the 25 s torque run; e_t there is {et3:.3g} m.",
             details=f"5 iterations: e_r = {float(t5.e_r[-1]):.6g} rad, e_t = "
             f"{float(t5.e_t[-1]):.3g} m; reference: e_r = {float(tr.e_r[-1]):.4g} rad, e_t = "
@@ -469,7 +468,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     eq_t3 = float(np.hypot(*eq["torque/3iter"]["e"][:2]))
     eq_t5 = float(np.hypot(*eq["torque/5iter"]["e"][:2]))
     claims.append(
-        Claim(
+        Claim.of(
             id="ott.iterations",
             paper=PAPER,
             statement="5 iterations of (9) leave a smaller steady-state translational residual "
@@ -478,8 +477,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
             paper_value="reduced with 5 iterations",
             measured=r35,
             unit="- (e_t(5) / e_t(3))",
-            threshold="< 1",
-            holds=bool(et5 < et3),
+            check=below(r35, "1"),
             note=f"e_t(3) = {et3:.3g} m, e_t(5) = {et5:.3g} m; the contraction factor of T at the "
             f"final state is {local:.3g} per iteration.",
             details="Per-iteration contraction (e_t(5)/e_t(3))^(1/2) = "
@@ -490,7 +488,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     )
     dev = float(np.max(np.abs(m5.x_bar[-1] - m5.x_b[-1])))
     claims.append(
-        Claim(
+        Claim.of(
             id="ott.estimate_tracks_base",
             paper=PAPER,
             statement="At steady state the quasi-static estimate x_b-bar(theta) (5 iterations) "
@@ -498,8 +496,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
             paper_value="very good estimate (Fig. 7)",
             measured=dev,
             unit="rad",
-            threshold="<= 1e-6",
-            holds=bool(dev <= 1e-6),
+            check=at_most(dev, "1e-6"),
             note=f"|x_b-bar - x_b| at the end of the 25 s move, where x_b = "
             f"{float(m5.x_b[-1, 0]):.4g} rad; with 3 iterations "
             f"{float(np.max(np.abs(m3.x_bar[-1] - m3.x_b[-1]))):.2g} rad.",
@@ -511,7 +508,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     sup = float(S["supply"][-1])
     dis = float(S["dissipation"][-1])
     claims.append(
-        Claim(
+        Claim.of(
             id="ott.passivity",
             paper=PAPER,
             statement="Along a run with a random smooth tau_ext, "
@@ -520,8 +517,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
             paper_value="passive (Prop. 1)",
             measured=dV - sup,
             unit="J",
-            threshold="<= 0 (V(T) - V(0) - supply)",
-            holds=bool(dV <= sup),
+            check=at_most(dV - sup, "0", unit=" (V(T) - V(0) - supply)"),
             note=f"{PASSIVITY_DURATION:.0f} s of a seeded random torque on every joint (base "
             f"included), 5 iterations: V(T) - V(0) = {dV:.3g} J against a supply of {sup:.3g} J.",
             details=f"Seed {PASSIVITY_SEED}; dissipation = {dis:.4g} J; balance of (23) V(T) - "
@@ -531,7 +527,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     modes = eq["move/3iter"]["modes"]
     lam = float(modes.slowest.real)
     claims.append(
-        Claim(
+        Claim.of(
             id="ott.asymptotic_stability",
             paper=PAPER,
             statement="Drake Linearize of the continuous closed loop (3 iterations) at the final "
@@ -539,8 +535,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
             paper_value="asymptotically stable (Prop. 1)",
             measured=lam,
             unit="1/s (max Re lambda)",
-            threshold="< 0",
-            holds=bool(modes.hurwitz),
+            check=below(lam, "0"),  # Hurwitz: every Re lambda < 0 (modal_summary, tol 0)
             note=f"{len(modes.eigenvalues)} states, linearized at the exact rest point; the "
             f"least damped mode has a damping ratio of {np.nanmin(modes.damping_ratios):.3g}.",
             details=f"Static residual {eq['move/3iter']['residual']:.2g} Nm, max |x_dot| = "
