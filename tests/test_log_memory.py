@@ -174,3 +174,25 @@ def test_peak_memory_of_600_s_is_within_50_mb_of_10_s(tmp_path):
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(pytest.main([__file__, "-v"]))
+
+
+def test_streamed_run_logger_blocks_read_back_whole(monkeypatch):
+    """built.log_data (the whole plant's state, environment bodies included) reads
+    the samples on disk and those still in the logger: Keppler's impact run (rope
+    pendulum bodies beside the arm) gives the same log and contact episodes."""
+    from ej_drake.experiments.keppler import impact_run
+    from ej_drake.scenario.run import advance, collect_log
+
+    loaded = load_scenario("hand_arm_hold")
+    kept = impact_run(loaded, T=0.6)
+    monkeypatch.setattr(run, "LOG_CHUNK_BYTES", 30_000)
+    streamed = impact_run(loaded, T=0.6)
+    assert streamed[0].store is not None and kept[0].store is None
+    _same(kept[0], streamed[0])
+    assert kept[1] == streamed[1] and kept[1], (kept[1], streamed[1])
+    built = build_scenario(loaded, duration=0.3)
+    _, ctx, _ = advance(built, 0.3)
+    t, x = built.log_data("state", ctx)  # before collect_log: disk + the logger's tail
+    log = collect_log(built, ctx)
+    assert len(t) == len(log.t) and np.array_equal(t, log.t)
+    assert np.array_equal(x[:, : log.q.shape[1]], log.q)

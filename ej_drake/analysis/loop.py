@@ -225,7 +225,7 @@ def set_equilibrium(
     "residual", "converged"}.
     """
     from ej_drake.analysis.linearize import check_continuous, refine_equilibrium
-    from ej_drake.scenario.run import make_simulator
+    from ej_drake.scenario.run import advance
 
     diagram = built.diagram
     context.SetTime(eq.time)
@@ -261,14 +261,13 @@ def set_equilibrium(
         return out
     context.SetContinuousState(x_guess)
     sc = built.scenario
-    simulator, guard = make_simulator(built, diagram=diagram)
-    sim_ctx = simulator.get_mutable_context()
-    sim_ctx.SetTime(sc.simulator.start_time)
-    _initial_conditions(built, sim_ctx, with_offset=True)
-    _fix_inputs(diagram, sim_ctx)
+
+    def start(ctx):
+        _initial_conditions(built, ctx, with_offset=True)
+        _fix_inputs(diagram, ctx)
+
     t_end = max(eq.motion_end, sc.simulator.start_time) + settle_time
-    simulator.Initialize()
-    guard.advance_to(simulator, t_end)
+    _, sim_ctx, _ = advance(built, until=t_end, diagram=diagram, initial_conditions=start)
     context.SetContinuousState(sim_ctx.get_continuous_state_vector().CopyToVector())
     refine_equilibrium(diagram, context, tol=tol)
     r, ok = residual(context)

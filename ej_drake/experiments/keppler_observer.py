@@ -66,7 +66,7 @@ from ej_drake.experiments.keppler_setup import (
 )
 from ej_drake.scenario.builder import build_scenario
 from ej_drake.scenario.changes import with_changes
-from ej_drake.scenario.run import Guard, collect_log, make_simulator
+from ej_drake.scenario.run import advance, collect_log
 
 __all__ = ["GAINS", "observer_claims"]
 
@@ -105,21 +105,20 @@ def _monitors(gains, period, store):
     return extra
 
 
-def _start(built, monitors=()):
-    """(simulator, context) initialized: the scenario's initial conditions, then the
-    monitors' (r = 0 there)."""
-    sim, _ = make_simulator(built)
-    ctx = sim.get_mutable_context()
-    built.set_initial_conditions(ctx)
-    for obs, _ in monitors:
-        obs.initialize_state(obs.GetMyMutableContextFromRoot(ctx))
-    sim.Initialize()
-    return sim, ctx
+def _initial(built, monitors=()):
+    """The scenario's initial conditions, then the monitors' (r = 0 there)."""
+
+    def set_state(ctx):
+        built.set_initial_conditions(ctx)
+        for obs, _ in monitors:
+            obs.initialize_state(obs.GetMyMutableContextFromRoot(ctx))
+
+    return set_state
 
 
 def _simulate(built, T, monitors=()):
-    sim, ctx = _start(built, monitors)
-    Guard(built).advance_to(sim, T)
+    """The context after T s of the one run loop from :func:`_initial`."""
+    _, ctx, _ = advance(built, T, initial_conditions=_initial(built, monitors))
     return ctx
 
 
@@ -182,20 +181,37 @@ def impact_run() -> dict:
         extra=_monitors(GAINS, period, store),
         duration=IMPACT_DURATION,
     )
-    sim, ctx = _start(built, store.values())
-    guard = Guard(built)
     body = built.plant.plant.GetBodyByName("rope_pendulum")
     coarse = int(round(period / FINE_STEP))
-    ticks, end = 0, int(round(IMPACT_DURATION / FINE_STEP))
-    times, taus = [0.0], [robot_contact_torque(built, ctx)]
-    while ticks < end:
+    end = int(round(IMPACT_DURATION / FINE_STEP))
+    ticks = [None]  # the tick the run stops at next (None: not started)
+    times, taus = [], []
+
+    def next_stop(ctx):
+        """The next tick: every FINE_STEP near a contact, else the next control
+        sample (the filters' interval means need every control sample)."""
+        if ticks[0] is None:  # the initialized state at t = 0
+            ticks[0] = 0
+            times.append(0.0)
+            taus.append(robot_contact_torque(built, ctx))
+        if ticks[0] >= end:
+            return None
         near = distance_to(built, ctx, body, NEAR) < NEAR
-        # Every control sample is a stop (the filters' interval means need them).
-        ticks = min(ticks + 1 if near else (ticks // coarse + 1) * coarse, end)
-        sim.AdvanceTo(ticks * FINE_STEP)  # every tick: a check is cheap next to it
-        guard.check(ctx)
-        times.append(ticks * FINE_STEP)
+        k = ticks[0]
+        ticks[0] = min(k + 1 if near else (k // coarse + 1) * coarse, end)
+        return ticks[0] * FINE_STEP
+
+    def at_stop(ctx):
+        times.append(ticks[0] * FINE_STEP)
         taus.append(robot_contact_torque(built, ctx))
+
+    _, ctx, _ = advance(
+        built,
+        until=end * FINE_STEP,
+        initial_conditions=_initial(built, store.values()),
+        stops=next_stop,
+        at_stop=at_stop,
+    )
     r = {}
     for K, (_, sink) in store.items():
         lg = sink.FindLog(ctx)

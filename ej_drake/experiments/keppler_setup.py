@@ -7,7 +7,6 @@ imports neither."""
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import numpy as np
 from pydrake.geometry import ProximityProperties, Sphere
@@ -19,7 +18,7 @@ from ej_drake.analysis.keppler_audit import closed_loop_point, storage_along_pla
 from ej_drake.controllers.keppler import keppler_torque
 from ej_drake.scenario.builder import build_scenario
 from ej_drake.scenario.changes import with_changes
-from ej_drake.scenario.run import collect_log, make_simulator
+from ej_drake.scenario.run import advance, collect_log
 
 __all__ = [
     "CONTACT_DISSIPATION",
@@ -45,19 +44,19 @@ PEND_MASS, PEND_RADIUS, ROPE, RELEASE = 3.0, 0.06, 0.6, np.radians(45.0)
 
 
 def run_with_probe(built, T, probe_dt, probe, controller_log=False):
-    """Simulate to T, calling probe(point, t) every probe_dt; return (log, probes, wall)."""
-    sim, guard = make_simulator(built)
-    ctx = sim.get_mutable_context()
-    built.set_initial_conditions(ctx)
-    sim.Initialize()
+    """Simulate to T (the one run loop, :func:`ej_drake.scenario.run.advance`),
+    calling probe(point, t) every probe_dt; return (log, probes, context)."""
     out = []
-    t0 = time.perf_counter()
-    ts = np.arange(0.0, T + 1e-12, probe_dt) if probe is not None else [T]
-    for t in ts:
-        guard.advance_to(sim, t)
-        if probe is not None:
-            out.append(probe(closed_loop_point(built, ctx), t))
-    wall = time.perf_counter() - t0
+    if probe is None:
+        _, ctx, wall = advance(built, T)
+    else:
+        ts = iter(np.arange(0.0, T + 1e-12, probe_dt))
+        _, ctx, wall = advance(
+            built,
+            T,
+            stops=ts,
+            at_stop=lambda c: out.append(probe(closed_loop_point(built, c), c.get_time())),
+        )
     return collect_log(built, ctx, wall), out, ctx
 
 

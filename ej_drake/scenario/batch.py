@@ -124,20 +124,19 @@ def simulate_batch(batch: Batch, duration: Optional[float] = None) -> List[RunLo
             f"was built for runs up to {horizon:g} s; build_batch(..., "
             f"duration={T:g})"
         )
-    from ej_drake.scenario.run import Guard, make_simulator
+    from ej_drake.scenario.run import Guard, advance
 
-    guard = Guard(batch.copies[0], builts=batch.copies, diagram=batch.diagram)
-    simulator, _ = make_simulator(batch.copies[0], guard=guard, diagram=batch.diagram)
-    context = simulator.get_mutable_context()
-    context.SetTime(sc0.simulator.start_time)
-    for c in batch.copies:
-        c.set_initial_conditions(context)
-    simulator.Initialize()
-    import time
+    def start(context):
+        for c in batch.copies:
+            c.set_initial_conditions(context)
 
-    t0 = time.perf_counter()
-    guard.advance_to(simulator, sc0.simulator.start_time + T)
-    wall = time.perf_counter() - t0
+    _, context, wall = advance(
+        batch.copies[0],
+        T,
+        guard=Guard(batch.copies[0], builts=batch.copies, diagram=batch.diagram),
+        diagram=batch.diagram,
+        initial_conditions=start,
+    )
     logs = []
     for c, end in zip(batch.copies, ends):
         log = collect_log(c, context, wall / len(batch.copies))

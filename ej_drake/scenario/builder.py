@@ -72,11 +72,19 @@ class BuiltScenario:
 
     def log_data(self, name: str, context):
         """(sample times (N,), data (N, size)) of a logged signal: "state",
-        "desired", "motor_torque" (the run logger's blocks) or any logger an
+        "desired", "motor_torque" (the run logger's blocks; read-only memory maps of
+        their files for a long run, whose samples moved to disk) or any logger an
         ``extra`` hook added to ``loggers``."""
         if name in self.log_blocks:
             log = self.loggers[RUN_LOG].FindLog(context)
-            return log.sample_times(), log.data().T[:, self.log_blocks[name]]
+            t, data = log.sample_times(), log.data().T[:, self.log_blocks[name]]
+            entry = self.log_streams.get(id(context))
+            if entry is None or entry[0] is not context:
+                return t, data
+            store = entry[1]  # a long run: the samples moved to disk come first
+            if len(t) == 0:
+                return store.mapped("t"), store.mapped(name)
+            return np.concatenate([store.mapped("t"), t]), np.vstack([store.mapped(name), data])
         log = self.loggers[name].FindLog(context)
         return log.sample_times(), log.data().T
 

@@ -299,11 +299,31 @@ def advance(
     built: BuiltScenario,
     duration: Optional[float] = None,
     progress: Optional[Callable[[float, float], None]] = None,
+    *,
+    until: Optional[float] = None,
+    diagram=None,
+    guard: Optional[Guard] = None,
+    config=None,
+    initial_conditions: Optional[Callable] = None,
+    stops=None,
+    at_stop: Optional[Callable] = None,
 ):
-    """Run the scenario's diagram from its initial conditions for ``duration`` s
-    (default: the scenario's) with the scenario's SimulatorConfig and its divergence
-    guard (:class:`Guard`); returns (simulator, context, wall time in s).
-    ``progress(t, T)`` is called about every ``Guard.REFRESH`` s of wall time.
+    """The one run loop: every simulation of a scenario goes through here (a run,
+    a batch, a paper's probed run, the analysis loop's settling run).
+
+    Makes a Simulator of the scenario's diagram (or ``diagram``, a loop built around
+    it) with the scenario's SimulatorConfig (or ``config``) and its divergence guard
+    (:class:`Guard`, or ``guard``, e.g. over a batch's copies), sets the start time,
+    puts the diagram in its initial conditions (``built.set_initial_conditions``, or
+    ``initial_conditions(context)`` instead), and advances ``duration`` s (default:
+    the scenario's) or to the absolute time ``until``, in the guard's checked pieces;
+    a long run's log moves to disk on the way (:func:`drain_log`).
+
+    ``stops``: simulated times (s, absolute, increasing; or a function
+    ``next_stop(context) -> t`` asked after each stop) at which the loop stops and
+    calls ``at_stop(context)`` (a probe: V or S for an audit, a contact torque), the
+    last at the end. ``progress(t, T)`` is called about every ``Guard.REFRESH`` s of
+    wall time. Returns (simulator, context, wall time in s).
 
     Raises:
         ScenarioError: ``duration`` is not finite and > 0, or goes past the diagram's
@@ -316,25 +336,44 @@ def advance(
 
     sc = built.scenario
     where = built.loaded.path or built.loaded.name
-    T = sc.duration if duration is None else duration
-    check_duration(T, sc.log_period, where)
-    T = float(T)
-    if sc.simulator.start_time + T > built.horizon * (1 + 1e-12):
+    start = float(sc.simulator.start_time)
+    if until is None:
+        T = sc.duration if duration is None else duration
+        check_duration(T, sc.log_period, where)
+        T = float(T)
+        end = start + T
+    else:
+        end = float(until)
+        T = end - start
+        check_duration(T, sc.log_period, where)
+    if end > built.horizon * (1 + 1e-12):
         raise ScenarioError(
-            f"simulating to t = {sc.simulator.start_time + T:g} s, but the diagram was built "
+            f"simulating to t = {end:g} s, but the diagram was built "
             f"for runs up to t = {built.horizon:g} s (sensor noise is drawn in advance)",
             file=where,
             key="duration",
             allowed=f"build_scenario(..., duration={T:g})",
         )
-    simulator, guard = make_simulator(built)
+    simulator, guard = make_simulator(built, config=config, guard=guard, diagram=diagram)
     context = simulator.get_mutable_context()
-    context.SetTime(sc.simulator.start_time)
-    built.set_initial_conditions(context)
+    context.SetTime(start)
+    (built.set_initial_conditions if initial_conditions is None else initial_conditions)(context)
     simulator.Initialize()
     t0 = time.perf_counter()
-    start = context.get_time()
-    guard.advance_to(simulator, start + T, progress, start=start, total=T)
+    if stops is None:
+        guard.advance_to(simulator, end, progress, start=start, total=T)
+    else:
+        times = None if callable(stops) else iter(stops)
+        while True:
+            t = stops(context) if times is None else next(times, None)
+            if t is None or t > end:
+                break
+            guard.advance_to(simulator, t, progress, start=start, total=T)
+            if at_stop is not None:
+                at_stop(context)
+            if context.get_time() >= end:
+                break
+        guard.advance_to(simulator, end, progress, start=start, total=T)
     return simulator, context, time.perf_counter() - t0
 
 
@@ -385,7 +424,8 @@ def _series(built: BuiltScenario, t, x, desired, torque) -> dict:
     )
 
 
-def _stream(built: BuiltScenario, context) -> Optional[LogStore]:
+def log_stream(built: BuiltScenario, context) -> Optional[LogStore]:
+    """The LogStore the run logger of this context moved samples into, or None."""
     entry = built.log_streams.get(id(context))
     return entry[1] if entry is not None and entry[0] is context else None
 
@@ -402,7 +442,7 @@ def drain_log(built: BuiltScenario, context, force: bool = False) -> None:
     n = log.num_samples()
     if n == 0 or (not force and n * log.get_input_size() * 8 < LOG_CHUNK_BYTES):
         return
-    store = _stream(built, context)
+    store = log_stream(built, context)
     data = log.data().T
     rows = _series(
         built,
@@ -411,6 +451,7 @@ def drain_log(built: BuiltScenario, context, force: bool = False) -> None:
         data[:, blocks["desired"]],
         data[:, blocks["motor_torque"]],
     )
+    rows["state"] = data[:, blocks["state"]]  # the whole plant's, environment bodies too
     if store is None:
         store = LogStore({k: (None if a.ndim == 1 else a.shape[1]) for k, a in rows.items()})
         built.log_streams[id(context)] = (context, store)
@@ -423,7 +464,7 @@ def collect_log(built: BuiltScenario, context, wall_time: float = 0.0) -> RunLog
     it moved to disk) into a RunLog."""
     lay = built.plant.layout
     meta = dict(measured=np.asarray(lay.measured), joint_names=list(lay.names), wall_time=wall_time)
-    store = _stream(built, context)
+    store = log_stream(built, context)
     if store is not None:
         drain_log(built, context, force=True)
         return RunLog(**{k: store.mapped(k) for k in SERIES}, **meta, store=store)
