@@ -263,7 +263,7 @@ def test_keppler_storage_audit_passes_under_its_assumption_and_rejects_a_wrong_o
     def wrong(built, ctx):
         p = closed_loop_point(built, ctx)
         _, terms, _ = p.terms()
-        return keppler_storage(built, ctx) - 0.5 * float(terms.eta @ p.ctrl._KP @ terms.eta)
+        return keppler_storage(built, ctx) - 0.5 * float(terms.eta @ p.ctrl.KP @ terms.eta)
 
     bad = audit_energy(known, dataclasses.replace(S, storage=wrong), amps, duration=0.3)
     assert not bad.holds and bad.relative_violation > 1e-2, bad

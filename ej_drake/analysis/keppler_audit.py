@@ -52,7 +52,7 @@ class ClosedLoopPoint:
         self.built = built
         ctrl = built.controller
         self.ctrl = ctrl
-        self.model = ctrl._model
+        self.model = ctrl.model
         cc = ctrl.GetMyContextFromRoot(context)
         self.x = np.array(ctrl.GetInputPort("measured_state").Eval(cc), float)
         d = np.array(ctrl.GetInputPort("desired").Eval(cc), float)
@@ -81,13 +81,13 @@ class ClosedLoopPoint:
         self.xdot = np.concatenate([qdot, theta_dot, vdot, thdd])
 
     def terms(self, h=0.0):
-        s = self.ctrl._spec
+        s = self.ctrl.spec
         x = self.x + h * self.xdot
         d = np.concatenate(desired_shift(self.desired, h))
         return keppler_torque(
             self.model,
-            self.ctrl._KP,
-            self.ctrl._damping,
+            self.ctrl.KP,
+            self.ctrl.damping,
             x,
             d,
             s.friction_compensation,
@@ -151,7 +151,7 @@ def residual_motor(point: ClosedLoopPoint, h=1e-6):
         B * terms.A * terms.A_dot * terms.eta_dot,
         terms.psi_new,
         KD @ terms.eta_dot,
-        point.ctrl._KP @ terms.eta,
+        point.ctrl.KP @ terms.eta,
     ]
     r = sum(parts)
     return float(np.max(np.abs(r))), float(max(np.max(np.abs(p)) for p in parts))
@@ -164,7 +164,7 @@ def storage_along_plant(p, terms, KD):
     unmeasured tau_ext the two differ (the controller's qdd omits tau_ext)."""
     eta_dot = p.rate(lambda u, T, k: T.eta)
     audit = dataclasses.replace(terms, eta_dot=eta_dot)
-    S = lyapunov(p.model, p.ctrl._KP, p.x, audit)
+    S = lyapunov(p.model, p.ctrl.KP, p.x, audit)
     diss = -lyapunov_rate(audit, KD)
     return S, diss
 

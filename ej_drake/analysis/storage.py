@@ -227,7 +227,7 @@ def giusti_r(built, context):
     qdd, q3 = link_acceleration_and_jerk(built, context)
     qdd, q3 = qdd[lay.measured], q3[lay.measured]
     e, e_d, e_dd, e3 = q - q_d, qd - qd_d, qdd - qdd_d, q3 - q3_d
-    r = e3 + ctrl._k3 * e_dd + ctrl._k2 * e_d + ctrl._k1 * e
+    r = e3 + ctrl.kcb3 * e_dd + ctrl.kcb2 * e_d + ctrl.kcb1 * e
     plant = built.plant.plant
     M = plant.CalcMassMatrix(plant.GetMyContextFromRoot(context))
     M = M[np.ix_(lay.v_start, lay.v_start)][np.ix_(lay.measured, lay.measured)]
@@ -257,7 +257,7 @@ def giusti_supply_rate(built, context, tau, tau_dot, tau_ddot) -> float:
     r, _ = giusti_r(built, context)
     ctrl = built.controller
     meas = built.plant.layout.measured
-    d = ctrl._K / ctrl._J * np.asarray(tau)[meas] + np.asarray(tau_ddot)[meas]
+    d = ctrl.K / ctrl.J * np.asarray(tau)[meas] + np.asarray(tau_ddot)[meas]
     return float(r @ d)
 
 

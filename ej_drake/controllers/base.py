@@ -32,3 +32,14 @@ def declare_contract_ports(system, T, model, calc, derivative_estimate: bool = F
         )
     if calc is not None:
         system.DeclareVectorOutputPort("motor_torque", n_m, calc)
+
+
+def read_only(array):
+    """A read-only view of ``array`` (a controller's gain or model array handed out
+    by a public property: the caller sees the values the controller uses and
+    cannot change them)."""
+    import numpy as np
+
+    view = np.asarray(array).view()
+    view.flags.writeable = False
+    return view

@@ -98,7 +98,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers import giusti_numba as _gnb
-from ej_drake.controllers.base import declare_contract_ports
+from ej_drake.controllers.base import declare_contract_ports, read_only
 from ej_drake.controllers.giusti_specs import (  # noqa: F401 (the scenario entries, re-exported)
     LAWS,
     MEASUREMENTS,
@@ -337,6 +337,34 @@ def GiustiController_(T):
                 other._hold_torque,
                 converter=converter,
             )
+
+        # -- read-only views for audits and experiments ------------------------------
+        @property
+        def kcb1(self) -> np.ndarray:
+            """K_CB1 of Giusti (12), (n,), 1/s^3 (a read-only view)."""
+            return read_only(self._k1)
+
+        @property
+        def kcb2(self) -> np.ndarray:
+            """K_CB2 of Giusti (12), (n,), 1/s^2 (a read-only view)."""
+            return read_only(self._k2)
+
+        @property
+        def kcb3(self) -> np.ndarray:
+            """K_CB3 of Giusti (12), (n,), 1/s (a read-only view)."""
+            return read_only(self._k3)
+
+        @property
+        def K(self) -> np.ndarray:
+            """Joint stiffness K of Giusti (1), (n,), Nm/rad: the spring on elastic
+            joints, the virtual K_v on rigid ones (a read-only view)."""
+            return read_only(self._K)
+
+        @property
+        def J(self) -> np.ndarray:
+            """Motor inertia J of Giusti (1), (n,), kg m^2: the rotor on elastic joints,
+            the virtual J_v on rigid ones (a read-only view)."""
+            return read_only(self._J)
 
         def measurement(self) -> str:
             """The side fed back on the elastic joints, "motor" or "link"; the scenario

@@ -70,7 +70,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ej_drake.controllers.base import declare_contract_ports
+from ej_drake.controllers.base import declare_contract_ports, read_only
 from ej_drake.controllers.keppler_damping import ConstantDamping, ModalDamping
 from ej_drake.controllers.keppler_eta import keppler_terms
 from ej_drake.errors import ScenarioError
@@ -318,6 +318,31 @@ def KepplerController_(T):
 
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._model, other._spec, converter=converter)
+
+        # -- read-only views for audits and experiments ------------------------------
+        @property
+        def model(self):
+            """The ControllerModel the law is computed with (not the simulated plant)."""
+            return self._model
+
+        @property
+        def spec(self) -> KepplerPb:
+            """The KepplerPb scenario entry the controller was built from."""
+            return self._spec
+
+        @property
+        def KP(self) -> np.ndarray:
+            """K_P of Keppler (20), (n_m, n_m), Nm/rad, symmetric positive definite
+            (a read-only view)."""
+            return read_only(self._KP)
+
+        @property
+        def damping(self):
+            """The damping design of Keppler (19)-(20), (38)-(40): a
+            :class:`~ej_drake.controllers.keppler_damping.ModalDamping` or
+            :class:`~ej_drake.controllers.keppler_damping.ConstantDamping` (D and K_D in
+            Nms/rad), the object :func:`keppler_torque` takes."""
+            return self._damping
 
         def _inputs(self, context):
             x = self._measured_port.Eval(context)

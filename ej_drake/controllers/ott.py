@@ -71,7 +71,7 @@ from pydrake.multibody.tree import JacobianWrtVariable, PrismaticJoint, Revolute
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ej_drake.controllers.base import declare_contract_ports
+from ej_drake.controllers.base import declare_contract_ports, read_only
 from ej_drake.dynamics import gravity
 from ej_drake.errors import ScenarioError
 
@@ -458,6 +458,28 @@ def OttComplianceController_(T):
         @property
         def set_point(self) -> np.ndarray:
             return self._set_point.copy()
+
+        @property
+        def model(self):
+            """The ControllerModel the law is computed with (not the simulated plant)."""
+            return self._model
+
+        @property
+        def config(self) -> OttCompliance:
+            """The OttCompliance scenario entry the controller was built from."""
+            return self._config
+
+        @property
+        def K_d(self) -> np.ndarray:
+            """Task stiffness K_d of Ott (12), the diagonal (n_task,), N/m and Nm/rad per
+            task coordinate (a read-only view)."""
+            return read_only(self._K_d)
+
+        @property
+        def D_d(self) -> np.ndarray:
+            """Task damping D_d of Ott (13)-(14), the diagonal (n_task,), Ns/m and
+            Nms/rad per task coordinate (a read-only view)."""
+            return read_only(self._D_d)
 
         def _inputs(self, context):
             m = self._model

@@ -414,9 +414,9 @@ def _rigid_limit(say) -> Claim:
 
         def probe(p, t):
             u, terms, KD = keppler_torque(
-                p.model, p.ctrl._KP, p.ctrl._damping, p.x, np.concatenate(p.desired), False
+                p.model, p.ctrl.KP, p.ctrl.damping, p.x, np.concatenate(p.desired), False
             )
-            u_pd = pd_plus_torque(p.model, p.ctrl._KP, terms.D + KD, p.x, p.desired)
+            u_pd = pd_plus_torque(p.model, p.ctrl.KP, terms.D + KD, p.x, p.desired)
             return float(np.max(np.abs(u - u_pd))), float(np.max(np.abs(u_pd)))
 
         t0 = time.perf_counter()
@@ -455,10 +455,10 @@ def _rigid_limit(say) -> Claim:
 
 def _lyap_probe(p, t):
     _, terms, KD = p.terms()
-    V = lyapunov(p.model, p.ctrl._KP, p.x, terms)
+    V = lyapunov(p.model, p.ctrl.KP, p.x, terms)
     h = 1e-6
-    Vp = lyapunov(p.model, p.ctrl._KP, p.x + h * p.xdot, p.terms(h)[1])
-    Vm = lyapunov(p.model, p.ctrl._KP, p.x - h * p.xdot, p.terms(-h)[1])
+    Vp = lyapunov(p.model, p.ctrl.KP, p.x + h * p.xdot, p.terms(h)[1])
+    Vm = lyapunov(p.model, p.ctrl.KP, p.x - h * p.xdot, p.terms(-h)[1])
     return V, (Vp - Vm) / (2 * h), lyapunov_rate(terms, KD)
 
 

@@ -198,11 +198,11 @@ def passivity_run(known: bool, observer_gain=None, dt=0.0005):
         tau = amp * np.sin(freq * t + phase)
         if known:
             tau_dot = amp * freq * np.cos(freq * t + phase)
-            s_ = p.ctrl._spec
+            s_ = p.ctrl.spec
             _, terms, KD = keppler_torque(
                 p.model,
-                p.ctrl._KP,
-                p.ctrl._damping,
+                p.ctrl.KP,
+                p.ctrl.damping,
                 p.x,
                 np.concatenate(p.desired),
                 s_.friction_compensation,

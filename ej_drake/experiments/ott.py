@@ -122,7 +122,7 @@ def _simulate(key: str, loaded, extra=None, tau_ext=None, say=None) -> OttRun:
 def _post(key, built, log, tau_ext=None) -> OttRun:
     """Task error, base deflection and estimate along a log."""
     c = built.controller
-    task, cfg = c.task, c._config
+    task, cfg = c.task, c.config
     sp = c.set_point
     n_task = task.n_task
     f0 = sp[None, :] + log.desired[:, :n_task]
@@ -133,7 +133,7 @@ def _post(key, built, log, tau_ext=None) -> OttRun:
         E[k] = task.evaluate(q, f0[k])[0]
         if not cfg.reference:
             XB[k] = task.base_estimate(
-                q[task.measured], f0[k], c._K_d, cfg.iterations, cfg.tolerance
+                q[task.measured], f0[k], c.K_d, cfg.iterations, cfg.tolerance
             )
     if tau_ext is None:
         tau = np.zeros_like(log.q)
@@ -160,7 +160,7 @@ def static_equilibrium(
     iterations), by Newton with a central-difference Jacobian. Uses the
     controller's model (here the simulated robot itself). Returns (q, max abs(residual) Nm)."""
     task = controller.task
-    cfg = controller._config
+    cfg = controller.config
     ip, im = task.passive, task.measured
     tau_ext = np.asarray(tau_ext, float)
 
@@ -169,8 +169,8 @@ def static_equilibrium(
         if cfg.reference:
             x_bar = np.zeros(len(ip))
         else:
-            x_bar = task.base_estimate(theta, f0, controller._K_d, cfg.iterations, cfg.tolerance)
-        tau, _ = task.torque(x_bar, theta, np.zeros(len(im)), f0, controller._K_d, controller._D_d)
+            x_bar = task.base_estimate(theta, f0, controller.K_d, cfg.iterations, cfg.tolerance)
+        tau, _ = task.torque(x_bar, theta, np.zeros(len(im)), f0, controller.K_d, controller.D_d)
         u = np.zeros(len(q))
         u[ip] = -task.K_b @ q[ip]
         u[im] = tau
@@ -230,7 +230,7 @@ def storage_function(run: OttRun, tolerance: float = 1e-14) -> dict:
     ctx = plant.CreateDefaultContext()
     ip, im = task.passive, task.measured
     D_b = np.diag([model.layout.specs[i].damping for i in ip])
-    cfg = c._config
+    cfg = c.config
     N = len(run.t)
     V = np.zeros(N)
     diss_rate = np.zeros(N)
@@ -244,21 +244,21 @@ def storage_function(run: OttRun, tolerance: float = 1e-14) -> dict:
         x_b = q[ip]
         V_g = plant.CalcPotentialEnergy(ctx)
         V_k = 0.5 * x_b @ task.K_b @ x_b
-        x_bar = task.base_estimate(theta, f0, c._K_d, 200, tolerance)
+        x_bar = task.base_estimate(theta, f0, c.K_d, 200, tolerance)
         q_bar = task.assemble(x_bar, theta)
         plant.SetPositions(ctx, q_bar)
         e_bar, J_bar, _ = task.evaluate(q_bar, f0)
         V_0 = (
             0.5 * x_bar @ task.K_b @ x_bar
             + plant.CalcPotentialEnergy(ctx)
-            - 0.5 * e_bar @ (c._K_d * e_bar)
+            - 0.5 * e_bar @ (c.K_d * e_bar)
         )
         V[k] = kin + V_k + V_g - V_0
         # D(theta) of (14) at the controller's own estimate (what it applies)
-        x_k = task.base_estimate(theta, f0, c._K_d, cfg.iterations, cfg.tolerance)
+        x_k = task.base_estimate(theta, f0, c.K_d, cfg.iterations, cfg.tolerance)
         Jm = task.evaluate(task.assemble(x_k, theta), f0)[1][:, im]
         w = Jm @ v[im]
-        diss_rate[k] = w @ (c._D_d * w) + v[ip] @ D_b @ v[ip]
+        diss_rate[k] = w @ (c.D_d * w) + v[ip] @ D_b @ v[ip]
         supply_rate[k] = v @ run.tau_ext[k]
     supply = _cumtrapz(supply_rate, run.t)
     diss = _cumtrapz(diss_rate, run.t)
@@ -465,7 +465,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
     r35 = et5 / et3 if et3 > 0 else math.inf
     c = t3.built.controller
     q_fin = t3.log.q[-1]
-    local = contraction_at(_ad_task(c), q_fin, t3.f0[-1], c._K_d)
+    local = contraction_at(_ad_task(c), q_fin, t3.f0[-1], c.K_d)
     eq_t3 = float(np.hypot(*eq["torque/3iter"]["e"][:2]))
     eq_t5 = float(np.hypot(*eq["torque/5iter"]["e"][:2]))
     claims.append(
@@ -555,7 +555,7 @@ def _claims(moves, torques, pas, S, eq, contraction_at) -> List[Claim]:
 def _ad_task(controller):
     from ej_drake.controllers.ott import OttTask
 
-    cfg = controller._config
+    cfg = controller.config
     model = controller.task.model
     return OttTask(model, cfg.frame, cfg.task, model.plant.ToAutoDiffXd())
 

@@ -99,8 +99,8 @@ class ElasticPlant:
         """The motor-side configuration (springs, motor inertias and friction) of
         either plant: a ``_JointSideConfig``."""
         if not self.discrete:
-            return self.joint_side._cfg
-        return self.joint_side._cfgs[max(self.batch_index, 0)].side
+            return self.joint_side.config
+        return self.joint_side.configs[max(self.batch_index, 0)].side
 
     def state_layout(self):
         """(q index, v index, first motor index) of this robot's link positions and
@@ -135,7 +135,7 @@ class ElasticPlant:
     def _num_rotors(self) -> int:
         if not self.rotor_bodies:
             return 0
-        return sum(c.side.n_e for c in self.joint_side._cfgs)
+        return sum(c.side.n_e for c in self.joint_side.configs)
 
     @property
     def num_link_positions(self) -> int:

@@ -147,6 +147,11 @@ def JointSide_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._cfg, converter=converter)
 
+        @property
+        def config(self) -> _JointSideConfig:
+            """The motor-side configuration (springs, motor inertias, friction) it computes with."""
+            return self._cfg
+
         def _split(self, x):
             """(q, v, theta, theta_dot, u) from state_and_torque."""
             c = self._cfg

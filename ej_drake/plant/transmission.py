@@ -208,6 +208,11 @@ def TransmissionForces_(T):
         def _construct_copy(self, other, converter=None):
             Impl._construct(self, other._cfgs, converter=converter)
 
+        @property
+        def configs(self) -> tuple:
+            """Each robot's TransmissionConfig (its ``side`` the motor-side configuration)."""
+            return tuple(self._cfgs)
+
         def _ext(self, context, k):
             p = self._ext_ports[k]
             return p.Eval(context) if p.HasValue(context) else None
@@ -313,7 +318,7 @@ class PrimitiveTransmission:
       (unconnected: tau_ext = 0, as the Python element).
 
     The same numbers as :class:`TransmissionForces` with rotor bodies (tested); this
-    object holds the configurations (``_cfgs``, read by the plant handles; their
+    object holds the configurations (``configs``, read by the plant handles; their
     rotor indices are empty), the gains, the rotor systems and the spring_torque
     ports."""
 
@@ -322,6 +327,11 @@ class PrimitiveTransmission:
         self.gains = list(gains)  # each robot's link-force MatrixGain
         self.spring_ports = list(spring_ports)  # each robot's spring_torque output
         self.rotor_systems = list(rotor_systems)  # each robot's rotor LinearSystem or None
+
+    @property
+    def configs(self) -> tuple:
+        """Each robot's TransmissionConfig (its ``side`` the motor-side configuration)."""
+        return tuple(self._cfgs)
 
 
 def rotor_step_matrices(side, q_local, v_local, h: float):
