@@ -7,8 +7,9 @@ One copy for everyone: the Keppler experiment (ej_drake.experiments.keppler; its
 
 Time derivatives along the closed loop are directional central differences of
 the controller's own maps along the *plant's* state derivative (Drake's
-MultibodyPlant and JointSide ``EvalTimeDerivatives``, independent of the dynamics
-core), so they test the controller's model-based terms against the simulator.
+MultibodyPlant and the plant's motor Integrator ``EvalTimeDerivatives``,
+independent of the dynamics core), so they test the controller's model-based
+terms against the simulator.
 """
 
 from __future__ import annotations
@@ -46,7 +47,12 @@ def desired_shift(desired5, h):
 
 
 class ClosedLoopPoint:
-    """The closed loop at one root context: measured x, desired, plant derivatives."""
+    """The closed loop at one root context: measured x, desired, plant derivatives.
+
+    ``xdot`` is d/dt of measured_state [q; theta; qd; theta_dot] as the continuous
+    plant computes it: qdot and qdd from the MultibodyPlant's time derivatives,
+    theta_ddot from the derivative of the plant's motor Integrator (the JointSide's
+    B theta_ddot = u - tau_e - f(theta_dot), with the torque the plant receives)."""
 
     def __init__(self, built, context):
         self.built = built
@@ -64,19 +70,15 @@ class ClosedLoopPoint:
         qdot = xd_plant[:nq][lay.q_start]
         vdot = xd_plant[nq:][lay.v_start]
         self.qdd_plant = vdot
-        # Motor side as the plant's JointSide computes it: B thdd = u - tau_e - f(thd).
-        from ej_drake.plant.joint_side import smooth_friction
-
-        cfg = p.side_config
         dc = p.diagram.GetMyContextFromRoot(context)
-        u = np.array(p.diagram.GetInputPort("motor_torque").Eval(dc), float)
-        q, theta, qd, theta_dot = self.model.split_measured(self.x)
-        thdd = (
-            u
-            - cfg.transmitted_torques(theta - q, theta_dot - qd)
-            - smooth_friction(theta_dot, cfg.fv_e, cfg.fc_e, cfg.w_c)
-        ) / cfg.B
-        self.motor_torque = u
+        self.motor_torque = np.array(p.diagram.GetInputPort("motor_torque").Eval(dc), float)
+        _, _, _, theta_dot = self.model.split_measured(self.x)
+        n_e = lay.n_elastic
+        if n_e:  # [theta_dot; theta_ddot], the plant's own motor derivative
+            mi = p.motor_integrator
+            thdd = mi.EvalTimeDerivatives(mi.GetMyContextFromRoot(context)).CopyToVector()[n_e:]
+        else:
+            thdd = np.zeros(0)
         # d/dt of measured_state [q; theta; qd; theta_dot]
         self.xdot = np.concatenate([qdot, theta_dot, vdot, thdd])
 
