@@ -151,14 +151,14 @@ def main():
     for warm in (loaded, discrete):  # warm-up (numba caches)
         run(warm, 0.05)
     spec_type = type(loaded.scenario.controller)
-    original = registry._BUILDERS[spec_type]
+    original = registry.controller_entry(spec_type)
 
     def reference_run():
-        registry._BUILDERS[spec_type] = primitive_pd
+        registry.add_builder(spec_type, primitive_pd)
         try:
             return run(loaded, T)
         finally:
-            registry._BUILDERS[spec_type] = original
+            registry.add_builder(spec_type, original.builder, original.sampled, original.storage)
 
     # This VM's speed drifts by tens of percent over seconds: the continuous plant,
     # the discrete plant and Drake's reference run back to back, --repeats times;

@@ -188,14 +188,12 @@ def clean_registry():
     from ej_drake.controllers import registry
     from ej_drake.scenario.schema import Scenario
 
-    builders, sampled = dict(registry._BUILDERS), set(registry._SAMPLED)
+    entries = dict(registry._ENTRIES)
     annotation = Scenario.__annotations__["controller"]
     field_type = Scenario.__dataclass_fields__["controller"].type
     yield registry
-    registry._BUILDERS.clear()
-    registry._BUILDERS.update(builders)
-    registry._SAMPLED.clear()
-    registry._SAMPLED.update(sampled)
+    registry._ENTRIES.clear()
+    registry._ENTRIES.update(entries)
     Scenario.__annotations__["controller"] = annotation
     Scenario.__dataclass_fields__["controller"].type = field_type
 

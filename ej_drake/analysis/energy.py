@@ -30,12 +30,14 @@ of with the :class:`SupplyIntegrator` state.
 A controller with the audit-only input ``external_torque_known`` (Keppler's
 ``known_external_torque``) gets [tau_ext; tau_ext_dot] of the excitation on it.
 
-Storage functions come from a registry keyed by the controller's scenario
-config type (:data:`~ej_drake.analysis.storage.STORAGE_FUNCTIONS`,
-:func:`~ej_drake.analysis.storage.register_storage`): each
-controller adds one entry, a :class:`~ej_drake.analysis.storage.StorageFunction`, in
-:mod:`ej_drake.analysis.storage`. A controller system may instead carry a
-``storage_function`` attribute holding one.
+Storage functions come from the controller registry, keyed by the controller's
+scenario config type: each controller's entry
+(:class:`~ej_drake.controllers.registry.ControllerEntry`) declares its
+:class:`~ej_drake.analysis.storage.StorageFunction` (the shipped ones are in
+:mod:`ej_drake.controllers.storage`), read through
+:data:`~ej_drake.analysis.storage.STORAGE_FUNCTIONS` and
+:func:`~ej_drake.analysis.storage.storage_for`. A controller system may instead
+carry a ``storage_function`` attribute holding one.
 """
 
 from __future__ import annotations

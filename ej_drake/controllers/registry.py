@@ -2,57 +2,100 @@
 
 Each controller module defines a config dataclass (the YAML entry, e.g.
 ``!MotorPd {...}``) and a build function ``(config, ControllerModel) -> System``.
-``ControllerSpec`` is the union of the shipped ones; a user's controller is added
-with :func:`ej_drake.register_controller` (``ej_drake.scenario.plugins``, which
-calls :func:`add_builder` and widens the scenario's ``controller`` field).
+``ControllerSpec`` is the union of the shipped ones. The registry holds one
+:class:`ControllerEntry` per config type: its builder, whether the builder takes
+the sampling period, and its storage function (a
+:class:`~ej_drake.controllers.storage.StorageFunction` for the energy audit, or
+None). The shipped entries are declared below, in this module; nothing is
+registered by importing another module. A user's controller is added with
+:func:`ej_drake.register_controller` (``ej_drake.scenario.plugins``, which calls
+:func:`add_builder` and widens the scenario's ``controller`` field).
 """
 
 from __future__ import annotations
 
-from typing import Union
+import dataclasses
+from typing import Callable, Dict, Optional, Union
 
 from ej_drake.controllers.baseline import MotorPd, ZeroTorque, build_motor_pd, build_zero_torque
 from ej_drake.controllers.giusti import ClassicalId, FwdIdPb, IdPb, Pdfc, build_giusti
 from ej_drake.controllers.keppler import KepplerPb, build_keppler
 from ej_drake.controllers.ott import OttCompliance, build_ott
+from ej_drake.controllers.storage import (
+    GIUSTI_STORAGE,
+    KEPPLER_STORAGE,
+    MOTOR_PD_STORAGE,
+    OTT_STORAGE,
+    StorageFunction,
+)
 
 ControllerSpec = Union[
     MotorPd, ZeroTorque, OttCompliance, KepplerPb, IdPb, FwdIdPb, ClassicalId, Pdfc
 ]
 
-_BUILDERS = {
-    MotorPd: build_motor_pd,
-    ZeroTorque: build_zero_torque,
-    OttCompliance: build_ott,
-    KepplerPb: build_keppler,
-    IdPb: build_giusti,
-    FwdIdPb: build_giusti,
-    ClassicalId: build_giusti,
-    Pdfc: build_giusti,
+
+@dataclasses.dataclass(frozen=True)
+class ControllerEntry:
+    """One registered controller.
+
+    ``builder(config, model)`` builds its System; with ``sampled`` True it is
+    called as ``builder(config, model, control_period, holds_torque=...)`` (a
+    controller whose internal dynamics follow the sampling period). ``storage``:
+    its storage function for the energy audit of ``ej-drake check``, or None."""
+
+    builder: Callable
+    sampled: bool = False
+    storage: Optional[StorageFunction] = None
+
+
+_ENTRIES: Dict[type, ControllerEntry] = {
+    MotorPd: ControllerEntry(build_motor_pd, storage=MOTOR_PD_STORAGE),
+    ZeroTorque: ControllerEntry(build_zero_torque),
+    OttCompliance: ControllerEntry(build_ott, storage=OTT_STORAGE),
+    KepplerPb: ControllerEntry(build_keppler, storage=KEPPLER_STORAGE),
+    IdPb: ControllerEntry(build_giusti, sampled=True, storage=GIUSTI_STORAGE),
+    FwdIdPb: ControllerEntry(build_giusti, sampled=True, storage=GIUSTI_STORAGE),
+    ClassicalId: ControllerEntry(build_giusti, sampled=True),
+    Pdfc: ControllerEntry(build_giusti, sampled=True),
 }
 
 
-def add_builder(config_type: type, builder, sampled: bool = False) -> None:
-    """Register ``builder`` for ``config_type`` (see ej_drake.scenario.plugins)."""
-    _BUILDERS[config_type] = builder
-    if sampled:
-        _SAMPLED.add(builder)
-    else:
-        _SAMPLED.discard(builder)
+def add_builder(
+    config_type: type,
+    builder,
+    sampled: bool = False,
+    storage: Optional[StorageFunction] = None,
+) -> None:
+    """Register ``builder`` (and its storage function) for ``config_type``,
+    replacing any entry it had (see ej_drake.scenario.plugins)."""
+    _ENTRIES[config_type] = ControllerEntry(builder, bool(sampled), storage)
+
+
+def set_storage(config_type: type, storage: Optional[StorageFunction]) -> None:
+    """Give the registered controller ``config_type`` the storage function
+    ``storage`` (None removes it); ValueError if it is not registered."""
+    try:
+        entry = _ENTRIES[config_type]
+    except KeyError:
+        raise ValueError(
+            f"no registered controller {config_type.__name__} (register it first: "
+            "ej_drake.register_controller)"
+        ) from None
+    _ENTRIES[config_type] = dataclasses.replace(entry, storage=storage)
+
+
+def controller_entry(config_type: type) -> Optional[ControllerEntry]:
+    """The registry entry of a controller config type, or None."""
+    return _ENTRIES.get(config_type)
 
 
 def controller_types() -> list:
     """Every registered controller config type, shipped ones first."""
-    return list(_BUILDERS)
+    return list(_ENTRIES)
 
 
 def default_controller():
     return MotorPd()
-
-
-#: Builders of controllers with internal dynamics that follow the sampling period
-#: (called as ``builder(spec, model, control_period)``).
-_SAMPLED = {build_giusti}
 
 
 def build_controller(spec, model, control_period: float = 0.0, holds_torque: bool = True):
@@ -63,9 +106,9 @@ def build_controller(spec, model, control_period: float = 0.0, holds_torque: boo
     says whether such a controller holds its sampled torque itself (a continuous
     plant downstream) or outputs it directly (a discrete plant samples it)."""
     try:
-        builder = _BUILDERS[type(spec)]
+        entry = _ENTRIES[type(spec)]
     except KeyError:
         raise ValueError(f"no controller builder for {type(spec).__name__}") from None
-    if builder in _SAMPLED:
-        return builder(spec, model, control_period, holds_torque=holds_torque)
-    return builder(spec, model)
+    if entry.sampled:
+        return entry.builder(spec, model, control_period, holds_torque=holds_torque)
+    return entry.builder(spec, model)
