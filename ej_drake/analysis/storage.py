@@ -32,6 +32,8 @@ from ej_drake.controllers.storage import (  # noqa: F401  (re-exported for calle
     keppler_storage,
     link_acceleration_and_jerk,
     motor_pd_storage,
+    ott_base_estimate,
+    ott_potential,
     ott_storage,
 )
 

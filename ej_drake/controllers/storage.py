@@ -45,6 +45,8 @@ __all__ = [
     "keppler_storage",
     "link_acceleration_and_jerk",
     "motor_pd_storage",
+    "ott_base_estimate",
+    "ott_potential",
     "ott_storage",
 ]
 
@@ -124,38 +126,56 @@ def motor_pd_storage(built, context) -> float:
 
 
 # -- Ott, Albu-Schaeffer, Hirzinger (IROS 2006) ---------------------------------------------
+def ott_base_estimate(controller, theta, f0) -> np.ndarray:
+    """x_b-bar(theta) (m,) as the OttComplianceController ``controller`` computes it:
+    its k steps of Ott (9) to its tolerance; 0 for the reference controller (and
+    without a base)."""
+    cfg, task = controller.config, controller.task
+    if cfg.reference or not len(task.passive):
+        return np.zeros(len(task.passive))
+    return task.base_estimate(theta, f0, controller.K_d, cfg.iterations, cfg.tolerance)
+
+
+def ott_potential(controller, theta, f0, x_b, plant_context=None) -> float:
+    """The controller's potential Q(x_b, theta) (J) of the OttComplianceController
+    ``controller`` at task set point ``f0``:
+
+        Q(x_b, theta) = 1/2 x_b^T K_b x_b + V_g(x_b, theta) - 1/2 e^T K_d e
+
+    (V_g the gravity potential of the controller's model, e = e(x_b, theta) the
+    task error, K_d the controller's stiffness). Ott's storage is V = E - Q at
+    x_b = x_b-bar(theta) (Sec. III-B, V_0 there): :func:`ott_storage` and
+    :func:`ej_drake.experiments.ott.storage_function` both take it from here.
+    ``plant_context``: a Context of the model's MultibodyPlant to reuse (its
+    positions are overwritten), else a new one."""
+    task = controller.task
+    x_b = np.asarray(x_b, float)
+    q = task.assemble(x_b, theta)
+    e, _, _ = task.evaluate(q, f0)
+    mp = task.model.plant
+    mctx = mp.CreateDefaultContext() if plant_context is None else plant_context
+    mp.SetPositions(mctx, q)
+    V_g = float(mp.CalcPotentialEnergy(mctx))
+    return 0.5 * float(x_b @ task.K_b @ x_b) + V_g - 0.5 * float(e @ (controller.K_d * e))
+
+
 def ott_storage(built, context) -> float:
     """Ott's storage V for the flexible-base compliance controller (controllers/ott.py):
 
-        V = E_plant - Q(x_b-bar(theta), theta),
-        Q(x_b, theta) = 1/2 x_b^T K_b x_b + V_g(x_b, theta) - 1/2 e^T K_d e
+        V = E_plant - Q(x_b-bar(theta), theta)        (:func:`ott_potential`)
 
-    (V_g the controller model's gravity potential, e = e(x_b, theta) the task
-    error). dQ/dx_b = 0 is exactly the fixed point of Ott (8)-(9), and
+    dQ/dx_b = 0 is exactly the fixed point of Ott (8)-(9), and
     dQ/dtheta = g_m - J_m^T K_d e is the static part of Ott (10)-(12), so with
     the exact x_b-bar, dV/dt = tau_ext^T v - theta_dot^T D theta_dot - base
-    damping <= tau_ext^T v. With k iteration steps x_b-bar is approximate and the
-    audit measures what that costs; the reference controller (x_b-bar = 0) has
-    dQ/dtheta = tau_static exactly.
+    damping <= tau_ext^T v. With k iteration steps x_b-bar is the controller's own
+    (:func:`ott_base_estimate`), approximate, and the audit measures what that
+    costs; the reference controller (x_b-bar = 0) has dQ/dtheta = tau_static exactly.
     """
-    spec = built.scenario.controller
-    ctrl, model = built.controller, built.controller_model
-    task = ctrl.task
-    K_d = model.check_gain("stiffness", spec.stiffness, task.n_task)
+    ctrl = built.controller
     theta, _, _, _ = _measured(built, context)
-    f0 = ctrl.set_point + _desired(built, context)[: task.n_task]
-    if spec.reference or not len(task.passive):
-        x_b = np.zeros(len(task.passive))
-    else:
-        x_b = task.base_estimate(theta, f0, K_d, spec.iterations, spec.tolerance)
-    q = task.assemble(np.asarray(x_b, float), theta)
-    e, _, _ = task.evaluate(q, f0)
-    mp = model.plant
-    mctx = mp.CreateDefaultContext()
-    mp.SetPositions(mctx, q)
-    V_g = float(mp.CalcPotentialEnergy(mctx))
-    Q = 0.5 * float(x_b @ task.K_b @ x_b) + V_g - 0.5 * float(e @ (K_d * e))
-    return built.plant.energy(context) - Q
+    f0 = ctrl.set_point + _desired(built, context)[: ctrl.task.n_task]
+    x_b = ott_base_estimate(ctrl, theta, f0)
+    return built.plant.energy(context) - ott_potential(ctrl, theta, f0, x_b)
 
 
 # -- Keppler, Lakatos, Ott, Albu-Schaeffer (CDC 2016) ---------------------------------------

@@ -222,7 +222,12 @@ def storage_function(run: OttRun, tolerance: float = 1e-14) -> dict:
     """Ott's pseudo energy V = V_kin + V_k(x_b) + V_g(x_b, theta) - V_0(x_b-bar(theta), theta)
     (Sec. III-B) along the run, with the exact fixed point x_b-bar (Ott (9) to
     ``tolerance``), the supplied work int qd^T tau_ext and the dissipation
-    int theta_dot^T D(theta) theta_dot + x_b_dot^T D_b x_b_dot of (23) (J)."""
+    int theta_dot^T D(theta) theta_dot + x_b_dot^T D_b x_b_dot of (23) (J). V_0 is
+    :func:`ej_drake.controllers.storage.ott_potential`, as in the energy audit's
+    :func:`~ej_drake.controllers.storage.ott_storage` (which takes the controller's
+    own k-step x_b-bar instead of the exact one)."""
+    from ej_drake.controllers.storage import ott_potential
+
     c = run.built.controller
     task = c.task
     model = task.model
@@ -245,14 +250,9 @@ def storage_function(run: OttRun, tolerance: float = 1e-14) -> dict:
         V_g = plant.CalcPotentialEnergy(ctx)
         V_k = 0.5 * x_b @ task.K_b @ x_b
         x_bar = task.base_estimate(theta, f0, c.K_d, 200, tolerance)
-        q_bar = task.assemble(x_bar, theta)
-        plant.SetPositions(ctx, q_bar)
-        e_bar, J_bar, _ = task.evaluate(q_bar, f0)
-        V_0 = (
-            0.5 * x_bar @ task.K_b @ x_bar
-            + plant.CalcPotentialEnergy(ctx)
-            - 0.5 * e_bar @ (c.K_d * e_bar)
-        )
+        # V_0 = the controller's potential Q at the exact x_b-bar (the one formula,
+        # shared with the energy audit's storage ott_storage)
+        V_0 = ott_potential(c, theta, f0, x_bar, ctx)
         V[k] = kin + V_k + V_g - V_0
         # D(theta) of (14) at the controller's own estimate (what it applies)
         x_k = task.base_estimate(theta, f0, c.K_d, cfg.iterations, cfg.tolerance)
