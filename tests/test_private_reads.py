@@ -51,12 +51,8 @@ ALLOWED = {
     ),
 }
 
-#: Findings in modules outside the change that introduced this test (sweep/ is
-#: edited elsewhere); each is to become the public property named in its reason.
-PENDING = {
-    ("sweep/metrics.py", "c._config"): "use OttComplianceController.config",
-    ("sweep/metrics.py", "c._K_d"): "use OttComplianceController.K_d",
-}
+#: Findings still to be made public (none: every read goes through a public name).
+PENDING: dict = {}
 
 _ATTR_FUNCS = {"getattr", "hasattr"}
 

@@ -118,10 +118,10 @@ def _local_contraction(run, plan):
     c = _ott_controller(run)
     if c is None or not len(c.task.passive):
         return NAN
-    cfg, model = c._config, c.task.model
+    cfg, model = c.config, c.task.model
     task = OttTask(model, cfg.frame, cfg.task, model.plant.ToAutoDiffXd())
     f0 = c.set_point + run.log.desired[-1, : c.task.n_task]
-    return float(contraction_at(task, run.log.q[-1], f0, c._K_d))
+    return float(contraction_at(task, run.log.q[-1], f0, c.K_d))
 
 
 _contraction, _contraction_err = _report_value("contraction")
