@@ -630,3 +630,38 @@ def test_docstring_example_installed_as_a_package_runs_from_the_command_line(tmp
     ), proc.stderr
     assert "'my_pd = my_package.controllers:register' of my-package" in proc.stderr
     assert not (tmp_path / "out_bad").exists()
+
+
+def test_register_controller_declares_its_storage_function(clean_registry, tmp_path):
+    """A user controller registered with ``storage=`` is audited with it: the
+    registry entry holds it, ``storage_for`` finds it for a built scenario, and
+    anything but a StorageFunction is refused with one line."""
+    import dataclasses as dc
+    from typing import List
+
+    from ej_drake.analysis.storage import STORAGE_FUNCTIONS, storage_for
+    from ej_drake.controllers.baseline import MotorPd, build_motor_pd
+    from ej_drake.controllers.storage import StorageFunction
+    from ej_drake.errors import PluginError
+
+    @dc.dataclass
+    class StoredPd:
+        kp: List[float] = dc.field(default_factory=lambda: [20.0])
+        kd: List[float] = dc.field(default_factory=lambda: [1.0])
+
+    def build(cfg, model):
+        return build_motor_pd(MotorPd(kp=cfg.kp, kd=cfg.kd), model)
+
+    S = StorageFunction(lambda built, ctx: built.plant.energy(ctx), port="link_velocity")
+    with pytest.raises(PluginError, match=r"^register_controller: StoredPd: storage 1.0 is not"):
+        ej_drake.register_controller(StoredPd, build, storage=1.0)
+    assert StoredPd not in clean_registry.controller_types()  # nothing registered
+    ej_drake.register_controller(StoredPd, build, storage=S)
+    assert STORAGE_FUNCTIONS[StoredPd] is S
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "robot: single_joint\ntrajectory: !Hold {positions: [0.3]}\n"
+        "controller: !StoredPd {kp: [30.0]}\nduration: 0.1\n"
+    )
+    built = build_scenario(load_scenario(path))
+    assert storage_for(built) is S

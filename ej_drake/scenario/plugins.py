@@ -90,12 +90,16 @@ from ej_drake.scenario.entry_points import ENTRY_POINT_GROUP, load_entry_points
 __all__ = ["ENTRY_POINT_GROUP", "load_entry_points", "register_controller"]
 
 
-def register_controller(config_type: type, builder: Callable, sampled: bool = False) -> None:
+def register_controller(
+    config_type: type, builder: Callable, sampled: bool = False, storage=None
+) -> None:
     """Make ``config_type`` a scenario ``controller`` entry (YAML tag ``!ClassName``)
     built by ``builder(config, model)``; with ``sampled``, ``builder(config, model,
     control_period, holds_torque=...)`` (a controller with internal state updated at
     the control period, like Giusti's). Registering the same type again replaces its
-    builder.
+    builder. ``storage``: the controller's storage function
+    (:class:`ej_drake.controllers.storage.StorageFunction`), which ``ej-drake check``
+    audits along a run; None: no energy audit for it.
 
     Refused, with :class:`ej_drake.errors.PluginError` and one line naming the class
     and the field (nothing is registered then): a ``config_type`` that is not a
@@ -151,5 +155,12 @@ def register_controller(config_type: type, builder: Callable, sampled: bool = Fa
             f"register_controller: the tag !{name} is taken by "
             f"{taken[name].__module__}.{name}; name the class differently"
         )
-    registry.add_builder(config_type, builder, sampled=sampled)
+    from ej_drake.controllers.storage import StorageFunction
+
+    if storage is not None and not isinstance(storage, StorageFunction):
+        raise PluginError(
+            f"register_controller: {name}: storage {storage!r} is not a StorageFunction "
+            "(use ej_drake.controllers.storage.StorageFunction(fn, port=...))"
+        )
+    registry.add_builder(config_type, builder, sampled=sampled, storage=storage)
     use_controller_types(registry.controller_types())
