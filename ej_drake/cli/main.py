@@ -26,8 +26,10 @@ class UserError(Exception):
     """Bad input from the user: reported as one line, exit code 2."""
 
 
-#: Exit codes: bad input or a diverged run; an unexpected internal error.
+#: Exit codes: bad input or a diverged run (or a full disk); an unexpected internal
+#: error; interrupted by SIGINT (Ctrl-C) or by SIGTERM (128 + the signal's number).
 EXIT_BAD_INPUT, EXIT_INTERNAL = 2, 3
+EXIT_SIGINT, EXIT_SIGTERM = 130, 143
 
 
 def _load(file: str):
@@ -162,16 +164,6 @@ def cmd_check(args) -> int:
     return 1 if (args.strict and not result["passed"]) else 0
 
 
-def _sigterm_interrupts():
-    """Make SIGTERM raise KeyboardInterrupt (so clusters close); returns the old handler."""
-    import signal
-
-    def interrupt(signum, frame):
-        raise KeyboardInterrupt
-
-    return signal.signal(signal.SIGTERM, interrupt)
-
-
 def _metrics_help() -> str:
     from ej_drake.sweep.metrics import METRICS
 
@@ -202,19 +194,15 @@ def cmd_sweep(args) -> int:
         else (Path("results") / "sweeps" / (loaded.name + ("_full" if args.full else "")))
     )
     # A sweep writes its table as it goes (an interrupted sweep resumes from it), so
-    # it is not staged; its folder is checked before any point runs.
+    # it is not staged; its folder is checked before any point runs. SIGTERM, like
+    # Ctrl-C, raises in here (main), so the cluster is closed.
     check_output_dir(out)
-    import signal
-
-    previous = _sigterm_interrupts()  # a terminated sweep still closes its cluster
     try:
         info = run_sweep(
             loaded, out, scheduler=args.scheduler, workers=args.workers, progress=not args.quiet
         )
     except ConnectionError as err:
         raise UserError(str(err)) from None
-    finally:
-        signal.signal(signal.SIGTERM, previous)
     print(
         f"{loaded.name}: {info['points']} points ({info['computed']} computed, "
         f"{info['reused']} reused; {info['failed']} failed, {info['diverged']} diverged) "
@@ -253,7 +241,8 @@ examples:
 
 exit codes: 0 done; 1 --strict and a check or claim failed; 2 bad input or a
 diverged run (one line: FILE: KEY: what is wrong); 3 an internal error (traceback
-in OUT/FAILED; reproduce: an experiment failed, see the report); 130 interrupted.
+in OUT/FAILED; reproduce: an experiment failed, see the report); 130 interrupted
+(Ctrl-C), 143 terminated (SIGTERM): the unfinished output is marked by OUT/FAILED.
 Documentation: docs/index.md in the repository.
 """
 
@@ -374,22 +363,58 @@ def _internal_log(err: BaseException) -> str:
 
 
 def main(argv=None) -> int:
+    """The command; returns its exit code. SIGINT and SIGTERM raise
+    :class:`ej_drake.outputs.Interrupted` while it runs (the handlers are restored
+    on return): the output folder is marked, a cluster closed, workers ended."""
+    from ej_drake.outputs import interrupt_on_signals
+
+    try:
+        previous = interrupt_on_signals()
+    except ValueError:  # not the main thread: signals are not ours to handle
+        previous = {}
+    try:
+        return _main(argv)
+    except KeyboardInterrupt as err:  # while the arguments were read
+        return _interrupted(err)
+    finally:
+        import signal
+
+        for signum, handler in previous.items():
+            signal.signal(signum, handler)
+
+
+def _interrupted(err) -> int:
+    import signal
+
+    signum = getattr(err, "signum", signal.SIGINT)
+    marker = getattr(err, "failed_marker", None)
+    where = f"; {marker} marks the unfinished output" if marker else ""
+    print(f"ej-drake: interrupted ({signal.Signals(signum).name}){where}", file=sys.stderr)
+    return EXIT_SIGTERM if signum == signal.SIGTERM else EXIT_SIGINT
+
+
+def _main(argv=None) -> int:
     args = make_parser().parse_args(argv)
     from ej_drake.errors import EjDrakeError
+    from ej_drake.outputs import disk_full, disk_full_message
 
     try:
         return args.func(args)
     except (EjDrakeError, UserError) as err:  # bad input, a diverged run
         print(f"ej-drake: error: {' '.join(str(err).split())}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        print("ej-drake: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as err:
+        return _interrupted(err)
     except BrokenPipeError:  # `ej-drake list | head`: the reader left; say nothing
         devnull = os.open(os.devnull, os.O_WRONLY)
         os.dup2(devnull, sys.stdout.fileno())
         return 1
     except Exception as err:  # a bug of ours or Drake's: one line, traceback in a file
+        full = disk_full(err)
+        if full is not None:  # a full disk: one line naming the path, as bad input
+            fallback = getattr(full, "output_dir", None) or getattr(args, "out", None)
+            print(f"ej-drake: error: {disk_full_message(full, fallback)}", file=sys.stderr)
+            return EXIT_BAD_INPUT
         msg = " ".join(str(err).split())
         if len(msg) > 300:
             msg = msg[:300] + "..."
