@@ -203,6 +203,8 @@ def run_papers_parallel(names, out: Path, overall: Overall, jobs: int) -> list:
     import queue as queue_module
     from concurrent.futures import ProcessPoolExecutor
 
+    from ej_drake.outputs import disk_full
+
     ctx = multiprocessing.get_context("spawn")
     q = ctx.Queue()
     infos = {}
@@ -225,7 +227,9 @@ def run_papers_parallel(names, out: Path, overall: Overall, jobs: int) -> list:
                 name = futures[f]
                 try:
                     infos[name] = f.result()
-                except Exception:  # the worker died (its own errors are in the info)
+                except Exception as err:  # the worker died (its own errors are in the info)
+                    if disk_full(err) is not None:
+                        raise  # the disk is full: the whole run stops, naming the path
                     infos[name] = {
                         "paper": name,
                         "claims": 0,
@@ -243,13 +247,34 @@ def run_papers_parallel(names, out: Path, overall: Overall, jobs: int) -> list:
                 _apply(overall, q.get(timeout=0.1))
             except queue_module.Empty:
                 break
-    except BaseException:  # Ctrl-C (or an error here): stop the workers, not wait for them
-        for process in list((getattr(pool, "_processes", None) or {}).values()):
-            process.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
+    except BaseException:  # Ctrl-C, SIGTERM (or an error here): stop the workers
+        _end_workers(pool)
         raise
     pool.shutdown(wait=True)
     return [infos[name] for name in names]
+
+
+#: Seconds a terminated worker process gets to exit before it is killed.
+END_WORKER_S = 5.0
+
+
+def _end_workers(pool) -> None:
+    """Terminate the pool's worker processes and wait until they are gone (killed
+    after :data:`END_WORKER_S`), so none writes into the output after we return and
+    none outlives the command; signals wait meanwhile."""
+    from ej_drake.outputs import signals_deferred
+
+    with signals_deferred():
+        processes = list((getattr(pool, "_processes", None) or {}).values())
+        for process in processes:
+            process.terminate()
+        deadline = time.monotonic() + END_WORKER_S
+        for process in processes:
+            process.join(max(0.0, deadline - time.monotonic()))
+            if process.is_alive():
+                process.kill()
+                process.join(1.0)
+        pool.shutdown(wait=False, cancel_futures=True)
 
 
 class _PaperLog:
@@ -323,6 +348,7 @@ def run_paper(name: str, out: Path, overall: "Overall" = None, entry=None) -> di
     function), by default ``PAPERS[name]``."""
     from ej_drake.experiments.artifacts import replay_specs_for, write_replay
     from ej_drake.experiments.claims import write_claims
+    from ej_drake.outputs import disk_full
 
     folder = out / name
     folder.mkdir(parents=True, exist_ok=True)
@@ -361,7 +387,9 @@ def run_paper(name: str, out: Path, overall: "Overall" = None, entry=None) -> di
             write_claims(claims, folder, summary=info["summary"], model=info["model"])
             info["claims"], info["held"] = len(claims), int(sum(c.holds for c in claims))
             specs = replay_specs_for(name, module)
-        except Exception:  # reported, and the other papers still run
+        except Exception as err:  # reported, and the other papers still run
+            if disk_full(err) is not None:
+                raise  # the disk is full: the whole run stops, naming the path
             info["error"] += f"experiment {module_name}.{function}:\n{traceback.format_exc()}"
             log.write(info["error"])
             _error(overall, f"ej-drake: {name} experiment failed:\n{traceback.format_exc()}")
@@ -385,7 +413,9 @@ def run_paper(name: str, out: Path, overall: "Overall" = None, entry=None) -> di
                     )
                 )
                 log.write(f"{stage}: {info['replays'][-1]['wall_s']:.1f} s")
-            except Exception:
+            except Exception as err:
+                if disk_full(err) is not None:
+                    raise
                 info["error"] += f"replay {spec.name}:\n{traceback.format_exc()}"
                 log.write(f"{stage} failed:\n{traceback.format_exc()}")
                 _error(overall, f"ej-drake: replay {spec.name} failed:\n{traceback.format_exc()}")
@@ -520,7 +550,11 @@ def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool, jobs:
                 + "."
                 + "".join(f" {n}" for n in notes)
             )
-        except Exception:
+        except Exception as err:
+            from ej_drake.outputs import disk_full
+
+            if disk_full(err) is not None:
+                raise
             errors.append("scenario diagrams")
             _error(overall, f"ej-drake: scenario diagrams failed:\n{traceback.format_exc()}")
         overall.finish()
