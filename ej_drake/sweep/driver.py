@@ -13,16 +13,32 @@ section are written.
 
 A cluster this module starts is closed when the sweep ends, fails or is
 interrupted; a user's cluster is left running (its pending points are cancelled).
+
+A sweep that does not finish (interrupted by Ctrl-C or SIGTERM, a full disk, an
+error) leaves ``DIR/FAILED`` saying why and how many points ``rows.jsonl`` keeps;
+running the same command again resumes and removes it when the sweep is done. The
+tables, figures and section are drawn into a temporary folder inside ``DIR`` and
+moved in together at the end, so each is whole, and an interrupted sweep leaves
+the ones of its last finished run (or none).
 """
 
 import contextlib
 import json
 import logging
 import os
+import shutil
+import tempfile
 import time
 from pathlib import Path
 from typing import Optional
 
+from ej_drake.outputs import (
+    FAILED,
+    atomic_write_text,
+    disk_full,
+    failure_text,
+    signals_deferred,
+)
 from ej_drake.sweep.metrics import METRICS, columns
 from ej_drake.sweep.run import run_point, warm_up
 from ej_drake.sweep.store import ResultStore
@@ -80,9 +96,11 @@ def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
         try:
             yield client, f"a LocalCluster of {n} process(es) on 127.0.0.1"
         finally:
-            client.close()
+            with signals_deferred():  # a second Ctrl-C must not orphan the workers
+                client.close()
     finally:
-        cluster.close()
+        with signals_deferred():
+            cluster.close()
 
 
 def run_sweep(
@@ -100,12 +118,44 @@ def run_sweep(
     Raises SweepFolderError (a ValueError) if ``out`` holds a different sweep;
     ConnectionError if the scheduler cannot be reached.
     """
+    out = Path(out)
+    store = ResultStore(out, loaded)
+    try:
+        return _run_sweep(loaded, out, store, scheduler, workers, progress, report)
+    except BaseException as err:
+        marker = _mark_unfinished(out, store, loaded, err)
+        with contextlib.suppress(AttributeError):
+            err.failed_marker = marker
+        raise
+
+
+def _mark_unfinished(out: Path, store, loaded, err) -> Optional[Path]:
+    """Write ``out/FAILED`` for a sweep that did not finish; its path (None if it
+    cannot be written)."""
+    full = disk_full(err)
+    if full is not None and not getattr(full, "output_dir", None):
+        with contextlib.suppress(AttributeError):
+            full.output_dir = str(out)
+    done = sum(p.id in store.rows for p in loaded.points())
+    text = failure_text(err).rstrip("\n")
+    text += (
+        f"\n{store.out / 'rows.jsonl'} keeps the {done} of {len(loaded.points())} points "
+        "that finished; the tables, figures and section here (if any) are of the last "
+        "finished run. Run the same command again to resume.\n"
+    )
+    with signals_deferred():
+        try:
+            atomic_write_text(out / FAILED, text)
+            return out / FAILED
+        except OSError:
+            return None
+
+
+def _run_sweep(loaded, out, store, scheduler, workers, progress, report) -> dict:
     from ej_drake.progress import ProgressBar
 
     t_start = time.perf_counter()
-    out = Path(out)
     points = loaded.points()
-    store = ResultStore(out, loaded)
     todo = [p for p in points if p.id not in store.rows]
     info = {
         "started": time.strftime("%Y-%m-%dT%H:%M:%S"),
@@ -135,18 +185,27 @@ def run_sweep(
     info["failed"] = sum(r["status"] == "failed" for r in rows)
     info["diverged"] = sum(r["status"] == "diverged" for r in rows)
     kinds = {m: METRICS[m].kind for m in columns(loaded.plan)}
-    table = store.write_tables(points, columns(loaded.plan), kinds)
-    info["wall_s"] = time.perf_counter() - t_start
-    runs_path = out / "runs.json"
-    runs = json.loads(runs_path.read_text()) if runs_path.is_file() else []
-    runs.append(info)
-    runs_path.write_text(json.dumps(runs, indent=2))
-    if report:
-        from ej_drake.sweep.figures import write_figures
-        from ej_drake.sweep.report import write_section
+    stage = Path(tempfile.mkdtemp(prefix=".ej-drake-partial-", dir=out))
+    try:
+        table = store.write_tables(points, columns(loaded.plan), kinds, folder=stage)
+        info["wall_s"] = time.perf_counter() - t_start
+        runs_path = out / "runs.json"
+        runs = json.loads(runs_path.read_text()) if runs_path.is_file() else []
+        runs.append(info)
+        (stage / "runs.json").write_text(json.dumps(runs, indent=2))
+        if report:
+            from ej_drake.sweep.figures import write_figures
+            from ej_drake.sweep.report import write_section
 
-        figures = write_figures(loaded, table, out)
-        write_section(loaded, table, out, figures, runs)
+            figures = write_figures(loaded, table, stage)
+            write_section(loaded, table, stage, figures, runs)
+        with signals_deferred():  # all of them move in, then FAILED goes
+            for path in sorted(stage.iterdir()):
+                os.replace(path, out / path.name)
+            with contextlib.suppress(FileNotFoundError):
+                (out / FAILED).unlink()
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
     return info
 
 

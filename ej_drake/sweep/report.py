@@ -184,6 +184,12 @@ def sweep_sections(root: Path) -> List[str]:
         if not (section.parent / MANIFEST).is_file():
             continue
         rel = section.parent.relative_to(root).as_posix()
+        if (section.parent / "FAILED").is_file():  # interrupted: its section may be old
+            out.append(
+                f"## Sweep in {rel}\n\nUnfinished ([FAILED]({rel}/FAILED) says why): run "
+                "its `ej-drake sweep` command again to resume it."
+            )
+            continue
         text = section.read_text()
         out.append(_LINK.sub(lambda m, rel=rel: f"]({rel}/{m.group(1)})", text))
     return out

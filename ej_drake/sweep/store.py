@@ -5,9 +5,12 @@ content hash: its file, its base scenario file, the ej-drake version and the
 size); a different sweep in the same folder is refused, never mixed in.
 ``DIR/rows.jsonl`` gets one JSON line per finished point, flushed as it arrives,
 so an interrupted sweep loses only the points that were running; a resumed sweep
-reads it and skips those points. ``DIR/table.parquet`` (pyarrow) and
-``DIR/table.csv`` hold every row, in expansion order, one column per axis value,
-metric and field of :func:`ej_drake.sweep.run.run_point`.
+reads it and skips those points (a last line cut short by a kill or a full disk is
+dropped; any other line that is not a row is refused, naming the line).
+``DIR/table.parquet`` (pyarrow) and ``DIR/table.csv`` hold every row, in expansion
+order, one column per axis value, metric and field of
+:func:`ej_drake.sweep.run.run_point`; they and the manifest are written whole or
+not at all (a temporary file renamed over the old one).
 """
 
 import datetime
@@ -23,6 +26,7 @@ import pyarrow.parquet as pq
 
 import ej_drake
 from ej_drake.errors import OutputError
+from ej_drake.outputs import atomic_path, atomic_write_text
 
 MANIFEST, ROWS, PARQUET, CSV = "manifest.json", "rows.jsonl", "table.parquet", "table.csv"
 
@@ -65,7 +69,8 @@ class ResultStore:
                 f"{self.out} has {ROWS} but no {MANIFEST}; not resuming "
                 "rows of an unknown sweep (use another --out)"
             )
-        path.write_text(
+        atomic_write_text(
+            path,
             json.dumps(
                 {
                     "sweep": str(ld.path),
@@ -77,7 +82,7 @@ class ResultStore:
                     "created": datetime.datetime.now().isoformat(timespec="seconds"),
                 },
                 indent=2,
-            )
+            ),
         )
 
     def _read_rows(self) -> Dict[str, dict]:
@@ -90,10 +95,17 @@ class ResultStore:
         if end < len(data):  # a line cut by an interruption: drop it before appending
             with open(path, "r+b") as f:
                 f.truncate(end)
-        for line in data[:end].decode().splitlines():
+        for k, line in enumerate(data[:end].decode(errors="replace").splitlines()):
             if line.strip():
-                row = json.loads(line)
-                rows[row["point_id"]] = row
+                try:
+                    row = json.loads(line)
+                    rows[row["point_id"]] = row
+                except (ValueError, TypeError, KeyError) as err:
+                    raise SweepFolderError(
+                        f"{path}: line {k + 1} is not a row of a finished point "
+                        f"({type(err).__name__}: {err}); not resuming from it (delete the "
+                        "line, or the folder to start over)"
+                    ) from None
         return rows
 
     def append(self, row: dict) -> None:
@@ -104,8 +116,11 @@ class ResultStore:
             os.fsync(f.fileno())
         self.rows[row["point_id"]] = row
 
-    def write_tables(self, points, metric_columns: List[str], metric_kinds: Dict[str, str]):
-        """Write table.parquet and table.csv with the rows of ``points`` that are
+    def write_tables(
+        self, points, metric_columns: List[str], metric_kinds: Dict[str, str], folder=None
+    ):
+        """Write table.parquet and table.csv (into ``folder``, by default the output
+        folder; each file whole or not at all) with the rows of ``points`` that are
         done, in expansion order; returns the pyarrow Table."""
         axes = [a.path for a in self.loaded.spec.axes]
         rows = [self.rows[p.id] for p in points if p.id in self.rows]
@@ -130,8 +145,11 @@ class ResultStore:
                 values = [math.nan if v is None else float(v) for v in values]
             data[name] = pa.array(values, type=typ)
         table = pa.table(data)
-        pq.write_table(table, self.out / PARQUET)
-        pacsv.write_csv(table, self.out / CSV)
+        folder = self.out if folder is None else Path(folder)
+        with atomic_path(folder / PARQUET) as tmp:
+            pq.write_table(table, tmp)
+        with atomic_path(folder / CSV) as tmp:
+            pacsv.write_csv(table, tmp)
         return table
 
 
