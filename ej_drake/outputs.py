@@ -100,6 +100,38 @@ def signals_deferred():
             signal.raise_signal(caught[0])
 
 
+@contextlib.contextmanager
+def children_ignore_sigint():
+    """While processes are started in the block (a dask cluster's workers, a
+    process pool's): SIGTERM waits (:func:`signals_deferred`) and SIGINT is
+    ignored, which the started processes inherit, so Ctrl-C at a terminal (it
+    reaches the whole process group) leaves the shutdown to this process instead of
+    killing them under it, with their tracebacks. A Ctrl-C during the block itself
+    is lost."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    with signals_deferred():
+        previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            yield
+        finally:
+            signal.signal(signal.SIGINT, previous)
+
+
+def interruption(err: BaseException) -> Optional[KeyboardInterrupt]:
+    """The KeyboardInterrupt (or :class:`Interrupted`) ``err`` is, or was raised from
+    or during (a library that turns it into its own error: pydrake interrupted while
+    it initialises raises ImportError from it); None if there is none."""
+    seen = 0
+    while err is not None and seen < 8:
+        if isinstance(err, KeyboardInterrupt):
+            return err
+        err = err.__cause__ or err.__context__
+        seen += 1
+    return None
+
+
 def disk_full(err: BaseException) -> Optional[OSError]:
     """The OSError behind ``err`` (itself, or what it was raised from or during)
     whose errno says the disk (or the quota, or the file size limit) is full; None
@@ -287,10 +319,11 @@ def commit(tmp: Path, out: Path, scope: str = "all") -> None:
 def failure_text(err: BaseException) -> str:
     """What FAILED says about ``err``: one line; the traceback too for an error that
     is neither ej-drake's own, an interruption nor a full disk."""
-    if isinstance(err, KeyboardInterrupt):
-        name = signal.Signals(getattr(err, "signum", signal.SIGINT)).name
+    if interruption(err) is not None:
+        signum = getattr(interruption(err), "signum", None)
+        name = f" ({signal.Signals(signum).name})" if signum else ""
         return (
-            f"ej-drake interrupted ({name}) before it finished: no result of this run "
+            f"ej-drake interrupted{name} before it finished: no result of this run "
             "was kept; run the command again\n"
         )
     full = disk_full(err)
@@ -367,19 +400,25 @@ def staged_output(
     tmp = Path(tempfile.mkdtemp(prefix=".ej-drake-partial-", dir=out))
     try:
         yield tmp
-        commit(tmp, out, scope)
     except BaseException as err:
         with signals_deferred():
             shutil.rmtree(tmp, ignore_errors=True)
             full = disk_full(err)
             if full is not None:
                 _locate(full, tmp, out)
-            marker = mark_failed(out, err, entries, None if keep is None else keep(err))
+            # GeneratorExit: the with statement was left without telling us, a signal
+            # that came as its block ended (before our exit code ran); we are closed
+            # when the generator is collected
+            why = KeyboardInterrupt() if isinstance(err, GeneratorExit) else err
+            marker = mark_failed(out, why, entries, None if keep is None else keep(err))
         try:
             err.failed_marker = marker
         except AttributeError:
             pass
         raise
+    # Outside the try: a signal that came while the results moved in acts once they
+    # are all in (signals_deferred), and they stay: they are this run's, complete.
+    commit(tmp, out, scope)
 
 
 def _locate(err: OSError, tmp: Path, out: Path) -> None:

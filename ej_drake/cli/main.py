@@ -11,7 +11,9 @@ written) and a diverged run exit with code 2 and one line on stderr,
 ``ej-drake: error: FILE: KEY: what is wrong (what is allowed)``; an unexpected
 internal error exits with code 3 and one line, its traceback in a log file (the
 output folder's FAILED file). Results are written into a temporary folder and moved
-into --out when the command has finished (ej_drake.outputs).
+into --out when the command has finished (ej_drake.outputs). Ctrl-C (exit 130) and
+SIGTERM (exit 143) stop every command the same way and mark its unfinished output
+with FAILED; a full disk is one line naming the path, exit 2 (docs/reliability.md).
 """
 
 from __future__ import annotations
@@ -373,14 +375,19 @@ def main(argv=None) -> int:
     except ValueError:  # not the main thread: signals are not ours to handle
         previous = {}
     try:
-        return _main(argv)
+        code = _main(argv)
     except KeyboardInterrupt as err:  # while the arguments were read
-        return _interrupted(err)
+        code = _interrupted(err)
     finally:
         import signal
 
         for signum, handler in previous.items():
             signal.signal(signum, handler)
+    if code in (EXIT_SIGINT, EXIT_SIGTERM):
+        import gc
+
+        gc.collect()  # a staged folder left by the signal (outputs.staged_output) marks itself
+    return code
 
 
 def _interrupted(err) -> int:
@@ -396,7 +403,7 @@ def _interrupted(err) -> int:
 def _main(argv=None) -> int:
     args = make_parser().parse_args(argv)
     from ej_drake.errors import EjDrakeError
-    from ej_drake.outputs import disk_full, disk_full_message
+    from ej_drake.outputs import disk_full, disk_full_message, interruption
 
     try:
         return args.func(args)
@@ -410,6 +417,8 @@ def _main(argv=None) -> int:
         os.dup2(devnull, sys.stdout.fileno())
         return 1
     except Exception as err:  # a bug of ours or Drake's: one line, traceback in a file
+        if interruption(err) is not None:  # a library turned the signal into its error
+            return _interrupted(interruption(err))
         full = disk_full(err)
         if full is not None:  # a full disk: one line naming the path, as bad input
             fallback = getattr(full, "output_dir", None) or getattr(args, "out", None)

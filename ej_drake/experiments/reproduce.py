@@ -203,7 +203,7 @@ def run_papers_parallel(names, out: Path, overall: Overall, jobs: int) -> list:
     import queue as queue_module
     from concurrent.futures import ProcessPoolExecutor
 
-    from ej_drake.outputs import disk_full
+    from ej_drake.outputs import children_ignore_sigint, disk_full
 
     ctx = multiprocessing.get_context("spawn")
     q = ctx.Queue()
@@ -212,9 +212,10 @@ def run_papers_parallel(names, out: Path, overall: Overall, jobs: int) -> list:
         max_workers=jobs, mp_context=ctx, initializer=_init_worker, initargs=(q,)
     )
     try:
-        futures = {
-            pool.submit(_paper_in_worker, name, str(out), PAPERS[name]): name for name in names
-        }
+        with children_ignore_sigint():  # the pool starts its processes on submit
+            futures = {
+                pool.submit(_paper_in_worker, name, str(out), PAPERS[name]): name for name in names
+            }
         pending = set(futures)
         while pending:
             try:

@@ -35,6 +35,7 @@ from typing import Optional
 from ej_drake.outputs import (
     FAILED,
     atomic_write_text,
+    children_ignore_sigint,
     disk_full,
     failure_text,
     signals_deferred,
@@ -83,14 +84,15 @@ def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
             client.close()
         return
     n = workers or default_workers()
-    cluster = LocalCluster(
-        n_workers=n,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-        silence_logs=logging.ERROR,
-    )
+    with children_ignore_sigint():  # Ctrl-C while it starts: lost (docs/reliability.md)
+        cluster = LocalCluster(
+            n_workers=n,
+            threads_per_worker=1,
+            processes=True,
+            host="127.0.0.1",
+            dashboard_address=None,
+            silence_logs=logging.ERROR,
+        )
     try:
         client = Client(cluster)
         try:
