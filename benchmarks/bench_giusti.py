@@ -55,7 +55,7 @@ def drake_inverse_dynamics_us(n_calls: int = 2000) -> float:
 
 
 def sawing_run(derivatives="estimate", reference=False, plant="continuous"):
-    from ej_drake.experiments.giusti_setup import variant
+    from ej_drake.papers.giusti.setup import variant
     from ej_drake.scenario import build_scenario, load_scenario
 
     v = variant(
@@ -85,7 +85,7 @@ def sawing_run(derivatives="estimate", reference=False, plant="continuous"):
 
 
 def main():
-    from ej_drake.experiments.giusti import control_step_times
+    from ej_drake.papers.giusti.experiment import control_step_times
 
     step = 1e6 * control_step_times(5000)
     print(

@@ -14,7 +14,7 @@ Prints
                                 (reference: one rigid-body inverse dynamics)
     eta_iterations_median=K     fixed-point iterations of (7) per step
     impact_realtime_factor=Y    simulated / wall time of the Keppler impact run
-                                (ej_drake.experiments.keppler, 2 s, Drake point
+                                (ej_drake.papers.keppler.experiment, 2 s, Drake point
                                 contact, 1 ms sampled control), median of 3
                                 runs; wall time of AdvanceTo only (the CPU is
                                 shared: the load average is printed beside it)
@@ -37,7 +37,7 @@ def main():
     from pydrake.systems.primitives import VectorLogSink
 
     from ej_drake.controllers.keppler import KepplerController
-    from ej_drake.experiments import keppler as K
+    from ej_drake.papers.keppler import experiment as K
     from ej_drake.scenario import load_scenario
     from ej_drake.scenario.builder import build_scenario
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 import ej_drake
-from ej_drake.experiments.claims import (
+from ej_drake.papers.claims import (
     Claim,
     above,
     all_of,

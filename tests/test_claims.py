@@ -3,7 +3,6 @@ every claim that does not is a strict xfail with its reason, so a change in eith
 direction fails the suite. Each paper's experiment runs once (a module fixture:
 about 100 s for the three on two cores) and writes its figures."""
 
-import importlib
 import math
 import re
 
@@ -62,14 +61,14 @@ FIGURES = {
 
 def _run(paper, out):
     if paper == "ott":
-        from ej_drake.experiments.ott import run_ott
+        from ej_drake.papers.ott.experiment import run_ott
 
         return run_ott(out, progress=False)
     if paper == "keppler":
-        from ej_drake.experiments.keppler import run_keppler
+        from ej_drake.papers.keppler.experiment import run_keppler
 
         return run_keppler(out)
-    from ej_drake.experiments.giusti import run_giusti
+    from ej_drake.papers.giusti.experiment import run_giusti
 
     return run_giusti(out)
 
@@ -142,10 +141,12 @@ def test_notes_are_short_and_the_summary_says_what_fails(paper_runs, paper):
         assert len(c.note.split()) <= NOTE_WORDS, f"{c.id}: {len(c.note.split())} words"
         assert not HISTORY.search(c.note + c.details), f"{c.id}: history in {c.note}"
         assert "MODEL_DATA" not in c.note + c.details and "DESIGN" not in c.note + c.details
-    module = importlib.import_module(f"ej_drake.experiments.{paper}")
-    text = module.summary(list(claims.values()))
+    from ej_drake.report.reproduce import PAPERS
+
+    spec = PAPERS[paper]
+    text = spec.summary_of(list(claims.values()))
     sentences = len(re.findall(r"[.!?]\)?(?:\s+|$)", text.strip()))
     assert 1 <= sentences <= 4, f"{paper} summary has {sentences} sentences: {text}"
     for c in claims.values():
         assert (c.id in text) == (not c.holds), f"{c.id} ({c.holds}) in the summary: {text}"
-    assert module.MODEL and module.TITLE
+    assert spec.model and spec.title

@@ -112,7 +112,7 @@ def test_passive_discrete_plant_does_not_gain_energy(name):
 def test_discrete_run_with_payload_and_with_contact():
     """An unknown 4 kg payload on the 7-DoF arm, and Keppler's pendulum hitting the
     hand (SAP contact at the 1 ms step): both run, and the impact happens."""
-    from ej_drake.experiments import keppler as K
+    from ej_drake.papers.keppler import experiment as K
 
     paid = _variant("giusti_payload_idpb", plant="discrete", duration=0.3)
     log = simulate(build_scenario(paid))

@@ -614,7 +614,7 @@ def test_readings_diagnostic(tmp_path):
     column (motor reading, block rows) is the claims' sliding linearization of the
     shipped scenarios and is stable; the link reading is unstable on every loop (the
     non-collocated finding); link damping stabilizes the link-reading PDFC."""
-    from ej_drake.experiments import giusti_readings as gr
+    from ej_drake.papers.giusti import readings as gr
 
     assert gr.readings(tmp_path) == []  # a diagnostic: no claims
     md = (tmp_path / "giusti_readings.md").read_text()
@@ -668,7 +668,7 @@ def test_shipped_fast_fwd_idpb_loop_is_hurwitz_sliding():
     from pydrake.systems.primitives import Linearize
 
     from ej_drake.analysis.loop import analysis_scenario
-    from ej_drake.experiments.giusti_setup import variant
+    from ej_drake.papers.giusti.setup import variant
     from ej_drake.scenario import build_scenario, load_scenario
 
     shipped = load_scenario("giusti_fast_fwd_idpb")
@@ -698,7 +698,7 @@ def test_sawing_lambda_schedule_reaches_the_torque():
     the same inputs at every time, u = u_0 - J K^-1 Lambda(t) r, so u(3) = u(6.999),
     u(7) = u(13.999), and (u(3) - u(10)) / (u(10) - u(17)) = (1 - 0.5) / (0.5 - 0.25)
     = 2 on every joint whose Lambda r term is not negligible."""
-    from ej_drake.experiments.giusti_setup import variant
+    from ej_drake.papers.giusti.setup import variant
     from ej_drake.scenario import load_scenario
 
     v = variant(

@@ -347,7 +347,7 @@ def test_a_cut_last_row_is_dropped_and_a_broken_row_is_refused(tmp_path):
 SLOW_PAPER = """\
 import time
 
-from ej_drake.experiments.claims import Claim
+from ej_drake.papers.claims import Claim
 
 
 def run_slow(out, progress=True):
@@ -368,17 +368,21 @@ def run_slow(out, progress=True):
     return [Claim(f"{out.name}.ok", out.name, "a claim", "1", 1.0, "-", "<= 1", True)]
 
 
-replay_specs = lambda: []  # noqa: E731
+def replay_specs():  # a module-level function: the Paper is pickled for the workers
+    return []
 """
 
 RUNNER = '''\
 """ej-drake with two stand-in papers (a, b) and no scenario diagrams."""
 import sys
 
-from ej_drake.experiments import artifacts
-from ej_drake.experiments import reproduce as rp
+from ej_drake.report import artifacts
+from ej_drake.report import reproduce as rp
 
-rp.PAPERS = {"a": ("slowpaper", "run_slow"), "b": ("slowpaper", "run_slow")}
+import slowpaper
+from ej_drake.papers.paper import Paper
+
+rp.PAPERS = {k: Paper(k, k, slowpaper.run_slow, replays=slowpaper.replay_specs) for k in "ab"}
 rp.EXPECTED_S = {}
 artifacts.write_scenario_pictures = lambda out: []
 

@@ -280,7 +280,7 @@ def test_spring_scale_scales_plant_and_controller():
 def test_impact_pendulum_clear_at_rest_and_hits_on_swing(model):
     """The pendulum of the impact experiment is clear of the arm at rest and at
     release, and first touches the hand at the designed rope angle (Drake contact)."""
-    from ej_drake.experiments import keppler_setup as K
+    from ej_drake.papers.keppler import setup as K
 
     pivot = K.impact_geometry(K.hand_position(model))
     sc = dataclasses.replace(_hold_scenario("constant").scenario, initial_offset=[])
@@ -353,7 +353,7 @@ def test_impact_settling_time_of_a_known_decay():
     the band (inf)."""
     from types import SimpleNamespace
 
-    from ej_drake.experiments.keppler import impact_settling
+    from ej_drake.papers.keppler.experiment import impact_settling
 
     dt = 1e-4
     t = np.arange(0.0, 2.0 + dt / 2, dt)

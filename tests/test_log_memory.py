@@ -180,7 +180,7 @@ def test_streamed_run_logger_blocks_read_back_whole(monkeypatch):
     """built.log_data (the whole plant's state, environment bodies included) reads
     the samples on disk and those still in the logger: Keppler's impact run (rope
     pendulum bodies beside the arm) gives the same log and contact episodes."""
-    from ej_drake.experiments.keppler import impact_run
+    from ej_drake.papers.keppler.experiment import impact_run
     from ej_drake.scenario.run import advance, collect_log
 
     loaded = load_scenario("hand_arm_hold")

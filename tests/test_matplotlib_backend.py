@@ -58,7 +58,7 @@ def test_importing_every_module_keeps_the_backend(tmp_path):
         "ej_drake.viz.plots",
         "ej_drake.cli.main",
         "ej_drake.sweep.figures",
-        "ej_drake.experiments.report",
+        "ej_drake.report.assemble",
     ):
         assert expected in got["modules"], f"{expected} was not imported: {got['modules']}"
     assert got["before"] == INLINE, got["before"]

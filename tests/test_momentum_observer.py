@@ -394,7 +394,7 @@ def impact():
     """The Keppler impact set-up (no noise) run to after the contact, with its
     observer sampled at 1 ms and Drake's contact torque read every 0.1 ms from
     0.54 s (and, in contact, the same by Jacobians)."""
-    from ej_drake.experiments import keppler_setup as keppler
+    from ej_drake.papers.keppler import setup as keppler
     from ej_drake.scenario import with_changes
 
     pivot = keppler.impact_geometry(keppler.hand_position(ControllerModel.from_robot("hand_arm")))

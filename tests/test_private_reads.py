@@ -45,7 +45,7 @@ ALLOWED = {
         "standard library: exit without interpreter teardown (Drake's Meshcat server "
         "thread join), documented in live.py; os._exit is the only API for it"
     ),
-    ("experiments/reproduce.py", "getattr(pool, '_processes')"): (
+    ("report/reproduce.py", "getattr(pool, '_processes')"): (
         "standard library: concurrent.futures.ProcessPoolExecutor has no public list of "
         "its worker processes; reproduce.py stops them on Ctrl-C (read with a default)"
     ),

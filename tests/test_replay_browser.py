@@ -146,11 +146,10 @@ def _drawn_mask(chromium, tmp_path, name, camera, draw):
 
 
 def test_giusti_replay_camera_is_on_the_arm(chromium, tmp_path):
-    from ej_drake.experiments import giusti
-    from ej_drake.experiments.artifacts import replay_specs_for
+    from ej_drake.papers.giusti import PAPER
     from ej_drake.viz.replay import replay_positions
 
-    spec = replay_specs_for("giusti", giusti)[0]
+    spec = PAPER.replays()[0]
     assert spec.camera is not None, "Giusti's replay has no camera: Meshcat's default is far"
     built = build_scenario(load_scenario(scenarios_dir() / f"{spec.scenario}.yaml"))
     ctx = built.diagram.CreateDefaultContext()
@@ -175,12 +174,11 @@ def test_giusti_replay_camera_is_on_the_arm(chromium, tmp_path):
 
 
 def test_keppler_impact_replay_draws_the_rope(chromium, tmp_path):
-    from ej_drake.experiments import keppler
-    from ej_drake.experiments.artifacts import replay_specs_for
+    from ej_drake.papers.keppler import PAPER
     from ej_drake.plant import make_elastic_plant
     from ej_drake.viz.replay import replay_positions
 
-    spec = next(s for s in replay_specs_for("keppler", keppler) if s.name == "keppler_impact")
+    spec = next(s for s in PAPER.replays() if s.name == "keppler_impact")
     plant = make_elastic_plant("hand_arm", add_environment=spec.add_environment).plant
     q = plant.GetPositions(plant.CreateDefaultContext())  # rope at its release angle
     n_robot = len(q) - 1

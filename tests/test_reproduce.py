@@ -1,7 +1,7 @@
 """``ej-drake reproduce``: the machinery (a stand-in paper, fast) and the real run (slow).
 
 The stand-in paper returns one claim that holds and one that does not, writes a
-figure and names a short replay through the ``replay_specs`` hook, so every
+figure and names a short replay in its Paper's ``replays``, so every
 output and exit code is checked without running a paper's experiments.
 """
 
@@ -15,9 +15,9 @@ from pathlib import Path
 
 import pytest
 
-from ej_drake.experiments import reproduce as rp
-from ej_drake.experiments.artifacts import ReplaySpec
-from ej_drake.experiments.claims import Claim
+from ej_drake.papers.claims import Claim
+from ej_drake.report import reproduce as rp
+from ej_drake.report.artifacts import ReplaySpec
 
 COLUMNS = "| id | statement | paper value | ours | unit | threshold | holds | note |"
 
@@ -64,10 +64,23 @@ def _fake_module(name, fail=False, hook=True):
     return mod
 
 
+def _paper(name, module, run="run_fake"):
+    """A stand-in module as a Paper (its run function and, if it has one, its
+    replays)."""
+    from ej_drake.papers.paper import Paper, no_replays
+
+    return Paper(
+        name=name,
+        title=name,
+        run=getattr(module, run),
+        replays=getattr(module, "replay_specs", no_replays),
+    )
+
+
 @pytest.fixture
 def fake_paper(monkeypatch):
     _fake_module("ej_fake_paper")
-    monkeypatch.setattr(rp, "PAPERS", {"fake": ("ej_fake_paper", "run_fake")})
+    monkeypatch.setattr(rp, "PAPERS", {"fake": _paper("fake", sys.modules["ej_fake_paper"])})
     yield
     sys.modules.pop("ej_fake_paper", None)
 
@@ -159,7 +172,7 @@ STALE = re.compile(r"DESIGN\.md|MODEL_DATA|DRAKE_NOTES|\bSTYLE\b|\.\./shared")
 
 
 def test_experiment_sources_cite_no_history_and_no_working_notes():
-    """The claim notes and docstrings of ej_drake/experiments say what is, not how it
+    """The claim notes and docstrings of ej_drake/papers say what is, not how it
     came to be, and point at the repository's docs/ pages, not at working notes."""
     folder = Path(rp.__file__).parent
     for path in sorted(folder.glob("*.py")):
@@ -206,7 +219,10 @@ def test_an_experiment_error_is_reported_and_exits_nonzero(monkeypatch, tmp_path
     monkeypatch.setattr(
         rp,
         "PAPERS",
-        {"broken": ("ej_fake_broken", "run_fake"), "good": ("ej_fake_good", "run_fake")},
+        {
+            "broken": _paper("broken", sys.modules["ej_fake_broken"]),
+            "good": _paper("good", sys.modules["ej_fake_good"]),
+        },
     )
     try:
         code = rp.reproduce("all", tmp_path)
@@ -282,7 +298,7 @@ def test_run_exaggerate_must_be_at_least_one(tmp_path, capsys):
 
 _WORKER_PAPER = """
 import os
-from ej_drake.experiments.claims import Claim
+from ej_drake.papers.claims import Claim
 
 def replay_specs():
     return []
@@ -314,10 +330,13 @@ def _worker_papers(tmp_path, monkeypatch, fail=()):
         (src / f"{module}.py").write_text(
             _WORKER_PAPER.format(name=name, value=value, fail=name in fail)
         )
-        papers[name] = (module, "run")
     monkeypatch.syspath_prepend(str(src))
+    for name in ("alpha", "beta"):
+        import importlib
+
+        papers[name] = _paper(name, importlib.import_module(f"ej_worker_paper_{name}"), "run")
     monkeypatch.setattr(rp, "PAPERS", papers)
-    import ej_drake.experiments.artifacts as artifacts
+    import ej_drake.report.artifacts as artifacts
 
     monkeypatch.setattr(artifacts, "write_scenario_pictures", lambda out: [])
     return papers

@@ -586,7 +586,7 @@ def test_reproduce_report_includes_the_sections_of_sweeps_below_it(
     import shutil
     import types
 
-    from ej_drake.experiments import reproduce as rp
+    from ej_drake.report import reproduce as rp
 
     _, out_local, _ = local_run
     shutil.copytree(out_local, tmp_path / "sweeps" / "tiny")
@@ -597,7 +597,9 @@ def test_reproduce_report_includes_the_sections_of_sweeps_below_it(
     mod.run = lambda out, progress=True: []
     mod.replay_specs = lambda: []
     monkeypatch.setitem(sys.modules, "ej_fake_sweep_paper", mod)
-    monkeypatch.setattr(rp, "PAPERS", {"fake": ("ej_fake_sweep_paper", "run")})
+    from ej_drake.papers.paper import Paper
+
+    monkeypatch.setattr(rp, "PAPERS", {"fake": Paper("fake", "fake", mod.run, replays=lambda: [])})
     assert rp.reproduce("fake", tmp_path) == 0
     report = (tmp_path / "report.md").read_text()
     assert "## Sweep: tiny" in report and "sweeps/tiny/fig1_heatmap" in report

@@ -1,7 +1,7 @@
 """Audits of Keppler's closed loop at simulated states: (6), (21), V (32), V-dot (33),
 and the storage S = (27) + (28) of the passivity statement (31).
 
-One copy for everyone: the Keppler experiment (ej_drake.experiments.keppler; its
+One copy for everyone: the Keppler experiment (ej_drake.papers.keppler.experiment; its
 ``keppler_audit`` module re-exports this one) and the energy-audit registry. The
 closed-loop point, V, V-dot and the storage S (:class:`ClosedLoopPoint`,
 :func:`lyapunov`, :func:`lyapunov_rate`, :func:`storage_along_plant`,

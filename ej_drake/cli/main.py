@@ -105,7 +105,7 @@ def cmd_run(args) -> int:
 
         check_output_dir(out)  # before the URL is printed
         live = live_viz.start_live_meshcat()
-    from ej_drake.experiments.run_files import run_one
+    from ej_drake.report.run_files import run_one
 
     with staged_output(out, keep=_keep_diverged_log) as tmp:
         if live is None:
@@ -136,14 +136,14 @@ def default_jobs() -> int:
     most one per paper."""
     import os
 
-    from ej_drake.experiments.reproduce import PAPERS
+    from ej_drake.report.reproduce import PAPERS
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     return max(1, min(cores or 1, len(PAPERS)))
 
 
 def cmd_reproduce(args) -> int:
-    from ej_drake.experiments.reproduce import reproduce
+    from ej_drake.report.reproduce import reproduce
 
     return reproduce(paper=args.paper, out=Path(args.out), strict=args.strict, jobs=args.jobs)
 
@@ -283,7 +283,7 @@ def make_parser() -> argparse.ArgumentParser:
     )
     pr.set_defaults(func=cmd_run)
     pp = sub.add_parser("reproduce", help="run the paper experiments and write the report")
-    from ej_drake.experiments.reproduce import PAPERS
+    from ej_drake.report.reproduce import PAPERS
 
     pp.add_argument(
         "--paper",

@@ -145,7 +145,7 @@ def ott_potential(controller, theta, f0, x_b, plant_context=None) -> float:
     (V_g the gravity potential of the controller's model, e = e(x_b, theta) the
     task error, K_d the controller's stiffness). Ott's storage is V = E - Q at
     x_b = x_b-bar(theta) (Sec. III-B, V_0 there): :func:`ott_storage` and
-    :func:`ej_drake.experiments.ott.storage_function` both take it from here.
+    :func:`ej_drake.papers.ott.experiment.storage_function` both take it from here.
     ``plant_context``: a Context of the model's MultibodyPlant to reuse (its
     positions are overwritten), else a new one."""
     task = controller.task

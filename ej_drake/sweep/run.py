@@ -132,7 +132,7 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
 
     sc = loaded.scenario
     if pendulum is not None:
-        from ej_drake.experiments.keppler import impact_run
+        from ej_drake.papers.keppler.experiment import impact_run
 
         log, episodes, built = impact_run(loaded, T=sc.duration, mass=pendulum.mass)
         div, why = _diverged_log(log, plan.diverged_error)

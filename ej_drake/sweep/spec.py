@@ -90,7 +90,7 @@ class Sample:
 
 @dataclasses.dataclass
 class Pendulum:
-    """Keppler's impact (Fig. 5 set-up, ej_drake.experiments.keppler): a sphere on a
+    """Keppler's impact (Fig. 5 set-up, ej_drake.papers.keppler.experiment): a sphere on a
     0.6 m rigid rope released from 45 deg swings into the hand of the hand_arm
     robot holding [0.3, 0.2, 0, 1.3] rad (Drake point contact, continuous plant).
     The run lasts the scenario's duration."""

@@ -4,14 +4,14 @@ Drawn with matplotlib's object API (``matplotlib.figure.Figure``), so nothing he
 touches the user's backend. Colours are fixed per law across the three figures:
 PDFC grey, ID/PB blue, fwd-ID/PB red, classical ID green; commanded torques
 dashed, applied (after saturation) solid, as in the paper's Fig. 4. Log axes start
-from the data (:func:`~ej_drake.experiments.figure_style.log_floor`).
+from the data (:func:`~ej_drake.papers.figure_style.log_floor`).
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from ej_drake.experiments.figure_style import log_floor
+from ej_drake.papers.figure_style import log_floor
 
 E_LABEL = "joint-space error $\\|e\\|$ (rad)"
 EE_LABEL = "task-space error $\\|e_{ee}\\|$ (m)"

@@ -56,8 +56,8 @@ from ej_drake.analysis.contact import (
 )
 from ej_drake.estimation.momentum_observer import MomentumObserver, MomentumObserverSpec
 from ej_drake.estimation.noise import SensorNoise
-from ej_drake.experiments.claims import Claim, all_of, at_most, condition
-from ej_drake.experiments.keppler_setup import (
+from ej_drake.papers.claims import Claim, all_of, at_most, condition
+from ej_drake.papers.keppler.setup import (
     hand_position,
     hold_traj,
     impact_environment,

@@ -13,7 +13,7 @@ Scenarios (fixed before the results were seen):
   on a 0.6 m rigid rope (revolute joint about world x) released from 45 deg
   swings through its lowest point (0.26 m clear of the hand) and hits the hand
   head on at -25 deg on its upswing, then bounces away
-  (:func:`~ej_drake.experiments.keppler_setup.impact_geometry`);
+  (:func:`~ej_drake.papers.keppler.setup.impact_geometry`);
   Drake point contact (Hunt-Crossley, 2e5 N/m and 0.2 s/m combined) between the
   pendulum sphere and the arm's collision geometry. Keppler controller vs the
   baseline motor PD of ``diagrams/hand_arm_hold.yaml`` (kp 300, kd 20, gravity
@@ -38,9 +38,9 @@ from pydrake.systems.primitives import VectorLogSink
 
 from ej_drake.analysis.keppler_audit import lyapunov, lyapunov_rate, residual_link
 from ej_drake.controllers.keppler import keppler_torque
-from ej_drake.experiments.claims import Claim, all_of, at_least, at_most, decreasing
-from ej_drake.experiments.keppler_figures import figure_impact, figure_tracking
-from ej_drake.experiments.keppler_setup import (
+from ej_drake.papers.claims import Claim, all_of, at_least, at_most, decreasing
+from ej_drake.papers.keppler.figures import figure_impact, figure_tracking
+from ej_drake.papers.keppler.setup import (
     CONTACT_DISSIPATION,
     CONTACT_STIFFNESS,
     PEND_MASS,
@@ -53,6 +53,7 @@ from ej_drake.experiments.keppler_setup import (
     passivity_run,
     run_with_probe,
 )
+from ej_drake.papers.paper import ReplaySpec
 from ej_drake.scenario.builder import build_scenario
 from ej_drake.scenario.changes import with_changes
 
@@ -317,7 +318,7 @@ def run_keppler(out, progress=True) -> List[Claim]:
     claims.append(_rigid_limit(say))
 
     # -- momentum observer: estimated tau_ext and impact detection (issue 18) ------
-    from ej_drake.experiments.keppler_observer import observer_claims
+    from ej_drake.papers.keppler.observer import observer_claims
 
     t_obs = time.perf_counter()
     claims.extend(observer_claims(out, say, passivity))
@@ -367,7 +368,7 @@ _PHRASES = {
 def summary(claims: List[Claim]) -> str:
     """The report's plain-language summary of Keppler's claims (what holds, what
     does not and why)."""
-    from ej_drake.experiments.claims import failed_sentences, held_sentence
+    from ej_drake.papers.claims import failed_sentences, held_sentence
 
     return " ".join(
         s
@@ -507,3 +508,34 @@ def _passivity(results=None) -> Claim:
         "Audit (KepplerPb.known_external_torque: exact qdd, q3 from the given tau_ext and its "
         f"rate): margin {m_k:.2e}, injected {inj_k:.2e} J, max S {s_k:.3g} J.",
     )
+
+
+def replays() -> List[ReplaySpec]:
+    """Keppler's Fig. 4 tracking run and the Fig. 5 impact (the 3 kg rope pendulum
+    swinging into the hand), from the Keppler experiment's own impact set-up
+    (:mod:`ej_drake.papers.keppler.setup`), for ``ej-drake reproduce``."""
+    from ej_drake.controllers.model import ControllerModel
+    from ej_drake.papers.keppler import setup as keppler
+
+    specs = [
+        ReplaySpec(
+            "keppler_tracking",
+            "keppler_tracking",
+            caption="Keppler Fig. 4 run: septic tracking, modal damping",
+        )
+    ]
+    hand = keppler.hand_position(ControllerModel.from_robot("hand_arm"))
+    env = keppler.impact_environment(keppler.impact_geometry(hand))
+    hold = keppler.hold_traj()
+    specs.append(
+        ReplaySpec(
+            "keppler_impact",
+            "keppler_hold",
+            duration=2.0,
+            overrides={"trajectory": hold, "initial_offset": []},
+            add_environment=env,
+            camera=([hand[0] + 0.9, hand[1] - 0.9, hand[2] + 0.3], list(hand)),
+            caption="Keppler Fig. 5: 3 kg rope pendulum hits the hand while the arm holds",
+        )
+    )
+    return specs

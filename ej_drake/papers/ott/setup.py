@@ -1,5 +1,5 @@
-"""What the Ott experiment (:mod:`ej_drake.experiments.ott`) and its figures
-(:mod:`ej_drake.experiments.ott_figures`) share: the paper's Sec. IV constants and
+"""What the Ott experiment (:mod:`ej_drake.papers.ott.experiment`) and its figures
+(:mod:`ej_drake.papers.ott.figures`) share: the paper's Sec. IV constants and
 the run record :class:`OttRun`. Both modules import this one; it imports neither."""
 
 from __future__ import annotations

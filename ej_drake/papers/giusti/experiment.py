@@ -29,7 +29,7 @@ from typing import List
 
 import numpy as np
 
-from ej_drake.experiments.claims import (
+from ej_drake.papers.claims import (
     Claim,
     above,
     all_of,
@@ -38,7 +38,8 @@ from ej_drake.experiments.claims import (
     condition,
     join_and,
 )
-from ej_drake.experiments.giusti_setup import variant, worst_mode
+from ej_drake.papers.giusti.setup import variant, worst_mode
+from ej_drake.papers.paper import ReplaySpec
 from ej_drake.scenario.schema import load_scenario
 
 PHASES = [(0.0, 7.0), (7.0, 14.0), (14.0, 20.0)]
@@ -174,7 +175,7 @@ def _readings_note(loops):
 
 
 def fast(out_dir: Path) -> List[Claim]:
-    from ej_drake.experiments import giusti_figures
+    from ej_drake.papers.giusti import figures as giusti_figures
 
     fastsc = load_scenario("giusti_fast_fwd_idpb")
     peaks, runs, loops = {}, {}, {}
@@ -227,7 +228,7 @@ def _torque_limits(loaded):
 
 
 def payload(out_dir: Path) -> List[Claim]:
-    from ej_drake.experiments import giusti_figures
+    from ej_drake.papers.giusti import figures as giusti_figures
 
     base = load_scenario("giusti_payload_idpb")
     res, runs, loops = {}, {}, {}
@@ -291,7 +292,7 @@ def payload(out_dir: Path) -> List[Claim]:
 
 
 def sawing(out_dir: Path) -> List[Claim]:
-    from ej_drake.experiments import giusti_figures
+    from ej_drake.papers.giusti import figures as giusti_figures
 
     base = load_scenario("giusti_sawing_pdfc")
     pp, runs, loops = {}, {}, {}
@@ -520,7 +521,7 @@ _PHRASES = {
 
 def summary(claims: List[Claim]) -> str:
     """The report's plain-language summary of Giusti's claims."""
-    from ej_drake.experiments.claims import failed_sentences, held_sentence
+    from ej_drake.papers.claims import failed_sentences, held_sentence
 
     return " ".join(
         s
@@ -542,7 +543,7 @@ def run_giusti(out: Path, progress=False) -> List[Claim]:
     """Run every Giusti experiment; figures into ``out``; returns the claims.
     ``progress``: a function of one message (each step's wall time), True to print
     them to stderr, False for none (:func:`ej_drake.progress.progress_logger`)."""
-    from ej_drake.experiments import giusti_readings
+    from ej_drake.papers.giusti import readings as giusti_readings
     from ej_drake.progress import progress_logger
 
     out = Path(out)
@@ -570,3 +571,24 @@ def run_giusti(out: Path, progress=False) -> List[Claim]:
             )
         )
     return claims
+
+
+#: Camera (position, target; world, m) of Giusti's replays: 1 m from the middle of
+#: the left arm's workspace, in front of and left of the torso, so the arm (on the
+#: torso's +y side) is never behind it and its whole motion fills the frame.
+GIUSTI_CAMERA = ([0.48, 0.88, 0.17], [-0.12, 0.12, -0.08])
+
+
+def replays() -> List[ReplaySpec]:
+    """The replay ``ej-drake reproduce`` records: the fast trajectory under
+    fwd-ID/PB (first 4 s)."""
+
+    return [
+        ReplaySpec(
+            "giusti_fast_fwd_idpb",
+            "giusti_fast_fwd_idpb",
+            duration=4.0,
+            camera=GIUSTI_CAMERA,
+            caption="Giusti Table IV fast trajectory, fwd-ID/PB (first 4 s)",
+        )
+    ]

@@ -1,7 +1,7 @@
 """Keppler's Figs. 4 (tracking) and 5 (pendulum impact) as ours: joint legends,
 the +-65 Nm limit, the +-1 deg band and the contact and settling lines labelled,
 compared panels on shared axes. Drawn with matplotlib's object API (no backend
-change); called by :func:`ej_drake.experiments.keppler.run_keppler`."""
+change); called by :func:`ej_drake.papers.keppler.experiment.run_keppler`."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ U_MAX = 65.0  # Nm, the Hand Arm System's motor torque limit (Keppler Sec. VI-B)
 
 
 def _joint_names(log):
-    from ej_drake.experiments.figure_style import joint_labels
+    from ej_drake.papers.figure_style import joint_labels
 
     return joint_labels([log.joint_names[i] for i in log.measured])
 
@@ -35,7 +35,7 @@ def _joint_legend(fig, ax, n, top=0.93):
 def figure_tracking(log, u_cmd, out):
     """Keppler Fig. 4 as ours: link positions against the desired ones, the link
     errors and the commanded motor torques with the 65 Nm limit, per joint."""
-    from ej_drake.experiments.figure_style import limit_lines
+    from ej_drake.papers.figure_style import limit_lines
     from ej_drake.viz.plots import figure
 
     names = _joint_names(log)
@@ -75,7 +75,7 @@ def figure_impact(logk, tk, logp, tp, out, settle_k=None, settle_p=None):
     the motor PD (left, the paper's reference) and Keppler's controller (right) when
     the 3 kg pendulum hits the holding arm. Rows share their y-axis; the +-1 deg band,
     the first contact and the settling time are in the legend."""
-    from ej_drake.experiments.figure_style import limit_lines
+    from ej_drake.papers.figure_style import limit_lines
     from ej_drake.viz.plots import figure
 
     names = _joint_names(logk)

@@ -3,7 +3,7 @@
 Not a claim. For each sampled claim's loop (sawing PDFC and fwd-ID/PB, fast ID/PB
 and fwd-ID/PB, 4 kg payload ID/PB) the rightmost eigenvalue of its continuous
 counterpart, linearized at t = 0 with the motors sliding (no Coulomb slope;
-:func:`ej_drake.experiments.giusti_setup.worst_mode`), for
+:func:`ej_drake.papers.giusti.setup.worst_mode`), for
 
 * the reading on the elastic joints: ``measurement`` motor (Giusti Sec. IV-C: the
   Kalman filter reads the motor; the law's velocity feedback is the motor's too) or
@@ -22,7 +22,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import List
 
-from ej_drake.experiments.giusti_setup import variant, worst_mode
+from ej_drake.papers.giusti.setup import variant, worst_mode
 from ej_drake.scenario.changes import with_changes
 from ej_drake.scenario.schema import load_scenario
 

@@ -1,5 +1,5 @@
-"""What the Giusti experiment (:mod:`ej_drake.experiments.giusti`) and its readings
-diagnostic (:mod:`ej_drake.experiments.giusti_readings`) share: a shipped loop with
+"""What the Giusti experiment (:mod:`ej_drake.papers.giusti.experiment`) and its readings
+diagnostic (:mod:`ej_drake.papers.giusti.readings`) share: a shipped loop with
 the controller law switched (:func:`variant`) and the rightmost eigenvalue of a
 loop's continuous counterpart (:func:`worst_mode`). Both modules import this one;
 it imports neither."""

@@ -1,15 +1,11 @@
 """``ej-drake reproduce``: run the paper experiments and write the report.
 
-Each paper is one entry of :data:`PAPERS` (``name -> (module, function)``); the
-function ``run(out: Path, progress=True) -> List[Claim]`` writes its figures into
-``DIR/<paper>/`` and passes its messages (the numbers of each step) to ``progress``
-when that is a function. The module may also define ``replay_specs() ->
-List[ReplaySpec]`` naming the runs to record as Meshcat replays
-(``ej_drake.experiments.artifacts``; without it,
-:data:`~ej_drake.experiments.artifacts.DEFAULT_REPLAYS`), ``TITLE`` (the paper),
-``MODEL`` (the set-up all its claims share, said once in the report) and
-``summary(claims) -> str`` (the report's plain-language summary; without it,
-:func:`~ej_drake.experiments.claims.default_summary`).
+Each paper is one entry of :data:`PAPERS`, its
+:class:`~ej_drake.papers.paper.Paper` (``ej_drake.papers.<paper>.PAPER``): its
+``run(out, progress=...)`` writes the figures into ``DIR/<paper>/`` and passes its
+messages (the numbers of each step) to ``progress``; its ``replays()`` name the runs
+recorded as Meshcat replays; its title, set-up (``model``) and summary head its
+section of the report.
 
 The console shows one progress bar weighted by the expected time of each stage
 (:data:`EXPECTED_S`) and one line per finished paper. With ``jobs`` > 1 (``ej-drake
@@ -35,26 +31,25 @@ replay or a diagram raised (the others still run; the report shows the error).
 from __future__ import annotations
 
 import datetime
-import importlib
 import json
 import sys
 import time
 import traceback
 from pathlib import Path
+from typing import Dict
 
-#: Paper experiments: name -> (module, function). Add a paper with one entry.
-PAPERS = {
-    "ott": ("ej_drake.experiments.ott", "run_ott"),
-    "keppler": ("ej_drake.experiments.keppler", "run_keppler"),
-    "giusti": ("ej_drake.experiments.giusti", "run_giusti"),
-}
+from ej_drake.papers import giusti, keppler, ott
+from ej_drake.papers.paper import Paper
+
+#: The papers, by name: one Paper each. Add a paper with one entry.
+PAPERS: Dict[str, Paper] = {p.name: p for p in (ott.PAPER, keppler.PAPER, giusti.PAPER)}
 
 EXIT_STRICT, EXIT_ERROR = 1, 3
 
 
 def reproduce_scenarios(out: Path) -> dict:
     """Run every shipped scenario; return {name: metrics}."""
-    from ej_drake.experiments.run_files import run_one
+    from ej_drake.report.run_files import run_one
     from ej_drake.scenario import load_scenario, scenario_files
 
     out.mkdir(parents=True, exist_ok=True)
@@ -326,30 +321,16 @@ class _PaperLog:
         return False
 
 
-def _paper_texts(name: str, module, claims) -> dict:
-    """The paper's title, set-up paragraph and plain-language summary for the
-    report, from the module's ``TITLE``, ``MODEL`` and ``summary(claims)`` hooks
-    (:func:`~ej_drake.experiments.claims.default_summary` without one)."""
-    from ej_drake.experiments.claims import default_summary
-
-    hook = getattr(module, "summary", None)
-    return {
-        "title": getattr(module, "TITLE", name),
-        "model": getattr(module, "MODEL", ""),
-        "summary": hook(claims) if hook is not None else default_summary(claims),
-    }
-
-
 def run_paper(name: str, out: Path, overall: "Overall" = None, entry=None) -> dict:
     """Run one paper's experiment, its replays and diagram pictures into
     ``out/<name>/``; return what ``artifacts.json`` records. The experiment's
     messages, warnings and Drake's log go to ``out/<name>/log.txt``; ``overall``
     (the progress bar) advances through the stages ``name`` and ``name: replay
-    <spec>`` and gets one line when the paper is done. ``entry``: its (module,
-    function), by default ``PAPERS[name]``."""
-    from ej_drake.experiments.artifacts import replay_specs_for, write_replay
-    from ej_drake.experiments.claims import write_claims
+    <spec>`` and gets one line when the paper is done. ``entry``: its Paper, by
+    default ``PAPERS[name]``."""
     from ej_drake.outputs import disk_full
+    from ej_drake.papers.claims import write_claims
+    from ej_drake.report.artifacts import write_replay
 
     folder = out / name
     folder.mkdir(parents=True, exist_ok=True)
@@ -370,7 +351,7 @@ def run_paper(name: str, out: Path, overall: "Overall" = None, entry=None) -> di
         "warnings": 0,
     }
     t0 = time.perf_counter()
-    module_name, function = entry if entry is not None else PAPERS[name]
+    paper = entry if entry is not None else PAPERS[name]
     specs = []
     with _PaperLog(folder / LOG) as log:
 
@@ -382,16 +363,16 @@ def run_paper(name: str, out: Path, overall: "Overall" = None, entry=None) -> di
         if overall is not None:
             overall.start(name, f"{name}: experiment")
         try:
-            module = importlib.import_module(module_name)
-            claims = getattr(module, function)(folder, progress=progress)
-            info.update(_paper_texts(name, module, claims))
+            claims = paper.run(folder, progress=progress)
+            info.update(title=paper.title, model=paper.model, summary=paper.summary_of(claims))
             write_claims(claims, folder, summary=info["summary"], model=info["model"])
             info["claims"], info["held"] = len(claims), int(sum(c.holds for c in claims))
-            specs = replay_specs_for(name, module)
+            specs = list(paper.replays())
         except Exception as err:  # reported, and the other papers still run
             if disk_full(err) is not None:
                 raise  # the disk is full: the whole run stops, naming the path
-            info["error"] += f"experiment {module_name}.{function}:\n{traceback.format_exc()}"
+            where = f"{paper.run.__module__}.{paper.run.__qualname__}"
+            info["error"] += f"experiment {where}:\n{traceback.format_exc()}"
             log.write(info["error"])
             _error(overall, f"ej-drake: {name} experiment failed:\n{traceback.format_exc()}")
         info["experiment_s"] = time.perf_counter() - t0
@@ -455,12 +436,10 @@ def _done_line(info: dict) -> str:
 
 def _replay_names(names) -> dict:
     """paper -> the names of the replays it will record."""
-    from ej_drake.experiments.artifacts import replay_specs_for
-
     out = {}
     for name in names:
         try:
-            specs = replay_specs_for(name, importlib.import_module(PAPERS[name][0]))
+            specs = list(PAPERS[name].replays())
         except Exception:  # the run itself reports the error
             specs = []
         out[name] = [s.name for s in specs]
@@ -520,7 +499,7 @@ def reproduce(
 def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool, jobs: int = 1):
     """Run ``paper`` into ``tmp`` (the report also reads ``out``'s earlier results);
     returns (exit code, lines to print once the results are in ``out``)."""
-    from ej_drake.experiments.report import write_report
+    from ej_drake.report.assemble import write_report
 
     t_start = time.perf_counter()
     if paper == "scenarios":
@@ -538,7 +517,7 @@ def _reproduce_into(tmp: Path, out: Path, paper: str, names, strict: bool, jobs:
     errors = [i["paper"] for i in infos if i["error"]]
     extra = []
     if paper == "all":
-        from ej_drake.experiments.artifacts import write_scenario_pictures
+        from ej_drake.report.artifacts import write_scenario_pictures
 
         overall.start("scenario diagrams")
         try:

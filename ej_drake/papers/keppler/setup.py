@@ -1,5 +1,5 @@
-"""What the Keppler experiment (:mod:`ej_drake.experiments.keppler`) and its
-momentum-observer experiment (:mod:`ej_drake.experiments.keppler_observer`) share:
+"""What the Keppler experiment (:mod:`ej_drake.papers.keppler.experiment`) and its
+momentum-observer experiment (:mod:`ej_drake.papers.keppler.observer`) share:
 the hold posture, the rope pendulum of the impact (Fig. 5) and its geometry, the
 probed simulation, and the passivity run of (31). Both modules import this one; it
 imports neither."""

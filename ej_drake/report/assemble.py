@@ -21,7 +21,7 @@ import json
 from pathlib import Path
 from typing import Iterable, List, Optional, Tuple
 
-from ej_drake.experiments.claims import (
+from ej_drake.papers.claims import (
     Claim,
     claims_from_json,
     claims_table,

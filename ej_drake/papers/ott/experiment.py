@@ -31,9 +31,10 @@ from typing import List
 
 import numpy as np
 
-from ej_drake.experiments.claims import Claim, all_of, at_least, at_most, below
-from ej_drake.experiments.ott_figures import figures
-from ej_drake.experiments.ott_setup import EE_TORQUE, PAPER_STIFFNESS_DEFLECTION, OttRun
+from ej_drake.papers.claims import Claim, all_of, at_least, at_most, below
+from ej_drake.papers.ott.figures import figures
+from ej_drake.papers.ott.setup import EE_TORQUE, PAPER_STIFFNESS_DEFLECTION, OttRun
+from ej_drake.papers.paper import ReplaySpec
 from ej_drake.scenario.changes import with_changes
 
 PAPER = "ott"
@@ -387,7 +388,7 @@ _PHRASES = {
 
 def summary(claims: List[Claim]) -> str:
     """The report's plain-language summary of Ott's claims."""
-    from ej_drake.experiments.claims import failed_sentences, held_sentence
+    from ej_drake.papers.claims import failed_sentences, held_sentence
 
     return " ".join(
         s
@@ -555,10 +556,9 @@ def _ad_task(controller):
     return OttTask(model, cfg.frame, cfg.task, model.plant.ToAutoDiffXd())
 
 
-def replay_specs():
-    """Replays for ``ej-drake reproduce`` (``ej_drake.experiments.artifacts``): the
-    0.5 m move with 3 iterations; the base deflection (about 4 mrad) is drawn x100."""
-    from ej_drake.experiments.artifacts import ReplaySpec
+def replays():
+    """The replays ``ej-drake reproduce`` records: the 0.5 m move with 3
+    iterations; the base deflection (about 4 mrad) is drawn x100."""
 
     return [
         ReplaySpec(

@@ -1,7 +1,7 @@
 """Ott's Figs. 4-9 and the passivity balance as ours (linear and log panels with
 units, log floors from the data, the paper's line styles). Drawn with
 matplotlib's object API (no backend change); called by
-:func:`ej_drake.experiments.ott.run_ott`."""
+:func:`ej_drake.papers.ott.experiment.run_ott`."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Dict, List
 
 import numpy as np
 
-from ej_drake.experiments.ott_setup import EE_TORQUE, K_DR, OttRun
+from ej_drake.papers.ott.setup import EE_TORQUE, K_DR, OttRun
 
 #: The paper's steady-state bound of the 0.5 m move with 3 iterations (Sec. IV).
 PAPER_POSITION_BOUND = 1.8e-5
@@ -21,7 +21,7 @@ def figures(out: Path, moves: Dict[str, OttRun], torques: Dict[str, OttRun], pas
     reference dashed, estimate dotted; Fig. 9: 3 iterations solid, 5 dashed), plus the
     passivity balance. The error figures show a linear and a log panel; the log
     panel's floor is set from the data (:func:`log_floor`), not by round-off."""
-    from ej_drake.experiments.figure_style import log_floor
+    from ej_drake.papers.figure_style import log_floor
     from ej_drake.viz.plots import figure
 
     paths = []
