@@ -355,6 +355,11 @@ def make_parser() -> argparse.ArgumentParser:
     )
     ps.add_argument("--quiet", action="store_true", help="no progress bar")
     ps.set_defaults(func=cmd_sweep)
+    # --- issue 25: robot, control, replay (ej_drake/hardware/cli.py) ---
+    from ej_drake.hardware.cli import add_commands
+
+    add_commands(sub)
+    # --- end issue 25 ---
     return p
 
 

@@ -205,6 +205,7 @@ def build_scenario(
     plant_robot: Optional[Callable[[Robot], Robot]] = None,
     robot_map: Optional[Callable[[Robot], Robot]] = None,
     duration: Optional[float] = None,
+    plant_stand_in: Optional[Callable[[Robot, LoadedScenario, float], object]] = None,
 ) -> BuiltScenario:
     """Build the Diagram of a scenario.
 
@@ -228,25 +229,21 @@ def build_scenario(
             noise is drawn in advance for that long (a C++ table, see
             :mod:`ej_drake.estimation.noise`); ``math.inf`` draws on demand. The
             built scenario's ``horizon`` says how far it can be simulated.
+        plant_stand_in: ``(robot, loaded, period) -> stand-in`` put where the plant
+            is: an object with the plant's ports and handles (``diagram``,
+            ``layout``, ``plant``, ``robot``, ``discrete``, ``input_port``,
+            ``output_port``, ``set_static_equilibrium``) whose outputs come from
+            elsewhere, e.g. a robot's status over LCM
+            (:mod:`ej_drake.hardware.stand_in`). A stand-in with ``real_sensors``
+            true gets no simulated ``sensor_noise`` (its sensors are real).
     """
     robot, ctrl_robot = scenario_robots(loaded, plant_robot, robot_map)
     builder = DiagramBuilder()
     period = loaded.scenario.control_period if control_period is None else control_period
-    step = plant_step(loaded, period)
-    if step > 0:
-        # A step too long for the springs or friction: the period that set it is at fault.
-        with section(loaded, "control_period" if period > 0 else "plant_time_step"):
-            try:
-                plant = make_discrete_elastic_plant(
-                    robot, step, payload=loaded.scenario.payload, add_environment=add_environment
-                )
-            except ScenarioError as err:
-                raise err.located(loaded.path or loaded.name) from err
+    if plant_stand_in is not None:
+        plant = plant_stand_in(robot, loaded, period)
     else:
-        with section(loaded):
-            plant = make_elastic_plant(
-                robot, payload=loaded.scenario.payload, add_environment=add_environment
-            )
+        plant = make_scenario_plant(loaded, robot, period, add_environment)
     builder.AddSystem(plant.diagram)
     built = wire_scenario(
         builder, loaded, plant, ctrl_robot, period, controller=controller, duration=duration
@@ -264,6 +261,26 @@ def build_scenario(
     diagram.set_name(loaded.name)
     built.diagram = diagram
     return built
+
+
+def make_scenario_plant(loaded: LoadedScenario, robot: Robot, period: float, add_environment=None):
+    """The scenario's simulated plant (an ElasticPlant, not yet in a builder): discrete
+    at :func:`plant_step` if that is > 0, else continuous. The robot server of
+    ``ej-drake robot`` builds the same plant."""
+    step = plant_step(loaded, period)
+    if step > 0:
+        # A step too long for the springs or friction: the period that set it is at fault.
+        with section(loaded, "control_period" if period > 0 else "plant_time_step"):
+            try:
+                return make_discrete_elastic_plant(
+                    robot, step, payload=loaded.scenario.payload, add_environment=add_environment
+                )
+            except ScenarioError as err:
+                raise err.located(loaded.path or loaded.name) from err
+    with section(loaded):
+        return make_elastic_plant(
+            robot, payload=loaded.scenario.payload, add_environment=add_environment
+        )
 
 
 def scenario_robots(loaded: LoadedScenario, plant_robot=None, robot_map=None):
@@ -384,7 +401,8 @@ def wire_scenario(
     run_length = sc.duration if duration is None else float(duration)
     start = float(sc.simulator.start_time)
     horizon = float("inf")
-    if sc.sensor_noise is not None:
+    # A stand-in for a real robot (real_sensors) measures with its own noise.
+    if sc.sensor_noise is not None and not getattr(plant, "real_sensors", False):
         measured_port, _, covered = add_sensor_noise(
             builder,
             measured_port,

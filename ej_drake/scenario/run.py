@@ -385,6 +385,15 @@ def _series(built: BuiltScenario, t, x, desired, torque) -> dict:
     )
 
 
+def log_rows(plant, t, x, desired, torque) -> dict:
+    """The RunLog series (a dict) of rows of an ElasticPlant's ``state`` output x (N,
+    size) at times t (N,), with desired (N, 5 n_m) and applied torque (N, n_m); for
+    a plant run outside a built scenario (the robot server of ej_drake.hardware)."""
+    import types
+
+    return _series(types.SimpleNamespace(plant=plant), t, x, desired, torque)
+
+
 def _stream(built: BuiltScenario, context) -> Optional[LogStore]:
     entry = built.log_streams.get(id(context))
     return entry[1] if entry is not None and entry[0] is context else None

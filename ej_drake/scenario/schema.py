@@ -19,6 +19,7 @@ from ej_drake.estimation.kalman import KinematicKalman
 from ej_drake.estimation.momentum_observer import MomentumObserverSpec
 from ej_drake.estimation.noise import SensorNoise
 from ej_drake.robot import Payload
+from ej_drake.scenario.driver import Lcm, check_driver
 from ej_drake.trajectories import TrajectorySpec, default_trajectory
 from ej_drake.typed_yaml import load_typed
 
@@ -144,6 +145,10 @@ class Scenario:
     check: CheckSpec = dataclasses.field(default_factory=CheckSpec)
     # When a run counts as diverged and is stopped (state bound, integrator step).
     divergence: Divergence = dataclasses.field(default_factory=Divergence)
+    # How `ej-drake control` reaches the robot: `driver: !Lcm {url: ...}` (LCM, the
+    # contract of docs/hardware.md; ej_drake/scenario/driver.py). None = !Lcm's
+    # defaults. Every other command ignores it.
+    driver: Optional[Lcm] = None
 
 
 def resolve_scenario_path(name: Union[str, Path]) -> Path:
@@ -378,6 +383,7 @@ def check_scenario(scenario: Scenario, where) -> None:
         from ej_drake.estimation.kalman import check_kalman
 
         _section(check_kalman, sc.estimator, where=where, key="estimator")
+    check_driver(sc.driver, where)
 
 
 def _section(check, value, *, where, key):

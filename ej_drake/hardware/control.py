@@ -1,0 +1,266 @@
+"""``ej-drake control SCENARIO``: the scenario's controller driving a robot over LCM
+(docs/hardware.md).
+
+The scenario's trajectory, controller, estimator and observer come from the one
+builder around a :class:`~ej_drake.hardware.stand_in.StatusHold`
+(:class:`~ej_drake.hardware.control_step.ControlStepper`); the loop is paced by the
+status the robot sends: each status is answered by one command. Safety:
+
+* the first status must match the scenario (entry count and names, each link
+  within ``start_tolerance`` of q_d(0)), else the run is refused with one line;
+* torque limits (the scenario's saturation) and the driver's torque-rate limit;
+* a joint outside its position or velocity limit stops the run (the safe law is
+  sent, exit 1);
+* the watchdog: no status for ``watchdog_periods`` control periods and the
+  controller sends its safe law (gravity compensation + motor damping at the last
+  status) and stops (exit 1; the robot's own watchdog holds it);
+* Ctrl-C sends the safe law, writes the files and exits 0.
+
+The run's end (``duration``) answers the last status with ``finished``: the robot
+takes over with its safe law. Every run writes ``run.lcmlog``, ``timing.json``,
+``latency.png`` and the files of ``ej-drake run`` made from the log
+(:mod:`ej_drake.hardware.recording`).
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ej_drake.errors import ScenarioError
+from ej_drake.hardware import contract
+from ej_drake.hardware.bus import connect, wait
+from ej_drake.hardware.timing import Timing
+
+#: Lockstep: seconds the controller waits for a status before its watchdog trips.
+LOCKSTEP_TIMEOUT = 300.0
+
+
+class RunStopped(Exception):
+    """The run stopped for safety (watchdog, a limit): one line, exit code 1."""
+
+
+class ControlRun:
+    """One control run (module docstring); :meth:`run` returns (exit code, message)."""
+
+    def __init__(self, loaded, out: Path, url: str = "", duration=None, lockstep=False):
+        from ej_drake.hardware.control_step import ControlStepper
+        from ej_drake.hardware.recording import Recorder
+        from ej_drake.hardware.safety import Limits, SafeLaw
+        from ej_drake.scenario.driver import Lcm
+
+        sc = loaded.scenario
+        where = loaded.path or loaded.name
+        if not sc.control_period > 0:
+            raise ScenarioError(
+                "is 0 (continuous control); a robot is driven at a control rate",
+                file=where,
+                key="control_period",
+                allowed="> 0 s",
+            )
+        self.loaded = loaded
+        self.driver = sc.driver or Lcm()
+        self.period = h = float(sc.control_period)
+        self.duration = float(sc.duration if duration is None else duration)
+        self.lockstep = lockstep
+        self.stepper = ControlStepper(loaded)
+        lay = self.stepper.layout
+        self.layout = lay
+        self.n_m, self.n_e = lay.n_measured, lay.n_elastic
+        self.e_in_m = np.asarray(lay.elastic_in_measured, int)
+        self.safe = SafeLaw(self.stepper.built.controller_model)
+        self.limits = Limits(self.stepper.built.plant.plant, lay, self.driver.torque_rate_limit)
+        self.names = contract.joint_names(lay)
+        self.timing = Timing(h, self.driver.deadline)
+        self.bus = connect(url or self.driver.url)
+        self.ch = contract.channels(self.driver.channel_prefix)
+        self.inbox = []
+        self.joints = None
+        self.bus.subscribe(self.ch[contract.STATUS], self._on_status)
+        self.bus.subscribe(self.ch[contract.JOINTS], self._on_joints)
+        self.out = Path(out)
+        self.recorder = Recorder(self.out / "run.lcmlog", self.ch, str(where))
+
+    def _on_status(self, channel, data) -> None:
+        self.inbox.append((data, time.perf_counter(), contract.wall_utime()))
+
+    def _on_joints(self, channel, data) -> None:
+        try:
+            self.joints = contract.decode_joints(data)
+        except contract.Rejected:
+            self.timing.count("rejected_messages")
+
+    def _status(self, data):
+        try:
+            return contract.decode_status(data, self.n_m, self.n_e)
+        except contract.Rejected:
+            self.timing.count("rejected_messages")
+            return None
+
+    # --- start ---
+    def _first_status(self):
+        """The first status (and its arrival), checked against the scenario."""
+        give_up = time.perf_counter() + self.driver.start_timeout
+        while True:
+            wait(self.bus, min(give_up, time.perf_counter() + 0.05))
+            for data, _arrival, _wall in self.inbox:
+                try:
+                    contract.decode_status(data, self.n_m, self.n_e)
+                except contract.Rejected as err:
+                    if self.joints is not None or "joints" in str(err):
+                        self._refuse(str(err))
+                    continue
+            if self.joints is not None and self.inbox:
+                break
+            if time.perf_counter() > give_up:
+                raise RunStopped(
+                    f"no status on {self.ch[contract.STATUS]} (and joints on "
+                    f"{self.ch[contract.JOINTS]}) within {self.driver.start_timeout:g} s"
+                )
+        if self.joints != self.names:
+            self._refuse(f"the robot's joints are {self.joints}, the scenario's {self.names}")
+        data, arrival, wall = self.inbox.pop()
+        self.inbox.clear()
+        st = self._status(data)
+        if st is None:
+            self._refuse("its first status does not decode")
+        q_d0 = self.stepper.desired_at_start()[: self.n_m]
+        far = np.abs(st.x[: self.n_m] - q_d0)
+        j = int(np.argmax(far))
+        if far[j] > self.driver.start_tolerance:
+            self._refuse(
+                f"joint '{self.names[j]}' is at {st.x[j]:.4g} rad, {far[j]:.3g} rad from "
+                f"q_d(0) = {q_d0[j]:.4g} (driver.start_tolerance {self.driver.start_tolerance:g})"
+            )
+        bad = self.limits.violation(st.x)
+        if bad is not None:
+            self._refuse(bad)
+        self.recorder.write(self.ch[contract.STATUS], data, wall)
+        return st, arrival
+
+    def _refuse(self, what: str):
+        raise ScenarioError(
+            f"the robot does not match the scenario: {what}; refusing to start",
+            file=self.loaded.path or self.loaded.name,
+            key="driver",
+        )
+
+    # --- the loop ---
+    def _send(self, st, u, desired, mode) -> float:
+        data = contract.encode_command(st.utime, u, desired, mode)
+        self.bus.publish(self.ch[contract.COMMAND], data)
+        published = time.perf_counter()
+        self.recorder.write(self.ch[contract.COMMAND], data, contract.wall_utime())
+        return published
+
+    def _tau_e(self, st):
+        return st.tau[self.n_m :]
+
+    def run(self):
+        """(exit code, one line): 0 done or interrupted; 1 stopped for safety."""
+        h = self.period
+        st, arrival = self._first_status()
+        t_first = st.utime
+        start = float(self.loaded.scenario.simulator.start_time)
+        self.stepper.start(start, st.x, self._tau_e(st))
+        last_utime = None
+        previous = None
+        cached = None
+        steps = int(round(self.duration / h))
+        done = False
+        message = "done"
+        code = 0
+        try:
+            while True:
+                k = int(round((st.utime - t_first) * 1e-6 / h))
+                t = start + k * h
+                self.timing.robot_success_min = min(self.timing.robot_success_min, st.success_rate)
+                bad = self.limits.violation(st.x)
+                if bad is not None:
+                    self._send(
+                        st, self.safe(st.x), self.stepper.desired_at_start(), contract.MODE_SAFE
+                    )
+                    raise RunStopped(f"stopped at t = {t:.3f} s: {bad}; safe law sent")
+                if k >= steps:
+                    u, desired = self.stepper.step(t, st.x, self._tau_e(st))
+                    published = self._send(st, self.safe(st.x), desired, contract.MODE_FINISHED)
+                    self.timing.answered(t, arrival, published)
+                    done = True
+                    break
+                u, desired = self.stepper.step(t, st.x, self._tau_e(st))
+                u, bound = self.limits.clamp(u, previous, h)
+                self.timing.counters["torque_limited"] += int(bound)
+                previous = u
+                published = self._send(st, u, desired, contract.MODE_CONTROL)
+                self.timing.answered(t, arrival, published)
+                cached = (st, u, desired)
+                last_utime = st.utime
+                # --- the next status ---
+                patience = LOCKSTEP_TIMEOUT if self.lockstep else self.driver.watchdog_periods * h
+                give_up = time.perf_counter() + patience
+                nxt = None
+                while nxt is None:
+                    while not self.inbox:
+                        if not wait(self.bus, give_up) and time.perf_counter() >= give_up:
+                            self.timing.count("watchdog_trips")
+                            self._send(
+                                cached[0], self.safe(cached[0].x), cached[2], contract.MODE_SAFE
+                            )
+                            raise RunStopped(
+                                f"no status for {patience / h:.0f} control periods after t = "
+                                f"{t:.3f} s (watchdog): safe law sent, stopping"
+                            )
+                    data, arr, wall = self.inbox.pop(0)
+                    s = self._status(data)
+                    if s is None:
+                        continue
+                    self.recorder.write(self.ch[contract.STATUS], data, wall)
+                    if s.utime == last_utime:  # lockstep re-sent it: our command was lost
+                        self.timing.count("duplicate_status")
+                        self._send(cached[0], cached[1], cached[2], contract.MODE_CONTROL)
+                        continue
+                    if s.utime < last_utime:
+                        self.timing.count("stale_status")
+                        continue
+                    gap = int(round((s.utime - last_utime) * 1e-6 / h))
+                    if gap > 1:
+                        self.timing.count("dropped_status", gap - 1)
+                    if (wall - s.robot_utime) * 1e-6 > self.driver.deadline * h:
+                        self.timing.count("delayed_status")
+                    nxt, arrival = s, arr
+                st = nxt
+        except KeyboardInterrupt:
+            if cached is not None:
+                self._send(cached[0], self.safe(cached[0].x), cached[2], contract.MODE_SAFE)
+            message = "interrupted: safe law sent"
+        except RunStopped as err:
+            code, message = 1, str(err)
+        finally:
+            self.recorder.close()
+        if done:
+            message = f"done: {steps} control periods"
+        return code, message
+
+
+def control(loaded, out: Path, url: str = "", duration=None, lockstep=False, replay=True):
+    """Run ``ej-drake control`` into folder ``out`` (already made); returns (exit code,
+    message, timing summary, metrics)."""
+    from ej_drake.hardware.recording import runlog_from_lcm, write_recorded_run
+    from ej_drake.hardware.timing import write_timing
+
+    runner = ControlRun(loaded, out, url=url, duration=duration, lockstep=lockstep)
+    code, message = runner.run()
+    summary = write_timing(runner.timing, out, title=loaded.name)
+    log, _ = runlog_from_lcm(
+        out / "run.lcmlog",
+        runner.layout,
+        runner.period,
+        float(loaded.scenario.simulator.start_time),
+        runner.driver.channel_prefix,
+    )
+    metrics = None
+    if len(log.t) > 1:
+        metrics = write_recorded_run(log, loaded, runner.stepper.built.plant.robot, out, replay)
+    return code, message, summary, metrics, runner.timing

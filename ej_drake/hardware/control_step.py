@@ -1,0 +1,74 @@
+"""The controller's side of one control period: the scenario's Diagram around a
+:class:`~ej_drake.hardware.stand_in.StatusHold` (built by the one builder), asked
+for the torque that answers one status.
+
+The timing is the in-process run's: there the plant's state at t_k is what every
+discrete update at t_k (the ZeroOrderHold, a sampled controller, the Kalman filter,
+the observer) reads, and the torque applied on [t_k, t_k + h] is the ZeroOrderHold's
+(or a self-sampling controller's) value after those updates. So :meth:`step`
+advances the Diagram to t_k (its updates at t_k still pending), puts the status
+into the StatusHold, runs the pending updates (``Simulator.AdvancePendingEvents``)
+and reads the torque the plant would get. With ``plant: discrete`` the plant itself
+samples the controller's output at t_k, before the updates: then the torque is
+read first.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from ej_drake.hardware.stand_in import make_stand_in
+from ej_drake.scenario.builder import build_scenario
+
+
+class ControlStepper:
+    """The scenario's trajectory, controller, estimator and observer on a status
+    stream (module docstring). ``step(t, x, tau_e) -> (u, desired)``."""
+
+    def __init__(self, loaded):
+        self.loaded = loaded
+        self.built = built = build_scenario(loaded, plant_stand_in=make_stand_in, duration=math.inf)
+        self.hold = built.plant.diagram
+        self.layout = built.plant.layout
+        self.simulator = Simulator(built.diagram)
+        ApplySimulatorConfig(loaded.scenario.simulator, self.simulator)
+        self.context = self.simulator.get_mutable_context()
+        self._hold_ctx = self.hold.GetMyMutableContextFromRoot(self.context)
+        # The torque the plant would get: the stand-in's motor_torque input.
+        self._torque = self.hold.get_input_port(0)
+        self._desired = built.source.GetOutputPort("desired")
+        self._log = built.loggers
+        self.steps = 0
+
+    def desired_at_start(self) -> np.ndarray:
+        ctx = self.built.source.GetMyContextFromRoot(self.context)
+        return np.array(self._desired.Eval(ctx))
+
+    def start(self, t0: float, x0, tau_e0) -> None:
+        """Initial conditions from the first status (time t0, s)."""
+        self.context.SetTime(float(t0))
+        self.hold.hold(self._hold_ctx, np.asarray(x0, float), np.asarray(tau_e0, float))
+        self.built.set_initial_conditions(self.context)
+        self.simulator.Initialize()
+
+    def step(self, t: float, x, tau_e):
+        """The torque (n_m, Nm; saturated as in simulation) and the desired signal
+        (5 n_m) answering the status at time t (s)."""
+        if t > self.context.get_time():
+            self.simulator.AdvanceTo(float(t))
+        self.hold.hold(self._hold_ctx, np.asarray(x, float), np.asarray(tau_e, float))
+        if self.built.plant.discrete:
+            u = np.array(self._torque.Eval(self._hold_ctx))
+            self.simulator.AdvancePendingEvents()
+        else:
+            self.simulator.AdvancePendingEvents()
+            u = np.array(self._torque.Eval(self._hold_ctx))
+        desired = np.array(self._desired.Eval(self.built.source.GetMyContextFromRoot(self.context)))
+        self.steps += 1
+        if self.steps % 4096 == 0:  # the builder's run logger: not our record, keep it small
+            for sink in self._log.values():
+                sink.FindMutableLog(self.context).Clear()
+        return u, desired
