@@ -59,6 +59,10 @@ class Rejected(ValueError):
     """A message that does not decode or does not fit the robot (counted, never fatal)."""
 
 
+class WrongSize(Rejected):
+    """A message of the contract's type with another robot's joint count."""
+
+
 def channels(prefix: str) -> dict:
     """{"STATUS": name, ...} of the contract's channels with ``prefix``."""
     return {k: prefix + k for k in (STATUS, COMMAND, JOINTS, RUN)}
@@ -134,7 +138,9 @@ def decode_status(data: bytes, n_m: int, n_e: int) -> Status:
         raise Rejected(f"status does not decode: {err}") from None
     n = n_m + n_e
     if msg.num_joints != n:
-        raise Rejected(f"status has {msg.num_joints} joints, the robot {n} (n_m + n_e)")
+        raise WrongSize(
+            f"status has {msg.num_joints} entries, the scenario's robot {n} (n_m + n_e)"
+        )
     x = np.concatenate([msg.joint_position, msg.joint_velocity])
     tau = np.asarray(msg.joint_torque, float)
     u = np.asarray(msg.joint_torque_desired[:n_m], float)

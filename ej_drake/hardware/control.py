@@ -108,10 +108,10 @@ class ControlRun:
             for data, _arrival, _wall in self.inbox:
                 try:
                     contract.decode_status(data, self.n_m, self.n_e)
-                except contract.Rejected as err:
-                    if self.joints is not None or "joints" in str(err):
-                        self._refuse(str(err))
-                    continue
+                except contract.WrongSize as err:  # another robot: refuse
+                    self._refuse(str(err))
+                except contract.Rejected:  # garbage: counted, not fatal
+                    self.timing.count("rejected_messages")
             if self.joints is not None and self.inbox:
                 break
             if time.perf_counter() > give_up:
@@ -121,11 +121,16 @@ class ControlRun:
                 )
         if self.joints != self.names:
             self._refuse(f"the robot's joints are {self.joints}, the scenario's {self.names}")
-        data, arrival, wall = self.inbox.pop()
+        st = None
+        while st is None and self.inbox:  # the latest status that decodes
+            data, arrival, wall = self.inbox.pop()
+            try:
+                st = contract.decode_status(data, self.n_m, self.n_e)
+            except contract.Rejected:
+                st = None
         self.inbox.clear()
-        st = self._status(data)
         if st is None:
-            self._refuse("its first status does not decode")
+            return self._first_status()
         q_d0 = self.stepper.desired_at_start()[: self.n_m]
         far = np.abs(st.x[: self.n_m] - q_d0)
         j = int(np.argmax(far))
