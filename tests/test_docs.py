@@ -168,6 +168,7 @@ def _spec_types():
     from ej_drake.estimation.momentum_observer import MomentumObserverSpec
     from ej_drake.estimation.noise import SensorNoise
     from ej_drake.robot import Payload
+    from ej_drake.scenario.driver import Lcm
     from ej_drake.scenario.schema import CheckSpec, Divergence, Scenario
     from ej_drake.sweep.spec import Axis, Case, Pendulum, Sample, Sweep
     from ej_drake.trajectories import FilteredStep, Hold, ViaPoints, ViaPointsFile
@@ -177,6 +178,7 @@ def _spec_types():
         Payload,
         Divergence,
         CheckSpec,
+        Lcm,
         MotorPd,
         KepplerPb,
         OttCompliance,

@@ -2,14 +2,10 @@
 
 Channels (PREFIX is the driver's ``channel_prefix``, default ``EJ_``):
 
-==================  ===================  ==========  ==================================
-channel             type                 publisher   rate
-==================  ===================  ==========  ==================================
-PREFIX + STATUS     ``lcmt_panda_status``  robot     every control period
-PREFIX + COMMAND    ``ejt_command``        controller  one per status received
-PREFIX + JOINTS     ``lcmt_robot_state``   robot     every 100 periods (and while idle)
-PREFIX + RUN        ``lcmt_header``        controller  once, at the start of its log
-==================  ===================  ==========  ==================================
+* PREFIX + STATUS, ``lcmt_panda_status``, robot -> controller, every control period;
+* PREFIX + COMMAND, ``ejt_command``, controller -> robot, one per status received;
+* PREFIX + JOINTS, ``lcmt_robot_state``, robot, every 100 periods (every 10 idle);
+* PREFIX + RUN, ``lcmt_header``, the controller, once, into its log.
 
 Status (Drake's ``lcmt_panda_status``, libfranka's RobotState) has
 ``num_joints = n_m + n_e`` entries: first the n_m measured joints (link side), then

@@ -3,15 +3,11 @@
 :class:`StatusHold` is a LeafSystem with the plant's port contract
 (docs/port_contract.md) whose outputs come from the last status the robot sent:
 
-========================  ==========  =============  =================================
-port                      direction   size           content
-========================  ==========  =============  =================================
-``motor_torque``          input       n_m            what the controller commands (Nm)
-``measured_state``        output      2 (n_m + n_e)  [q_m; theta; v_m; theta_dot]
-``spring_torque``         output      n_e            measured joint torque tau_e (Nm)
-``state``                 output      nq + nv + 2n_e  the plant's ``state`` layout (the
-                                                     unmeasured passive joints are 0)
-========================  ==========  =============  =================================
+* input ``motor_torque`` (n_m, Nm): what the controller commands;
+* output ``measured_state`` (2 (n_m + n_e)): [q_m; theta; v_m; theta_dot];
+* output ``spring_torque`` (n_e, Nm): the measured joint torque tau_e;
+* output ``state`` (nq + nv + 2 n_e): the plant's ``state`` layout (the unmeasured
+  passive joints are 0).
 
 The status lives in the system's discrete state (set with :meth:`StatusHold.hold`
 between steps, so Drake's caches see the change); the system declares no events of
