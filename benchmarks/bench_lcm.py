@@ -48,7 +48,7 @@ def pair(scenario: Path, duration: float, tmp: Path, port: int) -> dict:
             cwd=REPO,
         )
     finally:
-        robot.send_signal(signal.SIGINT)
+        robot.send_signal(signal.SIGTERM)
         robot.wait(timeout=120)
     if r.returncode != 0:
         raise SystemExit(f"control failed: {r.stdout}{r.stderr}")

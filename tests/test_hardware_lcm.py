@@ -335,15 +335,17 @@ def test_controller_killed_robot_holds_safe(tmp_path):
 
 def test_dropped_and_delayed_status_are_counted(tmp_path):
     url = bus_url(9)
+    # A watchdog of 5 s: this test counts faults, a loaded machine must not stop it.
+    scenario = variant(tmp_path, "single_joint_step", "driver: {watchdog_periods: 5000}")
     robot = start(
-        ["robot", "single_joint_step", "--lcm", url, "--drop-status", "0.02"]
+        ["robot", str(scenario), "--lcm", url, "--drop-status", "0.02"]
         + ["--delay-status", "0.02", "--delay-ms", "2"],
         tmp_path / "robot.txt",
     )
     try:
         r = subprocess.run(
             EJ
-            + ["control", "single_joint_step", "--lcm", url, "--duration", "2", "--no-replay"]
+            + ["control", str(scenario), "--lcm", url, "--duration", "2", "--no-replay"]
             + ["--out", str(tmp_path / "c")],
             capture_output=True,
             text=True,

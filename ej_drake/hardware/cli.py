@@ -4,13 +4,27 @@
 from __future__ import annotations
 
 import math
+import signal
 from pathlib import Path
+
+
+def _interruptible() -> None:
+    """Ctrl-C and SIGTERM raise KeyboardInterrupt (also in a process started in the
+    background, where SIGINT starts out ignored): the commands then end in their
+    safe law, print their statistics and exit 0."""
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGINT, interrupt)
+    signal.signal(signal.SIGTERM, interrupt)
 
 
 def cmd_robot(args) -> int:
     from ej_drake.hardware.robot_server import Faults, RobotServer
     from ej_drake.scenario import load_scenario
 
+    _interruptible()
     loaded = load_scenario(args.file)
     faults = Faults(
         drop_status=args.drop_status,
@@ -46,6 +60,7 @@ def cmd_control(args) -> int:
     from ej_drake.scenario import load_scenario
     from ej_drake.scenario.schema import check_duration
 
+    _interruptible()
     loaded = load_scenario(args.file)
     if args.duration is not None:
         check_duration(args.duration, loaded.scenario.log_period, loaded.path, key="--duration")

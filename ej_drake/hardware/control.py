@@ -170,6 +170,7 @@ class ControlRun:
         t_first = st.utime
         start = float(self.loaded.scenario.simulator.start_time)
         self.stepper.start(start, st.x, self._tau_e(st))
+        self.stepper.warm_up()  # compile the controller before the first answer
         last_utime = None
         previous = None
         cached = None
@@ -217,6 +218,12 @@ class ControlRun:
                                 f"no status for {patience / h:.0f} control periods after t = "
                                 f"{t:.3f} s (watchdog): safe law sent, stopping"
                             )
+                    if len(self.inbox) > 1 and not self.lockstep:
+                        # Behind (a slow start, a loaded machine): answer the newest.
+                        self.timing.count("stale_status", len(self.inbox) - 1)
+                        for old in self.inbox[:-1]:
+                            self.recorder.write(self.ch[contract.STATUS], old[0], old[2])
+                        del self.inbox[:-1]
                     data, arr, wall = self.inbox.pop(0)
                     s = self._status(data)
                     if s is None:

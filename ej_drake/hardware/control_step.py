@@ -54,6 +54,12 @@ class ControlStepper:
         self.built.set_initial_conditions(self.context)
         self.simulator.Initialize()
 
+    def warm_up(self) -> None:
+        """Evaluate the controller once on a copy of the context (a compiled
+        controller compiles now, not while the robot waits for its first answer)."""
+        ctx = self.context.Clone()
+        self._torque.Eval(self.hold.GetMyContextFromRoot(ctx))
+
     def step(self, t: float, x, tau_e):
         """The torque (n_m, Nm; saturated as in simulation) and the desired signal
         (5 n_m) answering the status at time t (s)."""

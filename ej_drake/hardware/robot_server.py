@@ -230,6 +230,8 @@ class RobotServer:
                                 break
                 # --- the torque for [t_k, t_k + h] ---
                 ok = False
+                if fresh is not None and fresh.mode == contract.MODE_FINISHED and stop_at is None:
+                    stop_at = sim.time + (0.0 if self.lockstep else 1.0)  # one run served
                 if self.mode in (contract.REFLEX, contract.STOPPED):
                     u = self.safe(x)
                 elif fresh is not None:
