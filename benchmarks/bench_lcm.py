@@ -50,8 +50,10 @@ def pair(scenario: Path, duration: float, tmp: Path, port: int) -> dict:
     finally:
         robot.send_signal(signal.SIGTERM)
         robot.wait(timeout=120)
-    if r.returncode != 0:
+    if r.returncode not in (0, 1) or not (out / "timing.json").is_file():
         raise SystemExit(f"control failed: {r.stdout}{r.stderr}")
+    if r.returncode == 1:  # stopped for safety (a watchdog): its figures still count
+        print(f"  (stopped: {r.stdout.strip().splitlines()[-1]})")
     return json.loads((out / "timing.json").read_text())
 
 
