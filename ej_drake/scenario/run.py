@@ -424,6 +424,15 @@ def _series(built: BuiltScenario, t, x, desired, torque) -> dict:
     )
 
 
+def log_rows(plant, t, x, desired, torque) -> dict:
+    """The RunLog series (a dict) of rows of an ElasticPlant's ``state`` output x (N,
+    size) at times t (N,), with desired (N, 5 n_m) and applied torque (N, n_m); for
+    a plant run outside a built scenario (the robot server of ej_drake.hardware)."""
+    import types
+
+    return _series(types.SimpleNamespace(plant=plant), t, x, desired, torque)
+
+
 def log_stream(built: BuiltScenario, context) -> Optional[LogStore]:
     """The LogStore the run logger of this context moved samples into, or None."""
     entry = built.log_streams.get(id(context))
