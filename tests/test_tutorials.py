@@ -38,6 +38,7 @@ def test_there_are_tutorials():
         "03_keppler_nonlinear_springs.ipynb",
         "04_ott_flexible_base.ipynb",
         "05_your_own_robot.ipynb",
+        "06_robot_over_lcm.ipynb",
     ):
         assert expected in names, f"{expected} missing from tutorials/: {names}"
 
