@@ -271,3 +271,46 @@ def test_array_and_type_preservation():
     lin = LinearSpring(10.0)
     assert np.shape(lin.stiffness(phi)) == (5,)
     assert math.isinf(lin.max_deflection)
+
+
+def test_transmission_terms_one_source_for_every_scalar():
+    """The cubic spring's psi, kappa, dkappa, psi^-1 and the motor side's tau_e and
+    friction: the numba twins equal the generic functions on floats (bit for bit but
+    for tanh's last bit), and
+    the generic functions take AutoDiffXd (derivatives by the chain rule) and
+    symbolic Expressions (the discrete plant's Coulomb system)."""
+    from pydrake.symbolic import Variable
+
+    from ej_drake.springs import motor_side as ms
+    from ej_drake.springs import polynomial as pl
+
+    rng = np.random.default_rng(4)
+    for k1, k3 in [(200.0, 3100.0), (100.0, -200.0), (6000.0, 0.0)]:
+        for phi in rng.uniform(-0.3, 0.3, 20):
+            for name in ("cubic_torque", "cubic_stiffness", "cubic_stiffness_derivative"):
+                f, f_nb = getattr(pl, name), getattr(pl, name + "_nb")
+                assert f(phi, k1, k3) == f_nb(phi, k1, k3), (name, k1, k3, phi)
+            tau = pl.cubic_torque(phi, k1, k3)
+            assert pl.cubic_deflection(tau, k1, k3) == pytest.approx(phi, rel=1e-13, abs=1e-300)
+            assert pl.cubic_deflection_nb(tau, k1, k3) == pytest.approx(phi, rel=1e-13, abs=1e-300)
+    assert math.isnan(pl.cubic_deflection_nb(30.0, 100.0, -200.0)), "beyond the peak torque"
+    assert math.isnan(pl.cubic_deflection(30.0, 100.0, -200.0))
+    for w in rng.uniform(-2.0, 2.0, 20):
+        # tanh: numpy's and the compiled libm's may differ in the last bit
+        f, f_nb = (
+            ms.smoothed_friction(w, 0.3, 2.0, 0.05),
+            ms.smoothed_friction_nb(w, 0.3, 2.0, 0.05),
+        )
+        assert f == pytest.approx(f_nb, rel=1e-15, abs=0)
+        tr = ms.transmitted_torque(1.5, w, 0.05)
+        assert tr == ms.transmitted_torque_nb(1.5, w, 0.05) == 1.5 + 0.05 * w
+    w_ad = AutoDiffXd(0.02, np.array([1.0]))
+    f_ad = ms.smoothed_friction(w_ad, 0.3, 2.0, 0.05)
+    assert f_ad.value() == pytest.approx(0.3 * 0.02 + 2.0 * math.tanh(0.4), rel=1e-15)
+    slope = 0.3 + (2.0 / 0.05) * (1.0 - math.tanh(0.4) ** 2)
+    assert f_ad.derivatives()[0] == pytest.approx(slope, rel=1e-14)
+    x = Variable("x")
+    e = ms.smoothed_friction(x, 0.0, 2.0, 0.05)
+    assert e.Evaluate({x: 0.02}) == pytest.approx(2.0 * math.tanh(0.4), rel=1e-15)
+    psi_ad = pl.cubic_torque(AutoDiffXd(0.1, np.array([1.0])), 200.0, 3100.0)
+    assert psi_ad.derivatives()[0] == pytest.approx(pl.cubic_stiffness(0.1, 200.0, 3100.0))

@@ -30,8 +30,17 @@ import math
 import numpy as np
 
 from .base import Spring, _check_factor
+from .twins import compiled
 
 __all__ = [
+    "cubic_torque",
+    "cubic_stiffness",
+    "cubic_stiffness_derivative",
+    "cubic_deflection",
+    "cubic_torque_nb",
+    "cubic_stiffness_nb",
+    "cubic_stiffness_derivative_nb",
+    "cubic_deflection_nb",
     "LinearSpring",
     "CubicSpring",
     "FsjSpring",
@@ -59,6 +68,59 @@ FSJ_MAX_TORQUE = FSJ_K0_SOFT * 0.26 + FSJ_C3 * 0.26**3
 
 # Tolerance on the sigma range check (rad), for settings typed in degrees.
 _SIGMA_TOL = 1e-12
+
+
+# --- the cubic spring psi = k1 phi + k3 phi^3, written once -------------------
+# Generic functions (any scalar type) and their numba twins (the ``_nb`` names,
+# ej_drake.springs.twins), called by CubicSpring and by every compiled kernel.
+
+
+def cubic_torque(phi, k1, k3):
+    """psi(phi) = k1 phi + k3 phi^3 (Nm), Keppler (3); evaluated as phi (k1 + k3 phi^2)."""
+    return phi * (k1 + k3 * phi * phi)
+
+
+def cubic_stiffness(phi, k1, k3):
+    """kappa(phi) = dpsi/dphi = k1 + 3 k3 phi^2 (Nm/rad), Keppler (5)."""
+    return k1 + 3.0 * k3 * phi * phi
+
+
+def cubic_stiffness_derivative(phi, k1, k3):
+    """dkappa/dphi = 6 k3 phi (Nm/rad^2)."""
+    return 6.0 * k3 * phi
+
+
+def cubic_deflection(tau, k1, k3):
+    """phi = psi^-1(tau) (rad) for psi = k1 phi + k3 phi^3, one float tau (Nm).
+
+    The real root of the depressed cubic in a cancellation-free closed form,
+    phi = (2/a) sinh(asinh(x)/3) (k3 > 0) or phi = (2/a) sin(asin(x)/3) (k3 < 0),
+    with a = sqrt(3 abs(k3) / k1) and x = 1.5 a tau / k1, polished by two Newton
+    steps (the closed form is within a few ulp; two quadratically converging steps
+    make the result independent of asinh/sinh rounding). k3 = 0: tau / k1. Returns
+    nan where a softening spring (k3 < 0) has no inverse (abs(x) >= 1, abs(tau) at
+    or beyond its peak torque (2/3) k1 / a). psi^-1 exists by Keppler (4).
+    """
+    if k3 == 0.0:
+        return tau / k1
+    a = np.sqrt(3.0 * abs(k3) / k1)
+    x = (1.5 / k1) * a * tau
+    if k3 > 0.0:
+        phi = (2.0 / a) * np.sinh(np.arcsinh(x) / 3.0)
+    else:
+        if abs(x) >= 1.0:
+            return np.nan
+        phi = (2.0 / a) * np.sin(np.arcsin(x) / 3.0)
+    for _ in range(2):
+        r = phi * (k1 + k3 * phi * phi) - tau
+        phi = phi - r / (k1 + 3.0 * k3 * phi * phi)
+    return phi
+
+
+cubic_torque_nb = compiled(cubic_torque)
+cubic_stiffness_nb = compiled(cubic_stiffness)
+cubic_stiffness_derivative_nb = compiled(cubic_stiffness_derivative)
+cubic_deflection_nb = compiled(cubic_deflection)
 
 
 def _const_like(phi, value: float):
@@ -140,10 +202,10 @@ class CubicSpring(Spring):
     constructor raises ValueError naming k3 and phi*. Its inverse is defined for
     abs(tau) < psi(phi*) = (2/3) k1 phi* only.
 
-    The inverse psi^-1 is the real root of the depressed cubic in a
-    cancellation-free closed form, phi = (2/a) sinh(asinh(x)/3) (k3 > 0) or
-    phi = (2/a) sin(asin(x)/3) (k3 < 0), with a = sqrt(3 abs(k3) / k1) and
-    x = 1.5 a tau / k1, refined by two Newton steps in float.
+    psi, kappa, its derivative and the inverse psi^-1 are the module functions
+    :func:`cubic_torque`, :func:`cubic_stiffness`, :func:`cubic_stiffness_derivative`
+    and :func:`cubic_deflection` (closed form plus two Newton steps), the same
+    source the compiled kernels call.
 
     Args:
         k1: linear coefficient (Nm/rad), > 0.
@@ -191,13 +253,13 @@ class CubicSpring(Spring):
         return (self.k1, self.k3)
 
     def torque(self, phi):
-        return phi * (self.k1 + self.k3 * phi * phi)
+        return cubic_torque(phi, self.k1, self.k3)
 
     def stiffness(self, phi):
-        return self.k1 + 3.0 * self.k3 * phi * phi
+        return cubic_stiffness(phi, self.k1, self.k3)
 
     def stiffness_derivative(self, phi):
-        return 6.0 * self.k3 * phi
+        return cubic_stiffness_derivative(phi, self.k1, self.k3)
 
     def stiffness_second_derivative(self, phi):
         return _const_like(phi, 6.0 * self.k3)
@@ -207,28 +269,20 @@ class CubicSpring(Spring):
         return p2 * (0.5 * self.k1 + 0.25 * self.k3 * p2)
 
     def _deflection_float(self, tau):
+        """:func:`cubic_deflection` elementwise (its compiled twin, so the float
+        inverse is the one the kernels use); ValueError beyond a softening
+        spring's peak torque."""
         tau = np.asarray(tau, dtype=float)
         k1, k3 = self.k1, self.k3
-        if k3 == 0.0:
-            return tau / k1
-        a = math.sqrt(3.0 * abs(k3) / k1)
-        x = (1.5 / k1) * a * tau
-        if k3 > 0:
-            with np.errstate(over="ignore"):
-                phi = (2.0 / a) * np.sinh(np.arcsinh(x) / 3.0)
-        else:
-            if np.any(np.abs(x) >= 1.0):
-                t_max = (2.0 / 3.0) * k1 / a
-                raise ValueError(
-                    f"{type(self).__name__}.deflection: |tau| must be < {t_max:.6g} Nm "
-                    f"(the softening spring's peak torque at phi = {1.0 / a:.6g} rad)"
-                )
-            phi = (2.0 / a) * np.sin(np.arcsin(x) / 3.0)
-        # Newton polish; the closed form is already within a few ulp, two steps
-        # (quadratic convergence) make the result independent of asinh/sinh rounding.
-        for _ in range(2):
-            r = phi * (k1 + k3 * phi * phi) - tau
-            phi = phi - r / (k1 + 3.0 * k3 * phi * phi)
+        phi = np.empty(tau.shape)
+        for idx, t in np.ndenumerate(tau):
+            phi[idx] = cubic_deflection_nb(float(t), k1, k3)
+        if k3 < 0 and np.any(np.isnan(phi) & ~np.isnan(tau)):
+            a = math.sqrt(3.0 * abs(k3) / k1)
+            raise ValueError(
+                f"{type(self).__name__}.deflection: |tau| must be < {(2.0 / 3.0) * k1 / a:.6g} "
+                f"Nm (the softening spring's peak torque at phi = {1.0 / a:.6g} rad)"
+            )
         return phi
 
     def scaled(self, factor: float) -> "CubicSpring":
