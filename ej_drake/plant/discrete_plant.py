@@ -81,6 +81,7 @@ from ej_drake.plant.transmission import (
 from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
 from ej_drake.robot.model_check import check_mass_matrix
 from ej_drake.robot.spec import Elastic, PassiveElastic, Rigid, make_spring
+from ej_drake.springs.motor_side import smoothed_friction
 
 #: Largest omega_max h accepted for the explicit springs (stability needs < 2).
 SPRING_STEP_LIMIT = 1.0
@@ -203,7 +204,7 @@ def _wire_primitives(inner, plant, configs, layouts, instances, time_step, batch
     step). Returns (the handle, motor torque inputs, external torque inputs, each
     copy's sensed [link state; rotor state] port, rotor state ports, spring_torque
     ports)."""
-    from pydrake.symbolic import MakeVectorVariable, tanh
+    from pydrake.symbolic import MakeVectorVariable
     from pydrake.systems.primitives import LinearSystem, SymbolicVectorSystem
 
     nv = plant.num_velocities()
@@ -259,7 +260,8 @@ def _wire_primitives(inner, plant, configs, layouts, instances, time_step, batch
                     SymbolicVectorSystem(
                         input=x,
                         output=[
-                            float(side.fc_e[j]) * tanh(x[n_e + j] / side.w_c) for j in range(n_e)
+                            smoothed_friction(x[n_e + j], 0.0, float(side.fc_e[j]), side.w_c)
+                            for j in range(n_e)
                         ],
                     ),
                 )

@@ -14,7 +14,10 @@ drives the links (Giusti (1), Keppler (1), Ott (1)):
 
 with f(w) = beta_v w + beta_c tanh(w / w_c) (smooth sign, scale w_c from the
 robot spec) and d_s the spring damping (``Elastic.spring_damping``, a damper in
-parallel with the spring; 0 gives the papers' model). Link-side viscous damping
+parallel with the spring; 0 gives the papers' model). tau_e and f are
+:func:`ej_drake.springs.motor_side.transmitted_torque` and
+:func:`~ej_drake.springs.motor_side.smoothed_friction`, called here and (their
+compiled twins) by the kernel :mod:`ej_drake.plant.joint_side_numba`. Link-side viscous damping
 is MultibodyPlant's joint damping and the link dynamics are MultibodyPlant's
 own; nothing rigid-body is written here.
 
@@ -50,11 +53,10 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 from ej_drake.plant.joint_side_numba import rates_and_force
 from ej_drake.robot.spec import make_spring
 from ej_drake.scalars import SCALARS
+from ej_drake.springs.motor_side import smoothed_friction, transmitted_torque
 
-
-def smooth_friction(w, viscous, coulomb, scale):
-    """Friction torque beta_v w + beta_c tanh(w / scale) (elementwise, any scalar)."""
-    return viscous * w + coulomb * np.tanh(w / scale)
+#: Friction torque beta_v w + beta_c tanh(w / w_c) (the one formula, re-exported).
+smooth_friction = smoothed_friction
 
 
 class _JointSideConfig:
@@ -77,7 +79,6 @@ class _JointSideConfig:
         self.fv_e = np.array([sp[i].motor_viscous for i in el], float)
         self.fc_e = np.array([sp[i].motor_coulomb for i in el], float)
         self.d_s = np.array([sp[i].spring_damping for i in el], float)
-        self.has_spring_damping = bool(np.any(self.d_s != 0))
         self.fv_r = np.array([sp[i].motor_viscous for i in rg], float)
         self.fc_r = np.array([sp[i].motor_coulomb for i in rg], float)
         self.d_p = np.array([sp[i].damping for i in ps], float)
@@ -105,8 +106,7 @@ class _JointSideConfig:
 
     def transmitted_torques(self, phi, phi_dot):
         """tau_e = psi(phi) + d_s phi_dot (n_e,), any scalar type."""
-        tau = self.spring_torques(phi)
-        return tau + self.d_s * phi_dot if self.has_spring_damping else tau
+        return transmitted_torque(self.spring_torques(phi), phi_dot, self.d_s)
 
     def passive_torques(self, q_p):
         return np.array([s.torque(p) for s, p in zip(self.passive_springs, q_p)], dtype=q_p.dtype)

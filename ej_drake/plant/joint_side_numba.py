@@ -3,12 +3,18 @@
 Used when every spring is a cubic polynomial psi = k1 phi + k3 phi^3 (linear,
 cubic and FSJ-like springs, and scaled copies). It computes exactly what the
 generic path in :mod:`ej_drake.plant.joint_side` computes; the tests compare
-the two. Parameters are packed into one int and one float array so that the
+the two. The terms psi, tau_e = psi + d_s phi_dot and the friction are the
+compiled twins of the functions the generic path calls
+(:mod:`ej_drake.springs.polynomial`, :mod:`ej_drake.springs.motor_side`).
+Parameters are packed into one int and one float array so that the
 call from Python costs little.
 """
 
 import numpy as np
 from numba import njit
+
+from ej_drake.springs.motor_side import smoothed_friction_nb, transmitted_torque_nb
+from ej_drake.springs.polynomial import cubic_torque_nb
 
 
 def pack(cfg, coefficients, passive_coefficients):
@@ -97,19 +103,19 @@ def rates_and_force(x, ext, out, ip, fp):
         i = el[k]
         phi = motor[k] - link[i]
         w = motor[n_e + k]
-        tau_e = phi * (k1[k] + k3[k] * phi * phi) + d_s[k] * (w - link[n + i])
-        fr = fv_e[k] * w + fc_e[k] * np.tanh(w / w_c)
+        tau_e = transmitted_torque_nb(cubic_torque_nb(phi, k1[k], k3[k]), w - link[n + i], d_s[k])
+        fr = smoothed_friction_nb(w, fv_e[k], fc_e[k], w_c)
         out[k] = w
         out[n_e + k] = (u[el_m[k]] - tau_e - fr) / B[k]
         tau[i] += tau_e
     for k in range(n_r):
         i = rg[k]
         w = link[n + i]
-        tau[i] += u[rg_m[k]] - (fv_r[k] * w + fc_r[k] * np.tanh(w / w_c))
+        tau[i] += u[rg_m[k]] - smoothed_friction_nb(w, fv_r[k], fc_r[k], w_c)
     for k in range(n_p):
         i = ps[k]
         x = link[i]
-        tau[i] += -x * (pk1[k] + pk3[k] * x * x) - d_p[k] * link[n + i]
+        tau[i] += -cubic_torque_nb(x, pk1[k], pk3[k]) - d_p[k] * link[n + i]
     base = 2 * n_e
     if identity == 1:
         for i in range(n):

@@ -14,18 +14,21 @@ from the plant's state and the motor torque, and applied as generalized force:
     link  (rigid):     u_r - g(q_dot)              + tau_ext
     link  (passive):   -psi_p(q)                   + tau_ext
 
-The viscous friction beta_v and the passive joints' damping are MultibodyPlant
-joint damping, which its discrete solver treats implicitly (in
-PrimitiveTransmission's rotor step beta_v is implicit too). The springs, the spring
-damping and the smoothed Coulomb friction g(w) = beta_c tanh(w / w_c) are explicit
-(evaluated at the start of the step). Explicit terms bound the step: the fastest
-spring mode omega h and the Coulomb slope at rest, lambda h = (beta_c / w_c) h / I
-(I the rotor's or the rigid joint's smallest inertia), must stay below their
-stability limits; :func:`ej_drake.plant.discrete_plant.check_time_step` refuses a
-step beyond them with both numbers. (Putting part of the Coulomb slope into the
-implicit damping would lift the limit, but adds an effective inertia of that
-damping times h to the joint while it accelerates: on the 7-DoF arm's rotors
-0.64 kg m^2 against B = 0.85, an error we did not accept.)
+The viscous friction beta_v and the passive joints' damping are MultibodyPlant joint
+damping, which its discrete solver treats implicitly (in PrimitiveTransmission's
+rotor step beta_v is implicit too). The springs, the spring damping and the smoothed
+Coulomb friction g(w) = beta_c tanh(w / w_c) are explicit (evaluated at the start of
+the step). tau_e and g are :func:`ej_drake.springs.motor_side.transmitted_torque`
+and :func:`~ej_drake.springs.motor_side.smoothed_friction` with beta_v = 0 (the same
+functions as the continuous plant's, compiled twins in the kernel). Explicit terms
+bound the step: the fastest spring mode omega h and the Coulomb slope at rest,
+lambda h = (beta_c / w_c) h / I (I the rotor's or the rigid joint's smallest
+inertia), must stay below their stability limits;
+:func:`ej_drake.plant.discrete_plant.check_time_step` refuses a step beyond them
+with both numbers. (Putting part of the Coulomb slope into the implicit damping
+would lift the limit, but adds an effective inertia of that damping times h to the
+joint while it accelerates: on the 7-DoF arm's rotors 0.64 kg m^2 against B = 0.85,
+an error we did not accept.)
 
 .. pydrake_system::
 
@@ -55,6 +58,12 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.scalars import SCALARS
+from ej_drake.springs.motor_side import (
+    smoothed_friction,
+    smoothed_friction_nb,
+    transmitted_torque_nb,
+)
+from ej_drake.springs.polynomial import cubic_torque_nb
 
 
 class TransmissionConfig:
@@ -152,16 +161,15 @@ def transmission_forces(x, u, ext, out, tau_out, ip, fp, clear):
     for k in range(ne):
         phi = x[rq[k]] - x[qe[k]]
         w = x[nq + rv[k]]
-        tau = phi * (k1[k] + k3[k] * phi * phi) + d_s[k] * (w - x[nq + ve[k]])
+        tau = transmitted_torque_nb(cubic_torque_nb(phi, k1[k], k3[k]), w - x[nq + ve[k]], d_s[k])
         tau_out[k] = tau
         out[ve[k]] += tau
-        out[rv[k]] = u[em[k]] - tau - fc_e[k] * np.tanh(w / w_c)
+        out[rv[k]] = u[em[k]] - tau - smoothed_friction_nb(w, 0.0, fc_e[k], w_c)
     for k in range(nr):
         w = x[nq + vr[k]]
-        out[vr[k]] += u[rm[k]] - fc_r[k] * np.tanh(w / w_c)
+        out[vr[k]] += u[rm[k]] - smoothed_friction_nb(w, 0.0, fc_r[k], w_c)
     for k in range(npas):
-        y = x[qp[k]]
-        out[vp[k]] -= y * (pk1[k] + pk3[k] * y * y)
+        out[vp[k]] -= cubic_torque_nb(x[qp[k]], pk1[k], pk3[k])
 
 
 @TemplateSystem.define("TransmissionForces_", T_list=SCALARS)
@@ -259,15 +267,14 @@ def TransmissionForces_(T):
                     out[c.v_link[i]] = out[c.v_link[i]] + ext[i]
             if s.n_e:
                 tau, thd = self._spring(c, x)
-                g = s.fc_e * np.tanh(thd / s.w_c)
+                g = smoothed_friction(thd, 0.0, s.fc_e, s.w_c)
                 for k, i in enumerate(s.elastic):
                     out[c.v_link[i]] = out[c.v_link[i]] + tau[k]
                     out[c.rotor_v[k]] = u[s.elastic_in_measured[k]] - tau[k] - g[k]
             for k, i in enumerate(s.rigid):
                 w = v[c.v_link[i]]
-                out[c.v_link[i]] = (
-                    out[c.v_link[i]] + u[s.rigid_in_measured[k]] - s.fc_r[k] * np.tanh(w / s.w_c)
-                )
+                g_r = smoothed_friction(w, 0.0, s.fc_r[k], s.w_c)
+                out[c.v_link[i]] = out[c.v_link[i]] + u[s.rigid_in_measured[k]] - g_r
             if s.has_passive:
                 yp = np.array([q[c.q_link[i]] for i in s.passive], dtype=x.dtype)
                 tp = s.passive_torques(yp)
