@@ -5,9 +5,9 @@ import pytest
 from pydrake.autodiffutils import AutoDiffXd
 
 from ej_drake.controllers.baseline import MotorPdController
-from ej_drake.controllers.baseline_numba import cubic_inverse
 from ej_drake.controllers.model import ControllerModel
 from ej_drake.dynamics import gravity
+from ej_drake.springs.polynomial import cubic_deflection_nb
 
 
 @pytest.mark.parametrize(
@@ -49,7 +49,7 @@ def test_compiled_motor_pd_equals_generic_and_closed_form(robot):
 def test_cubic_inverse_full_range():
     for k1, k3 in [(200.0, 3100.0), (50.0, 3100.0), (6000.0, 0.0)]:
         for tau in np.linspace(-70, 70, 57):
-            phi = cubic_inverse(k1, k3, tau)
+            phi = cubic_deflection_nb(tau, k1, k3)
             np.testing.assert_allclose(
                 phi * (k1 + k3 * phi * phi),
                 tau,

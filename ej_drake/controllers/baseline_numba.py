@@ -1,8 +1,8 @@
 """Compiled float path of the baseline motor PD (numba); see baseline.py.
 
 Used when every elastic joint's spring is psi = k1 phi + k3 phi^3 with
-k1 > 0, k3 >= 0 (linear and FSJ-like springs): psi^-1 by Newton's method from
-phi0 = tau / k1, which for such convex-odd springs converges monotonically.
+k1 > 0, k3 >= 0 (linear and FSJ-like springs): psi^-1 is the springs' own
+:func:`ej_drake.springs.polynomial.cubic_deflection` (its compiled twin).
 Tested against the generic path (tests/test_baseline.py).
 """
 
@@ -10,21 +10,7 @@ from numba import njit
 
 from ej_drake.dynamics import rnea_numba as _nb
 from ej_drake.dynamics.tree import tree_views
-
-
-@njit(cache=True)
-def cubic_inverse(k1, k3, tau):
-    """phi with k1 phi + k3 phi^3 = tau (k1 > 0, k3 >= 0), to full precision."""
-    phi = tau / k1
-    if k3 == 0.0:
-        return phi
-    for _ in range(60):
-        f = phi * (k1 + k3 * phi * phi) - tau
-        step = f / (k1 + 3.0 * k3 * phi * phi)
-        phi -= step
-        if abs(step) <= 1e-16 * (1.0 + abs(phi)):
-            break
-    return phi
+from ej_drake.springs.polynomial import cubic_deflection_nb
 
 
 @njit(cache=True)
@@ -57,5 +43,5 @@ def motor_pd_step(x, d, idata, fbuf, flayout, measured, kp, kd, ie, k1, k3, grav
     for j in range(n_e):
         k = ie[j]
         gk = gv[measured[k]]
-        target = d[k] + cubic_inverse(k1[j], k3[j], gk)
+        target = d[k] + cubic_deflection_nb(gk, k1[j], k3[j])
         out[k] = gk + kp[k] * (target - x[n_m + j]) + kd[k] * (d[n_m + k] - x[2 * n_m + n_e + j])

@@ -113,16 +113,13 @@ from ej_drake.controllers.giusti_specs import (  # noqa: F401 (the scenario entr
 from ej_drake.dynamics import ejnea, forward_dynamics_derivatives, gravity, ne_star
 from ej_drake.errors import ScenarioError
 from ej_drake.scalars import SCALARS
+from ej_drake.springs.motor_side import smoothed_friction
 
 _LAW_CODE = {"id": 0, "idpb": 1, "fwd_idpb": 2, "pdfc": 3}
 _FRICTION_CODE = {"measured": 0, "desired": 1, "none": 2}
 # Derivative sources of the compiled step: (15)-(16), the port, the port with the
 # rigid rows from (15)-(16), the port with the rigid rows from the block partition.
 _DERIV_CODE = {"model": 0, "estimate": 1, "estimate+model": 2, "estimate+block": 3}
-
-
-def _friction(w, fv, fc, wc):
-    return fv * w + fc * np.tanh(w / wc)
 
 
 @TemplateSystem.define("GiustiController_", T_list=SCALARS)
@@ -519,7 +516,9 @@ def GiustiController_(T):
             f = (
                 zero
                 if w is None
-                else _friction(w, m.motor_viscous, m.motor_coulomb, m.coulomb_velocity_scale)
+                else smoothed_friction(
+                    w, m.motor_viscous, m.motor_coulomb, m.coulomb_velocity_scale
+                )
             )
             e, e_d = q - q_d, v - qd_d
             if self._law == "pdfc":

@@ -4,7 +4,8 @@ Same equations as the generic path of :mod:`ej_drake.controllers.giusti` (see it
 docstring for Giusti (8), (12), (18), (19) and PDFC), fused into one kernel that
 calls the dynamics core's compiled EJNEA and NE*_0 directly, so a control step
 allocates nothing and crosses the Python/numba boundary once. The two paths are
-tested against each other (tests/test_giusti.py).
+tested against each other (tests/test_giusti.py). The friction compensation is the
+compiled twin of :func:`ej_drake.springs.motor_side.smoothed_friction`.
 
 Arguments (all float64 unless noted):
 
@@ -29,6 +30,7 @@ from numba import njit
 from ej_drake.dynamics import forward_numba as _fnb
 from ej_drake.dynamics import rnea_numba as _nb
 from ej_drake.dynamics.tree import tree_views
+from ej_drake.springs.motor_side import smoothed_friction_nb
 
 
 @njit(cache=True)
@@ -57,7 +59,7 @@ def giusti_law(
             f[j] = 0.0
         else:
             w = f[j]
-            f[j] = P[8, j] * w + P[9, j] * np.tanh(w / wc)
+            f[j] = smoothed_friction_nb(w, P[8, j], P[9, j], wc)
     if law == 3:
         for j in range(n):
             e = q[j] - q_d[j]

@@ -75,6 +75,7 @@ from ej_drake.controllers.keppler_damping import ConstantDamping, ModalDamping
 from ej_drake.controllers.keppler_eta import keppler_terms
 from ej_drake.errors import ScenarioError
 from ej_drake.scalars import SCALARS
+from ej_drake.springs.motor_side import smoothed_friction
 
 __all__ = [
     "KepplerPb",
@@ -225,10 +226,8 @@ def keppler_torque(
         - inv_At * (KD @ terms.eta_dot + KP @ terms.eta)
     )  # (20)
     if friction_compensation:
-        u = (
-            u
-            + model.motor_viscous * theta_dot
-            + model.motor_coulomb * np.tanh(theta_dot / model.coulomb_velocity_scale)
+        u = u + smoothed_friction(
+            theta_dot, model.motor_viscous, model.motor_coulomb, model.coulomb_velocity_scale
         )
     return u, terms, KD
 

@@ -20,6 +20,12 @@ other springs take the generic path. One call does, in one compiled kernel:
   path, so both give the same eta to the tolerance;
 * K_D (40) the same way (M_eta = A^T B A is diagonal) and the torque.
 
+psi, kappa, dkappa/dphi, psi^-1 and the friction compensation are the compiled
+twins of the springs' own functions (:mod:`ej_drake.springs.polynomial`,
+:mod:`ej_drake.springs.motor_side`). The eigen-solver :func:`jacobi_eigh` is our own
+because it runs inside this kernel (a warm-started Jacobi sweep per fixed-point
+iteration, no call back to Python or LAPACK); the generic path uses SciPy's.
+
 Not thread safe (the tree's scratch arrays; one controller per thread).
 """
 
@@ -30,6 +36,13 @@ from numba import njit
 
 from ej_drake.dynamics.forward_numba import forward_series
 from ej_drake.dynamics.rnea_numba import nestar_series
+from ej_drake.springs.motor_side import smoothed_friction_nb
+from ej_drake.springs.polynomial import (
+    cubic_deflection_nb,
+    cubic_stiffness_derivative_nb,
+    cubic_stiffness_nb,
+    cubic_torque_nb,
+)
 
 __all__ = ["FastKeppler", "jacobi_eigh", "modal_damping_chol"]
 
@@ -41,6 +54,9 @@ def jacobi_eigh(C, V, w, warm):
     """Eigen-decomposition C = V diag(w) V^T of symmetric C (n, n) by cyclic Jacobi.
 
     warm: start from the orthogonal V given (else the identity). C is not changed.
+    Compiled and our own (not SciPy's ``eigh``) because it sits in the numba hot
+    path of :func:`keppler_kernel` (modal damping (39)-(40), once per fixed-point
+    iteration, warm-started from the previous iterate's eigenvectors).
     """
     n = C.shape[0]
     A = np.empty((n, n))
@@ -154,26 +170,6 @@ def modal_damping_chol(L, K, xi, V, warm, D):
 
 
 @njit(cache=True)
-def _psi_inv(k1, k3, tau):
-    """phi = psi^-1(tau) for psi = k1 phi + k3 phi^3 (as CubicSpring._deflection_float).
-    Returns nan where a softening spring has no inverse."""
-    if k3 == 0.0:
-        return tau / k1
-    a = np.sqrt(3.0 * abs(k3) / k1)
-    x = (1.5 / k1) * a * tau
-    if k3 > 0.0:
-        phi = (2.0 / a) * np.sinh(np.arcsinh(x) / 3.0)
-    else:
-        if abs(x) >= 1.0:
-            return np.nan
-        phi = (2.0 / a) * np.sin(np.arcsin(x) / 3.0)
-    for _ in range(2):
-        r = phi * (k1 + k3 * phi * phi) - tau
-        phi = phi - r / (k1 + 3.0 * k3 * phi * phi)
-    return phi
-
-
-@njit(cache=True)
 def keppler_kernel(
     idata,
     fd,
@@ -221,9 +217,9 @@ def keppler_kernel(
     q3_d = des[3 * n : 4 * n]
     q4_d = des[4 * n : 5 * n]
     phi_old = theta - q
-    psi_old = phi_old * (k1 + k3 * phi_old * phi_old)
-    chi = k1 + 3.0 * k3 * phi_old * phi_old
-    dchi = 6.0 * k3 * phi_old
+    psi_old = cubic_torque_nb(phi_old, k1, k3)
+    chi = cubic_stiffness_nb(phi_old, k1, k3)
+    dchi = cubic_stiffness_derivative_nb(phi_old, k1, k3)
     psi_old_dot = chi * (thd - qd)
     TAU = np.empty((2, n))
     for i in range(n):
@@ -265,14 +261,14 @@ def keppler_kernel(
     if modal:
         eta = np.empty(n)
         for i in range(n):
-            eta[i] = qt[i] + _psi_inv(k1[i], k3[i], base[i])
+            eta[i] = qt[i] + cubic_deflection_nb(base[i], k1[i], k3[i])
         converged = False
         warm = False
         while it < max_iter:
             it += 1
             for i in range(n):
                 p = eta[i] - qt[i]
-                Kd[i, i] = k1[i] + 3.0 * k3[i] * p * p
+                Kd[i, i] = cubic_stiffness_nb(p, k1[i], k3[i])
             if modal_damping_chol(L, Kd, xi_d, V, warm, D) <= 0.0:
                 return 3, it
             warm = True
@@ -281,7 +277,7 @@ def keppler_kernel(
                 r = base[i]
                 for j in range(n):
                     r += D[i, j] * qt_dot[j]
-                e = qt[i] + _psi_inv(k1[i], k3[i], r)
+                e = qt[i] + cubic_deflection_nb(r, k1[i], k3[i])
                 d = abs(e - eta[i])
                 if d > step or d != d:
                     step = d
@@ -293,7 +289,7 @@ def keppler_kernel(
             status = 1
         for i in range(n):
             p = eta[i] - qt[i]
-            Kd[i, i] = k1[i] + 3.0 * k3[i] * p * p
+            Kd[i, i] = cubic_stiffness_nb(p, k1[i], k3[i])
         if modal_damping_chol(L, Kd, xi_d, V, True, D) <= 0.0:
             return 3, it
     else:
@@ -303,12 +299,12 @@ def keppler_kernel(
     psi_new = base + D @ qt_dot
     eta = np.empty(n)
     for i in range(n):
-        eta[i] = qt[i] + _psi_inv(k1[i], k3[i], psi_new[i])
+        eta[i] = qt[i] + cubic_deflection_nb(psi_new[i], k1[i], k3[i])
         if eta[i] != eta[i]:
             return 2, it
     phi_new = eta - qt
-    kappa_new = k1 + 3.0 * k3 * phi_new * phi_new
-    dkappa_new = 6.0 * k3 * phi_new
+    kappa_new = cubic_stiffness_nb(phi_new, k1, k3)
+    dkappa_new = cubic_stiffness_derivative_nb(phi_new, k1, k3)
     eta_dot = qt_dot + (psi_old_dot - h1 + D @ qt_ddot) / kappa_new
     A = kappa_new / chi
     gamma = h1 - kappa_new * qt_dot - D @ qt_ddot
@@ -334,7 +330,7 @@ def keppler_kernel(
     for i in range(n):
         u[i] = B[i] * a_dot[i] + psi_old[i] - psi_new[i] / A[i] - pd[i] / A[i]
         if fric:
-            u[i] += fv[i] * thd[i] + fc[i] * np.tanh(thd[i] / wc)
+            u[i] += smoothed_friction_nb(thd[i], fv[i], fc[i], wc)
         eta_out[i] = eta[i]
         etad_out[i] = eta_dot[i]
     return status, it

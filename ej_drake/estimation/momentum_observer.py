@@ -98,6 +98,7 @@ from ej_drake.dynamics import gravity, ne_star_derivatives
 from ej_drake.errors import ScenarioError
 from ej_drake.estimation import momentum_observer_numba as _onb
 from ej_drake.scalars import SCALARS
+from ej_drake.springs.motor_side import transmitted_torque as _tau_e
 
 __all__ = [
     "MomentumObserver",
@@ -149,9 +150,9 @@ def transmitted_torque(model, q, theta, qd, theta_dot):
     phi = theta - q
     tau = np.array([s.torque(p) for s, p in zip(model.springs, phi)], dtype=phi.dtype)
     d_s = model.spring_damping
-    if d_s is not None and np.any(d_s != 0):
-        tau = tau + d_s * (theta_dot - qd)
-    return tau
+    if d_s is None:  # a model without spring damping
+        return tau
+    return _tau_e(tau, theta_dot - qd, d_s)
 
 
 def momentum_and_beta(tree, q, qd, tau_J):

@@ -4,7 +4,9 @@
 :func:`~ej_drake.estimation.momentum_observer.residual_step` (tested against
 them), one kernel call per evaluation instead of several numpy and dynamics-core
 calls. Used for float scalars when every spring is a cubic polynomial (all
-shipped ones) or tau_J comes from a torque sensor.
+shipped ones) or tau_J comes from a torque sensor. tau_J from the model is the
+compiled twins of :func:`ej_drake.springs.polynomial.cubic_torque` and
+:func:`ej_drake.springs.motor_side.transmitted_torque`.
 
 Not thread safe (the tree's scratch arrays; one observer per thread).
 """
@@ -15,6 +17,8 @@ import numpy as np
 from numba import njit
 
 from ej_drake.dynamics.rnea_numba import nestar0, nestar_series
+from ej_drake.springs.motor_side import transmitted_torque_nb
+from ej_drake.springs.polynomial import cubic_torque_nb
 
 __all__ = ["observer_terms", "momentum", "sampled_residual"]
 
@@ -56,7 +60,8 @@ def observer_terms(idata, fd, g, work, sw, k1, k3, d_s, x, tau_sensor, use_senso
             tau = tau_sensor[i]
         else:
             phi = x[n + i] - x[i]
-            tau = phi * (k1[i] + k3[i] * phi * phi) + d_s[i] * (x[3 * n + i] - x[2 * n + i])
+            psi = cubic_torque_nb(phi, k1[i], k3[i])
+            tau = transmitted_torque_nb(psi, x[3 * n + i] - x[2 * n + i], d_s[i])
         out[0, i] = S[0, i]
         out[1, i] = tau + S[1, i] - G[0, i]
 
