@@ -409,7 +409,7 @@ def test_compiled_law_matches_generic_path(
 def test_sampled_virtual_motor_step_is_exact(mixed_model):
     """period > 0: one update = the exact solution of J_v th'' + K_v (th - q_r) = u_v
     over the period with u_v and q_r held (matrix exponential, independent)."""
-    from ej_drake.linalg import expm
+    from scipy.linalg import expm
 
     T, kv, jv = 1e-3, 100.0, 1e-3
     system = GiustiController(

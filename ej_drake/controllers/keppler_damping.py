@@ -26,7 +26,7 @@
   (7) with the current D), the closed-loop motor dynamics (21) hold up to the
   neglected d/dt(D) q~dot terms.
 
-The eigen-decompositions are numerical (numpy, Cholesky-reduced) and run on float values; for
+The eigen-decompositions are SciPy's generalized ``eigh`` (LAPACK) and run on float values; for
 AutoDiffXd inputs the gains are evaluated at the values (their derivatives are
 dropped, consistent with treating D, K_D as frozen in the derivative terms).
 """
@@ -34,9 +34,9 @@ dropped, consistent with treating D, K_D as frozen in the derivative terms).
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import eigh
 
 from ej_drake.dynamics import mass_matrix
-from ej_drake.linalg import generalized_eigh
 
 __all__ = ["ConstantDamping", "ModalDamping", "modal_damping_matrix"]
 
@@ -47,7 +47,8 @@ def modal_damping_matrix(M, K, xi) -> np.ndarray:
     (raises ValueError otherwise); xi a number or one per mode (ascending lambda)."""
     M = np.asarray(M, float)
     K = np.asarray(K, float)
-    lam, Q = generalized_eigh(K, M)
+    # K Q = M Q diag(lam), lam ascending, Q^T M Q = I; LinAlgError if M is not PD.
+    lam, Q = eigh(0.5 * (K + K.T), 0.5 * (M + M.T))
     if np.min(lam) <= 0:
         raise ValueError(f"modal damping: stiffness not positive definite, eigenvalues {lam}")
     xi = np.broadcast_to(np.asarray(xi, float), lam.shape)

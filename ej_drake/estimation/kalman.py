@@ -35,8 +35,7 @@ from pydrake.systems.estimators import (
     SteadyStateKalmanFilter,
 )
 from pydrake.systems.primitives import LinearSystem
-
-from ej_drake.linalg import expm
+from scipy.linalg import expm
 
 
 @dataclasses.dataclass
