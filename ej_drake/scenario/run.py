@@ -13,6 +13,7 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 from ej_drake.errors import ScenarioError, SimulationDiverged
 from ej_drake.scenario.builder import RUN_LOG, BuiltScenario
 from ej_drake.scenario.logstore import LogStore, write_error
+from ej_drake.springs.motor_side import transmitted_torque
 
 #: Fields of a RunLog that are time series (rows = samples), in file order.
 SERIES = ("t", "q", "v", "theta", "theta_dot", "desired", "motor_torque", "spring_torque")
@@ -396,10 +397,8 @@ def spring_torques(built: BuiltScenario, q, theta, v, theta_dot) -> np.ndarray:
     cfg = built.plant.side_config
     cols = []
     for k, (s, i) in enumerate(zip(cfg.springs, lay.elastic)):
-        col = s.torque(theta[:, k] - q[:, i])
-        if cfg.d_s[k] != 0:
-            col = col + cfg.d_s[k] * (theta_dot[:, k] - v[:, i])
-        cols.append(col)
+        phi_dot = theta_dot[:, k] - v[:, i]
+        cols.append(transmitted_torque(s.torque(theta[:, k] - q[:, i]), phi_dot, cfg.d_s[k]))
     return np.column_stack(cols) if cols else np.zeros((len(q), 0))
 
 
