@@ -319,10 +319,10 @@ PAGES = [
 @pytest.mark.timeout(660)
 def test_sphinx_build_has_no_warnings(tmp_path):
     """sphinx-build -W (warnings are errors: broken links between pages, docstrings
-    that are not valid reStructuredText, port blocks that do not parse) succeeds in
+    that are not valid reStructuredText, port blocks that do not parse) succeeds,
     every system's port block becomes a table, and every cross-reference into the
-    API from the pages resolves. (How long the build takes is not asserted: tests
-    never assert wall-clock time.)"""
+    API from the pages resolves. (How long the build takes is not checked: tests
+    do not time themselves.)"""
     _require_sphinx()
     out = tmp_path / "html"
     r = subprocess.run(
