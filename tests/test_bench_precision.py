@@ -1,0 +1,84 @@
+"""Smoke test of benchmarks/bench_precision.py (issue 26 item 4): its functions on a
+short run with a few settings. No wall-clock assertion: the rows, finite deviations,
+the sub-stepped discrete plant's hold, and the MuJoCo model check where MuJoCo is
+installed (the optional ``[bench]`` extra)."""
+
+import importlib.util
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parents[1]
+T = 0.2
+
+
+@pytest.fixture(scope="module")
+def bench():
+    spec = importlib.util.spec_from_file_location(
+        "bench_precision", REPO / "benchmarks" / "bench_precision.py"
+    )
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = mod  # its dataclasses look their module up
+    spec.loader.exec_module(mod)
+    yield mod
+    sys.modules.pop(spec.name, None)
+
+
+def _pick(settings, *labels):
+    by = {s.label: s for s in settings}
+    return [by[label] for label in labels]
+
+
+def test_rows_and_fastest_within_tolerance(bench, tmp_path):
+    settings = _pick(bench.drake_settings(), "rk3 h=1ms", "sap h=0.5ms")
+    rows, ref_err = bench.measure_case(True, T, settings, [], reference_accuracy=1e-8)
+    got = [(r.setting.mode, r.setting.label, r.status.split(" ")[0]) for r in rows]
+    assert got == [
+        ("continuous", "rk3 h=1ms", "ok"),
+        ("discrete", "sap h=0.5ms", "ok"),
+        ("compiled", "-", "not"),
+        ("compiled batch", "-", "not"),
+    ]
+    assert all(r.case == "coulomb" for r in rows)
+    assert math.isfinite(ref_err) and ref_err < 1e-6
+    for r in rows[:2]:
+        assert math.isfinite(r.deviation) and 0 <= r.deviation < 1e-2
+        assert r.rtf_cpu > 0 and r.rtf_wall > 0
+    assert rows[0].ratio == 1.0
+    lines = bench.table_lines(rows)
+    assert len(lines) == 1 + len(rows) and "not available" in lines[3]
+    loose = bench.fastest_within(rows, 1.0)
+    assert loose is max(rows[:2], key=lambda r: r.rtf_cpu)
+    assert bench.fastest_within(rows, 0.0) is None
+    assert len(bench.fastest_lines(rows)) == len(bench.TOLERANCES)
+    bench.plot({"coulomb": rows}, tmp_path / "wp.png")
+    assert (tmp_path / "wp.png").stat().st_size > 0
+
+
+def test_hold_reproduces_the_plant_stepping_at_the_control_period(bench):
+    """The hooks' discrete plant (plant_stand_in + MotorPd + hold) at the control
+    period is the scenario's plant: discrete, number for number."""
+    loaded, robot_map = bench.load_case(False)
+    (s,) = _pick(bench.drake_settings(), "sap h=1ms")
+    q_scenario, _, _ = bench.run_drake(loaded, robot_map, s, T)
+    q_hooks, _, _ = bench.run_drake(loaded, robot_map, s, T, hooks=True)
+    assert q_scenario.shape == q_hooks.shape
+    assert np.abs(q_scenario - q_hooks).max() <= 1e-12
+
+
+def test_mujoco_model_matches_drake(bench):
+    pytest.importorskip("mujoco", reason="MuJoCo not installed (pip install -e '.[bench]')")
+    from ej_drake.scenario.builder import scenario_robots
+
+    loaded, robot_map = bench.load_case(False)
+    robot, _ = scenario_robots(loaded, robot_map=robot_map)
+    check = bench.mujoco_model_check(robot, samples=3)
+    assert bench.model_check_passes(check), check
+    assert max(check["worst"].values()) < 1e-10
+    (s,) = _pick(bench.mujoco_settings(("implicitfast",)), "implicitfast dt=1ms")
+    rows, _ = bench.measure_case(False, T, [], [s], reference_accuracy=1e-8, mj_check=check)
+    (row,) = [r for r in rows if r.setting.mode == "mujoco"]
+    assert row.status == "ok" and math.isfinite(row.deviation) and row.deviation < 1e-3
