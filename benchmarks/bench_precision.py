@@ -14,9 +14,12 @@ shipped models are not changed). Every mode at several settings:
   the control period and refuses any other ``plant_time_step``), and at 0.5, 0.25
   and 0.1 ms through ``build_scenario``'s ``plant_stand_in`` and ``controller``
   hooks: the discrete plant at that step, and the scenario's MotorPd followed by a
-  hold (:class:`HoldAtControlInstants`) whose output is the controller's at the 1 kHz
-  control instants and the held value in between, so the plant sees u(t_k) over
-  [t_k, t_k + 1 ms), the same control timing as the scenario's;
+  hold (:class:`HoldAtControlInstants`, a Python LeafSystem) whose output is the
+  controller's at the 1 kHz control instants and the held value in between, so the
+  plant sees u(t_k) over [t_k, t_k + 1 ms), the same control timing as the
+  scenario's; the row ``sap h=1ms +hold`` is the 1 ms plant through the same hooks
+  (the same numbers as ``sap h=1ms``, tests/test_bench_precision.py), its speed
+  the hold's cost;
 * ``compiled`` and ``compiled batch``: not built yet (issue 26), printed as
   ``not available`` rows;
 * ``mujoco`` (where the ``[bench]`` extra is installed): the same arm built as MJCF
@@ -80,6 +83,8 @@ class Setting:
     scheme: str = ""
     step: float = 0.0
     accuracy: float = 0.0
+    # Discrete only: through the hooks even at the control period (the hold's cost).
+    hooks: bool = False
 
 
 def _ms(h: float) -> str:
@@ -96,6 +101,7 @@ def drake_settings() -> List[Setting]:
         for a in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
     ]
     rows += [Setting("discrete", f"sap h={_ms(h)}", "sap", h) for h in (1e-3, 5e-4, 2.5e-4, 1e-4)]
+    rows.insert(-3, Setting("discrete", "sap h=1ms +hold", "sap", 1e-3, hooks=True))
     return rows
 
 
@@ -203,7 +209,7 @@ def timed(fn):
 def run_drake(loaded, robot_map, setting: Setting, duration: float, hooks: bool = False):
     """(link positions at the 1 ms log samples (N, 7), CPU s, wall s); the build is
     not timed."""
-    built = build_drake(loaded, robot_map, setting, duration, hooks)
+    built = build_drake(loaded, robot_map, setting, duration, hooks or setting.hooks)
     log, cpu, wall = timed(lambda: simulate(built, duration=duration))
     return np.array(log.q), cpu, wall
 
@@ -703,22 +709,33 @@ def plot(cases: dict, path: Path, tolerances=TOLERANCES, floors: Optional[dict] 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(cases), figsize=(6.5 * len(cases), 5), squeeze=False)
-    markers = {"continuous": "o", "discrete": "s", "mujoco": "^"}
+    fig, axes = plt.subplots(1, len(cases), figsize=(6.5 * len(cases), 6), squeeze=False)
+    # Curves that coincide (MuJoCo's Euler and implicitfast, SAP) stay visible: open
+    # markers of different sizes.
+    style = {
+        "continuous": dict(marker="o"),
+        "discrete": dict(marker="s"),
+        "implicitfast": dict(marker="^", markersize=11, fillstyle="none"),
+        "euler": dict(marker="v", markersize=5),
+        "rk4": dict(marker="D", markersize=5),
+    }
     for ax, (case, rows) in zip(axes[0], cases.items()):
         families = {}
         for r in rows:
             if r.status != "ok":
                 continue
             s = r.setting
-            fam = s.label.split(" ")[0] + (" acc" if s.accuracy > 0 else "")
+            fam = s.label.split(" ")[0]
             if s.mode == "continuous":
                 fam = "rk3 error-controlled" if s.accuracy > 0 else "rk3 fixed step"
+            if s.hooks:
+                fam = "sap h=1ms through the hooks (+hold)"
             families.setdefault((s.mode, fam), []).append(r)
         for (mode, fam), rs in families.items():
             x = [max(r.deviation, 1e-14) for r in rs]
             y = [r.rtf_cpu for r in rs]
-            ax.plot(x, y, marker=markers.get(mode, "x"), label=f"{mode}: {fam}")
+            kw = style.get(fam.split(" ")[0], style.get(mode, dict(marker="x")))
+            ax.plot(x, y, label=f"{mode}: {fam}", **kw)
             for r, xi, yi in zip(rs, x, y):
                 tag = r.setting.label.split(" ", 1)[-1]
                 ax.annotate(tag, (xi, yi), fontsize=6, xytext=(3, 3), textcoords="offset points")
@@ -741,11 +758,26 @@ def plot(cases: dict, path: Path, tolerances=TOLERANCES, floors: Optional[dict] 
         ax.set_ylabel("real-time factor (simulated s / CPU s)")
         ax.set_title(f"centauro_arm_fast_pd, {case}")
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
+        ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=2)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def write_csv(rows: List[Row], path: Path) -> None:
+    """The rows as CSV (one line per row, the figures and the status)."""
+    import csv
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(
+            ["case", "mode", "setting", "rtf_cpu", "rtf_wall", "x_base", "max_dev_rad", "status"]
+        )
+        for r in rows:
+            figures = [r.rtf_cpu, r.rtf_wall, r.ratio, r.deviation]
+            w.writerow([r.case, r.setting.mode, r.setting.label, *figures, r.status])
 
 
 def check_lines(check: dict) -> List[str]:
@@ -796,6 +828,7 @@ def main(argv=None):
         lines += fastest_lines(rows)
     png = args.out / "work_precision.png"
     plot(cases, png, floors=floors)
+    write_csv([r for rows in cases.values() for r in rows], args.out / "work_precision.csv")
     print(
         f"scenario=centauro_arm_fast_pd duration={T:g}s control=1kHz repeats={args.repeats} "
         "(figures: medians; x_base = rtf_cpu over continuous rk3 h=1ms in the same run)"
@@ -805,7 +838,7 @@ def main(argv=None):
             print(line)
     for line in lines:
         print(line)
-    print(f"figure: {png}")
+    print(f"figure: {png}; table: {args.out / 'work_precision.csv'}")
     print(f"load average at end: {_load()}")
     return cases
 

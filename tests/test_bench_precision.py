@@ -56,6 +56,8 @@ def test_rows_and_fastest_within_tolerance(bench, tmp_path):
     assert len(bench.fastest_lines(rows)) == len(bench.TOLERANCES)
     bench.plot({"coulomb": rows}, tmp_path / "wp.png")
     assert (tmp_path / "wp.png").stat().st_size > 0
+    bench.write_csv(rows, tmp_path / "wp.csv")
+    assert len((tmp_path / "wp.csv").read_text().splitlines()) == 1 + len(rows)
 
 
 def test_hold_reproduces_the_plant_stepping_at_the_control_period(bench):
