@@ -1,7 +1,8 @@
 """The papers' claims as reproduced: every claim that holds today must keep holding,
 every claim that does not is a strict xfail with its reason, so a change in either
-direction fails the suite. Each paper's experiment runs once (a module fixture:
-about 100 s for the three on two cores) and writes its figures."""
+direction fails the suite. Each paper's experiment runs once (a session fixture; each
+paper is an xdist group of its own, so the three spread over the workers) and writes
+its figures."""
 
 import importlib
 import math
@@ -88,14 +89,27 @@ def paper_runs(tmp_path_factory):
     return get
 
 
+def _group(paper):
+    """Each paper's tests in one xdist group (``--dist loadgroup``, tests/conftest.py):
+    its experiment runs once, on one worker, and the three papers share two workers."""
+    return pytest.mark.xdist_group(f"claims_{paper}")
+
+
+def _papers():
+    return [pytest.param(paper, marks=_group(paper)) for paper in sorted(HOLD)]
+
+
 def _claim_cases():
     cases = []
     for paper, ids in HOLD.items():
-        cases += [pytest.param(paper, cid, id=cid) for cid in ids]
+        cases += [pytest.param(paper, cid, id=cid, marks=_group(paper)) for cid in ids]
     for cid, reason in FAIL.items():
         cases.append(
             pytest.param(
-                cid.split(".")[0], cid, id=cid, marks=pytest.mark.xfail(strict=True, reason=reason)
+                cid.split(".")[0],
+                cid,
+                id=cid,
+                marks=[pytest.mark.xfail(strict=True, reason=reason), _group(cid.split(".")[0])],
             )
         )
     return sorted(cases, key=lambda c: c.values[0])  # one paper's claims together
@@ -113,7 +127,7 @@ def test_claim(paper_runs, paper, claim_id):
 
 
 @pytest.mark.timeout(900)
-@pytest.mark.parametrize("paper", sorted(HOLD))
+@pytest.mark.parametrize("paper", _papers())
 def test_every_claim_is_guarded_and_figures_written(paper_runs, paper):
     out, claims = paper_runs(paper)
     guarded = set(HOLD[paper]) | {cid for cid in FAIL if cid.startswith(paper + ".")}
@@ -132,7 +146,7 @@ HISTORY = re.compile(r"first version|earlier (choice|version)|was fixed|; fixed\
 
 
 @pytest.mark.timeout(900)
-@pytest.mark.parametrize("paper", sorted(HOLD))
+@pytest.mark.parametrize("paper", _papers())
 def test_notes_are_short_and_the_summary_says_what_fails(paper_runs, paper):
     """Every note fits the report's table (the numbers behind it are its details),
     none tells development history, and the paper's summary (three sentences or so)
