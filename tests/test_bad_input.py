@@ -1,17 +1,19 @@
 """The bad-input catalogue (issue 15): every kind of bad input a user can give, run
-through the installed ``ej-drake`` command in a subprocess.
+through the installed ``ej-drake`` command's entry point in a process of its own.
 
 Each case asserts the exit code (2: bad input or a diverged run), exactly one line on
 stderr of the form ``ej-drake: error: FILE: KEY: ...`` naming the file and the key, no
 "Traceback" anywhere on the terminal, and no output file left that looks valid
 (metrics.json, run.npz, claims.json, report.md, check.json, ...): at most a FAILED
-marker. The cases run two at a time (module fixture) to keep the suite short.
+marker. Each case's command runs in a process of its own, forked from one that has
+imported the package (module fixture; tests/cli_fork_server.py) to keep the suite
+short.
 """
 
 from __future__ import annotations
 
-import concurrent.futures
 import dataclasses
+import json
 import os
 import subprocess
 import sys
@@ -663,7 +665,11 @@ CASES = [
 ]
 
 
-def _run_case(case: Case, root: Path) -> dict:
+#: Forks one process per command from one that has imported the package (see it).
+SERVER = Path(__file__).parent / "cli_fork_server.py"
+
+
+def _prepare(case: Case, root: Path):
     d = root / case.id
     d.mkdir()
     for name, content in case.files.items():
@@ -676,40 +682,49 @@ def _run_case(case: Case, root: Path) -> dict:
         case.setup(d)
     args = [a.replace("{dir}", str(d)) for a in case.args]
     before = {p: p.read_bytes() for p in d.rglob("*") if p.is_file()}
-    try:
-        proc = subprocess.run(
-            [str(CLI), *args],
-            capture_output=True,
-            text=True,
-            cwd=d,
-            timeout=240,
-            env={**os.environ, "COLUMNS": "200"},
-        )
-    except subprocess.TimeoutExpired as err:
-        return {
-            "dir": d,
-            "timeout": True,
-            "stdout": err.stdout,
-            "stderr": err.stderr,
-            "before": before,
-        }
-    return {
-        "dir": d,
-        "timeout": False,
-        "code": proc.returncode,
-        "stdout": proc.stdout,
-        "stderr": proc.stderr,
-        "before": before,
-    }
+    return d, args, before
+
+
+def _run_case(case: Case, root: Path, server: subprocess.Popen) -> dict:
+    d, args, before = _prepare(case, root)
+    streams = {k: root / f"{case.id}.{k}" for k in ("stdout", "stderr")}
+    request = {"argv": args, "cwd": str(d), "timeout": 240}
+    request.update({k: str(p) for k, p in streams.items()})
+    server.stdin.write(json.dumps(request) + "\n")
+    server.stdin.flush()
+    reply = server.stdout.readline()
+    assert reply, f"the command server ended: {server.wait()}"
+    reply = json.loads(reply)
+    out = {k: p.read_text() for k, p in streams.items()}
+    result = {"dir": d, "timeout": reply["timeout"], "before": before, **out}
+    if not reply["timeout"]:
+        result["code"] = reply["code"]
+    return result
 
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
+    """Every case's command, one after the other, each in a process of its own forked
+    from tests/cli_fork_server.py: the installed command's entry point run as its
+    console script runs it (``sys.exit(main())`` at top level: exit code, stdout,
+    stderr and any uncaught Traceback are the command's), without importing the
+    package again for each of the ~60 commands (about 2 s each). The command's own
+    file runs in test_yaml_1_2_float_is_accepted_by_the_command, _good_run_first and
+    tests/test_cli.py."""
     assert CLI.is_file(), f"the installed command is missing: {CLI} (pip install -e .)"
     root = tmp_path_factory.mktemp("bad_input")
-    with concurrent.futures.ThreadPoolExecutor(max_workers=2) as pool:
-        futures = {c.id: pool.submit(_run_case, c, root) for c in CASES}
-        return {k: f.result() for k, f in futures.items()}
+    server = subprocess.Popen(
+        [sys.executable, str(SERVER), str(CLI)],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "COLUMNS": "200"},
+    )
+    try:
+        return {c.id: _run_case(c, root, server) for c in CASES}
+    finally:
+        server.stdin.close()
+        server.wait(timeout=60)
 
 
 def test_catalogue_covers_every_class():
