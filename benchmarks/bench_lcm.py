@@ -58,8 +58,12 @@ def pair(scenario: Path, duration: float, tmp: Path, port: int) -> dict:
 
 
 def variant(name: str, extra: str, tmp: Path) -> Path:
+    """The shipped scenario ``name`` with the top-level keys of ``extra`` (one
+    ``key: value`` per line) replacing its own."""
     text = (REPO / "diagrams" / f"{name}.yaml").read_text()
     text = text.replace("file: data/", f"file: {REPO / 'diagrams' / 'data'}/")
+    keys = {line.split(":", 1)[0] for line in extra.splitlines() if ":" in line}
+    text = "\n".join(line for line in text.splitlines() if line.split(":", 1)[0] not in keys)
     path = tmp / f"{name}_{abs(hash(extra)) % 10**6}.yaml"
     path.write_text(text + "\n" + extra + "\n")
     return path
