@@ -34,7 +34,10 @@ def pair(scenario: Path, duration: float, tmp: Path, port: int) -> dict:
     url = f"udpm://239.255.76.67:{port}?ttl=0"
     with open(tmp / f"robot_{port}.txt", "w") as log:
         robot = subprocess.Popen(
-            EJ + ["robot", str(scenario), "--lcm", url], stdout=log, stderr=log, cwd=REPO
+            EJ + ["robot", str(scenario), "--lcm", url],
+            stdout=log,
+            stderr=log,
+            cwd=tempfile.gettempdir(),
         )
     try:
         out = tmp / f"control_{port}"
@@ -45,7 +48,7 @@ def pair(scenario: Path, duration: float, tmp: Path, port: int) -> dict:
             capture_output=True,
             text=True,
             timeout=max(600, 20 * duration),
-            cwd=REPO,
+            cwd=tempfile.gettempdir(),
         )
     finally:
         robot.send_signal(signal.SIGTERM)

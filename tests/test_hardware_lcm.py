@@ -13,6 +13,7 @@ import os
 import signal
 import subprocess
 import sys
+import tempfile
 import threading
 import time
 from pathlib import Path
@@ -25,6 +26,10 @@ from ej_drake.hardware import contract
 
 REPO = Path(__file__).resolve().parents[1]
 EJ = [sys.executable, "-m", "ej_drake.cli.main"]
+#: The commands run outside the source checkout: ``python -m`` puts the working
+#: folder first on sys.path, and a checkout's ej_drake/ lacks the shipped models of
+#: an installed (non-editable) package.
+OUTSIDE = tempfile.gettempdir()
 #: Seconds a subprocess may take (a loaded 2-core machine).
 LIMIT = 600
 
@@ -36,7 +41,7 @@ def bus_url(tag: int) -> str:
 
 def start(args, log: Path):
     f = open(log, "w")
-    return subprocess.Popen(EJ + args, stdout=f, stderr=subprocess.STDOUT, cwd=REPO)
+    return subprocess.Popen(EJ + args, stdout=f, stderr=subprocess.STDOUT, cwd=OUTSIDE)
 
 
 def finish(proc, timeout=LIMIT) -> int:
@@ -63,7 +68,7 @@ def pair(tmp, scenario, url, robot_args=(), control_args=(), duration=2.0):
             capture_output=True,
             text=True,
             timeout=LIMIT,
-            cwd=REPO,
+            cwd=OUTSIDE,
         )
         if ctl.returncode != 0:
             robot.kill()
@@ -152,7 +157,7 @@ def test_timing_and_replay_from_the_log(hand_arm, tmp_path):
         capture_output=True,
         text=True,
         timeout=LIMIT,
-        cwd=REPO,
+        cwd=OUTSIDE,
     )
     assert r.returncode == 0, r.stdout + r.stderr
     a = json.loads((tmp / "ctl" / "metrics.json").read_text())
@@ -223,7 +228,7 @@ def test_a_mismatched_robot_is_refused(tmp_path):
             capture_output=True,
             text=True,
             timeout=LIMIT,
-            cwd=REPO,
+            cwd=OUTSIDE,
         )
     finally:
         robot.send_signal(signal.SIGINT)
@@ -243,7 +248,7 @@ def test_a_robot_far_from_the_start_is_refused(tmp_path):
             capture_output=True,
             text=True,
             timeout=LIMIT,
-            cwd=REPO,
+            cwd=OUTSIDE,
         )
     finally:
         robot.send_signal(signal.SIGINT)
@@ -253,8 +258,9 @@ def test_a_robot_far_from_the_start_is_refused(tmp_path):
     assert len(lines) == 1 and "q_d(0)" in lines[0] and "joint 'joint'" in lines[0], r.stderr
 
 
-def _wait_for(url, channel, timeout=LIMIT):
-    """The first message on ``channel`` (bytes), waiting up to ``timeout`` s."""
+def _wait_for(url, channel, procs=(), timeout=LIMIT):
+    """The first message on ``channel`` (bytes), waiting up to ``timeout`` s; fails
+    at once if one of ``procs`` (robot, controller) has exited meanwhile."""
     import select
 
     bus = lcm.LCM(url)
@@ -264,6 +270,8 @@ def _wait_for(url, channel, timeout=LIMIT):
     while not got and time.monotonic() < end:
         if select.select([bus.fileno()], [], [], 0.5)[0]:
             bus.handle()
+        dead = [p.args for p in procs if p.poll() is not None]
+        assert got or not dead, f"exited before anything on {channel}: {dead}"
     assert got, f"nothing on {channel} within {timeout} s"
     return bus, got
 
@@ -277,7 +285,7 @@ def test_robot_killed_controller_enters_safe_law_and_exits_nonzero(tmp_path):
         tmp_path / "ctl.txt",
     )
     try:
-        _wait_for(url, "EJ_COMMAND")
+        _wait_for(url, "EJ_COMMAND", (robot, ctl))
         time.sleep(0.5)
         robot.kill()
         rc = finish(ctl)
@@ -307,7 +315,7 @@ def test_controller_killed_robot_holds_safe(tmp_path):
         tmp_path / "ctl.txt",
     )
     try:
-        bus, _ = _wait_for(url, "EJ_COMMAND")
+        bus, _ = _wait_for(url, "EJ_COMMAND", (robot, ctl))
         time.sleep(0.5)
         ctl.kill()
         finish(ctl)
@@ -350,7 +358,7 @@ def test_dropped_and_delayed_status_are_counted(tmp_path):
             capture_output=True,
             text=True,
             timeout=LIMIT,
-            cwd=REPO,
+            cwd=OUTSIDE,
         )
     finally:
         robot.send_signal(signal.SIGINT)
@@ -385,7 +393,7 @@ def test_real_time_7dof_arm_10s_tracks_like_in_process(tmp_path):
             capture_output=True,
             text=True,
             timeout=LIMIT,
-            cwd=REPO,
+            cwd=OUTSIDE,
         )
     finally:
         robot.send_signal(signal.SIGINT)
