@@ -467,7 +467,7 @@ def model_check_passes(check: dict, tol: float = 1e-9) -> bool:
 
 class MujocoRun:
     """The scenario's closed loop in MuJoCo: the motor PD of ej_drake's MotorPd
-    (ej_drake/controllers/baseline.py) sampled every control period, held between,
+    (ej_drake/controllers/baseline/) sampled every control period, held between,
     with the scenario's saturation:
 
         g = g(q_d(t_k)) (MuJoCo's qfrc_bias of the link model at q_d, v = 0),

@@ -16,7 +16,7 @@ controller: !IdPb
   derivatives: estimate
   # Rigid joints 5-7 (virtual elastic joints): their qdd, q3 rows from their own rows
   # of the model with the virtual spring torques the controller sets and the filter's
-  # elastic rows (De Luca's block partition, [35]; controllers/giusti.py).
+  # elastic rows (De Luca's block partition, [35]; controllers/giusti/).
   virtual_derivatives: block
   # Elastic joints: the filter reads the motor position and velocity (Giusti IV-C) and
   # the law feeds back the motor velocity theta_dot; e = q - q_d (link).

@@ -16,7 +16,7 @@ from ej_drake.analysis.keppler_audit import (
     residual_motor,
 )
 from ej_drake.controllers.keppler import KepplerController, KepplerPb, keppler_torque
-from ej_drake.controllers.keppler_eta import keppler_terms
+from ej_drake.controllers.keppler.eta import keppler_terms
 from ej_drake.controllers.model import ControllerModel
 from ej_drake.dynamics import gravity, ne_star
 from ej_drake.scenario.builder import build_scenario
@@ -201,7 +201,7 @@ def test_torque_uses_friction_compensation(model):
 
 @pytest.mark.parametrize("damping", ["constant", "modal"])
 def test_fast_path_matches_generic(model, damping):
-    from ej_drake.controllers.keppler_fast import FastKeppler
+    from ej_drake.controllers.keppler.compiled import FastKeppler
 
     ctrl, spec = _controller(model, damping=damping)
     assert ctrl._fast is not None
@@ -235,8 +235,8 @@ def test_fast_path_matches_generic(model, damping):
 
 
 def test_modal_damping_cholesky_jacobi_matches_numpy_path():
-    from ej_drake.controllers.keppler_damping import modal_damping_matrix
-    from ej_drake.controllers.keppler_fast import modal_damping_chol
+    from ej_drake.controllers.keppler.compiled import modal_damping_chol
+    from ej_drake.controllers.keppler.damping import modal_damping_matrix
 
     rng = np.random.default_rng(1)
     R = rng.standard_normal((4, 4))
@@ -315,8 +315,8 @@ def test_modal_damping_gives_each_mode_its_damping_ratio():
     has damping ratio xi_i; for one joint D = 2 xi sqrt(K M)."""
     from scipy.linalg import eigh
 
-    from ej_drake.controllers.keppler_damping import modal_damping_matrix
-    from ej_drake.controllers.keppler_fast import modal_damping_chol
+    from ej_drake.controllers.keppler.compiled import modal_damping_chol
+    from ej_drake.controllers.keppler.damping import modal_damping_matrix
 
     rng = np.random.default_rng(11)
     R = rng.standard_normal((4, 4))

@@ -9,7 +9,7 @@ reduction), and a warm start from a near basis gives the same decomposition.
 
 import numpy as np
 
-from ej_drake.controllers.keppler_fast import jacobi_eigh, modal_damping_chol
+from ej_drake.controllers.keppler.compiled import jacobi_eigh, modal_damping_chol
 
 
 def _sym(rng, n, shift=0.0):

@@ -10,7 +10,7 @@ from pydrake.systems.framework import LeafSystem
 
 from ej_drake.controllers.model import ControllerModel
 from ej_drake.controllers.ott import OttCompliance, OttComplianceController, OttTask
-from ej_drake.controllers.ott_assumptions import AssumptionError, hessians
+from ej_drake.controllers.ott.assumptions import AssumptionError, hessians
 from ej_drake.robot import models_dir
 from ej_drake.scenario import build_scenario, load_scenario, scenarios_dir, simulate
 from ej_drake.scenario.schema import LoadedScenario

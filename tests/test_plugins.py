@@ -370,7 +370,7 @@ def test_register_controller_refuses_missing_defaults_and_bad_builders(clean_reg
     assert isinstance(info.value, ValueError) and isinstance(info.value, PluginError)
     assert str(info.value) == (
         "register_controller: the tag !MotorPd is taken by "
-        "ej_drake.controllers.baseline.MotorPd; name the class differently"
+        "ej_drake.controllers.baseline.law.MotorPd; name the class differently"
     )
     # A programming error: ej-drake's own (exit 2 in the CLI), a TypeError, and not
     # bad input of a scenario file.

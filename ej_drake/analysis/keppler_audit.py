@@ -5,7 +5,7 @@ One copy for everyone: the Keppler experiment (ej_drake.papers.keppler.experimen
 ``keppler_audit`` module re-exports this one) and the energy-audit registry. The
 closed-loop point, V, V-dot and the storage S (:class:`ClosedLoopPoint`,
 :func:`lyapunov`, :func:`lyapunov_rate`, :func:`storage_along_plant`,
-:func:`keppler_storage`) live in :mod:`ej_drake.controllers.keppler_closed_loop`,
+:func:`keppler_storage`) live in :mod:`ej_drake.controllers.keppler.closed_loop`,
 beside the controller whose registry entry declares S, and are re-exported here;
 the residuals of (6), (21) and the known-torque frequency test are here.
 
@@ -22,7 +22,7 @@ import dataclasses
 
 import numpy as np
 
-from ej_drake.controllers.keppler_closed_loop import (  # noqa: F401  (re-exported)
+from ej_drake.controllers.keppler.closed_loop import (  # noqa: F401  (re-exported)
     ClosedLoopPoint,
     closed_loop_point,
     desired_shift,

@@ -24,18 +24,20 @@ from typing import Optional
 
 from ej_drake.analysis.loop import check_port
 from ej_drake.controllers import registry
-from ej_drake.controllers.storage import (  # noqa: F401  (re-exported for callers)
-    StorageFunction,
+from ej_drake.controllers.baseline import motor_pd_storage  # noqa: F401  (re-exported)
+from ej_drake.controllers.giusti import (  # noqa: F401  (re-exported for callers)
     giusti_r,
     giusti_storage,
     giusti_supply_rate,
-    keppler_storage,
     link_acceleration_and_jerk,
-    motor_pd_storage,
+)
+from ej_drake.controllers.keppler import keppler_storage  # noqa: F401  (re-exported)
+from ej_drake.controllers.ott import (  # noqa: F401  (re-exported for callers)
     ott_base_estimate,
     ott_potential,
     ott_storage,
 )
+from ej_drake.controllers.storage import StorageFunction
 
 
 class _RegistryStorage(Mapping):

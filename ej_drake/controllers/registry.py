@@ -1,7 +1,8 @@
 """Which scenario entry builds which controller (the YAML tag picks the type).
 
-Each controller module defines a config dataclass (the YAML entry, e.g.
-``!MotorPd {...}``) and a build function ``(config, ControllerModel) -> System``.
+Each controller package (``ej_drake/controllers/<name>/``) defines a config
+dataclass (the YAML entry, e.g. ``!MotorPd {...}``), a build function
+``(config, ControllerModel) -> System`` and its storage function.
 ``ControllerSpec`` is the union of the shipped ones. The registry holds one
 :class:`ControllerEntry` per config type: its builder, whether the builder takes
 the sampling period, and its storage function (a
@@ -17,17 +18,24 @@ from __future__ import annotations
 import dataclasses
 from typing import Callable, Dict, Optional, Union
 
-from ej_drake.controllers.baseline import MotorPd, ZeroTorque, build_motor_pd, build_zero_torque
-from ej_drake.controllers.giusti import ClassicalId, FwdIdPb, IdPb, Pdfc, build_giusti
-from ej_drake.controllers.keppler import KepplerPb, build_keppler
-from ej_drake.controllers.ott import OttCompliance, build_ott
-from ej_drake.controllers.storage import (
-    GIUSTI_STORAGE,
-    KEPPLER_STORAGE,
+from ej_drake.controllers.baseline import (
     MOTOR_PD_STORAGE,
-    OTT_STORAGE,
-    StorageFunction,
+    MotorPd,
+    ZeroTorque,
+    build_motor_pd,
+    build_zero_torque,
 )
+from ej_drake.controllers.giusti import (
+    GIUSTI_STORAGE,
+    ClassicalId,
+    FwdIdPb,
+    IdPb,
+    Pdfc,
+    build_giusti,
+)
+from ej_drake.controllers.keppler import KEPPLER_STORAGE, KepplerPb, build_keppler
+from ej_drake.controllers.ott import OTT_STORAGE, OttCompliance, build_ott
+from ej_drake.controllers.storage import StorageFunction
 
 ControllerSpec = Union[
     MotorPd, ZeroTorque, OttCompliance, KepplerPb, IdPb, FwdIdPb, ClassicalId, Pdfc

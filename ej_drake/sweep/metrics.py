@@ -113,7 +113,7 @@ def _alpha_on_error(error):
 
 def _local_contraction(run, plan):
     from ej_drake.controllers.ott import OttTask
-    from ej_drake.controllers.ott_assumptions import contraction_at
+    from ej_drake.controllers.ott.assumptions import contraction_at
 
     c = _ott_controller(run)
     if c is None or not len(c.task.passive):

@@ -15,7 +15,7 @@ from ej_drake.controllers import giusti as gm
 __all__ = ["LAWS", "variant", "worst_mode"]
 
 #: The laws a variant can switch to (name -> controller spec class); all take the
-#: fields of :class:`ej_drake.controllers.giusti.IdPb`.
+#: fields of :class:`ej_drake.controllers.giusti.config.IdPb`.
 LAWS = {"pdfc": gm.Pdfc, "idpb": gm.IdPb, "fwd_idpb": gm.FwdIdPb, "id": gm.ClassicalId}
 
 

@@ -224,10 +224,10 @@ def storage_function(run: OttRun, tolerance: float = 1e-14) -> dict:
     (Sec. III-B) along the run, with the exact fixed point x_b-bar (Ott (9) to
     ``tolerance``), the supplied work int qd^T tau_ext and the dissipation
     int theta_dot^T D(theta) theta_dot + x_b_dot^T D_b x_b_dot of (23) (J). V_0 is
-    :func:`ej_drake.controllers.storage.ott_potential`, as in the energy audit's
-    :func:`~ej_drake.controllers.storage.ott_storage` (which takes the controller's
+    :func:`ej_drake.controllers.ott.storage.ott_potential`, as in the energy audit's
+    :func:`~ej_drake.controllers.ott.storage.ott_storage` (which takes the controller's
     own k-step x_b-bar instead of the exact one)."""
-    from ej_drake.controllers.storage import ott_potential
+    from ej_drake.controllers.ott import ott_potential
 
     c = run.built.controller
     task = c.task
@@ -276,7 +276,7 @@ def run_ott(out: Path, progress=True) -> List[Claim]:
     """Run Ott's experiments, write figures into ``out`` and return the claims.
     ``progress``: a function of one message (each run's numbers), True to print them
     to stderr, False for none (:func:`ej_drake.progress.progress_logger`)."""
-    from ej_drake.controllers.ott_assumptions import contraction_at
+    from ej_drake.controllers.ott.assumptions import contraction_at
     from ej_drake.progress import progress_logger
 
     out = Path(out)

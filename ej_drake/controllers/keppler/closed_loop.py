@@ -19,7 +19,7 @@ import dataclasses
 
 import numpy as np
 
-from ej_drake.controllers.keppler import keppler_torque
+from ej_drake.controllers.keppler.law import keppler_torque
 from ej_drake.dynamics import mass_matrix
 
 __all__ = [

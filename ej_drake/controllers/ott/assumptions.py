@@ -101,7 +101,7 @@ def _k_norm_sym(A, R_inv) -> float:
 def hessians(task, q, f0, K_d):
     """(H_g, H_c) (m x m each) at float robot q (n) and set point f0 (n_task).
 
-    ``task`` must be an :class:`~ej_drake.controllers.ott.OttTask` on the
+    ``task`` must be an :class:`~ej_drake.controllers.ott.law.OttTask` on the
     AutoDiffXd plant; the derivatives w.r.t. x_b are taken by AutoDiffXd.
     """
     ip = task.passive

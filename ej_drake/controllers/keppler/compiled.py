@@ -1,8 +1,8 @@
 """Compiled (numba) float path of Keppler's control law (17)-(20), same maths as
-:func:`ej_drake.controllers.keppler_eta.keppler_terms` and
-:func:`ej_drake.controllers.keppler.keppler_torque` (tested against them).
+:func:`ej_drake.controllers.keppler.eta.keppler_terms` and
+:func:`ej_drake.controllers.keppler.law.keppler_torque` (tested against them).
 
-Used by :class:`ej_drake.controllers.keppler.KepplerController` for float
+Used by :class:`ej_drake.controllers.keppler.law.KepplerController` for float
 scalars when every spring is a cubic polynomial (``cubic_coefficients()``: the
 shipped Linear, Cubic, FSJ springs and their ``scaled`` copies); AutoDiffXd and
 other springs take the generic path. One call does, in one compiled kernel:
@@ -340,7 +340,7 @@ class FastKeppler:
     """The compiled float path for one controller (model, K_P, damping design)."""
 
     def __init__(self, model, KP, damping, friction_compensation, tol, max_iter):
-        from ej_drake.controllers.keppler_damping import ModalDamping
+        from ej_drake.controllers.keppler.damping import ModalDamping
 
         coeffs = [
             s.cubic_coefficients() if hasattr(s, "cubic_coefficients") else None

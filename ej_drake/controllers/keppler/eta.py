@@ -119,7 +119,7 @@ def keppler_terms(
         desired: [q_d, qd_d, qdd_d, q3_d, q4_d], each (n,).
         damping: a link-damping design with ``link_damping(tree, q, kappa_new)``
             returning D (n, n) and ``state_dependent`` (bool); see
-            :mod:`ej_drake.controllers.keppler_damping`.
+            :mod:`ej_drake.controllers.keppler.damping`.
         tol, max_iter: fixed-point tolerance (rad, max-norm) and iteration cap.
         t: time, only for the error message.
         tau_ext: None (footnote 6 with tau_ext = 0: the controller does not measure

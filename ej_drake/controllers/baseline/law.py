@@ -25,7 +25,7 @@ from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers.base import declare_contract_ports
-from ej_drake.controllers.baseline_numba import motor_pd_step
+from ej_drake.controllers.baseline.compiled import motor_pd_step
 from ej_drake.dynamics import gravity
 from ej_drake.scalars import SCALARS
 

@@ -427,7 +427,7 @@ def OttComplianceController_(T):
             else:
                 self._set_point = task.default_set_point.copy()
             if assumptions is None and not config.reference and len(task.passive):
-                from ej_drake.controllers.ott_assumptions import check_assumptions
+                from ej_drake.controllers.ott.assumptions import check_assumptions
 
                 assumptions = check_assumptions(
                     OttTask(model, config.frame, config.task, model.plant.ToAutoDiffXd()),
@@ -435,7 +435,7 @@ def OttComplianceController_(T):
                     samples=config.assumption_samples,
                 )
                 if not assumptions.holds and not config.override_assumptions:
-                    from ej_drake.controllers.ott_assumptions import AssumptionError
+                    from ej_drake.controllers.ott.assumptions import AssumptionError
 
                     raise AssumptionError(assumptions.message(model.robot.name), report=assumptions)
             self.assumptions = assumptions

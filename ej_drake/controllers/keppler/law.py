@@ -2,7 +2,7 @@
 tracking and damping assignment for robots with nonlinear elastic joints.
 
 The control law, Keppler (17)-(20), on the new motor coordinates eta of (7)
-(:mod:`ej_drake.controllers.keppler_eta`):
+(:mod:`ej_drake.controllers.keppler.eta`):
 
     u     = u-ddot + u-dot + u-bar (+ motor friction compensation)       Keppler (17)
     u-ddot = B a_dot                                                     Keppler (18)
@@ -23,7 +23,7 @@ unmodelled friction as its main tracking error source).
 Damping (``damping``): ``"modal"`` (Keppler (38)-(40), xi_d, xi_kd; D is
 state dependent, Keppler Remark 1: its stability is shown only experimentally)
 or ``"constant"`` (D = diag(d), K_D = diag(kd), the case of Keppler Prop. 1-2).
-See :mod:`ej_drake.controllers.keppler_damping`.
+See :mod:`ej_drake.controllers.keppler.damping`.
 
 Refused with ValueError: robots that are not all elastic (every measured joint
 !Elastic), springs violating Keppler Ass. 1 (kappa <= 0 on the working range,
@@ -54,7 +54,7 @@ tau_ext and tau_ext_dot: qdd, q3 = forward_dynamics_derivatives(q, qd, psi + r,
 kappa (theta_dot - qd) + r_rate).
 
 Float scalars with cubic-polynomial springs (all shipped ones) run the
-compiled kernel of :mod:`ej_drake.controllers.keppler_fast` (same maths, tested
+compiled kernel of :mod:`ej_drake.controllers.keppler.compiled` (same maths, tested
 against :func:`keppler_torque`; about 20 us per step on the 4-DoF arm,
 ``benchmarks/bench_keppler.py``); AutoDiffXd and the audits use the generic
 path below.
@@ -71,8 +71,8 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers.base import declare_contract_ports, read_only
-from ej_drake.controllers.keppler_damping import ConstantDamping, ModalDamping
-from ej_drake.controllers.keppler_eta import keppler_terms
+from ej_drake.controllers.keppler.damping import ConstantDamping, ModalDamping
+from ej_drake.controllers.keppler.eta import keppler_terms
 from ej_drake.errors import ScenarioError
 from ej_drake.scalars import SCALARS
 from ej_drake.springs.motor_side import smoothed_friction
@@ -193,7 +193,7 @@ def keppler_torque(
     tau_ext=None,
 ):
     """(u, terms, K_D): Keppler (17)-(20) at measured state x and desired (any scalar).
-    tau_ext: see :func:`ej_drake.controllers.keppler_eta.keppler_terms` (audits)."""
+    tau_ext: see :func:`ej_drake.controllers.keppler.eta.keppler_terms` (audits)."""
     q, theta, qd, theta_dot = model.split_measured(x)
     des = model.split_desired(desired)
     terms = keppler_terms(
@@ -209,7 +209,7 @@ def keppler_torque(
         t=t,
         tau_ext=tau_ext,
     )
-    from ej_drake.controllers.keppler_eta import values
+    from ej_drake.controllers.keppler.eta import values
 
     if damping.state_dependent:
         KD = damping.motor_damping(
@@ -287,7 +287,7 @@ def KepplerController_(T):
             )
             self._fast = None
             if T is float:  # compiled path (keppler_fast), tested against the generic one
-                from ej_drake.controllers.keppler_fast import FastKeppler
+                from ej_drake.controllers.keppler.compiled import FastKeppler
 
                 try:
                     self._fast = FastKeppler(
@@ -338,8 +338,8 @@ def KepplerController_(T):
         @property
         def damping(self):
             """The damping design of Keppler (19)-(20), (38)-(40): a
-            :class:`~ej_drake.controllers.keppler_damping.ModalDamping` or
-            :class:`~ej_drake.controllers.keppler_damping.ConstantDamping` (D and K_D in
+            :class:`~ej_drake.controllers.keppler.damping.ModalDamping` or
+            :class:`~ej_drake.controllers.keppler.damping.ConstantDamping` (D and K_D in
             Nms/rad), the object :func:`keppler_torque` takes."""
             return self._damping
 
