@@ -1,5 +1,5 @@
 # Keppler controller holding the impact posture of Fig. 5 (no impact in this file;
-# the 3 kg rope pendulum is added by ej_drake.experiments.keppler).
+# the 3 kg rope pendulum is in keppler_impact.yaml).
 description: "Keppler hold posture (Fig. 5 set-up without the pendulum), modal damping"
 robot: hand_arm
 trajectory: !Hold {positions: [0.3, 0.2, 0.0, 1.3]}

@@ -168,7 +168,14 @@ def _spec_types():
     from ej_drake.estimation.momentum_observer import MomentumObserverSpec
     from ej_drake.estimation.noise import SensorNoise
     from ej_drake.robot import Payload
+    from ej_drake.scenario.disturbance import (
+        EndEffectorTorque,
+        RandomSmoothTorque,
+        TorqueStep,
+        TorqueSteps,
+    )
     from ej_drake.scenario.driver import Lcm
+    from ej_drake.scenario.environment import Obstacle, RopePendulum
     from ej_drake.scenario.schema import CheckSpec, Divergence, Scenario
     from ej_drake.sweep.spec import Axis, Case, Pendulum, Sample, Sweep
     from ej_drake.trajectories import FilteredStep, Hold, ViaPoints, ViaPointsFile
@@ -179,6 +186,12 @@ def _spec_types():
         Divergence,
         CheckSpec,
         Lcm,
+        RopePendulum,
+        Obstacle,
+        EndEffectorTorque,
+        RandomSmoothTorque,
+        TorqueSteps,
+        TorqueStep,
         MotorPd,
         KepplerPb,
         OttCompliance,

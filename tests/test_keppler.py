@@ -353,7 +353,7 @@ def test_impact_settling_time_of_a_known_decay():
     the band (inf)."""
     from types import SimpleNamespace
 
-    from ej_drake.papers.keppler.experiment import impact_settling
+    from ej_drake.analysis.contact import impact_settling
 
     dt = 1e-4
     t = np.arange(0.0, 2.0 + dt / 2, dt)

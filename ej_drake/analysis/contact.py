@@ -16,6 +16,10 @@
   the signal held at its interval means (what the sampled observer computes).
 * :func:`detection_time`: the first sample where any joint's residual exceeds
   its threshold.
+* :func:`logged_contact`, :func:`contact_episodes`, :func:`impact_settling` and
+  :func:`settling_time`: whether the robot touches anything at each logged
+  sample, the contact episodes, and how an impact settles (a run of a scenario
+  with an ``environment``, e.g. the rope pendulum of Keppler's Fig. 5).
 
 Samples are rows (N, n); times in s, torques in Nm.
 """
@@ -27,13 +31,17 @@ from typing import Optional
 import numpy as np
 
 __all__ = [
+    "contact_episodes",
     "contact_joint_torques",
     "detection_time",
     "distance_to",
     "first_contact",
     "first_order_filter",
+    "impact_settling",
+    "logged_contact",
     "robot_contact_torque",
     "sampled_filter",
+    "settling_time",
 ]
 
 
@@ -126,3 +134,60 @@ def detection_time(t, r, threshold) -> Optional[float]:
     over = np.any(np.abs(np.asarray(r)) > np.asarray(threshold, float), axis=1)
     hit = np.nonzero(over)[0]
     return float(t[hit[0]]) if hit.size else None
+
+
+def logged_contact(built, context) -> np.ndarray:
+    """(N,) bool: whether Drake's contact results of the run's plant have any point
+    pair at each logged sample of the run ended at root ``context``."""
+    mbp = built.plant.plant
+    pc = mbp.GetMyMutableContextFromRoot(built.diagram.CreateDefaultContext())
+    full = built.log_data("state", context)[1]
+    contact = np.zeros(len(full), bool)
+    port = mbp.get_contact_results_output_port()
+    for k in range(len(full)):
+        mbp.SetPositionsAndVelocities(pc, built.plant.multibody_state(full[k]))
+        contact[k] = port.Eval(pc).num_point_pair_contacts() > 0
+    return contact
+
+
+def contact_episodes(t, contact) -> list:
+    """[(t_start, t_end)] of the runs of logged samples with a contact."""
+    eps, start = [], None
+    for k, c in enumerate(contact):
+        if c and start is None:
+            start = t[k]
+        if not c and start is not None:
+            eps.append((float(start), float(t[k - 1])))
+            start = None
+    if start is not None:
+        eps.append((float(start), float(t[-1])))
+    return eps
+
+
+def impact_settling(log, episodes, band_deg: float = 1.0):
+    """(settling time s, impact time s, peak link error after the impact deg) of an
+    impact run: the time from the first contact to the last sample with any link
+    error outside +-band_deg before the next contact (or the end of the log); inf
+    if still outside then. (nan, nan, nan) without contact."""
+    if not episodes:
+        return float("nan"), float("nan"), float("nan")
+    t_imp = episodes[0][0]
+    t_next = episodes[1][0] if len(episodes) > 1 else None
+    win = log.t >= t_imp
+    peak = float(np.degrees(np.abs(log.error[win])).max())
+    return settling_time(log, t_imp, t_next, band_deg), float(t_imp), peak
+
+
+def settling_time(log, t_imp, t_end=None, band_deg: float = 1.0) -> float:
+    """Time after t_imp of the last sample outside the band before t_end (the next
+    impact or the end of the log); inf if still outside at t_end."""
+    t_end = log.t[-1] if t_end is None else t_end
+    err = np.degrees(np.abs(log.error)).max(axis=1)
+    window = (log.t >= t_imp) & (log.t <= t_end)
+    outside = window & (err > band_deg)
+    if not np.any(outside):
+        return 0.0
+    last = log.t[outside][-1]
+    if last >= log.t[window][-1] - 1e-9:
+        return float("inf")
+    return float(last - t_imp)

@@ -251,11 +251,24 @@ def build_scenario(
     if plant_stand_in is not None:
         plant = plant_stand_in(robot, loaded, period)
     else:
+        if add_environment is None and loaded.scenario.environment is not None:
+            add_environment = scenario_environment(loaded, robot)
         plant = make_scenario_plant(loaded, robot, period, add_environment)
     builder.AddSystem(plant.diagram)
     built = wire_scenario(
         builder, loaded, plant, ctrl_robot, period, controller=controller, duration=duration
     )
+    if loaded.scenario.external_torque is not None:
+        from ej_drake.scenario.disturbance import add_external_torque
+
+        with section(loaded, "external_torque"):
+            add_external_torque(
+                builder,
+                built,
+                loaded.scenario.external_torque,
+                built.controller_model,
+                loaded.scenario.duration if duration is None else duration,
+            )
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
 
@@ -269,6 +282,39 @@ def build_scenario(
     diagram.set_name(loaded.name)
     built.diagram = diagram
     return built
+
+
+def scenario_environment(loaded: LoadedScenario, robot: Robot):
+    """The ``add_environment`` callback of the scenario's ``environment`` entry
+    (:mod:`ej_drake.scenario.environment`): a rope pendulum's pivot is its own
+    ``pivot`` or placed from the target point with the robot at q_d(0)."""
+    from ej_drake.scenario.environment import (
+        RopePendulum,
+        environment_hook,
+        rope_pivot,
+        target_position,
+    )
+
+    env = loaded.scenario.environment
+    if not isinstance(env, RopePendulum):
+        return environment_hook(env, None)
+    pivot = np.asarray(env.pivot, float)
+    if not len(pivot):
+        model = ControllerModel.from_robot(robot)
+        sc = loaded.scenario
+        with section(loaded, "trajectory"):
+            source, _ = make_trajectory_source(
+                sc.trajectory, model.layout.n_measured, base_dir=loaded.base_dir
+            )
+        ctx = source.CreateDefaultContext()
+        ctx.SetTime(float(sc.simulator.start_time))
+        q_d = np.asarray(source.GetOutputPort("desired").Eval(ctx), float)
+        q = np.zeros(model.plant.num_positions())
+        q[model.layout.q_start] = model.full_q(q_d[: model.layout.n_measured])
+        with section(loaded, "environment.target_body"):
+            p = target_position(env, model.plant, q)
+        pivot = rope_pivot(env, p)
+    return environment_hook(env, pivot)
 
 
 def make_scenario_plant(loaded: LoadedScenario, robot: Robot, period: float, add_environment=None):

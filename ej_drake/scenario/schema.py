@@ -19,7 +19,9 @@ from ej_drake.estimation.kalman import KinematicKalman
 from ej_drake.estimation.momentum_observer import MomentumObserverSpec
 from ej_drake.estimation.noise import SensorNoise
 from ej_drake.robot import Payload
+from ej_drake.scenario.disturbance import ExternalTorqueSpec, check_external_torque
 from ej_drake.scenario.driver import Lcm, check_driver
+from ej_drake.scenario.environment import EnvironmentSpec, check_environment
 from ej_drake.trajectories import TrajectorySpec, default_trajectory
 from ej_drake.typed_yaml import load_typed
 
@@ -117,6 +119,13 @@ class Scenario:
     # --- end momentum observer ---
     # Gaussian noise added to measured_state (seen by controller and estimator).
     sensor_noise: Optional[SensorNoise] = None
+    # Bodies around the robot (ej_drake/scenario/environment.py): e.g. the rope
+    # pendulum of Keppler's impact test, !RopePendulum {mass: 3.0}. None: nothing.
+    environment: Optional[EnvironmentSpec] = None
+    # An external torque on the plant's external_torque input
+    # (ej_drake/scenario/disturbance.py): !EndEffectorTorque, !RandomSmoothTorque or
+    # !TorqueSteps. None: none (an experiment's extra hook may add one).
+    external_torque: Optional[ExternalTorqueSpec] = None
     # Control period (s): 0 = continuous control, > 0 = sampled (held between samples).
     control_period: float = 0.001
     # The simulated plant: "continuous" (Drake's error-controlled integrators; the
@@ -383,6 +392,8 @@ def check_scenario(scenario: Scenario, where) -> None:
         from ej_drake.estimation.kalman import check_kalman
 
         _section(check_kalman, sc.estimator, where=where, key="estimator")
+    check_environment(sc.environment, where)
+    check_external_torque(sc.external_torque, where)
     check_driver(sc.driver, where)
 
 

@@ -49,7 +49,7 @@ def _impact_metric(index):
     """(settling time, impact time, peak error) entry ``index`` of the impact run."""
 
     def fn(run, plan):
-        from ej_drake.papers.keppler.experiment import impact_settling
+        from ej_drake.analysis.contact import impact_settling
 
         return impact_settling(
             run.log, run.episodes or [], band_deg=math.degrees(plan.settling_band)

@@ -132,9 +132,18 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
 
     sc = loaded.scenario
     if pendulum is not None:
-        from ej_drake.papers.keppler.experiment import impact_run
+        # The impact test of Keppler's Fig. 5: the scenario's environment key.
+        from ej_drake.analysis.contact import contact_episodes, logged_contact
+        from ej_drake.scenario.changes import with_changes
+        from ej_drake.scenario.environment import RopePendulum
+        from ej_drake.scenario.run import advance
 
-        log, episodes, built = impact_run(loaded, T=sc.duration, mass=pendulum.mass)
+        if sc.environment is None:
+            loaded = with_changes(loaded, environment=RopePendulum(mass=float(pendulum.mass)))
+        built = build_scenario(loaded)
+        _, ctx, wall = advance(built, sc.duration)
+        log = collect_log(built, ctx, wall)
+        episodes = contact_episodes(log.t, logged_contact(built, ctx))
         div, why = _diverged_log(log, plan.diverged_error)
         return PointRun(built, log, div, why, False, episodes)
     built = build_scenario(loaded)

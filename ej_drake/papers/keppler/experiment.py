@@ -36,6 +36,7 @@ from typing import List
 import numpy as np
 from pydrake.systems.primitives import VectorLogSink
 
+from ej_drake.analysis.contact import contact_episodes, logged_contact, settling_time
 from ej_drake.analysis.keppler_audit import lyapunov, lyapunov_rate, residual_link
 from ej_drake.controllers.keppler import keppler_torque
 from ej_drake.papers.claims import Claim, all_of, at_least, at_most, decreasing
@@ -46,16 +47,14 @@ from ej_drake.papers.keppler.setup import (
     PEND_MASS,
     PEND_RADIUS,
     ROPE,
-    hand_position,
     hold_traj,
-    impact_environment,
-    impact_geometry,
     passivity_run,
     run_with_probe,
 )
 from ej_drake.papers.paper import ReplaySpec
 from ej_drake.scenario.builder import build_scenario
 from ej_drake.scenario.changes import with_changes
+from ej_drake.scenario.environment import RopePendulum
 
 __all__ = ["run_keppler"]
 
@@ -69,66 +68,13 @@ def _impact_run(name, T=2.0, plant="continuous"):
 def impact_run(loaded, T=2.0, mass: float = PEND_MASS):
     """(log, contact episodes [(t_start, t_end)], built) of a scenario on hand_arm
     holding the Fig. 5 posture while the rope pendulum (``mass`` kg) swings into
-    its hand, simulated for T s (robustness sweeps vary the mass)."""
-    from ej_drake.controllers.model import ControllerModel
-
-    pivot = impact_geometry(hand_position(ControllerModel.from_robot("hand_arm")))
-    env = impact_environment(pivot, mass)
-
-    built = build_scenario(loaded, add_environment=env)
+    its hand, simulated for T s: the scenario with ``environment: !RopePendulum``
+    (:mod:`ej_drake.scenario.environment`, placed from q_d(0)), unless it has one."""
+    if loaded.scenario.environment is None:
+        loaded = with_changes(loaded, environment=RopePendulum(mass=float(mass)))
+    built = build_scenario(loaded)
     log, _, ctx = run_with_probe(built, T, T, None)
-    # Contact episodes from Drake's contact results at every logged sample.
-    mbp = built.plant.plant
-    pc = mbp.GetMyMutableContextFromRoot(built.diagram.CreateDefaultContext())
-    full = built.log_data("state", ctx)[1]
-    contact = np.zeros(len(log.t), bool)
-    for k in range(len(log.t)):
-        mbp.SetPositionsAndVelocities(pc, built.plant.multibody_state(full[k]))
-        contact[k] = mbp.get_contact_results_output_port().Eval(pc).num_point_pair_contacts() > 0
-    return log, _contact_episodes(log.t, contact), built
-
-
-def _contact_episodes(t, contact):
-    """[(t_start, t_end)] of the runs of logged samples with a contact."""
-    eps, start = [], None
-    for k, c in enumerate(contact):
-        if c and start is None:
-            start = t[k]
-        if not c and start is not None:
-            eps.append((float(start), float(t[k - 1])))
-            start = None
-    if start is not None:
-        eps.append((float(start), float(t[-1])))
-    return eps
-
-
-def impact_settling(log, episodes, band_deg: float = 1.0):
-    """(settling time s, impact time s, peak link error after the impact deg) of an
-    impact run: the time from the first contact to the last sample with any link
-    error outside +-band_deg before the next contact (or the end of the log); inf
-    if still outside then. (nan, nan, nan) without contact."""
-    if not episodes:
-        return float("nan"), float("nan"), float("nan")
-    t_imp = episodes[0][0]
-    t_next = episodes[1][0] if len(episodes) > 1 else None
-    win = log.t >= t_imp
-    peak = float(np.degrees(np.abs(log.error[win])).max())
-    return _settle(log, t_imp, t_next, band_deg), float(t_imp), peak
-
-
-def _settle(log, t_imp, t_end=None, band_deg=1.0):
-    """Time after t_imp of the last sample outside the band before t_end (the next
-    impact or the end of the log); inf if still outside at t_end."""
-    t_end = log.t[-1] if t_end is None else t_end
-    err = np.degrees(np.abs(log.error)).max(axis=1)
-    window = (log.t >= t_imp) & (log.t <= t_end)
-    outside = window & (err > band_deg)
-    if not np.any(outside):
-        return 0.0
-    last = log.t[outside][-1]
-    if last >= log.t[window][-1] - 1e-9:
-        return float("inf")
-    return float(last - t_imp)
+    return log, contact_episodes(log.t, logged_contact(built, ctx)), built
 
 
 def run_keppler(out, progress=True) -> List[Claim]:
@@ -248,7 +194,7 @@ def run_keppler(out, progress=True) -> List[Claim]:
             return float("nan"), None, float("nan"), "no contact"
         t_imp = eps[0][0]
         t_next = eps[1][0] if len(eps) > 1 else None
-        s_ = _settle(log, t_imp, t_next)
+        s_ = settling_time(log, t_imp, t_next)
         win = log.t >= t_imp
         peak = float(np.degrees(np.abs(log.error[win])).max())
         txt = (

@@ -9,15 +9,18 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.geometry import ProximityProperties, Sphere
-from pydrake.math import RigidTransform
-from pydrake.multibody.tree import RevoluteJoint, SpatialInertia
 from pydrake.systems.primitives import Sine
 
 from ej_drake.analysis.keppler_audit import closed_loop_point, storage_along_plant
 from ej_drake.controllers.keppler import keppler_torque
 from ej_drake.scenario.builder import build_scenario
 from ej_drake.scenario.changes import with_changes
+from ej_drake.scenario.environment import (
+    RopePendulum,
+    environment_hook,
+    rope_pivot,
+    target_position,
+)
 from ej_drake.scenario.run import advance, collect_log
 
 __all__ = [
@@ -40,7 +43,8 @@ __all__ = [
 ]
 
 HOLD = np.array([0.3, 0.2, 0.0, 1.3])
-PEND_MASS, PEND_RADIUS, ROPE, RELEASE = 3.0, 0.06, 0.6, np.radians(45.0)
+PEND_MASS, PEND_RADIUS, ROPE = RopePendulum().mass, RopePendulum().radius, RopePendulum().rope
+RELEASE = np.radians(RopePendulum().release_deg)
 
 
 def run_with_probe(built, T, probe_dt, probe, controller_log=False):
@@ -61,18 +65,17 @@ def run_with_probe(built, T, probe_dt, probe, controller_log=False):
 
 
 def hand_position(model):
-    plant = model.plant
-    ctx = plant.CreateDefaultContext()
-    plant.SetPositions(ctx, HOLD)
-    X = plant.GetBodyByName("forearm").EvalPoseInWorld(ctx)
-    return X.multiply(np.array([0.0, 0.0, -0.30]))
+    """The hand's centre (world, m) at the hold posture: the rope pendulum's target
+    (:class:`~ej_drake.scenario.environment.RopePendulum`'s default)."""
+    return target_position(RopePendulum(), model.plant, HOLD)
 
 
-HAND_RADIUS = 0.06  # the hand's collision sphere (hand_arm.urdf)
+_PENDULUM = RopePendulum()
+HAND_RADIUS = _PENDULUM.target_radius  # the hand's collision sphere (hand_arm.urdf)
 # Drake point contact (Hunt-Crossley): the pendulum's and the arm's geometries each
 # 4e5 N/m, 0.2 s/m (hand_arm.urdf), i.e. 2e5 N/m and 0.2 s/m combined.
-CONTACT_STIFFNESS, CONTACT_DISSIPATION = 4.0e5, 0.2
-HIT_ANGLE = np.radians(-25.0)  # rope angle at first touch (released from +45 deg)
+CONTACT_STIFFNESS, CONTACT_DISSIPATION = _PENDULUM.contact_stiffness, _PENDULUM.contact_dissipation
+HIT_ANGLE = np.radians(_PENDULUM.hit_angle_deg)  # rope angle at first touch
 
 
 def rope_angle_position(pivot, a):
@@ -81,68 +84,16 @@ def rope_angle_position(pivot, a):
 
 
 def impact_geometry(p_hand):
-    """Pivot of the rope pendulum for the hand centre p_hand (world).
-
-    The pendulum swings in the world y-z plane through the hand centre. Released at
-    +45 deg (sphere on the +y side), it passes its lowest point and touches the
-    hand on the way up at HIT_ANGLE = -25 deg, head on (the centre line along the
-    sphere's velocity), then bounces back. Its rest position (rope vertical) is
-    clear of the hand, so it does not keep pressing on it after the hit."""
-    t_hit = -np.array([0.0, np.cos(HIT_ANGLE), np.sin(HIT_ANGLE)])  # velocity direction
-    p_sphere = p_hand - (HAND_RADIUS + PEND_RADIUS) * t_hit
-    return p_sphere - ROPE * np.array([0.0, np.sin(HIT_ANGLE), -np.cos(HIT_ANGLE)])
+    """Pivot of the rope pendulum for the hand centre p_hand (world):
+    :func:`ej_drake.scenario.environment.rope_pivot` of the default pendulum
+    (released at +45 deg, touching head on at -25 deg)."""
+    return rope_pivot(_PENDULUM, p_hand)
 
 
 def impact_environment(pivot, mass: float = PEND_MASS):
-    """add_environment callback: Drake point contact and the rope pendulum (a sphere
-    of ``mass`` kg, 3 by default, on a rigid 0.6 m rope, revolute joint 'rope' about
-    world x at pivot, default angle +45 deg)."""
-    from pydrake.geometry import AddContactMaterial, Cylinder
-    from pydrake.multibody.plant import ContactModel, CoulombFriction
-    from pydrake.multibody.tree import FixedOffsetFrame
-
-    def env(plant):
-        plant.set_contact_model(ContactModel.kPoint)
-        F = plant.AddFrame(
-            FixedOffsetFrame("rope_pivot", plant.world_frame(), RigidTransform(pivot))
-        )
-        # Sphere centre at [0, 0, -ROPE] in the body frame (origin at the pivot).
-        inst = plant.AddModelInstance("rope_pendulum")
-        body = plant.AddRigidBody(
-            "rope_pendulum",
-            inst,
-            SpatialInertia.SolidSphereWithMass(float(mass), PEND_RADIUS).Shift([0.0, 0.0, ROPE]),
-        )  # about the pivot: CoM at -ROPE
-        j = plant.AddJoint(RevoluteJoint("rope", F, body.body_frame(), [1.0, 0.0, 0.0]))
-        j.set_default_angle(RELEASE)  # sphere on the +y side
-        props = ProximityProperties()
-        AddContactMaterial(
-            dissipation=CONTACT_DISSIPATION,
-            point_stiffness=CONTACT_STIFFNESS,
-            friction=CoulombFriction(0.5, 0.5),
-            properties=props,
-        )
-        plant.RegisterCollisionGeometry(
-            body, RigidTransform([0.0, 0.0, -ROPE]), Sphere(PEND_RADIUS), "pendulum_sphere", props
-        )
-        plant.RegisterVisualGeometry(
-            body,
-            RigidTransform([0.0, 0.0, -ROPE]),
-            Sphere(PEND_RADIUS),
-            "pendulum_visual",
-            np.array([0.8, 0.2, 0.2, 1.0]),
-        )
-        # The rope, pivot to sphere: drawn only (no mass, no collision geometry).
-        rope = ROPE - PEND_RADIUS
-        plant.RegisterVisualGeometry(
-            body,
-            RigidTransform([0.0, 0.0, -rope / 2]),
-            Cylinder(0.006, rope),
-            "rope_visual",
-            np.array([0.95, 0.8, 0.15, 1.0]),
-        )
-
-    return env
+    """add_environment callback of the rope pendulum (``mass`` kg) at ``pivot``:
+    :func:`ej_drake.scenario.environment.environment_hook`."""
+    return environment_hook(dataclasses.replace(_PENDULUM, mass=float(mass)), pivot)
 
 
 def hold_traj():

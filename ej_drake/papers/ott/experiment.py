@@ -36,6 +36,11 @@ from ej_drake.papers.ott.figures import figures
 from ej_drake.papers.ott.setup import EE_TORQUE, PAPER_STIFFNESS_DEFLECTION, OttRun
 from ej_drake.papers.paper import ReplaySpec
 from ej_drake.scenario.changes import with_changes
+from ej_drake.scenario.disturbance import (
+    EndEffectorTorque,
+    RandomSmoothTorque,
+    external_torque_function,
+)
 
 PAPER = "ott"
 #: Seed and size of the random smooth tau_ext of the passivity run.
@@ -52,55 +57,32 @@ TORQUES = {
 }
 
 
-def ee_torque_map(controller) -> np.ndarray:
-    """Generalized force (n) of a unit end-effector torque about the plane normal:
-    J_angle^T (Ott (2) with F_ext = (0, 0, 1)); constant for a planar arm."""
-    task = controller.task
-    q = task.model.plant.GetPositions(task.model.plant.CreateDefaultContext())
-    _, J, _ = task.evaluate(q, task.default_set_point)
-    return np.array(J[2], float)
-
-
-def _add_ee_torque(magnitude: float, t0: float = 0.0):
-    """``extra`` hook: a filtered step 0 -> magnitude (Nm) through 1/(s^2+2s+1) at t0,
-    mapped by J_angle^T into the plant's external_torque."""
-    from pydrake.systems.primitives import MatrixGain
-
-    from ej_drake.trajectories.filters import FilteredStepSource
-
-    def extra(builder, built):
-        src = builder.AddNamedSystem("ee_torque", FilteredStepSource([0.0], [magnitude], t0))
-        D = np.zeros((built.plant.layout.n, 5))
-        D[:, 0] = ee_torque_map(built.controller)
-        gain = builder.AddNamedSystem("ee_torque_map", MatrixGain(D))
-        builder.Connect(src.get_output_port(), gain.get_input_port())
-        builder.Connect(gain.get_output_port(), built.plant.diagram.GetInputPort("external_torque"))
-
-    return extra
-
-
-def random_torque_trajectory(n: int, duration: float, seed: int = PASSIVITY_SEED):
-    """Seeded smooth random tau_ext(t) (n x 1 cubic spline, C^2, zero at both ends)."""
-    from pydrake.trajectories import PiecewisePolynomial
-
-    rng = np.random.default_rng(seed)
-    times = np.arange(0.0, duration + 1e-12, PASSIVITY_KNOT_SPACING)
-    amp = PASSIVITY_AMPLITUDE[:n] if n <= len(PASSIVITY_AMPLITUDE) else np.ones(n)
-    values = amp[:, None] * rng.uniform(-1.0, 1.0, (n, len(times)))
-    values[:, 0] = values[:, -1] = 0.0
-    return PiecewisePolynomial.CubicWithContinuousSecondDerivatives(
-        times, values, np.zeros(n), np.zeros(n)
+def ee_torque(controller) -> EndEffectorTorque:
+    """The 5 Nm end-effector torque of Figs. 8-9 as a scenario entry: about the
+    plane normal (the task's angle axis; the arm's joints turn about world -y), on
+    the controller's task frame, through 1/(s^2 + 2 s + 1) from t = 0."""
+    return EndEffectorTorque(
+        magnitude=EE_TORQUE, start=0.0, frame=controller.task.frame_name, axis=[0.0, -1.0, 0.0]
     )
 
 
-def _add_trajectory_torque(pp):
-    from pydrake.systems.primitives import TrajectorySource
+def random_torque(n: int) -> RandomSmoothTorque:
+    """The seeded smooth random tau_ext of the passivity run on n joints (cubic
+    spline through knots every PASSIVITY_KNOT_SPACING s, zero at both ends)."""
+    amp = PASSIVITY_AMPLITUDE[:n] if n <= len(PASSIVITY_AMPLITUDE) else np.ones(n)
+    return RandomSmoothTorque(
+        seed=PASSIVITY_SEED, knot_spacing=PASSIVITY_KNOT_SPACING, amplitude=[float(a) for a in amp]
+    )
 
-    def extra(builder, built):
-        src = builder.AddNamedSystem("random_torque", TrajectorySource(pp))
-        builder.Connect(src.get_output_port(), built.plant.diagram.GetInputPort("external_torque"))
 
-    return extra
+def _tau_ext(loaded):
+    """tau_ext(t) of the scenario's external_torque entry (for the post-processing)."""
+    from ej_drake.controllers.model import ControllerModel
+    from ej_drake.scenario.builder import scenario_robots
+
+    model = ControllerModel.from_robot(scenario_robots(loaded)[1])
+    sc = loaded.scenario
+    return external_torque_function(sc.external_torque, model, sc.duration)
 
 
 def _simulate(key: str, loaded, extra=None, tau_ext=None, say=None) -> OttRun:
@@ -290,31 +272,21 @@ def run_ott(out: Path, progress=True) -> List[Claim]:
     for k, name in TORQUES.items():
         m = moves[k]
         q_final = list(map(float, m.log.q[-1, m.log.measured]))
-        loaded = with_changes(name, initial_offset=q_final)
-        tau_map = ee_torque_map(m.built.controller)
-        from ej_drake.trajectories.filters import second_order_step_response
-
-        def tau_fn(t, tau_map=tau_map):
-            return EE_TORQUE * float(second_order_step_response(t)[0]) * tau_map
-
-        torques[k] = _simulate(
-            f"torque/{k}", loaded, extra=_add_ee_torque(EE_TORQUE), tau_ext=tau_fn, say=say
-        )
+        spec = ee_torque(m.built.controller)
+        loaded = with_changes(name, initial_offset=q_final, external_torque=spec)
+        torques[k] = _simulate(f"torque/{k}", loaded, tau_ext=_tau_ext(loaded), say=say)
     say("ott: passivity under a random smooth tau_ext")
     m5 = moves["5iter"]
     q5 = list(map(float, m5.log.q[-1, m5.log.measured]))
     n = m5.built.plant.layout.n
-    pp = random_torque_trajectory(n, PASSIVITY_DURATION)
     pas_loaded = with_changes(
-        "ott_torque_5iter", initial_offset=q5, duration=PASSIVITY_DURATION, log_period=0.002
+        "ott_torque_5iter",
+        initial_offset=q5,
+        duration=PASSIVITY_DURATION,
+        log_period=0.002,
+        external_torque=random_torque(n),
     )
-    pas = _simulate(
-        "passivity/5iter",
-        pas_loaded,
-        extra=_add_trajectory_torque(pp),
-        tau_ext=lambda t: pp.value(t).ravel(),
-        say=say,
-    )
+    pas = _simulate("passivity/5iter", pas_loaded, tau_ext=_tau_ext(pas_loaded), say=say)
     S = storage_function(pas)
     say("ott: exact equilibria and linearization")
     eq = {f"move/{k}": exact_equilibrium(r) for k, r in moves.items()}

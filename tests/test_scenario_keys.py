@@ -1,0 +1,195 @@
+"""The scenario describes the whole experiment: the ``environment`` key (a rope
+pendulum or an obstacle to hit) and the ``external_torque`` key (a filtered
+end-effector torque, a seeded random smooth torque, steps), each equal to the
+hand-wired construction the papers used before, and refused in one line when bad."""
+
+import numpy as np
+import pytest
+from pydrake.systems.primitives import MatrixGain
+
+from ej_drake.analysis.contact import contact_episodes, logged_contact
+from ej_drake.errors import ScenarioError
+from ej_drake.scenario import build_scenario, load_scenario, with_changes
+from ej_drake.scenario.disturbance import (
+    EndEffectorTorque,
+    RandomSmoothTorque,
+    TorqueStep,
+    TorqueSteps,
+    external_torque_function,
+)
+from ej_drake.scenario.environment import Obstacle, RopePendulum, environment_hook, rope_pivot
+from ej_drake.scenario.run import advance, collect_log
+from ej_drake.trajectories.filters import FilteredStepSource
+
+
+def _run(built, T):
+    _, ctx, wall = advance(built, T)
+    return collect_log(built, ctx, wall), ctx
+
+
+# -- environment -----------------------------------------------------------------------
+def test_rope_pendulum_key_equals_the_hand_wired_pendulum():
+    """keppler_impact.yaml (environment: !RopePendulum) against the same scenario
+    with the pendulum added by an add_environment hook at the pivot computed by
+    hand from the hand's position at the hold posture: the same run, exactly."""
+    from ej_drake.controllers.model import ControllerModel
+
+    loaded = with_changes("keppler_impact", duration=0.8)
+    model = ControllerModel.from_robot("hand_arm")
+    ctx = model.plant.CreateDefaultContext()
+    model.plant.SetPositions(ctx, np.array([0.3, 0.2, 0.0, 1.3]))
+    hand = model.plant.GetBodyByName("forearm").EvalPoseInWorld(ctx).multiply([0, 0, -0.30])
+    env = RopePendulum()
+    by_hand = build_scenario(
+        with_changes(loaded, environment=None),
+        add_environment=environment_hook(env, rope_pivot(env, hand)),
+    )
+    by_key = build_scenario(loaded)
+    log_h, ctx_h = _run(by_hand, 0.8)
+    log_k, ctx_k = _run(by_key, 0.8)
+    assert np.array_equal(log_h.q, log_k.q) and np.array_equal(log_h.theta, log_k.theta)
+    eps = contact_episodes(log_k.t, logged_contact(by_key, ctx_k))
+    # Released at +45 deg on a 0.6 m rope, it reaches the hand after about half a
+    # swing period (pi sqrt(L/g) = 0.78 s): first touch between 0.4 and 0.7 s.
+    assert eps and 0.4 < eps[0][0] < 0.7, eps
+    assert eps == contact_episodes(log_h.t, logged_contact(by_hand, ctx_h))
+
+
+def test_obstacle_is_hit_and_bad_entries_are_refused_in_one_line():
+    """A sphere welded just touching the hand (0.5 mm overlap) under the motor PD:
+    the robot is in contact; a missing body, a non-positive mass and a 2-vector
+    position are refused naming the key."""
+    from ej_drake.controllers.model import ControllerModel
+
+    model = ControllerModel.from_robot("hand_arm")
+    ctx = model.plant.CreateDefaultContext()
+    model.plant.SetPositions(ctx, np.array([0.3, 0.2, 0.0, 1.3]))
+    hand = model.plant.GetBodyByName("forearm").EvalPoseInWorld(ctx).multiply([0, 0, -0.30])
+    above = hand + [0.0, 0.0, 0.06 + 0.05 - 0.0005]
+    loaded = with_changes(
+        "hand_arm_hold",
+        environment=Obstacle(position=list(map(float, above)), radius=0.05),
+        duration=0.05,
+    )
+    built = build_scenario(loaded)
+    log, c = _run(built, 0.05)
+    assert logged_contact(built, c).any()
+
+    with pytest.raises(ScenarioError) as e:
+        build_scenario(with_changes("keppler_impact", environment__target_body="no_such_body"))
+    assert "environment.target_body" in str(e.value) and "forearm" in str(e.value)
+    assert "\n" not in str(e.value).strip()
+    with pytest.raises(ScenarioError, match="environment.mass"):
+        with_changes("keppler_impact", environment__mass=0.0)
+    with pytest.raises(ScenarioError, match="environment.position"):
+        with_changes("keppler_hold", environment=Obstacle(position=[0.0, 1.0]))
+
+
+# -- external torque -------------------------------------------------------------------
+def _ott_torque_scenario(duration=1.0):
+    return with_changes("ott_torque_5iter", duration=duration)
+
+
+def test_end_effector_torque_key_equals_the_hand_wired_step():
+    """Ott's 5 Nm end-effector torque as a key against the hook that wired a
+    FilteredStepSource through J_angle^T by hand (the task's angle row at the
+    default configuration): the same run, exactly."""
+    loaded = _ott_torque_scenario(1.0)
+
+    def hook(builder, built):
+        task = built.controller.task
+        q = task.model.plant.GetPositions(task.model.plant.CreateDefaultContext())
+        _, J, _ = task.evaluate(q, task.default_set_point)
+        src = builder.AddSystem(FilteredStepSource([0.0], [5.0], 0.0))
+        D = np.zeros((built.plant.layout.n, 5))
+        D[:, 0] = np.array(J[2], float)
+        gain = builder.AddSystem(MatrixGain(D))
+        builder.Connect(src.get_output_port(), gain.get_input_port())
+        builder.Connect(gain.get_output_port(), built.plant.diagram.GetInputPort("external_torque"))
+
+    by_hand = build_scenario(loaded, extra=hook)
+    spec = EndEffectorTorque(magnitude=5.0, frame="ee", axis=[0.0, -1.0, 0.0])
+    by_key = build_scenario(with_changes(loaded, external_torque=spec))
+    log_h, _ = _run(by_hand, 1.0)
+    log_k, _ = _run(by_key, 1.0)
+    assert np.array_equal(log_h.q, log_k.q)
+    # The torque moved the arm (not a silent no-op): the base deflects.
+    assert np.abs(log_k.q[-1] - log_k.q[0]).max() > 1e-4
+
+
+def test_random_and_step_torques_reach_the_plant_as_their_function_says():
+    """The plant's external_torque input equals external_torque_function at sample
+    times, for a seeded random smooth torque (zero at both ends) and for steps."""
+    from ej_drake.controllers.model import ControllerModel
+
+    for spec in (
+        RandomSmoothTorque(seed=7, knot_spacing=0.1, amplitude=[2.0, 1.0, 1.0, 0.5]),
+        TorqueSteps(
+            steps=[TorqueStep(0.1, [1.0, 0.0, 0.0, 0.0]), TorqueStep(0.3, [0.0, -2.0, 0.5, 0.0])]
+        ),
+    ):
+        loaded = with_changes("hand_arm_hold", external_torque=spec, duration=0.5)
+        built = build_scenario(loaded)
+        f = external_torque_function(spec, ControllerModel.from_robot("hand_arm"), 0.5)
+        ctx = built.diagram.CreateDefaultContext()
+        port = built.plant.diagram.GetInputPort("external_torque")
+        pctx = built.plant.diagram.GetMyContextFromRoot(ctx)
+        for t in (0.0, 0.05, 0.1, 0.2, 0.3, 0.45, 0.5, 0.7):
+            ctx.SetTime(t)
+            assert np.allclose(port.Eval(pctx), f(t), atol=1e-12, rtol=0), (spec, t)
+        if isinstance(spec, RandomSmoothTorque):
+            assert np.abs(f(0.0)).max() == 0.0 and np.abs(f(0.5)).max() < 1e-12
+            assert np.abs(f(0.25)).max() > 0.01
+        else:
+            assert np.array_equal(f(0.05), np.zeros(4)) and f(0.2)[0] == 1.0 and f(0.4)[1] == -2.0
+
+
+@pytest.mark.parametrize(
+    "spec, key",
+    [
+        (EndEffectorTorque(frame=""), "external_torque.frame"),
+        (EndEffectorTorque(frame="ee", axis=[0.0, 0.0, 0.0]), "external_torque.axis"),
+        (RandomSmoothTorque(knot_spacing=0.0), "external_torque.knot_spacing"),
+        (
+            TorqueSteps(steps=[TorqueStep(0.2, [0.0] * 4), TorqueStep(0.1, [0.0] * 4)]),
+            "external_torque.steps",
+        ),
+        (TorqueSteps(steps=[]), "external_torque.steps"),
+        (
+            TorqueSteps(steps=[TorqueStep(0.1, [0.0] * 4), TorqueStep(0.2, [0.0] * 3)]),
+            "external_torque.steps",
+        ),
+    ],
+)
+def test_bad_external_torque_is_refused_naming_the_key(spec, key):
+    with pytest.raises(ScenarioError) as e:
+        with_changes("hand_arm_hold", external_torque=spec)
+    assert key in str(e.value) and "\n" not in str(e.value).strip()
+
+
+def test_wrong_joint_count_and_unknown_frame_are_refused_at_build():
+    with pytest.raises(ScenarioError) as e:
+        build_scenario(
+            with_changes(
+                "hand_arm_hold", external_torque=TorqueSteps(steps=[TorqueStep(0.1, [1.0, 2.0])])
+            )
+        )
+    assert "external_torque" in str(e.value) and "4 joints" in str(e.value)
+    with pytest.raises(ScenarioError) as e:
+        build_scenario(
+            with_changes("hand_arm_hold", external_torque=EndEffectorTorque(frame="nope"))
+        )
+    assert "nope" in str(e.value)
+
+
+def test_a_scenario_file_takes_the_keys(tmp_path):
+    """Both keys written in YAML, with their tags."""
+    text = (load_scenario("hand_arm_hold").path).read_text()
+    p = tmp_path / "s.yaml"
+    p.write_text(
+        text
+        + "\nenvironment: !Obstacle {position: [0.0, 0.5, 0.0], radius: 0.05}\n"
+        + "external_torque: !TorqueSteps {steps: [{time: 0.1, torque: [0.0, 1.0, 0.0, 0.0]}]}\n"
+    )
+    sc = load_scenario(p).scenario
+    assert isinstance(sc.environment, Obstacle) and isinstance(sc.external_torque, TorqueSteps)
