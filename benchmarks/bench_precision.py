@@ -398,7 +398,7 @@ def mujoco_arm(robot, layout) -> MujocoArm:
 def _drake_terms(plant, ctx, q, v, theta, theta_dot):
     """Drake's M, bias C v - tau_g and passive forces (springs, spring damping,
     viscous friction, joint damping) in [q; theta] order, from the continuous plant
-    (MultibodyPlant and JointSide) with u = 0."""
+    (MultibodyPlant and MotorSide) with u = 0."""
     lay = plant.layout
     n, n_e = lay.n, lay.n_elastic
     plant.set_state(ctx, q, v, theta, theta_dot)
@@ -410,8 +410,8 @@ def _drake_terms(plant, ctx, q, v, theta, theta_dot):
     M[n:, n:] = np.diag(plant.side_config.B)
     bias = np.zeros(n + n_e)
     bias[:n] = (mbp.CalcBiasTerm(pc) - mbp.CalcGravityGeneralizedForces(pc))[vi]
-    sc = plant.joint_side.GetMyContextFromRoot(ctx)
-    out = plant.joint_side.GetOutputPort("rates_and_force").Eval(sc)
+    sc = plant.motor_side.GetMyContextFromRoot(ctx)
+    out = plant.motor_side.GetOutputPort("rates_and_force").Eval(sc)
     passive = np.zeros(n + n_e)
     damping = np.array([mbp.GetJointByName(name).default_damping() for name in lay.names])
     passive[:n] = np.asarray(out[2 * n_e :])[vi] - damping * v

@@ -249,9 +249,9 @@ def test_keppler_storage_audit_passes_under_its_assumption_and_rejects_a_wrong_o
     import dataclasses
 
     from ej_drake.analysis.energy import STORAGE_FUNCTIONS
-    from ej_drake.analysis.keppler_audit import closed_loop_point
     from ej_drake.analysis.storage import keppler_storage
     from ej_drake.controllers.keppler import KepplerPb
+    from ej_drake.controllers.keppler.closed_loop import closed_loop_point
 
     S = STORAGE_FUNCTIONS[KepplerPb]
     assert S.port == "tracking_error_velocity" and S.along_trajectory

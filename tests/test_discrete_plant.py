@@ -141,7 +141,7 @@ def test_port_contract_and_rotors(robot):
     # With the C++ transmission the rotors are not plant bodies; with the Python
     # element they are, and carry no geometry.
     py = make_discrete_elastic_plant(robot, 1e-3, transmission="python")
-    if isinstance(disc.joint_side, PrimitiveTransmission):
+    if isinstance(disc.motor_side, PrimitiveTransmission):
         assert disc.rotor_instance is None and not disc.rotor_bodies
         assert disc.plant.num_positions() == cont.plant.num_positions()
     assert py.rotor_bodies and py.num_link_positions == cont.plant.num_positions()
@@ -330,7 +330,7 @@ def _expected_forces(ep, q, v, th, thd, u, ext, n_link_v):
 def _closed_form(ep, seed=12):
     """(x, u, ext, generalized force, tau_e) at a random state of a plant whose rotors
     are bodies (the Python element): :func:`_expected_forces` in the plant's order."""
-    cfg = ep.joint_side._cfgs[0]
+    cfg = ep.motor_side._cfgs[0]
     lay = ep.layout
     rng = np.random.default_rng(seed)
     x = rng.uniform(-0.3, 0.3, cfg.nq + cfg.nv)
@@ -350,7 +350,7 @@ def test_transmission_forces_closed_form(robot):
     from pydrake.autodiffutils import ExtractValue, InitializeAutoDiff
 
     ep = make_discrete_elastic_plant(robot, 1e-3, transmission="python")
-    forces = ep.joint_side
+    forces = ep.motor_side
     x, u, ext, expected, tau_e = _closed_form(ep)
     ctx = forces.CreateDefaultContext()
     forces.GetInputPort("state_and_torque").FixValue(ctx, np.concatenate([x, u]))
@@ -396,7 +396,7 @@ def test_primitive_transmission_closed_form(robot):
     from pydrake.multibody.tree import MultibodyForces
 
     ep = make_discrete_elastic_plant(robot, 1e-3)
-    assert isinstance(ep.joint_side, PrimitiveTransmission), robot
+    assert isinstance(ep.motor_side, PrimitiveTransmission), robot
     lay, spec, h = ep.layout, ep.robot.spec, ep.time_step
     rng = np.random.default_rng(12)
     nq, nv = ep.plant.num_positions(), ep.plant.num_velocities()
@@ -482,7 +482,7 @@ def test_nonlinear_springs_keep_the_python_element_and_bad_transmission_is_refus
 
     for robot in ("single_joint_fsj", "hand_arm"):  # FSJ-like springs
         assert isinstance(
-            make_discrete_elastic_plant(robot, 1e-3).joint_side, TransmissionForces
+            make_discrete_elastic_plant(robot, 1e-3).motor_side, TransmissionForces
         ), robot
     with pytest.raises(ValueError, match="'auto' or 'python'"):
         make_discrete_elastic_plant("single_joint", 1e-3, transmission="c++")

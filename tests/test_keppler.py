@@ -9,13 +9,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import InputPortSelection, OutputPortSelection
 from pydrake.systems.primitives import Linearize
 
-from ej_drake.analysis.keppler_audit import (
-    closed_loop_point,
-    desired_shift,
-    residual_link,
-    residual_motor,
-)
+from ej_drake.analysis.keppler_residuals import residual_link, residual_motor
 from ej_drake.controllers.keppler import KepplerController, KepplerPb, keppler_torque
+from ej_drake.controllers.keppler.closed_loop import closed_loop_point, desired_shift
 from ej_drake.controllers.keppler.eta import keppler_terms
 from ej_drake.controllers.model import ControllerModel
 from ej_drake.dynamics import gravity, ne_star

@@ -104,7 +104,7 @@ def test_spring_damping_dissipates_its_power():
         sim,
     )
     sim.Initialize()
-    cfg = ep.joint_side._cfg
+    cfg = ep.motor_side._cfg
     sensor = ep.diagram.GetOutputPort("spring_torque")
     dctx = ep.diagram.GetMyContextFromRoot(ctx)
 
@@ -152,7 +152,7 @@ def test_link_accelerations_match_separate_multibody_plant(name):
         ep.diagram.GetInputPort("motor_torque").FixValue(ctx, u)
         ep.diagram.GetInputPort("external_torque").FixValue(ctx, ext)
         xdot = ep.diagram.EvalTimeDerivatives(ctx).CopyToVector()
-        # Drake's diagram state order: plant [q; v], then joint_side [theta; theta_dot].
+        # Drake's diagram state order: plant [q; v], then motor_side [theta; theta_dot].
         qdd = xdot[lay.n : 2 * lay.n]
 
         ref.SetPositionsAndVelocities(rc, np.concatenate([q, v]))
@@ -278,17 +278,17 @@ def test_spec_kinds_are_what_the_models_say():
 
 
 @pytest.mark.parametrize("name", ALL_ROBOTS)
-def test_compiled_joint_side_equals_generic_path(name):
-    """The numba float path of JointSide and the generic (AutoDiffXd-capable)
+def test_compiled_motor_side_equals_generic_path(name):
+    """The numba float path of MotorSide and the generic (AutoDiffXd-capable)
     numpy path give the same motor rates and link torques."""
     ep = make_elastic_plant(name)
-    cfg = ep.joint_side._cfg
+    cfg = ep.motor_side._cfg
     assert cfg.fast is not None, f"{name}: shipped springs should take the compiled path"
     ctx = ep.diagram.CreateDefaultContext()
     lay = ep.layout
     rng = np.random.default_rng(3)
-    sc = ep.joint_side.GetMyContextFromRoot(ctx)
-    port = ep.joint_side.GetOutputPort("rates_and_force")
+    sc = ep.motor_side.GetMyContextFromRoot(ctx)
+    port = ep.motor_side.GetOutputPort("rates_and_force")
     for with_ext in (False, True):
         q = rng.uniform(-1, 1, lay.n)
         ep.set_state(

@@ -5,7 +5,7 @@ the same in their docstrings::
 
     .. pydrake_system::
 
-        name: JointSide
+        name: MotorSide
         input_ports:
         - state_and_torque
         - external_torque (optional; zero when unconnected)

@@ -253,7 +253,7 @@ def _sliding_linearization(loaded, port, context, x_eq) -> dict:
 
 def _keppler_known_torque_note(loaded, pres, tol) -> str:
     """Keppler: the same frequency test on the audit-only loop given tau_ext."""
-    from ej_drake.analysis.keppler_audit import known_torque_frequency_test
+    from ej_drake.analysis.keppler_residuals import known_torque_frequency_test
 
     k = known_torque_frequency_test(loaded, pres.normalized)
     f = pres.frequency

@@ -93,10 +93,10 @@ def continuous_state_names(diagram) -> List[str]:
         leaf_name = path.rsplit("/", 1)[-1]
         if hasattr(leaf, "GetStateNames") and hasattr(leaf, "num_multibody_states"):
             names += [f"{leaf_name}:{s}" for s in leaf.GetStateNames(False)][:nc]
-        elif leaf_name == "joint_side" and nc % 2 == 0:
+        elif leaf_name == "motor_side" and nc % 2 == 0:
             k = nc // 2
-            names += [f"joint_side:theta[{i}]" for i in range(k)]
-            names += [f"joint_side:theta_dot[{i}]" for i in range(k)]
+            names += [f"motor_side:theta[{i}]" for i in range(k)]
+            names += [f"motor_side:theta_dot[{i}]" for i in range(k)]
         else:
             names += [f"{leaf_name}[{i}]" for i in range(nc)]
     return names

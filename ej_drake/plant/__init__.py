@@ -1,6 +1,6 @@
-"""The elastic-joint plant: MultibodyPlant links + motor side (JointSide)."""
+"""The elastic-joint plant: MultibodyPlant links + motor side (MotorSide)."""
 
 from ej_drake.plant.elastic_plant import ElasticPlant, make_elastic_plant
-from ej_drake.plant.joint_side import JointSide, JointSide_, smooth_friction
+from ej_drake.plant.motor_side import MotorSide, MotorSide_, smooth_friction
 
-__all__ = ["ElasticPlant", "JointSide", "JointSide_", "make_elastic_plant", "smooth_friction"]
+__all__ = ["ElasticPlant", "MotorSide", "MotorSide_", "make_elastic_plant", "smooth_friction"]

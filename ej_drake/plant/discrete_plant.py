@@ -69,7 +69,7 @@ from pydrake.systems.primitives import (
 )
 
 from ej_drake.plant.elastic_plant import ElasticPlant, measured_selection
-from ej_drake.plant.joint_side import _JointSideConfig
+from ej_drake.plant.motor_side import MotorSideConfig
 from ej_drake.plant.transmission import (
     PrimitiveTransmission,
     TransmissionConfig,
@@ -448,7 +448,7 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
         rotor_v = [j.velocity_start() for j in rotor_joints]
         if rotor_q and (min(rotor_q) < nq - n_rot or min(rotor_v) < nv - n_rot):
             raise RuntimeError("the rotors' coordinates are not the plant's last ones")
-        side = _JointSideConfig(layout, float(robot.spec.coulomb_velocity_scale), nv)
+        side = MotorSideConfig(layout, float(robot.spec.coulomb_velocity_scale), nv)
         check_time_step(plant, layout, side, float(time_step), m_min)
         configs.append(TransmissionConfig(side, nq, nv, rotor_q, rotor_v))
         layouts.append(layout)
@@ -550,7 +550,7 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
             diagram=diagram,
             plant=plant,
             scene_graph=scene_graph,
-            joint_side=forces,
+            motor_side=forces,
             time_step=float(time_step),
             batch_index=k if batch else -1,
             **h,

@@ -1,6 +1,6 @@
-"""The elastic-joint plant: a Diagram of MultibodyPlant, SceneGraph and JointSide.
+"""The elastic-joint plant: a Diagram of MultibodyPlant, SceneGraph and MotorSide.
 
-Inside: MultibodyPlant (links, contact) <- generalized force <- JointSide (motor
+Inside: MultibodyPlant (links, contact) <- generalized force <- MotorSide (motor
 rates, springs, friction; Python, float/AutoDiffXd) <-> Integrator (C++, the
 motor state [theta; theta_dot]); measured_state is a C++ MatrixGain selection
 of [link_state; motor_state].
@@ -45,7 +45,7 @@ from pydrake.systems.primitives import (
     Multiplexer,
 )
 
-from ej_drake.plant.joint_side import JointSide, _JointSideConfig
+from ej_drake.plant.motor_side import MotorSide, MotorSideConfig
 from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
 from ej_drake.robot.model_check import check_mass_matrix
 
@@ -54,7 +54,7 @@ from ej_drake.robot.model_check import check_mass_matrix
 class ElasticPlant:
     """Handles to a built elastic-joint plant Diagram and its parts.
 
-    Continuous plant: ``joint_side`` is the JointSide and ``motor_integrator`` the
+    Continuous plant: ``motor_side`` is the MotorSide and ``motor_integrator`` the
     Integrator holding [theta; theta_dot]. Discrete plant
     (:func:`ej_drake.plant.discrete_plant.make_discrete_elastic_plant`), ``time_step``
     the plant's period: with the C++ transmission (PrimitiveTransmission)
@@ -66,7 +66,7 @@ class ElasticPlant:
     diagram: Diagram
     plant: MultibodyPlant
     scene_graph: object
-    joint_side: object
+    motor_side: object
     motor_integrator: object
     robot: Robot
     layout: JointLayout
@@ -97,10 +97,10 @@ class ElasticPlant:
     @property
     def side_config(self):
         """The motor-side configuration (springs, motor inertias and friction) of
-        either plant: a ``_JointSideConfig``."""
+        either plant: a ``MotorSideConfig``."""
         if not self.discrete:
-            return self.joint_side.config
-        return self.joint_side.configs[max(self.batch_index, 0)].side
+            return self.motor_side.config
+        return self.motor_side.configs[max(self.batch_index, 0)].side
 
     def state_layout(self):
         """(q index, v index, first motor index) of this robot's link positions and
@@ -135,7 +135,7 @@ class ElasticPlant:
     def _num_rotors(self) -> int:
         if not self.rotor_bodies:
             return 0
-        return sum(c.side.n_e for c in self.joint_side.configs)
+        return sum(c.side.n_e for c in self.motor_side.configs)
 
     @property
     def num_link_positions(self) -> int:
@@ -302,11 +302,11 @@ def make_elastic_plant(
     plant.Finalize()
     layout = JointLayout.from_plant(plant, robot, instance)
     check_mass_matrix(plant, layout, robot.model_path)
-    cfg = _JointSideConfig(layout, robot.spec.coulomb_velocity_scale, plant.num_velocities())
+    cfg = MotorSideConfig(layout, robot.spec.coulomb_velocity_scale, plant.num_velocities())
     n_e, nv = layout.n_elastic, plant.num_velocities()
-    side = inner.AddNamedSystem("joint_side", JointSide(cfg))
+    side = inner.AddNamedSystem("motor_side", MotorSide(cfg))
     # The motor state [theta; theta_dot] lives in a C++ Integrator fed by the
-    # JointSide's rates, so each derivative evaluation calls Python once.
+    # MotorSide's rates, so each derivative evaluation calls Python once.
     if n_e:
         motors = inner.AddNamedSystem("motor_integrator", Integrator(2 * n_e))
         split = inner.AddNamedSystem("rates_force_split", Demultiplexer([2 * n_e, nv]))
@@ -317,12 +317,12 @@ def make_elastic_plant(
         motors = inner.AddNamedSystem("motor_integrator", ConstantVectorSource(np.zeros(0)))
         force_port = side.GetOutputPort("rates_and_force")
     inner.Connect(force_port, plant.get_applied_generalized_force_input_port())
-    # [q; v; theta; theta_dot] (sensors and JointSide) and [...; u] (JointSide): C++ muxes.
+    # [q; v; theta; theta_dot] (sensors and MotorSide) and [...; u] (MotorSide): C++ muxes.
     sensed = inner.AddNamedSystem("sensed_mux", Multiplexer([2 * layout.n, 2 * n_e]))
     inner.Connect(plant.get_state_output_port(instance), sensed.get_input_port(0))
     inner.Connect(motors.get_output_port(), sensed.get_input_port(1))
     side_in = inner.AddNamedSystem(
-        "joint_side_inputs", Multiplexer([2 * layout.n + 2 * n_e, layout.n_measured])
+        "motor_side_inputs", Multiplexer([2 * layout.n + 2 * n_e, layout.n_measured])
     )
     inner.Connect(sensed.get_output_port(), side_in.get_input_port(0))
     inner.Connect(side_in.get_output_port(), side.GetInputPort("state_and_torque"))
@@ -350,7 +350,7 @@ def make_elastic_plant(
         diagram=diagram,
         plant=plant,
         scene_graph=scene_graph,
-        joint_side=side,
+        motor_side=side,
         motor_integrator=motors,
         robot=robot,
         layout=layout,

@@ -67,7 +67,7 @@ from ej_drake.springs.polynomial import cubic_torque_nb
 
 
 class TransmissionConfig:
-    """What the element needs, from the JointSide configuration of the same robot
+    """What the element needs, from the MotorSide configuration of the same robot
     (springs, motor parameters) and the discrete plant's indices."""
 
     def __init__(self, side, nq, nv, rotor_q, rotor_v):

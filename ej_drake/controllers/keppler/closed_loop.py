@@ -1,7 +1,7 @@
 """Keppler's closed loop at a simulated state, and the storage S = (27) + (28) of
 the passivity statement (31): the one copy, used by the energy-audit registry
 (:mod:`ej_drake.controllers.storage`), the audits of
-:mod:`ej_drake.analysis.keppler_audit` (which re-exports everything here) and the
+:mod:`ej_drake.analysis.keppler_residuals` (the residuals of (6), (21)) and the
 Keppler experiments.
 
 Audit code, not part of the controller system: it reads a built scenario (duck
@@ -50,7 +50,7 @@ class ClosedLoopPoint:
 
     ``xdot`` is d/dt of measured_state [q; theta; qd; theta_dot] as the continuous
     plant computes it: qdot and qdd from the MultibodyPlant's time derivatives,
-    theta_ddot from the derivative of the plant's motor Integrator (the JointSide's
+    theta_ddot from the derivative of the plant's motor Integrator (the MotorSide's
     B theta_ddot = u - tau_e - f(theta_dot), with the torque the plant receives)."""
 
     def __init__(self, built, context):

@@ -37,8 +37,9 @@ import numpy as np
 from pydrake.systems.primitives import VectorLogSink
 
 from ej_drake.analysis.contact import contact_episodes, logged_contact, settling_time
-from ej_drake.analysis.keppler_audit import lyapunov, lyapunov_rate, residual_link
+from ej_drake.analysis.keppler_residuals import residual_link
 from ej_drake.controllers.keppler import keppler_torque
+from ej_drake.controllers.keppler.closed_loop import lyapunov, lyapunov_rate
 from ej_drake.papers.claims import Claim, all_of, at_least, at_most, decreasing
 from ej_drake.papers.keppler.figures import figure_impact, figure_tracking
 from ej_drake.papers.keppler.setup import (

@@ -11,8 +11,8 @@ import dataclasses
 import numpy as np
 from pydrake.systems.primitives import Sine
 
-from ej_drake.analysis.keppler_audit import closed_loop_point, storage_along_plant
 from ej_drake.controllers.keppler import keppler_torque
+from ej_drake.controllers.keppler.closed_loop import closed_loop_point, storage_along_plant
 from ej_drake.scenario.builder import build_scenario
 from ej_drake.scenario.changes import with_changes
 from ej_drake.scenario.environment import (

@@ -1,13 +1,12 @@
-"""Audits of Keppler's closed loop at simulated states: (6), (21), V (32), V-dot (33),
-and the storage S = (27) + (28) of the passivity statement (31).
+"""Residuals of Keppler's closed loop at simulated states: the desired link dynamics
+(6) and the motor dynamics in eta (21), and the known-torque frequency test of
+``ej-drake check``.
 
-One copy for everyone: the Keppler experiment (ej_drake.papers.keppler.experiment; its
-``keppler_audit`` module re-exports this one) and the energy-audit registry. The
-closed-loop point, V, V-dot and the storage S (:class:`ClosedLoopPoint`,
-:func:`lyapunov`, :func:`lyapunov_rate`, :func:`storage_along_plant`,
-:func:`keppler_storage`) live in :mod:`ej_drake.controllers.keppler.closed_loop`,
-beside the controller whose registry entry declares S, and are re-exported here;
-the residuals of (6), (21) and the known-torque frequency test are here.
+The closed-loop point, V (32), V-dot (33) and the storage S = (27) + (28)
+(:class:`~ej_drake.controllers.keppler.closed_loop.ClosedLoopPoint`,
+:func:`~ej_drake.controllers.keppler.closed_loop.lyapunov`, ...) live in
+:mod:`ej_drake.controllers.keppler.closed_loop`, beside the controller whose
+registry entry declares S; this module builds on them.
 
 Time derivatives along the closed loop are directional central differences of
 the controller's own maps along the *plant's* state derivative (Drake's
@@ -22,28 +21,12 @@ import dataclasses
 
 import numpy as np
 
-from ej_drake.controllers.keppler.closed_loop import (  # noqa: F401  (re-exported)
+from ej_drake.controllers.keppler.closed_loop import (
     ClosedLoopPoint,
-    closed_loop_point,
-    desired_shift,
-    keppler_storage,
-    lyapunov,
-    lyapunov_rate,
-    storage_along_plant,
 )
 from ej_drake.dynamics import mass_matrix
 
-__all__ = [
-    "ClosedLoopPoint",
-    "closed_loop_point",
-    "desired_shift",
-    "keppler_storage",
-    "lyapunov",
-    "lyapunov_rate",
-    "residual_link",
-    "residual_motor",
-    "storage_along_plant",
-]
+__all__ = ["known_torque_frequency_test", "residual_link", "residual_motor"]
 
 
 def residual_link(point: ClosedLoopPoint):

@@ -1,6 +1,6 @@
 """The motor side of an elastic-joint robot: rotors, friction, springs, passive joints.
 
-:class:`JointSide` is the part of the elastic-joint plant that MultibodyPlant does
+:class:`MotorSide` is the part of the elastic-joint plant that MultibodyPlant does
 not model. It holds the motor states of the elastic joints and turns motor
 torques, spring deflections and passive springs into the generalized force that
 drives the links (Giusti (1), Keppler (1), Ott (1)):
@@ -17,13 +17,13 @@ robot spec) and d_s the spring damping (``Elastic.spring_damping``, a damper in
 parallel with the spring; 0 gives the papers' model). tau_e and f are
 :func:`ej_drake.springs.motor_side.transmitted_torque` and
 :func:`~ej_drake.springs.motor_side.smoothed_friction`, called here and (their
-compiled twins) by the kernel :mod:`ej_drake.plant.joint_side_numba`. Link-side viscous damping
+compiled twins) by the kernel :mod:`ej_drake.plant.motor_side_compiled`. Link-side viscous damping
 is MultibodyPlant's joint damping and the link dynamics are MultibodyPlant's
 own; nothing rigid-body is written here.
 
 .. pydrake_system::
 
-    name: JointSide
+    name: MotorSide
     input_ports:
     - state_and_torque
     - link_and_motor_state
@@ -50,7 +50,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ej_drake.plant.joint_side_numba import rates_and_force
+from ej_drake.plant.motor_side_compiled import rates_and_force
 from ej_drake.robot.spec import make_spring
 from ej_drake.scalars import SCALARS
 from ej_drake.springs.motor_side import smoothed_friction, transmitted_torque
@@ -59,8 +59,8 @@ from ej_drake.springs.motor_side import smoothed_friction, transmitted_torque
 smooth_friction = smoothed_friction
 
 
-class _JointSideConfig:
-    """Everything JointSide needs, derived once from a JointLayout (shared by copies)."""
+class MotorSideConfig:
+    """Everything MotorSide needs, derived once from a JointLayout (shared by copies)."""
 
     def __init__(self, layout, coulomb_velocity_scale: float, nv_full: int):
         self.layout = layout
@@ -94,7 +94,7 @@ class _JointSideConfig:
         coeffs = [s.cubic_coefficients() for s in self.springs]
         pcoeffs = [s.cubic_coefficients() for s in self.passive_springs]
         if all(c is not None for c in coeffs + pcoeffs):
-            from ej_drake.plant.joint_side_numba import pack
+            from ej_drake.plant.motor_side_compiled import pack
 
             self.fast = pack(self, coeffs, pcoeffs)
         self.zero_ext = np.zeros(self.n)
@@ -112,8 +112,8 @@ class _JointSideConfig:
         return np.array([s.torque(p) for s, p in zip(self.passive_springs, q_p)], dtype=q_p.dtype)
 
 
-@TemplateSystem.define("JointSide_", T_list=SCALARS)
-def JointSide_(T):
+@TemplateSystem.define("MotorSide_", T_list=SCALARS)
+def MotorSide_(T):
     class Impl(LeafSystem_[T]):
         """Motor side + passive joints of an elastic-joint plant (see module docstring).
 
@@ -123,7 +123,7 @@ def JointSide_(T):
         (the float path writes them straight into the output, no copy).
         """
 
-        def _construct(self, config: _JointSideConfig, converter=None):
+        def _construct(self, config: MotorSideConfig, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._cfg = c = config
             n, n_e, n_m = c.n, c.n_e, c.n_m
@@ -148,7 +148,7 @@ def JointSide_(T):
             Impl._construct(self, other._cfg, converter=converter)
 
         @property
-        def config(self) -> _JointSideConfig:
+        def config(self) -> MotorSideConfig:
             """The motor-side configuration (springs, motor inertias, friction) it computes with."""
             return self._cfg
 
@@ -210,4 +210,4 @@ def JointSide_(T):
     return Impl
 
 
-JointSide = JointSide_[None]
+MotorSide = MotorSide_[None]

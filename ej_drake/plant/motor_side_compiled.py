@@ -1,8 +1,8 @@
-"""Compiled float path of JointSide.CalcRatesAndForce (numba).
+"""Compiled float path of MotorSide.CalcRatesAndForce (numba).
 
 Used when every spring is a cubic polynomial psi = k1 phi + k3 phi^3 (linear,
 cubic and FSJ-like springs, and scaled copies). It computes exactly what the
-generic path in :mod:`ej_drake.plant.joint_side` computes; the tests compare
+generic path in :mod:`ej_drake.plant.motor_side` computes; the tests compare
 the two. The terms psi, tau_e = psi + d_s phi_dot and the friction are the
 compiled twins of the functions the generic path calls
 (:mod:`ej_drake.springs.polynomial`, :mod:`ej_drake.springs.motor_side`).
@@ -18,7 +18,7 @@ from ej_drake.springs.polynomial import cubic_torque_nb
 
 
 def pack(cfg, coefficients, passive_coefficients):
-    """(iparams, fparams) for :func:`rates_and_force` from a _JointSideConfig."""
+    """(iparams, fparams) for :func:`rates_and_force` from a MotorSideConfig."""
     el, rg, ps = cfg.elastic, cfg.rigid, cfg.passive
     ip = np.concatenate(
         [
@@ -55,7 +55,7 @@ def pack(cfg, coefficients, passive_coefficients):
 @njit(cache=True)
 def rates_and_force(x, ext, out, ip, fp):
     """[theta_dot; theta_ddot; generalized force (nv)] into ``out`` (2 n_e + nv) from
-    x = [q; v; theta; theta_dot; u] (JointSide's state_and_torque) and ext (n)."""
+    x = [q; v; theta; theta_dot; u] (MotorSide's state_and_torque) and ext (n)."""
     n, n_e, n_r, n_p, nv_full, identity = ip[0], ip[1], ip[2], ip[3], ip[4], ip[5]
     link = x[: 2 * n]
     motor = x[2 * n : 2 * n + 2 * n_e]
