@@ -176,6 +176,7 @@ def _spec_types():
     )
     from ej_drake.scenario.driver import Lcm
     from ej_drake.scenario.environment import Obstacle, RopePendulum
+    from ej_drake.scenario.probes import Probe
     from ej_drake.scenario.schema import CheckSpec, Divergence, Scenario
     from ej_drake.sweep.spec import Axis, Case, Pendulum, Sample, Sweep
     from ej_drake.trajectories import FilteredStep, Hold, ViaPoints, ViaPointsFile
@@ -192,6 +193,7 @@ def _spec_types():
         RandomSmoothTorque,
         TorqueSteps,
         TorqueStep,
+        Probe,
         MotorPd,
         KepplerPb,
         OttCompliance,

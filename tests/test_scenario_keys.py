@@ -193,3 +193,45 @@ def test_a_scenario_file_takes_the_keys(tmp_path):
     )
     sc = load_scenario(p).scenario
     assert isinstance(sc.environment, Obstacle) and isinstance(sc.external_torque, TorqueSteps)
+
+
+# -- probes ----------------------------------------------------------------------------
+def test_probes_sample_without_changing_the_run(tmp_path):
+    """probes: the controller's storage every 10 control periods and the plant
+    energy every period, on Keppler's hold from its initial offset: the run is the
+    unprobed run exactly, the samples land on the grid, S decreases (the loop
+    settles; no external torque), and run.npz carries them."""
+    from ej_drake.scenario import simulate
+    from ej_drake.scenario.probes import Probe
+
+    base = with_changes("keppler_hold", duration=0.5)
+    probed = with_changes(base, probes=[Probe("storage", 10), Probe("plant_energy", 1)])
+    plain = simulate(build_scenario(base))
+    log = simulate(build_scenario(probed))
+    assert np.array_equal(plain.q, log.q) and np.array_equal(plain.theta, log.theta)
+    t_s, S = log.probes["storage"]
+    t_e, E = log.probes["plant_energy"]
+    assert len(t_s) == 51 and len(t_e) == 501
+    assert np.allclose(t_s, np.arange(51) * 0.01, atol=1e-12, rtol=0)
+    assert np.all(np.isfinite(S)) and S[-1] < 0.5 * S[0], S
+    log.save_npz(tmp_path / "run.npz")
+    with np.load(tmp_path / "run.npz") as z:
+        assert np.array_equal(z["probe_storage"], S) and np.array_equal(z["probe_storage_t"], t_s)
+
+
+def test_bad_probes_are_refused_in_one_line():
+    from ej_drake.scenario.probes import Probe
+
+    with pytest.raises(ScenarioError, match=r"probes\[0\].quantity"):
+        with_changes("keppler_hold", probes=[Probe("torque", 1)])
+    with pytest.raises(ScenarioError, match=r"probes\[1\].every"):
+        with_changes("keppler_hold", probes=[Probe("storage", 1), Probe("storage", 0)])
+    from ej_drake.controllers.baseline import ZeroTorque
+    from ej_drake.scenario import simulate
+
+    loaded = with_changes(
+        "hand_arm_hold", controller=ZeroTorque(), probes=[Probe("storage", 1)], duration=0.1
+    )
+    with pytest.raises(ScenarioError) as e:
+        simulate(build_scenario(loaded))
+    assert "ZeroTorque declares no storage function" in str(e.value)

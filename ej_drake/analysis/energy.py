@@ -179,7 +179,8 @@ def audit_energy(
             builder's static equilibrium at q_d. Hold audits only.
     """
     from ej_drake.analysis.loop import build_analysis_loop, equilibrium_of, set_equilibrium
-    from ej_drake.scenario.run import make_simulator
+    from ej_drake.errors import SimulationDiverged
+    from ej_drake.scenario.run import advance
 
     sc = loaded.scenario
     port = storage.port
@@ -231,21 +232,6 @@ def audit_energy(
     cfg.accuracy = min(cfg.accuracy, accuracy)
     if storage.supply_rate is not None:
         cfg.max_step_size = min(cfg.max_step_size, SUPPLY_MAX_STEP)
-    # The minimum-step guard: a blown-up loop stops (and is audited up to there).
-    simulator, _ = make_simulator(built, cfg)
-    context = simulator.get_mutable_context()
-    if storage.along_trajectory:
-        context.SetTime(sc.simulator.start_time)
-        built.set_initial_conditions(context)
-        T = min(sc.duration, sc.check.audit_duration) if duration is None else float(duration)
-    else:
-        set_equilibrium(built, context, eq, refine=False)
-        if x_equilibrium is not None:
-            x = context.get_continuous_state_vector().CopyToVector()
-            x[: len(x_equilibrium)] = x_equilibrium
-            context.SetContinuousState(x)
-        T = sc.check.audit_duration if duration is None else float(duration)
-    sup.GetMyMutableContextFromRoot(context).SetContinuousState([0.0])
     sat = built.saturation
     sine = handles["sine"]
     n_j = built.plant.layout.n
@@ -258,23 +244,44 @@ def audit_energy(
         )
         return float(storage.supply_rate(built, ctx, tau, tau_d, tau_dd))
 
-    rec = {
-        "S0": storage.storage(built, context),
-        "viol": -np.inf,
-        "drop": -np.inf,
-        "W": 0.0,
-        "dS": 0.0,
-        "steps": 0,
-        "sat": False,
-        "t0": context.get_time(),
-        "t_prev": context.get_time(),
-        "rate_prev": None if storage.supply_rate is None else custom_rate(context),
-        "W_custom": 0.0,
-    }
+    rec = {}
 
+    def initial_conditions(context):
+        # At the start time (advance set it): the trajectory's initial conditions,
+        # or the hold's equilibrium; the supply integral starts at 0.
+        if storage.along_trajectory:
+            built.set_initial_conditions(context)
+        else:
+            set_equilibrium(built, context, eq, refine=False)
+            if x_equilibrium is not None:
+                x = context.get_continuous_state_vector().CopyToVector()
+                x[: len(x_equilibrium)] = x_equilibrium
+                context.SetContinuousState(x)
+        sup.GetMyMutableContextFromRoot(context).SetContinuousState([0.0])
+        t = context.get_time()
+        rec.update(
+            S0=storage.storage(built, context),
+            viol=-np.inf,
+            drop=-np.inf,
+            W=0.0,
+            dS=0.0,
+            steps=0,
+            sat=False,
+            t0=t,
+            t_prev=t,
+            t_last=t,
+            rate_prev=None if storage.supply_rate is None else custom_rate(context),
+            W_custom=0.0,
+        )
+
+    if storage.along_trajectory:
+        T = min(sc.duration, sc.check.audit_duration) if duration is None else float(duration)
+    else:
+        T = sc.check.audit_duration if duration is None else float(duration)
     wall_start = time.perf_counter()
 
     def monitor(ctx):
+        rec["t_last"] = ctx.get_time()
         if ctx.get_time() <= rec["t0"]:
             return EventStatus.Succeeded()  # the start itself: S - S(0) - W = 0
         if time.perf_counter() - wall_start > AUDIT_WALL_BUDGET:
@@ -300,18 +307,27 @@ def audit_energy(
             rec["sat"] = bool(np.any(np.abs(np.asarray(u_in) - np.asarray(u_out)) > 0))
         return EventStatus.Succeeded()
 
-    simulator.set_monitor(monitor)
-    simulator.Initialize()
-    start = context.get_time()
     note = ""
-    try:
-        simulator.AdvanceTo(start + T)
-    except RuntimeError as err:  # an unstable loop may blow up: audit what was simulated
-        note = f"simulation stopped at t = {context.get_time() - start:.3g} s: {err}"
+    try:  # the one run loop, with the minimum-step and state guard
+        # Along the trajectory from the start time; a hold from its equilibrium's
+        # time (set_equilibrium sets it).
+        t_begin = float(sc.simulator.start_time) if storage.along_trajectory else eq.time
+        _, context, _ = advance(
+            built,
+            until=t_begin + T,
+            config=cfg,
+            initial_conditions=initial_conditions,
+            monitor=monitor,
+        )
+        rec["t_last"] = context.get_time()
+    except (RuntimeError, SimulationDiverged) as err:
+        # An unstable loop may blow up: audit what was simulated.
+        msg = err.reason if isinstance(err, SimulationDiverged) else err
+        note = f"simulation stopped at t = {rec['t_last'] - rec['t0']:.3g} s: {msg}"
     if rec.get("budget"):
         note = (note + "; " if note else "") + (
             f"stopped by the {AUDIT_WALL_BUDGET:g} s wall-time budget at "
-            f"t = {context.get_time() - start:.3g} s of {T:g} s (audited up to there)"
+            f"t = {rec['t_last'] - rec['t0']:.3g} s of {T:g} s (audited up to there)"
         )
     scale = rec["W"] + rec["dS"]
     scale = scale if scale > 0 else 1.0
@@ -330,7 +346,7 @@ def audit_energy(
         relative_violation=float(rel_v),
         relative_storage_drop=float(rel_d),
         tolerance=tol,
-        duration=float(context.get_time() - start),
+        duration=float(rec["t_last"] - rec["t0"]),
         steps=int(rec["steps"]),
         along_trajectory=storage.along_trajectory,
         saturated=bool(rec["sat"]),

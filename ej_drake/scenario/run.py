@@ -56,6 +56,8 @@ class RunLog:
     wall_time: float = 0.0
     # The files behind a long run's series (None: every series is in memory).
     store: Optional[LogStore] = dataclasses.field(default=None, repr=False, compare=False)
+    # The scenario's probes: quantity -> (t (K,), values (K,)) (ej_drake.scenario.probes).
+    probes: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
 
     @property
     def q_d(self) -> np.ndarray:
@@ -115,10 +117,13 @@ class RunLog:
                         np.lib.format.write_array_header_1_0(f, header)
                         for _, block in self.blocks((name,)):
                             f.write(np.ascontiguousarray(block[name], dtype=a.dtype).tobytes())
-                for name, value in (
+                extra = [
                     ("measured", np.asarray(self.measured)),
                     ("joint_names", np.array(self.joint_names)),
-                ):
+                ]
+                for q, (t, v) in self.probes.items():
+                    extra += [(f"probe_{q}_t", np.asarray(t)), (f"probe_{q}", np.asarray(v))]
+                for name, value in extra:
                     with zf.open(f"{name}.npy", "w") as f:
                         np.lib.format.write_array(f, value, allow_pickle=False)
         except OSError as err:
@@ -189,8 +194,10 @@ class Guard:
                 log = None
         return SimulationDiverged(context.get_time(), reason, entries, log, self.file, key)
 
-    def advance_to(self, simulator, end: float, progress=None, start=None, total=None):
-        """AdvanceTo(end) in checked pieces; ``progress(t - start, total)`` after each."""
+    def advance_to(self, simulator, end: float, progress=None, start=None, total=None) -> bool:
+        """AdvanceTo(end) in checked pieces; ``progress(t - start, total)`` after each.
+        False if a monitor of the simulator ended the run early (its termination
+        condition), else True."""
         import time
 
         context = simulator.get_context()
@@ -206,7 +213,7 @@ class Guard:
                 target = end
             t0 = time.perf_counter()
             try:
-                simulator.AdvanceTo(target)
+                status = simulator.AdvanceTo(target)
             except RuntimeError as err:
                 reason = _blowup(err, self.spec)
                 if reason is None:
@@ -219,8 +226,11 @@ class Guard:
                 drain_log(b, context)
             if progress is not None:
                 progress(context.get_time() - start, total)
+            if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+                return False
             rate = (target - now) / max(wall, 1e-6)  # simulated s per wall s
             piece = max(grid, min(rate * self.REFRESH, 4.0 * max(piece, grid)))
+        return True
 
 
 def _blowup(err: RuntimeError, spec) -> Optional[str]:
@@ -308,9 +318,11 @@ def advance(
     initial_conditions: Optional[Callable] = None,
     stops=None,
     at_stop: Optional[Callable] = None,
+    monitor: Optional[Callable] = None,
 ):
     """The one run loop: every simulation of a scenario goes through here (a run,
-    a batch, a paper's probed run, the analysis loop's settling run).
+    a batch, a paper's probed run, the analysis loop's settling run, the energy
+    audit, a sweep's point).
 
     Makes a Simulator of the scenario's diagram (or ``diagram``, a loop built around
     it) with the scenario's SimulatorConfig (or ``config``) and its divergence guard
@@ -323,8 +335,12 @@ def advance(
     ``stops``: simulated times (s, absolute, increasing; or a function
     ``next_stop(context) -> t`` asked after each stop) at which the loop stops and
     calls ``at_stop(context)`` (a probe: V or S for an audit, a contact torque), the
-    last at the end. ``progress(t, T)`` is called about every ``Guard.REFRESH`` s of
-    wall time. Returns (simulator, context, wall time in s).
+    last at the end; an ``at_stop`` that returns True ends the run there (a sweep's
+    point that left its error bound). ``monitor(context) -> EventStatus``: Drake's
+    Simulator monitor, called after every integrator step (the energy audit's
+    running balance); its termination condition ends the run. ``progress(t, T)`` is
+    called about every ``Guard.REFRESH`` s of wall time. Returns (simulator,
+    context, wall time in s).
 
     Raises:
         ScenarioError: ``duration`` is not finite and > 0, or goes past the diagram's
@@ -359,6 +375,8 @@ def advance(
     context = simulator.get_mutable_context()
     context.SetTime(start)
     (built.set_initial_conditions if initial_conditions is None else initial_conditions)(context)
+    if monitor is not None:
+        simulator.set_monitor(monitor)
     simulator.Initialize()
     t0 = time.perf_counter()
     if stops is None:
@@ -369,9 +387,10 @@ def advance(
             t = stops(context) if times is None else next(times, None)
             if t is None or t > end:
                 break
-            guard.advance_to(simulator, t, progress, start=start, total=T)
-            if at_stop is not None:
-                at_stop(context)
+            if not guard.advance_to(simulator, t, progress, start=start, total=T):
+                return simulator, context, time.perf_counter() - t0
+            if at_stop is not None and at_stop(context) is True:
+                return simulator, context, time.perf_counter() - t0
             if context.get_time() >= end:
                 break
         guard.advance_to(simulator, end, progress, start=start, total=T)
@@ -383,9 +402,35 @@ def simulate(
     duration: Optional[float] = None,
     progress: Optional[Callable[[float, float], None]] = None,
 ) -> RunLog:
-    """:func:`advance`, then the log of the run (a :class:`RunLog`)."""
-    _, context, wall = advance(built, duration, progress)
-    return collect_log(built, context, wall)
+    """:func:`advance`, then the log of the run (a :class:`RunLog`), with the samples
+    of the scenario's ``probes`` (:mod:`ej_drake.scenario.probes`) in ``probes``."""
+    probes = built.scenario.probes
+    if not probes:
+        _, context, wall = advance(built, duration, progress)
+        return collect_log(built, context, wall)
+    from ej_drake.scenario.probes import probe_function, probe_times
+
+    sc = built.scenario
+    fns = [probe_function(p, built) for p in probes]
+    start = float(sc.simulator.start_time)
+    period = sc.control_period if sc.control_period > 0 else sc.log_period
+    T = float(sc.duration if duration is None else duration)
+    every = {p.quantity: p.every for p in probes}
+    samples = {p.quantity: ([], []) for p in probes}
+
+    def at_stop(context):
+        t = context.get_time()
+        k = int(round((t - start) / period))
+        for p, fn in zip(probes, fns):
+            if k % every[p.quantity] == 0:
+                samples[p.quantity][0].append(t)
+                samples[p.quantity][1].append(fn(context))
+
+    times = probe_times(probes, start, start + T, period)
+    _, context, wall = advance(built, T, progress, stops=times, at_stop=at_stop)
+    log = collect_log(built, context, wall)
+    log.probes = {q: (np.asarray(t), np.asarray(v)) for q, (t, v) in samples.items()}
+    return log
 
 
 def spring_torques(built: BuiltScenario, q, theta, v, theta_dot) -> np.ndarray:

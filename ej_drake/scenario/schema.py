@@ -22,6 +22,7 @@ from ej_drake.robot import Payload
 from ej_drake.scenario.disturbance import ExternalTorqueSpec, check_external_torque
 from ej_drake.scenario.driver import Lcm, check_driver
 from ej_drake.scenario.environment import EnvironmentSpec, check_environment
+from ej_drake.scenario.probes import Probe, check_probes
 from ej_drake.trajectories import TrajectorySpec, default_trajectory
 from ej_drake.typed_yaml import load_typed
 
@@ -126,6 +127,9 @@ class Scenario:
     # (ej_drake/scenario/disturbance.py): !EndEffectorTorque, !RandomSmoothTorque or
     # !TorqueSteps. None: none (an experiment's extra hook may add one).
     external_torque: Optional[ExternalTorqueSpec] = None
+    # Quantities sampled during the run (ej_drake/scenario/probes.py), e.g.
+    # [{quantity: storage, every: 10}]: the controller's storage S every 10 periods.
+    probes: List[Probe] = dataclasses.field(default_factory=list)
     # Control period (s): 0 = continuous control, > 0 = sampled (held between samples).
     control_period: float = 0.001
     # The simulated plant: "continuous" (Drake's error-controlled integrators; the
@@ -394,6 +398,7 @@ def check_scenario(scenario: Scenario, where) -> None:
         _section(check_kalman, sc.estimator, where=where, key="estimator")
     check_environment(sc.environment, where)
     check_external_torque(sc.external_torque, where)
+    check_probes(sc.probes, where)
     check_driver(sc.driver, where)
 
 

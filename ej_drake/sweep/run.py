@@ -127,8 +127,9 @@ def _diverged_log(log, limit: float):
 def simulate_point(loaded, pendulum, plan) -> PointRun:
     """Build and simulate a point's scenario (checking for divergence every
     ``plan.check_interval`` s of simulated time; a diverging run stops there)."""
+    from ej_drake.errors import SimulationDiverged
     from ej_drake.scenario import build_scenario
-    from ej_drake.scenario.run import collect_log, drain_log, make_simulator
+    from ej_drake.scenario.run import advance, collect_log
 
     sc = loaded.scenario
     if pendulum is not None:
@@ -136,7 +137,6 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
         from ej_drake.analysis.contact import contact_episodes, logged_contact
         from ej_drake.scenario.changes import with_changes
         from ej_drake.scenario.environment import RopePendulum
-        from ej_drake.scenario.run import advance
 
         if sc.environment is None:
             loaded = with_changes(loaded, environment=RopePendulum(mass=float(pendulum.mass)))
@@ -147,33 +147,46 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
         div, why = _diverged_log(log, plan.diverged_error)
         return PointRun(built, log, div, why, False, episodes)
     built = build_scenario(loaded)
-    sim, _ = make_simulator(built)  # the integrator's minimum-step guard
-    ctx = sim.get_mutable_context()
     start = float(sc.simulator.start_time)
-    ctx.SetTime(start)
-    built.set_initial_conditions(ctx)
-    sim.Initialize()
-    t0 = time.perf_counter()
-    diverged, failed, reason = False, False, ""
     steps = max(1, int(math.ceil(sc.duration / plan.check_interval - 1e-9)))
-    try:
-        for k in range(1, steps + 1):
-            sim.AdvanceTo(start + min(sc.duration, k * plan.check_interval))
-            drain_log(built, ctx)  # a long point's log moves to disk: memory stays flat
-            e, x = _error_now(built, ctx)
-            if not np.all(np.isfinite(x)):
-                diverged, reason = True, f"state not finite at t = {ctx.get_time():.3f} s"
-            elif e.size and np.abs(e).max() > plan.diverged_error:
-                diverged = True
-                reason = (
-                    f"link error {np.abs(e).max():.3g} rad > {plan.diverged_error:g} rad "
-                    f"at t = {ctx.get_time():.3f} s; stopped"
-                )
-            if diverged:
-                break
-    except RuntimeError as err:  # Drake's integrators give up on a blown-up state
+    state = {"diverged": False, "reason": "", "ctx": None}
+
+    def check(ctx):
+        """At every check_interval: stop a point whose state is not finite or whose
+        link error left the sweep's bound (True ends the run)."""
+        state["ctx"] = ctx
+        e, x = _error_now(built, ctx)
+        if not np.all(np.isfinite(x)):
+            state["diverged"], state["reason"] = (
+                True,
+                f"state not finite at t = {ctx.get_time():.3f} s",
+            )
+        elif e.size and np.abs(e).max() > plan.diverged_error:
+            state["diverged"] = True
+            state["reason"] = (
+                f"link error {np.abs(e).max():.3g} rad > {plan.diverged_error:g} rad "
+                f"at t = {ctx.get_time():.3f} s; stopped"
+            )
+        return state["diverged"]
+
+    def initial_conditions(ctx):
+        state["ctx"] = ctx  # the simulator's context: read after a failure too
+        built.set_initial_conditions(ctx)
+
+    t0 = time.perf_counter()
+    failed = False
+    stops = [start + min(sc.duration, k * plan.check_interval) for k in range(1, steps + 1)]
+    try:  # the one run loop (its guard: minimum step, state bound, logs to disk)
+        advance(
+            built, sc.duration, initial_conditions=initial_conditions, stops=stops, at_stop=check
+        )
+    except (RuntimeError, SimulationDiverged) as err:
+        # Drake's integrators give up on a blown-up state, or the guard stops it.
         failed = True
-        reason = f"simulation failed at t = {ctx.get_time():.4g} s: {_one_line(err)}"
+        t_fail = state["ctx"].get_time()
+        state["reason"] = f"simulation failed at t = {t_fail:.4g} s: {_one_line(err)}"
+    ctx = state["ctx"]
+    diverged, reason = state["diverged"], state["reason"]
     log = collect_log(built, ctx, time.perf_counter() - t0)
     if failed:
         diverged = _diverged_log(log, plan.diverged_error)[0]
