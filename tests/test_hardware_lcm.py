@@ -303,6 +303,53 @@ def test_robot_killed_controller_enters_safe_law_and_exits_nonzero(tmp_path):
     assert contract.decode_command(last.data, 1).mode == contract.MODE_SAFE
 
 
+def test_robot_leaves_normal_operation_controller_stops_and_exits_nonzero(tmp_path):
+    """The robot's watchdog trips (every command lost after the first 300: a link
+    broken one way) and its status reports kReflex: the controller stops commanding,
+    names the mode in one line, writes its files and exits 1 (libfranka raises a
+    ControlException on a reflex)."""
+    url = bus_url(12)
+    # Watchdogs of 2 s on both sides: only the cut trips the robot's, not the stalls
+    # of a loaded machine.
+    scenario = variant(tmp_path, "single_joint_step", "driver: {watchdog_periods: 2000}")
+    robot = start(
+        ["robot", str(scenario), "--lcm", url, "--cut-commands", "300"]
+        + ["--out", str(tmp_path / "r")],
+        tmp_path / "robot.txt",
+    )
+    try:
+        r = subprocess.run(
+            EJ
+            + ["control", str(scenario), "--lcm", url, "--duration", "600", "--no-replay"]
+            + ["--out", str(tmp_path / "c")],
+            capture_output=True,
+            text=True,
+            timeout=LIMIT,
+            cwd=OUTSIDE,
+        )
+    finally:
+        robot.send_signal(signal.SIGINT)
+        finish(robot)
+    assert r.returncode == 1, r.stdout + r.stderr
+    errors = [line for line in r.stdout.splitlines() if line.startswith("ej-drake: error:")]
+    assert len(errors) == 1, r.stdout + r.stderr
+    assert "left normal operation" in errors[0] and "robot_mode kReflex (4)" in errors[0]
+    assert "stopped commanding" in errors[0], errors[0]
+    timing = json.loads((tmp_path / "c" / "timing.json").read_text())
+    assert timing["robot_stops"] == 1 and timing["watchdog_trips"] == 0, timing
+    summary = json.loads((tmp_path / "r" / "robot.json").read_text())
+    assert summary["watchdog_trips"] == 1 and summary["commands_applied"] == 300, summary
+    # The log holds the reflex status, and no command answers a status in reflex.
+    log = lcm.EventLog(str(tmp_path / "c" / "run.lcmlog"), "r")
+    events = list(log)
+    log.close()
+    statuses = [contract.decode_status(ev.data, 1, 1) for ev in events if ev.channel == "EJ_STATUS"]
+    reflex = {s.utime for s in statuses if s.mode == contract.REFLEX}
+    answered = [contract.decode_command(ev.data, 1) for ev in events if ev.channel == "EJ_COMMAND"]
+    assert reflex and not reflex & {c.status_utime for c in answered}
+    assert answered[-1].mode == contract.MODE_CONTROL  # nothing sent after the reflex
+
+
 def test_controller_killed_robot_holds_safe(tmp_path):
     url = bus_url(8)
     robot = start(

@@ -31,6 +31,7 @@ def cmd_robot(args) -> int:
         delay_status=args.delay_status,
         delay_s=args.delay_ms * 1e-3,
         drop_commands=args.drop_commands,
+        cut_commands=args.cut_commands,
         noise_position=args.noise[0] if args.noise else 0.0,
         noise_velocity=args.noise[1] if args.noise else 0.0,
         torque_offset=args.torque_offset,
@@ -150,6 +151,13 @@ def add_commands(sub) -> None:
     pr.add_argument("--delay-status", type=float, default=0.0, metavar="P", help="fault")
     pr.add_argument("--delay-ms", type=float, default=5.0, help="the delay (default 5 ms)")
     pr.add_argument("--drop-commands", type=float, default=0.0, metavar="P", help="fault")
+    pr.add_argument(
+        "--cut-commands",
+        type=int,
+        default=None,
+        metavar="N",
+        help="fault: after N commands applied, lose every command (the watchdog trips)",
+    )
     pr.add_argument(
         "--noise",
         type=float,

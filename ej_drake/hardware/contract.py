@@ -41,6 +41,20 @@ IDLE = lcmt_panda_status.kIdle
 MOVE = lcmt_panda_status.kMove
 REFLEX = lcmt_panda_status.kReflex
 STOPPED = lcmt_panda_status.kUserStopped
+#: The modes of normal operation, in which a controller keeps commanding; any other
+#: (``kReflex``, ``kUserStopped``, ...) means the robot has left it (libfranka
+#: raises a ControlException on a reflex).
+NORMAL_MODES = (IDLE, MOVE)
+#: The ``robot_mode`` names (libfranka's RobotMode).
+ROBOT_MODE_NAMES = {
+    lcmt_panda_status.kOther: "kOther",
+    IDLE: "kIdle",
+    MOVE: "kMove",
+    lcmt_panda_status.kGuiding: "kGuiding",
+    REFLEX: "kReflex",
+    STOPPED: "kUserStopped",
+    lcmt_panda_status.kAutomaticErrorRecovery: "kAutomaticErrorRecovery",
+}
 
 #: Command ``mode`` values.
 MODE_CONTROL = ejt_command.MODE_CONTROL
@@ -57,6 +71,11 @@ class Rejected(ValueError):
 
 class WrongSize(Rejected):
     """A message of the contract's type with another robot's joint count."""
+
+
+def robot_mode_name(mode: int) -> str:
+    """``kReflex (4)``, or ``unknown (N)`` for a mode the contract does not name."""
+    return f"{ROBOT_MODE_NAMES.get(int(mode), 'unknown')} ({int(mode)})"
 
 
 def channels(prefix: str) -> dict:

@@ -14,6 +14,11 @@ status the robot sends: each status is answered by one command. Safety:
 * the watchdog: no status for ``watchdog_periods`` control periods and the
   controller sends its safe law (gravity compensation + motor damping at the last
   status) and stops (exit 1; the robot's own watchdog holds it);
+* the robot leaves normal operation (its status reports a ``robot_mode`` other
+  than ``kIdle`` or ``kMove``: ``kReflex``, its own safe law after its watchdog or
+  a limit; ``kUserStopped``; ...): the controller stops commanding at once (no
+  command answers that status), names the mode in one line and exits 1, as
+  libfranka raises a ControlException on a reflex;
 * Ctrl-C sends the safe law, writes the files and exits 0.
 
 The run's end (``duration``) answers the last status with ``finished``: the robot
@@ -36,6 +41,11 @@ from ej_drake.hardware.timing import Timing
 
 #: Lockstep: seconds the controller waits for a status before its watchdog trips.
 LOCKSTEP_TIMEOUT = 300.0
+#: What a robot_mode outside normal operation means (docs/hardware.md).
+LEFT_NORMAL = {
+    contract.REFLEX: "its safe law: its watchdog, a limit, or the controller's safe law",
+    contract.STOPPED: "stopped",
+}
 
 
 class RunStopped(Exception):
@@ -183,6 +193,15 @@ class ControlRun:
                 k = int(round((st.utime - t_first) * 1e-6 / h))
                 t = start + k * h
                 self.timing.robot_success_min = min(self.timing.robot_success_min, st.success_rate)
+                if st.mode not in contract.NORMAL_MODES:  # no command answers this status
+                    self.timing.count("robot_stops")
+                    why = LEFT_NORMAL.get(st.mode)
+                    raise RunStopped(
+                        f"the robot left normal operation at t = {t:.3f} s: its status "
+                        f"reports robot_mode {contract.robot_mode_name(st.mode)}"
+                        + (f" ({why})" if why else "")
+                        + "; stopped commanding"
+                    )
                 bad = self.limits.violation(st.x)
                 if bad is not None:
                     self._send(

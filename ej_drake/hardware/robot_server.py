@@ -15,7 +15,8 @@ mode) publishes a status every control period and applies the latest command:
   until its command comes.
 
 Faults (:class:`Faults`, each a command-line flag): dropped or delayed status,
-dropped commands, extra sensor noise, a torque-sensor offset, a payload. A command
+dropped commands, every command lost after the first N (a link broken one way: the
+robot's watchdog trips), extra sensor noise, a torque-sensor offset, a payload. A command
 that does not decode or has the wrong size is rejected and counted, never fatal;
 a position or velocity limit puts the robot into its safe law.
 """
@@ -48,6 +49,7 @@ class Faults:
     delay_status: float = 0.0  # probability a status is published late ...
     delay_s: float = 0.005  # ... by this long
     drop_commands: float = 0.0
+    cut_commands: Optional[int] = None  # after this many commands applied, lose all
     noise_position: float = 0.0  # extra sensor noise std (rad, rad/s), on top of
     noise_velocity: float = 0.0  # the scenario's sensor_noise
     torque_offset: float = 0.0  # added to every measured joint torque (Nm)
@@ -138,6 +140,10 @@ class RobotServer:
                 cmd = contract.decode_command(data, self.n_m)
             except contract.Rejected:
                 self.counts["commands_rejected"] += 1
+                continue
+            cut = self.faults.cut_commands
+            if cut is not None and self.counts["commands_applied"] >= cut:
+                self.counts["commands_dropped"] += 1
                 continue
             if self.faults.drop_commands > 0 and self.rng.random() < self.faults.drop_commands:
                 self.counts["commands_dropped"] += 1

@@ -13,7 +13,8 @@ the status, its arrival (a monotonic clock) and the command's publication; then
 * ``missed_deadlines``: commands later than ``deadline`` x period;
 * ``longest_gap_ms``: the longest interval between two status arrivals;
 
-plus the counters (dropped, delayed, rejected, duplicate statuses; watchdog trips).
+plus the counters (dropped, delayed, rejected, duplicate statuses; watchdog trips;
+``robot_stops``: 1 when the run stopped because the robot left normal operation).
 :func:`write_timing` writes ``timing.json`` and ``latency.png`` (latency over time).
 """
 
@@ -40,6 +41,7 @@ class Timing:
             duplicate_status=0,
             stale_status=0,
             watchdog_trips=0,
+            robot_stops=0,
             torque_limited=0,
         )
         self.robot_success_min = 1.0
@@ -106,7 +108,8 @@ class Timing:
             f"{100 * (sr['min'] or 0):.1f} % mean {100 * (sr['mean'] or 0):.2f} %; missed "
             f"deadlines {s['missed_deadlines']}; longest gap {s['longest_gap_ms'] or 0:.2f} ms; "
             f"dropped {s['dropped_status']}, delayed {s['delayed_status']}, rejected "
-            f"{s['rejected_messages']}; watchdog trips {s['watchdog_trips']}"
+            f"{s['rejected_messages']}; watchdog trips {s['watchdog_trips']}; robot stops "
+            f"{s['robot_stops']}"
         )
 
 
