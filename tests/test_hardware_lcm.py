@@ -219,6 +219,50 @@ def test_garbage_messages_are_rejected_and_counted(tmp_path):
     assert_equal_runs(tmp_path, in_process("single_joint_step", 1.0))
 
 
+def test_the_whole_message_codecs_write_and_read_lcm_gens_bytes():
+    """ej_drake.hardware.codec packs a status and a command in one struct call: the
+    bytes are lcm-gen's, and what lcm-gen writes reads back the same."""
+    from drake import lcmt_panda_status
+
+    from ej_drake.hardware.lcmtypes import ejt_command
+
+    rng = np.random.default_rng(3)
+    n_m, n_e = 7, 4
+    n = n_m + n_e
+    x, tau = rng.normal(size=2 * n), rng.normal(size=n)
+    u, q_d, desired = rng.normal(size=n_m), rng.normal(size=n_m), rng.normal(size=5 * n_m)
+    data = contract.encode_status(123456, x, tau, u, q_d, contract.MOVE, 0.97, n_m)
+    msg = lcmt_panda_status.decode(data)
+    assert msg.encode() == data
+    assert list(msg.joint_position) == list(x[:n]) and list(msg.joint_velocity) == list(x[n:])
+    assert (
+        list(msg.joint_torque) == list(tau)
+        and list(msg.joint_torque_desired) == list(u) + [0.0] * n_e
+    )
+    assert list(msg.joint_position_desired) == list(q_d) + [0.0] * n_e
+    assert msg.robot_mode == contract.MOVE and msg.control_mode == msg.CONTROL_MODE_TORQUE
+    st = contract.decode_status(msg.encode(), n_m, n_e)
+    assert st.utime == 123456 and np.array_equal(st.x, x) and np.array_equal(st.tau, tau)
+    assert np.array_equal(st.u, u) and st.mode == contract.MOVE and st.success_rate == 0.97
+    assert st.robot_utime == msg.robot_utime
+    data = contract.encode_command(99, u, desired, contract.MODE_SAFE)
+    cmd = ejt_command.decode(data)
+    assert cmd.encode() == data and cmd.status_utime == 99 and cmd.mode == contract.MODE_SAFE
+    assert list(cmd.joint_torque) == list(u) and list(cmd.desired) == list(desired)
+    back = contract.decode_command(cmd.encode(), n_m)
+    assert back.status_utime == 99 and np.array_equal(back.u, u)
+    assert np.array_equal(back.desired, desired) and back.utime == cmd.utime
+    # What the one-call path does not take is lcm-gen's to reject, as before.
+    with pytest.raises(contract.WrongSize):
+        contract.decode_status(contract.encode_status(0, x[:4], tau[:2], u[:1], [0], 1, 0, 1), 7, 4)
+    with pytest.raises(contract.Rejected):
+        contract.decode_status(data, n_m, n_e)
+    bad = np.array(u)
+    bad[2] = np.nan
+    with pytest.raises(contract.Rejected, match="not finite"):
+        contract.decode_command(contract.encode_command(1, bad, desired), n_m)
+
+
 def test_a_mismatched_robot_is_refused(tmp_path):
     url = bus_url(5)
     robot = start(["robot", "single_joint_step", "--lcm", url], tmp_path / "robot.txt")

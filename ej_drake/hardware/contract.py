@@ -32,6 +32,7 @@ import time
 import numpy as np
 from drake import lcmt_header, lcmt_panda_status, lcmt_robot_state
 
+from ej_drake.hardware import codec
 from ej_drake.hardware.lcmtypes import ejt_command
 
 STATUS, COMMAND, JOINTS, RUN = "STATUS", "COMMAND", "JOINTS", "RUN"
@@ -117,25 +118,20 @@ def encode_status(t_utime: int, x, tau, u, q_d, mode: int, success_rate: float, 
     torque tau (n_m + n_e entries), applied torque u (n_m), echoed desired q_d (n_m)."""
     x = np.asarray(x, float)
     n = x.size // 2
-    n_e = n - n_m
-    msg = lcmt_panda_status()
-    msg.utime = int(t_utime)
-    msg.num_joints = n
-    msg.joint_position = x[:n].tolist()
-    msg.joint_velocity = x[n:].tolist()
-    qd = np.zeros(n)
+    u_full, qd = np.zeros(n), np.zeros(n)
+    u_full[:n_m] = u
     qd[:n_m] = q_d
-    msg.joint_position_desired = qd.tolist()
-    msg.joint_velocity_desired = [0.0] * n
-    msg.joint_acceleration_desired = [0.0] * n
-    msg.joint_torque = np.asarray(tau, float).tolist()
-    msg.joint_torque_desired = np.concatenate([u, np.zeros(n_e)]).tolist()
-    msg.joint_torque_external = [0.0] * n
-    msg.control_command_success_rate = float(success_rate)
-    msg.robot_mode = int(mode)
-    msg.robot_utime = wall_utime()
-    msg.control_mode = lcmt_panda_status.CONTROL_MODE_TORQUE
-    return msg.encode()
+    return codec.encode_status(
+        int(t_utime),
+        x,
+        np.asarray(tau, float),
+        u_full,
+        qd,
+        int(mode),
+        float(success_rate),
+        wall_utime(),
+        lcmt_panda_status.CONTROL_MODE_TORQUE,
+    )
 
 
 def fill_motor_entries(u, elastic_in_measured) -> np.ndarray:
@@ -147,11 +143,17 @@ def fill_motor_entries(u, elastic_in_measured) -> np.ndarray:
 def decode_status(data: bytes, n_m: int, n_e: int) -> Status:
     """A Status from bytes; :class:`Rejected` if it does not decode, has the wrong
     size, or holds a value that is not finite."""
+    n = n_m + n_e
+    fast = codec.decode_status(data, n)
+    if fast is not None:
+        t_us, x, tau, u_full, mode, rate, wall = fast
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(tau))):
+            raise Rejected("status holds a value that is not finite")
+        return Status(t_us, x, tau, u_full[:n_m], mode, rate, wall)
     try:
         msg = lcmt_panda_status.decode(data)
     except Exception as err:  # truncated, wrong type (fingerprint), garbage
         raise Rejected(f"status does not decode: {err}") from None
-    n = n_m + n_e
     if msg.num_joints != n:
         raise WrongSize(
             f"status has {msg.num_joints} entries, the scenario's robot {n} (n_m + n_e)"
@@ -179,22 +181,20 @@ class Command:
 
 
 def encode_command(status_utime: int, u, desired, mode: int = MODE_CONTROL) -> bytes:
-    msg = ejt_command()
-    msg.utime = wall_utime()
-    msg.status_utime = int(status_utime)
-    u = np.asarray(u, float)
-    msg.num_joints = u.size
-    msg.joint_torque = u.tolist()
-    d = np.asarray(desired, float)
-    msg.num_desired = d.size
-    msg.desired = d.tolist()
-    msg.mode = int(mode)
-    return msg.encode()
+    return codec.encode_command(wall_utime(), int(status_utime), u, desired, int(mode))
 
 
 def decode_command(data: bytes, n_m: int) -> Command:
     """A Command from bytes; :class:`Rejected` if it does not decode, has the wrong
     size, an unknown mode or a torque that is not finite."""
+    fast = codec.decode_command(data, n_m)
+    if fast is not None:
+        status_utime, u, desired, mode, wall = fast
+        if not np.all(np.isfinite(u)):
+            raise Rejected("command holds a torque that is not finite")
+        if mode not in (MODE_CONTROL, MODE_SAFE, MODE_FINISHED):
+            raise Rejected(f"command mode {mode} is unknown")
+        return Command(status_utime, u, desired, mode, wall)
     try:
         msg = ejt_command.decode(data)
     except Exception as err:

@@ -104,6 +104,9 @@ class Limits:
         measured_state x, or None."""
         n_m, n_e = self.n_m, self.n_e
         q, v = x[:n_m], x[n_m + n_e : 2 * n_m + n_e]
+        inside = (self.lower <= q) & (q <= self.upper) & (np.abs(v) <= self.velocity)
+        if inside.all():  # the usual case, once a period: one vector test
+            return None
         for j in range(n_m):
             if not self.lower[j] <= q[j] <= self.upper[j]:
                 return (
