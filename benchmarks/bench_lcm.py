@@ -11,8 +11,12 @@
 2. The single elastic joint (diagrams/single_joint_step.yaml) at rising control
    rates, 5 s each: the largest rate at which the mean success rate stays >= 99.9 %.
 
-Every run has its own LCM bus (udpm on a port of its own, ttl=0). Run:
-python benchmarks/bench_lcm.py [--duration 60] [--rates 1000 2000 4000 8000]
+Every run has its own LCM bus (udpm on a port of its own, ttl=0). Before each
+figure the benchmark measures a reference in the same conditions: a trivial echo
+pair in two Python processes (a 1 kHz publisher of the 7-DoF status and an echo
+that decodes it and publishes a command, no plant, no controller: the contract's
+Python floor on this machine). On a machine other work loads, quote the ratios.
+Run: python benchmarks/bench_lcm.py [--duration 60] [--rates 1000 2000 4000 8000]
 """
 
 from __future__ import annotations
@@ -24,7 +28,10 @@ import signal
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
+
+import numpy as np
 
 REPO = Path(__file__).resolve().parents[1]
 EJ = [sys.executable, "-m", "ej_drake.cli.main"]
@@ -60,6 +67,96 @@ def pair(scenario: Path, duration: float, tmp: Path, port: int) -> dict:
     return json.loads((out / "timing.json").read_text())
 
 
+def echo_robot(url: str, duration: float, h: float, out: Path) -> None:
+    """The reference's robot: a 7-DoF status every h s (paced like ej-drake robot);
+    per period whether the command answering it came within 0.5 h of publication."""
+    import lcm
+
+    from ej_drake.hardware import contract
+    from ej_drake.hardware.bus import wait
+
+    bus = lcm.LCM(url)
+    got = []
+    bus.subscribe("EJ_COMMAND", lambda c, d: got.append(d))
+    n_m = n_e = 7
+    x, tau, u = np.zeros(2 * (n_m + n_e)), np.zeros(n_m + n_e), np.zeros(n_m)
+    ok = []
+    wall0 = time.perf_counter() + 2.0  # the echo subscribes meanwhile
+    for k in range(int(round(duration / h))):
+        target = wall0 + k * h
+        while time.perf_counter() < target:
+            wait(bus, target)
+        got.clear()
+        data = contract.encode_status(k * 1000, x, tau, u, u, contract.MOVE, 1.0, n_m)
+        bus.publish("EJ_STATUS", data)
+        until = time.perf_counter() + 0.5 * h
+        fresh = False
+        while not fresh and time.perf_counter() < until:
+            wait(bus, until)
+            fresh = any(contract.decode_command(d, n_m).status_utime == k * 1000 for d in got)
+        ok.append(fresh)
+    bus.publish("EJ_STATUS", b"stop")
+    per = int(round(0.1 / h))
+    windows = [float(np.mean(ok[i : i + per])) for i in range(0, len(ok), per)]
+    out.write_text(json.dumps(dict(success_mean=float(np.mean(windows)), min=min(windows))))
+
+
+def echo_control(url: str, out: Path) -> None:
+    """The reference's controller: decode each status, publish a command answering
+    it; the latency (received -> published) as ej-drake control measures it."""
+    import lcm
+
+    from ej_drake.hardware import contract
+    from ej_drake.hardware.bus import wait
+
+    bus = lcm.LCM(url)
+    inbox = []
+    bus.subscribe("EJ_STATUS", lambda c, d: inbox.append((d, time.perf_counter())))
+    lat, desired, stop = [], np.zeros(35), False
+    while not stop:
+        wait(bus, time.perf_counter() + 30.0)
+        while inbox:
+            data, arrival = inbox.pop(0)
+            if data == b"stop":
+                stop = True
+                break
+            st = contract.decode_status(data, 7, 7)
+            cmd = contract.encode_command(st.utime, st.u, desired)
+            bus.publish("EJ_COMMAND", cmd)
+            lat.append(time.perf_counter() - arrival)
+    lat = np.asarray(lat) * 1e6
+    out.write_text(
+        json.dumps(
+            dict(
+                median=float(np.median(lat)),
+                p99=float(np.percentile(lat, 99)),
+                max=float(lat.max()),
+            )
+        )
+    )
+
+
+def echo(duration: float, tmp: Path, port: int) -> dict:
+    """The reference pair (module docstring) for ``duration`` s at 1 kHz."""
+    url = f"udpm://239.255.76.67:{port}?ttl=0"
+    me = [sys.executable, str(Path(__file__).resolve())]
+    ctl = subprocess.Popen(me + ["--echo-control", url, str(tmp / "echo_c.json")])
+    robot = subprocess.run(
+        me + ["--echo-robot", url, str(duration), str(tmp / "echo_r.json")], timeout=600
+    )
+    ctl.wait(timeout=60)
+    if robot.returncode or ctl.returncode:
+        raise SystemExit("the echo reference failed")
+    r = json.loads((tmp / "echo_r.json").read_text())
+    r.update(json.loads((tmp / "echo_c.json").read_text()))
+    print(
+        f"  reference echo, {duration:g} s: latency median {r['median']:.0f} us, p99 "
+        f"{r['p99']:.0f} us, max {r['max']:.0f} us; success/100 ms min {100 * r['min']:.2f} %, "
+        f"mean {100 * r['success_mean']:.3f} %"
+    )
+    return r
+
+
 def variant(name: str, extra: str, tmp: Path) -> Path:
     """The shipped scenario ``name`` with the top-level keys of ``extra`` (one
     ``key: value`` per line) replacing its own."""
@@ -76,11 +173,21 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--duration", type=float, default=60.0)
     p.add_argument("--rates", type=float, nargs="+", default=[1000, 2000, 4000, 8000])
+    p.add_argument("--echo-robot", nargs=3, metavar=("URL", "S", "OUT"), help=argparse.SUPPRESS)
+    p.add_argument("--echo-control", nargs=2, metavar=("URL", "OUT"), help=argparse.SUPPRESS)
+    p.add_argument("--reference", type=float, default=10.0, help="echo reference length (s)")
     args = p.parse_args()
+    if args.echo_robot:
+        return echo_robot(
+            args.echo_robot[0], float(args.echo_robot[1]), 1e-3, Path(args.echo_robot[2])
+        )
+    if args.echo_control:
+        return echo_control(args.echo_control[0], Path(args.echo_control[1]))
     print(f"cores: {os.cpu_count()}; load average: {os.getloadavg()}")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         arm = variant("giusti_fast_fwd_idpb", "plant: discrete", tmp)
+        ref = echo(args.reference, tmp, 25000 + os.getpid() % 1000)
         s = pair(arm, args.duration, tmp, 23000 + os.getpid() % 1000)
         lat, sr = s["latency_us"], s["success_rate"]
         print(
@@ -89,6 +196,10 @@ def main() -> None:
             f"success/100 ms min {100 * sr['min']:.2f} %, mean {100 * sr['mean']:.3f} %; "
             f"missed deadlines {s['missed_deadlines']}; watchdog trips {s['watchdog_trips']}; "
             f"longest gap {s['longest_gap_ms']:.2f} ms"
+        )
+        print(
+            f"  ratio to the reference echo: latency median x{lat['median'] / ref['median']:.1f}, "
+            f"p99 x{lat['p99'] / ref['p99']:.1f}; load average after: {os.getloadavg()}"
         )
         print(
             f"  targets: p99 <= 250 us {'ok' if lat['p99'] <= 250 else 'MISSED'}; success >= "

@@ -46,6 +46,7 @@ def cmd_robot(args) -> int:
         faults=faults,
         out=Path(args.out) if args.out else None,
         idle_timeout=args.idle_timeout,
+        priority=args.rt_priority,
     )
     print(
         f"ej-drake robot: {loaded.name} ({'lockstep' if args.lockstep else 'real time'}, "
@@ -74,6 +75,7 @@ def cmd_control(args) -> int:
             duration=args.duration,
             lockstep=args.lockstep,
             replay=not args.no_replay,
+            priority=args.rt_priority,
         )
     print(timing.line(), flush=True)
     err = f", max error norm {metrics['max_error_norm']:.3e} rad" if metrics else ""
@@ -129,6 +131,19 @@ def cmd_replay(args) -> int:
     return 0
 
 
+def _priority_option(parser) -> None:
+    from ej_drake.hardware.realtime import PRIORITY
+
+    parser.add_argument(
+        "--rt-priority",
+        type=int,
+        default=PRIORITY,
+        metavar="P",
+        help=f"real time: run the loop under SCHED_FIFO at this priority (default {PRIORITY}; "
+        "0: normal scheduling; without the permission it stays normal and says so)",
+    )
+
+
 def add_commands(sub) -> None:
     """Add ``robot``, ``control`` and ``replay`` to the ``ej-drake`` subparsers."""
     lcm_help = "LCM URL (default: the scenario's driver.url, else Drake's default bus)"
@@ -179,6 +194,7 @@ def add_commands(sub) -> None:
         default=300.0,
         help="lockstep: exit 1 after this long without a command (s)",
     )
+    _priority_option(pr)
     pr.set_defaults(func=cmd_robot)
     pc = sub.add_parser(
         "control",
@@ -198,6 +214,7 @@ def add_commands(sub) -> None:
         help="the robot runs --lockstep: wait up to 300 s per status instead of the watchdog",
     )
     pc.add_argument("--no-replay", action="store_true", help="no replay.html")
+    _priority_option(pc)
     pc.set_defaults(func=cmd_control)
     pp = sub.add_parser(
         "replay",

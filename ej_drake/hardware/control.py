@@ -36,11 +36,14 @@ import numpy as np
 
 from ej_drake.errors import ScenarioError
 from ej_drake.hardware import contract
-from ej_drake.hardware.bus import connect, wait
+from ej_drake.hardware.bus import connect, drain, receive_threads, wait
+from ej_drake.hardware.realtime import PRIORITY, QuietCollector, Scheduling
 from ej_drake.hardware.timing import Timing
 
 #: Lockstep: seconds the controller waits for a status before its watchdog trips.
 LOCKSTEP_TIMEOUT = 300.0
+#: Control periods the warm-up steps a copy of the controller's Diagram.
+REHEARSAL = 50
 #: What a robot_mode outside normal operation means (docs/hardware.md).
 LEFT_NORMAL = {
     contract.REFLEX: "its safe law: its watchdog, a limit, or the controller's safe law",
@@ -55,7 +58,9 @@ class RunStopped(Exception):
 class ControlRun:
     """One control run (module docstring); :meth:`run` returns (exit code, message)."""
 
-    def __init__(self, loaded, out: Path, url: str = "", duration=None, lockstep=False):
+    def __init__(
+        self, loaded, out: Path, url: str = "", duration=None, lockstep=False, priority=PRIORITY
+    ):
         from ej_drake.hardware.control_step import ControlStepper
         from ej_drake.hardware.recording import Recorder
         from ej_drake.hardware.safety import Limits, SafeLaw
@@ -92,6 +97,8 @@ class ControlRun:
         self.bus.subscribe(self.ch[contract.JOINTS], self._on_joints)
         self.out = Path(out)
         self.recorder = Recorder(self.out / "run.lcmlog", self.ch, str(where))
+        self.collector = QuietCollector()
+        self.scheduling = Scheduling(priority if not lockstep else 0)
 
     def _on_status(self, channel, data) -> None:
         self.inbox.append((data, time.perf_counter(), contract.wall_utime()))
@@ -152,8 +159,28 @@ class ControlRun:
         bad = self.limits.violation(st.x)
         if bad is not None:
             self._refuse(bad)
-        self.recorder.write(self.ch[contract.STATUS], data, wall)
-        return st, arrival
+        return st, arrival, data, wall
+
+    def _fresh_status(self):
+        """The first status that arrives after the warm-up, and its arrival; the ones
+        that queued up meanwhile are stale (neither answered nor logged)."""
+        drain(self.bus)
+        self.inbox.clear()
+        patience = self.driver.watchdog_periods * self.period
+        give_up = time.perf_counter() + patience
+        while True:
+            while not self.inbox:
+                if not wait(self.bus, give_up) and time.perf_counter() >= give_up:
+                    self.timing.count("watchdog_trips")
+                    raise RunStopped(
+                        f"no status for {patience / self.period:.0f} control periods after "
+                        "the warm-up (watchdog): stopping before the first command"
+                    )
+            data, arrival, wall = self.inbox.pop(0)
+            st = self._status(data)
+            if st is not None:
+                self.recorder.write(self.ch[contract.STATUS], data, wall)
+                return st, arrival
 
     def _refuse(self, what: str):
         raise ScenarioError(
@@ -173,14 +200,27 @@ class ControlRun:
     def _tau_e(self, st):
         return st.tau[self.n_m :]
 
+    def _start(self, start: float):
+        """The status the run starts from, and its arrival: the first one checked,
+        the Diagram started and warmed up (:meth:`ControlStepper.rehearse`, then the
+        collector out of the loop: :class:`QuietCollector`). In real time the robot
+        went on meanwhile, so the run starts from the next status that arrives."""
+        st, arrival, data, wall = self._first_status()
+        self.stepper.start(start, st.x, self._tau_e(st))
+        self.stepper.rehearse(st.x, self._tau_e(st), REHEARSAL, self.period)
+        self.collector.start()
+        if self.lockstep:  # the robot waits for this status's answer
+            self.recorder.write(self.ch[contract.STATUS], data, wall)
+            return st, arrival
+        self.timing.scheduling = self.scheduling.enter(receive_threads(self.bus))
+        st, arrival = self._fresh_status()
+        self.stepper.start(start, st.x, self._tau_e(st))
+        return st, arrival
+
     def run(self):
         """(exit code, one line): 0 done or interrupted; 1 stopped for safety."""
         h = self.period
-        st, arrival = self._first_status()
-        t_first = st.utime
         start = float(self.loaded.scenario.simulator.start_time)
-        self.stepper.start(start, st.x, self._tau_e(st))
-        self.stepper.warm_up()  # compile the controller before the first answer
         last_utime = None
         previous = None
         cached = None
@@ -189,6 +229,8 @@ class ControlRun:
         message = "done"
         code = 0
         try:
+            st, arrival = self._start(start)
+            t_first = st.utime
             while True:
                 k = int(round((st.utime - t_first) * 1e-6 / h))
                 t = start + k * h
@@ -222,6 +264,8 @@ class ControlRun:
                 self.timing.answered(t, arrival, published)
                 cached = (st, u, desired)
                 last_utime = st.utime
+                self.collector.slack()  # the command is out: collect while we wait
+                self.scheduling.check()
                 # --- the next status ---
                 patience = LOCKSTEP_TIMEOUT if self.lockstep else self.driver.watchdog_periods * h
                 give_up = time.perf_counter() + patience
@@ -269,19 +313,26 @@ class ControlRun:
         except RunStopped as err:
             code, message = 1, str(err)
         finally:
+            self.scheduling.leave()
+            self.timing.scheduling = self.scheduling.policy if not self.lockstep else "lockstep"
+            self.collector.stop()
             self.recorder.close()
         if done:
             message = f"done: {steps} control periods"
         return code, message
 
 
-def control(loaded, out: Path, url: str = "", duration=None, lockstep=False, replay=True):
+def control(
+    loaded, out: Path, url="", duration=None, lockstep=False, replay=True, priority=PRIORITY
+):
     """Run ``ej-drake control`` into folder ``out`` (already made); returns (exit code,
     message, timing summary, metrics)."""
     from ej_drake.hardware.recording import runlog_from_lcm, write_recorded_run
     from ej_drake.hardware.timing import write_timing
 
-    runner = ControlRun(loaded, out, url=url, duration=duration, lockstep=lockstep)
+    runner = ControlRun(
+        loaded, out, url=url, duration=duration, lockstep=lockstep, priority=priority
+    )
     code, message = runner.run()
     summary = write_timing(runner.timing, out, title=loaded.name)
     log, _ = runlog_from_lcm(

@@ -54,27 +54,39 @@ class ControlStepper:
         self.built.set_initial_conditions(self.context)
         self.simulator.Initialize()
 
-    def warm_up(self) -> None:
-        """Evaluate the controller once on a copy of the context (a compiled
-        controller compiles now, not while the robot waits for its first answer)."""
+    def rehearse(self, x, tau_e, periods: int, period: float) -> None:
+        """Step a copy of the started Diagram ``periods`` control periods on a status
+        held fixed, so the first period answered runs compiled, cached code (a first
+        step takes up to ten times a later one); the Diagram itself does not move."""
         ctx = self.context.Clone()
-        self._torque.Eval(self.hold.GetMyContextFromRoot(ctx))
+        sim = Simulator(self.built.diagram, ctx)
+        ApplySimulatorConfig(self.loaded.scenario.simulator, sim)
+        sim.Initialize()
+        t0 = ctx.get_time()
+        for k in range(int(periods)):
+            self._advance(
+                sim, ctx, self.hold.GetMyMutableContextFromRoot(ctx), t0 + k * period, x, tau_e
+            )
 
     def step(self, t: float, x, tau_e):
         """The torque (n_m, Nm; saturated as in simulation) and the desired signal
         (5 n_m) answering the status at time t (s)."""
-        if t > self.context.get_time():
-            self.simulator.AdvanceTo(float(t))
-        self.hold.hold(self._hold_ctx, np.asarray(x, float), np.asarray(tau_e, float))
-        if self.built.plant.discrete:
-            u = np.array(self._torque.Eval(self._hold_ctx))
-            self.simulator.AdvancePendingEvents()
-        else:
-            self.simulator.AdvancePendingEvents()
-            u = np.array(self._torque.Eval(self._hold_ctx))
-        desired = np.array(self._desired.Eval(self.built.source.GetMyContextFromRoot(self.context)))
+        u, desired = self._advance(self.simulator, self.context, self._hold_ctx, t, x, tau_e)
         self.steps += 1
         if self.steps % 4096 == 0:  # the builder's run logger: not our record, keep it small
             for sink in self._log.values():
                 sink.FindMutableLog(self.context).Clear()
+        return u, desired
+
+    def _advance(self, simulator, context, hold_ctx, t: float, x, tau_e):
+        if t > context.get_time():
+            simulator.AdvanceTo(float(t))
+        self.hold.hold(hold_ctx, np.asarray(x, float), np.asarray(tau_e, float))
+        if self.built.plant.discrete:
+            u = np.array(self._torque.Eval(hold_ctx))
+            simulator.AdvancePendingEvents()
+        else:
+            simulator.AdvancePendingEvents()
+            u = np.array(self._torque.Eval(hold_ctx))
+        desired = np.array(self._desired.Eval(self.built.source.GetMyContextFromRoot(context)))
         return u, desired

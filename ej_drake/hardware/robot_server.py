@@ -4,8 +4,9 @@ robot's driver (docs/hardware.md).
 The scenario's plant (:class:`~ej_drake.hardware.robot_sim.RobotSim`, either plant
 mode) publishes a status every control period and applies the latest command:
 
-* real time: status k is published at wall time w_0 + k h; the command answering
-  it is applied over [t_k, t_k + h] if it arrives within ``deadline`` x h, else the
+* real time: status k is published at wall time w_0 + k h (or as soon as it can
+  be, behind schedule); the command answering it is applied over [t_k, t_k + h]
+  if it arrives within ``deadline`` x h of that publication, else the
   latest command is held (a missed command, counted); ``watchdog_periods`` missed
   in a row (libfranka: 20) and the robot switches to its safe law (gravity
   compensation + motor damping, :class:`~ej_drake.hardware.safety.SafeLaw`) and
@@ -33,7 +34,8 @@ from typing import Optional
 import numpy as np
 
 from ej_drake.hardware import contract
-from ej_drake.hardware.bus import connect, wait
+from ej_drake.hardware.bus import connect, receive_threads, wait
+from ej_drake.hardware.realtime import PRIORITY, QuietCollector, Scheduling
 from ej_drake.hardware.robot_sim import RobotSim
 from ej_drake.hardware.safety import Limits, SafeLaw, Watchdog
 
@@ -70,6 +72,7 @@ class RobotServer:
         out: Optional[Path] = None,
         idle_timeout: float = 300.0,
         quiet: bool = False,
+        priority: int = PRIORITY,
     ):
         from ej_drake.controllers.model import ControllerModel
         from ej_drake.scenario.builder import scenario_robots
@@ -129,6 +132,7 @@ class RobotServer:
         self.pending = []
         self.bus.subscribe(self.ch[contract.COMMAND], lambda c, d: self.pending.append(d))
         self.rows = [] if out is not None else None
+        self.scheduling = Scheduling(0 if lockstep else priority)
         self.success = []
 
     # --- messages ---
@@ -152,6 +156,8 @@ class RobotServer:
                 fresh = cmd
             elif cmd.status_utime < k_utime:
                 self.counts["commands_late"] += 1
+                if cmd.mode != contract.MODE_CONTROL and fresh is None:
+                    fresh = cmd  # a late safe law or finish is still obeyed
         self.pending.clear()
         return fresh
 
@@ -168,6 +174,7 @@ class RobotServer:
         rate = float(np.mean(self.success[-contract.SUCCESS_WINDOW :])) if self.success else 0.0
         data = contract.encode_status(t_us, x, tau, u, q_d, self.mode, rate, self.n_m)
         f = self.faults
+        self._sent = time.perf_counter()  # a delayed status is late in transit
         if f.drop_status > 0 and self.rng.random() < f.drop_status:
             self.counts["status_dropped"] += 1
             return
@@ -195,6 +202,9 @@ class RobotServer:
         u = self.safe(x)
         q_d = np.array(sim.q0)
         sim.initialize(u)
+        collector = QuietCollector()  # the collector out of the loop, run in its slack
+        collector.start()
+        self.scheduling.enter(receive_threads(self.bus))
         self._publish(x, sim.spring_torque(), u, q_d, 0)
         self._row(u, np.full(5 * self.n_m, np.nan))
         wall0 = time.perf_counter()
@@ -227,7 +237,10 @@ class RobotServer:
                                 )
                                 self.counts["status_resent"] += 1
                 else:
-                    until = wall0 + (k + self.driver.deadline) * h
+                    # The deadline runs from the status's publication: a robot server
+                    # that fell behind its own schedule (a loaded machine) still gives
+                    # the controller its deadline x h to answer.
+                    until = self._sent + self.driver.deadline * h
                     while time.perf_counter() < until:
                         wait(self.bus, until)
                         if self.pending:
@@ -280,6 +293,8 @@ class RobotServer:
                 if bad is not None and self.mode == contract.MOVE:
                     self._trip(bad)
                 self._row(u, last_cmd.desired if last_cmd is not None else None)
+                collector.slack()
+                self.scheduling.check()
                 if not self.lockstep or self.mode in (contract.REFLEX, contract.STOPPED):
                     target = wall0 + k * h
                     now = time.perf_counter()
@@ -294,6 +309,9 @@ class RobotServer:
                     break
         except KeyboardInterrupt:
             code = 0
+        finally:
+            self.scheduling.leave()
+            collector.stop()
         self.finish()
         return code
 
@@ -306,7 +324,13 @@ class RobotServer:
         self.rows.append((self.sim.time, self.sim.state(), d, np.asarray(u, float)))
 
     def summary(self) -> dict:
-        return dict(self.counts, mode=int(self.mode), reason=self.reason, lockstep=self.lockstep)
+        return dict(
+            self.counts,
+            mode=int(self.mode),
+            reason=self.reason,
+            lockstep=self.lockstep,
+            scheduling="lockstep" if self.lockstep else self.scheduling.policy,
+        )
 
     def finish(self) -> None:
         s = self.summary()

@@ -12,6 +12,7 @@ the status, its arrival (a monotonic clock) and the command's publication; then
   answered within the deadline (a dropped status counts as a failure); min and mean;
 * ``missed_deadlines``: commands later than ``deadline`` x period;
 * ``longest_gap_ms``: the longest interval between two status arrivals;
+* ``scheduling``: the loop's scheduling policy (SCHED_FIFO or normal, and why);
 
 plus the counters (dropped, delayed, rejected, duplicate statuses; watchdog trips;
 ``robot_stops``: 1 when the run stopped because the robot left normal operation).
@@ -45,6 +46,7 @@ class Timing:
             torque_limited=0,
         )
         self.robot_success_min = 1.0
+        self.scheduling = ""  # the loop's scheduling policy (realtime.Scheduling)
 
     def count(self, name: str, n: int = 1) -> None:
         self.counters[name] = self.counters.get(name, 0) + n
@@ -92,6 +94,7 @@ class Timing:
             missed_deadlines=int(np.count_nonzero(~ok)),
             deadline_us=self.deadline * h * 1e6,
             longest_gap_ms=float(gaps.max() * 1e3) if gaps.size else None,
+            scheduling=self.scheduling,
             **self.counters,
         )
 
