@@ -335,6 +335,9 @@ def control(
     )
     code, message = runner.run()
     summary = write_timing(runner.timing, out, title=loaded.name)
+    metrics = None
+    if not runner.timing.t:  # stopped before its first answer: only the log and timing
+        return code, message, summary, metrics, runner.timing
     log, _ = runlog_from_lcm(
         out / "run.lcmlog",
         runner.layout,
@@ -342,7 +345,6 @@ def control(
         float(loaded.scenario.simulator.start_time),
         runner.driver.channel_prefix,
     )
-    metrics = None
     if len(log.t) > 1:
         metrics = write_recorded_run(log, loaded, runner.stepper.built.plant.robot, out, replay)
     return code, message, summary, metrics, runner.timing
