@@ -37,11 +37,15 @@ REPO = Path(__file__).resolve().parents[1]
 EJ = [sys.executable, "-m", "ej_drake.cli.main"]
 
 
+#: Extra arguments of both commands (--rt-priority P when given).
+EXTRA: list = []
+
+
 def pair(scenario: Path, duration: float, tmp: Path, port: int) -> dict:
     url = f"udpm://239.255.76.67:{port}?ttl=0"
     with open(tmp / f"robot_{port}.txt", "w") as log:
         robot = subprocess.Popen(
-            EJ + ["robot", str(scenario), "--lcm", url],
+            EJ + ["robot", str(scenario), "--lcm", url] + EXTRA,
             stdout=log,
             stderr=log,
             cwd=tempfile.gettempdir(),
@@ -51,7 +55,8 @@ def pair(scenario: Path, duration: float, tmp: Path, port: int) -> dict:
         r = subprocess.run(
             EJ
             + ["control", str(scenario), "--lcm", url, "--duration", str(duration)]
-            + ["--no-replay", "--out", str(out)],
+            + ["--no-replay", "--out", str(out)]
+            + EXTRA,
             capture_output=True,
             text=True,
             timeout=max(600, 20 * duration),
@@ -67,15 +72,28 @@ def pair(scenario: Path, duration: float, tmp: Path, port: int) -> dict:
     return json.loads((out / "timing.json").read_text())
 
 
-def echo_robot(url: str, duration: float, h: float, out: Path) -> None:
+def _echo_bus(url: str, priority: int):
+    """The echo's bus; under SCHED_FIFO with its receive thread if priority > 0."""
+    import lcm
+
+    if priority <= 0:
+        return lcm.LCM(url)
+    from ej_drake.hardware.bus import connect, receive_threads
+    from ej_drake.hardware.realtime import Scheduling
+
+    bus = connect(url)
+    Scheduling(priority).enter(receive_threads(bus))
+    return bus
+
+
+def echo_robot(url: str, duration: float, h: float, out: Path, priority: int = 0) -> None:
     """The reference's robot: a 7-DoF status every h s (paced like ej-drake robot);
     per period whether the command answering it came within 0.5 h of publication."""
-    import lcm
 
     from ej_drake.hardware import contract
     from ej_drake.hardware.bus import wait
 
-    bus = lcm.LCM(url)
+    bus = _echo_bus(url, priority)
     got = []
     bus.subscribe("EJ_COMMAND", lambda c, d: got.append(d))
     n_m = n_e = 7
@@ -101,15 +119,14 @@ def echo_robot(url: str, duration: float, h: float, out: Path) -> None:
     out.write_text(json.dumps(dict(success_mean=float(np.mean(windows)), min=min(windows))))
 
 
-def echo_control(url: str, out: Path) -> None:
+def echo_control(url: str, out: Path, priority: int = 0) -> None:
     """The reference's controller: decode each status, publish a command answering
     it; the latency (received -> published) as ej-drake control measures it."""
-    import lcm
 
     from ej_drake.hardware import contract
     from ej_drake.hardware.bus import wait
 
-    bus = lcm.LCM(url)
+    bus = _echo_bus(url, priority)
     inbox = []
     bus.subscribe("EJ_STATUS", lambda c, d: inbox.append((d, time.perf_counter())))
     lat, desired, stop = [], np.zeros(35), False
@@ -140,9 +157,9 @@ def echo(duration: float, tmp: Path, port: int) -> dict:
     """The reference pair (module docstring) for ``duration`` s at 1 kHz."""
     url = f"udpm://239.255.76.67:{port}?ttl=0"
     me = [sys.executable, str(Path(__file__).resolve())]
-    ctl = subprocess.Popen(me + ["--echo-control", url, str(tmp / "echo_c.json")])
+    ctl = subprocess.Popen(me + ["--echo-control", url, str(tmp / "echo_c.json")] + EXTRA)
     robot = subprocess.run(
-        me + ["--echo-robot", url, str(duration), str(tmp / "echo_r.json")], timeout=600
+        me + ["--echo-robot", url, str(duration), str(tmp / "echo_r.json")] + EXTRA, timeout=600
     )
     ctl.wait(timeout=60)
     if robot.returncode or ctl.returncode:
@@ -176,13 +193,21 @@ def main() -> None:
     p.add_argument("--echo-robot", nargs=3, metavar=("URL", "S", "OUT"), help=argparse.SUPPRESS)
     p.add_argument("--echo-control", nargs=2, metavar=("URL", "OUT"), help=argparse.SUPPRESS)
     p.add_argument("--reference", type=float, default=10.0, help="echo reference length (s)")
+    p.add_argument(
+        "--rt-priority",
+        type=int,
+        default=None,
+        help="passed to both commands (and the echo runs under it); default: theirs",
+    )
     args = p.parse_args()
+    priority = args.rt_priority or 0
     if args.echo_robot:
-        return echo_robot(
-            args.echo_robot[0], float(args.echo_robot[1]), 1e-3, Path(args.echo_robot[2])
-        )
+        url, duration, out = args.echo_robot
+        return echo_robot(url, float(duration), 1e-3, Path(out), priority)
     if args.echo_control:
-        return echo_control(args.echo_control[0], Path(args.echo_control[1]))
+        return echo_control(args.echo_control[0], Path(args.echo_control[1]), priority)
+    if args.rt_priority is not None:
+        EXTRA.extend(["--rt-priority", str(args.rt_priority)])
     print(f"cores: {os.cpu_count()}; load average: {os.getloadavg()}")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
@@ -211,6 +236,9 @@ def main() -> None:
             h = 1.0 / rate
             one = variant("single_joint_step", f"control_period: {h!r}\nlog_period: {h!r}", tmp)
             s = pair(one, 5.0, tmp, 24000 + os.getpid() % 1000 + k)
+            if not s["periods"]:
+                print(f"single joint at {rate:.0f} Hz: no status answered")
+                continue
             mean = s["success_rate"]["mean"]
             print(
                 f"single joint at {rate:.0f} Hz: success mean {100 * mean:.3f} %, min "
