@@ -473,14 +473,10 @@ def test_lockstep_7dof_arm_1khz_equals_in_process(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.timeout(1800)
-@pytest.mark.xfail(
-    strict=False,
-    reason="does not hold on the 2-core machine: the Python controller loop stalls for up "
-    "to ~250 ms (timing.json longest_gap_ms 254), the robot's watchdog trips and latches "
-    "its safe law, and the link error reaches ~3 rad against 0.07 in process; passed in 1 "
-    "of 6 runs on an idle machine (benchmarks/bench_lcm.py: success 97 %)",
-)
 def test_real_time_7dof_arm_10s_tracks_like_in_process(tmp_path):
+    """10 s at 1 kHz in real time, both loops under SCHED_FIFO where permitted
+    (docs/hardware.md: Real time in Python); the robot's watchdog must not trip (the
+    controller would then stop with exit 1)."""
     url = bus_url(11)
     robot = start(["robot", "centauro_arm_fast_pd", "--lcm", url], tmp_path / "robot.txt")
     try:
