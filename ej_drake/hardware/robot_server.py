@@ -24,6 +24,7 @@ a position or velocity limit puts the robot into its safe law.
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import json
 import math
@@ -109,6 +110,7 @@ class RobotServer:
         self.quiet = quiet
         lay = self.sim.layout
         self.n_m, self.n_e = lay.n_measured, lay.n_elastic
+        self._e_in_m = np.asarray(lay.elastic_in_measured, int)
         self.safe = SafeLaw(ControllerModel.from_robot(robot))  # the nominal robot
         self.limits = Limits(self.sim.plant.plant, lay)
         self.names = contract.joint_names(lay)
@@ -133,7 +135,8 @@ class RobotServer:
         self.bus.subscribe(self.ch[contract.COMMAND], lambda c, d: self.pending.append(d))
         self.rows = [] if out is not None else None
         self.scheduling = Scheduling(0 if lockstep else priority)
-        self.success = []
+        self.success = collections.deque(maxlen=contract.SUCCESS_WINDOW)
+        self._answered = 0  # periods answered in time among those in self.success
 
     # --- messages ---
     def _take_command(self, k_utime: int):
@@ -163,15 +166,15 @@ class RobotServer:
 
     def _publish(self, x, tau_e, u, q_d, k: int) -> None:
         t_us = contract.utime(self.sim.time)
-        tau = contract.fill_motor_entries(np.zeros(self.n_m), self.sim.layout.elastic_in_measured)
         # Measured joint torque: the spring torque (link and motor entries) of an
         # elastic joint; a rigid joint reports its applied torque.
+        tau = np.empty(self.n_m + self.n_e)
         tau[: self.n_m] = u
-        e_in_m = np.asarray(self.sim.layout.elastic_in_measured, int)
-        tau[e_in_m] = tau_e
+        tau[self._e_in_m] = tau_e
         tau[self.n_m :] = tau_e
-        tau = tau + self.faults.torque_offset
-        rate = float(np.mean(self.success[-contract.SUCCESS_WINDOW :])) if self.success else 0.0
+        if self.faults.torque_offset:
+            tau += self.faults.torque_offset
+        rate = self._answered / len(self.success) if self.success else 0.0
         data = contract.encode_status(t_us, x, tau, u, q_d, self.mode, rate, self.n_m)
         f = self.faults
         self._sent = time.perf_counter()  # a delayed status is late in transit
@@ -281,8 +284,10 @@ class RobotServer:
                     else:
                         u = last_cmd.u
                 if self.mode != contract.IDLE:
+                    if len(self.success) == self.success.maxlen:
+                        self._answered -= self.success[0]
                     self.success.append(ok)
-                    del self.success[: -contract.SUCCESS_WINDOW]
+                    self._answered += ok
                 u, clamped = self.limits.clamp(u, None, h)
                 self.counts["torque_clamped"] += int(clamped)
                 sim.step(u)

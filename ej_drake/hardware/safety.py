@@ -95,9 +95,9 @@ class Limits:
         out = u
         if previous is not None and math.isfinite(self.rate):
             step = self.rate * period
-            out = np.clip(out, previous - step, previous + step)
-        out = np.clip(out, -self.torque, self.torque)
-        return out, bool(np.any(out != u))
+            out = np.minimum(np.maximum(out, previous - step), previous + step)
+        out = np.minimum(np.maximum(out, -self.torque), self.torque)
+        return out, not np.array_equal(out, u)
 
     def violation(self, x):
         """One line naming the first joint outside its position or velocity limit at
