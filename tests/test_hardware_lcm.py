@@ -219,6 +219,50 @@ def test_garbage_messages_are_rejected_and_counted(tmp_path):
     assert_equal_runs(tmp_path, in_process("single_joint_step", 1.0))
 
 
+def test_the_whole_message_codecs_write_and_read_lcm_gens_bytes():
+    """ej_drake.hardware.codec packs a status and a command in one struct call: the
+    bytes are lcm-gen's, and what lcm-gen writes reads back the same."""
+    from drake import lcmt_panda_status
+
+    from ej_drake.hardware.lcmtypes import ejt_command
+
+    rng = np.random.default_rng(3)
+    n_m, n_e = 7, 4
+    n = n_m + n_e
+    x, tau = rng.normal(size=2 * n), rng.normal(size=n)
+    u, q_d, desired = rng.normal(size=n_m), rng.normal(size=n_m), rng.normal(size=5 * n_m)
+    data = contract.encode_status(123456, x, tau, u, q_d, contract.MOVE, 0.97, n_m)
+    msg = lcmt_panda_status.decode(data)
+    assert msg.encode() == data
+    assert list(msg.joint_position) == list(x[:n]) and list(msg.joint_velocity) == list(x[n:])
+    assert (
+        list(msg.joint_torque) == list(tau)
+        and list(msg.joint_torque_desired) == list(u) + [0.0] * n_e
+    )
+    assert list(msg.joint_position_desired) == list(q_d) + [0.0] * n_e
+    assert msg.robot_mode == contract.MOVE and msg.control_mode == msg.CONTROL_MODE_TORQUE
+    st = contract.decode_status(msg.encode(), n_m, n_e)
+    assert st.utime == 123456 and np.array_equal(st.x, x) and np.array_equal(st.tau, tau)
+    assert np.array_equal(st.u, u) and st.mode == contract.MOVE and st.success_rate == 0.97
+    assert st.robot_utime == msg.robot_utime
+    data = contract.encode_command(99, u, desired, contract.MODE_SAFE)
+    cmd = ejt_command.decode(data)
+    assert cmd.encode() == data and cmd.status_utime == 99 and cmd.mode == contract.MODE_SAFE
+    assert list(cmd.joint_torque) == list(u) and list(cmd.desired) == list(desired)
+    back = contract.decode_command(cmd.encode(), n_m)
+    assert back.status_utime == 99 and np.array_equal(back.u, u)
+    assert np.array_equal(back.desired, desired) and back.utime == cmd.utime
+    # What the one-call path does not take is lcm-gen's to reject, as before.
+    with pytest.raises(contract.WrongSize):
+        contract.decode_status(contract.encode_status(0, x[:4], tau[:2], u[:1], [0], 1, 0, 1), 7, 4)
+    with pytest.raises(contract.Rejected):
+        contract.decode_status(data, n_m, n_e)
+    bad = np.array(u)
+    bad[2] = np.nan
+    with pytest.raises(contract.Rejected, match="not finite"):
+        contract.decode_command(contract.encode_command(1, bad, desired), n_m)
+
+
 def test_a_mismatched_robot_is_refused(tmp_path):
     url = bus_url(5)
     robot = start(["robot", "single_joint_step", "--lcm", url], tmp_path / "robot.txt")
@@ -303,6 +347,53 @@ def test_robot_killed_controller_enters_safe_law_and_exits_nonzero(tmp_path):
     assert contract.decode_command(last.data, 1).mode == contract.MODE_SAFE
 
 
+def test_robot_leaves_normal_operation_controller_stops_and_exits_nonzero(tmp_path):
+    """The robot's watchdog trips (every command lost after the first 300: a link
+    broken one way) and its status reports kReflex: the controller stops commanding,
+    names the mode in one line, writes its files and exits 1 (libfranka raises a
+    ControlException on a reflex)."""
+    url = bus_url(12)
+    # Watchdogs of 2 s on both sides: only the cut trips the robot's, not the stalls
+    # of a loaded machine.
+    scenario = variant(tmp_path, "single_joint_step", "driver: {watchdog_periods: 2000}")
+    robot = start(
+        ["robot", str(scenario), "--lcm", url, "--cut-commands", "300"]
+        + ["--out", str(tmp_path / "r")],
+        tmp_path / "robot.txt",
+    )
+    try:
+        r = subprocess.run(
+            EJ
+            + ["control", str(scenario), "--lcm", url, "--duration", "600", "--no-replay"]
+            + ["--out", str(tmp_path / "c")],
+            capture_output=True,
+            text=True,
+            timeout=LIMIT,
+            cwd=OUTSIDE,
+        )
+    finally:
+        robot.send_signal(signal.SIGINT)
+        finish(robot)
+    assert r.returncode == 1, r.stdout + r.stderr
+    errors = [line for line in r.stdout.splitlines() if line.startswith("ej-drake: error:")]
+    assert len(errors) == 1, r.stdout + r.stderr
+    assert "left normal operation" in errors[0] and "robot_mode kReflex (4)" in errors[0]
+    assert "stopped commanding" in errors[0], errors[0]
+    timing = json.loads((tmp_path / "c" / "timing.json").read_text())
+    assert timing["robot_stops"] == 1 and timing["watchdog_trips"] == 0, timing
+    summary = json.loads((tmp_path / "r" / "robot.json").read_text())
+    assert summary["watchdog_trips"] == 1 and summary["commands_applied"] == 300, summary
+    # The log holds the reflex status, and no command answers a status in reflex.
+    log = lcm.EventLog(str(tmp_path / "c" / "run.lcmlog"), "r")
+    events = list(log)
+    log.close()
+    statuses = [contract.decode_status(ev.data, 1, 1) for ev in events if ev.channel == "EJ_STATUS"]
+    reflex = {s.utime for s in statuses if s.mode == contract.REFLEX}
+    answered = [contract.decode_command(ev.data, 1) for ev in events if ev.channel == "EJ_COMMAND"]
+    assert reflex and not reflex & {c.status_utime for c in answered}
+    assert answered[-1].mode == contract.MODE_CONTROL  # nothing sent after the reflex
+
+
 def test_controller_killed_robot_holds_safe(tmp_path):
     url = bus_url(8)
     robot = start(
@@ -382,14 +473,10 @@ def test_lockstep_7dof_arm_1khz_equals_in_process(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.timeout(1800)
-@pytest.mark.xfail(
-    strict=False,
-    reason="does not hold on the 2-core machine: the Python controller loop stalls for up "
-    "to ~250 ms (timing.json longest_gap_ms 254), the robot's watchdog trips and latches "
-    "its safe law, and the link error reaches ~3 rad against 0.07 in process; passed in 1 "
-    "of 6 runs on an idle machine (benchmarks/bench_lcm.py: success 97 %)",
-)
 def test_real_time_7dof_arm_10s_tracks_like_in_process(tmp_path):
+    """10 s at 1 kHz in real time, both loops under SCHED_FIFO where permitted
+    (docs/hardware.md: Real time in Python); the robot's watchdog must not trip (the
+    controller would then stop with exit 1)."""
     url = bus_url(11)
     robot = start(["robot", "centauro_arm_fast_pd", "--lcm", url], tmp_path / "robot.txt")
     try:

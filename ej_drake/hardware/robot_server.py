@@ -4,8 +4,9 @@ robot's driver (docs/hardware.md).
 The scenario's plant (:class:`~ej_drake.hardware.robot_sim.RobotSim`, either plant
 mode) publishes a status every control period and applies the latest command:
 
-* real time: status k is published at wall time w_0 + k h; the command answering
-  it is applied over [t_k, t_k + h] if it arrives within ``deadline`` x h, else the
+* real time: status k is published at wall time w_0 + k h (or as soon as it can
+  be, behind schedule); the command answering it is applied over [t_k, t_k + h]
+  if it arrives within ``deadline`` x h of that publication, else the
   latest command is held (a missed command, counted); ``watchdog_periods`` missed
   in a row (libfranka: 20) and the robot switches to its safe law (gravity
   compensation + motor damping, :class:`~ej_drake.hardware.safety.SafeLaw`) and
@@ -15,13 +16,15 @@ mode) publishes a status every control period and applies the latest command:
   until its command comes.
 
 Faults (:class:`Faults`, each a command-line flag): dropped or delayed status,
-dropped commands, extra sensor noise, a torque-sensor offset, a payload. A command
+dropped commands, every command lost after the first N (a link broken one way: the
+robot's watchdog trips), extra sensor noise, a torque-sensor offset, a payload. A command
 that does not decode or has the wrong size is rejected and counted, never fatal;
 a position or velocity limit puts the robot into its safe law.
 """
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import json
 import math
@@ -32,7 +35,8 @@ from typing import Optional
 import numpy as np
 
 from ej_drake.hardware import contract
-from ej_drake.hardware.bus import connect, wait
+from ej_drake.hardware.bus import connect, receive_threads, wait
+from ej_drake.hardware.realtime import PRIORITY, QuietCollector, Scheduling
 from ej_drake.hardware.robot_sim import RobotSim
 from ej_drake.hardware.safety import Limits, SafeLaw, Watchdog
 
@@ -48,6 +52,7 @@ class Faults:
     delay_status: float = 0.0  # probability a status is published late ...
     delay_s: float = 0.005  # ... by this long
     drop_commands: float = 0.0
+    cut_commands: Optional[int] = None  # after this many commands applied, lose all
     noise_position: float = 0.0  # extra sensor noise std (rad, rad/s), on top of
     noise_velocity: float = 0.0  # the scenario's sensor_noise
     torque_offset: float = 0.0  # added to every measured joint torque (Nm)
@@ -68,6 +73,7 @@ class RobotServer:
         out: Optional[Path] = None,
         idle_timeout: float = 300.0,
         quiet: bool = False,
+        priority: int = PRIORITY,
     ):
         from ej_drake.controllers.model import ControllerModel
         from ej_drake.scenario.builder import scenario_robots
@@ -104,6 +110,7 @@ class RobotServer:
         self.quiet = quiet
         lay = self.sim.layout
         self.n_m, self.n_e = lay.n_measured, lay.n_elastic
+        self._e_in_m = np.asarray(lay.elastic_in_measured, int)
         self.safe = SafeLaw(ControllerModel.from_robot(robot))  # the nominal robot
         self.limits = Limits(self.sim.plant.plant, lay)
         self.names = contract.joint_names(lay)
@@ -127,7 +134,9 @@ class RobotServer:
         self.pending = []
         self.bus.subscribe(self.ch[contract.COMMAND], lambda c, d: self.pending.append(d))
         self.rows = [] if out is not None else None
-        self.success = []
+        self.scheduling = Scheduling(0 if lockstep else priority)
+        self.success = collections.deque(maxlen=contract.SUCCESS_WINDOW)
+        self._answered = 0  # periods answered in time among those in self.success
 
     # --- messages ---
     def _take_command(self, k_utime: int):
@@ -139,6 +148,10 @@ class RobotServer:
             except contract.Rejected:
                 self.counts["commands_rejected"] += 1
                 continue
+            cut = self.faults.cut_commands
+            if cut is not None and self.counts["commands_applied"] >= cut:
+                self.counts["commands_dropped"] += 1
+                continue
             if self.faults.drop_commands > 0 and self.rng.random() < self.faults.drop_commands:
                 self.counts["commands_dropped"] += 1
                 continue
@@ -146,22 +159,25 @@ class RobotServer:
                 fresh = cmd
             elif cmd.status_utime < k_utime:
                 self.counts["commands_late"] += 1
+                if cmd.mode != contract.MODE_CONTROL and fresh is None:
+                    fresh = cmd  # a late safe law or finish is still obeyed
         self.pending.clear()
         return fresh
 
     def _publish(self, x, tau_e, u, q_d, k: int) -> None:
         t_us = contract.utime(self.sim.time)
-        tau = contract.fill_motor_entries(np.zeros(self.n_m), self.sim.layout.elastic_in_measured)
         # Measured joint torque: the spring torque (link and motor entries) of an
         # elastic joint; a rigid joint reports its applied torque.
+        tau = np.empty(self.n_m + self.n_e)
         tau[: self.n_m] = u
-        e_in_m = np.asarray(self.sim.layout.elastic_in_measured, int)
-        tau[e_in_m] = tau_e
+        tau[self._e_in_m] = tau_e
         tau[self.n_m :] = tau_e
-        tau = tau + self.faults.torque_offset
-        rate = float(np.mean(self.success[-contract.SUCCESS_WINDOW :])) if self.success else 0.0
+        if self.faults.torque_offset:
+            tau += self.faults.torque_offset
+        rate = self._answered / len(self.success) if self.success else 0.0
         data = contract.encode_status(t_us, x, tau, u, q_d, self.mode, rate, self.n_m)
         f = self.faults
+        self._sent = time.perf_counter()  # a delayed status is late in transit
         if f.drop_status > 0 and self.rng.random() < f.drop_status:
             self.counts["status_dropped"] += 1
             return
@@ -189,6 +205,9 @@ class RobotServer:
         u = self.safe(x)
         q_d = np.array(sim.q0)
         sim.initialize(u)
+        collector = QuietCollector()  # the collector out of the loop, run in its slack
+        collector.start()
+        self.scheduling.enter(receive_threads(self.bus))
         self._publish(x, sim.spring_torque(), u, q_d, 0)
         self._row(u, np.full(5 * self.n_m, np.nan))
         wall0 = time.perf_counter()
@@ -221,7 +240,10 @@ class RobotServer:
                                 )
                                 self.counts["status_resent"] += 1
                 else:
-                    until = wall0 + (k + self.driver.deadline) * h
+                    # The deadline runs from the status's publication: a robot server
+                    # that fell behind its own schedule (a loaded machine) still gives
+                    # the controller its deadline x h to answer.
+                    until = self._sent + self.driver.deadline * h
                     while time.perf_counter() < until:
                         wait(self.bus, until)
                         if self.pending:
@@ -262,8 +284,10 @@ class RobotServer:
                     else:
                         u = last_cmd.u
                 if self.mode != contract.IDLE:
+                    if len(self.success) == self.success.maxlen:
+                        self._answered -= self.success[0]
                     self.success.append(ok)
-                    del self.success[: -contract.SUCCESS_WINDOW]
+                    self._answered += ok
                 u, clamped = self.limits.clamp(u, None, h)
                 self.counts["torque_clamped"] += int(clamped)
                 sim.step(u)
@@ -274,6 +298,8 @@ class RobotServer:
                 if bad is not None and self.mode == contract.MOVE:
                     self._trip(bad)
                 self._row(u, last_cmd.desired if last_cmd is not None else None)
+                collector.slack()
+                self.scheduling.check()
                 if not self.lockstep or self.mode in (contract.REFLEX, contract.STOPPED):
                     target = wall0 + k * h
                     now = time.perf_counter()
@@ -288,6 +314,9 @@ class RobotServer:
                     break
         except KeyboardInterrupt:
             code = 0
+        finally:
+            self.scheduling.leave()
+            collector.stop()
         self.finish()
         return code
 
@@ -300,7 +329,13 @@ class RobotServer:
         self.rows.append((self.sim.time, self.sim.state(), d, np.asarray(u, float)))
 
     def summary(self) -> dict:
-        return dict(self.counts, mode=int(self.mode), reason=self.reason, lockstep=self.lockstep)
+        return dict(
+            self.counts,
+            mode=int(self.mode),
+            reason=self.reason,
+            lockstep=self.lockstep,
+            scheduling="lockstep" if self.lockstep else self.scheduling.policy,
+        )
 
     def finish(self) -> None:
         s = self.summary()

@@ -95,15 +95,18 @@ class Limits:
         out = u
         if previous is not None and math.isfinite(self.rate):
             step = self.rate * period
-            out = np.clip(out, previous - step, previous + step)
-        out = np.clip(out, -self.torque, self.torque)
-        return out, bool(np.any(out != u))
+            out = np.minimum(np.maximum(out, previous - step), previous + step)
+        out = np.minimum(np.maximum(out, -self.torque), self.torque)
+        return out, not np.array_equal(out, u)
 
     def violation(self, x):
         """One line naming the first joint outside its position or velocity limit at
         measured_state x, or None."""
         n_m, n_e = self.n_m, self.n_e
         q, v = x[:n_m], x[n_m + n_e : 2 * n_m + n_e]
+        inside = (self.lower <= q) & (q <= self.upper) & (np.abs(v) <= self.velocity)
+        if inside.all():  # the usual case, once a period: one vector test
+            return None
         for j in range(n_m):
             if not self.lower[j] <= q[j] <= self.upper[j]:
                 return (

@@ -12,8 +12,10 @@ the status, its arrival (a monotonic clock) and the command's publication; then
   answered within the deadline (a dropped status counts as a failure); min and mean;
 * ``missed_deadlines``: commands later than ``deadline`` x period;
 * ``longest_gap_ms``: the longest interval between two status arrivals;
+* ``scheduling``: the loop's scheduling policy (SCHED_FIFO or normal, and why);
 
-plus the counters (dropped, delayed, rejected, duplicate statuses; watchdog trips).
+plus the counters (dropped, delayed, rejected, duplicate statuses; watchdog trips;
+``robot_stops``: 1 when the run stopped because the robot left normal operation).
 :func:`write_timing` writes ``timing.json`` and ``latency.png`` (latency over time).
 """
 
@@ -40,9 +42,11 @@ class Timing:
             duplicate_status=0,
             stale_status=0,
             watchdog_trips=0,
+            robot_stops=0,
             torque_limited=0,
         )
         self.robot_success_min = 1.0
+        self.scheduling = ""  # the loop's scheduling policy (realtime.Scheduling)
 
     def count(self, name: str, n: int = 1) -> None:
         self.counters[name] = self.counters.get(name, 0) + n
@@ -90,6 +94,7 @@ class Timing:
             missed_deadlines=int(np.count_nonzero(~ok)),
             deadline_us=self.deadline * h * 1e6,
             longest_gap_ms=float(gaps.max() * 1e3) if gaps.size else None,
+            scheduling=self.scheduling,
             **self.counters,
         )
 
@@ -106,7 +111,8 @@ class Timing:
             f"{100 * (sr['min'] or 0):.1f} % mean {100 * (sr['mean'] or 0):.2f} %; missed "
             f"deadlines {s['missed_deadlines']}; longest gap {s['longest_gap_ms'] or 0:.2f} ms; "
             f"dropped {s['dropped_status']}, delayed {s['delayed_status']}, rejected "
-            f"{s['rejected_messages']}; watchdog trips {s['watchdog_trips']}"
+            f"{s['rejected_messages']}; watchdog trips {s['watchdog_trips']}; robot stops "
+            f"{s['robot_stops']}"
         )
 
 
