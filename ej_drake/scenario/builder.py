@@ -33,6 +33,7 @@ from ej_drake.estimation.kalman import set_initial_state as set_estimator_state
 from ej_drake.estimation.momentum_observer import make_momentum_observer
 from ej_drake.estimation.noise import add_sensor_noise
 from ej_drake.plant import ElasticPlant, make_elastic_plant
+from ej_drake.plant.compiled_plant import make_compiled_elastic_plant
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
 from ej_drake.robot import Elastic, Linear, PassiveElastic, Robot, Scaled, load_robot
 from ej_drake.scenario.schema import LoadedScenario, Scenario
@@ -121,10 +122,19 @@ class BuiltScenario:
 def plant_step(loaded: LoadedScenario, control_period: float) -> float:
     """The plant's time step: 0 for ``plant: continuous``; for ``plant: discrete`` the
     control period (the plant samples the controller), or ``plant_time_step`` when
-    the control is continuous (period 0; default 1 ms)."""
+    the control is continuous (period 0; default 1 ms); for ``plant: compiled`` the
+    control period (continuous control is refused)."""
     sc = loaded.scenario
     if sc.plant == "continuous":
         return 0.0
+    if sc.plant == "compiled" and control_period <= 0:
+        raise ScenarioError(
+            "plant: compiled steps at the control period and needs sampled control, "
+            "got control_period 0 (continuous control)",
+            file=loaded.path or loaded.name,
+            key="plant",
+            allowed="a control_period > 0, or plant: continuous",
+        )
     if control_period > 0:
         if sc.plant_time_step not in (0.0, control_period):
             raise ScenarioError(
@@ -272,10 +282,16 @@ def build_scenario(
 
 
 def make_scenario_plant(loaded: LoadedScenario, robot: Robot, period: float, add_environment=None):
-    """The scenario's simulated plant (an ElasticPlant, not yet in a builder): discrete
-    at :func:`plant_step` if that is > 0, else continuous. The robot server of
+    """The scenario's simulated plant (an ElasticPlant, not yet in a builder): compiled
+    (``plant: compiled``), discrete at :func:`plant_step` if that is > 0, else
+    continuous. The robot server of
     ``ej-drake robot`` builds the same plant."""
     step = plant_step(loaded, period)
+    if loaded.scenario.plant == "compiled":
+        with section(loaded, "plant"):
+            return make_compiled_elastic_plant(
+                robot, step, payload=loaded.scenario.payload, add_environment=add_environment
+            )
     if step > 0:
         # A step too long for the springs or friction: the period that set it is at fault.
         with section(loaded, "control_period" if period > 0 else "plant_time_step"):

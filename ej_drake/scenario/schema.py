@@ -123,7 +123,11 @@ class Scenario:
     # reference for claims, and what linearization and `ej-drake check` need) or
     # "discrete" (MultibodyPlant stepping at the control period with Drake's SAP; the
     # rotors in a Drake LinearSystem, or plant bodies with nonlinear springs: several
-    # times faster, for sweeps; ej_drake/plant/discrete_plant.py).
+    # times faster, for sweeps; ej_drake/plant/discrete_plant.py) or "compiled" (one
+    # discrete system advancing each control period by Drake's runge_kutta3 stages at
+    # that fixed step on the dynamics core: the continuous plant's run at that step,
+    # without contact, for sampled control only; ej_drake/plant/compiled_plant.py,
+    # docs/plant.md).
     plant: str = "continuous"
     # Time step (s) of a discrete plant when control_period is 0 (continuous control);
     # 0 = 1 ms. With sampled control the plant steps at the control period.
@@ -306,9 +310,12 @@ def check_scenario(scenario: Scenario, where) -> None:
         sc.spring_damping_scale,
         "finite and >= 0",
     )
-    if sc.plant not in ("continuous", "discrete"):
+    if sc.plant not in ("continuous", "discrete", "compiled"):
         raise ScenarioError(
-            f"got '{sc.plant}'", file=where, key="plant", allowed="continuous or discrete"
+            f"got '{sc.plant}'",
+            file=where,
+            key="plant",
+            allowed="continuous, discrete or compiled",
         )
     _need(
         _finite(sc.plant_time_step) and sc.plant_time_step >= 0,

@@ -1,0 +1,133 @@
+"""Compiled (numba) step of the compiled elastic-joint plant: f(z, u) and RK3.
+
+The state is z = [q; v; theta; theta_dot] (robot-local order = Drake's velocity
+order, see :mod:`ej_drake.plant.compiled_plant`). Nothing physical is written
+here; the right-hand side f is made of the two kernels that already define it:
+
+* the motor side (rotors, springs psi, spring damping d_s, smoothed Coulomb and
+  viscous friction, passive springs, tau_ext): the continuous plant's own kernel
+  :func:`ej_drake.plant.joint_side_numba.rates_and_force`, which returns
+  [theta_dot; theta_ddot; tau_link] (Giusti (1)-(3), Keppler (1), Ott (1));
+* the links: the dynamics core's forward dynamics (CRBA, Cholesky),
+  qdd = M(q)^-1 (tau_link - C(q, v) v - g(q) - D v)   (Giusti (15)),
+  :func:`ej_drake.dynamics.forward_numba.forward_series` at order 0.
+
+So f(z, u, tau_ext) = [v; qdd; theta_dot; theta_ddot], the continuous plant's
+time derivative (tests/test_compiled_plant.py compares the two to 1e-10).
+
+:func:`rk3_steps` advances z by Kutta's third-order rule with the input held,
+stage for stage what Drake's ``RungeKutta3Integrator::DoStep`` computes at a fixed
+step h (Drake's systems/analysis/runge_kutta3_integrator.cc):
+
+    k1 = f(z0),  k2 = f(z0 + h/2 k1),  k3 = f(z0 - h k1 + 2 h k2),
+    z1 = z0 + h/6 k1 + 4 h/6 k2 + h/6 k3,
+
+with the sums accumulated in Drake's order (PlusEqScaled adds one scaled term
+at a time).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+from ej_drake.dynamics.forward_numba import forward_series
+from ej_drake.dynamics.tree import tree_views
+from ej_drake.plant.joint_side_numba import rates_and_force
+
+
+def scratch_size(n: int, n_e: int, n_m: int) -> int:
+    """Length of the float scratch buffer ``W`` of :func:`rk3_steps` for a robot of
+    n joints, n_e elastic and n_m measured ones."""
+    nz = 2 * n + 2 * n_e
+    return (nz + n_m) + (2 * n_e + n) + 2 * n + 5 * nz + n
+
+
+@njit(cache=True)
+def derivatives(z, u, ext, idata, fbuf, flayout, ip, fp, W, zdot):
+    """zdot = f(z, u, ext) (module docstring) into ``zdot``; W scratch
+    (:func:`scratch_size`), whose first part it uses."""
+    fd, g, work, sw, xm, ic, mm, lm, tauc = tree_views(fbuf, flayout)
+    n = idata.shape[0]
+    n_e = ip[1]
+    n_m = u.shape[0]
+    nz = 2 * n + 2 * n_e
+    s = W[: nz + n_m]  # JointSide's input [q; v; theta; theta_dot; u]
+    o = nz + n_m
+    rf = W[o : o + 2 * n_e + n]  # [theta_dot; theta_ddot; tau_link]
+    o += 2 * n_e + n
+    tau = W[o : o + n].reshape(1, n)
+    o += n
+    qdd = W[o : o + n].reshape(1, n)
+    for i in range(nz):
+        s[i] = z[i]
+    for i in range(n_m):
+        s[nz + i] = u[i]
+    rates_and_force(s, ext, rf, ip, fp)
+    for i in range(n):
+        tau[0, i] = rf[2 * n_e + i]
+    forward_series(
+        idata, fd, g, work, sw, xm, ic, mm, lm, tauc, s[:n], s[n : 2 * n], tau, True, True, qdd
+    )
+    for i in range(n):
+        zdot[i] = z[n + i]
+        zdot[n + i] = qdd[0, i]
+    for k in range(2 * n_e):
+        zdot[2 * n + k] = rf[k]
+
+
+@njit(cache=True)
+def spring_torques(z, ip, fp, W, out):
+    """tau_e = psi(theta - q) + d_s (theta_dot - q_dot) (n_e) into ``out``: the motor
+    side kernel's link torque on the elastic joints with u = 0 and tau_ext = 0
+    (there it is tau_e alone)."""
+    n, n_e, n_m = ip[0], ip[1], ip[1] + ip[2]
+    nz = 2 * n + 2 * n_e
+    s = W[: nz + n_m]
+    rf = W[nz + n_m : nz + n_m + 2 * n_e + n]
+    zero = W[nz + n_m + 2 * n_e + n : nz + n_m + 2 * n_e + 2 * n]
+    for i in range(nz):
+        s[i] = z[i]
+    for i in range(n_m):
+        s[nz + i] = 0.0
+    for i in range(n):
+        zero[i] = 0.0
+    rates_and_force(s, zero, rf, ip, fp)
+    o = 6  # rates_and_force's index layout: the elastic joints come first
+    for k in range(n_e):
+        out[k] = rf[2 * n_e + ip[o + k]]
+
+
+@njit(cache=True)
+def rk3_steps(z, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, z_out, tau_out):
+    """``substeps`` RK3 steps of length h from z with u and ext held (module
+    docstring) into ``z_out``, and the spring torques at the end into ``tau_out``."""
+    n = idata.shape[0]
+    n_e = ip[1]
+    n_m = u.shape[0]
+    nz = 2 * n + 2 * n_e
+    o = (nz + n_m) + (2 * n_e + n) + 2 * n  # after derivatives' scratch
+    x0 = W[o : o + nz]
+    k1 = W[o + nz : o + 2 * nz]
+    k2 = W[o + 2 * nz : o + 3 * nz]
+    k3 = W[o + 3 * nz : o + 4 * nz]
+    xs = W[o + 4 * nz : o + 5 * nz]
+    for i in range(nz):
+        x0[i] = z[i]
+    h2 = h / 2
+    h6 = h / 6.0
+    for _ in range(substeps):
+        derivatives(x0, u, ext, idata, fbuf, flayout, ip, fp, W, k1)
+        for i in range(nz):
+            xs[i] = x0[i] + h2 * k1[i]
+        derivatives(xs, u, ext, idata, fbuf, flayout, ip, fp, W, k2)
+        for i in range(nz):
+            xs[i] = x0[i] + -h * k1[i]
+            xs[i] += 2 * h * k2[i]
+        derivatives(xs, u, ext, idata, fbuf, flayout, ip, fp, W, k3)
+        for i in range(nz):
+            x0[i] += h6 * k1[i]
+            x0[i] += 4 * h6 * k2[i]
+            x0[i] += h6 * k3[i]
+    for i in range(nz):
+        z_out[i] = x0[i]
+    spring_torques(x0, ip, fp, W, tau_out)

@@ -1,0 +1,349 @@
+"""The compiled elastic-joint plant: one discrete LeafSystem, one kernel call per period.
+
+For fast float runs (``plant: compiled`` in a scenario; docs/plant.md). The same
+model and port contract as the continuous plant (:mod:`ej_drake.plant.elastic_plant`),
+a different integrator owner: the whole state z = [q; v; theta; theta_dot] is the
+discrete state of :class:`CompiledPlantSystem`, whose periodic update at every
+t_k = k h reads the motor torque (and tau_ext) once and advances z by one period
+with :func:`ej_drake.plant.compiled_kernel.rk3_steps`: Drake's ``runge_kutta3``
+stages at the fixed step h (or ``substeps`` steps of h / substeps), the right-hand
+side being the continuous plant's own motor-side kernel plus the dynamics core's
+forward dynamics. So a scenario with sampled control (a torque held over
+[t_k, t_{k+1})) runs as the continuous plant under ``runge_kutta3`` at the fixed
+step h = the control period, to rounding (tests/test_compiled_plant.py), with one
+Python call per period instead of three derivative evaluations per step.
+
+What it cannot do is refused with one line (:func:`make_compiled_elastic_plant`):
+environment bodies (``add_environment``), any pair of geometries that can collide
+(it has no contact), springs that are not cubic polynomials (the motor-side
+kernel's), and a robot whose joints are not its plant's coordinates in order.
+Joint limits are not enforced, as in the continuous MultibodyPlant.
+
+A MultibodyPlant of the same robot is built but never simulated: it holds the
+geometry (registered with the Diagram's SceneGraph; ``query_object`` poses the
+bodies from the compiled state through Drake's ``MultibodyPositionToGeometryPose``
+when a visualizer asks), the joint limits and names, and gives g(q) for the static
+equilibrium and M, U for :meth:`CompiledElasticPlant.energy`.
+
+.. pydrake_system::
+
+    name: CompiledElasticPlant
+    input_ports:
+    - motor_torque
+    - external_torque
+    output_ports:
+    - link_state
+    - motor_state
+    - spring_torque
+    - measured_state
+    - state
+    - query_object
+    - contact_results
+
+``state`` and ``spring_torque`` are the system's discrete state groups (C++ output
+ports, no Python); ``link_state``, ``motor_state`` and ``measured_state`` C++
+selections of ``state``; ``contact_results`` is always empty.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable, Optional, Union
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import SceneGraph
+from pydrake.multibody.plant import ContactResults, MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import (
+    ConstantValueSource,
+    ConstantVectorSource,
+    Demultiplexer,
+    MatrixGain,
+    PassThrough,
+)
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from ej_drake.dynamics.tree import build_tree
+from ej_drake.plant.compiled_kernel import derivatives, rk3_steps, scratch_size, spring_torques
+from ej_drake.plant.elastic_plant import ElasticPlant, measured_selection
+from ej_drake.plant.joint_side import _JointSideConfig
+from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
+from ej_drake.robot.model_check import check_mass_matrix
+
+#: What the compiled plant refuses starts with this (the scenario key's value).
+REFUSAL = "plant: compiled"
+
+
+class CompiledPlantSystem(LeafSystem):
+    """The elastic-joint plant as one discrete system (module docstring).
+
+    Ports: inputs ``motor_torque`` (n_m), ``external_torque`` (n, optional: zero
+    when unconnected); outputs ``state`` z = [q; v; theta; theta_dot] (2n + 2n_e)
+    and, with elastic joints, ``spring_torque`` (n_e), both discrete state. One
+    periodic update every ``time_step`` s advances z by ``substeps`` RK3 steps of
+    ``time_step / substeps``."""
+
+    def __init__(self, tree, config: _JointSideConfig, time_step: float, substeps: int = 1):
+        super().__init__()
+        self._cfg = c = config
+        self._tree = tree
+        n, n_e, n_m = c.n, c.n_e, c.n_m
+        self._h = float(time_step) / int(substeps)
+        self._substeps = int(substeps)
+        self._time_step = float(time_step)
+        self._u_port = self.DeclareVectorInputPort("motor_torque", n_m)
+        self._ext_port = self.DeclareVectorInputPort("external_torque", n)
+        self._z_index = self.DeclareDiscreteState(2 * n + 2 * n_e)
+        self.DeclareStateOutputPort("state", self._z_index)
+        self._tau_index = None
+        if n_e:
+            self._tau_index = self.DeclareDiscreteState(n_e)
+            self.DeclareStateOutputPort("spring_torque", self._tau_index)
+        self._zero_ext = np.zeros(n)
+        self._tau_scratch = np.zeros(max(n_e, 1))
+        ip, fp = c.fast
+        self._args = (
+            tree.idata,
+            tree.fbuf,
+            tree.flayout,
+            ip,
+            fp,
+            np.zeros(scratch_size(n, n_e, n_m)),
+        )
+        self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update)
+
+    @property
+    def config(self) -> _JointSideConfig:
+        """The motor-side configuration (springs, motor inertias, friction)."""
+        return self._cfg
+
+    @property
+    def time_step(self) -> float:
+        """The update period (s)."""
+        return self._time_step
+
+    @property
+    def substeps(self) -> int:
+        """RK3 steps per update."""
+        return self._substeps
+
+    def _update(self, context, discrete_state):
+        z = context.get_discrete_state(self._z_index).get_value()
+        u = self._u_port.Eval(context)
+        ext = self._ext_port.Eval(context) if self._ext_port.HasValue(context) else self._zero_ext
+        z_out = discrete_state.get_mutable_vector(self._z_index).get_mutable_value()
+        if self._tau_index is None:
+            tau_out = self._tau_scratch
+        else:
+            tau_out = discrete_state.get_mutable_vector(self._tau_index).get_mutable_value()
+        idata, fbuf, flayout, ip, fp, W = self._args
+        rk3_steps(
+            z, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, z_out, tau_out
+        )
+
+    def time_derivative(self, z, u, ext=None) -> np.ndarray:
+        """f(z, u, tau_ext): the continuous plant's time derivative at state z (the
+        kernel's right-hand side; tests and benchmarks)."""
+        idata, fbuf, flayout, ip, fp, W = self._args
+        zdot = np.empty(len(z))
+        ext = self._zero_ext if ext is None else np.asarray(ext, float)
+        derivatives(
+            np.asarray(z, float), np.asarray(u, float), ext, idata, fbuf, flayout, ip, fp, W, zdot
+        )
+        return zdot
+
+    def spring_torque_of(self, z) -> np.ndarray:
+        """tau_e (n_e) at state z."""
+        _, _, _, ip, fp, W = self._args
+        out = np.zeros(self._cfg.n_e)
+        spring_torques(np.asarray(z, float), ip, fp, W, out)
+        return out
+
+    def state_of(self, context) -> np.ndarray:
+        """z (a read-only view) in this system's own context."""
+        return context.get_discrete_state(self._z_index).get_value()
+
+    def set_state(self, context, z) -> None:
+        """Set z (and the spring torques it gives) in this system's own context."""
+        z = np.asarray(z, float)
+        context.SetDiscreteState(self._z_index, z)
+        if self._tau_index is not None:
+            context.SetDiscreteState(self._tau_index, self.spring_torque_of(z))
+
+
+@dataclasses.dataclass
+class CompiledElasticPlant(ElasticPlant):
+    """Handles to a compiled plant (:func:`make_compiled_elastic_plant`): ``joint_side``
+    is the :class:`CompiledPlantSystem`, ``plant`` the MultibodyPlant that gives the
+    geometry (not a system of the Diagram: its context is ``drawing_context``),
+    ``motor_integrator`` None, ``time_step`` the update period."""
+
+    drawing_context: object = None
+
+    @property
+    def side_config(self):
+        return self.joint_side.config
+
+    def _z(self, context) -> np.ndarray:
+        return self.joint_side.state_of(self.joint_side.GetMyContextFromRoot(context))
+
+    def _motor(self, context):
+        return np.array(self._z(context)[2 * self.layout.n :])
+
+    def multibody_context(self, context):
+        """The drawing MultibodyPlant's context with the link state of root ``context``."""
+        n = self.layout.n
+        z = self._z(context)
+        self.plant.SetPositionsAndVelocities(self.drawing_context, z[: 2 * n])
+        return self.drawing_context
+
+    def set_state(self, context, q, v=None, theta=None, theta_dot=None) -> None:
+        lay = self.layout
+        q = np.asarray(q, float)
+        v = np.zeros(lay.n) if v is None else np.asarray(v, float)
+        th = q[lay.elastic] if theta is None else np.asarray(theta, float)
+        thd = np.zeros(lay.n_elastic) if theta_dot is None else np.asarray(theta_dot, float)
+        sc = self.joint_side.GetMyMutableContextFromRoot(context)
+        self.joint_side.set_state(sc, np.concatenate([q, v, th, thd]))
+
+    def gravity_torque(self, context, q) -> np.ndarray:
+        pc = self.drawing_context
+        self.plant.SetPositions(pc, self.instance, np.asarray(q, float))
+        return -self.plant.GetVelocitiesFromArray(
+            self.instance, self.plant.CalcGravityGeneralizedForces(pc)
+        )
+
+    def energy(self, context) -> float:
+        """Total energy (as :meth:`ElasticPlant.energy`): link kinetic and gravity
+        potential from the drawing MultibodyPlant at the compiled state, motor
+        kinetic and spring potentials from the robot's springs."""
+        pc = self.multibody_context(context)
+        v = self.plant.GetVelocities(pc)
+        e = 0.5 * v @ self.plant.CalcMassMatrix(pc) @ v + self.plant.CalcPotentialEnergy(pc)
+        lay, cfg = self.layout, self.side_config
+        q = self.plant.GetPositions(pc)
+        if lay.n_elastic:
+            x = self._motor(context)
+            theta, theta_dot = x[: lay.n_elastic], x[lay.n_elastic :]
+            e += 0.5 * np.sum(cfg.B * theta_dot**2)
+            e += sum(s.potential(p) for s, p in zip(cfg.springs, theta - q[lay.elastic]))
+        e += sum(s.potential(q[i]) for s, i in zip(cfg.passive_springs, lay.passive))
+        return float(e)
+
+
+def _refuse(reason: str):
+    raise ValueError(f"{REFUSAL}: {reason}; use plant: continuous (or discrete)")
+
+
+def _check_supported(plant: MultibodyPlant, scene_graph, layout: JointLayout, cfg) -> None:
+    """Refuse (one line, ValueError) what the compiled plant does not model."""
+    pairs = scene_graph.model_inspector().GetCollisionCandidates()
+    if pairs:
+        a, b = next(iter(pairs))
+        insp = scene_graph.model_inspector()
+        _refuse(
+            f"{len(pairs)} pair(s) of geometries can collide (e.g. '{insp.GetName(a)}' and "
+            f"'{insp.GetName(b)}') and it has no contact"
+        )
+    n = layout.n
+    in_order = (
+        plant.num_positions() == n
+        and plant.num_velocities() == n
+        and np.array_equal(layout.q_start, np.arange(n))
+        and np.array_equal(layout.v_start, np.arange(n))
+    )
+    if not in_order:
+        _refuse("the robot's joints are not its plant's coordinates in order")
+    if cfg.fast is None:
+        _refuse("a spring is not a cubic polynomial k1 phi + k3 phi^3 (the compiled motor side's)")
+
+
+def make_compiled_elastic_plant(
+    robot: Union[Robot, str],
+    time_step: float,
+    payload: Optional[Payload] = None,
+    add_environment: Optional[Callable[[MultibodyPlant], None]] = None,
+    builder: Optional[DiagramBuilder] = None,
+    name: str = "elastic_plant",
+    substeps: int = 1,
+) -> CompiledElasticPlant:
+    """Build the compiled plant Diagram of ``robot`` (module docstring) advancing every
+    ``time_step`` s (> 0) by ``substeps`` RK3 steps.
+
+    Raises:
+        ValueError: one line starting "plant: compiled: " naming what it cannot
+            model (environment bodies, possible contact, non-cubic springs), or a
+            bad time step.
+    """
+    if not (np.isfinite(time_step) and time_step > 0):
+        raise ValueError(f"{REFUSAL}: the time step must be finite and > 0, got {time_step}")
+    if int(substeps) < 1:
+        raise ValueError(f"{REFUSAL}: substeps must be >= 1, got {substeps}")
+    if add_environment is not None:
+        _refuse("environment bodies (add_environment) are not modelled: it has no contact")
+    if not isinstance(robot, Robot):
+        robot = load_robot(robot)
+    inner = DiagramBuilder()
+    scene_graph = inner.AddNamedSystem("scene_graph", SceneGraph())
+    plant = MultibodyPlant(0.0)  # geometry, limits, g(q), energy: never simulated
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    instance = add_robot(plant, robot, payload)
+    plant.Finalize()
+    layout = JointLayout.from_plant(plant, robot, instance)
+    check_mass_matrix(plant, layout, robot.model_path)
+    cfg = _JointSideConfig(layout, robot.spec.coulomb_velocity_scale, plant.num_velocities())
+    _check_supported(plant, scene_graph, layout, cfg)
+    n, n_e = layout.n, layout.n_elastic
+    core = inner.AddNamedSystem(
+        "compiled_plant", CompiledPlantSystem(build_tree(plant), cfg, time_step, substeps)
+    )
+    state = core.GetOutputPort("state")
+    if n_e:
+        split = inner.AddNamedSystem("state_split", Demultiplexer([2 * n, 2 * n_e]))
+        inner.Connect(state, split.get_input_port())
+        link, motor = split.get_output_port(0), split.get_output_port(1)
+        spring = core.GetOutputPort("spring_torque")
+    else:
+        through = inner.AddNamedSystem("link_state", PassThrough(2 * n))
+        inner.Connect(state, through.get_input_port())
+        link = through.get_output_port()
+        motor = inner.AddNamedSystem("motor_state", ConstantVectorSource(np.zeros(0)))
+        motor = motor.get_output_port()
+        spring = inner.AddNamedSystem("spring_torque", ConstantVectorSource(np.zeros(0)))
+        spring = spring.get_output_port()
+    select = inner.AddNamedSystem("measured_selector", MatrixGain(measured_selection(layout)))
+    inner.Connect(state, select.get_input_port())
+    poses = inner.AddNamedSystem(
+        "geometry_poses", MultibodyPositionToGeometryPose(plant, input_multibody_state=True)
+    )
+    inner.Connect(link, poses.get_input_port())
+    inner.Connect(poses.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
+    contact = inner.AddNamedSystem(
+        "contact_results", ConstantValueSource(AbstractValue.Make(ContactResults()))
+    )
+    inner.ExportInput(core.GetInputPort("motor_torque"), "motor_torque")
+    inner.ExportInput(core.GetInputPort("external_torque"), "external_torque")
+    inner.ExportOutput(link, "link_state")
+    inner.ExportOutput(motor, "motor_state")
+    inner.ExportOutput(spring, "spring_torque")
+    inner.ExportOutput(select.get_output_port(), "measured_state")
+    inner.ExportOutput(state, "state")
+    inner.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+    inner.ExportOutput(contact.get_output_port(), "contact_results")
+    diagram = inner.Build()
+    diagram.set_name(name)
+    if builder is not None:
+        builder.AddSystem(diagram)
+    return CompiledElasticPlant(
+        diagram=diagram,
+        plant=plant,
+        scene_graph=scene_graph,
+        joint_side=core,
+        motor_integrator=None,
+        robot=robot,
+        layout=layout,
+        instance=instance,
+        time_step=float(time_step),
+        drawing_context=plant.CreateDefaultContext(),
+    )
