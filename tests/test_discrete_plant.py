@@ -228,7 +228,8 @@ def test_bad_plant_keys(tmp_path):
     path = tmp_path / "s.yaml"
     path.write_text("robot: single_joint\nplant: quantum\n")
     with pytest.raises(
-        ValueError, match=r"s.yaml: plant: got 'quantum' \(continuous or discrete\)"
+        ValueError,
+        match=r"s.yaml: plant: got 'quantum' \(continuous, discrete or compiled\)",
     ):
         load(path)
     path.write_text("robot: single_joint\nplant: discrete\nplant_time_step: -1\n")

@@ -1,0 +1,376 @@
+"""The compiled plant (``plant: compiled``, issue 26 item 2) against the continuous
+MultibodyPlant plant: time derivatives at random states (every shipped robot and
+random trees), whole runs of the shipped scenarios at the same fixed RK3 step,
+energy without losses to the scheme's order, the port contract, and the refusals.
+Real Drake throughout; no wall-clock assertion."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, PortDataType
+from pydrake.systems.primitives import ConstantVectorSource
+
+from ej_drake.errors import ScenarioError
+from ej_drake.plant import make_elastic_plant
+from ej_drake.plant.compiled_plant import make_compiled_elastic_plant
+from ej_drake.robot import Elastic, PassiveElastic, Rigid, load_robot, robot_names
+from ej_drake.scenario import build_scenario, scenarios_dir, simulate
+from ej_drake.scenario.changes import with_changes
+from ej_drake.scenario.schema import load_scenario
+
+#: Derivatives: max |f_compiled - f_continuous| <= DERIV_TOL (1 + max |f_continuous|).
+DERIV_TOL = 1e-10
+#: Runs: max link and motor position difference at every logged sample (rad).
+RUN_TOL = 1e-8
+
+
+def random_point(layout, rng, spread=1.0):
+    """(q, v, theta, theta_dot, u, tau_ext) at random, theta near q."""
+    n, n_e, n_m = layout.n, layout.n_elastic, layout.n_measured
+    q = rng.uniform(-1.5, 1.5, n) * spread
+    th = q[layout.elastic] + rng.uniform(-0.1, 0.1, n_e)
+    return (
+        q,
+        rng.uniform(-2.0, 2.0, n),
+        th,
+        rng.uniform(-2.0, 2.0, n_e),
+        rng.uniform(-20.0, 20.0, n_m),
+        rng.uniform(-5.0, 5.0, n),
+    )
+
+
+def continuous_derivative(ep, ctx, q, v, th, thd, u, ext):
+    """The continuous plant Diagram's time derivative [q; v; theta; theta_dot]' (its
+    continuous state: the MultibodyPlant's [q; v], then the motor Integrator's)."""
+    ep.set_state(ctx, q, v, th, thd)
+    ep.diagram.GetInputPort("motor_torque").FixValue(ctx, u)
+    ep.diagram.GetInputPort("external_torque").FixValue(ctx, ext)
+    return ep.diagram.EvalTimeDerivatives(ctx).CopyToVector()
+
+
+def derivative_error(robot, samples=8, seed=0):
+    """max over random states of |f_compiled - f_continuous| / (1 + max |f|)."""
+    ep = make_elastic_plant(robot)
+    cp = make_compiled_elastic_plant(robot, 1e-3)
+    ctx = ep.diagram.CreateDefaultContext()
+    rng = np.random.default_rng(seed)
+    worst = 0.0
+    for _ in range(samples):
+        q, v, th, thd, u, ext = random_point(ep.layout, rng)
+        ref = continuous_derivative(ep, ctx, q, v, th, thd, u, ext)
+        got = cp.joint_side.time_derivative(np.concatenate([q, v, th, thd]), u, ext)
+        assert got.shape == ref.shape
+        worst = max(worst, float(np.abs(got - ref).max() / (1.0 + np.abs(ref).max())))
+    return worst
+
+
+@pytest.mark.parametrize("name", robot_names())
+def test_derivatives_equal_the_continuous_plant_on_every_robot(name):
+    err = derivative_error(name)
+    assert err <= DERIV_TOL, f"{name}: relative derivative error {err:.2e}"
+
+
+# -- random trees --------------------------------------------------------------------
+def _rpy(rng):
+    return " ".join(f"{x:.6f}" for x in rng.uniform(-np.pi, np.pi, 3))
+
+
+def _xyz(rng, scale):
+    return " ".join(f"{x:.6f}" for x in rng.uniform(-scale, scale, 3))
+
+
+def _inertial(rng) -> str:
+    m = rng.uniform(0.3, 3.0)
+    a, b, c = rng.uniform(0.2, 1.0, 3)  # principal moments obey the triangle inequality
+    ixx, iyy, izz = (m * 0.05 * x for x in (b * b + c * c, a * a + c * c, a * a + b * b))
+    return (
+        f'<inertial><origin xyz="{_xyz(rng, 0.2)}" rpy="{_rpy(rng)}"/><mass value="{m:.6f}"/>'
+        f'<inertia ixx="{ixx:.6f}" iyy="{iyy:.6f}" izz="{izz:.6f}" ixy="0" ixz="0" iyz="0"/>'
+        "</inertial>"
+    )
+
+
+def random_robot(folder, seed, n_dof=5, chain=False, collide=False):
+    """A robot (URDF + robot.yaml in ``folder``) of n_dof random joints: a branching
+    tree (or a chain), revolute and prismatic joints on random axes with random
+    frame offsets, welded links (merged by the core), random inertias, and random
+    kinds: !Elastic (linear, cubic or FSJ-like springs, spring damping, motor
+    friction), !Rigid (rotor inertia, friction) and !PassiveElastic. ``collide``
+    puts a sphere on every link (non-adjacent links can then touch)."""
+    rng = np.random.default_rng(seed)
+    sphere = '<collision><geometry><sphere radius="0.1"/></geometry></collision>'
+    links = ["base"]
+    body = [f'<link name="base">{_inertial(rng)}</link>']
+    spec = []
+    k = b = 0
+    while k < n_dof:
+        parent = links[-1] if chain else links[rng.integers(len(links))]
+        child = f"l{b}"
+        b += 1
+        body.append(f'<link name="{child}">{_inertial(rng)}{sphere if collide else ""}</link>')
+        r = rng.random()
+        kind = (
+            "fixed" if (r < 0.15 and len(links) > 1) else ("prismatic" if r < 0.4 else "continuous")
+        )
+        name = f"j{k}" if kind != "fixed" else f"w{b}"
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        limit = (
+            '<limit lower="-1" upper="1" effort="100" velocity="10"/>'
+            if kind == "prismatic"
+            else ""
+        )
+        body.append(
+            f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+            f'<origin xyz="{_xyz(rng, 0.3)}" rpy="{_rpy(rng)}"/>'
+            f'<axis xyz="{" ".join(f"{x:.6f}" for x in axis)}"/>{limit}</joint>'
+        )
+        links.append(child)
+        if kind == "fixed":
+            continue
+        k += 1
+        which = rng.random()
+        if which < 0.5:
+            spring = rng.choice(
+                [
+                    f"!Linear {{stiffness: {rng.uniform(100, 2000):.3f}}}",
+                    f"!Cubic {{linear: {rng.uniform(100, 800):.3f}, cubic: "
+                    f"{rng.uniform(0, 5000):.3f}, max_deflection: 0.3}}",
+                    "!Fsj {sigma: 0.0872664626}",
+                ]
+            )
+            spec.append(
+                f"  {name}: !Elastic {{spring: {spring}, motor_inertia: "
+                f"{rng.uniform(0.05, 0.5):.4f}, motor_viscous: {rng.uniform(0, 0.5):.4f}, "
+                f"motor_coulomb: {rng.uniform(0, 0.5):.4f}, link_damping: "
+                f"{rng.uniform(0, 0.3):.4f}, spring_damping: {rng.uniform(0, 0.1):.4f}}}"
+            )
+        elif which < 0.8:
+            spec.append(
+                f"  {name}: !Rigid {{motor_inertia: {rng.uniform(0, 0.05):.4f}, motor_viscous: "
+                f"{rng.uniform(0, 0.5):.4f}, motor_coulomb: {rng.uniform(0, 0.5):.4f}, "
+                f"link_damping: {rng.uniform(0, 0.3):.4f}}}"
+            )
+        else:
+            spec.append(
+                f"  {name}: !PassiveElastic {{spring: !Linear {{stiffness: "
+                f"{rng.uniform(200, 2000):.3f}}}, damping: {rng.uniform(0, 1):.4f}}}"
+            )
+    (folder / "tree.urdf").write_text('<robot name="tree">' + "".join(body) + "</robot>")
+    (folder / "robot.yaml").write_text(
+        "model: tree.urdf\nbase_body: base\ncoulomb_velocity_scale: 0.05\njoints:\n"
+        + "\n".join(spec)
+        + "\n"
+    )
+    return load_robot(folder / "robot.yaml")
+
+
+@pytest.mark.parametrize(
+    "seed, n_dof, chain", [(0, 3, True), (1, 5, False), (2, 7, False), (3, 8, True), (4, 6, False)]
+)
+def test_derivatives_equal_the_continuous_plant_on_random_trees(tmp_path, seed, n_dof, chain):
+    robot = random_robot(tmp_path, seed, n_dof, chain)
+    kinds = {type(js) for js in robot.spec.joints.values()}
+    assert Elastic in kinds or seed > 2, f"seed {seed}: no elastic joint ({kinds})"
+    err = derivative_error(robot, samples=6, seed=seed)
+    assert err <= DERIV_TOL, f"random tree {seed}: relative derivative error {err:.2e}"
+
+
+def test_random_trees_cover_every_joint_kind(tmp_path):
+    kinds = set()
+    for seed in range(5):
+        folder = tmp_path / str(seed)
+        folder.mkdir()
+        robot = random_robot(folder, seed, 8)
+        kinds |= {type(js) for js in robot.spec.joints.values()}
+    assert kinds == {Elastic, Rigid, PassiveElastic}
+
+
+# -- runs ------------------------------------------------------------------------------
+def sampled_scenarios():
+    """Every shipped scenario with sampled control (control_period > 0)."""
+    names = []
+    for path in sorted(scenarios_dir().glob("*.yaml")) + sorted(
+        (scenarios_dir() / "negative").glob("*.yaml")
+    ):
+        if load_scenario(path).scenario.control_period > 0:
+            names.append(path)
+    return names
+
+
+def run_pair(path, duration):
+    """(continuous log, compiled log) of a scenario: the continuous plant under
+    runge_kutta3 at the fixed step = the control period, and plant: compiled."""
+    base = with_changes(path, duration=duration)
+    h = base.scenario.control_period
+    cont = with_changes(
+        base,
+        simulator__integration_scheme="runge_kutta3",
+        simulator__max_step_size=h,
+        simulator__use_error_control=False,
+    )
+    comp = with_changes(base, plant="compiled")
+    return simulate(build_scenario(cont)), simulate(build_scenario(comp))
+
+
+def run_deviation(path, duration):
+    lc, lk = run_pair(path, duration)
+    assert len(lc.t) == len(lk.t) and np.array_equal(lc.t, lk.t)
+    dq = float(np.abs(np.asarray(lc.q) - np.asarray(lk.q)).max())
+    dth = float(np.abs(np.asarray(lc.theta) - np.asarray(lk.theta)).max()) if lc.theta.size else 0.0
+    return max(dq, dth), len(lc.t)
+
+
+def test_every_sampled_scenario_is_covered():
+    names = {p.stem for p in sampled_scenarios()}
+    assert {"centauro_arm_fast_pd", "giusti_sawing_pdfc", "keppler_hold_observer"} <= names
+    assert len(names) >= 12
+
+
+@pytest.mark.parametrize("path", sampled_scenarios(), ids=lambda p: p.stem)
+def test_runs_equal_the_continuous_plant_short(path):
+    """0.3 s of every sampled shipped scenario (the 2 s runs: the slow test below)."""
+    dev, samples = run_deviation(path, 0.3)
+    assert samples == 301
+    assert dev <= RUN_TOL, f"{path.stem}: compiled vs continuous RK3 {dev:.2e} rad"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", sampled_scenarios(), ids=lambda p: p.stem)
+def test_runs_equal_the_continuous_plant_over_2s(path):
+    dev, samples = run_deviation(path, 2.0)
+    assert samples == 2001
+    assert dev <= RUN_TOL, f"{path.stem}: compiled vs continuous RK3 {dev:.2e} rad"
+
+
+# -- energy --------------------------------------------------------------------------
+def lossless(name):
+    """The robot with every friction and damping term zero."""
+    robot = load_robot(name)
+    zero = dict(motor_viscous=0.0, motor_coulomb=0.0, link_damping=0.0)
+    robot = robot.with_joints(Elastic, spring_damping=0.0, **zero)
+    robot = robot.with_joints(Rigid, **zero)
+    return robot.with_joints(PassiveElastic, damping=0.0)
+
+
+def energy_error(robot, substeps, T=1.0, seed=0):
+    """max |E(t) - E(0)| over 100 samples in [0, T] of the compiled plant at step
+    1 ms / substeps, zero motor torque, from a random state."""
+    cp = make_compiled_elastic_plant(robot, 1e-3, substeps=substeps)
+    b = DiagramBuilder()
+    b.AddSystem(cp.diagram)
+    zero = b.AddSystem(ConstantVectorSource(np.zeros(cp.layout.n_measured)))
+    b.Connect(zero.get_output_port(), cp.diagram.GetInputPort("motor_torque"))
+    sim = Simulator(b.Build())
+    ctx = sim.get_mutable_context()
+    lay = cp.layout
+    rng = np.random.default_rng(seed)
+    q0 = 0.3 * rng.uniform(-1, 1, lay.n)
+    cp.set_state(ctx, q0, theta=q0[lay.elastic] + 0.05 * rng.uniform(-1, 1, lay.n_elastic))
+    sim.Initialize()
+    e0, worst = cp.energy(ctx), 0.0
+    for t in np.linspace(0.01, T, 100):
+        sim.AdvanceTo(t)
+        worst = max(worst, abs(cp.energy(ctx) - e0))
+    return worst, e0
+
+
+@pytest.mark.parametrize(
+    "name, substeps",
+    # The lossless centauro_arm at 1 ms is not in the asymptotic range (its stiffest
+    # spring mode has omega h = 0.75 there, energy error about 7 J); from 0.25 ms on
+    # it is: measured ratios 7.6 and 7.9. hand_arm from 1 ms: 7.9 and 8.0.
+    [("hand_arm", (1, 2, 4)), ("centauro_arm", (4, 8, 16))],
+)
+def test_energy_is_conserved_to_third_order_without_losses(name, substeps):
+    robot = lossless(name)
+    errors = [energy_error(robot, m)[0] for m in substeps]
+    ratios = [errors[0] / errors[1], errors[1] / errors[2]]
+    assert errors[0] > 0
+    # Halving h divides a third-order scheme's error by about 8.
+    assert min(ratios) > 5.0, f"{name}: energy errors {errors} (ratios {ratios})"
+
+
+# -- the port contract ------------------------------------------------------------------
+def port_table(diagram):
+    """{(input|output, name): size, None for abstract ports}."""
+    ports = [("input", diagram.get_input_port(i)) for i in range(diagram.num_input_ports())]
+    ports += [("output", diagram.get_output_port(i)) for i in range(diagram.num_output_ports())]
+    return {
+        (kind, p.get_name()): p.size() if p.get_data_type() == PortDataType.kVectorValued else None
+        for kind, p in ports
+    }
+
+
+@pytest.mark.parametrize("name", ["centauro_arm", "flexible_base_arm", "hand_arm"])
+def test_ports_outputs_and_energy_equal_the_continuous_plant(name):
+    ep = make_elastic_plant(name)
+    cp = make_compiled_elastic_plant(name, 1e-3)
+    assert port_table(cp.diagram) == port_table(ep.diagram)
+    ec, kc = ep.diagram.CreateDefaultContext(), cp.diagram.CreateDefaultContext()
+    rng = np.random.default_rng(5)
+    q, v, th, thd, _, _ = random_point(ep.layout, rng, 0.5)
+    ep.set_state(ec, q, v, th, thd)
+    cp.set_state(kc, q, v, th, thd)
+    for port in ("link_state", "motor_state", "spring_torque", "measured_state", "state"):
+        np.testing.assert_allclose(
+            cp.output_port(port).Eval(kc), ep.output_port(port).Eval(ec), rtol=0, atol=1e-12
+        )
+    assert cp.state_names() == ep.state_names()
+    assert abs(cp.energy(kc) - ep.energy(ec)) <= 1e-9 * (1 + abs(ep.energy(ec)))
+    np.testing.assert_allclose(cp.gravity_torque(kc, q), ep.gravity_torque(ec, q), atol=1e-12)
+    # The geometry: every frame SceneGraph poses, where the continuous plant's puts it.
+    qc = ep.output_port("query_object").Eval(ec)
+    qk = cp.output_port("query_object").Eval(kc)
+    ic, ik = ep.scene_graph.model_inspector(), cp.scene_graph.model_inspector()
+    ids_c, ids_k = ic.GetAllGeometryIds(), ik.GetAllGeometryIds()  # in registration order
+    assert ids_c and [ic.GetName(g) for g in ids_c] == [ik.GetName(g) for g in ids_k]
+    for gc, gk in zip(ids_c, ids_k):
+        Xc, Xk = qc.GetPoseInWorld(gc).GetAsMatrix4(), qk.GetPoseInWorld(gk).GetAsMatrix4()
+        np.testing.assert_allclose(Xk, Xc, atol=1e-12, err_msg=ic.GetName(gc))
+    assert cp.output_port("contact_results").Eval(kc).num_point_pair_contacts() == 0
+
+
+def test_scenario_builds_a_compiled_plant_that_samples_the_controller():
+    built = build_scenario(with_changes("hand_arm_move", plant="compiled"))
+    assert type(built.plant).__name__ == "CompiledElasticPlant"
+    assert built.plant.discrete and built.zoh is None
+    assert built.plant.time_step == built.scenario.control_period
+    names = [s.get_name() for s in built.plant.diagram.GetSystems()]
+    assert "compiled_plant" in names and not any("multibody" in n.lower() for n in names)
+
+
+# -- refusals --------------------------------------------------------------------------
+def _one_line(err) -> str:
+    text = str(err.value)
+    assert "\n" not in text, text
+    return text
+
+
+def test_continuous_control_is_refused_in_one_line():
+    with pytest.raises(ScenarioError) as err:
+        build_scenario(with_changes("keppler_tracking_constant", plant="compiled"))
+    text = _one_line(err)
+    assert "keppler_tracking_constant.yaml: plant:" in text
+    assert "control_period 0 (continuous control)" in text
+
+
+def test_environment_bodies_are_refused_in_one_line():
+    def env(plant):
+        raise AssertionError("the compiled plant must refuse before adding bodies")
+
+    with pytest.raises(ScenarioError) as err:
+        build_scenario(with_changes("hand_arm_hold", plant="compiled"), add_environment=env)
+    text = _one_line(err)
+    assert "hand_arm_hold.yaml: plant: plant: compiled: environment bodies" in text
+
+
+def test_possible_contact_is_refused_in_one_line(tmp_path):
+    robot = random_robot(tmp_path, 7, 4, chain=True, collide=True)
+    with pytest.raises(ValueError) as err:
+        make_compiled_elastic_plant(robot, 1e-3)
+    text = _one_line(err)
+    assert text.startswith("plant: compiled: ") and "can collide" in text and "no contact" in text
+    make_elastic_plant(robot)  # the continuous plant takes it (it has contact)
