@@ -11,6 +11,13 @@ process:
 * ``discrete_realtime_factor``: the same scenario with ``plant: discrete``
   (MultibodyPlant stepping at 1 ms with SAP, ej_drake/plant/discrete_plant.py),
   its ratio to ``realtime_factor``, wall and CPU time;
+* ``compiled_realtime_factor``: the same scenario with ``plant: compiled`` (one
+  discrete LeafSystem, Drake's RK3 stages at 1 ms in one numba kernel per period,
+  ej_drake/plant/compiled_plant.py) with the same (non-fused) controller, its ratio
+  to ``realtime_factor``, its deviation from the continuous run (which it equals to
+  rounding: the shipped scenario is RK3 at a fixed 1 ms step), and the compiled
+  plant's own cost: per simulated ms alone in a Simulator, and its kernel step
+  called directly from Python (no Drake);
 * the largest link-position deviation of each run from a tight continuous
   reference (error-controlled RK3, accuracy 1e-7, steps <= 1 ms) over the first
   ``--reference`` seconds;
@@ -102,6 +109,26 @@ def plant_alone_us(loaded, duration):
     return 1e3 * (time.perf_counter() - t0) / duration
 
 
+def compiled_kernel_us(loaded, steps=20000):
+    """Wall time (us) of one call of the compiled plant's step (one 1 ms period: three
+    derivative evaluations), from Python with no Drake in between; best of 3."""
+    built = build_scenario(loaded, duration=1.0)
+    ctx = built.diagram.CreateDefaultContext()
+    built.set_initial_conditions(ctx)
+    system = built.plant.joint_side
+    z = np.array(system.state_of(system.GetMyContextFromRoot(ctx)))
+    u = np.array(
+        built.plant.input_port("motor_torque").Eval(built.plant.diagram.GetMyContextFromRoot(ctx))
+    )
+    best = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            system.step(z, u)
+        best = min(best, (time.perf_counter() - t0) / steps * 1e6)
+    return best
+
+
 def batch_gain(loaded, K, duration=2.0, repeats=3):
     """Aggregate throughput of K copies in one batch (ej_drake.scenario.batch) over the
     same K runs one after another, all on the discrete plant (ratio of wall times,
@@ -148,7 +175,8 @@ def main():
     T = args.duration
     loaded = load_scenario(scenarios_dir() / "centauro_arm_fast_pd.yaml")
     discrete = with_plant(loaded, "discrete")
-    for warm in (loaded, discrete):  # warm-up (numba caches)
+    compiled = with_plant(loaded, "compiled")
+    for warm in (loaded, discrete, compiled):  # warm-up (numba caches)
         run(warm, 0.05)
     spec_type = type(loaded.scenario.controller)
     original = registry.controller_entry(spec_type)
@@ -164,10 +192,17 @@ def main():
     # the discrete plant and Drake's reference run back to back, --repeats times;
     # each figure below is the median over the repeats (the best run beside it), a
     # ratio the median of the same repeat's ratios.
-    runs, alone = [], []
+    runs, alone, cruns = [], [], []
     for _ in range(args.repeats):
         runs.append((run(loaded, T), run(discrete, T), reference_run()))
-        alone.append((plant_alone_us(loaded, 2.0), plant_alone_us(discrete, 2.0)))
+        cruns.append(run(compiled, T))
+        alone.append(
+            (
+                plant_alone_us(loaded, 2.0),
+                plant_alone_us(discrete, 2.0),
+                plant_alone_us(compiled, 2.0),
+            )
+        )
     log, dlog, ref_log = runs[0][0][2], runs[0][1][2], runs[0][2][2]
     med = lambda xs: float(np.median(xs))  # noqa: E731
     ours, ours_cpu = med([c[0] for c, _, _ in runs]), med([c[1] for c, _, _ in runs])
@@ -211,6 +246,25 @@ def main():
     print(f"discrete_over_continuous={ratio:.2f}  (runs continuous/discrete/reference: {samples})")
     print(f"drake_reference_factor={ref:.2f}")
     print(f"ratio_ours_over_reference={ratio_ref:.2f}")
+    comp = med([c[0] for c in cruns])
+    comp_cpu = med([c[1] for c in cruns])
+    comp_ratio = med([k[0] / c[0] for (c, _, _), k in zip(runs, cruns)])
+    clog = cruns[0][2]
+    cdev = np.abs(clog.q[:k] - tight_log.q).max()
+    c_vs_cont = np.abs(np.asarray(clog.q) - np.asarray(log.q)).max()
+    print(
+        f"compiled_realtime_factor={comp:.2f}  (CPU time {comp_cpu:.2f}; best "
+        f"{max(c[0] for c in cruns):.2f}); compiled_over_continuous={comp_ratio:.2f}; "
+        f"deviation from the continuous run {c_vs_cont:.1e} rad, from the tight "
+        f"reference {cdev:.2e} rad"
+    )
+    fixed_c = med([1e3 / c[0] - a[2] for c, a in zip(cruns, alone)])
+    print(
+        f"compiled_plant_alone_us={med([a[2] for a in alone]):.1f} per simulated ms (one "
+        f"update; MultibodyPlant discrete {alone_us[1]:.1f}, continuous {alone_us[0]:.1f}); "
+        f"its kernel step from Python {compiled_kernel_us(compiled):.1f} us; everything "
+        f"but the plant {fixed_c:.1f} us"
+    )
     print(
         f"fixed_cost_us={fixed:.1f} (continuous), {fixed_d:.1f} (discrete): wall time per "
         "simulated ms of everything but the plant (run minus plant alone; the plant alone "

@@ -20,8 +20,14 @@ shipped models are not changed). Every mode at several settings:
   scenario's; the row ``sap h=1ms +hold`` is the 1 ms plant through the same hooks
   (the same numbers as ``sap h=1ms``, tests/test_bench_precision.py), its speed
   the hold's cost;
-* ``compiled`` and ``compiled batch``: not built yet (issue 26), printed as
-  ``not available`` rows;
+* ``compiled``: the scenario's ``plant: compiled`` (ej_drake/plant/compiled_plant.py:
+  one discrete LeafSystem advancing each 1 ms control period by Drake's RK3 stages
+  in one numba kernel call), and at 0.5 and 0.25 ms through ``plant_stand_in``: the
+  same plant taking 2 or 4 RK3 steps per period in its one call (the control timing
+  unchanged: u(t_k) over [t_k, t_k + 1 ms)); the row ``compiled h=1ms`` is the
+  continuous plant's ``rk3 h=1ms`` to rounding (tests/test_compiled_plant.py), and
+  per case a line prints its speed over that row, measured in the same run;
+* ``compiled batch``: not built yet (issue 26 item 3), a ``not available`` row;
 * ``mujoco`` (where the ``[bench]`` extra is installed): the same arm built as MJCF
   from the robot's URDF and robot.yaml (:func:`mujoco_xml`), checked against
   Drake's model first (:func:`mujoco_model_check`), integrators implicitfast,
@@ -58,6 +64,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 
 from ej_drake.controllers.baseline import MotorPd, MotorPdController
 from ej_drake.plant import make_elastic_plant
+from ej_drake.plant.compiled_plant import make_compiled_elastic_plant
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
 from ej_drake.robot import Elastic, Rigid
 from ej_drake.scenario import build_scenario, load_scenario, scenarios_dir, simulate
@@ -102,6 +109,9 @@ def drake_settings() -> List[Setting]:
     ]
     rows += [Setting("discrete", f"sap h={_ms(h)}", "sap", h) for h in (1e-3, 5e-4, 2.5e-4, 1e-4)]
     rows.insert(-3, Setting("discrete", "sap h=1ms +hold", "sap", 1e-3, hooks=True))
+    rows += [
+        Setting("compiled", f"rk3 h={_ms(h)}", "runge_kutta3", h) for h in (1e-3, 5e-4, 2.5e-4)
+    ]
     return rows
 
 
@@ -194,6 +204,15 @@ def build_drake(loaded, robot_map, setting: Setting, duration: float, hooks: boo
                 robot, step, payload=ld.scenario.payload
             )
             kwargs["controller"] = held_motor_pd(sc.controller, period)
+    elif setting.mode == "compiled":
+        sc.plant = "compiled"
+        substeps = int(round(period / setting.step))
+        if not math.isclose(substeps * setting.step, period):
+            raise ValueError(f"compiled: step {setting.step} does not divide {period}")
+        if substeps > 1:  # the plant's own sub-steps inside its one call per period
+            kwargs["plant_stand_in"] = lambda robot, ld, p: make_compiled_elastic_plant(
+                robot, p, payload=ld.scenario.payload, substeps=substeps
+            )
     else:
         raise ValueError(f"not a Drake mode: {setting.mode}")
     return build_scenario(LoadedScenario(sc, loaded.path), **kwargs)
@@ -615,8 +634,7 @@ def measure_case(
                 deviation=dev,
             )
         )
-    for mode in ("compiled", "compiled batch"):
-        rows.append(Row(case, Setting(mode, "-"), status="not available (not built yet)"))
+    rows.append(Row(case, Setting("compiled batch", "-"), status="not available (not built yet)"))
     if mj_settings:
         if not mujoco_available():
             rows.append(
@@ -681,6 +699,22 @@ def table_lines(rows: List[Row]) -> List[str]:
     return lines
 
 
+def compiled_lines(rows: List[Row]) -> List[str]:
+    """The compiled plant's speed over the continuous plant at the same fixed RK3 step
+    (the same ODE and scheme, the same numbers to rounding), measured in this run."""
+    by = {(r.setting.mode, r.setting.label): r for r in rows if r.status == "ok"}
+    lines = []
+    for (mode, label), r in by.items():
+        cont = by.get(("continuous", label))
+        if mode == "compiled" and cont is not None:
+            lines.append(
+                f"  compiled {label} over continuous {label}: {r.rtf_cpu / cont.rtf_cpu:.2f}x "
+                f"CPU (rtf {r.rtf_cpu:.2f} vs {cont.rtf_cpu:.2f}); deviations "
+                f"{r.deviation:.2e} and {cont.deviation:.2e} rad"
+            )
+    return lines
+
+
 def fastest_lines(rows: List[Row], tolerances=TOLERANCES) -> List[str]:
     lines = []
     modes = [m for m in MODES if any(r.setting.mode == m and r.status == "ok" for r in rows)]
@@ -715,6 +749,7 @@ def plot(cases: dict, path: Path, tolerances=TOLERANCES, floors: Optional[dict] 
     style = {
         "continuous": dict(marker="o"),
         "discrete": dict(marker="s"),
+        "compiled": dict(marker="*", markersize=10),
         "implicitfast": dict(marker="^", markersize=11, fillstyle="none"),
         "euler": dict(marker="v", markersize=5),
         "rk4": dict(marker="D", markersize=5),
@@ -726,7 +761,7 @@ def plot(cases: dict, path: Path, tolerances=TOLERANCES, floors: Optional[dict] 
                 continue
             s = r.setting
             fam = s.label.split(" ")[0]
-            if s.mode == "continuous":
+            if s.mode in ("continuous", "compiled"):
                 fam = "rk3 error-controlled" if s.accuracy > 0 else "rk3 fixed step"
             if s.hooks:
                 fam = "sap h=1ms through the hooks (+hold)"
@@ -824,6 +859,7 @@ def main(argv=None):
             f"{args.reference_accuracy / 10:g}: {ref_err:.1e} rad"
         )
         lines += table_lines(rows)
+        lines += compiled_lines(rows)
         lines.append(f"[{case}] fastest setting within each tolerance (CPU real-time factor):")
         lines += fastest_lines(rows)
     png = args.out / "work_precision.png"

@@ -28,30 +28,40 @@ def bench():
 
 
 def _pick(settings, *labels):
-    by = {s.label: s for s in settings}
+    """The first setting of each label (the compiled rows repeat the continuous
+    plant's fixed-step labels after it)."""
+    by = {}
+    for s in settings:
+        by.setdefault(s.label, s)
     return [by[label] for label in labels]
 
 
 def test_rows_and_fastest_within_tolerance(bench, tmp_path):
     settings = _pick(bench.drake_settings(), "rk3 h=1ms", "sap h=0.5ms")
+    settings += [s for s in bench.drake_settings() if s.mode == "compiled"][:2]
     rows, ref_err = bench.measure_case(True, T, settings, [], reference_accuracy=1e-8)
     got = [(r.setting.mode, r.setting.label, r.status.split(" ")[0]) for r in rows]
     assert got == [
         ("continuous", "rk3 h=1ms", "ok"),
         ("discrete", "sap h=0.5ms", "ok"),
-        ("compiled", "-", "not"),
+        ("compiled", "rk3 h=1ms", "ok"),
+        ("compiled", "rk3 h=0.5ms", "ok"),
         ("compiled batch", "-", "not"),
     ]
     assert all(r.case == "coulomb" for r in rows)
     assert math.isfinite(ref_err) and ref_err < 1e-6
-    for r in rows[:2]:
+    for r in rows[:4]:
         assert math.isfinite(r.deviation) and 0 <= r.deviation < 1e-2
         assert r.rtf_cpu > 0 and r.rtf_wall > 0
     assert rows[0].ratio == 1.0
+    # The compiled plant at 1 ms is the continuous plant's fixed RK3 1 ms run.
+    assert abs(rows[2].deviation - rows[0].deviation) <= 1e-8
+    (line,) = bench.compiled_lines(rows)
+    assert line.startswith("  compiled rk3 h=1ms over continuous rk3 h=1ms: ")
     lines = bench.table_lines(rows)
-    assert len(lines) == 1 + len(rows) and "not available" in lines[3]
+    assert len(lines) == 1 + len(rows) and "not available" in lines[5]
     loose = bench.fastest_within(rows, 1.0)
-    assert loose is max(rows[:2], key=lambda r: r.rtf_cpu)
+    assert loose is max(rows[:4], key=lambda r: r.rtf_cpu)
     assert bench.fastest_within(rows, 0.0) is None
     assert len(bench.fastest_lines(rows)) == len(bench.TOLERANCES)
     bench.plot({"coulomb": rows}, tmp_path / "wp.png")

@@ -153,6 +153,17 @@ class CompiledPlantSystem(LeafSystem):
         )
         return zdot
 
+    def step(self, z, u, ext=None) -> np.ndarray:
+        """z one update period later with u (and tau_ext) held: what the periodic
+        update computes, without a Drake context (benchmarks)."""
+        idata, fbuf, flayout, ip, fp, W = self._args
+        out = np.empty(len(z))
+        ext = self._zero_ext if ext is None else np.asarray(ext, float)
+        z, u = np.asarray(z, float), np.asarray(u, float)
+        h, m = self._h, self._substeps
+        rk3_steps(z, u, ext, h, m, idata, fbuf, flayout, ip, fp, W, out, self._tau_scratch)
+        return out
+
     def spring_torque_of(self, z) -> np.ndarray:
         """tau_e (n_e) at state z."""
         _, _, _, ip, fp, W = self._args
