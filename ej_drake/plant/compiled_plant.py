@@ -23,7 +23,8 @@ A MultibodyPlant of the same robot is built but never simulated: it holds the
 geometry (registered with the Diagram's SceneGraph; ``query_object`` poses the
 bodies from the compiled state through Drake's ``MultibodyPositionToGeometryPose``
 when a visualizer asks), the joint limits and names, and gives g(q) for the static
-equilibrium and M, U for :meth:`CompiledElasticPlant.energy`.
+equilibrium and M, U for the energy (:meth:`ElasticPlant.energy
+<ej_drake.plant.elastic_plant.ElasticPlant.energy>`).
 
 .. pydrake_system::
 
@@ -202,11 +203,11 @@ class CompiledElasticPlant(ElasticPlant):
     def _motor(self, context):
         return np.array(self._z(context)[2 * self.layout.n :])
 
-    def multibody_context(self, context):
-        """The drawing MultibodyPlant's context with the link state of root ``context``."""
+    def _links_context(self, context, mutable: bool = False):
+        """The drawing MultibodyPlant's own context, with the link state of root
+        ``context`` (energy, g(q))."""
         n = self.layout.n
-        z = self._z(context)
-        self.plant.SetPositionsAndVelocities(self.drawing_context, z[: 2 * n])
+        self.plant.SetPositionsAndVelocities(self.drawing_context, self._z(context)[: 2 * n])
         return self.drawing_context
 
     def set_state(self, context, q, v=None, theta=None, theta_dot=None) -> None:
@@ -217,30 +218,6 @@ class CompiledElasticPlant(ElasticPlant):
         thd = np.zeros(lay.n_elastic) if theta_dot is None else np.asarray(theta_dot, float)
         sc = self.joint_side.GetMyMutableContextFromRoot(context)
         self.joint_side.set_state(sc, np.concatenate([q, v, th, thd]))
-
-    def gravity_torque(self, context, q) -> np.ndarray:
-        pc = self.drawing_context
-        self.plant.SetPositions(pc, self.instance, np.asarray(q, float))
-        return -self.plant.GetVelocitiesFromArray(
-            self.instance, self.plant.CalcGravityGeneralizedForces(pc)
-        )
-
-    def energy(self, context) -> float:
-        """Total energy (as :meth:`ElasticPlant.energy`): link kinetic and gravity
-        potential from the drawing MultibodyPlant at the compiled state, motor
-        kinetic and spring potentials from the robot's springs."""
-        pc = self.multibody_context(context)
-        v = self.plant.GetVelocities(pc)
-        e = 0.5 * v @ self.plant.CalcMassMatrix(pc) @ v + self.plant.CalcPotentialEnergy(pc)
-        lay, cfg = self.layout, self.side_config
-        q = self.plant.GetPositions(pc)
-        if lay.n_elastic:
-            x = self._motor(context)
-            theta, theta_dot = x[: lay.n_elastic], x[lay.n_elastic :]
-            e += 0.5 * np.sum(cfg.B * theta_dot**2)
-            e += sum(s.potential(p) for s, p in zip(cfg.springs, theta - q[lay.elastic]))
-        e += sum(s.potential(q[i]) for s, i in zip(cfg.passive_springs, lay.passive))
-        return float(e)
 
 
 def _refuse(reason: str):

@@ -202,9 +202,16 @@ class ElasticPlant:
                 jc = self.motor_integrator.GetMyMutableContextFromRoot(context)
                 jc.SetContinuousState(np.concatenate([th, thd]))
 
+    def _links_context(self, context, mutable: bool = False):
+        """The MultibodyPlant context that holds the links' state of root ``context``
+        (the compiled plant, whose MultibodyPlant is not simulated, overrides it)."""
+        if mutable:
+            return self.plant.GetMyMutableContextFromRoot(context)
+        return self.plant.GetMyContextFromRoot(context)
+
     def gravity_torque(self, context, q) -> np.ndarray:
         """g(q) (n, robot-local): the joint torque that holds the robot at rest."""
-        pc = self.plant.GetMyMutableContextFromRoot(context)
+        pc = self._links_context(context, mutable=True)
         self.plant.SetPositions(pc, self.instance, np.asarray(q, float))
         tau_g = self.plant.CalcGravityGeneralizedForces(pc)
         return -self.plant.GetVelocitiesFromArray(self.instance, tau_g)
@@ -243,7 +250,7 @@ class ElasticPlant:
         holds theirs."""
         if self.batch:
             raise NotImplementedError("energy of one copy of a batch (the plant holds all)")
-        pc = self.plant.GetMyContextFromRoot(context)
+        pc = self._links_context(context)
         v = self.plant.GetVelocities(pc)
         M = self.plant.CalcMassMatrix(pc)
         e = 0.5 * v @ M @ v + self.plant.CalcPotentialEnergy(pc)
