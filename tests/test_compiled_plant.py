@@ -374,3 +374,16 @@ def test_possible_contact_is_refused_in_one_line(tmp_path):
     text = _one_line(err)
     assert text.startswith("plant: compiled: ") and "can collide" in text and "no contact" in text
     make_elastic_plant(robot)  # the continuous plant takes it (it has contact)
+
+
+@pytest.mark.parametrize("exaggerate", [1.0, 5.0])
+def test_replays_draw_the_compiled_run(tmp_path, exaggerate):
+    """A replay of a compiled run: Meshcat drawn from the compiled plant's
+    query_object (exaggerate 1), or the logged positions redrawn (exaggerate > 1,
+    the position names checked against the plant's MultibodyPlant)."""
+    from ej_drake.viz.replay import record_replay
+
+    loaded = with_changes("flexible_base_arm_hold", plant="compiled", duration=0.1)
+    replay = record_replay(loaded, tmp_path / "replay.html", exaggerate=exaggerate)
+    assert replay.path.stat().st_size > 10_000
+    assert len(replay.log.t) == 101

@@ -67,10 +67,9 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from ej_drake.dynamics.tree import build_tree
 from ej_drake.plant.compiled_kernel import derivatives, rk3_steps, scratch_size, spring_torques
-from ej_drake.plant.elastic_plant import ElasticPlant, measured_selection
+from ej_drake.plant.elastic_plant import ElasticPlant, finalize_robot, measured_selection
 from ej_drake.plant.joint_side import _JointSideConfig
 from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
-from ej_drake.robot.model_check import check_mass_matrix
 
 #: What the compiled plant refuses starts with this (the scenario key's value).
 REFUSAL = "plant: compiled"
@@ -277,10 +276,7 @@ def make_compiled_elastic_plant(
     plant = MultibodyPlant(0.0)  # geometry, limits, g(q), energy: never simulated
     plant.RegisterAsSourceForSceneGraph(scene_graph)
     instance = add_robot(plant, robot, payload)
-    plant.Finalize()
-    layout = JointLayout.from_plant(plant, robot, instance)
-    check_mass_matrix(plant, layout, robot.model_path)
-    cfg = _JointSideConfig(layout, robot.spec.coulomb_velocity_scale, plant.num_velocities())
+    layout, cfg = finalize_robot(plant, robot, instance)
     _check_supported(plant, scene_graph, layout, cfg)
     n, n_e = layout.n, layout.n_elastic
     core = inner.AddNamedSystem(

@@ -280,6 +280,16 @@ def measured_selection(layout: JointLayout) -> np.ndarray:
     return S
 
 
+def finalize_robot(plant: MultibodyPlant, robot: Robot, instance):
+    """Finalize a plant holding ``robot`` (and any environment bodies), check its mass
+    matrix, and return (the JointLayout, the motor-side configuration)."""
+    plant.Finalize()
+    layout = JointLayout.from_plant(plant, robot, instance)
+    check_mass_matrix(plant, layout, robot.model_path)
+    cfg = _JointSideConfig(layout, robot.spec.coulomb_velocity_scale, plant.num_velocities())
+    return layout, cfg
+
+
 def make_elastic_plant(
     robot: Union[Robot, str],
     payload: Optional[Payload] = None,
@@ -306,10 +316,7 @@ def make_elastic_plant(
     instance = add_robot(plant, robot, payload)
     if add_environment is not None:
         add_environment(plant)
-    plant.Finalize()
-    layout = JointLayout.from_plant(plant, robot, instance)
-    check_mass_matrix(plant, layout, robot.model_path)
-    cfg = _JointSideConfig(layout, robot.spec.coulomb_velocity_scale, plant.num_velocities())
+    layout, cfg = finalize_robot(plant, robot, instance)
     n_e, nv = layout.n_elastic, plant.num_velocities()
     side = inner.AddNamedSystem("joint_side", JointSide(cfg))
     # The motor state [theta; theta_dot] lives in a C++ Integrator fed by the
