@@ -98,9 +98,10 @@ def spring_torques(z, ip, fp, W, out):
 
 
 @njit(cache=True)
-def rk3_steps(z, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, z_out, tau_out):
-    """``substeps`` RK3 steps of length h from z with u and ext held (module
-    docstring) into ``z_out``, and the spring torques at the end into ``tau_out``."""
+def rk3_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
+    """``substeps`` RK3 steps of length h from z = x[:nz] with u and ext held (module
+    docstring) into ``out[:nz]``, and the spring torques there into ``out[nz:]``
+    (nz = 2n + 2n_e; x and out are the plant's state vector [z; tau_e])."""
     n = idata.shape[0]
     n_e = ip[1]
     n_m = u.shape[0]
@@ -112,7 +113,7 @@ def rk3_steps(z, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, z_out, ta
     k3 = W[o + 3 * nz : o + 4 * nz]
     xs = W[o + 4 * nz : o + 5 * nz]
     for i in range(nz):
-        x0[i] = z[i]
+        x0[i] = x[i]
     h2 = h / 2
     h6 = h / 6.0
     for _ in range(substeps):
@@ -129,5 +130,5 @@ def rk3_steps(z, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, z_out, ta
             x0[i] += 4 * h6 * k2[i]
             x0[i] += h6 * k3[i]
     for i in range(nz):
-        z_out[i] = x0[i]
-    spring_torques(x0, ip, fp, W, tau_out)
+        out[i] = x0[i]
+    spring_torques(x0, ip, fp, W, out[nz:])

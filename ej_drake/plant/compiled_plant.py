@@ -41,9 +41,9 @@ equilibrium and M, U for the energy (:meth:`ElasticPlant.energy
     - query_object
     - contact_results
 
-``state`` and ``spring_torque`` are the system's discrete state groups (C++ output
-ports, no Python); ``link_state``, ``motor_state`` and ``measured_state`` C++
-selections of ``state``; ``contact_results`` is always empty.
+``state``, ``spring_torque``, ``link_state``, ``motor_state`` and ``measured_state``
+are C++ selections (Demultiplexers, a MatrixGain) of the system's one discrete
+state vector [z; tau_e] (no Python); ``contact_results`` is always empty.
 """
 
 from __future__ import annotations
@@ -79,10 +79,11 @@ class CompiledPlantSystem(LeafSystem):
     """The elastic-joint plant as one discrete system (module docstring).
 
     Ports: inputs ``motor_torque`` (n_m), ``external_torque`` (n, optional: zero
-    when unconnected); outputs ``state`` z = [q; v; theta; theta_dot] (2n + 2n_e)
-    and, with elastic joints, ``spring_torque`` (n_e), both discrete state. One
-    periodic update every ``time_step`` s advances z by ``substeps`` RK3 steps of
-    ``time_step / substeps``."""
+    when unconnected); output ``state_and_spring_torque``, the one discrete state
+    vector [z; tau_e(z)] with z = [q; v; theta; theta_dot] (2n + 2n_e) and the
+    spring torques tau_e (n_e) at z (one group: each group costs the update a
+    Python accessor call). One periodic update every ``time_step`` s advances z by
+    ``substeps`` RK3 steps of ``time_step / substeps``."""
 
     def __init__(self, tree, config: _JointSideConfig, time_step: float, substeps: int = 1):
         super().__init__()
@@ -94,14 +95,10 @@ class CompiledPlantSystem(LeafSystem):
         self._time_step = float(time_step)
         self._u_port = self.DeclareVectorInputPort("motor_torque", n_m)
         self._ext_port = self.DeclareVectorInputPort("external_torque", n)
-        self._z_index = self.DeclareDiscreteState(2 * n + 2 * n_e)
-        self.DeclareStateOutputPort("state", self._z_index)
-        self._tau_index = None
-        if n_e:
-            self._tau_index = self.DeclareDiscreteState(n_e)
-            self.DeclareStateOutputPort("spring_torque", self._tau_index)
+        self._nz = nz = 2 * n + 2 * n_e
+        index = self.DeclareDiscreteState(nz + n_e)
+        self.DeclareStateOutputPort("state_and_spring_torque", index)
         self._zero_ext = np.zeros(n)
-        self._tau_scratch = np.zeros(max(n_e, 1))
         ip, fp = c.fast
         self._args = (
             tree.idata,
@@ -129,18 +126,12 @@ class CompiledPlantSystem(LeafSystem):
         return self._substeps
 
     def _update(self, context, discrete_state):
-        z = context.get_discrete_state(self._z_index).get_value()
+        x = context.get_discrete_state_vector().get_value()
         u = self._u_port.Eval(context)
         ext = self._ext_port.Eval(context) if self._ext_port.HasValue(context) else self._zero_ext
-        z_out = discrete_state.get_mutable_vector(self._z_index).get_mutable_value()
-        if self._tau_index is None:
-            tau_out = self._tau_scratch
-        else:
-            tau_out = discrete_state.get_mutable_vector(self._tau_index).get_mutable_value()
+        out = discrete_state.get_mutable_value()
         idata, fbuf, flayout, ip, fp, W = self._args
-        rk3_steps(
-            z, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, z_out, tau_out
-        )
+        rk3_steps(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
 
     def time_derivative(self, z, u, ext=None) -> np.ndarray:
         """f(z, u, tau_ext): the continuous plant's time derivative at state z (the
@@ -157,12 +148,12 @@ class CompiledPlantSystem(LeafSystem):
         """z one update period later with u (and tau_ext) held: what the periodic
         update computes, without a Drake context (benchmarks)."""
         idata, fbuf, flayout, ip, fp, W = self._args
-        out = np.empty(len(z))
+        out = np.empty(self._nz + self._cfg.n_e)
         ext = self._zero_ext if ext is None else np.asarray(ext, float)
         z, u = np.asarray(z, float), np.asarray(u, float)
         h, m = self._h, self._substeps
-        rk3_steps(z, u, ext, h, m, idata, fbuf, flayout, ip, fp, W, out, self._tau_scratch)
-        return out
+        rk3_steps(z, u, ext, h, m, idata, fbuf, flayout, ip, fp, W, out)
+        return out[: self._nz]
 
     def spring_torque_of(self, z) -> np.ndarray:
         """tau_e (n_e) at state z."""
@@ -173,14 +164,12 @@ class CompiledPlantSystem(LeafSystem):
 
     def state_of(self, context) -> np.ndarray:
         """z (a read-only view) in this system's own context."""
-        return context.get_discrete_state(self._z_index).get_value()
+        return context.get_discrete_state_vector().get_value()[: self._nz]
 
     def set_state(self, context, z) -> None:
         """Set z (and the spring torques it gives) in this system's own context."""
         z = np.asarray(z, float)
-        context.SetDiscreteState(self._z_index, z)
-        if self._tau_index is not None:
-            context.SetDiscreteState(self._tau_index, self.spring_torque_of(z))
+        context.SetDiscreteState(np.concatenate([z, self.spring_torque_of(z)]))
 
 
 @dataclasses.dataclass
@@ -282,13 +271,15 @@ def make_compiled_elastic_plant(
     core = inner.AddNamedSystem(
         "compiled_plant", CompiledPlantSystem(build_tree(plant), cfg, time_step, substeps)
     )
-    state = core.GetOutputPort("state")
-    if n_e:
+    if n_e:  # [z; tau_e] -> state z, spring_torque; z -> link_state, motor_state
+        out = inner.AddNamedSystem("spring_split", Demultiplexer([2 * n + 2 * n_e, n_e]))
+        inner.Connect(core.GetOutputPort("state_and_spring_torque"), out.get_input_port())
+        state, spring = out.get_output_port(0), out.get_output_port(1)
         split = inner.AddNamedSystem("state_split", Demultiplexer([2 * n, 2 * n_e]))
         inner.Connect(state, split.get_input_port())
         link, motor = split.get_output_port(0), split.get_output_port(1)
-        spring = core.GetOutputPort("spring_torque")
-    else:
+    else:  # the state is z alone
+        state = core.GetOutputPort("state_and_spring_torque")
         through = inner.AddNamedSystem("link_state", PassThrough(2 * n))
         inner.Connect(state, through.get_input_port())
         link = through.get_output_port()
