@@ -387,3 +387,26 @@ def test_replays_draw_the_compiled_run(tmp_path, exaggerate):
     replay = record_replay(loaded, tmp_path / "replay.html", exaggerate=exaggerate)
     assert replay.path.stat().st_size > 10_000
     assert len(replay.log.t) == 101
+
+
+def test_external_torque_enters_as_in_the_continuous_plant():
+    """A constant tau_ext on every joint (an ``extra`` hook wires it): 0.3 s of
+    hand_arm_hold on both plants, equal to RUN_TOL."""
+
+    def push(builder, built):
+        src = builder.AddSystem(ConstantVectorSource(np.array([3.0, -2.0, 1.0, 0.5])))
+        builder.Connect(src.get_output_port(), built.plant.input_port("external_torque"))
+
+    base = with_changes("hand_arm_hold", duration=0.3)
+    cont = with_changes(
+        base,
+        simulator__integration_scheme="runge_kutta3",
+        simulator__max_step_size=base.scenario.control_period,
+        simulator__use_error_control=False,
+    )
+    lc = simulate(build_scenario(cont, extra=push))
+    lk = simulate(build_scenario(with_changes(base, plant="compiled"), extra=push))
+    moved = float(np.abs(np.asarray(lc.q) - np.asarray(lc.q)[0]).max())
+    assert moved > 1e-3, f"the push moves the arm too little ({moved:.1e} rad)"
+    dev = float(np.abs(np.asarray(lc.q) - np.asarray(lk.q)).max())
+    assert dev <= RUN_TOL, f"with tau_ext: compiled vs continuous RK3 {dev:.2e} rad"
