@@ -353,7 +353,7 @@ def test_continuous_control_is_refused_in_one_line():
     with pytest.raises(ScenarioError) as err:
         build_scenario(with_changes("keppler_tracking_constant", plant="compiled"))
     text = _one_line(err)
-    assert "keppler_tracking_constant.yaml: plant:" in text
+    assert "keppler_tracking_constant.yaml: plant: compiled steps at the control period" in text
     assert "control_period 0 (continuous control)" in text
 
 
@@ -364,7 +364,7 @@ def test_environment_bodies_are_refused_in_one_line():
     with pytest.raises(ScenarioError) as err:
         build_scenario(with_changes("hand_arm_hold", plant="compiled"), add_environment=env)
     text = _one_line(err)
-    assert "hand_arm_hold.yaml: plant: plant: compiled: environment bodies" in text
+    assert "hand_arm_hold.yaml: plant: compiled: environment bodies" in text
 
 
 def test_possible_contact_is_refused_in_one_line(tmp_path):

@@ -129,7 +129,7 @@ def plant_step(loaded: LoadedScenario, control_period: float) -> float:
         return 0.0
     if sc.plant == "compiled" and control_period <= 0:
         raise ScenarioError(
-            "plant: compiled steps at the control period and needs sampled control, "
+            "compiled steps at the control period and needs sampled control, "
             "got control_period 0 (continuous control)",
             file=loaded.path or loaded.name,
             key="plant",
@@ -288,7 +288,7 @@ def make_scenario_plant(loaded: LoadedScenario, robot: Robot, period: float, add
     ``ej-drake robot`` builds the same plant."""
     step = plant_step(loaded, period)
     if loaded.scenario.plant == "compiled":
-        with section(loaded, "plant"):
+        with section(loaded):  # its refusals start "plant: compiled: ..."
             return make_compiled_elastic_plant(
                 robot, step, payload=loaded.scenario.payload, add_environment=add_environment
             )
