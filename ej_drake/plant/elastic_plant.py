@@ -202,9 +202,16 @@ class ElasticPlant:
                 jc = self.motor_integrator.GetMyMutableContextFromRoot(context)
                 jc.SetContinuousState(np.concatenate([th, thd]))
 
+    def _links_context(self, context, mutable: bool = False):
+        """The MultibodyPlant context that holds the links' state of root ``context``
+        (the compiled plant, whose MultibodyPlant is not simulated, overrides it)."""
+        if mutable:
+            return self.plant.GetMyMutableContextFromRoot(context)
+        return self.plant.GetMyContextFromRoot(context)
+
     def gravity_torque(self, context, q) -> np.ndarray:
         """g(q) (n, robot-local): the joint torque that holds the robot at rest."""
-        pc = self.plant.GetMyMutableContextFromRoot(context)
+        pc = self._links_context(context, mutable=True)
         self.plant.SetPositions(pc, self.instance, np.asarray(q, float))
         tau_g = self.plant.CalcGravityGeneralizedForces(pc)
         return -self.plant.GetVelocitiesFromArray(self.instance, tau_g)
@@ -243,7 +250,7 @@ class ElasticPlant:
         holds theirs."""
         if self.batch:
             raise NotImplementedError("energy of one copy of a batch (the plant holds all)")
-        pc = self.plant.GetMyContextFromRoot(context)
+        pc = self._links_context(context)
         v = self.plant.GetVelocities(pc)
         M = self.plant.CalcMassMatrix(pc)
         e = 0.5 * v @ M @ v + self.plant.CalcPotentialEnergy(pc)
@@ -273,6 +280,16 @@ def measured_selection(layout: JointLayout) -> np.ndarray:
     return S
 
 
+def finalize_robot(plant: MultibodyPlant, robot: Robot, instance):
+    """Finalize a plant holding ``robot`` (and any environment bodies), check its mass
+    matrix, and return (the JointLayout, the motor-side configuration)."""
+    plant.Finalize()
+    layout = JointLayout.from_plant(plant, robot, instance)
+    check_mass_matrix(plant, layout, robot.model_path)
+    cfg = MotorSideConfig(layout, robot.spec.coulomb_velocity_scale, plant.num_velocities())
+    return layout, cfg
+
+
 def make_elastic_plant(
     robot: Union[Robot, str],
     payload: Optional[Payload] = None,
@@ -299,10 +316,7 @@ def make_elastic_plant(
     instance = add_robot(plant, robot, payload)
     if add_environment is not None:
         add_environment(plant)
-    plant.Finalize()
-    layout = JointLayout.from_plant(plant, robot, instance)
-    check_mass_matrix(plant, layout, robot.model_path)
-    cfg = MotorSideConfig(layout, robot.spec.coulomb_velocity_scale, plant.num_velocities())
+    layout, cfg = finalize_robot(plant, robot, instance)
     n_e, nv = layout.n_elastic, plant.num_velocities()
     side = inner.AddNamedSystem("motor_side", MotorSide(cfg))
     # The motor state [theta; theta_dot] lives in a C++ Integrator fed by the

@@ -28,8 +28,8 @@ u_r = K_v (theta_v - q_r) + f_r to the rigid joint. PDFC applies its PD directly
 With ``period = 0`` the virtual motors are continuous state (continuous control,
 ``Linearize``); with ``period > 0`` (sampled control, as on the paper's 1 kHz
 robot PC) they are discrete state, advanced once per period by the exact solution
-of the virtual motor with u_v and q_r held (:func:`giusti_numba.virtual_motor_step`),
-so the law is evaluated once per sample instead of at every integrator stage.
+of the virtual motor with u_v and q_r held
+(:func:`~ej_drake.controllers.giusti.compiled.virtual_motor_step`), so the law is evaluated once per sample instead of at every integrator stage.
 
 On floats the whole law is one compiled call (:mod:`ej_drake.controllers.giusti.compiled`);
 AutoDiffXd takes the generic numpy path below. Both are tested against each other.

@@ -286,7 +286,7 @@ def KepplerController_(T):
                 "eta_state", BasicVector_[T](2 * model.n_measured), self.CalcEtaState
             )
             self._fast = None
-            if T is float:  # compiled path (keppler_fast), tested against the generic one
+            if T is float:  # compiled path (keppler.compiled), tested against the generic one
                 from ej_drake.controllers.keppler.compiled import FastKeppler
 
                 try:

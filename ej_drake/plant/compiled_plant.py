@@ -1,0 +1,324 @@
+"""The compiled elastic-joint plant: one discrete LeafSystem, one kernel call per period.
+
+For fast float runs (``plant: compiled`` in a scenario; docs/plant.md). The same
+model and port contract as the continuous plant (:mod:`ej_drake.plant.elastic_plant`),
+a different integrator owner: the whole state z = [q; v; theta; theta_dot] is the
+discrete state of :class:`CompiledPlantSystem`, whose periodic update at every
+t_k = k h reads the motor torque (and tau_ext) once and advances z by one period
+with :func:`ej_drake.plant.compiled_kernel.rk3_steps`: Drake's ``runge_kutta3``
+stages at the fixed step h (or ``substeps`` steps of h / substeps), the right-hand
+side being the continuous plant's own motor-side kernel plus the dynamics core's
+forward dynamics. So a scenario with sampled control (a torque held over
+[t_k, t_{k+1})) runs as the continuous plant under ``runge_kutta3`` at the fixed
+step h = the control period, to rounding (tests/test_compiled_plant.py), with one
+Python call per period instead of three derivative evaluations per step.
+
+What it cannot do is refused with one line (:func:`make_compiled_elastic_plant`):
+environment bodies (``add_environment``), any pair of geometries that can collide
+(it has no contact), springs that are not cubic polynomials (the motor-side
+kernel's), and a robot whose joints are not its plant's coordinates in order.
+Joint limits are not enforced, as in the continuous MultibodyPlant.
+
+A MultibodyPlant of the same robot is built but never simulated: it holds the
+geometry (registered with the Diagram's SceneGraph; ``query_object`` poses the
+bodies from the compiled state through Drake's ``MultibodyPositionToGeometryPose``
+when a visualizer asks), the joint limits and names, and gives g(q) for the static
+equilibrium and M, U for the energy (:meth:`ElasticPlant.energy
+<ej_drake.plant.elastic_plant.ElasticPlant.energy>`).
+
+.. pydrake_system::
+
+    name: CompiledElasticPlant
+    input_ports:
+    - motor_torque
+    - external_torque
+    output_ports:
+    - link_state
+    - motor_state
+    - spring_torque
+    - measured_state
+    - state
+    - query_object
+    - contact_results
+
+``state``, ``spring_torque``, ``link_state``, ``motor_state`` and ``measured_state``
+are C++ selections (Demultiplexers, a MatrixGain) of the system's one discrete
+state vector [z; tau_e] (no Python); ``contact_results`` is always empty.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Callable, Optional, Union
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import SceneGraph
+from pydrake.multibody.plant import ContactResults, MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import (
+    ConstantValueSource,
+    ConstantVectorSource,
+    Demultiplexer,
+    MatrixGain,
+    PassThrough,
+)
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+
+from ej_drake.dynamics.tree import build_tree
+from ej_drake.plant.compiled_kernel import derivatives, rk3_steps, scratch_size, spring_torques
+from ej_drake.plant.elastic_plant import ElasticPlant, finalize_robot, measured_selection
+from ej_drake.plant.motor_side import MotorSideConfig
+from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
+
+#: What the compiled plant refuses starts with this (the scenario key's value).
+REFUSAL = "plant: compiled"
+
+
+class CompiledPlantSystem(LeafSystem):
+    """The elastic-joint plant as one discrete system (module docstring).
+
+    Ports: inputs ``motor_torque`` (n_m), ``external_torque`` (n, optional: zero
+    when unconnected); output ``state_and_spring_torque``, the one discrete state
+    vector [z; tau_e(z)] with z = [q; v; theta; theta_dot] (2n + 2n_e) and the
+    spring torques tau_e (n_e) at z (one group: each group costs the update a
+    Python accessor call). One periodic update every ``time_step`` s advances z by
+    ``substeps`` RK3 steps of ``time_step / substeps``."""
+
+    def __init__(self, tree, config: MotorSideConfig, time_step: float, substeps: int = 1):
+        super().__init__()
+        self._cfg = c = config
+        self._tree = tree
+        n, n_e, n_m = c.n, c.n_e, c.n_m
+        self._h = float(time_step) / int(substeps)
+        self._substeps = int(substeps)
+        self._time_step = float(time_step)
+        self._u_port = self.DeclareVectorInputPort("motor_torque", n_m)
+        self._ext_port = self.DeclareVectorInputPort("external_torque", n)
+        self._nz = nz = 2 * n + 2 * n_e
+        index = self.DeclareDiscreteState(nz + n_e)
+        self.DeclareStateOutputPort("state_and_spring_torque", index)
+        self._zero_ext = np.zeros(n)
+        ip, fp = c.fast
+        self._args = (
+            tree.idata,
+            tree.fbuf,
+            tree.flayout,
+            ip,
+            fp,
+            np.zeros(scratch_size(n, n_e, n_m)),
+        )
+        self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update)
+
+    @property
+    def config(self) -> MotorSideConfig:
+        """The motor-side configuration (springs, motor inertias, friction)."""
+        return self._cfg
+
+    @property
+    def time_step(self) -> float:
+        """The update period (s)."""
+        return self._time_step
+
+    @property
+    def substeps(self) -> int:
+        """RK3 steps per update."""
+        return self._substeps
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state_vector().get_value()
+        u = self._u_port.Eval(context)
+        ext = self._ext_port.Eval(context) if self._ext_port.HasValue(context) else self._zero_ext
+        out = discrete_state.get_mutable_value()
+        idata, fbuf, flayout, ip, fp, W = self._args
+        rk3_steps(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
+
+    def time_derivative(self, z, u, ext=None) -> np.ndarray:
+        """f(z, u, tau_ext): the continuous plant's time derivative at state z (the
+        kernel's right-hand side; tests and benchmarks)."""
+        idata, fbuf, flayout, ip, fp, W = self._args
+        zdot = np.empty(len(z))
+        ext = self._zero_ext if ext is None else np.asarray(ext, float)
+        derivatives(
+            np.asarray(z, float), np.asarray(u, float), ext, idata, fbuf, flayout, ip, fp, W, zdot
+        )
+        return zdot
+
+    def step(self, z, u, ext=None) -> np.ndarray:
+        """z one update period later with u (and tau_ext) held: what the periodic
+        update computes, without a Drake context (benchmarks)."""
+        idata, fbuf, flayout, ip, fp, W = self._args
+        out = np.empty(self._nz + self._cfg.n_e)
+        ext = self._zero_ext if ext is None else np.asarray(ext, float)
+        z, u = np.asarray(z, float), np.asarray(u, float)
+        h, m = self._h, self._substeps
+        rk3_steps(z, u, ext, h, m, idata, fbuf, flayout, ip, fp, W, out)
+        return out[: self._nz]
+
+    def spring_torque_of(self, z) -> np.ndarray:
+        """tau_e (n_e) at state z."""
+        _, _, _, ip, fp, W = self._args
+        out = np.zeros(self._cfg.n_e)
+        spring_torques(np.asarray(z, float), ip, fp, W, out)
+        return out
+
+    def state_of(self, context) -> np.ndarray:
+        """z (a read-only view) in this system's own context."""
+        return context.get_discrete_state_vector().get_value()[: self._nz]
+
+    def set_state(self, context, z) -> None:
+        """Set z (and the spring torques it gives) in this system's own context."""
+        z = np.asarray(z, float)
+        context.SetDiscreteState(np.concatenate([z, self.spring_torque_of(z)]))
+
+
+@dataclasses.dataclass
+class CompiledElasticPlant(ElasticPlant):
+    """Handles to a compiled plant (:func:`make_compiled_elastic_plant`): ``motor_side``
+    is the :class:`CompiledPlantSystem`, ``plant`` the MultibodyPlant that gives the
+    geometry (not a system of the Diagram: its context is ``drawing_context``),
+    ``motor_integrator`` None, ``time_step`` the update period."""
+
+    drawing_context: object = None
+
+    @property
+    def side_config(self):
+        return self.motor_side.config
+
+    def _z(self, context) -> np.ndarray:
+        return self.motor_side.state_of(self.motor_side.GetMyContextFromRoot(context))
+
+    def _motor(self, context):
+        return np.array(self._z(context)[2 * self.layout.n :])
+
+    def _links_context(self, context, mutable: bool = False):
+        """The drawing MultibodyPlant's own context, with the link state of root
+        ``context`` (energy, g(q))."""
+        n = self.layout.n
+        self.plant.SetPositionsAndVelocities(self.drawing_context, self._z(context)[: 2 * n])
+        return self.drawing_context
+
+    def set_state(self, context, q, v=None, theta=None, theta_dot=None) -> None:
+        lay = self.layout
+        q = np.asarray(q, float)
+        v = np.zeros(lay.n) if v is None else np.asarray(v, float)
+        th = q[lay.elastic] if theta is None else np.asarray(theta, float)
+        thd = np.zeros(lay.n_elastic) if theta_dot is None else np.asarray(theta_dot, float)
+        sc = self.motor_side.GetMyMutableContextFromRoot(context)
+        self.motor_side.set_state(sc, np.concatenate([q, v, th, thd]))
+
+
+def _refuse(reason: str):
+    raise ValueError(f"{REFUSAL}: {reason}; use plant: continuous (or discrete)")
+
+
+def _check_supported(plant: MultibodyPlant, scene_graph, layout: JointLayout, cfg) -> None:
+    """Refuse (one line, ValueError) what the compiled plant does not model."""
+    pairs = scene_graph.model_inspector().GetCollisionCandidates()
+    if pairs:
+        a, b = next(iter(pairs))
+        insp = scene_graph.model_inspector()
+        _refuse(
+            f"{len(pairs)} pair(s) of geometries can collide (e.g. '{insp.GetName(a)}' and "
+            f"'{insp.GetName(b)}') and it has no contact"
+        )
+    n = layout.n
+    in_order = (
+        plant.num_positions() == n
+        and plant.num_velocities() == n
+        and np.array_equal(layout.q_start, np.arange(n))
+        and np.array_equal(layout.v_start, np.arange(n))
+    )
+    if not in_order:
+        _refuse("the robot's joints are not its plant's coordinates in order")
+    if cfg.fast is None:
+        _refuse("a spring is not a cubic polynomial k1 phi + k3 phi^3 (the compiled motor side's)")
+
+
+def make_compiled_elastic_plant(
+    robot: Union[Robot, str],
+    time_step: float,
+    payload: Optional[Payload] = None,
+    add_environment: Optional[Callable[[MultibodyPlant], None]] = None,
+    builder: Optional[DiagramBuilder] = None,
+    name: str = "elastic_plant",
+    substeps: int = 1,
+) -> CompiledElasticPlant:
+    """Build the compiled plant Diagram of ``robot`` (module docstring) advancing every
+    ``time_step`` s (> 0) by ``substeps`` RK3 steps.
+
+    Raises:
+        ValueError: one line starting "plant: compiled: " naming what it cannot
+            model (environment bodies, possible contact, non-cubic springs), or a
+            bad time step.
+    """
+    if not (np.isfinite(time_step) and time_step > 0):
+        raise ValueError(f"{REFUSAL}: the time step must be finite and > 0, got {time_step}")
+    if int(substeps) < 1:
+        raise ValueError(f"{REFUSAL}: substeps must be >= 1, got {substeps}")
+    if add_environment is not None:
+        _refuse("environment bodies (add_environment) are not modelled: it has no contact")
+    if not isinstance(robot, Robot):
+        robot = load_robot(robot)
+    inner = DiagramBuilder()
+    scene_graph = inner.AddNamedSystem("scene_graph", SceneGraph())
+    plant = MultibodyPlant(0.0)  # geometry, limits, g(q), energy: never simulated
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    instance = add_robot(plant, robot, payload)
+    layout, cfg = finalize_robot(plant, robot, instance)
+    _check_supported(plant, scene_graph, layout, cfg)
+    n, n_e = layout.n, layout.n_elastic
+    core = inner.AddNamedSystem(
+        "compiled_plant", CompiledPlantSystem(build_tree(plant), cfg, time_step, substeps)
+    )
+    if n_e:  # [z; tau_e] -> state z, spring_torque; z -> link_state, motor_state
+        out = inner.AddNamedSystem("spring_split", Demultiplexer([2 * n + 2 * n_e, n_e]))
+        inner.Connect(core.GetOutputPort("state_and_spring_torque"), out.get_input_port())
+        state, spring = out.get_output_port(0), out.get_output_port(1)
+        split = inner.AddNamedSystem("state_split", Demultiplexer([2 * n, 2 * n_e]))
+        inner.Connect(state, split.get_input_port())
+        link, motor = split.get_output_port(0), split.get_output_port(1)
+    else:  # the state is z alone
+        state = core.GetOutputPort("state_and_spring_torque")
+        through = inner.AddNamedSystem("link_state", PassThrough(2 * n))
+        inner.Connect(state, through.get_input_port())
+        link = through.get_output_port()
+        motor = inner.AddNamedSystem("motor_state", ConstantVectorSource(np.zeros(0)))
+        motor = motor.get_output_port()
+        spring = inner.AddNamedSystem("spring_torque", ConstantVectorSource(np.zeros(0)))
+        spring = spring.get_output_port()
+    select = inner.AddNamedSystem("measured_selector", MatrixGain(measured_selection(layout)))
+    inner.Connect(state, select.get_input_port())
+    poses = inner.AddNamedSystem(
+        "geometry_poses", MultibodyPositionToGeometryPose(plant, input_multibody_state=True)
+    )
+    inner.Connect(link, poses.get_input_port())
+    inner.Connect(poses.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
+    contact = inner.AddNamedSystem(
+        "contact_results", ConstantValueSource(AbstractValue.Make(ContactResults()))
+    )
+    inner.ExportInput(core.GetInputPort("motor_torque"), "motor_torque")
+    inner.ExportInput(core.GetInputPort("external_torque"), "external_torque")
+    inner.ExportOutput(link, "link_state")
+    inner.ExportOutput(motor, "motor_state")
+    inner.ExportOutput(spring, "spring_torque")
+    inner.ExportOutput(select.get_output_port(), "measured_state")
+    inner.ExportOutput(state, "state")
+    inner.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+    inner.ExportOutput(contact.get_output_port(), "contact_results")
+    diagram = inner.Build()
+    diagram.set_name(name)
+    if builder is not None:
+        builder.AddSystem(diagram)
+    return CompiledElasticPlant(
+        diagram=diagram,
+        plant=plant,
+        scene_graph=scene_graph,
+        motor_side=core,
+        motor_integrator=None,
+        robot=robot,
+        layout=layout,
+        instance=instance,
+        time_step=float(time_step),
+        drawing_context=plant.CreateDefaultContext(),
+    )
