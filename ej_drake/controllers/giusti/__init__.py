@@ -29,10 +29,11 @@ With ``period = 0`` the virtual motors are continuous state (continuous control,
 ``Linearize``); with ``period > 0`` (sampled control, as on the paper's 1 kHz
 robot PC) they are discrete state, advanced once per period by the exact solution
 of the virtual motor with u_v and q_r held
-(:func:`~ej_drake.controllers.giusti.compiled.virtual_motor_step`), so the law is evaluated once per sample instead of at every integrator stage.
+(:func:`~ej_drake.controllers.giusti.compiled.virtual_motor_step`), so the law is
+evaluated once per sample instead of at every integrator stage.
 
 On floats the whole law is one compiled call (:mod:`ej_drake.controllers.giusti.compiled`);
-AutoDiffXd takes the generic numpy path below. Both are tested against each other.
+AutoDiffXd takes the generic numpy path (``law``). Both are tested against each other.
 
 Which signals the law reads (``measurement``, Giusti Sec. IV-C): the position error
 is always the link's, e = q - q_d (the error the paper plots). On the elastic joints
