@@ -190,12 +190,14 @@ def test_random_trees_cover_every_joint_kind(tmp_path):
 
 # -- runs ------------------------------------------------------------------------------
 def sampled_scenarios():
-    """Every shipped scenario with sampled control (control_period > 0)."""
+    """Every shipped scenario with sampled control (control_period > 0) and without
+    an environment (contact: refused, see the refusal tests)."""
     names = []
     for path in sorted(scenarios_dir().glob("*.yaml")) + sorted(
         (scenarios_dir() / "negative").glob("*.yaml")
     ):
-        if load_scenario(path).scenario.control_period > 0:
+        sc = load_scenario(path).scenario
+        if sc.control_period > 0 and sc.environment is None:
             names.append(path)
     return names
 
@@ -365,6 +367,15 @@ def test_environment_bodies_are_refused_in_one_line():
         build_scenario(with_changes("hand_arm_hold", plant="compiled"), add_environment=env)
     text = _one_line(err)
     assert "hand_arm_hold.yaml: plant: compiled: environment bodies" in text
+
+
+def test_a_scenario_environment_is_refused_in_one_line():
+    """keppler_impact.yaml's rope pendulum (environment: !RopePendulum) needs contact."""
+    with pytest.raises(ScenarioError) as err:
+        build_scenario(with_changes("keppler_impact", plant="compiled"))
+    text = _one_line(err)
+    assert "keppler_impact.yaml: plant: compiled: environment bodies" in text
+    assert "no contact" in text
 
 
 def test_possible_contact_is_refused_in_one_line(tmp_path):
