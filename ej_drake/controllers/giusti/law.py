@@ -8,16 +8,11 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers.base import declare_contract_ports, read_only
 from ej_drake.controllers.giusti import compiled as _gnb
-from ej_drake.controllers.giusti.config import (  # noqa: F401 (the scenario entries, re-exported)
+from ej_drake.controllers.giusti.config import (
     LAWS,
     MEASUREMENTS,
     VIRTUAL_DERIVATIVES,
-    ClassicalId,
-    FwdIdPb,
-    IdPb,
-    Pdfc,
     check_hurwitz,
-    kg_gains,
 )
 from ej_drake.dynamics import ejnea, forward_dynamics_derivatives, gravity, ne_star
 from ej_drake.errors import ScenarioError
