@@ -132,3 +132,28 @@ def rk3_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
     for i in range(nz):
         out[i] = x0[i]
     spring_torques(x0, ip, fp, W, out[nz:])
+
+
+@njit(cache=True)
+def batch_rk3_steps(x, u, ext, h, substeps, xo, uo, eo, idatas, fbufs, flayouts, ips, fps, Ws, out):
+    """:func:`rk3_steps` for K robots in one call: copy k's state vector [z_k; tau_e_k]
+    is ``x[xo[k]:xo[k+1]]`` (into the same slice of ``out``), its motor torque
+    ``u[uo[k]:uo[k+1]]`` and tau_ext ``ext[eo[k]:eo[k+1]]``; its tree, motor-side
+    tables and scratch are entry k of the typed lists ``idatas`` ... ``Ws`` (each
+    copy's own, as its plant alone holds them). Every copy advances by ``substeps``
+    steps of h, exactly as :func:`rk3_steps` advances it alone."""
+    for k in range(xo.shape[0] - 1):
+        rk3_steps(
+            x[xo[k] : xo[k + 1]],
+            u[uo[k] : uo[k + 1]],
+            ext[eo[k] : eo[k + 1]],
+            h,
+            substeps,
+            idatas[k],
+            fbufs[k],
+            flayouts[k],
+            ips[k],
+            fps[k],
+            Ws[k],
+            out[xo[k] : xo[k + 1]],
+        )

@@ -235,6 +235,76 @@ def _check_supported(plant: MultibodyPlant, scene_graph, layout: JointLayout, cf
         _refuse("a spring is not a cubic polynomial k1 phi + k3 phi^3 (the compiled motor side's)")
 
 
+def check_step(time_step: float, substeps: int) -> None:
+    """Refuse (one line, ValueError) a time step that is not finite and > 0 or fewer
+    than one sub-step."""
+    if not (np.isfinite(time_step) and time_step > 0):
+        raise ValueError(f"{REFUSAL}: the time step must be finite and > 0, got {time_step}")
+    if int(substeps) < 1:
+        raise ValueError(f"{REFUSAL}: substeps must be >= 1, got {substeps}")
+
+
+def compiled_model(inner: DiagramBuilder, robot: Union[Robot, str], payload=None, prefix=""):
+    """(robot, MultibodyPlant, SceneGraph, JointLayout, MotorSideConfig, model instance)
+    of one robot
+    for a compiled plant: the SceneGraph added to ``inner`` (named ``prefix +
+    "scene_graph"``), the MultibodyPlant (geometry, limits, g(q), energy; never
+    simulated, not a system of the Diagram) finalized and checked
+    (:func:`_check_supported`: a one-line ValueError for what it cannot model)."""
+    if not isinstance(robot, Robot):
+        robot = load_robot(robot)
+    scene_graph = inner.AddNamedSystem(f"{prefix}scene_graph", SceneGraph())
+    plant = MultibodyPlant(0.0)  # geometry, limits, g(q), energy: never simulated
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    instance = add_robot(plant, robot, payload)
+    layout, cfg = finalize_robot(plant, robot, instance)
+    _check_supported(plant, scene_graph, layout, cfg)
+    return robot, plant, scene_graph, layout, cfg, instance
+
+
+def wire_outputs(inner: DiagramBuilder, state_and_spring, plant, scene_graph, layout, prefix=""):
+    """Export the port contract's outputs (named ``prefix + name``) of one robot from
+    ``state_and_spring``, an output port carrying its [z; tau_e] (2n + 3 n_e): C++
+    Demultiplexers and a MatrixGain, the geometry poses from z's link part."""
+    n, n_e = layout.n, layout.n_elastic
+    if n_e:  # [z; tau_e] -> state z, spring_torque; z -> link_state, motor_state
+        out = inner.AddNamedSystem(f"{prefix}spring_split", Demultiplexer([2 * n + 2 * n_e, n_e]))
+        inner.Connect(state_and_spring, out.get_input_port())
+        state, spring = out.get_output_port(0), out.get_output_port(1)
+        split = inner.AddNamedSystem(f"{prefix}state_split", Demultiplexer([2 * n, 2 * n_e]))
+        inner.Connect(state, split.get_input_port())
+        link, motor = split.get_output_port(0), split.get_output_port(1)
+    else:  # the state is z alone
+        state = state_and_spring
+        through = inner.AddNamedSystem(f"{prefix}link_state", PassThrough(2 * n))
+        inner.Connect(state, through.get_input_port())
+        link = through.get_output_port()
+        motor = inner.AddNamedSystem(f"{prefix}motor_state", ConstantVectorSource(np.zeros(0)))
+        motor = motor.get_output_port()
+        spring = inner.AddNamedSystem(f"{prefix}spring_torque", ConstantVectorSource(np.zeros(0)))
+        spring = spring.get_output_port()
+    select = inner.AddNamedSystem(
+        f"{prefix}measured_selector", MatrixGain(measured_selection(layout))
+    )
+    inner.Connect(state, select.get_input_port())
+    poses = inner.AddNamedSystem(
+        f"{prefix}geometry_poses",
+        MultibodyPositionToGeometryPose(plant, input_multibody_state=True),
+    )
+    inner.Connect(link, poses.get_input_port())
+    inner.Connect(poses.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
+    contact = inner.AddNamedSystem(
+        f"{prefix}contact_results", ConstantValueSource(AbstractValue.Make(ContactResults()))
+    )
+    inner.ExportOutput(link, f"{prefix}link_state")
+    inner.ExportOutput(motor, f"{prefix}motor_state")
+    inner.ExportOutput(spring, f"{prefix}spring_torque")
+    inner.ExportOutput(select.get_output_port(), f"{prefix}measured_state")
+    inner.ExportOutput(state, f"{prefix}state")
+    inner.ExportOutput(scene_graph.get_query_output_port(), f"{prefix}query_object")
+    inner.ExportOutput(contact.get_output_port(), f"{prefix}contact_results")
+
+
 def make_compiled_elastic_plant(
     robot: Union[Robot, str],
     time_step: float,
@@ -252,60 +322,17 @@ def make_compiled_elastic_plant(
             model (environment bodies, possible contact, non-cubic springs), or a
             bad time step.
     """
-    if not (np.isfinite(time_step) and time_step > 0):
-        raise ValueError(f"{REFUSAL}: the time step must be finite and > 0, got {time_step}")
-    if int(substeps) < 1:
-        raise ValueError(f"{REFUSAL}: substeps must be >= 1, got {substeps}")
+    check_step(time_step, substeps)
     if add_environment is not None:
         _refuse("environment bodies (add_environment) are not modelled: it has no contact")
-    if not isinstance(robot, Robot):
-        robot = load_robot(robot)
     inner = DiagramBuilder()
-    scene_graph = inner.AddNamedSystem("scene_graph", SceneGraph())
-    plant = MultibodyPlant(0.0)  # geometry, limits, g(q), energy: never simulated
-    plant.RegisterAsSourceForSceneGraph(scene_graph)
-    instance = add_robot(plant, robot, payload)
-    layout, cfg = finalize_robot(plant, robot, instance)
-    _check_supported(plant, scene_graph, layout, cfg)
-    n, n_e = layout.n, layout.n_elastic
+    robot, plant, scene_graph, layout, cfg, instance = compiled_model(inner, robot, payload)
     core = inner.AddNamedSystem(
         "compiled_plant", CompiledPlantSystem(build_tree(plant), cfg, time_step, substeps)
     )
-    if n_e:  # [z; tau_e] -> state z, spring_torque; z -> link_state, motor_state
-        out = inner.AddNamedSystem("spring_split", Demultiplexer([2 * n + 2 * n_e, n_e]))
-        inner.Connect(core.GetOutputPort("state_and_spring_torque"), out.get_input_port())
-        state, spring = out.get_output_port(0), out.get_output_port(1)
-        split = inner.AddNamedSystem("state_split", Demultiplexer([2 * n, 2 * n_e]))
-        inner.Connect(state, split.get_input_port())
-        link, motor = split.get_output_port(0), split.get_output_port(1)
-    else:  # the state is z alone
-        state = core.GetOutputPort("state_and_spring_torque")
-        through = inner.AddNamedSystem("link_state", PassThrough(2 * n))
-        inner.Connect(state, through.get_input_port())
-        link = through.get_output_port()
-        motor = inner.AddNamedSystem("motor_state", ConstantVectorSource(np.zeros(0)))
-        motor = motor.get_output_port()
-        spring = inner.AddNamedSystem("spring_torque", ConstantVectorSource(np.zeros(0)))
-        spring = spring.get_output_port()
-    select = inner.AddNamedSystem("measured_selector", MatrixGain(measured_selection(layout)))
-    inner.Connect(state, select.get_input_port())
-    poses = inner.AddNamedSystem(
-        "geometry_poses", MultibodyPositionToGeometryPose(plant, input_multibody_state=True)
-    )
-    inner.Connect(link, poses.get_input_port())
-    inner.Connect(poses.get_output_port(), scene_graph.get_source_pose_port(plant.get_source_id()))
-    contact = inner.AddNamedSystem(
-        "contact_results", ConstantValueSource(AbstractValue.Make(ContactResults()))
-    )
+    wire_outputs(inner, core.GetOutputPort("state_and_spring_torque"), plant, scene_graph, layout)
     inner.ExportInput(core.GetInputPort("motor_torque"), "motor_torque")
     inner.ExportInput(core.GetInputPort("external_torque"), "external_torque")
-    inner.ExportOutput(link, "link_state")
-    inner.ExportOutput(motor, "motor_state")
-    inner.ExportOutput(spring, "spring_torque")
-    inner.ExportOutput(select.get_output_port(), "measured_state")
-    inner.ExportOutput(state, "state")
-    inner.ExportOutput(scene_graph.get_query_output_port(), "query_object")
-    inner.ExportOutput(contact.get_output_port(), "contact_results")
     diagram = inner.Build()
     diagram.set_name(name)
     if builder is not None:

@@ -1,19 +1,25 @@
-"""Batches: K independent copies of a scenario in one Diagram, one MultibodyPlant.
+"""Batches: K independent copies of a scenario in one Diagram, one plant system.
 
 Sweeps run many short simulations of one scenario with a few fields changed
 (payload, gains, model error, noise seed). Each run pays fixed costs per simulated
-step (the Simulator's event handling, MultibodyPlant's discrete solve); in a
-batch, the K robots share one discrete MultibodyPlant (one SAP solve for all,
-collisions between the copies filtered out; each copy keeps its own rotors and
-transmission gains, so that it computes bit for bit what it computes alone),
-copies with the same trajectory entry share one trajectory source, and every copy
-keeps its own controller, estimator, noise, saturation and logger
-(:func:`wire_scenario`), so copy k's log is the same run as the scenario simulated
-alone on the discrete plant (tested).
+step (the Simulator's event handling, the plant's step and its Python call); in a
+batch, the K robots share one plant: with ``plant: discrete`` one discrete
+MultibodyPlant (one SAP solve for all, collisions between the copies filtered out;
+each copy keeps its own rotors and transmission gains, so that it computes bit for
+bit what it computes alone), with ``plant: compiled`` one
+:class:`~ej_drake.plant.compiled_batch.BatchedCompiledPlantSystem` (one Python call
+and one numba kernel per control period for all K, each copy stepped by the single
+compiled plant's own kernel on its own model; docs/plant.md). Copies with the same
+trajectory entry share one trajectory source, and every copy
+keeps its own controller, estimator, noise, external torque, saturation and
+logger (:func:`wire_scenario`), so copy k's log is the same run as the scenario
+simulated alone on its plant (tests/test_discrete_plant.py,
+tests/test_compiled_batch.py).
 
-The copies must agree on what is shared: the plant is discrete (``plant:
-discrete``; a batch steps one plant), with the same time step (the control
-period), the same Simulator settings and start time, and no environment bodies.
+The copies must agree on what is shared: one plant kind, ``plant: discrete`` or
+``plant: compiled`` (a batch steps one plant; no mixtures), the same time step (the
+control period), the same Simulator settings and start time, and no environment
+bodies; what the compiled plant refuses alone it refuses in a batch (one line).
 Durations may differ: the batch runs to the longest and each log is cut at its own
 duration. A copy that diverges does not stop the others (its states stay
 independent); the run stops only if Drake raises.
@@ -30,13 +36,16 @@ from typing import List, Optional, Sequence
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 
+from ej_drake.plant.compiled_batch import make_compiled_elastic_plants
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plants
 from ej_drake.scenario.builder import (
     BuiltScenario,
     plant_step,
     scenario_robots,
+    section,
     wire_scenario,
 )
+from ej_drake.scenario.disturbance import add_external_torque
 from ej_drake.scenario.run import RunLog, collect_log
 from ej_drake.scenario.schema import LoadedScenario
 
@@ -53,13 +62,26 @@ class Batch:
         return len(self.copies)
 
 
+#: The plant kinds a batch can share.
+BATCH_PLANTS = ("discrete", "compiled")
+
+
 def _check_shared(loadeds: Sequence[LoadedScenario]):
     first = loadeds[0].scenario
     for k, ld in enumerate(loadeds):
         sc = ld.scenario
         where = f"batch copy {k} ({ld.path or ld.name})"
-        if sc.plant != "discrete":
-            raise ValueError(f"{where}: plant: a batch needs plant: discrete, got '{sc.plant}'")
+        if sc.plant not in BATCH_PLANTS:
+            raise ValueError(
+                f"{where}: plant: a batch needs plant: discrete or compiled, got '{sc.plant}'"
+            )
+        if sc.plant != first.plant:
+            raise ValueError(
+                f"{where}: plant: '{sc.plant}' differs from copy 0's '{first.plant}' "
+                "(a batch steps one plant)"
+            )
+        if sc.environment is not None:
+            raise ValueError(f"{where}: environment: a batch has no environment bodies")
         for key in ("control_period", "plant_time_step", "log_period"):
             if getattr(sc, key) != getattr(first, key):
                 raise ValueError(
@@ -82,8 +104,13 @@ def build_batch(loadeds: Sequence[LoadedScenario], duration: Optional[float] = N
     step = plant_step(first, period)
     robots = [scenario_robots(ld) for ld in loadeds]
     builder = DiagramBuilder()
+    make = (
+        make_compiled_elastic_plants
+        if first.scenario.plant == "compiled"
+        else make_discrete_elastic_plants
+    )
     try:
-        plant_diagram, plants = make_discrete_elastic_plants(
+        plant_diagram, plants = make(
             [r for r, _ in robots], step, [ld.scenario.payload for ld in loadeds]
         )
     except ValueError as err:
@@ -92,18 +119,27 @@ def build_batch(loadeds: Sequence[LoadedScenario], duration: Optional[float] = N
     copies, sources = [], []
     for k, (ld, plant, (_, ctrl_robot)) in enumerate(zip(loadeds, plants, robots)):
         run = ld.scenario.duration if duration is None else duration
-        copies.append(
-            wire_scenario(
-                builder,
-                ld,
-                plant,
-                ctrl_robot,
-                period,
-                duration=run,
-                prefix=f"{k}/",
-                shared_sources=sources,
-            )
+        built = wire_scenario(
+            builder,
+            ld,
+            plant,
+            ctrl_robot,
+            period,
+            duration=run,
+            prefix=f"{k}/",
+            shared_sources=sources,
         )
+        if ld.scenario.external_torque is not None:
+            with section(ld, "external_torque"):
+                add_external_torque(
+                    builder,
+                    built,
+                    ld.scenario.external_torque,
+                    built.controller_model,
+                    run,
+                    prefix=f"{k}/",
+                )
+        copies.append(built)
     diagram = builder.Build()
     diagram.set_name(f"batch_of_{len(copies)}")
     for c in copies:

@@ -235,18 +235,19 @@ def external_torque_function(spec, model, duration: float) -> Callable[[float], 
     return f
 
 
-def add_external_torque(builder, built, spec, model, duration: float) -> None:
+def add_external_torque(builder, built, spec, model, duration: float, prefix: str = "") -> None:
     """Add the entry's source to ``builder`` and connect it to the plant's
-    ``external_torque`` input of the BuiltScenario ``built``."""
+    ``external_torque`` input of the BuiltScenario ``built`` (``prefix``: the names
+    of one copy of a batch, :mod:`ej_drake.scenario.batch`)."""
     from pydrake.systems.primitives import MatrixGain, TrajectorySource
 
     from ej_drake.trajectories.filters import FilteredStepSource
 
-    plant_in = built.plant.diagram.GetInputPort("external_torque")
+    plant_in = built.plant.input_port("external_torque")
     n = model.layout.n
     if isinstance(spec, EndEffectorTorque):
         src = builder.AddNamedSystem(
-            "external_torque_step",
+            f"{prefix}external_torque_step",
             FilteredStepSource(
                 [0.0],
                 [float(spec.magnitude)],
@@ -257,7 +258,7 @@ def add_external_torque(builder, built, spec, model, duration: float) -> None:
         )
         D = np.zeros((n, src.get_output_port().size()))
         D[:, 0] = end_effector_map(spec, model)
-        gain = builder.AddNamedSystem("external_torque_map", MatrixGain(D))
+        gain = builder.AddNamedSystem(f"{prefix}external_torque_map", MatrixGain(D))
         builder.Connect(src.get_output_port(), gain.get_input_port())
         builder.Connect(gain.get_output_port(), plant_in)
         return
@@ -265,5 +266,5 @@ def add_external_torque(builder, built, spec, model, duration: float) -> None:
         pp = _random_spline(spec, n, duration)
     else:
         pp = _steps(spec, n)
-    src = builder.AddNamedSystem("external_torque", TrajectorySource(pp))
+    src = builder.AddNamedSystem(f"{prefix}external_torque", TrajectorySource(pp))
     builder.Connect(src.get_output_port(), plant_in)

@@ -1,0 +1,278 @@
+"""K compiled elastic-joint plants advanced by ONE Python call per control period.
+
+A batch of the compiled plant (:mod:`ej_drake.plant.compiled_plant`; docs/plant.md):
+the K copies' discrete states [z_k; tau_e_k] are one state vector of one
+LeafSystem, :class:`BatchedCompiledPlantSystem`, whose periodic update at every
+t_j = j h reads every copy's motor torque (one C++ Multiplexer: one input
+evaluation) and calls one numba kernel,
+:func:`ej_drake.plant.compiled_kernel.batch_rk3_steps`, which advances copy after
+copy with the single plant's own :func:`~ej_drake.plant.compiled_kernel.rk3_steps`
+on that copy's own tree, motor-side tables and scratch. So copy k computes bit for
+bit what it computes alone (tests/test_compiled_batch.py), and a period costs one
+Python call for all K plants instead of K.
+
+The copies may differ in anything the kernel takes per copy: the robot (its
+masses, spring and damping scales, a payload, even its joint count), the gains and
+trajectory of its controller, its noise seed. They share the period and the
+number of RK3 sub-steps.
+
+Copy k's ports are the port contract's names prefixed with ``"k/"``
+(``ElasticPlant.input_port`` / ``output_port`` with ``port_prefix``), each copy's
+outputs C++ selections of its block of the one state vector (a Demultiplexer, then
+the single plant's own output wiring, :func:`~ej_drake.plant.compiled_plant.wire_outputs`).
+
+.. pydrake_system::
+
+    name: CompiledElasticPlants
+    input_ports:
+    - 0/motor_torque
+    - 0/external_torque
+    - ...
+    output_ports:
+    - 0/link_state
+    - 0/motor_state
+    - 0/spring_torque
+    - 0/measured_state
+    - 0/state
+    - 0/query_object
+    - 0/contact_results
+    - ...
+"""
+
+from __future__ import annotations
+
+from typing import List, Optional, Sequence
+
+import numpy as np
+from numba.typed import List as TypedList
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer, Multiplexer
+
+from ej_drake.dynamics.tree import build_tree
+from ej_drake.plant.compiled_kernel import batch_rk3_steps, scratch_size, spring_torques
+from ej_drake.plant.compiled_plant import (
+    CompiledElasticPlant,
+    check_step,
+    compiled_model,
+    wire_outputs,
+)
+from ej_drake.plant.motor_side import MotorSideConfig
+
+
+def _typed(arrays) -> TypedList:
+    out = TypedList()
+    for a in arrays:
+        out.append(a)
+    return out
+
+
+class BatchedCompiledPlantSystem(LeafSystem):
+    """K compiled plants as one discrete system (module docstring).
+
+    Ports: input ``motor_torque`` (sum of the copies' n_m: [u_0; u_1; ...], Nm),
+    inputs ``k/external_torque`` (n_k, Nm; optional: zero when unconnected); output
+    ``state_and_spring_torque``, the one discrete state vector [z_0; tau_e_0; z_1;
+    tau_e_1; ...] with z_k = [q; v; theta; theta_dot] of copy k (2 n_k + 2 n_e,k:
+    rad, m, rad/s, m/s) and tau_e_k its spring torques (n_e,k, Nm). One periodic
+    update every ``time_step`` s advances every copy by ``substeps`` RK3 steps of
+    ``time_step / substeps``."""
+
+    def __init__(
+        self, trees: Sequence, configs: Sequence[MotorSideConfig], time_step: float, substeps=1
+    ):
+        super().__init__()
+        self._cfgs = list(configs)
+        K = len(self._cfgs)
+        self._h = float(time_step) / int(substeps)
+        self._substeps = int(substeps)
+        self._time_step = float(time_step)
+        nx = [2 * c.n + 3 * c.n_e for c in self._cfgs]
+        self._nz = [2 * c.n + 2 * c.n_e for c in self._cfgs]
+        self._xo = np.concatenate([[0], np.cumsum(nx)]).astype(np.int64)
+        self._uo = np.concatenate([[0], np.cumsum([c.n_m for c in self._cfgs])]).astype(np.int64)
+        self._eo = np.concatenate([[0], np.cumsum([c.n for c in self._cfgs])]).astype(np.int64)
+        self._u_port = self.DeclareVectorInputPort("motor_torque", int(self._uo[-1]))
+        self._ext_ports = [
+            self.DeclareVectorInputPort(f"{k}/external_torque", c.n)
+            for k, c in enumerate(self._cfgs)
+        ]
+        index = self.DeclareDiscreteState(int(self._xo[-1]))
+        self.DeclareStateOutputPort("state_and_spring_torque", index)
+        self._ext = np.zeros(int(self._eo[-1]))
+        self._ips = _typed([c.fast[0] for c in self._cfgs])
+        self._fps = _typed([c.fast[1] for c in self._cfgs])
+        self._args = (
+            self._xo,
+            self._uo,
+            self._eo,
+            _typed([t.idata for t in trees]),
+            _typed([t.fbuf for t in trees]),
+            _typed([t.flayout for t in trees]),
+            self._ips,
+            self._fps,
+            _typed([np.zeros(scratch_size(c.n, c.n_e, c.n_m)) for c in self._cfgs]),
+        )
+        self._size = K
+        self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update)
+
+    @property
+    def size(self) -> int:
+        """K, the number of copies."""
+        return self._size
+
+    @property
+    def configs(self) -> List[MotorSideConfig]:
+        """Each copy's motor-side configuration."""
+        return list(self._cfgs)
+
+    @property
+    def time_step(self) -> float:
+        """The update period (s)."""
+        return self._time_step
+
+    @property
+    def substeps(self) -> int:
+        """RK3 steps per update."""
+        return self._substeps
+
+    def block(self, k: int) -> slice:
+        """Copy k's [z_k; tau_e_k] in the state vector."""
+        return slice(int(self._xo[k]), int(self._xo[k + 1]))
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state_vector().get_value()
+        u = self._u_port.Eval(context)
+        ext, eo = self._ext, self._eo
+        for k, port in enumerate(self._ext_ports):
+            if port.HasValue(context):
+                ext[eo[k] : eo[k + 1]] = port.Eval(context)
+        out = discrete_state.get_mutable_value()
+        batch_rk3_steps(x, u, ext, self._h, self._substeps, *self._args, out)
+
+    def spring_torque_of(self, k: int, z) -> np.ndarray:
+        """tau_e (n_e) of copy k at its state z."""
+        c = self._cfgs[k]
+        out = np.zeros(c.n_e)
+        W = np.zeros(scratch_size(c.n, c.n_e, c.n_m))
+        spring_torques(np.asarray(z, float), self._ips[k], self._fps[k], W, out)
+        return out
+
+    def state_of_copy(self, k: int, context) -> np.ndarray:
+        """z_k (a read-only view) in this system's own context."""
+        a = int(self._xo[k])
+        return context.get_discrete_state_vector().get_value()[a : a + self._nz[k]]
+
+    def set_copy_state(self, k: int, context, z) -> None:
+        """Set z_k (and the spring torques it gives) in this system's own context."""
+        z = np.asarray(z, float)
+        x = context.get_discrete_state_vector().CopyToVector()
+        x[self.block(k)] = np.concatenate([z, self.spring_torque_of(k, z)])
+        context.SetDiscreteState(x)
+
+
+class BatchCopy:
+    """Copy k of a :class:`BatchedCompiledPlantSystem` as the ``motor_side`` of its
+    :class:`~ej_drake.plant.compiled_plant.CompiledElasticPlant`: what that reads of
+    a CompiledPlantSystem (its configuration, its state in the system's context)."""
+
+    def __init__(self, system: BatchedCompiledPlantSystem, k: int):
+        self._system, self._k = system, int(k)
+
+    @property
+    def system(self) -> BatchedCompiledPlantSystem:
+        """The batch's one system."""
+        return self._system
+
+    @property
+    def config(self) -> MotorSideConfig:
+        return self._system.configs[self._k]
+
+    @property
+    def time_step(self) -> float:
+        return self._system.time_step
+
+    @property
+    def substeps(self) -> int:
+        return self._system.substeps
+
+    def GetMyContextFromRoot(self, root):
+        return self._system.GetMyContextFromRoot(root)
+
+    def GetMyMutableContextFromRoot(self, root):
+        return self._system.GetMyMutableContextFromRoot(root)
+
+    def state_of(self, context) -> np.ndarray:
+        return self._system.state_of_copy(self._k, context)
+
+    def set_state(self, context, z) -> None:
+        self._system.set_copy_state(self._k, context, z)
+
+    def spring_torque_of(self, z) -> np.ndarray:
+        return self._system.spring_torque_of(self._k, z)
+
+
+def make_compiled_elastic_plants(
+    robots: Sequence,
+    time_step: float,
+    payloads: Optional[Sequence] = None,
+    substeps: int = 1,
+    name: str = "compiled_plants",
+):
+    """K robots (Robot or shipped names; each with its payload or None) as one batch of
+    the compiled plant (module docstring) advancing every ``time_step`` s (> 0) by
+    ``substeps`` RK3 steps: (Diagram, [CompiledElasticPlant]), copy k's handles with
+    ``batch_index`` k and ``port_prefix`` ``"k/"``.
+
+    Raises:
+        ValueError: one line starting "plant: compiled: " (what the compiled plant
+            refuses, for any copy), or no robots.
+    """
+    robots = list(robots)
+    payloads = list(payloads) if payloads is not None else [None] * len(robots)
+    if len(payloads) != len(robots) or not robots:
+        raise ValueError("make_compiled_elastic_plants needs one payload (or None) per robot")
+    check_step(time_step, substeps)
+    inner = DiagramBuilder()
+    models = [
+        compiled_model(inner, r, p, prefix=f"{k}/")
+        for k, (r, p) in enumerate(zip(robots, payloads))
+    ]
+    core = inner.AddNamedSystem(
+        "compiled_plants",
+        BatchedCompiledPlantSystem(
+            [build_tree(m[1]) for m in models], [m[4] for m in models], time_step, substeps
+        ),
+    )
+    demux = inner.AddNamedSystem(
+        "copy_split",
+        Demultiplexer([core.block(k).stop - core.block(k).start for k in range(len(models))]),
+    )
+    inner.Connect(core.GetOutputPort("state_and_spring_torque"), demux.get_input_port())
+    torques = inner.AddNamedSystem(
+        "motor_torque_mux", Multiplexer([m[3].n_measured for m in models])
+    )
+    inner.Connect(torques.get_output_port(), core.GetInputPort("motor_torque"))
+    for k, (_, plant, scene_graph, layout, _, _) in enumerate(models):
+        wire_outputs(inner, demux.get_output_port(k), plant, scene_graph, layout, prefix=f"{k}/")
+        inner.ExportInput(torques.get_input_port(k), f"{k}/motor_torque")
+        inner.ExportInput(core.GetInputPort(f"{k}/external_torque"), f"{k}/external_torque")
+    diagram = inner.Build()
+    diagram.set_name(name)
+    plants = [
+        CompiledElasticPlant(
+            diagram=diagram,
+            plant=plant,
+            scene_graph=scene_graph,
+            motor_side=BatchCopy(core, k),
+            motor_integrator=None,
+            robot=robot,
+            layout=layout,
+            instance=instance,
+            time_step=float(time_step),
+            batch_index=k,
+            port_prefix=f"{k}/",
+            drawing_context=plant.CreateDefaultContext(),
+        )
+        for k, (robot, plant, scene_graph, layout, _, instance) in enumerate(models)
+    ]
+    return diagram, plants

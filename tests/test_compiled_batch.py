@@ -1,0 +1,132 @@
+"""Batches of the compiled plant (ej_drake/plant/compiled_batch.py, scenario/batch.py):
+K copies stepped by one Python call per control period, each copy equal to its run
+alone with ``plant: compiled``."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_compiled_plant import sampled_scenarios
+
+from ej_drake.controllers.baseline import MotorPd
+from ej_drake.plant.compiled_batch import BatchedCompiledPlantSystem
+from ej_drake.robot import Payload
+from ej_drake.scenario import build_scenario, simulate
+from ej_drake.scenario.batch import build_batch, simulate_batch
+from ej_drake.scenario.changes import with_changes
+from ej_drake.scenario.schema import load_scenario
+from ej_drake.trajectories.specs import Hold
+
+#: The shipped scenarios the compiled plant serves: sampled control, no environment
+#: bodies (keppler_impact's rope pendulum needs contact).
+SERVED = [p for p in sampled_scenarios() if load_scenario(p).scenario.environment is None]
+
+#: A copy against its run alone, at every logged sample (fixed before the first run).
+COPY_TOL = 1e-12
+
+
+def copy_deviation(log, alone) -> float:
+    """max |batch - alone| over q, theta, v, theta_dot, motor torque and desired."""
+    assert np.array_equal(log.t, alone.t)
+    worst = 0.0
+    for name in ("q", "v", "theta", "theta_dot", "motor_torque", "desired"):
+        a, b = np.asarray(getattr(log, name)), np.asarray(getattr(alone, name))
+        assert a.shape == b.shape, name
+        if a.size:
+            worst = max(worst, float(np.abs(a - b).max()))
+    return worst
+
+
+def variants(path, duration):
+    """Three copies of a shipped scenario on the compiled plant: as shipped, its
+    springs 10 % stiffer, and with those its controller's model masses 5 % off (and
+    another noise seed where it has noise)."""
+    base = with_changes(path, plant="compiled", duration=duration)
+    stiffer = with_changes(base, spring_scale=1.1)
+    off = with_changes(stiffer, controller_mass_scale=0.95)
+    if base.scenario.sensor_noise is not None:
+        off = with_changes(off, sensor_noise__seed=base.scenario.sensor_noise.seed + 7)
+    return [base, stiffer, off]
+
+
+def batch_deviations(path, duration):
+    group = variants(path, duration)
+    logs = simulate_batch(build_batch(group))
+    devs = [copy_deviation(log, simulate(build_scenario(ld))) for ld, log in zip(group, logs)]
+    return devs, logs
+
+
+@pytest.mark.parametrize("path", SERVED, ids=lambda p: p.stem)
+def test_copies_equal_their_runs_alone_short(path):
+    """0.2 s of every sampled shipped scenario (the ones the compiled plant serves), 3
+    varied copies in one batch; 2 s: the slow test below."""
+    devs, logs = batch_deviations(path, 0.2)
+    assert len(logs[0].t) == 201
+    assert max(devs) <= COPY_TOL, f"{path.stem}: copies vs alone {devs}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", SERVED, ids=lambda p: p.stem)
+def test_copies_equal_their_runs_alone_over_2s(path):
+    devs, logs = batch_deviations(path, 2.0)
+    assert len(logs[0].t) == 2001
+    assert max(devs) <= COPY_TOL, f"{path.stem}: copies vs alone {devs}"
+
+
+def arm(mass=0.0, kp=1500.0, duration=0.3):
+    loaded = with_changes("centauro_arm_fast_pd", plant="compiled", duration=duration)
+    sc = loaded.scenario
+    sc.payload = Payload(mass=mass, body="arm_ee") if mass else None
+    sc.controller = MotorPd(kp=[kp] * 4 + [300.0, 300.0, 100.0], kd=sc.controller.kd)
+    return loaded
+
+
+def test_every_served_scenario_is_covered():
+    names = {p.stem for p in SERVED}
+    assert {"centauro_arm_fast_pd", "giusti_sawing_pdfc", "keppler_hold_observer"} <= names
+    assert len(names) >= 12
+
+
+def test_one_system_steps_every_copy_with_its_own_model():
+    """Payloads (a copy with one, one without: different trees), gains, a held
+    trajectory and another robot in one batch: one BatchedCompiledPlantSystem, every
+    copy equal to its run alone, the payload visible."""
+    held = arm()
+    held.scenario.trajectory = Hold()
+    other = with_changes("hand_arm_move", plant="compiled", duration=0.3)
+    group = [arm(), arm(2.0), arm(1.0, 800.0), held, other]
+    batch = build_batch(group)
+    systems = {id(c.plant.motor_side.system): c.plant.motor_side.system for c in batch.copies}
+    (system,) = systems.values()
+    assert isinstance(system, BatchedCompiledPlantSystem) and system.size == 5
+    logs = simulate_batch(batch)
+    for k, (ld, log) in enumerate(zip(group, logs)):
+        dev = copy_deviation(log, simulate(build_scenario(ld)))
+        assert dev <= COPY_TOL, f"copy {k}: {dev:.2e}"
+    assert np.abs(logs[0].q - logs[1].q).max() > 1e-4, "the payload changed nothing"
+
+
+def test_mixtures_and_refusals_in_one_line():
+    compiled = arm()
+    with pytest.raises(ValueError, match="plant: 'discrete' differs from copy 0's 'compiled'"):
+        build_batch([compiled, with_changes(compiled, plant="discrete")])
+    with pytest.raises(ValueError, match="a batch needs plant: discrete or compiled"):
+        build_batch([compiled, with_changes(compiled, plant="continuous")])
+    with pytest.raises(ValueError, match="environment: a batch has no environment bodies"):
+        build_batch([compiled, with_changes("keppler_impact", plant="compiled")])
+    with pytest.raises(ValueError, match="control_period: 0.002 differs"):
+        build_batch([compiled, with_changes(compiled, control_period=0.002, log_period=0.002)])
+    for err in (
+        _raised(lambda: build_batch([compiled, with_changes(compiled, plant="discrete")])),
+        _raised(lambda: build_batch([with_changes(compiled, control_period=0.0), compiled])),
+    ):
+        assert "\n" not in str(err)
+
+
+def _raised(fn):
+    try:
+        fn()
+    except Exception as err:  # the refusal under test
+        return err
+    raise AssertionError("not refused")
+
