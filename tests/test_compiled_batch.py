@@ -130,3 +130,70 @@ def _raised(fn):
         return err
     raise AssertionError("not refused")
 
+
+# -- sweeps ---------------------------------------------------------------------------
+SWEEP = """\
+base: centauro_arm_fast_pd
+set: {duration: 0.2, plant: compiled, payload: {mass: 0.0, body: arm_ee}}
+batch: 4
+cases:
+  - {label: pd}
+  - {label: alone, set: {plant: continuous}}
+axes:
+  - {path: payload.mass, values: [0.0, 2.0, 4.0]}
+  - {path: controller_mass_scale, values: [0.9, 1.1]}
+metrics: [max_error_norm, peak_torque, settling_time, diverged]
+diverged_error: 0.001
+"""
+
+#: Row columns that differ between runs by nature.
+IGNORED = {"wall_time", "worker"}
+
+
+def _rows(rows):
+    return [{k: v for k, v in r.items() if k not in IGNORED} for r in rows]
+
+
+def test_sweep_points_run_in_batches_with_their_rows_alone(tmp_path):
+    """``batch: 4``: the 6 compiled points of a case run as batches of 4 and 2 (the
+    continuous case's points alone), every row equal to the point's row run alone,
+    to the last bit; a diverging copy's row is its run alone (stopped at its check)."""
+    from ej_drake.sweep import load_sweep
+    from ej_drake.sweep.batches import group_points, run_batch
+    from ej_drake.sweep.run import run_point
+
+    path = tmp_path / "s.yaml"
+    path.write_text(SWEEP)
+    loaded = load_sweep(path)
+    points = loaded.points()
+    groups = group_points(loaded.plan, points)
+    sizes = sorted(len(g) for g in groups)
+    assert sizes == [1] * 6 + [2, 4], sizes
+    compiled = [p for g in groups if len(g) > 1 for p in g]
+    assert {p.case for p in compiled} == {"pd"}
+    batched = [r for g in groups if len(g) > 1 for r in run_batch(loaded.plan, g)]
+    alone = [run_point(loaded.plan, p) for p in compiled]
+    assert _rows(batched) == _rows(alone)
+    statuses = {r["status"] for r in alone}
+    assert statuses == {"ok", "diverged"}, statuses  # 1 mrad: the payloads of 2 and 4 kg leave it
+
+
+def test_a_batched_sweep_runs_on_dask(tmp_path):
+    """run_sweep with ``batch: 4`` on one worker: every point a row, as run alone."""
+    from ej_drake.sweep import load_sweep, run_sweep
+    from ej_drake.sweep.run import run_point
+
+    text = SWEEP.replace("  - {label: alone, set: {plant: continuous}}\n", "")
+    path = tmp_path / "s.yaml"
+    path.write_text(text)
+    loaded = load_sweep(path)
+    info = run_sweep(loaded, tmp_path / "out", workers=1, progress=False, report=False)
+    assert info["computed"] == 6
+    import pyarrow.parquet as pq
+
+    table = sorted(
+        pq.read_table(tmp_path / "out" / "table.parquet").to_pylist(), key=lambda r: r["index"]
+    )
+    alone = sorted((run_point(loaded.plan, p) for p in loaded.points()), key=lambda r: r["index"])
+    keys = ["point_id", "status", "max_error_norm", "peak_torque", "diverged"]
+    assert [{k: r[k] for k in keys} for r in table] == [{k: r[k] for k in keys} for r in alone]

@@ -40,8 +40,9 @@ from ej_drake.outputs import (
     failure_text,
     signals_deferred,
 )
+from ej_drake.sweep.batches import group_points, run_batch
 from ej_drake.sweep.metrics import METRICS, columns
-from ej_drake.sweep.run import run_point, warm_up
+from ej_drake.sweep.run import warm_up
 from ej_drake.sweep.store import ResultStore
 
 #: Seconds to wait for the first worker of a user's scheduler.
@@ -174,11 +175,15 @@ def _run_sweep(loaded, out, store, scheduler, workers, progress, report) -> dict
             plan_f = client.scatter(plan, broadcast=True, hash=False)
             bar = ProgressBar(loaded.name, unit="points", lines=10) if progress else None
             t_run = time.perf_counter()
-            futures = {
+            futures = {  # one task per point, or per batch of points (sweep.batches)
                 client.submit(
-                    run_point, plan_f, p, pure=False, key=f"ej-drake-point-{loaded.hash[:8]}-{p.id}"
-                ): p
-                for p in todo
+                    run_batch,
+                    plan_f,
+                    group,
+                    pure=False,
+                    key=f"ej-drake-point-{loaded.hash[:8]}-{group[0].id}",
+                ): group
+                for group in group_points(plan, todo)
             }
             info.update(_collect(futures, client, store, bar, t_run))
             if bar is not None:
@@ -212,29 +217,32 @@ def _run_sweep(loaded, out, store, scheduler, workers, progress, report) -> dict
 
 
 def _collect(futures: dict, client, store, bar, t_run: float) -> dict:
-    """Record rows as their points ({future: point}) finish; cancel the rest on
+    """Record rows as their points ({future: [point, ...]}) finish; cancel the rest on
     interruption."""
     from distributed import as_completed
 
     done = not_ok = 0
-    total = len(futures)
+    total = sum(len(group) for group in futures.values())
     try:
         for fut in as_completed(list(futures)):
             try:
-                row = fut.result()
+                rows = fut.result()
             except Exception as err:  # the task itself died (its worker lost mid-point)
-                p = futures[fut]
-                row = {
-                    "point_id": p.id,
-                    "index": p.index,
-                    "case": p.case,
-                    **p.values,
-                    "status": "failed",
-                    "error": f"task lost: {type(err).__name__}: {err}",
-                }
-            store.append(row)
-            done += 1
-            not_ok += row.get("status") != "ok"
+                rows = [
+                    {
+                        "point_id": p.id,
+                        "index": p.index,
+                        "case": p.case,
+                        **p.values,
+                        "status": "failed",
+                        "error": f"task lost: {type(err).__name__}: {err}",
+                    }
+                    for p in futures[fut]
+                ]
+            for row in rows:
+                store.append(row)
+            done += len(rows)
+            not_ok += sum(row.get("status") != "ok" for row in rows)
             if bar is not None:
                 elapsed = time.perf_counter() - t_run
                 eta = elapsed / done * (total - done)

@@ -44,6 +44,7 @@ class Plan:
     settling_band: float
     check_interval: float
     source: str  # the sweep file, for messages
+    batch: int = 1  # points per batch task (Sweep.batch)
 
 
 @dataclasses.dataclass
@@ -174,6 +175,8 @@ def _check_settings(spec: Sweep, path: Path) -> None:
         v = getattr(spec, key)
         if not (v > 0 and math.isfinite(v)):
             _fail(path, key, f"must be finite and > 0, got {v}")
+    if not (isinstance(spec.batch, int) and spec.batch >= 1):
+        _fail(path, "batch", f"must be an integer >= 1 (points per batch), got {spec.batch}")
     if spec.pendulum is not None and not (
         spec.pendulum.mass > 0 and math.isfinite(spec.pendulum.mass)
     ):
@@ -273,6 +276,7 @@ def load_sweep(path: Union[str, Path], full: bool = False) -> LoadedSweep:
         settling_band=spec.settling_band,
         check_interval=spec.check_interval,
         source=str(path),
+        batch=spec.batch,
     )
     loaded = LoadedSweep(
         spec=spec, path=path.resolve(), base_path=base_path, plan=plan, full=full, hash=digest

@@ -114,7 +114,9 @@ def _error_now(built, context):
     return np.asarray(x)[qi][lay.measured] - np.asarray(d)[: lay.n_measured], np.asarray(x)
 
 
-def _diverged_log(log, limit: float):
+def diverged_log(log, limit: float):
+    """(diverged, reason) of a run's log: a state entry not finite, or a link error
+    above ``limit`` (rad) at any sample."""
     finite = np.all(np.isfinite(log.q)) and np.all(np.isfinite(log.theta))
     if not finite:
         return True, "state not finite"
@@ -144,7 +146,7 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
         _, ctx, wall = advance(built, sc.duration)
         log = collect_log(built, ctx, wall)
         episodes = contact_episodes(log.t, logged_contact(built, ctx))
-        div, why = _diverged_log(log, plan.diverged_error)
+        div, why = diverged_log(log, plan.diverged_error)
         return PointRun(built, log, div, why, False, episodes)
     built = build_scenario(loaded)
     start = float(sc.simulator.start_time)
@@ -189,7 +191,7 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
     diverged, reason = state["diverged"], state["reason"]
     log = collect_log(built, ctx, time.perf_counter() - t0)
     if failed:
-        diverged = _diverged_log(log, plan.diverged_error)[0]
+        diverged = diverged_log(log, plan.diverged_error)[0]
     return PointRun(built, log, diverged, reason, failed)
 
 
@@ -211,10 +213,7 @@ def run_point(plan, point) -> dict:
     """One table row of a point (module docstring): ``point_id``, ``index``,
     ``case``, the axis values, every metric, ``status``, ``error``, ``sim_time``
     (simulated s), ``wall_time`` (s, this point on its worker) and ``worker``."""
-    from ej_drake.sweep.metrics import evaluate
-
     t0 = time.perf_counter()
-    row = {"point_id": point.id, "index": point.index, "case": point.case, **point.values}
     run, error = None, None
     try:
         if plan.version != ej_drake.__version__:
@@ -226,6 +225,17 @@ def run_point(plan, point) -> dict:
         run = simulate_point(loaded, pendulum, plan)
     except Exception as err:  # a row with its reason, never the end of the sweep
         error = err
+    return point_row(plan, point, run, error, t0)
+
+
+def point_row(plan, point, run: Optional[PointRun], error, t0: float) -> dict:
+    """The table row of a point (:func:`run_point`) from its run (None if it raised
+    ``error``); ``t0``: the perf_counter at which the point's work started (a batch
+    of points, :mod:`ej_drake.sweep.batches`, sets each row's wall time to its share
+    of the batch's)."""
+    from ej_drake.sweep.metrics import evaluate
+
+    row = {"point_id": point.id, "index": point.index, "case": point.case, **point.values}
     values, problems = evaluate(plan, run, error)
     row.update(values)
     if isinstance(error, SimulationDiverged):  # the guard stopped it (ej_drake.scenario.run)

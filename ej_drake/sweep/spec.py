@@ -13,6 +13,7 @@ scenario files and is loaded by :func:`ej_drake.sweep.load.load_sweep`::
       - {path: payload.mass, values: [0.0, 2.0, 4.0, 6.0], unit: kg}
       - {path: controller_mass_scale, low: 0.7, high: 1.3, num: 5, full_num: 13}
     metrics: [max_error_norm, diverged]
+    batch: 8                            # points per batch task (plant: compiled or discrete)
     figures:
       - !HeatMap {metric: max_error_norm, x: payload.mass, y: controller_mass_scale}
 
@@ -188,5 +189,10 @@ class Sweep:
     settling_band: float = 0.017453292519943295
     # Simulated time between divergence checks (s); > 0.
     check_interval: float = 0.1
+    # Points per batch (ej_drake.scenario.batch): points whose scenarios share a shape
+    # (plant: compiled or discrete, the same control and log periods and start time,
+    # no environment or pendulum) run K at a time as one task stepping one plant
+    # system, each row the same as the point run alone; 1 = every point its own task.
+    batch: int = 1
     # Figures written beside the table and shown in the report section.
     figures: List[FigureSpec] = dataclasses.field(default_factory=list)
