@@ -27,7 +27,15 @@ shipped models are not changed). Every mode at several settings:
   unchanged: u(t_k) over [t_k, t_k + 1 ms)); the row ``compiled h=1ms`` is the
   continuous plant's ``rk3 h=1ms`` to rounding (tests/test_compiled_plant.py), and
   per case a line prints its speed over that row, measured in the same run;
-* ``compiled batch``: not built yet (issue 26 item 3), a ``not available`` row;
+* ``compiled batch``: K = 8 copies of the scenario with ``plant: compiled`` in one
+  batch (:func:`ej_drake.scenario.batch.build_batch`: one
+  BatchedCompiledPlantSystem, one Python call and one numba kernel per control
+  period stepping the 8 plants; each copy keeps its own modular controller, so a
+  period makes 1 + 8 Python crossings), on one core; its real-time factor is per
+  arm (8 x simulated s per CPU s), its deviation the largest of the 8 copies', and
+  per case a line prints its speed per arm over one compiled arm alone and over the
+  continuous run, and over MuJoCo's fastest setting within each tolerance, measured
+  in the same run;
 * ``mujoco`` (where the ``[bench]`` extra is installed): the same arm built as MJCF
   from the robot's URDF and robot.yaml (:func:`mujoco_xml`), checked against
   Drake's model first (:func:`mujoco_model_check`), integrators implicitfast,
@@ -68,12 +76,15 @@ from ej_drake.plant.compiled_plant import make_compiled_elastic_plant
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
 from ej_drake.robot import Elastic, Rigid
 from ej_drake.scenario import build_scenario, load_scenario, scenarios_dir, simulate
+from ej_drake.scenario.batch import build_batch, simulate_batch
 from ej_drake.scenario.builder import scenario_robots
 from ej_drake.scenario.schema import LoadedScenario
 
 SCENARIO = "centauro_arm_fast_pd.yaml"
 TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6)
 MODES = ("continuous", "discrete", "compiled", "compiled batch", "mujoco")
+#: Copies in the compiled batch rows.
+BATCH_K = 8
 #: The shipped setting: every ratio is to it, measured in the same run.
 BASELINE = ("continuous", "rk3 h=1ms")
 
@@ -112,6 +123,7 @@ def drake_settings() -> List[Setting]:
     rows += [
         Setting("compiled", f"rk3 h={_ms(h)}", "runge_kutta3", h) for h in (1e-3, 5e-4, 2.5e-4)
     ]
+    rows.append(Setting("compiled batch", f"K={BATCH_K} rk3 h=1ms", "runge_kutta3", 1e-3))
     return rows
 
 
@@ -225,9 +237,31 @@ def timed(fn):
     return out, time.process_time() - c0, time.perf_counter() - t0
 
 
+def run_batch(loaded, robot_map, duration: float, K: int = BATCH_K):
+    """(every copy's link positions at the 1 ms log samples (K, N, 7), CPU s per arm,
+    wall s per arm) of K copies of the scenario on the compiled plant in one batch
+    (module docstring); the build is not timed."""
+    sc = copy.deepcopy(loaded.scenario)
+    sc.plant = "compiled"
+    one = LoadedScenario(sc, loaded.path)
+    batch = build_batch([one] * K, duration=duration, robot_map=robot_map)
+    logs, cpu, wall = timed(lambda: simulate_batch(batch, duration=duration))
+    return np.array([np.asarray(log.q) for log in logs]), cpu / K, wall / K
+
+
+def deviation(q, q_ref) -> float:
+    """Largest |q - q_ref| (rad) over the common samples; q (N, n), or (K, N, n) for
+    a batch (the worst copy)."""
+    q = np.asarray(q)
+    k = min(len(q_ref), q.shape[-2])
+    return float(np.abs(q[..., :k, :] - q_ref[:k]).max())
+
+
 def run_drake(loaded, robot_map, setting: Setting, duration: float, hooks: bool = False):
     """(link positions at the 1 ms log samples (N, 7), CPU s, wall s); the build is
-    not timed."""
+    not timed. A compiled batch: :func:`run_batch` (per-arm times)."""
+    if setting.mode == "compiled batch":
+        return run_batch(loaded, robot_map, duration)
     built = build_drake(loaded, robot_map, setting, duration, hooks or setting.hooks)
     log, cpu, wall = timed(lambda: simulate(built, duration=duration))
     return np.array(log.q), cpu, wall
@@ -623,8 +657,7 @@ def measure_case(
     rows = []
     for s in settings:
         got = [run_drake(loaded, robot_map, s, duration) for _ in range(repeats)]
-        k = min(len(q_ref), len(got[0][0]))
-        dev = float(np.abs(got[0][0][:k] - q_ref[:k]).max())
+        dev = deviation(got[0][0], q_ref)
         rows.append(
             Row(
                 case,
@@ -634,7 +667,6 @@ def measure_case(
                 deviation=dev,
             )
         )
-    rows.append(Row(case, Setting("compiled batch", "-"), status="not available (not built yet)"))
     if mj_settings:
         if not mujoco_available():
             rows.append(
@@ -712,6 +744,38 @@ def compiled_lines(rows: List[Row]) -> List[str]:
                 f"CPU (rtf {r.rtf_cpu:.2f} vs {cont.rtf_cpu:.2f}); deviations "
                 f"{r.deviation:.2e} and {cont.deviation:.2e} rad"
             )
+    return lines
+
+
+def batch_lines(rows: List[Row], mujoco_rows: List[Row], tolerances=TOLERANCES) -> List[str]:
+    """The compiled batch's real-time factor per arm over one compiled arm alone and
+    over the continuous run (both RK3 at 1 ms), and over MuJoCo's fastest setting
+    within each tolerance (``mujoco_rows``: the case without Coulomb friction, the one
+    MuJoCo models), all measured in this run."""
+    by = {(r.setting.mode, r.setting.label): r for r in rows if r.status == "ok"}
+    b = next((r for (m, _), r in by.items() if m == "compiled batch"), None)
+    if b is None:
+        return []
+    alone, cont = by.get(("compiled", "rk3 h=1ms")), by.get(BASELINE)
+    lines = [
+        f"  compiled batch {b.setting.label}: {b.rtf_cpu:.2f}x real time per arm (CPU; "
+        f"wall {b.rtf_wall:.2f}), dev {b.deviation:.2e} rad"
+        + (f"; over one compiled arm alone {b.rtf_cpu / alone.rtf_cpu:.2f}x" if alone else "")
+        + (f"; over continuous rk3 h=1ms {b.rtf_cpu / cont.rtf_cpu:.2f}x" if cont else "")
+    ]
+    for tol in tolerances:
+        mj = fastest_within(mujoco_rows, tol, "mujoco")
+        if b.deviation > tol:
+            verdict = f"batch dev {b.deviation:.1e} above it"
+        elif mj is None:
+            verdict = "MuJoCo: no setting within it"
+        else:
+            ratio = b.rtf_cpu / mj.rtf_cpu
+            verdict = (
+                f"over MuJoCo's fastest ({mj.setting.label}, rtf {mj.rtf_cpu:.2f}, dev "
+                f"{mj.deviation:.1e}) {ratio:.2f}x: {'ahead' if ratio > 1 else 'behind'}"
+            )
+        lines.append(f"    within {tol:.0e} rad: {verdict}")
     return lines
 
 
@@ -847,7 +911,7 @@ def main(argv=None):
         robot, _ = scenario_robots(loaded, robot_map=lambda r: r.without_coulomb())
         check = mujoco_model_check(robot)
     cases, floors, lines = {}, {}, []
-    for coulomb in (True, False):
+    for coulomb in (False, True):  # without first: its MuJoCo rows are the batch's yardstick
         rows, ref_err = measure_case(
             coulomb, T, drake_settings(), mj, args.reference_accuracy, args.repeats, check
         )
@@ -860,6 +924,9 @@ def main(argv=None):
         )
         lines += table_lines(rows)
         lines += compiled_lines(rows)
+        mj_rows = [r for r in cases.get("no coulomb", []) if r.setting.mode == "mujoco"]
+        lines.append(f"[{case}] compiled batch of {BATCH_K} on one core (MuJoCo: no coulomb):")
+        lines += batch_lines(rows, mj_rows)
         lines.append(f"[{case}] fastest setting within each tolerance (CPU real-time factor):")
         lines += fastest_lines(rows)
     png = args.out / "work_precision.png"

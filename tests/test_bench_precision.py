@@ -39,6 +39,7 @@ def _pick(settings, *labels):
 def test_rows_and_fastest_within_tolerance(bench, tmp_path):
     settings = _pick(bench.drake_settings(), "rk3 h=1ms", "sap h=0.5ms")
     settings += [s for s in bench.drake_settings() if s.mode == "compiled"][:2]
+    settings += [s for s in bench.drake_settings() if s.mode == "compiled batch"]
     rows, ref_err = bench.measure_case(True, T, settings, [], reference_accuracy=1e-8)
     got = [(r.setting.mode, r.setting.label, r.status.split(" ")[0]) for r in rows]
     assert got == [
@@ -46,22 +47,27 @@ def test_rows_and_fastest_within_tolerance(bench, tmp_path):
         ("discrete", "sap h=0.5ms", "ok"),
         ("compiled", "rk3 h=1ms", "ok"),
         ("compiled", "rk3 h=0.5ms", "ok"),
-        ("compiled batch", "-", "not"),
+        ("compiled batch", f"K={bench.BATCH_K} rk3 h=1ms", "ok"),
     ]
     assert all(r.case == "coulomb" for r in rows)
     assert math.isfinite(ref_err) and ref_err < 1e-6
-    for r in rows[:4]:
+    for r in rows:
         assert math.isfinite(r.deviation) and 0 <= r.deviation < 1e-2
         assert r.rtf_cpu > 0 and r.rtf_wall > 0
     assert rows[0].ratio == 1.0
     # The compiled plant at 1 ms is the continuous plant's fixed RK3 1 ms run.
     assert abs(rows[2].deviation - rows[0].deviation) <= 1e-8
+    # Every copy of the batch is the compiled arm alone.
+    assert abs(rows[4].deviation - rows[2].deviation) <= 1e-12
+    head, *per_tol = bench.batch_lines(rows, [])
+    assert "real time per arm" in head and "over one compiled arm alone" in head
+    assert len(per_tol) == len(bench.TOLERANCES)
     (line,) = bench.compiled_lines(rows)
     assert line.startswith("  compiled rk3 h=1ms over continuous rk3 h=1ms: ")
     lines = bench.table_lines(rows)
-    assert len(lines) == 1 + len(rows) and "not available" in lines[5]
+    assert len(lines) == 1 + len(rows)
     loose = bench.fastest_within(rows, 1.0)
-    assert loose is max(rows[:4], key=lambda r: r.rtf_cpu)
+    assert loose is max(rows, key=lambda r: r.rtf_cpu)
     assert bench.fastest_within(rows, 0.0) is None
     assert len(bench.fastest_lines(rows)) == len(bench.TOLERANCES)
     bench.plot({"coulomb": rows}, tmp_path / "wp.png")

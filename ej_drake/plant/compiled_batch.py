@@ -70,7 +70,8 @@ class BatchedCompiledPlantSystem(LeafSystem):
     """K compiled plants as one discrete system (module docstring).
 
     Ports: input ``motor_torque`` (sum of the copies' n_m: [u_0; u_1; ...], Nm),
-    inputs ``k/external_torque`` (n_k, Nm; optional: zero when unconnected); output
+    inputs ``k/external_torque`` (n_k, Nm; optional: zero when unconnected; read only
+    for the copies listed in ``external``, default all, the others' tau_ext 0); output
     ``state_and_spring_torque``, the one discrete state vector [z_0; tau_e_0; z_1;
     tau_e_1; ...] with z_k = [q; v; theta; theta_dot] of copy k (2 n_k + 2 n_e,k:
     rad, m, rad/s, m/s) and tau_e_k its spring torques (n_e,k, Nm). One periodic
@@ -78,7 +79,12 @@ class BatchedCompiledPlantSystem(LeafSystem):
     ``time_step / substeps``."""
 
     def __init__(
-        self, trees: Sequence, configs: Sequence[MotorSideConfig], time_step: float, substeps=1
+        self,
+        trees: Sequence,
+        configs: Sequence[MotorSideConfig],
+        time_step: float,
+        substeps=1,
+        external: Optional[Sequence[int]] = None,
     ):
         super().__init__()
         self._cfgs = list(configs)
@@ -99,6 +105,10 @@ class BatchedCompiledPlantSystem(LeafSystem):
         index = self.DeclareDiscreteState(int(self._xo[-1]))
         self.DeclareStateOutputPort("state_and_spring_torque", index)
         self._ext = np.zeros(int(self._eo[-1]))
+        # The copies whose external_torque the update reads (each read costs a Python
+        # call per period; the others' tau_ext is 0).
+        ext = range(K) if external is None else sorted(set(int(k) for k in external))
+        self._read = [(self._ext_ports[k], int(self._eo[k]), int(self._eo[k + 1])) for k in ext]
         self._ips = _typed([c.fast[0] for c in self._cfgs])
         self._fps = _typed([c.fast[1] for c in self._cfgs])
         self._args = (
@@ -142,10 +152,9 @@ class BatchedCompiledPlantSystem(LeafSystem):
     def _update(self, context, discrete_state):
         x = context.get_discrete_state_vector().get_value()
         u = self._u_port.Eval(context)
-        ext, eo = self._ext, self._eo
-        for k, port in enumerate(self._ext_ports):
-            if port.HasValue(context):
-                ext[eo[k] : eo[k + 1]] = port.Eval(context)
+        ext = self._ext
+        for port, a, b in self._read:
+            ext[a:b] = port.Eval(context) if port.HasValue(context) else 0.0
         out = discrete_state.get_mutable_value()
         batch_rk3_steps(x, u, ext, self._h, self._substeps, *self._args, out)
 
@@ -217,11 +226,14 @@ def make_compiled_elastic_plants(
     payloads: Optional[Sequence] = None,
     substeps: int = 1,
     name: str = "compiled_plants",
+    external: Optional[Sequence[int]] = None,
 ):
     """K robots (Robot or shipped names; each with its payload or None) as one batch of
     the compiled plant (module docstring) advancing every ``time_step`` s (> 0) by
     ``substeps`` RK3 steps: (Diagram, [CompiledElasticPlant]), copy k's handles with
-    ``batch_index`` k and ``port_prefix`` ``"k/"``.
+    ``batch_index`` k and ``port_prefix`` ``"k/"``. ``external``: the copies whose
+    ``k/external_torque`` input is read (None: all; a copy not listed gets tau_ext = 0
+    whatever is connected, and costs the update no Python call).
 
     Raises:
         ValueError: one line starting "plant: compiled: " (what the compiled plant
@@ -240,7 +252,11 @@ def make_compiled_elastic_plants(
     core = inner.AddNamedSystem(
         "compiled_plants",
         BatchedCompiledPlantSystem(
-            [build_tree(m[1]) for m in models], [m[4] for m in models], time_step, substeps
+            [build_tree(m[1]) for m in models],
+            [m[4] for m in models],
+            time_step,
+            substeps,
+            external,
         ),
     )
     demux = inner.AddNamedSystem(

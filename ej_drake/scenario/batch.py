@@ -92,9 +92,12 @@ def _check_shared(loadeds: Sequence[LoadedScenario]):
             raise ValueError(f"{where}: simulator.start_time differs from copy 0's")
 
 
-def build_batch(loadeds: Sequence[LoadedScenario], duration: Optional[float] = None) -> Batch:
+def build_batch(
+    loadeds: Sequence[LoadedScenario], duration: Optional[float] = None, robot_map=None
+) -> Batch:
     """Build K scenarios as one Diagram (module docstring). ``duration`` (s) overrides
-    every copy's run length (the horizon its sensor noise is drawn for)."""
+    every copy's run length (the horizon its sensor noise is drawn for); ``robot_map``
+    maps every copy's simulated and controller robot, as build_scenario's does."""
     loadeds = list(loadeds)
     if not loadeds:
         raise ValueError("build_batch needs at least one scenario")
@@ -102,17 +105,15 @@ def build_batch(loadeds: Sequence[LoadedScenario], duration: Optional[float] = N
     first = loadeds[0]
     period = first.scenario.control_period
     step = plant_step(first, period)
-    robots = [scenario_robots(ld) for ld in loadeds]
+    robots = [scenario_robots(ld, robot_map=robot_map) for ld in loadeds]
     builder = DiagramBuilder()
-    make = (
-        make_compiled_elastic_plants
-        if first.scenario.plant == "compiled"
-        else make_discrete_elastic_plants
-    )
+    args = ([r for r, _ in robots], step, [ld.scenario.payload for ld in loadeds])
+    pushed = [k for k, ld in enumerate(loadeds) if ld.scenario.external_torque is not None]
     try:
-        plant_diagram, plants = make(
-            [r for r, _ in robots], step, [ld.scenario.payload for ld in loadeds]
-        )
+        if first.scenario.plant == "compiled":  # reads the inputs of the copies pushed only
+            plant_diagram, plants = make_compiled_elastic_plants(*args, external=pushed)
+        else:
+            plant_diagram, plants = make_discrete_elastic_plants(*args)
     except ValueError as err:
         raise ValueError(f"{first.path or first.name}: {err}") from err
     builder.AddSystem(plant_diagram)
