@@ -53,6 +53,11 @@ def test_the_wheel_ships_every_model_scenario_and_data_file(tmp_path):
     for path in (repo / "diagrams").rglob("*.yaml"):
         rel = "ej_drake/diagrams/" + path.relative_to(repo / "diagrams").as_posix()
         assert rel in names, f"{rel} not in the wheel"
+    # Every module of the source package is in the wheel (a subpackage missing
+    # from pyproject's packages list installs without its modules).
+    for path in (repo / "ej_drake").rglob("*.py"):
+        rel = path.relative_to(repo).as_posix()
+        assert rel in names, f"{rel} not in the wheel (list its package in pyproject.toml)"
     tops = {n.split("/")[0] for n in names if not n.startswith("ej_drake-")}
     assert tops == {"ej_drake"}, tops
     # PEP 561 marker, and the license in the wheel's metadata.
