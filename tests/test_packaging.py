@@ -32,14 +32,25 @@ def test_the_wheel_ships_every_model_scenario_and_data_file(tmp_path):
     """Built as pip builds it (a wheel of the repository), whatever this environment's
     install: every robot model and spec, every scenario and its data, under the
     package (ej_drake/models, ej_drake/diagrams), and no module outside ej_drake."""
+    import shutil
     import subprocess
     import sys
     import zipfile
 
     repo = Path(__file__).resolve().parents[1]  # the repository these tests belong to
     assert (repo / "pyproject.toml").is_file(), repo
+    # Built from a clean copy: setuptools reuses a checkout's build/ folder, whose
+    # stale files would hide a package missing from pyproject's list.
+    src = tmp_path / "src"
+    shutil.copytree(
+        repo,
+        src,
+        ignore=shutil.ignore_patterns(
+            ".git", ".venv", "build", "*.egg-info", "__pycache__", "_build", "results"
+        ),
+    )
     r = subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(repo)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path), str(src)],
         capture_output=True,
         text=True,
     )
