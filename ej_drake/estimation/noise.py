@@ -5,7 +5,7 @@ is added to ``measured_state`` [q_m; theta; v_m; theta_dot]: ``position_std`` (r
 on q_m and theta, ``velocity_std`` (rad/s) on v_m and theta_dot.
 
 Sample k, held on [k T, (k+1) T), is a deterministic function of (``seed``, k),
-drawn in blocks with numpy's PCG64 (:class:`_Samples`): a run is reproducible
+drawn in blocks with numpy's PCG64 (:class:`NoiseSamples`): a run is reproducible
 however it is advanced, and two seeds give independent realizations (sweeps over
 ``sensor_noise.seed``). The noise is a function of time, so it needs no state:
 for runs of a known length (:data:`MAX_TABLE_SAMPLES` samples at most) the
@@ -73,7 +73,7 @@ def check_noise(spec: SensorNoise) -> None:
         raise ScenarioError(f"got {spec.seed!r}", key="seed", allowed="an integer >= 0")
 
 
-class _Samples:
+class NoiseSamples:
     """Unit Gaussian samples by index: sample k = block k // BLOCK of PCG64 seeded by
     (seed, block), row k % BLOCK. Keeps the last block (a pure function of its index,
     so sharing it between contexts is safe)."""
@@ -112,7 +112,7 @@ def NoiseSource_(T):
         def _construct(self, size, period, seed=0, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self._size, self._period, self._seed = int(size), float(period), int(seed)
-            self._samples = _Samples(self._size, self._seed)
+            self._samples = NoiseSamples(self._size, self._seed)
             self.DeclareVectorOutputPort(
                 "y0",
                 BasicVector_[T](self._size),
@@ -142,7 +142,7 @@ def noise_table_source(size: int, period: float, seed: int, horizon: float):
     from pydrake.trajectories import BsplineTrajectory
 
     count = int(math.ceil(horizon / period)) + 2
-    samples = _Samples(size, seed)
+    samples = NoiseSamples(size, seed)
     points = [samples(k).reshape(-1, 1).copy() for k in range(count)]
     knots = [(k - _EARLY) * period for k in range(count + 1)]
     return TrajectorySource(BsplineTrajectory(BsplineBasis(1, knots), points))
@@ -158,6 +158,14 @@ def make_noise_source(size: int, spec: "SensorNoise", horizon: float = math.inf)
     return NoiseSource(size, spec.period, spec.seed), math.inf
 
 
+def noise_stds(n_measured: int, n_elastic: int, spec: SensorNoise) -> np.ndarray:
+    """The std of each entry of measured_state [q_m; theta; v_m; theta_dot]
+    (2 (n_m + n_e)): ``position_std`` on the positions, ``velocity_std`` on the
+    velocities."""
+    npos = n_measured + n_elastic
+    return np.concatenate([np.full(npos, spec.position_std), np.full(npos, spec.velocity_std)])
+
+
 def add_sensor_noise(
     builder,
     measured_port,
@@ -170,8 +178,7 @@ def add_sensor_noise(
     """Insert the noise after ``measured_port`` for a run of ``horizon`` s (inf: any
     length); returns (noisy output port, source, the horizon the source covers)."""
     size = 2 * (n_measured + n_elastic)
-    npos = n_measured + n_elastic
-    stds = np.concatenate([np.full(npos, spec.position_std), np.full(npos, spec.velocity_std)])
+    stds = noise_stds(n_measured, n_elastic, spec)
     system, covered = make_noise_source(size, spec, horizon)
     source = builder.AddNamedSystem(f"{name}_source", system)
     gain = builder.AddNamedSystem(f"{name}_gain", MatrixGain(np.diag(stds)))

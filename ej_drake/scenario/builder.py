@@ -35,6 +35,7 @@ from ej_drake.estimation.noise import add_sensor_noise
 from ej_drake.plant import ElasticPlant, make_elastic_plant
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
 from ej_drake.robot import Elastic, Linear, PassiveElastic, Robot, Scaled, load_robot
+from ej_drake.scenario.fused_stack import add_fused_stack, use_fused
 from ej_drake.scenario.schema import LoadedScenario, Scenario
 from ej_drake.trajectories import make_trajectory_source
 
@@ -69,6 +70,9 @@ class BuiltScenario:
     # id(root context) -> (context, LogStore): the samples a long run's logger moved
     # to disk (ej_drake.scenario.run.drain_log); read back by collect_log.
     log_streams: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
+    # "fused" (trajectory, noise, filter, law and saturation in one system, the
+    # controller; ej_drake/scenario/fused_stack.py) or "modular".
+    stack: str = "modular"
 
     def log_data(self, name: str, context):
         """(sample times (N,), data (N, size)) of a logged signal: "state",
@@ -110,7 +114,9 @@ class BuiltScenario:
         if self.observer is not None:  # r = 0 at rest (before anything reads r)
             self.observer.initialize_state(self.observer.GetMyMutableContextFromRoot(context))
         init = getattr(self.controller, "initialize_state", None)
-        if init is not None:  # controllers with internal state (virtual joints, held torque)
+        if self.stack == "fused":  # the stack's filter starts on q0 too
+            init(self.controller.GetMyMutableContextFromRoot(context), q0)
+        elif init is not None:  # controllers with internal state (virtual joints, held torque)
             init(self.controller.GetMyMutableContextFromRoot(context))
         if self.zoh is not None:
             ctrl_ctx = self.controller.GetMyContextFromRoot(context)
@@ -253,8 +259,16 @@ def build_scenario(
     else:
         plant = make_scenario_plant(loaded, robot, period, add_environment)
     builder.AddSystem(plant.diagram)
+    hooks = (("extra", extra), ("controller", controller), ("plant_stand_in", plant_stand_in))
     built = wire_scenario(
-        builder, loaded, plant, ctrl_robot, period, controller=controller, duration=duration
+        builder,
+        loaded,
+        plant,
+        ctrl_robot,
+        period,
+        controller=controller,
+        duration=duration,
+        hook=next((name for name, h in hooks if h is not None), None),
     )
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
@@ -364,13 +378,16 @@ def wire_scenario(
     duration=None,
     prefix: str = "",
     shared_sources: Optional[list] = None,
+    hook: Optional[str] = None,
 ) -> BuiltScenario:
     """Add one scenario's trajectory, controller, estimator, noise, saturation and run
     logger around ``plant`` (already in ``builder``) and return the handles (without
     the Diagram). ``prefix`` names the systems of one copy of a batch
     (:mod:`ej_drake.scenario.batch`); its copies pass one ``shared_sources`` list, so
     that copies with the same trajectory entry read one trajectory source (a source
-    has no input: its output is a function of time alone)."""
+    has no input: its output is a function of time alone). ``hook`` names a hook of
+    :func:`build_scenario` that was given (the fused stack is then not chosen by
+    ``control_stack: auto``)."""
     sc = loaded.scenario
     with section(loaded, "controller_robot" if sc.controller_robot else "robot"):
         model = ControllerModel.from_robot(ctrl_robot)
@@ -403,6 +420,34 @@ def wire_scenario(
             )
     else:
         controller = make_own(model)
+    limits = plant.layout.torque_limits()
+    saturate = sc.saturate and np.any(np.isfinite(limits))
+    big = np.where(np.isfinite(limits), limits, 1e12) if saturate else None
+    if use_fused(loaded, controller, info, period, hook, prefix):
+        estimates = controller.HasInputPort("derivative_estimate")
+        kalman = _estimator(loaded, controller, plant) if estimates else None
+        stack, torque_port, desired_port = add_fused_stack(
+            builder, loaded, plant, controller, info, kalman, period, big, f"{prefix}control_stack"
+        )
+        builder.Connect(torque_port, plant.input_port("motor_torque"))
+        ports = [("state", plant.output_port("state")), ("desired", desired_port)]
+        sink, blocks = _run_logger(
+            builder, prefix, sc.log_period, ports + [("motor_torque", torque_port)]
+        )
+        loggers = {RUN_LOG: sink}
+        return BuiltScenario(
+            loaded,
+            None,
+            plant,
+            stack,
+            model,
+            source,
+            None,
+            None,
+            loggers,
+            log_blocks=blocks,
+            stack="fused",
+        )
     builder.AddNamedSystem(f"{prefix}controller", controller)
     builder.Connect(source.GetOutputPort("desired"), controller.GetInputPort("desired"))
     measured_port = plant.output_port("measured_state")
@@ -424,21 +469,9 @@ def wire_scenario(
     builder.Connect(measured_port, controller.GetInputPort("measured_state"))
     estimator = None
     if controller.HasInputPort("derivative_estimate"):
-        if sc.estimator is None:
-            raise ScenarioError(
-                "is missing; the controller reads derivative_estimate",
-                file=loaded.path or loaded.name,
-                key="estimator",
-                allowed="a KinematicKalman entry, or derivatives: model",
-            )
-        # The filter reads the side the controller feeds back: a controller says which
-        # with a measurement() method ("motor" | "link"; Giusti's), else the link.
-        side = controller.measurement() if hasattr(controller, "measurement") else "link"
-        with section(loaded, "estimator"):
-            kalman = make_kinematic_kalman(
-                sc.estimator, n_m, plant.layout.n_elastic, plant.layout.elastic_in_measured, side
-            )
-        estimator = builder.AddNamedSystem(f"{prefix}estimator", kalman)
+        estimator = builder.AddNamedSystem(
+            f"{prefix}estimator", _estimator(loaded, controller, plant)
+        )
         builder.Connect(measured_port, estimator.get_input_port())
         builder.Connect(estimator.get_output_port(), controller.GetInputPort("derivative_estimate"))
     # --- momentum observer (issue 18): an estimate of tau_ext for the log and for
@@ -475,30 +508,18 @@ def wire_scenario(
         builder.Connect(torque_port, zoh.get_input_port())
         torque_port = zoh.get_output_port()
     saturation = None
-    limits = plant.layout.torque_limits()
-    if sc.saturate and np.any(np.isfinite(limits)):
-        big = np.where(np.isfinite(limits), limits, 1e12)
+    if saturate:
         saturation = builder.AddNamedSystem(f"{prefix}saturation", Saturation(-big, big))
         builder.Connect(torque_port, saturation.get_input_port())
         torque_port = saturation.get_output_port()
     builder.Connect(torque_port, plant.input_port("motor_torque"))
 
-    # One logger for the run: [state; desired; applied motor torque] through a C++
-    # Multiplexer (one publish event per log period instead of three);
-    # BuiltScenario.log_data splits it.
     ports = [
         ("state", plant.output_port("state")),
         ("desired", source.GetOutputPort("desired")),
         ("motor_torque", torque_port),
     ]
-    sizes = [p.size() for _, p in ports]
-    mux = builder.AddNamedSystem(f"{prefix}log_mux", Multiplexer(sizes))
-    for k, (_, port) in enumerate(ports):
-        builder.Connect(port, mux.get_input_port(k))
-    sink = builder.AddNamedSystem(
-        f"{prefix}log_run", VectorLogSink(sum(sizes), publish_period=sc.log_period)
-    )
-    builder.Connect(mux.get_output_port(), sink.get_input_port())
+    sink, blocks = _run_logger(builder, prefix, sc.log_period, ports)
     loggers = {RUN_LOG: sink}
     if observer is not None:
         est = observer.GetOutputPort("external_torque_estimate")
@@ -508,10 +529,6 @@ def wire_scenario(
         )
         builder.Connect(est, obs_sink.get_input_port())
         loggers["external_torque_estimate"] = obs_sink
-    offsets = np.cumsum([0] + sizes)
-    blocks = {
-        name: slice(int(a), int(b)) for (name, _), a, b in zip(ports, offsets[:-1], offsets[1:])
-    }
 
     return BuiltScenario(
         loaded=loaded,
@@ -528,3 +545,43 @@ def wire_scenario(
         horizon=horizon,
         log_blocks=blocks,
     )
+
+
+def _estimator(loaded, controller, plant):
+    """The scenario's kinematic Kalman filter for a controller that reads
+    derivative_estimate (not yet in a builder)."""
+    sc = loaded.scenario
+    if sc.estimator is None:
+        raise ScenarioError(
+            "is missing; the controller reads derivative_estimate",
+            file=loaded.path or loaded.name,
+            key="estimator",
+            allowed="a KinematicKalman entry, or derivatives: model",
+        )
+    # The filter reads the side the controller feeds back: a controller says which
+    # with a measurement() method ("motor" | "link"; Giusti's), else the link.
+    side = controller.measurement() if hasattr(controller, "measurement") else "link"
+    lay = plant.layout
+    with section(loaded, "estimator"):
+        return make_kinematic_kalman(
+            sc.estimator, lay.n_measured, lay.n_elastic, lay.elastic_in_measured, side
+        )
+
+
+def _run_logger(builder, prefix, log_period, ports):
+    """One logger for the run: [state; desired; applied motor torque] through a C++
+    Multiplexer (one publish event per log period instead of three); returns (sink,
+    {name: its columns}) (BuiltScenario.log_data splits it)."""
+    sizes = [p.size() for _, p in ports]
+    mux = builder.AddNamedSystem(f"{prefix}log_mux", Multiplexer(sizes))
+    for k, (_, port) in enumerate(ports):
+        builder.Connect(port, mux.get_input_port(k))
+    sink = builder.AddNamedSystem(
+        f"{prefix}log_run", VectorLogSink(sum(sizes), publish_period=log_period)
+    )
+    builder.Connect(mux.get_output_port(), sink.get_input_port())
+    offsets = np.cumsum([0] + sizes)
+    blocks = {
+        name: slice(int(a), int(b)) for (name, _), a, b in zip(ports, offsets[:-1], offsets[1:])
+    }
+    return sink, blocks

@@ -128,6 +128,12 @@ class Scenario:
     # Time step (s) of a discrete plant when control_period is 0 (continuous control);
     # 0 = 1 ms. With sampled control the plant steps at the control period.
     plant_time_step: float = 0.0
+    # Which control stack simulates sampled control: "fused" (trajectory, sensor noise,
+    # Kalman filter, law and saturation in one system with one compiled update per
+    # control period; ej_drake/scenario/fused_stack.py), "modular" (one Drake system
+    # each: teaching, AutoDiffXd, `ej-drake check`) or "auto" (fused where the
+    # scenario has a fused form, else modular). Both give the same run.
+    control_stack: str = "auto"
     # Saturate motor torques at the robot's torque limits.
     saturate: bool = True
     # Simulated time (s).
@@ -310,6 +316,13 @@ def check_scenario(scenario: Scenario, where) -> None:
         raise ScenarioError(
             f"got '{sc.plant}'", file=where, key="plant", allowed="continuous or discrete"
         )
+    _need(
+        sc.control_stack in ("auto", "fused", "modular"),
+        where,
+        "control_stack",
+        sc.control_stack,
+        "auto, fused or modular",
+    )
     _need(
         _finite(sc.plant_time_step) and sc.plant_time_step >= 0,
         where,

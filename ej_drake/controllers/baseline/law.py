@@ -76,6 +76,14 @@ def MotorPdController_(T):
                 self, other._model, other._kp, other._kd, other._gravity, converter=converter
             )
 
+        @property
+        def compiled_args(self):
+            """The arguments of :func:`~ej_drake.controllers.baseline.compiled.motor_pd_step`
+            after (x, d) and before ``out`` (floats, compiled path), or None when a
+            spring has no compiled psi^-1 (a caller that runs the step itself: the
+            fused stack)."""
+            return getattr(self, "_step_args", None) if self._fast is not None else None
+
         def CalcMotorTorque(self, context, output):
             m = self._model
             lay = m.layout

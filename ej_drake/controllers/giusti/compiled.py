@@ -112,6 +112,14 @@ def giusti_law(
 
 
 @njit(cache=True)
+def lambda_scale_nb(times, scales, t):
+    """The factor of the Lambda schedule (Giusti Fig. 6) at time t (s): scales[k]
+    for the k times <= t (right-continuous; ``scales`` = [1; lam_scales], one longer
+    than the increasing ``times``)."""
+    return scales[np.searchsorted(times, t, side="right")]
+
+
+@njit(cache=True)
 def virtual_motor_step(xv, u_v, q_r, c, s_over_w, w_s, kv, out):
     """Exact step of J_v th'' + K_v (th - q_r) = u_v over one period with u_v, q_r
     held: about th_eq = q_r + u_v / K_v the motor rotates in phase space by wT

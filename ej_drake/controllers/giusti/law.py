@@ -1,7 +1,5 @@
 """The Giusti controller system (the law of the package docstring) and its builder."""
 
-import bisect
-
 import numpy as np
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
@@ -114,7 +112,10 @@ def GiustiController_(T):
                     key="lam_times",
                     allowed="finite and increasing, in s",
                 )
-            self._lam_schedule = (self._lam_times.tolist(), [1.0] + self._lam_scales.tolist())
+            self._lam_schedule = (
+                np.ascontiguousarray(self._lam_times),
+                np.concatenate([[1.0], self._lam_scales]),
+            )
             self._p = model.check_gain(
                 "extra_pole", extra_pole, **({"low": 0.0, "strict": True} if law == "id" else {})
             )
@@ -281,14 +282,36 @@ def GiustiController_(T):
             """The Lambda schedule's factor at the context's time (piecewise constant,
             right-continuous: from lam_times[k] on, lam_scales[k])."""
             times, scales = self._lam_schedule
-            if not times:
+            if not len(times):
                 return 1.0
             t = context.get_time()
             t = t if isinstance(t, float) else t.value()
-            return scales[bisect.bisect_right(times, t)]
+            return _gnb.lambda_scale_nb(times, scales, t)
 
         def _lambda(self, context):
             return self._lam * self._lam_scale(context)
+
+        def compiled_step(self) -> dict:
+            """Arguments of :func:`~ej_drake.controllers.giusti.compiled.giusti_step`
+            for a caller that runs it (the fused stack; floats): C, F, tree, out (the
+            giusti_terms buffer), lam_times, lam_scales ([1; lam_scales]), n_virtual
+            (n_r), sampled_virtual (the kernel steps the virtual motors)."""
+            if not self._float:
+                raise TypeError("compiled_step: a float controller only")
+            times, scales = self._lam_schedule
+            return dict(C=self._C, F=self._F, tree=self._tree_args, out=self._out) | dict(
+                lam_times=times,
+                lam_scales=scales,
+                n_virtual=self._nr,
+                sampled_virtual=self._discrete,
+            )
+
+        def virtual_state(self, context) -> np.ndarray:
+            """[theta_v; theta_v_dot] (2 n_r; rad, rad/s) of the virtual motors of the
+            rigid joints in ``context`` (a copy; empty without them)."""
+            if not self._nr:
+                return np.zeros(0)
+            return np.array(self._virtual_state(context), float)
 
         def samples_itself(self) -> bool:
             """True when the controller holds its torque between samples itself

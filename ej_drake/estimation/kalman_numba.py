@@ -1,0 +1,67 @@
+"""Compiled step of the discrete kinematic Kalman filter + low-pass (numba).
+
+The filter of :mod:`ej_drake.estimation.kalman` is one discrete Drake
+``LinearSystem`` z' = A z + B y, estimate = C z (+ D y, D = 0). For a compiled
+control step (the fused stack, :mod:`ej_drake.scenario.fused_stack`)
+:func:`linear_tables` takes the nonzero entries of *that system's* matrices
+(compressed rows of [A | B] and of C; nothing is recomputed), and
+:func:`linear_step_nb` does, at a sample t_k, what the LinearSystem does there:
+the estimate from the state z_k before the update, then z_{k+1}. Same sums as
+Drake's up to the order of the additions (Eigen's dense products add the zero
+entries too, and in blocks): the two agree to rounding (tests/test_fused_stack.py).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+__all__ = ["linear_tables", "linear_step_nb", "empty_tables"]
+
+
+def _csr(M):
+    rows, cols = np.nonzero(M)
+    ptr = np.zeros(M.shape[0] + 1, np.int64)
+    np.add.at(ptr, rows + 1, 1)
+    return np.cumsum(ptr).astype(np.int64), cols.astype(np.int64), M[rows, cols].astype(float)
+
+
+def linear_tables(system):
+    """(ptr, col, val) of [A | B] and of C of a discrete LinearSystem with D = 0:
+    (AB_ptr, AB_col, AB_val, C_ptr, C_col, C_val), int64 / float64 arrays."""
+    D = np.asarray(system.D())
+    if np.any(D != 0):
+        raise ValueError("linear_tables: the system has a feedthrough D != 0")
+    AB = np.hstack([np.asarray(system.A()), np.asarray(system.B())])
+    return (*_csr(AB), *_csr(np.asarray(system.C())))
+
+
+def empty_tables(n_out: int):
+    """Tables of a system without state whose output (``n_out``) is zero."""
+    ptr = np.zeros(1, np.int64)
+    return (
+        ptr,
+        np.zeros(0, np.int64),
+        np.zeros(0),
+        np.zeros(n_out + 1, np.int64),
+        ptr[:0],
+        np.zeros(0),
+    )
+
+
+@njit(cache=True)
+def linear_step_nb(ab_ptr, ab_col, ab_val, c_ptr, c_col, c_val, z, y, est, z_next):
+    """est = C z and z_next = A z + B y (``z_next`` must not be ``z``); the columns of
+    [A | B] past z's size index y."""
+    nz = z.shape[0]
+    for i in range(est.shape[0]):
+        s = 0.0
+        for k in range(c_ptr[i], c_ptr[i + 1]):
+            s += c_val[k] * z[c_col[k]]
+        est[i] = s
+    for i in range(nz):
+        s = 0.0
+        for k in range(ab_ptr[i], ab_ptr[i + 1]):
+            j = ab_col[k]
+            s += ab_val[k] * (z[j] if j < nz else y[j - nz])
+        z_next[i] = s

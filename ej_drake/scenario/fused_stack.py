@@ -1,0 +1,285 @@
+"""The fused control stack: a scenario's sampled control as ONE LeafSystem.
+
+For sampled control (control_period h > 0) the modular diagram
+(:mod:`ej_drake.scenario.builder`) is
+
+    trajectory source -> [sensor noise] -> [Kalman filter] -> law -> ZeroOrderHold
+        -> Saturation -> plant,   plant.measured_state -> noise -> filter, law
+
+and every piece crosses from C++ into Python at least once per period. The fused
+stack does the same in one periodic discrete update whose work is one call of a
+compiled kernel (:mod:`ej_drake.scenario.fused_kernels`): measurement noise,
+desired(t_k), the filter's estimate and update, the law, the saturation and the
+desired signal the run logger records. Scenario key ``control_stack``
+(docs/scenarios.md): ``auto`` (the default) takes the fused stack where
+:func:`fused_unavailable` finds no reason against it, ``fused`` insists (a
+ScenarioError with the reason otherwise), ``modular`` keeps the modular diagram
+(teaching, AutoDiffXd, ``ej-drake check``). Both give the same run (to rounding;
+tests/test_fused_stack.py).
+
+Timing, as the modular diagram's (hardware/control_step.py):
+
+* continuous plant ("held"): at t_k the update reads the plant's state at t_k,
+  writes the saturated torque u_k (discrete state, output ``motor_torque`` through
+  a C++ state output port, held on [t_k, t_{k+1}] as the ZeroOrderHold's), the
+  filter's and the law's next state, and desired(t_{k+1}) (output ``desired``), the
+  value the run logger's publish at t_{k+1} reads (a publish at t_{k+1} comes
+  before the updates there, so it sees u_k, as the modular log does). So the
+  run logger's period must be a multiple of h.
+* discrete plant ("direct"): the plant samples its input at t_k itself, so the
+  torque is a function of the state at t_k: output ``fused_terms`` = [u_k;
+  desired(t_k); next internal state] is computed by the kernel (a Python output,
+  cached), a C++ Demultiplexer gives ``motor_torque`` and ``desired``, and the
+  update at t_k copies the next internal state from the cached output.
+
+Float scalars only: a Diagram with the fused stack does not convert to AutoDiffXd
+(use ``control_stack: modular``).
+
+.. pydrake_system::
+
+    name: FusedControlStack
+    input_ports:
+    - measured_state
+    output_ports:
+    - motor_torque (held; n_m, Nm)
+    - desired (held; 5 n_m)
+    - fused_terms (direct; [u; desired; next state])
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.primitives import Demultiplexer
+
+from ej_drake.controllers.baseline import MotorPdController
+from ej_drake.controllers.giusti.law import GiustiController_
+from ej_drake.errors import ScenarioError
+from ej_drake.estimation.kalman import initial_state as kalman_initial_state
+from ej_drake.estimation.kalman_numba import empty_tables, linear_tables
+from ej_drake.estimation.noise import NoiseSamples, noise_stds, sample_index
+from ej_drake.scenario import fused_kernels as _fk
+from ej_drake.trajectories.compiled import EXPONENTS, desired_nb, desired_tables
+
+#: Values of the scenario key ``control_stack``.
+STACKS = ("auto", "fused", "modular")
+
+
+def fused_unavailable(loaded, law, info, period: float, hook=None, prefix="") -> str | None:
+    """Why the scenario's stack has no fused form (one line), or None if it has."""
+    sc = loaded.scenario
+    if period <= 0:
+        return "control_period is 0 (continuous control); the fused stack samples"
+    if hook is not None:
+        return f"build_scenario was given a {hook} hook (it wires its own systems)"
+    if prefix:
+        return "batch copies (scenario.batch) are wired modular"
+    if _kind(law) is None:
+        return f"the controller {type(law).__name__} has no fused kernel"
+    if desired_tables(info) is None:
+        return f"the trajectory {type(sc.trajectory).__name__} has no compiled evaluation"
+    if sc.observer is not None:
+        return "the momentum observer has no fused kernel yet"
+    if law.HasInputPort("derivative_estimate") and sc.estimator is not None:
+        if not math.isclose(sc.estimator.period, period, rel_tol=1e-12):
+            return f"estimator.period {sc.estimator.period:g} s differs from control_period"
+    if law.HasInputPort("external_torque_estimate"):
+        return "the controller reads an observer"
+    steps = sc.log_period / period
+    if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+        return f"log_period {sc.log_period:g} s is not a multiple of control_period"
+    return None
+
+
+def use_fused(loaded, law, info, period: float, hook=None, prefix="") -> bool:
+    """Whether the scenario's ``control_stack`` takes the fused stack; a ScenarioError
+    naming the reason for ``fused`` where there is none (:func:`fused_unavailable`)."""
+    choice = loaded.scenario.control_stack
+    if choice == "modular":
+        return False
+    reason = fused_unavailable(loaded, law, info, period, hook, prefix)
+    if choice == "fused" and reason is not None:
+        raise ScenarioError(
+            f"fused, but {reason}",
+            file=loaded.path or loaded.name,
+            key="control_stack",
+            allowed="auto or modular",
+        )
+    return reason is None
+
+
+def _kind(law):
+    if isinstance(law, MotorPdController) and law.compiled_args is not None:
+        return "motor_pd"
+    if isinstance(law, GiustiController_[None]):
+        return "giusti"
+    return None
+
+
+class FusedControlStack(LeafSystem):
+    """The sampled control stack in one update (module docstring). Built by
+    :func:`add_fused_stack`; ``law`` is the modular controller (not in the
+    Diagram), whose compiled step and public gains it uses."""
+
+    def __init__(self, law, info, kalman, noise_spec, layout, limits, period, held):
+        LeafSystem.__init__(self)
+        self._law, self._period, self._held = law, float(period), bool(held)
+        n_m, n_e = layout.n_measured, layout.n_elastic
+        n_x = 2 * (n_m + n_e)
+        self._n = n_m
+        self._traj = (*desired_tables(info), EXPONENTS)
+        self._kalman = kalman
+        self._kal = linear_tables(kalman) if kalman is not None else empty_tables(2 * n_m)
+        nz = kalman.A().shape[0] if kalman is not None else 0
+        kind = _kind(law)
+        if kind == "giusti":
+            c = law.compiled_step()
+            nv = 2 * c["n_virtual"] if c["sampled_virtual"] else 0
+            self._kernel = _fk.giusti_fused
+            law_args = (c["C"], c["tree"], (c["lam_times"], c["lam_scales"]), c["F"], c["out"])
+        else:
+            nv = 0
+            self._kernel = _fk.motor_pd_fused
+            law_args = (law.compiled_args,)
+        self._nz, self._ns = nz, nz + nv
+        self._stds = noise_stds(n_m, n_e, noise_spec) if noise_spec else np.zeros(0)
+        self._noise = NoiseSamples(n_x, noise_spec.seed) if noise_spec else None
+        self._noise_period = noise_spec.period if noise_spec else 1.0
+        self._none = np.zeros(0)
+        lim = np.asarray(limits, float)
+        W = np.zeros(_fk.scratch_size(n_x, n_m, nz))
+        self._args = (self._stds, self._traj, self._kal, lim, W, nz, *law_args)
+        self._x_port = self.DeclareVectorInputPort("measured_state", BasicVector(n_x))
+        if self._held:
+            u = self.DeclareDiscreteState(n_m)
+            d = self.DeclareDiscreteState(5 * n_m)
+            self._s_group = self.DeclareDiscreteState(self._ns) if self._ns else None
+            self.DeclareStateOutputPort("motor_torque", u)
+            self.DeclareStateOutputPort("desired", d)
+            self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Update)
+        else:
+            self._s_group = self.DeclareDiscreteState(self._ns) if self._ns else None
+            self._terms = self.DeclareVectorOutputPort(
+                "fused_terms", 6 * n_m + self._ns, self._CalcTerms
+            )
+            if self._ns:
+                self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._UpdateDirect)
+        self._scratch = (np.zeros(n_m), np.zeros(5 * n_m), np.zeros(self._ns))
+
+    # -- what readers of a built scenario's controller ask ----------------------------
+    @property
+    def law(self):
+        """The modular controller whose law this stack runs (not in the Diagram)."""
+        return self._law
+
+    def __getattr__(self, name):  # the law's public gains and properties (kcb1, K, ...)
+        if name.startswith("_"):
+            raise AttributeError(name)
+        return getattr(self._law, name)
+
+    def samples_itself(self) -> bool:
+        """True on a continuous plant: the stack holds its torque (no ZeroOrderHold)."""
+        return self._held
+
+    def measurement(self):
+        return self._law.measurement() if hasattr(self._law, "measurement") else "link"
+
+    # -- the step ---------------------------------------------------------------------
+    def _sample(self, t):
+        if self._noise is None:
+            return self._none
+        return self._noise(sample_index(t, self._noise_period))
+
+    def _next_time(self, t):
+        """The next sample time as Drake's periodic events compute it (k h)."""
+        return (round(t / self._period) + 1) * self._period
+
+    def _Update(self, context, ds):
+        t = context.get_time()
+        s = ds.get_mutable_vector(2).get_mutable_value() if self._ns else self._none
+        self._kernel(
+            t,
+            self._next_time(t),
+            self._x_port.Eval(context),
+            self._sample(t),
+            ds.get_mutable_vector(0).get_mutable_value(),
+            ds.get_mutable_vector(1).get_mutable_value(),
+            s,
+            s,
+            *self._args,
+        )
+
+    def _CalcTerms(self, context, output):
+        t = context.get_time()
+        y = output.get_mutable_value()
+        n = self._n
+        s = context.get_discrete_state(0).get_value() if self._ns else self._none
+        x = self._x_port.Eval(context)
+        self._kernel(t, t, x, self._sample(t), y[:n], y[n : 6 * n], s, y[6 * n :], *self._args)
+
+    def _UpdateDirect(self, context, ds):
+        ds.get_mutable_vector(0).SetFromVector(self._terms.Eval(context)[6 * self._n :])
+
+    # -- initial conditions -----------------------------------------------------------
+    def initialize_state(self, context, q0) -> None:
+        """At the context's time t0, with the plant already at rest on q0 (n_m, rad):
+        the filter at rest on q0, the law's own state as the law initializes it
+        (Giusti's virtual motors at static equilibrium), the held torque the step's
+        at that state and desired(t0)."""
+        t = context.get_time()
+        n = self._n
+        z0 = kalman_initial_state(self._kalman, q0) if self._kalman is not None else self._none
+        s0 = np.concatenate([z0, self._law_state(context, t, z0)])
+        u, d, s_next = self._scratch
+        y = self._x_port.Eval(context)
+        self._kernel(t, t, y, self._sample(t), u, d, s0, s_next, *self._args)
+        if self._ns:
+            context.SetDiscreteState(self._s_group, s0)
+        if self._held:
+            context.SetDiscreteState(0, u[:n])
+            context.SetDiscreteState(1, d)
+
+    def _law_state(self, context, t, z0):
+        """The law's own initial state, from its initialize_state on a context of its
+        own with the stack's inputs at t fixed."""
+        if self._ns == self._nz:
+            return self._none
+        law = self._law
+        lctx = law.CreateDefaultContext()
+        lctx.SetTime(t)
+        x = np.array(self._x_port.Eval(context), float)
+        if self._noise is not None:
+            x = self._stds * self._sample(t) + x
+        d = np.zeros(5 * self._n)
+        desired_nb(*self._traj[:2], self._traj[2], t, d)
+        law.GetInputPort("measured_state").FixValue(lctx, x)
+        law.GetInputPort("desired").FixValue(lctx, d)
+        if law.HasInputPort("derivative_estimate"):
+            est = np.zeros(2 * self._n)
+            if self._kalman is not None:
+                est = np.asarray(self._kalman.C()) @ z0
+            law.GetInputPort("derivative_estimate").FixValue(lctx, est)
+        law.initialize_state(lctx)
+        return law.virtual_state(lctx)
+
+
+def add_fused_stack(builder, loaded, plant, law, info, kalman, period, limits, name):
+    """Add the stack to ``builder``, its input connected to the plant's
+    measured_state, saturating at ``limits`` (n_m, Nm; None: no saturation); returns
+    (stack, motor_torque port, desired port)."""
+    held = not plant.discrete
+    limits = np.full(plant.layout.n_measured, np.inf) if limits is None else limits
+    stack = FusedControlStack(
+        law, info, kalman, loaded.scenario.sensor_noise, plant.layout, limits, period, held
+    )
+    builder.AddNamedSystem(name, stack)
+    builder.Connect(plant.output_port("measured_state"), stack.get_input_port(0))
+    if held:
+        return stack, stack.GetOutputPort("motor_torque"), stack.GetOutputPort("desired")
+    n = plant.layout.n_measured
+    sizes = [n, 5 * n] + ([stack._ns] if stack._ns else [])
+    demux = builder.AddNamedSystem(f"{name}_split", Demultiplexer(sizes))
+    builder.Connect(stack.GetOutputPort("fused_terms"), demux.get_input_port())
+    return stack, demux.get_output_port(0), demux.get_output_port(1)
