@@ -6,9 +6,10 @@ control step (the fused stack, :mod:`ej_drake.scenario.fused_stack`)
 :func:`linear_tables` takes the nonzero entries of *that system's* matrices
 (compressed rows of [A | B] and of C; nothing is recomputed), and
 :func:`linear_step_nb` does, at a sample t_k, what the LinearSystem does there:
-the estimate from the state z_k before the update, then z_{k+1}. Same sums as
-Drake's up to the order of the additions (Eigen's dense products add the zero
-entries too, and in blocks): the two agree to rounding (tests/test_fused_stack.py).
+the estimate from the state z_k before the update, then z_{k+1}, with Eigen's
+order of the additions for these sizes (each product's row summed column after
+column from 0, the zero entries adding nothing; then (A z) + (B y)), so that the
+two agree to the last bits (tests/test_fused_stack.py).
 """
 
 from __future__ import annotations
@@ -60,8 +61,12 @@ def linear_step_nb(ab_ptr, ab_col, ab_val, c_ptr, c_col, c_val, z, y, est, z_nex
             s += c_val[k] * z[c_col[k]]
         est[i] = s
     for i in range(nz):
-        s = 0.0
+        a = 0.0  # (A z)_i and (B y)_i apart, then added: Eigen's A * x + B * u
+        b = 0.0
         for k in range(ab_ptr[i], ab_ptr[i + 1]):
             j = ab_col[k]
-            s += ab_val[k] * (z[j] if j < nz else y[j - nz])
-        z_next[i] = s
+            if j < nz:
+                a += ab_val[k] * z[j]
+            else:
+                b += ab_val[k] * y[j - nz]
+        z_next[i] = a + b

@@ -72,12 +72,12 @@ def fused_unavailable(loaded, law, info, period: float, hook=None, prefix="") ->
     sc = loaded.scenario
     if period <= 0:
         return "control_period is 0 (continuous control); the fused stack samples"
-    if hook is not None:
-        return f"build_scenario was given a {hook} hook (it wires its own systems)"
+    if hook in ("controller", "plant_stand_in"):
+        return f"build_scenario was given its {hook} hook"
     if prefix:
         return "batch copies (scenario.batch) are wired modular"
     if _kind(law) is None:
-        return f"the controller {type(law).__name__} has no fused kernel"
+        return f"the controller !{type(sc.controller).__name__} has no fused kernel"
     if desired_tables(info) is None:
         return f"the trajectory {type(sc.trajectory).__name__} has no compiled evaluation"
     if sc.observer is not None:
@@ -95,10 +95,13 @@ def fused_unavailable(loaded, law, info, period: float, hook=None, prefix="") ->
 
 def use_fused(loaded, law, info, period: float, hook=None, prefix="") -> bool:
     """Whether the scenario's ``control_stack`` takes the fused stack; a ScenarioError
-    naming the reason for ``fused`` where there is none (:func:`fused_unavailable`)."""
+    naming the reason for ``fused`` where there is none (:func:`fused_unavailable`).
+    ``hook`` names a hook given to build_scenario: with ``extra``, ``auto`` stays
+    modular (the hook may wire to the modular systems) and ``fused`` is taken (the
+    hook sees the stack as ``built.controller``)."""
     choice = loaded.scenario.control_stack
-    if choice == "modular":
-        return False
+    if choice == "modular" or (choice == "auto" and hook == "extra"):
+        return False  # an extra hook may wire to the modular systems: fused on request only
     reason = fused_unavailable(loaded, law, info, period, hook, prefix)
     if choice == "fused" and reason is not None:
         raise ScenarioError(
