@@ -17,8 +17,8 @@ from ej_drake.trajectories.compiled import EXPONENTS, desired_nb, desired_tables
 #: Largest |fused - modular| over every logged sample (fixed before the runs).
 TOL = 1e-12
 SERIES = ("q", "v", "theta", "theta_dot", "desired", "motor_torque")
-#: Shipped scenarios with sampled control and the fused stack (all of them but
-#: Keppler's, whose law and observer have no fused kernel yet).
+#: Shipped scenarios with sampled control and the fused stack (all but the one with
+#: the momentum observer, which has no fused kernel yet).
 FUSED = [
     "centauro_arm_fast_pd",
     "centauro_arm_hold",
@@ -28,10 +28,14 @@ FUSED = [
     "giusti_sawing_pdfc",
     "hand_arm_hold",
     "hand_arm_move",
+    "keppler_hold",
+    "keppler_tracking",
     "single_joint_fsj_step",
     "single_joint_step",
 ]
-MODULAR_SAMPLED = ["keppler_hold", "keppler_hold_observer", "keppler_tracking"]
+MODULAR_SAMPLED = ["keppler_hold_observer"]
+#: Fast-suite run lengths (s): 0.3, or into the motion where it starts later.
+SHORT = {"keppler_tracking": 0.8}
 
 
 def _sampled_shipped():
@@ -62,7 +66,7 @@ def _deviation(loaded, duration):
 
 @pytest.mark.parametrize("name", FUSED)
 def test_fused_equals_modular(name):
-    dev, builts = _deviation(load_scenario(name), 0.3)
+    dev, builts = _deviation(load_scenario(name), SHORT.get(name, 0.3))
     assert max(dev.values()) <= TOL, dev
     fused = builts["fused"].diagram
     names = {fused.GetSystems()[k].get_name() for k in range(len(fused.GetSystems()))}
@@ -118,7 +122,8 @@ def test_compiled_desired_is_drakes_bit_for_bit():
 @pytest.mark.parametrize(
     "name, changes, reason",
     [
-        ("keppler_hold", {}, "the controller !KepplerPb has no fused kernel"),
+        ("keppler_hold_observer", {}, "the momentum observer has no fused kernel yet"),
+        ("keppler_hold", {"controller__known_external_torque": True}, "known_external_torque"),
         ("keppler_tracking_constant", {}, "control_period is 0 (continuous control)"),
         ("ott_move_3iter", {}, "control_period is 0 (continuous control)"),
         ("hand_arm_move", {"log_period": 0.0015}, "is not a multiple of control_period"),

@@ -14,7 +14,8 @@ written here):
    :func:`~ej_drake.controllers.baseline.compiled.motor_pd_step`, Giusti's
    :func:`~ej_drake.controllers.giusti.compiled.giusti_step` (with the Lambda
    schedule's :func:`~ej_drake.controllers.giusti.compiled.lambda_scale_nb` and the
-   virtual motors' step);
+   virtual motors' step), Keppler's :func:`~ej_drake.controllers.keppler.compiled.keppler_kernel`
+   (tau_ext = 0: no observer);
 5. the Saturation at the torque limits, u = min(max(u, -limit), limit);
 6. the desired signal the run logger records next (desired at ``t_out``).
 
@@ -33,6 +34,7 @@ from numba import njit
 
 from ej_drake.controllers.baseline.compiled import motor_pd_step
 from ej_drake.controllers.giusti.compiled import giusti_step, lambda_scale_nb
+from ej_drake.controllers.keppler.compiled import keppler_kernel
 from ej_drake.estimation.kalman_numba import linear_step_nb
 from ej_drake.trajectories.compiled import desired_nb
 
@@ -105,3 +107,49 @@ def giusti_fused(
         C, tree[0], tree[1], tree[2], y, d, est, s_in[nz:], scale, F, out, u_out, s_out[nz:]
     )
     finish_nb(t, t_out, d, z_next, traj, lim, u_out, d_out, s_out)
+
+
+@njit(cache=True)
+def keppler_fused(
+    t, t_out, x, noise, u_out, d_out, s_in, s_out, stds, traj, kal, lim, W, nz, k, te, eta, etad
+):
+    """One sample of Keppler's stack; ``k`` = FastKeppler.kernel_args(), ``te`` the
+    zero tau_ext and its rate (2 n), ``eta``, ``etad`` scratch (n). Returns the
+    kernel's status (0 ok; else the caller runs the law's generic path)."""
+    y, d, est, z_next = sense_nb(t, x, noise, stds, traj, kal, s_in, nz, W)
+    status, _ = keppler_kernel(
+        k[0],
+        k[1],
+        k[2],
+        k[3],
+        k[4],
+        k[5],
+        k[6],
+        k[7],
+        k[8],
+        k[9],
+        k[10],
+        k[11],
+        k[12],
+        k[13],
+        k[14],
+        k[15],
+        k[16],
+        k[17],
+        k[18],
+        k[19],
+        k[20],
+        k[21],
+        k[22],
+        k[23],
+        k[24],
+        k[25],
+        y,
+        d,
+        te,
+        u_out,
+        eta,
+        etad,
+    )
+    finish_nb(t, t_out, d, z_next, traj, lim, u_out, d_out, s_out)
+    return status

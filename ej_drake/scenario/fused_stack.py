@@ -56,6 +56,7 @@ from pydrake.systems.primitives import Demultiplexer
 
 from ej_drake.controllers.baseline import MotorPdController
 from ej_drake.controllers.giusti.law import GiustiController_
+from ej_drake.controllers.keppler.law import KepplerController
 from ej_drake.errors import ScenarioError
 from ej_drake.estimation.kalman import initial_state as kalman_initial_state
 from ej_drake.estimation.kalman_numba import empty_tables, linear_tables
@@ -76,17 +77,17 @@ def fused_unavailable(loaded, law, info, period: float, hook=None, prefix="") ->
         return f"build_scenario was given its {hook} hook"
     if prefix:
         return "batch copies (scenario.batch) are wired modular"
+    if sc.observer is not None:
+        return "the momentum observer has no fused kernel yet"
+    if law.HasInputPort("external_torque_known"):
+        return "known_external_torque (an audit input) has no fused kernel"
     if _kind(law) is None:
         return f"the controller !{type(sc.controller).__name__} has no fused kernel"
     if desired_tables(info) is None:
         return f"the trajectory {type(sc.trajectory).__name__} has no compiled evaluation"
-    if sc.observer is not None:
-        return "the momentum observer has no fused kernel yet"
     if law.HasInputPort("derivative_estimate") and sc.estimator is not None:
         if not math.isclose(sc.estimator.period, period, rel_tol=1e-12):
             return f"estimator.period {sc.estimator.period:g} s differs from control_period"
-    if law.HasInputPort("external_torque_estimate"):
-        return "the controller reads an observer"
     steps = sc.log_period / period
     if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
         return f"log_period {sc.log_period:g} s is not a multiple of control_period"
@@ -118,6 +119,9 @@ def _kind(law):
         return "motor_pd"
     if isinstance(law, GiustiController_[None]):
         return "giusti"
+    if isinstance(law, KepplerController) and law.compiled is not None:
+        extra_inputs = law.num_input_ports() > 2  # observer or audit-only known tau_ext
+        return None if extra_inputs else "keppler"
     return None
 
 
@@ -142,16 +146,22 @@ class FusedControlStack(LeafSystem):
             nv = 2 * c["n_virtual"] if c["sampled_virtual"] else 0
             self._kernel = _fk.giusti_fused
             law_args = (c["C"], c["tree"], (c["lam_times"], c["lam_scales"]), c["F"], c["out"])
+        elif kind == "keppler":
+            nv = 0
+            self._kernel = _fk.keppler_fused
+            te, eta, etad = np.zeros(2 * n_m), np.zeros(n_m), np.zeros(n_m)
+            law_args = (law.compiled.kernel_args(), te, eta, etad)
         else:
             nv = 0
             self._kernel = _fk.motor_pd_fused
             law_args = (law.compiled_args,)
+        self._checked = kind == "keppler"  # the kernel returns a status
         self._nz, self._ns = nz, nz + nv
         self._stds = noise_stds(n_m, n_e, noise_spec) if noise_spec else np.zeros(0)
         self._noise = NoiseSamples(n_x, noise_spec.seed) if noise_spec else None
         self._noise_period = noise_spec.period if noise_spec else 1.0
         self._none = np.zeros(0)
-        lim = np.asarray(limits, float)
+        lim = self._lim = np.asarray(limits, float)
         W = np.zeros(_fk.scratch_size(n_x, n_m, nz))
         self._args = (self._stds, self._traj, self._kal, lim, W, nz, *law_args)
         self._x_port = self.DeclareVectorInputPort("measured_state", BasicVector(n_x))
@@ -202,17 +212,12 @@ class FusedControlStack(LeafSystem):
     def _Update(self, context, ds):
         t = context.get_time()
         s = ds.get_mutable_vector(2).get_mutable_value() if self._ns else self._none
-        self._kernel(
-            t,
-            self._next_time(t),
-            self._x_port.Eval(context),
-            self._sample(t),
-            ds.get_mutable_vector(0).get_mutable_value(),
-            ds.get_mutable_vector(1).get_mutable_value(),
-            s,
-            s,
-            *self._args,
-        )
+        u = ds.get_mutable_vector(0).get_mutable_value()
+        x = self._x_port.Eval(context)
+        d = ds.get_mutable_vector(1).get_mutable_value()
+        status = self._kernel(t, self._next_time(t), x, self._sample(t), u, d, s, s, *self._args)
+        if self._checked and status:
+            self._generic(context, t, u)
 
     def _CalcTerms(self, context, output):
         t = context.get_time()
@@ -220,7 +225,19 @@ class FusedControlStack(LeafSystem):
         n = self._n
         s = context.get_discrete_state(0).get_value() if self._ns else self._none
         x = self._x_port.Eval(context)
-        self._kernel(t, t, x, self._sample(t), y[:n], y[n : 6 * n], s, y[6 * n :], *self._args)
+        u = y[:n]
+        status = self._kernel(t, t, x, self._sample(t), u, y[n : 6 * n], s, y[6 * n :], *self._args)
+        if self._checked and status:
+            self._generic(context, t, u)
+
+    def _generic(self, context, t, u):
+        """Where the compiled law returns a failure status (Keppler's eta iteration),
+        the law's own torque on the same inputs, as the modular law computes it then
+        (its generic path, which raises its descriptive error if it fails too)."""
+        lctx = self._law_context(context, t, self._none)
+        u[:] = np.minimum(
+            np.maximum(self._law.GetOutputPort("motor_torque").Eval(lctx), -self._lim), self._lim
+        )
 
     def _UpdateDirect(self, context, ds):
         ds.get_mutable_vector(0).SetFromVector(self._terms.Eval(context)[6 * self._n :])
@@ -237,7 +254,9 @@ class FusedControlStack(LeafSystem):
         s0 = np.concatenate([z0, self._law_state(context, t, z0)])
         u, d, s_next = self._scratch
         y = self._x_port.Eval(context)
-        self._kernel(t, t, y, self._sample(t), u, d, s0, s_next, *self._args)
+        status = self._kernel(t, t, y, self._sample(t), u, d, s0, s_next, *self._args)
+        if self._checked and status:
+            self._generic(context, t, u)
         if self._ns:
             context.SetDiscreteState(self._s_group, s0)
         if self._held:
@@ -249,6 +268,13 @@ class FusedControlStack(LeafSystem):
         own with the stack's inputs at t fixed."""
         if self._ns == self._nz:
             return self._none
+        lctx = self._law_context(context, t, z0)
+        self._law.initialize_state(lctx)
+        return self._law.virtual_state(lctx)
+
+    def _law_context(self, context, t, z0):
+        """A context of the law with the stack's inputs at t fixed (the filter's
+        estimate from its state ``z0``)."""
         law = self._law
         lctx = law.CreateDefaultContext()
         lctx.SetTime(t)
@@ -264,8 +290,7 @@ class FusedControlStack(LeafSystem):
             if self._kalman is not None:
                 est = np.asarray(self._kalman.C()) @ z0
             law.GetInputPort("derivative_estimate").FixValue(lctx, est)
-        law.initialize_state(lctx)
-        return law.virtual_state(lctx)
+        return lctx
 
 
 def add_fused_stack(builder, loaded, plant, law, info, kalman, period, limits, name):

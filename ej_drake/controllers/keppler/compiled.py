@@ -381,6 +381,26 @@ class FastKeppler:
         self.eta_dot = np.empty(n)
         self.iterations = 0
 
+    def kernel_args(self) -> tuple:
+        """The arguments of :func:`keppler_kernel` before (x, des, tau_ext, u, eta_out,
+        etad_out), for a caller that runs the kernel itself (the fused stack)."""
+        t = self.tree
+        tree = (t.idata, t.fdata, t.gravity_vector, t.work, t.sw, t.xm, t.ic, t.mm, t.lm, t.tauc)
+        return (
+            tree
+            + (self.k1, self.k3, self.d_l, self.B, self.fv, self.fc, self.wc, self.fric)
+            + (
+                self.KP,
+                self.modal,
+                self.Dc,
+                self.KDc,
+                self.xi_d,
+                self.xi_kd,
+                self.tol,
+                self.max_iter,
+            )
+        )
+
     def __call__(self, x, desired, tau_ext=None):
         """(status, u, eta, eta_dot); status != 0: use the generic path (it raises the
         descriptive error)."""

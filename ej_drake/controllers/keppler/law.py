@@ -343,6 +343,13 @@ def KepplerController_(T):
             Nms/rad), the object :func:`keppler_torque` takes."""
             return self._damping
 
+        @property
+        def compiled(self):
+            """The compiled float path (a
+            :class:`~ej_drake.controllers.keppler.compiled.FastKeppler`), or None (other
+            springs, other scalars)."""
+            return self._fast
+
         def _inputs(self, context):
             x = self._measured_port.Eval(context)
             d = self._desired_port.Eval(context)

@@ -1,0 +1,118 @@
+"""Benchmark of the fused control stack (ej_drake/scenario/fused_stack.py) against
+the modular diagram, measured in one process, ratios printed beside the figures.
+
+* ``control_step_us``: median wall time of one control period's work through Drake
+  on the 7-DoF arm under Giusti's fwd-ID/PB with the Kalman filter and sensor noise
+  (diagrams/giusti_fast_fwd_idpb.yaml): the fused stack's periodic update, against
+  the modular stack's updates of the same period (the controller's and the
+  filter's; the measured state, desired signal and estimate re-evaluated, the
+  cache invalidated by a new context time each call, as in
+  ej_drake.papers.giusti.experiment.control_step_times). Target: <= 12 us.
+* ``realtime_factor``: simulated / wall time of the 7-DoF arm under the motor PD +
+  gravity at 1 kHz on Giusti's Table IV trajectory (diagrams/centauro_arm_fast_pd.yaml,
+  ``--duration`` s, default 10) and of Giusti's sawing run (fwd-ID/PB, Kalman
+  filter, noise, 20 s; bench_giusti.py's), each on the continuous plant and the
+  discrete plant (and ``plant: compiled`` where this checkout has it), with the
+  fused and the modular stack, and the fused / modular ratio. Issue 26's targets
+  (with the compiled plant): >= 30x for the arm, >= 20x for sawing.
+* the largest deviation of the fused run's logged q from the modular one's.
+
+Each setting runs ``--repeats`` times (default 3), the median is printed (the best
+beside it). Run: python benchmarks/bench_fused.py [--duration 10] [--repeats 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from ej_drake.errors import ScenarioError
+from ej_drake.papers.giusti.setup import variant
+from ej_drake.scenario import build_scenario, load_scenario, simulate
+from ej_drake.scenario.changes import with_changes
+
+
+def step_times(stack: str, n: int = 4000) -> np.ndarray:
+    """Per-period times (s) of the control stack's updates (module docstring)."""
+    built = build_scenario(with_changes("giusti_fast_fwd_idpb", control_stack=stack))
+    ctx = built.diagram.CreateDefaultContext()
+    built.set_initial_conditions(ctx)
+    systems = [built.controller] + ([built.estimator] if built.estimator is not None else [])
+    pairs = [(s, s.GetMyContextFromRoot(ctx)) for s in systems]
+    times = np.empty(n)
+    for k in range(n):
+        ctx.SetTime(1e-6 * (k + 1))  # invalidates every time-dependent cache entry
+        t0 = time.perf_counter()
+        for system, sctx in pairs:
+            system.EvalUniquePeriodicDiscreteUpdate(sctx)
+        times[k] = time.perf_counter() - t0
+    return times[n // 10 :]
+
+
+def realtime(loaded, duration: float, repeats: int):
+    """(median, best simulated / wall time, log of the last run)."""
+    factors, log = [], None
+    for _ in range(repeats):
+        built = build_scenario(loaded, duration=duration)
+        t0 = time.perf_counter()
+        log = simulate(built, duration=duration)
+        factors.append(duration / (time.perf_counter() - t0))
+    return float(np.median(factors)), max(factors), log
+
+
+def sawing():
+    return variant(
+        load_scenario("giusti_sawing_pdfc"), "fwd_idpb", controller={"derivatives": "estimate"}
+    )
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--duration", type=float, default=10.0, help="arm run length (s)")
+    ap.add_argument("--sawing-duration", type=float, default=20.0)
+    ap.add_argument("--repeats", type=int, default=3)
+    args = ap.parse_args()
+
+    for stack in ("fused", "modular"):  # warm-up: numba caches, Drake's first build
+        simulate(
+            build_scenario(
+                with_changes("giusti_fast_fwd_idpb", control_stack=stack), duration=0.05
+            ),
+            duration=0.05,
+        )
+    fused = 1e6 * step_times("fused")
+    modular = 1e6 * step_times("modular")
+    print(
+        f"control_step_us={np.median(fused):.1f}  (p90 {np.percentile(fused, 90):.1f}; "
+        "fused stack, Giusti fwd-ID/PB + Kalman + noise, 7-DoF)  "
+        f"modular_step_us={np.median(modular):.1f}  "
+        f"(p90 {np.percentile(modular, 90):.1f}; controller + filter updates)  "
+        f"ratio modular/fused={np.median(modular) / np.median(fused):.2f}  (target <= 12 us)"
+    )
+    runs = [
+        ("arm", load_scenario("centauro_arm_fast_pd"), args.duration),
+        ("sawing", sawing(), args.sawing_duration),
+    ]
+    for label, base, duration in runs:
+        for plant in ("continuous", "discrete", "compiled"):
+            rows = {}
+            try:
+                for stack in ("fused", "modular"):
+                    loaded = with_changes(base, plant=plant, control_stack=stack)
+                    rows[stack] = realtime(loaded, duration, args.repeats)
+            except ScenarioError as err:
+                print(f"{label} plant={plant}: not available here ({str(err).splitlines()[0]})")
+                continue
+            (fm, fb, flog), (mm, mb, mlog) = rows["fused"], rows["modular"]
+            dev = float(np.max(np.abs(flog.q - mlog.q)))
+            print(
+                f"{label}_{plant}_realtime_factor fused={fm:.2f} (best {fb:.2f}) "
+                f"modular={mm:.2f} (best {mb:.2f})  ratio fused/modular={fm / mm:.2f}  "
+                f"max |q_fused - q_modular| = {dev:.1e} rad  ({duration:g} s simulated)"
+            )
+
+
+if __name__ == "__main__":
+    main()
