@@ -19,17 +19,22 @@ written here):
 5. the Saturation at the torque limits, u = min(max(u, -limit), limit);
 6. the desired signal the run logger records next (desired at ``t_out``).
 
-Arguments shared by the kernels: ``t``, ``t_out`` (s); ``x`` the plant's
-measured_state; ``noise`` the unit sample (empty: no noise) and ``stds``;
-``u_out`` (n_m, Nm), ``d_out`` (5 n_m) outputs; ``s_in`` / ``s_out`` the stack's
-internal state [z (the filter's, nz); the law's own (Giusti's virtual motors)] now
-and after the sample (``s_out`` may be ``s_in``); ``traj`` = (breaks, coefficients,
-exponents); ``kal`` the filter's six tables; ``lim`` (n_m) the limits (inf: none);
-``W`` float scratch of :func:`scratch_size`.
+Arguments of every kernel: ``t``, ``t_out`` (s); ``x`` the plant's
+measured_state; ``noise`` the unit sample (empty: no noise); ``u_out`` (n_m, Nm),
+``d_out`` (5 n_m) outputs; ``s_in`` / ``s_out`` the stack's internal state [z (the
+filter's, nz); the law's own (Giusti's virtual motors)] now and after the sample
+(``s_out`` may be ``s_in``); ``FB``, ``IB``: every constant and scratch array in
+two buffers (:func:`pack`: numba's dispatch costs about 0.1 us per array argument
+per call). Their items, by slot: the stds of the noise, the torque limits
+``lim`` (n_m; inf: none), the scratch W (:func:`scratch_size`), the desired
+signal's breaks, coefficients and exponents, the filter's six tables, the sizes
+``[S, n, D, nz]`` (:data:`COMMON` slots), then the law's own (the kernels'
+docstrings).
 """
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
 from ej_drake.controllers.baseline.compiled import motor_pd_step
@@ -38,6 +43,9 @@ from ej_drake.controllers.keppler.compiled import keppler_kernel
 from ej_drake.estimation.kalman_numba import linear_step_nb
 from ej_drake.trajectories.compiled import desired_nb
 
+#: Slots of the items every kernel shares (module docstring); the law's start here.
+COMMON = 13
+
 
 def scratch_size(n_x: int, n_m: int, nz: int) -> int:
     """Length of the kernels' scratch W: y (n_x), desired now (5 n_m), estimate
@@ -45,13 +53,55 @@ def scratch_size(n_x: int, n_m: int, nz: int) -> int:
     return n_x + 7 * n_m + nz
 
 
+def pack(items):
+    """(FB, IB) of a list of arrays: float arrays flattened into FB, integer and
+    boolean ones into IB after a header of (offset, length) per item, in order
+    (read back by :func:`fp` and :func:`ip`)."""
+    arrays = [np.ascontiguousarray(a).reshape(-1) for a in items]
+    is_float = [a.dtype.kind == "f" for a in arrays]
+    head = np.zeros(2 * len(arrays), np.int64)
+    fo, io = 0, head.size
+    for k, (a, f) in enumerate(zip(arrays, is_float)):
+        head[2 * k], head[2 * k + 1] = (fo if f else io), a.size
+        fo, io = (fo + a.size, io) if f else (fo, io + a.size)
+    FB = np.concatenate([np.zeros(0)] + [a.astype(float) for a, f in zip(arrays, is_float) if f])
+    ints = [a.astype(np.int64) for a, f in zip(arrays, is_float) if not f]
+    return FB, np.concatenate([head] + ints)
+
+
+def common_items(stds, lim, W, traj, kal, nz):
+    """The shared items in slot order (module docstring)."""
+    breaks, coeffs, E = traj
+    ab_ptr, ab_col, ab_val, c_ptr, c_col, c_val = kal
+    dims = np.array([*coeffs.shape, nz], np.int64)
+    return [stds, lim, W, breaks, coeffs, E, ab_val, c_val, dims, ab_ptr, ab_col, c_ptr, c_col]
+
+
 @njit(cache=True)
-def sense_nb(t, x, noise, stds, traj, kal, s_in, nz, W):
-    """Steps 1-3 of the module docstring into views of W: (y, desired(t), estimate,
-    z_next)."""
+def fp(FB, IB, k):
+    """Float item k (a view of FB)."""
+    o = IB[2 * k]
+    return FB[o : o + IB[2 * k + 1]]
+
+
+@njit(cache=True)
+def ip(IB, k):
+    """Integer item k (a view of IB)."""
+    o = IB[2 * k]
+    return IB[o : o + IB[2 * k + 1]]
+
+
+@njit(cache=True)
+def sense_nb(t, x, noise, FB, IB, s_in):
+    """Steps 1-3 of the module docstring: (y, desired(t), estimate, z_next) as views
+    of the scratch W."""
+    dims = ip(IB, 8)
+    nz = dims[3]
+    stds = fp(FB, IB, 0)
+    W = fp(FB, IB, 2)
     n_x = x.shape[0]
-    y = W[:n_x]
     n5 = (W.shape[0] - n_x - nz) * 5 // 7
+    y = W[:n_x]
     d = W[n_x : n_x + n5]
     est = W[n_x + n5 : n_x + n5 + 2 * n5 // 5]
     z_next = W[n_x + n5 + 2 * n5 // 5 :]
@@ -61,62 +111,85 @@ def sense_nb(t, x, noise, stds, traj, kal, s_in, nz, W):
     else:
         for i in range(n_x):
             y[i] = x[i]
-    desired_nb(traj[0], traj[1], traj[2], t, d)
+    coeffs = fp(FB, IB, 4).reshape(dims[0], dims[1], dims[2])
+    desired_nb(fp(FB, IB, 3), coeffs, fp(FB, IB, 5), t, d)
     if nz:
-        linear_step_nb(kal[0], kal[1], kal[2], kal[3], kal[4], kal[5], s_in[:nz], y, est, z_next)
+        ab_val, c_val = fp(FB, IB, 6), fp(FB, IB, 7)
+        ab_ptr, ab_col, c_ptr, c_col = ip(IB, 9), ip(IB, 10), ip(IB, 11), ip(IB, 12)
+        linear_step_nb(ab_ptr, ab_col, ab_val, c_ptr, c_col, c_val, s_in[:nz], y, est, z_next)
     else:
         est[:] = 0.0
     return y, d, est, z_next
 
 
 @njit(cache=True)
-def finish_nb(t, t_out, d, z_next, traj, lim, u_out, d_out, s_out):
+def finish_nb(t, t_out, d, z_next, FB, IB, u_out, d_out, s_out):
     """Steps 5-6: saturate ``u_out`` in place, desired at ``t_out`` (``d`` when it is
     t) into ``d_out``, the filter's next state into ``s_out``."""
+    lim = fp(FB, IB, 1)
     for j in range(u_out.shape[0]):
         u_out[j] = min(max(u_out[j], -lim[j]), lim[j])
     if t_out == t:
         d_out[:] = d
     else:
-        desired_nb(traj[0], traj[1], traj[2], t_out, d_out)
+        dims = ip(IB, 8)
+        coeffs = fp(FB, IB, 4).reshape(dims[0], dims[1], dims[2])
+        desired_nb(fp(FB, IB, 3), coeffs, fp(FB, IB, 5), t_out, d_out)
     for i in range(z_next.shape[0]):
         s_out[i] = z_next[i]
 
 
-@njit(cache=True)
-def motor_pd_fused(t, t_out, x, noise, u_out, d_out, s_in, s_out, stds, traj, kal, lim, W, nz, pd):
-    """One sample of the motor PD's stack; ``pd`` the arguments of ``motor_pd_step``
-    between (x, d) and out (MotorPdController.compiled_args)."""
-    y, d, est, z_next = sense_nb(t, x, noise, stds, traj, kal, s_in, nz, W)
-    motor_pd_step(
-        y, d, pd[0], pd[1], pd[2], pd[3], pd[4], pd[5], pd[6], pd[7], pd[8], pd[9], pd[10], u_out
-    )
-    finish_nb(t, t_out, d, z_next, traj, lim, u_out, d_out, s_out)
+def motor_pd_items(args):
+    """The motor PD's items (after :data:`COMMON`) from MotorPdController.compiled_args
+    (idata, fbuf, flayout, measured, kp, kd, ie, k1, k3, gravity, W)."""
+    idata, fbuf, flayout, measured, kp, kd, ie, k1, k3, gravity, W = args
+    return [fbuf, kp, kd, k1, k3, W, idata, flayout, measured, ie, np.array([int(gravity)])]
 
 
 @njit(cache=True)
-def giusti_fused(
-    t, t_out, x, noise, u_out, d_out, s_in, s_out, stds, traj, kal, lim, W, nz, C, tree, lam, F, out
-):
-    """One sample of a Giusti law's stack (GiustiController.compiled_step: ``C``,
-    ``F``, ``tree``, ``out``; ``lam`` = (lam_times, lam_scales)); the virtual motors
-    are s[nz:]."""
-    y, d, est, z_next = sense_nb(t, x, noise, stds, traj, kal, s_in, nz, W)
-    scale = lambda_scale_nb(lam[0], lam[1], t)
-    giusti_step(
-        C, tree[0], tree[1], tree[2], y, d, est, s_in[nz:], scale, F, out, u_out, s_out[nz:]
-    )
-    finish_nb(t, t_out, d, z_next, traj, lim, u_out, d_out, s_out)
+def motor_pd_fused(t, t_out, x, noise, u_out, d_out, s_in, s_out, FB, IB):
+    """One sample of the motor PD's stack (items: :func:`motor_pd_items`)."""
+    y, d, est, z_next = sense_nb(t, x, noise, FB, IB, s_in)
+    c = COMMON
+    fbuf, kp, kd = fp(FB, IB, c), fp(FB, IB, c + 1), fp(FB, IB, c + 2)
+    k1, k3, W = fp(FB, IB, c + 3), fp(FB, IB, c + 4), fp(FB, IB, c + 5)
+    idata = ip(IB, c + 6)
+    idata = idata.reshape(idata.shape[0] // 2, 2)
+    flayout, measured, ie, flags = ip(IB, c + 7), ip(IB, c + 8), ip(IB, c + 9), ip(IB, c + 10)
+    motor_pd_step(y, d, idata, fbuf, flayout, measured, kp, kd, ie, k1, k3, flags[0] == 1, W, u_out)
+    finish_nb(t, t_out, d, z_next, FB, IB, u_out, d_out, s_out)
+
+
+def giusti_items(c):
+    """Giusti's items (after :data:`COMMON`) from GiustiController.compiled_step()."""
+    idata, fbuf, flayout = c["tree"]
+    return [c["lam_times"], c["lam_scales"], c["F"], c["out"], fbuf, c["C"], idata, flayout]
 
 
 @njit(cache=True)
-def keppler_fused(
-    t, t_out, x, noise, u_out, d_out, s_in, s_out, stds, traj, kal, lim, W, nz, k, te, eta, etad
-):
+def giusti_fused(t, t_out, x, noise, u_out, d_out, s_in, s_out, FB, IB):
+    """One sample of a Giusti law's stack (items: :func:`giusti_items`); the virtual
+    motors are s[nz:]."""
+    y, d, est, z_next = sense_nb(t, x, noise, FB, IB, s_in)
+    c = COMMON
+    lam_t, lam_s, F = fp(FB, IB, c), fp(FB, IB, c + 1), fp(FB, IB, c + 2)
+    out, fbuf = fp(FB, IB, c + 3), fp(FB, IB, c + 4)
+    C = ip(IB, c + 5)
+    idata = ip(IB, c + 6)
+    idata = idata.reshape(idata.shape[0] // 2, 2)
+    flayout = ip(IB, c + 7)
+    nz = ip(IB, 8)[3]
+    scale = lambda_scale_nb(lam_t, lam_s, t)
+    giusti_step(C, idata, fbuf, flayout, y, d, est, s_in[nz:], scale, F, out, u_out, s_out[nz:])
+    finish_nb(t, t_out, d, z_next, FB, IB, u_out, d_out, s_out)
+
+
+@njit(cache=True)
+def keppler_fused(t, t_out, x, noise, u_out, d_out, s_in, s_out, FB, IB, k, te, eta, etad):
     """One sample of Keppler's stack; ``k`` = FastKeppler.kernel_args(), ``te`` the
     zero tau_ext and its rate (2 n), ``eta``, ``etad`` scratch (n). Returns the
     kernel's status (0 ok; else the caller runs the law's generic path)."""
-    y, d, est, z_next = sense_nb(t, x, noise, stds, traj, kal, s_in, nz, W)
+    y, d, est, z_next = sense_nb(t, x, noise, FB, IB, s_in)
     status, _ = keppler_kernel(
         k[0],
         k[1],
@@ -151,5 +224,5 @@ def keppler_fused(
         eta,
         etad,
     )
-    finish_nb(t, t_out, d, z_next, traj, lim, u_out, d_out, s_out)
+    finish_nb(t, t_out, d, z_next, FB, IB, u_out, d_out, s_out)
     return status

@@ -141,20 +141,17 @@ class FusedControlStack(LeafSystem):
         self._kal = linear_tables(kalman) if kalman is not None else empty_tables(2 * n_m)
         nz = kalman.A().shape[0] if kalman is not None else 0
         kind = _kind(law)
+        nv, extra = 0, ()
         if kind == "giusti":
             c = law.compiled_step()
             nv = 2 * c["n_virtual"] if c["sampled_virtual"] else 0
-            self._kernel = _fk.giusti_fused
-            law_args = (c["C"], c["tree"], (c["lam_times"], c["lam_scales"]), c["F"], c["out"])
+            self._kernel, items = _fk.giusti_fused, _fk.giusti_items(c)
         elif kind == "keppler":
-            nv = 0
-            self._kernel = _fk.keppler_fused
+            self._kernel, items = _fk.keppler_fused, []
             te, eta, etad = np.zeros(2 * n_m), np.zeros(n_m), np.zeros(n_m)
-            law_args = (law.compiled.kernel_args(), te, eta, etad)
+            extra = (law.compiled.kernel_args(), te, eta, etad)
         else:
-            nv = 0
-            self._kernel = _fk.motor_pd_fused
-            law_args = (law.compiled_args,)
+            self._kernel, items = _fk.motor_pd_fused, _fk.motor_pd_items(law.compiled_args)
         self._checked = kind == "keppler"  # the kernel returns a status
         self._nz, self._ns = nz, nz + nv
         self._stds = noise_stds(n_m, n_e, noise_spec) if noise_spec else np.zeros(0)
@@ -163,7 +160,8 @@ class FusedControlStack(LeafSystem):
         self._none = np.zeros(0)
         lim = self._lim = np.asarray(limits, float)
         W = np.zeros(_fk.scratch_size(n_x, n_m, nz))
-        self._args = (self._stds, self._traj, self._kal, lim, W, nz, *law_args)
+        common = _fk.common_items(self._stds, lim, W, self._traj, self._kal, nz)
+        self._args = (*_fk.pack(common + items), *extra)
         self._x_port = self.DeclareVectorInputPort("measured_state", BasicVector(n_x))
         if self._held:
             u = self.DeclareDiscreteState(n_m)
