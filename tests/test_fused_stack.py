@@ -7,18 +7,19 @@ import numpy as np
 import pytest
 
 from ej_drake.errors import ScenarioError
+from ej_drake.estimation.momentum_observer import MomentumObserverSpec
 from ej_drake.papers.giusti.setup import variant
-from ej_drake.scenario import build_scenario, load_scenario, simulate
+from ej_drake.scenario import build_scenario, load_scenario
 from ej_drake.scenario.catalog import scenarios_dir
 from ej_drake.scenario.changes import with_changes
+from ej_drake.scenario.run import advance, collect_log
 from ej_drake.trajectories import make_trajectory_source
 from ej_drake.trajectories.compiled import EXPONENTS, desired_nb, desired_tables
 
 #: Largest |fused - modular| over every logged sample (fixed before the runs).
 TOL = 1e-12
 SERIES = ("q", "v", "theta", "theta_dot", "desired", "motor_torque")
-#: Shipped scenarios with sampled control and the fused stack (all but the one with
-#: the momentum observer, which has no fused kernel yet).
+#: Shipped scenarios with sampled control: all have the fused stack.
 FUSED = [
     "centauro_arm_fast_pd",
     "centauro_arm_hold",
@@ -29,11 +30,12 @@ FUSED = [
     "hand_arm_hold",
     "hand_arm_move",
     "keppler_hold",
+    "keppler_hold_observer",
     "keppler_tracking",
     "single_joint_fsj_step",
     "single_joint_step",
 ]
-MODULAR_SAMPLED = ["keppler_hold_observer"]
+MODULAR_SAMPLED = []
 #: Fast-suite run lengths (s): 0.3, or into the motion where it starts later.
 SHORT = {"keppler_tracking": 0.8}
 
@@ -52,15 +54,20 @@ def test_every_sampled_scenario_is_listed():
 
 def _deviation(loaded, duration):
     """max |fused - modular| per logged series, and the two built scenarios."""
-    logs, builts = {}, {}
+    logs, builts, contexts = {}, {}, {}
     for stack in ("modular", "fused"):
         built = build_scenario(with_changes(loaded, control_stack=stack), duration=duration)
         assert built.stack == stack
         builts[stack] = built
-        logs[stack] = simulate(built, duration=duration)
+        _, contexts[stack], wall = advance(built, duration)
+        logs[stack] = collect_log(built, contexts[stack], wall)
     m, f = logs["modular"], logs["fused"]
     assert np.array_equal(m.t, f.t) and len(m.t) > 10
     dev = {k: float(np.max(np.abs(getattr(m, k) - getattr(f, k)), initial=0.0)) for k in SERIES}
+    if "external_torque_estimate" in builts["modular"].loggers:  # the observer's, logged
+        est = [builts[k].log_data("external_torque_estimate", contexts[k])[1] for k in builts]
+        assert est[0].shape == est[1].shape and len(est[0]) == len(m.t)
+        dev["external_torque_estimate"] = float(np.max(np.abs(est[0] - est[1])))
     return dev, builts
 
 
@@ -122,7 +129,8 @@ def test_compiled_desired_is_drakes_bit_for_bit():
 @pytest.mark.parametrize(
     "name, changes, reason",
     [
-        ("keppler_hold_observer", {}, "the momentum observer has no fused kernel yet"),
+        ("keppler_hold_observer", {"observer__torque": "sensor"}, "torque: sensor"),
+        ("hand_arm_hold", {"observer": MomentumObserverSpec()}, "with Keppler's law only"),
         ("keppler_hold", {"controller__known_external_torque": True}, "known_external_torque"),
         ("keppler_tracking_constant", {}, "control_period is 0 (continuous control)"),
         ("ott_move_3iter", {}, "control_period is 0 (continuous control)"),

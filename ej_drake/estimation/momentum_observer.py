@@ -298,6 +298,19 @@ def MomentumObserver_(T):
             """The sampling period (s); 0 = continuous."""
             return self._period
 
+        def compiled(self):
+            """The compiled path's arrays for a caller that runs its kernels itself
+            (the fused stack; momentum_observer_numba): tree (idata, fdata, g, work,
+            sw), k1, k3, d_s, K, Kf (1/s), rate_scale (K Kf / (Kf - K)); None without
+            a compiled path or with tau_J from a sensor."""
+            if self._fast is None or self._tau_port is not None:
+                return None
+            f = self._fast
+            keys = ("tree", "k1", "k3", "d_s")
+            return {k: f[k] for k in keys} | dict(
+                K=self._K, Kf=self._Kf, rate_scale=self._rate_scale
+            )
+
         def torque_source(self) -> str:
             """Where tau_J comes from: "model" or "sensor"."""
             return self._torque

@@ -426,8 +426,11 @@ def wire_scenario(
     if use_fused(loaded, controller, info, period, hook, prefix):
         estimates = controller.HasInputPort("derivative_estimate")
         kalman = _estimator(loaded, controller, plant) if estimates else None
-        stack, torque_port, desired_port = add_fused_stack(
-            builder, loaded, plant, controller, info, kalman, period, big, f"{prefix}control_stack"
+        with section(loaded, "observer"):
+            obs = make_momentum_observer(sc.observer, model, period) if sc.observer else None
+        name = f"{prefix}control_stack"
+        stack, torque_port, desired_port, estimate = add_fused_stack(
+            builder, loaded, plant, controller, info, kalman, period, big, name, obs
         )
         builder.Connect(torque_port, plant.input_port("motor_torque"))
         ports = [("state", plant.output_port("state")), ("desired", desired_port)]
@@ -435,19 +438,10 @@ def wire_scenario(
             builder, prefix, sc.log_period, ports + [("motor_torque", torque_port)]
         )
         loggers = {RUN_LOG: sink}
-        return BuiltScenario(
-            loaded,
-            None,
-            plant,
-            stack,
-            model,
-            source,
-            None,
-            None,
-            loggers,
-            log_blocks=blocks,
-            stack="fused",
-        )
+        if estimate is not None:
+            loggers["external_torque_estimate"] = _estimate_logger(builder, prefix, sc, estimate)
+        parts = (loaded, None, plant, stack, model, source, None, None, loggers)
+        return BuiltScenario(*parts, log_blocks=blocks, stack="fused")
     builder.AddNamedSystem(f"{prefix}controller", controller)
     builder.Connect(source.GetOutputPort("desired"), controller.GetInputPort("desired"))
     measured_port = plant.output_port("measured_state")
@@ -523,12 +517,7 @@ def wire_scenario(
     loggers = {RUN_LOG: sink}
     if observer is not None:
         est = observer.GetOutputPort("external_torque_estimate")
-        obs_sink = builder.AddNamedSystem(
-            f"{prefix}log_external_torque_estimate",
-            VectorLogSink(est.size(), publish_period=sc.log_period),
-        )
-        builder.Connect(est, obs_sink.get_input_port())
-        loggers["external_torque_estimate"] = obs_sink
+        loggers["external_torque_estimate"] = _estimate_logger(builder, prefix, sc, est)
 
     return BuiltScenario(
         loaded=loaded,
@@ -585,3 +574,13 @@ def _run_logger(builder, prefix, log_period, ports):
         name: slice(int(a), int(b)) for (name, _), a, b in zip(ports, offsets[:-1], offsets[1:])
     }
     return sink, blocks
+
+
+def _estimate_logger(builder, prefix, sc, port):
+    """The logger of the observer's external_torque_estimate ``port``."""
+    sink = builder.AddNamedSystem(
+        f"{prefix}log_external_torque_estimate",
+        VectorLogSink(port.size(), publish_period=sc.log_period),
+    )
+    builder.Connect(port, sink.get_input_port())
+    return sink

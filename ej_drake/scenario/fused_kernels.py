@@ -41,6 +41,7 @@ from ej_drake.controllers.baseline.compiled import motor_pd_step
 from ej_drake.controllers.giusti.compiled import giusti_step, lambda_scale_nb
 from ej_drake.controllers.keppler.compiled import keppler_kernel
 from ej_drake.estimation.kalman_numba import linear_step_nb
+from ej_drake.estimation.momentum_observer_numba import observer_terms, sampled_residual
 from ej_drake.trajectories.compiled import desired_nb
 
 #: Slots of the items every kernel shares (module docstring); the law's start here.
@@ -225,4 +226,73 @@ def keppler_fused(t, t_out, x, noise, u_out, d_out, s_in, s_out, FB, IB, k, te, 
         etad,
     )
     finish_nb(t, t_out, d, z_next, FB, IB, u_out, d_out, s_out)
+    return status
+
+
+@njit(cache=True)
+def keppler_observer_fused(
+    t, t_out, x, noise, u_out, d_out, s_in, s_out, FB, IB, k, te, eta, etad, o, r_out
+):
+    """One sample of Keppler's stack with the sampled momentum observer feeding
+    tau_ext (footnote 6): at t_k the observer's residual r_k and its rate from the
+    stored sample s[nz:] = [r; r_f; p; beta; t] (momentum_observer_numba's
+    ``observer_terms`` and ``sampled_residual``, as MomentumObserver's update), the
+    law with (r_k, rate_k), then the new sample. ``o`` = (idata, fdata, g, work, sw,
+    k1, k3, d_s, K, Kf, rate_scale, P (2, n), zero (n), r_f (n)) scratch included;
+    ``r_out`` (n) gets r_k (the logged estimate). ``s_out`` must not be ``s_in``."""
+    y, d, est, z_next = sense_nb(t, x, noise, FB, IB, s_in)
+    nz = ip(IB, 8)[3]
+    n = eta.shape[0]
+    S = s_in[nz:]
+    P, zero, rf = o[11], o[12], o[13]
+    observer_terms(o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], y, zero, False, P)
+    dt = t - S[4 * n]
+    p0, b0 = S[2 * n : 3 * n], S[3 * n : 4 * n]
+    sampled_residual(S[:n], p0, b0, P, o[8], dt, r_out)
+    sampled_residual(S[n : 2 * n], p0, b0, P, o[9], dt, rf)
+    for i in range(n):
+        te[i] = r_out[i]
+        te[n + i] = o[10][i] * (rf[i] - r_out[i])
+    status, _ = keppler_kernel(
+        k[0],
+        k[1],
+        k[2],
+        k[3],
+        k[4],
+        k[5],
+        k[6],
+        k[7],
+        k[8],
+        k[9],
+        k[10],
+        k[11],
+        k[12],
+        k[13],
+        k[14],
+        k[15],
+        k[16],
+        k[17],
+        k[18],
+        k[19],
+        k[20],
+        k[21],
+        k[22],
+        k[23],
+        k[24],
+        k[25],
+        y,
+        d,
+        te,
+        u_out,
+        eta,
+        etad,
+    )
+    finish_nb(t, t_out, d, z_next, FB, IB, u_out, d_out, s_out)
+    N = s_out[nz:]
+    for i in range(n):
+        N[i] = r_out[i]
+        N[n + i] = rf[i]
+        N[2 * n + i] = P[0, i]
+        N[3 * n + i] = P[1, i]
+    N[4 * n] = t
     return status

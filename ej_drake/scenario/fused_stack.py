@@ -77,12 +77,14 @@ def fused_unavailable(loaded, law, info, period: float, hook=None, prefix="") ->
         return f"build_scenario was given its {hook} hook"
     if prefix:
         return "batch copies (scenario.batch) are wired modular"
-    if sc.observer is not None:
-        return "the momentum observer has no fused kernel yet"
+    if sc.observer is not None and sc.observer.torque != "model":
+        return "the momentum observer with torque: sensor has no fused kernel"
     if law.HasInputPort("external_torque_known"):
         return "known_external_torque (an audit input) has no fused kernel"
     if _kind(law) is None:
         return f"the controller !{type(sc.controller).__name__} has no fused kernel"
+    if sc.observer is not None and _kind(law) != "keppler":
+        return "the momentum observer is fused with Keppler's law only"
     if desired_tables(info) is None:
         return f"the trajectory {type(sc.trajectory).__name__} has no compiled evaluation"
     if law.HasInputPort("derivative_estimate") and sc.estimator is not None:
@@ -120,19 +122,20 @@ def _kind(law):
     if isinstance(law, GiustiController_[None]):
         return "giusti"
     if isinstance(law, KepplerController) and law.compiled is not None:
-        extra_inputs = law.num_input_ports() > 2  # observer or audit-only known tau_ext
-        return None if extra_inputs else "keppler"
+        return "keppler"
     return None
 
 
 class FusedControlStack(LeafSystem):
     """The sampled control stack in one update (module docstring). Built by
-    :func:`add_fused_stack`; ``law`` is the modular controller (not in the
-    Diagram), whose compiled step and public gains it uses."""
+    :func:`add_fused_stack`; ``law`` is the modular controller and ``observer`` the
+    modular momentum observer or None (neither in the Diagram), whose compiled
+    steps and public gains it uses."""
 
-    def __init__(self, law, info, kalman, noise_spec, layout, limits, period, held):
+    def __init__(self, law, info, kalman, noise_spec, layout, limits, period, held, observer):
         LeafSystem.__init__(self)
         self._law, self._period, self._held = law, float(period), bool(held)
+        self._observer = observer
         n_m, n_e = layout.n_measured, layout.n_elastic
         n_x = 2 * (n_m + n_e)
         self._n = n_m
@@ -141,19 +144,26 @@ class FusedControlStack(LeafSystem):
         self._kal = linear_tables(kalman) if kalman is not None else empty_tables(2 * n_m)
         nz = kalman.A().shape[0] if kalman is not None else 0
         kind = _kind(law)
-        nv, extra = 0, ()
+        nv, extra, self._te = 0, (), None
         if kind == "giusti":
             c = law.compiled_step()
             nv = 2 * c["n_virtual"] if c["sampled_virtual"] else 0
             self._kernel, items = _fk.giusti_fused, _fk.giusti_items(c)
         elif kind == "keppler":
             self._kernel, items = _fk.keppler_fused, []
-            te, eta, etad = np.zeros(2 * n_m), np.zeros(n_m), np.zeros(n_m)
-            extra = (law.compiled.kernel_args(), te, eta, etad)
+            self._te, eta, etad = np.zeros(2 * n_m), np.zeros(n_m), np.zeros(n_m)
+            extra = (law.compiled.kernel_args(), self._te, eta, etad)
+            if observer is not None:  # its sample [r; r_f; p; beta; t] follows z
+                o = observer.compiled()
+                nv = 4 * n_m + 1
+                scratch = (np.zeros((2, n_m)), np.zeros(n_m), np.zeros(n_m))
+                obs = (*o["tree"], o["k1"], o["k3"], o["d_s"], o["K"], o["Kf"], o["rate_scale"])
+                self._kernel, extra = _fk.keppler_observer_fused, extra + (obs + scratch,)
         else:
             self._kernel, items = _fk.motor_pd_fused, _fk.motor_pd_items(law.compiled_args)
         self._checked = kind == "keppler"  # the kernel returns a status
         self._nz, self._ns = nz, nz + nv
+        self._nr = n_m if observer is not None else 0  # the logged estimate r
         self._stds = noise_stds(n_m, n_e, noise_spec) if noise_spec else np.zeros(0)
         self._noise = NoiseSamples(n_x, noise_spec.seed) if noise_spec else None
         self._noise_period = noise_spec.period if noise_spec else 1.0
@@ -163,21 +173,35 @@ class FusedControlStack(LeafSystem):
         common = _fk.common_items(self._stds, lim, W, self._traj, self._kal, nz)
         self._args = (*_fk.pack(common + items), *extra)
         self._x_port = self.DeclareVectorInputPort("measured_state", BasicVector(n_x))
+        # Held without an observer: the kernel runs in the update, in place. Otherwise
+        # (a discrete plant reads the torque at t_k, the logger the estimate at t_k)
+        # in the output fused_terms [u; desired; next state; r], and the update
+        # copies the next state from that output's cache.
+        self._cached = not self._held or observer is not None
         if self._held:
             u = self.DeclareDiscreteState(n_m)
             d = self.DeclareDiscreteState(5 * n_m)
-            self._s_group = self.DeclareDiscreteState(self._ns) if self._ns else None
             self.DeclareStateOutputPort("motor_torque", u)
             self.DeclareStateOutputPort("desired", d)
-            self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Update)
+        self._s_group = self.DeclareDiscreteState(self._ns) if self._ns else None
+        if self._cached:
+            size = 6 * n_m + self._ns + self._nr
+            self._terms = self.DeclareVectorOutputPort("fused_terms", size, self._CalcTerms)
+            if self._ns or self._held:
+                self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._UpdateCopy)
         else:
-            self._s_group = self.DeclareDiscreteState(self._ns) if self._ns else None
-            self._terms = self.DeclareVectorOutputPort(
-                "fused_terms", 6 * n_m + self._ns, self._CalcTerms
-            )
-            if self._ns:
-                self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._UpdateDirect)
-        self._scratch = (np.zeros(n_m), np.zeros(5 * n_m), np.zeros(self._ns))
+            self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0, self._Update)
+        self._scratch = (np.zeros(n_m), np.zeros(5 * n_m), np.zeros(self._ns), np.zeros(n_m))
+
+    @property
+    def internal_size(self) -> int:
+        """Size of the stack's internal state [filter; the law's own; observer]."""
+        return self._ns
+
+    @property
+    def observer(self):
+        """The modular momentum observer whose steps this stack runs, or None."""
+        return self._observer
 
     # -- what readers of a built scenario's controller ask ----------------------------
     @property
@@ -207,26 +231,37 @@ class FusedControlStack(LeafSystem):
         """The next sample time as Drake's periodic events compute it (k h)."""
         return (round(t / self._period) + 1) * self._period
 
+    def _call(self, context, t, t_out, u, d, s_in, s_out, r):
+        x = self._x_port.Eval(context)
+        extra = (r,) if self._nr else ()
+        status = self._kernel(t, t_out, x, self._sample(t), u, d, s_in, s_out, *self._args, *extra)
+        if self._checked and status:
+            self._generic(context, t, u)
+
     def _Update(self, context, ds):
         t = context.get_time()
         s = ds.get_mutable_vector(2).get_mutable_value() if self._ns else self._none
         u = ds.get_mutable_vector(0).get_mutable_value()
-        x = self._x_port.Eval(context)
         d = ds.get_mutable_vector(1).get_mutable_value()
-        status = self._kernel(t, self._next_time(t), x, self._sample(t), u, d, s, s, *self._args)
-        if self._checked and status:
-            self._generic(context, t, u)
+        self._call(context, t, self._next_time(t), u, d, s, s, None)
 
     def _CalcTerms(self, context, output):
         t = context.get_time()
         y = output.get_mutable_value()
-        n = self._n
-        s = context.get_discrete_state(0).get_value() if self._ns else self._none
-        x = self._x_port.Eval(context)
-        u = y[:n]
-        status = self._kernel(t, t, x, self._sample(t), u, y[n : 6 * n], s, y[6 * n :], *self._args)
-        if self._checked and status:
-            self._generic(context, t, u)
+        n, ns = self._n, self._ns
+        s = context.get_discrete_state(self._s_group).get_value() if ns else self._none
+        t_out = self._next_time(t) if self._held else t
+        u, d, s_out, r = y[:n], y[n : 6 * n], y[6 * n : 6 * n + ns], y[6 * n + ns :]
+        self._call(context, t, t_out, u, d, s, s_out, r)
+
+    def _UpdateCopy(self, context, ds):
+        y = self._terms.Eval(context)
+        n, ns = self._n, self._ns
+        if self._held:
+            ds.get_mutable_vector(0).SetFromVector(y[:n])
+            ds.get_mutable_vector(1).SetFromVector(y[n : 6 * n])
+        if ns:
+            ds.get_mutable_vector(self._s_group).SetFromVector(y[6 * n : 6 * n + ns])
 
     def _generic(self, context, t, u):
         """Where the compiled law returns a failure status (Keppler's eta iteration),
@@ -236,9 +271,6 @@ class FusedControlStack(LeafSystem):
         u[:] = np.minimum(
             np.maximum(self._law.GetOutputPort("motor_torque").Eval(lctx), -self._lim), self._lim
         )
-
-    def _UpdateDirect(self, context, ds):
-        ds.get_mutable_vector(0).SetFromVector(self._terms.Eval(context)[6 * self._n :])
 
     # -- initial conditions -----------------------------------------------------------
     def initialize_state(self, context, q0) -> None:
@@ -250,11 +282,8 @@ class FusedControlStack(LeafSystem):
         n = self._n
         z0 = kalman_initial_state(self._kalman, q0) if self._kalman is not None else self._none
         s0 = np.concatenate([z0, self._law_state(context, t, z0)])
-        u, d, s_next = self._scratch
-        y = self._x_port.Eval(context)
-        status = self._kernel(t, t, y, self._sample(t), u, d, s0, s_next, *self._args)
-        if self._checked and status:
-            self._generic(context, t, u)
+        u, d, s_next, r = self._scratch
+        self._call(context, t, t, u, d, s0, s_next, r)
         if self._ns:
             context.SetDiscreteState(self._s_group, s0)
         if self._held:
@@ -266,9 +295,21 @@ class FusedControlStack(LeafSystem):
         own with the stack's inputs at t fixed."""
         if self._ns == self._nz:
             return self._none
+        if self._observer is not None:  # its sample at rest: (0, 0, p, beta, t0)
+            octx = self._observer.CreateDefaultContext()
+            octx.SetTime(t)
+            x = self._measurement_at(context, t)
+            self._observer.GetInputPort("measured_state").FixValue(octx, x)
+            self._observer.initialize_state(octx)
+            return octx.get_discrete_state_vector().CopyToVector()
         lctx = self._law_context(context, t, z0)
         self._law.initialize_state(lctx)
         return self._law.virtual_state(lctx)
+
+    def _measurement_at(self, context, t):
+        """measured_state with the noise of time t (the modular noise adder's)."""
+        x = np.array(self._x_port.Eval(context), float)
+        return self._stds * self._sample(t) + x if self._noise is not None else x
 
     def _law_context(self, context, t, z0):
         """A context of the law with the stack's inputs at t fixed (the filter's
@@ -276,9 +317,7 @@ class FusedControlStack(LeafSystem):
         law = self._law
         lctx = law.CreateDefaultContext()
         lctx.SetTime(t)
-        x = np.array(self._x_port.Eval(context), float)
-        if self._noise is not None:
-            x = self._stds * self._sample(t) + x
+        x = self._measurement_at(context, t)
         d = np.zeros(5 * self._n)
         desired_nb(*self._traj[:2], self._traj[2], t, d)
         law.GetInputPort("measured_state").FixValue(lctx, x)
@@ -288,24 +327,36 @@ class FusedControlStack(LeafSystem):
             if self._kalman is not None:
                 est = np.asarray(self._kalman.C()) @ z0
             law.GetInputPort("derivative_estimate").FixValue(lctx, est)
+        if law.HasInputPort("external_torque_estimate"):  # the observer's, as the kernel's
+            n = self._n
+            law.GetInputPort("external_torque_estimate").FixValue(lctx, self._te[:n])
+            law.GetInputPort("external_torque_rate_estimate").FixValue(lctx, self._te[n:])
         return lctx
 
 
-def add_fused_stack(builder, loaded, plant, law, info, kalman, period, limits, name):
+def add_fused_stack(builder, loaded, plant, law, info, kalman, period, limits, name, observer):
     """Add the stack to ``builder``, its input connected to the plant's
-    measured_state, saturating at ``limits`` (n_m, Nm; None: no saturation); returns
-    (stack, motor_torque port, desired port)."""
+    measured_state, saturating at ``limits`` (n_m, Nm; None: no saturation), with the
+    momentum ``observer`` (or None); returns (stack, motor_torque port, desired port,
+    external_torque_estimate port or None)."""
     held = not plant.discrete
-    limits = np.full(plant.layout.n_measured, np.inf) if limits is None else limits
+    n = plant.layout.n_measured
+    limits = np.full(n, np.inf) if limits is None else limits
+    noise = loaded.scenario.sensor_noise
     stack = FusedControlStack(
-        law, info, kalman, loaded.scenario.sensor_noise, plant.layout, limits, period, held
+        law, info, kalman, noise, plant.layout, limits, period, held, observer
     )
     builder.AddNamedSystem(name, stack)
     builder.Connect(plant.output_port("measured_state"), stack.get_input_port(0))
-    if held:
-        return stack, stack.GetOutputPort("motor_torque"), stack.GetOutputPort("desired")
-    n = plant.layout.n_measured
-    sizes = [n, 5 * n] + ([stack._ns] if stack._ns else [])
+    if not stack.HasOutputPort("fused_terms"):
+        return stack, stack.GetOutputPort("motor_torque"), stack.GetOutputPort("desired"), None
+    ns, nr = stack.internal_size, n if observer is not None else 0
+    sizes = [n, 5 * n] + ([ns] if ns else []) + ([nr] if nr else [])
     demux = builder.AddNamedSystem(f"{name}_split", Demultiplexer(sizes))
     builder.Connect(stack.GetOutputPort("fused_terms"), demux.get_input_port())
-    return stack, demux.get_output_port(0), demux.get_output_port(1)
+    estimate = demux.get_output_port(len(sizes) - 1) if nr else None
+    if held:
+        torque, desired = stack.GetOutputPort("motor_torque"), stack.GetOutputPort("desired")
+    else:
+        torque, desired = demux.get_output_port(0), demux.get_output_port(1)
+    return stack, torque, desired, estimate
