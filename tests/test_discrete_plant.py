@@ -240,7 +240,8 @@ def test_sampled_giusti_under_a_discrete_plant_does_not_hold_its_torque():
     """Under a discrete plant (which samples the controller itself) Giusti's sampled
     controller outputs the law directly (no second hold, no extra period of delay)
     and steps its virtual motors with the same evaluation."""
-    built = build_scenario(_variant("giusti_fast_fwd_idpb", plant="discrete"))
+    modular = dict(plant="discrete", control_stack="modular")  # the controller system itself
+    built = build_scenario(_variant("giusti_fast_fwd_idpb", **modular))
     c = built.controller
     assert not c.samples_itself()
     ctx = built.diagram.CreateDefaultContext()

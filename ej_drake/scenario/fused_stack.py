@@ -77,6 +77,8 @@ def fused_unavailable(loaded, law, info, period: float, hook=None, prefix="") ->
         return f"build_scenario was given its {hook} hook"
     if prefix:
         return "batch copies (scenario.batch) are wired modular"
+    if law.HasInputPort("external_torque_estimate") and sc.observer is None:
+        return "the controller reads external_torque_estimate and there is no observer"
     if sc.observer is not None and sc.observer.torque != "model":
         return "the momentum observer with torque: sensor has no fused kernel"
     if law.HasInputPort("external_torque_known"):
