@@ -17,8 +17,8 @@ the modular diagram, measured in one process, ratios printed beside the figures.
   (with the compiled plant): >= 30x for the arm, >= 20x for sawing.
 * the largest deviation of the fused run's logged q from the modular one's.
 
-Each setting runs ``--repeats`` times (default 3), the median is printed (the best
-beside it). Run: python benchmarks/bench_fused.py [--duration 10] [--repeats 3]
+Each setting runs ``--repeats`` times (default 3), fused and modular interleaved
+(the machine's speed drifts); the medians of wall and CPU time are printed. Run: python benchmarks/bench_fused.py [--duration 10] [--repeats 3]
 """
 
 from __future__ import annotations
@@ -51,15 +51,12 @@ def step_times(stack: str, n: int = 4000) -> np.ndarray:
     return times[n // 10 :]
 
 
-def realtime(loaded, duration: float, repeats: int):
-    """(median, best simulated / wall time, log of the last run)."""
-    factors, log = [], None
-    for _ in range(repeats):
-        built = build_scenario(loaded, duration=duration)
-        t0 = time.perf_counter()
-        log = simulate(built, duration=duration)
-        factors.append(duration / (time.perf_counter() - t0))
-    return float(np.median(factors)), max(factors), log
+def realtime(loaded, duration: float):
+    """(simulated / wall time, simulated / CPU time, log) of one run."""
+    built = build_scenario(loaded, duration=duration)
+    t0, c0 = time.perf_counter(), time.process_time()
+    log = simulate(built, duration=duration)
+    return duration / (time.perf_counter() - t0), duration / (time.process_time() - c0), log
 
 
 def sawing():
@@ -97,20 +94,25 @@ def main():
     ]
     for label, base, duration in runs:
         for plant in ("continuous", "discrete", "compiled"):
-            rows = {}
+            runs = {"fused": [], "modular": []}
             try:
-                for stack in ("fused", "modular"):
-                    loaded = with_changes(base, plant=plant, control_stack=stack)
-                    rows[stack] = realtime(loaded, duration, args.repeats)
+                for _ in range(args.repeats):  # interleaved: the machine's speed drifts
+                    for stack in runs:
+                        loaded = with_changes(base, plant=plant, control_stack=stack)
+                        runs[stack].append(realtime(loaded, duration))
             except ScenarioError as err:
                 print(f"{label} plant={plant}: not available here ({str(err).splitlines()[0]})")
                 continue
-            (fm, fb, flog), (mm, mb, mlog) = rows["fused"], rows["modular"]
-            dev = float(np.max(np.abs(flog.q - mlog.q)))
+            wall = {k: float(np.median([r[0] for r in v])) for k, v in runs.items()}
+            cpu = {k: float(np.median([r[1] for r in v])) for k, v in runs.items()}
+            dev = float(np.max(np.abs(runs["fused"][-1][2].q - runs["modular"][-1][2].q)))
             print(
-                f"{label}_{plant}_realtime_factor fused={fm:.2f} (best {fb:.2f}) "
-                f"modular={mm:.2f} (best {mb:.2f})  ratio fused/modular={fm / mm:.2f}  "
-                f"max |q_fused - q_modular| = {dev:.1e} rad  ({duration:g} s simulated)"
+                f"{label}_{plant}_realtime_factor fused={wall['fused']:.2f} "
+                f"modular={wall['modular']:.2f}  ratio fused/modular="
+                f"{wall['fused'] / wall['modular']:.2f}  (CPU time: fused {cpu['fused']:.2f}, "
+                f"modular {cpu['modular']:.2f}, ratio {cpu['fused'] / cpu['modular']:.2f}; "
+                f"max |q_fused - q_modular| = {dev:.1e} rad; {duration:g} s simulated, "
+                f"median of {args.repeats})"
             )
 
 

@@ -186,11 +186,9 @@ def giusti_fused(t, t_out, x, noise, u_out, d_out, s_in, s_out, FB, IB):
 
 
 @njit(cache=True)
-def keppler_fused(t, t_out, x, noise, u_out, d_out, s_in, s_out, FB, IB, k, te, eta, etad):
-    """One sample of Keppler's stack; ``k`` = FastKeppler.kernel_args(), ``te`` the
-    zero tau_ext and its rate (2 n), ``eta``, ``etad`` scratch (n). Returns the
-    kernel's status (0 ok; else the caller runs the law's generic path)."""
-    y, d, est, z_next = sense_nb(t, x, noise, FB, IB, s_in)
+def keppler_law(k, y, d, te, u_out, eta, etad):
+    """keppler_kernel's status on measurement y, desired d and tau_ext te (2 n), with
+    ``k`` = FastKeppler.kernel_args()."""
     status, _ = keppler_kernel(
         k[0],
         k[1],
@@ -225,6 +223,16 @@ def keppler_fused(t, t_out, x, noise, u_out, d_out, s_in, s_out, FB, IB, k, te, 
         eta,
         etad,
     )
+    return status
+
+
+@njit(cache=True)
+def keppler_fused(t, t_out, x, noise, u_out, d_out, s_in, s_out, FB, IB, k, te, eta, etad):
+    """One sample of Keppler's stack; ``k`` = FastKeppler.kernel_args(), ``te`` the
+    zero tau_ext and its rate (2 n), ``eta``, ``etad`` scratch (n). Returns the
+    kernel's status (0 ok; else the caller runs the law's generic path)."""
+    y, d, est, z_next = sense_nb(t, x, noise, FB, IB, s_in)
+    status = keppler_law(k, y, d, te, u_out, eta, etad)
     finish_nb(t, t_out, d, z_next, FB, IB, u_out, d_out, s_out)
     return status
 
@@ -253,40 +261,7 @@ def keppler_observer_fused(
     for i in range(n):
         te[i] = r_out[i]
         te[n + i] = o[10][i] * (rf[i] - r_out[i])
-    status, _ = keppler_kernel(
-        k[0],
-        k[1],
-        k[2],
-        k[3],
-        k[4],
-        k[5],
-        k[6],
-        k[7],
-        k[8],
-        k[9],
-        k[10],
-        k[11],
-        k[12],
-        k[13],
-        k[14],
-        k[15],
-        k[16],
-        k[17],
-        k[18],
-        k[19],
-        k[20],
-        k[21],
-        k[22],
-        k[23],
-        k[24],
-        k[25],
-        y,
-        d,
-        te,
-        u_out,
-        eta,
-        etad,
-    )
+    status = keppler_law(k, y, d, te, u_out, eta, etad)
     finish_nb(t, t_out, d, z_next, FB, IB, u_out, d_out, s_out)
     N = s_out[nz:]
     for i in range(n):

@@ -404,35 +404,9 @@ class FastKeppler:
     def __call__(self, x, desired, tau_ext=None):
         """(status, u, eta, eta_dot); status != 0: use the generic path (it raises the
         descriptive error)."""
-        t = self.tree
         te = self._zero if tau_ext is None else np.ascontiguousarray(tau_ext, dtype=float)
         status, it = keppler_kernel(
-            t.idata,
-            t.fdata,
-            t.gravity_vector,
-            t.work,
-            t.sw,
-            t.xm,
-            t.ic,
-            t.mm,
-            t.lm,
-            t.tauc,
-            self.k1,
-            self.k3,
-            self.d_l,
-            self.B,
-            self.fv,
-            self.fc,
-            self.wc,
-            self.fric,
-            self.KP,
-            self.modal,
-            self.Dc,
-            self.KDc,
-            self.xi_d,
-            self.xi_kd,
-            self.tol,
-            self.max_iter,
+            *self.kernel_args(),
             np.ascontiguousarray(x, dtype=float),
             np.ascontiguousarray(desired, dtype=float),
             te,
