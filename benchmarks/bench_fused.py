@@ -18,7 +18,8 @@ the modular diagram, measured in one process, ratios printed beside the figures.
 * the largest deviation of the fused run's logged q from the modular one's.
 
 Each setting runs ``--repeats`` times (default 3), fused and modular interleaved
-(the machine's speed drifts); the medians of wall and CPU time are printed. Run: python benchmarks/bench_fused.py [--duration 10] [--repeats 3]
+(the machine's speed drifts); the medians of wall and CPU time are printed.
+Run: python benchmarks/bench_fused.py [--duration 10] [--repeats 3]
 """
 
 from __future__ import annotations
