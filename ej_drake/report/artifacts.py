@@ -68,14 +68,17 @@ def write_replay(
 
 def write_scenario_pictures(out: Path) -> List[dict]:
     """Draw the Diagram of every shipped scenario (built, not simulated) into
-    ``out/diagrams/<scenario>.png`` (and ``.dot``); return one entry per file."""
+    ``out/diagrams/<scenario>.png`` (and ``.dot``); return one entry per file. The
+    modular diagram (one box per part; ``control_stack: modular``), which is what a
+    picture is for: the fused stack is one box."""
     from ej_drake.scenario import build_scenario, load_scenario, scenario_files
+    from ej_drake.scenario.changes import with_changes
     from ej_drake.viz.diagram_graph import save_diagram_picture
 
     out = Path(out)
     rows = []
     for path in scenario_files():
-        loaded = load_scenario(path)
+        loaded = with_changes(load_scenario(path), control_stack="modular")
         pic = save_diagram_picture(
             build_scenario(loaded).diagram, out / "diagrams" / loaded.name, full_svg=False
         )
