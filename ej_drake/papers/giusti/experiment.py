@@ -440,7 +440,9 @@ def friction_identification() -> List[Claim]:
 def control_step_times(n: int = 2000):
     """Per-step times (s) of one sampled fwd-ID/PB control step on the 7-DoF arm
     through Drake: the controller's periodic update (the law at t_k, the held torque
-    and the virtual motors' step) evaluated in the built Table IV diagram, its cache
+    and the virtual motors' step; with the fused stack, the scenario builder's choice,
+    also the desired signal, the noise and the Kalman filter's step: the whole
+    period's control work) evaluated in the built Table IV diagram, its cache
     invalidated by changing the root context's time, so the measured state, the
     desired trajectory and the Kalman estimate are re-evaluated too."""
     from ej_drake.scenario import build_scenario
