@@ -42,13 +42,14 @@ def step_times(stack: str, n: int = 4000) -> np.ndarray:
     built.set_initial_conditions(ctx)
     systems = [built.controller] + ([built.estimator] if built.estimator is not None else [])
     pairs = [(s, s.GetMyContextFromRoot(ctx)) for s in systems]
-    times = np.empty(n)
+    times, cpu = np.empty(n), np.empty(n)
     for k in range(n):
         ctx.SetTime(1e-6 * (k + 1))  # invalidates every time-dependent cache entry
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for system, sctx in pairs:
             system.EvalUniquePeriodicDiscreteUpdate(sctx)
-        times[k] = time.perf_counter() - t0
+        times[k], cpu[k] = time.perf_counter() - t0, time.process_time() - c0
+    step_times.cpu = cpu[n // 10 :]  # CPU time of the same steps (s)
     return times[n // 10 :]
 
 
@@ -71,6 +72,7 @@ def main():
     ap.add_argument("--duration", type=float, default=10.0, help="arm run length (s)")
     ap.add_argument("--sawing-duration", type=float, default=20.0)
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--steps-only", action="store_true", help="only control_step_us")
     args = ap.parse_args()
 
     for stack in ("fused", "modular"):  # warm-up: numba caches, Drake's first build
@@ -81,14 +83,19 @@ def main():
             duration=0.05,
         )
     fused = 1e6 * step_times("fused")
+    fused_cpu = 1e6 * step_times.cpu
     modular = 1e6 * step_times("modular")
+    modular_cpu = 1e6 * step_times.cpu
     print(
         f"control_step_us={np.median(fused):.1f}  (p90 {np.percentile(fused, 90):.1f}; "
         "fused stack, Giusti fwd-ID/PB + Kalman + noise, 7-DoF)  "
         f"modular_step_us={np.median(modular):.1f}  "
         f"(p90 {np.percentile(modular, 90):.1f}; controller + filter updates)  "
-        f"ratio modular/fused={np.median(modular) / np.median(fused):.2f}  (target <= 12 us)"
+        f"ratio modular/fused={np.median(modular) / np.median(fused):.2f}  (target <= 12 us; "
+        f"CPU time: fused {np.median(fused_cpu):.1f} us, modular {np.median(modular_cpu):.1f} us)"
     )
+    if args.steps_only:
+        return
     runs = [
         ("arm", load_scenario("centauro_arm_fast_pd"), args.duration),
         ("sawing", sawing(), args.sawing_duration),
