@@ -18,6 +18,7 @@ from ej_drake.analysis.linearize import SampledLoopError, linearize_continuous, 
 from ej_drake.analysis.passivity import frequency_response, passivity
 from ej_drake.cli.main import main
 from ej_drake.scenario import build_scenario, load_scenario, scenarios_dir
+from ej_drake.scenario.changes import with_changes
 
 # m x_dd + c x_d + k x = f
 M, C_DAMP, K = 2.0, 0.6, 50.0
@@ -90,10 +91,12 @@ def test_unstable_is_not_passive_even_with_positive_real_part():
 def test_sampled_loop_is_refused_without_ending_the_process():
     loaded = load_scenario(scenarios_dir() / "single_joint_step.yaml")
     assert loaded.scenario.control_period > 0
-    built = build_scenario(loaded)  # with its ZeroOrderHold
-    ctx = built.diagram.CreateDefaultContext()
-    with pytest.raises(SampledLoopError, match="zero_order_hold"):
-        linearize_continuous(built.diagram, ctx)
+    for stack, name in (("modular", "zero_order_hold"), ("auto", "control_stack")):
+        sampled = with_changes(loaded, control_stack=stack)
+        built = build_scenario(sampled)  # with its ZeroOrderHold, or the fused stack
+        ctx = built.diagram.CreateDefaultContext()
+        with pytest.raises(SampledLoopError, match=name):
+            linearize_continuous(built.diagram, ctx)
     # Still here; the continuous version of the same loop linearizes.
     cont = build_scenario(loaded, control_period=0.0)
     ctx = cont.diagram.CreateDefaultContext()
