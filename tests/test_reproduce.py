@@ -266,7 +266,10 @@ def test_diagram_picture_without_dot_writes_the_dot_file(tmp_path, monkeypatch):
     from ej_drake.viz.diagram_graph import save_diagram_picture
 
     require_tool("dot", "apt-get install graphviz")
-    diagram = build_scenario(load_scenario(scenarios_dir() / "single_joint_step.yaml")).diagram
+    from ej_drake.scenario.changes import with_changes
+
+    loaded = load_scenario(scenarios_dir() / "single_joint_step.yaml")
+    diagram = build_scenario(with_changes(loaded, control_stack="modular")).diagram  # as drawn
     pic = save_diagram_picture(diagram, tmp_path / "with_dot")
     assert pic.png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and pic.svg.read_text().count("<svg")
     monkeypatch.setattr(shutil, "which", lambda name: None)
