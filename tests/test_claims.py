@@ -2,13 +2,19 @@
 every claim that does not is a strict xfail with its reason, so a change in either
 direction fails the suite. Each paper's experiment runs once (a session fixture; each
 paper is an xdist group of its own, so the three spread over the workers) and writes
-its figures."""
+its figures.
+
+Full length: the whole module is ``slow`` (``pytest -m slow``, run by .ci/run after
+the fast suite, and ``ej-drake reproduce``). The fast suite runs every claim's
+scenario shortened, with thresholds of its own: tests/test_claims_short.py."""
 
 import math
 import re
 
 import numpy as np
 import pytest
+
+pytestmark = pytest.mark.slow
 
 #: Claims that hold (paper -> ids).
 HOLD = {

@@ -151,11 +151,12 @@ def hold_traj():
     return Hold(positions=list(HOLD))
 
 
-def passivity_run(known: bool, observer_gain=None, dt=0.0005):
+def passivity_run(known: bool, observer_gain=None, dt=0.0005, duration: float = 2.5):
     """The passivity run: (margin, max S, max injected energy); known: the audit-only
     controller that is given tau_ext and its rate (Keppler (31)'s assumption);
     observer_gain K_O (1/s): the controller fed by a continuous momentum observer
-    (``external_torque: observer``); dt: probe period (s)."""
+    (``external_torque: observer``); dt: probe period (s); duration: simulated time (s;
+    the claims' 2.5 s, the whole tracking run; tests/test_claims_short.py runs less)."""
     from ej_drake.controllers.keppler import KepplerController
 
     rng = np.random.default_rng(0)
@@ -213,7 +214,7 @@ def passivity_run(known: bool, observer_gain=None, dt=0.0005):
         S, diss = storage_along_plant(p, terms, KD)
         return S, float(terms.q_tilde_dot @ tau), diss
 
-    _, P, _ = run_with_probe(b, 2.5, dt, probe)
+    _, P, _ = run_with_probe(b, duration, dt, probe)
     P = np.array(P)
 
     def cum(w):
