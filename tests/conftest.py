@@ -21,30 +21,46 @@ def require_tool(name: str, install: str) -> str:
 
 
 #: Scheduling hint for pytest-xdist (``--dist loadgroup``): the groups that take
-#: longest, longest first (measured with ``--durations``; in seconds of one worker on
-#: a quiet 2-core machine, roughly). xdist hands out groups in collection order, so
-#: the long ones start first and the short files fill in behind them and the two
-#: workers finish together. The order changes when a test runs, never what it checks.
+#: longest, longest first (measured with ``--durations``, summed per group; the
+#: seconds are of a loaded shared 2-core machine, about 5x a quiet one's, and only
+#: their order matters). xdist hands out groups in collection order, so the long
+#: ones start first and the short files fill in behind them and the two workers
+#: finish together. The order changes when a test runs, never what it checks. The
+#: papers' full-length claims (tests/test_claims.py, groups ``claims_<paper>``) are
+#: ``-m slow``; the fast suite runs tests/test_claims_short.py.
 LONGEST_FIRST = [
-    "claims_ott",  # ~90 s: tests/test_claims.py, Ott's experiment
-    "claims_keppler",  # ~80 s
+    "claims_short_ott",  # ~190 s: tests/test_claims_short.py, Ott's shortened runs
+    "test_hardware_lcm.py",  # ~250 s: two-process LCM runs (the hand_arm fixture's)
+    "test_hardware_lcm.py:rest",  # ~130 s: the other two-process runs (SPLIT below)
+    "test_interrupts.py",  # ~160 s
+    "test_tutorials.py",  # ~155 s
+    "test_live_meshcat.py",  # ~145 s
+    "test_log_memory.py",  # ~135 s
+    "claims_short_giusti",  # ~130 s
+    "test_cli.py",  # ~115 s
+    "claims_short_keppler",  # ~100 s
     "test_bad_input.py",  # ~100 s of CLI subprocesses, two at a time
-    "claims_giusti",  # ~45 s (plus the numba compile of Giusti's kernels)
-    "test_giusti.py",
-    "test_discrete_plant.py",
-    "test_interrupts.py",
-    "test_sweep.py",
+    "test_reproduce.py",
     "test_replay_browser.py",
     "test_plant.py",
-    "test_log_memory.py",
-    "test_tutorials.py",
+    "test_sweep.py",
+    "claims_short_keppler_b",  # ~85 s
     "test_plugins.py",
+    "claims_short_giusti_b",  # ~70 s
     "test_meshcat_threads.py",
-    "test_dynamics_derivatives.py",
+    "test_analysis.py",
+    "test_matplotlib_backend.py",
     "test_docs.py",
+    "test_giusti.py",
+    "test_discrete_plant.py",
+    "test_dynamics_derivatives.py",
     "test_ott.py",
-    "test_reproduce.py",
 ]
+
+#: Files split into two groups (file -> a module fixture): the tests that use the
+#: fixture stay in the file's group (it is computed once), the others form the
+#: group ``<file>:rest``, which the other worker can run at the same time.
+SPLIT = {"test_hardware_lcm.py": "hand_arm"}
 
 
 def _group(item) -> str:
@@ -56,12 +72,17 @@ def _group(item) -> str:
 
 def pytest_collection_modifyitems(config, items):
     """Every test gets an xdist group: its file's name unless it names one (tests/
-    test_claims.py puts each paper in its own), so ``--dist loadgroup`` keeps a file
-    on one worker as ``--dist loadfile`` did (a module fixture is computed once) while
-    the three papers' runs go to both workers. Then the longest groups go first."""
+    test_claims.py and test_claims_short.py put each paper in its own) or SPLIT
+    splits the file, so ``--dist loadgroup`` keeps a file on one worker as ``--dist
+    loadfile`` did (a module fixture is computed once) while the papers' runs go to
+    both workers. Then the longest groups go first."""
     rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
-            item.add_marker(pytest.mark.xdist_group(item.path.name))
+            name = item.path.name
+            fixture = SPLIT.get(name)
+            if fixture is not None and fixture not in getattr(item, "fixturenames", ()):
+                name += ":rest"
+            item.add_marker(pytest.mark.xdist_group(name))
     # A stable sort: within a group (a file) the tests keep their order.
     items.sort(key=lambda item: rank.get(_group(item), len(rank)))

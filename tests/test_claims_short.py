@@ -10,8 +10,8 @@ length (an identity, a passivity inequality, an ordering) the threshold is the
 claim's own. A shortened run is never a replacement of a full one: the full one is
 still in ``-m slow``.
 
-Which mutation of the code each test catches (and that the full-length claim
-caught too) is listed in docs/testing.md.
+Which mutations of the code these tests catch, as the full-length claims do: the
+table at the end of this file.
 
 Claims not shortened (their scenario runs at full length here too, it is cheap):
 keppler.torque_limit (the peak torque may fall in any of the tracking run's
@@ -29,8 +29,9 @@ import pytest
 
 
 def _group(paper):
-    """One xdist group per paper (tests/conftest.py): a paper's module fixtures are
-    computed once, on one worker, and the papers spread over the workers."""
+    """One xdist group per paper (tests/conftest.py; Keppler's and Giusti's in two
+    each, sharing no fixture across them): a module fixture is computed once, on the one worker
+    that runs its group, and the groups spread over the workers."""
     return pytest.mark.xdist_group(f"claims_short_{paper}")
 
 
@@ -280,7 +281,7 @@ def test_keppler_impact_vs_pd_short(keppler_impacts):
     assert sp >= 2 * sk
 
 
-@_group("keppler")
+@_group("keppler_b")
 def test_keppler_rigid_limit_short():
     """keppler.rigid_limit: max |u - u_PD+| / max |u_PD+| decreases over stiffness
     x10, x100, x1000 (the claim's check; x1 is only in its note: left out), along
@@ -306,7 +307,7 @@ def test_keppler_rigid_limit_short():
     assert rel[0] > rel[1] > rel[2], rel
 
 
-@_group("keppler")
+@_group("keppler_b")
 def test_keppler_passivity_observer_short():
     """keppler.passivity_observer: with the observer's estimate (K_O = 100, the
     claim's gain; the other gains are only in its details) the margin is <= 1e-2
@@ -319,7 +320,7 @@ def test_keppler_passivity_observer_short():
     assert margin <= 1e-2
 
 
-@_group("keppler")
+@_group("keppler_b")
 def test_keppler_collision_detected_short(monkeypatch):
     """keppler.collision_detected: at K_O = 100 (the claim's gain alone) the 5-sigma
     threshold detects the impact within 10 ms of the first contact, no false alarm
@@ -430,7 +431,7 @@ def giusti_payload():
     return res
 
 
-@_group("giusti")
+@_group("giusti_b")
 def test_giusti_payload_bounded_short(giusti_payload):
     """giusti.payload_bounded: with 2 and 4 kg, ID/PB and fwd-ID/PB keep max |e| <=
     0.1 rad and the last quarter's max <= 1.5 x the third quarter's + 1 mrad (the
@@ -442,7 +443,7 @@ def test_giusti_payload_bounded_short(giusti_payload):
         assert q2 <= 1.5 * q1 + 1e-3, key
 
 
-@_group("giusti")
+@_group("giusti_b")
 def test_giusti_id_vs_idpb_mismatch_short(giusti_payload):
     """giusti.id_vs_idpb_mismatch: with 4 kg classical ID's max |e| exceeds ID/PB's
     (the claim's ratio > 1), over the first 11 s."""
@@ -473,7 +474,7 @@ def giusti_sawing():
     return pp
 
 
-@_group("giusti")
+@_group("giusti_b")
 def test_giusti_sawing_pd_degrades_short(giusti_sawing):
     """giusti.sawing_pd_degrades: PDFC's peak-to-peak at 25 % Lambda >= 1.3 x at
     100 % (the claim's), phases of 3 s instead of 7."""
@@ -481,7 +482,7 @@ def test_giusti_sawing_pd_degrades_short(giusti_sawing):
     assert pd[2] >= 1.3 * pd[0], pd
 
 
-@_group("giusti")
+@_group("giusti_b")
 @pytest.mark.xfail(
     strict=True,
     reason="giusti.sawing_fwd_robust does not hold (tests/test_claims.py FAIL): "
