@@ -27,6 +27,10 @@ import math
 import numpy as np
 import pytest
 
+#: As tests/test_claims.py: a paper's module fixture runs several simulations, about
+#: 30 s of one core; the default 300 s limit was hit on a loaded shared machine.
+pytestmark = pytest.mark.timeout(900)
+
 
 def _group(paper):
     """One xdist group per paper (tests/conftest.py; Keppler's and Giusti's in two
