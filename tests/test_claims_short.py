@@ -523,3 +523,48 @@ def test_giusti_control_step_runs():
     times = control_step_times(200)
     assert len(times) == 180
     assert np.all(np.isfinite(times)) and np.all(times > 0)
+
+
+# -- Mutations tried (Dec 2026, each applied to a copy of the package, then the
+# paper's tests here and its full-length claims in tests/test_claims.py -m slow run;
+# the copy was thrown away). "caught" lists the tests that failed. A timeout is
+# named as such (the machine was shared and loaded, 7-13 on 2 cores).
+#
+# M1 controllers/keppler_fast.py, the compiled law: the motor-side damping's sign
+#    flipped (pd = -(K_D eta_dot) + K_P eta).
+#    full: all 8 holding Keppler claims fail (EtaSolveError, SimulationDiverged).
+#    short: caught, all 8: torque_limit, impact_settling, impact_vs_pd,
+#    collision_detected (EtaSolveError), lyapunov (SimulationDiverged),
+#    desired_dynamics, rigid_limit, passivity_observer (timeouts at the then 300 s:
+#    the diverging loop crawls).
+# M2 controllers/keppler_eta.py, the eta transform (7): eta = q~ + 1.001 psi^-1(.).
+#    full: keppler.lyapunov fails (rate error 9.86e-4 > 1e-4); desired_dynamics
+#    holds (5.2e-10 run on its own; it timed out in the loaded suite run).
+#    short: caught by test_keppler_lyapunov_short (9.86e-4 > 1e-4).
+# M3 dynamics/rnea_numba.py, NE*: one of the two half gyroscopic terms dropped
+#    (0.5 w x* (I v), x != qd only). A first run (full and short: not caught) was
+#    void: the copy kept the numba caches of the callers (giusti_numba.py,
+#    keppler_fast.py), and numba does not invalidate a cached kernel when a callee
+#    in another file changes, so they ran the unmutated NE*. Re-run with an empty
+#    NUMBA_CACHE_DIR: see M9.
+# M4 estimation/kalman.py, the kinematic Kalman filter's process noise zeroed
+#    (W = 0).
+#    full: all 7 holding Giusti claims fail, through the continuous counterpart of
+#    the loops (the claims' details): "ContinuousAlgebraicRiccatiEquation fails".
+#    short: not caught by this file (the sampled runs use the discrete filter and
+#    hold); caught in the fast suite by tests/test_giusti.py (see the report).
+# M5 plant/joint_side_numba.py, plant/transmission.py, plant/joint_side.py: the
+#    spring damping d_s dropped from the transmitted torque.
+#    full: not caught (exact_convergence uses the plant without spring damping;
+#    4.8e-8 rad). short: not caught.
+# M6 controllers/ott.py: one iteration of Ott (9) less (2 instead of 3, 4 for 5).
+#    full: not caught (all 7 Ott claims hold). short: not caught.
+# M7 controllers/ott.py: the sign of the task damping D_d flipped in Ott (13).
+#    short: caught, all 7 (SimulationDiverged).
+# M8 controllers/ott.py: the base estimate x_b-bar scaled by 0.9.
+#    full: position_accuracy, reference_error, stiffness, estimate_tracks_base fail.
+#    short: the same four fail; iterations, passivity, asymptotic_stability hold in
+#    both.
+# M9 dynamics/rnea_numba.py, NE*: the gyroscopic term v x* (I v) dropped (every
+#    NE*/EJNEA pass), run with an empty NUMBA_CACHE_DIR: see the report of branch
+#    suite-time (pending when this was written).
