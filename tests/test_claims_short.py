@@ -542,11 +542,11 @@ def test_giusti_control_step_runs():
 #    holds (5.2e-10 run on its own; it timed out in the loaded suite run).
 #    short: caught by test_keppler_lyapunov_short (9.86e-4 > 1e-4).
 # M3 dynamics/rnea_numba.py, NE*: one of the two half gyroscopic terms dropped
-#    (0.5 w x* (I v), x != qd only). A first run (full and short: not caught) was
-#    void: the copy kept the numba caches of the callers (giusti_numba.py,
-#    keppler_fast.py), and numba does not invalidate a cached kernel when a callee
-#    in another file changes, so they ran the unmutated NE*. Re-run with an empty
-#    NUMBA_CACHE_DIR: see M9.
+#    (0.5 w x* (I v), x != qd only), run with an empty NUMBA_CACHE_DIR (a first run
+#    with the copied caches was void: numba does not invalidate a cached kernel,
+#    e.g. giusti_numba.py's, when a callee in another file changes).
+#    full: not caught (exact_convergence 9.1e-8 rad instead of 4.8e-8, under 1e-5;
+#    the other claims were not rerun). short: not caught (exact_convergence holds).
 # M4 estimation/kalman.py, the kinematic Kalman filter's process noise zeroed
 #    (W = 0).
 #    full: all 7 holding Giusti claims fail, through the continuous counterpart of
@@ -566,5 +566,6 @@ def test_giusti_control_step_runs():
 #    short: the same four fail; iterations, passivity, asymptotic_stability hold in
 #    both.
 # M9 dynamics/rnea_numba.py, NE*: the gyroscopic term v x* (I v) dropped (every
-#    NE*/EJNEA pass), run with an empty NUMBA_CACHE_DIR: see the report of branch
-#    suite-time (pending when this was written).
+#    NE*/EJNEA pass), empty NUMBA_CACHE_DIR.
+#    full: giusti.exact_convergence fails (3.8e-2 rad > 1e-5).
+#    short: caught by test_giusti_exact_convergence_short (ID/PB over 1e-5).
