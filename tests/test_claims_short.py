@@ -552,7 +552,9 @@ def test_giusti_control_step_runs():
 #    full: all 7 holding Giusti claims fail, through the continuous counterpart of
 #    the loops (the claims' details): "ContinuousAlgebraicRiccatiEquation fails".
 #    short: not caught by this file (the sampled runs use the discrete filter and
-#    hold); caught in the fast suite by tests/test_giusti.py (see the report).
+#    hold); caught in the fast suite by tests/test_giusti.py's
+#    test_shipped_fast_fwd_idpb_loop_is_hurwitz_sliding and test_readings_diagnostic
+#    (the same Riccati error).
 # M5 plant/joint_side_numba.py, plant/transmission.py, plant/joint_side.py: the
 #    spring damping d_s dropped from the transmitted torque.
 #    full: not caught (exact_convergence uses the plant without spring damping;
