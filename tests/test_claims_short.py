@@ -562,7 +562,8 @@ def test_giusti_control_step_runs():
 # M6 controllers/ott.py: one iteration of Ott (9) less (2 instead of 3, 4 for 5).
 #    full: not caught (all 7 Ott claims hold). short: not caught.
 # M7 controllers/ott.py: the sign of the task damping D_d flipped in Ott (13).
-#    short: caught, all 7 (SimulationDiverged).
+#    full: all 7 Ott claims fail (and both summary tests). short: caught, all 7
+#    (SimulationDiverged).
 # M8 controllers/ott.py: the base estimate x_b-bar scaled by 0.9.
 #    full: position_accuracy, reference_error, stiffness, estimate_tracks_base fail.
 #    short: the same four fail; iterations, passivity, asymptotic_stability hold in
