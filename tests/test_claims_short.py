@@ -189,7 +189,7 @@ KEPPLER_IMPACT_T = 1.5
 def test_keppler_desired_dynamics_short():
     """keppler.desired_dynamics: the link dynamics are (6) (an identity: the
     claim's 1e-6 relative residual), over 1.2 s probed every 10 ms."""
-    from ej_drake.analysis.keppler_audit import residual_link
+    from ej_drake.analysis.keppler_residuals import residual_link
     from ej_drake.papers.keppler.setup import run_with_probe
     from ej_drake.scenario.builder import build_scenario
     from ej_drake.scenario.changes import with_changes
@@ -530,14 +530,14 @@ def test_giusti_control_step_runs():
 # the copy was thrown away). "caught" lists the tests that failed. A timeout is
 # named as such (the machine was shared and loaded, 7-13 on 2 cores).
 #
-# M1 controllers/keppler_fast.py, the compiled law: the motor-side damping's sign
+# M1 controllers/keppler/compiled.py, the compiled law: the motor-side damping's sign
 #    flipped (pd = -(K_D eta_dot) + K_P eta).
 #    full: all 8 holding Keppler claims fail (EtaSolveError, SimulationDiverged).
 #    short: caught, all 8: torque_limit, impact_settling, impact_vs_pd,
 #    collision_detected (EtaSolveError), lyapunov (SimulationDiverged),
 #    desired_dynamics, rigid_limit, passivity_observer (timeouts at the then 300 s:
 #    the diverging loop crawls).
-# M2 controllers/keppler_eta.py, the eta transform (7): eta = q~ + 1.001 psi^-1(.).
+# M2 controllers/keppler/eta.py, the eta transform (7): eta = q~ + 1.001 psi^-1(.).
 #    full: keppler.lyapunov fails (rate error 9.86e-4 > 1e-4); desired_dynamics
 #    holds (5.2e-10 run on its own; it timed out in the loaded suite run).
 #    short: caught by test_keppler_lyapunov_short (9.86e-4 > 1e-4).
@@ -555,16 +555,16 @@ def test_giusti_control_step_runs():
 #    hold); caught in the fast suite by tests/test_giusti.py's
 #    test_shipped_fast_fwd_idpb_loop_is_hurwitz_sliding and test_readings_diagnostic
 #    (the same Riccati error).
-# M5 plant/joint_side_numba.py, plant/transmission.py, plant/joint_side.py: the
+# M5 plant/motor_side_compiled.py, plant/transmission.py, plant/motor_side.py: the
 #    spring damping d_s dropped from the transmitted torque.
 #    full: not caught (exact_convergence uses the plant without spring damping;
 #    4.8e-8 rad). short: not caught.
-# M6 controllers/ott.py: one iteration of Ott (9) less (2 instead of 3, 4 for 5).
+# M6 controllers/ott/: one iteration of Ott (9) less (2 instead of 3, 4 for 5).
 #    full: not caught (all 7 Ott claims hold). short: not caught.
-# M7 controllers/ott.py: the sign of the task damping D_d flipped in Ott (13).
+# M7 controllers/ott/: the sign of the task damping D_d flipped in Ott (13).
 #    full: all 7 Ott claims fail (and both summary tests). short: caught, all 7
 #    (SimulationDiverged).
-# M8 controllers/ott.py: the base estimate x_b-bar scaled by 0.9.
+# M8 controllers/ott/: the base estimate x_b-bar scaled by 0.9.
 #    full: position_accuracy, reference_error, stiffness, estimate_tracks_base fail.
 #    short: the same four fail; iterations, passivity, asymptotic_stability hold in
 #    both.
