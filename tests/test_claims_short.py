@@ -54,45 +54,39 @@ def ott_short():
     claim's details: left out), the passivity run for OTT_PASSIVITY_T s, and the
     exact closed-loop rest point (Newton) and linearization of each run."""
     from ej_drake.papers.ott.experiment import (
-        EE_TORQUE,
         MOVES,
         TORQUES,
-        _add_ee_torque,
-        _add_trajectory_torque,
         _simulate,
-        ee_torque_map,
+        _tau_ext,
+        ee_torque,
         exact_equilibrium,
-        random_torque_trajectory,
+        random_torque,
         storage_function,
     )
     from ej_drake.scenario.changes import with_changes
-    from ej_drake.trajectories.filters import second_order_step_response
 
     moves = {k: _simulate(f"move/{k}", with_changes(n, duration=OTT_T)) for k, n in MOVES.items()}
     torques = {}
     for k in ("3iter", "5iter"):
         m = moves[k]
         q_final = list(map(float, m.log.q[-1, m.log.measured]))
-        loaded = with_changes(TORQUES[k], initial_offset=q_final, duration=OTT_T)
-        tau_map = ee_torque_map(m.built.controller)
-
-        def tau_fn(t, tau_map=tau_map):
-            return EE_TORQUE * float(second_order_step_response(t)[0]) * tau_map
-
-        torques[k] = _simulate(
-            f"torque/{k}", loaded, extra=_add_ee_torque(EE_TORQUE), tau_ext=tau_fn
+        loaded = with_changes(
+            TORQUES[k],
+            initial_offset=q_final,
+            duration=OTT_T,
+            external_torque=ee_torque(m.built.controller),
         )
+        torques[k] = _simulate(f"torque/{k}", loaded, tau_ext=_tau_ext(loaded))
     m5 = moves["5iter"]
     q5 = list(map(float, m5.log.q[-1, m5.log.measured]))
-    pp = random_torque_trajectory(m5.built.plant.layout.n, OTT_PASSIVITY_T)
-    pas = _simulate(
-        "passivity/5iter",
-        with_changes(
-            "ott_torque_5iter", initial_offset=q5, duration=OTT_PASSIVITY_T, log_period=0.002
-        ),
-        extra=_add_trajectory_torque(pp),
-        tau_ext=lambda t: pp.value(t).ravel(),
+    pas_loaded = with_changes(
+        "ott_torque_5iter",
+        initial_offset=q5,
+        duration=OTT_PASSIVITY_T,
+        log_period=0.002,
+        external_torque=random_torque(m5.built.plant.layout.n),
     )
+    pas = _simulate("passivity/5iter", pas_loaded, tau_ext=_tau_ext(pas_loaded))
     eq = {f"move/{k}": exact_equilibrium(r) for k, r in moves.items()}
     eq.update({f"torque/{k}": exact_equilibrium(r) for k, r in torques.items()})
     return {"moves": moves, "torques": torques, "S": storage_function(pas), "eq": eq}
