@@ -82,64 +82,24 @@ def _spatial_inertia(fd, i, I6):
 
 @njit(cache=True)
 def _add_congruence(X, I6, T, out):
-    """out += X^T I6 X (6x6): the spatial inertia I6 = [[Ibar, [h]x], [[h]x^T, m 1]]
-    of a node (about its origin, in its frame) expressed in its parent's frame about
-    the parent's origin, for the motion transform X = [[E, 0], [-E [r]x, E]] parent
-    -> node (:func:`_node_xform`). In closed form (the rigid-body inertia moved to
-    another origin and frame, Featherstone, Rigid Body Dynamics Algorithms, Ch. 2;
-    for a point mass at c it is -m [r + R c]x^2), with R = E^T, g = R h:
-
-        m' = m,  h' = g + m r,
-        Ibar' = R Ibar R^T - [r]x [g]x - [g]x [r]x - m [r]x [r]x,
-
-    about 80 multiplications instead of the 432 of the two 6x6 products (the
-    composite inertias of the CRBA). T: 6x6 scratch (its upper-left block holds
-    Ibar E)."""
-    # r from the lower-left block: [r]x = -E^T X[3:6, 0:3]
-    r0 = -(X[0, 2] * X[3, 1] + X[1, 2] * X[4, 1] + X[2, 2] * X[5, 1])
-    r1 = -(X[0, 0] * X[3, 2] + X[1, 0] * X[4, 2] + X[2, 0] * X[5, 2])
-    r2 = -(X[0, 1] * X[3, 0] + X[1, 1] * X[4, 0] + X[2, 1] * X[5, 0])
-    m = I6[3, 3]
-    hx, hy, hz = I6[2, 4], I6[0, 5], I6[1, 3]
-    # g = E^T h
-    g0 = X[0, 0] * hx + X[1, 0] * hy + X[2, 0] * hz
-    g1 = X[0, 1] * hx + X[1, 1] * hy + X[2, 1] * hz
-    g2 = X[0, 2] * hx + X[1, 2] * hy + X[2, 2] * hz
-    # A = Ibar E, then E^T A (symmetric: the upper triangle)
-    A = T
-    for a in range(3):
-        for b in range(3):
-            A[a, b] = I6[a, 0] * X[0, b] + I6[a, 1] * X[1, b] + I6[a, 2] * X[2, b]
-    rr = r0 * r0 + r1 * r1 + r2 * r2
-    rg = r0 * g0 + r1 * g1 + r2 * g2
-    r = (r0, r1, r2)
-    g = (g0, g1, g2)
-    for a in range(3):
-        for b in range(a, 3):
-            v = X[0, a] * A[0, b] + X[1, a] * A[1, b] + X[2, a] * A[2, b]
-            # -([r]x [g]x + [g]x [r]x) = -(g r^T + r g^T) + 2 (r.g) 1;  -m [r]x[r]x
-            v -= r[a] * g[b] + g[a] * r[b] + m * r[a] * r[b]
-            if a == b:
-                v += 2.0 * rg + m * rr
-            out[a, b] += v
-            if a != b:
-                out[b, a] += v
-    hpx, hpy, hpz = g0 + m * r0, g1 + m * r1, g2 + m * r2
-    out[0, 4] -= hpz
-    out[4, 0] -= hpz
-    out[0, 5] += hpy
-    out[5, 0] += hpy
-    out[1, 3] += hpz
-    out[3, 1] += hpz
-    out[1, 5] -= hpx
-    out[5, 1] -= hpx
-    out[2, 3] -= hpy
-    out[3, 2] -= hpy
-    out[2, 4] += hpx
-    out[4, 2] += hpx
-    out[3, 3] += m
-    out[4, 4] += m
-    out[5, 5] += m
+    """out += X^T I6 X (6x6), T scratch. (A closed form, m' = m, h' = E^T h + m r,
+    Ibar' = E^T Ibar E - [r]x[g]x - [g]x[r]x - m [r]x[r]x, takes about 80
+    multiplications instead of 432 (forward dynamics of the 7-DoF arm 3.4 -> 2.5 us)
+    but rounds differently, which moved the claim giusti.exact_convergence from
+    4.798e-8 to 6.276e-8 rad (the error-controlled integrator's floor); the
+    claims' values are kept, so the two 6x6 products stay.)"""
+    for a in range(6):
+        for b in range(6):
+            acc = 0.0
+            for c in range(6):
+                acc += I6[a, c] * X[c, b]
+            T[a, b] = acc
+    for a in range(6):
+        for b in range(6):
+            acc = 0.0
+            for c in range(6):
+                acc += X[c, a] * T[c, b]
+            out[a, b] += acc
 
 
 @njit(cache=True)
