@@ -251,7 +251,8 @@ def test_keppler_passivity_short():
 def keppler_impacts():
     """Settling time and impact time of Keppler's controller and the motor PD under
     the pendulum, KEPPLER_IMPACT_T s each."""
-    from ej_drake.papers.keppler.experiment import _impact_run, impact_settling
+    from ej_drake.analysis.contact import impact_settling
+    from ej_drake.papers.keppler.experiment import _impact_run
 
     out = {}
     for name in ("keppler_hold", "hand_arm_hold"):

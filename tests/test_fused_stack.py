@@ -31,13 +31,14 @@ FUSED = [
     "hand_arm_move",
     "keppler_hold",
     "keppler_hold_observer",
+    "keppler_impact",
     "keppler_tracking",
     "single_joint_fsj_step",
     "single_joint_step",
 ]
 MODULAR_SAMPLED = []
 #: Fast-suite run lengths (s): 0.3, or into the motion where it starts later.
-SHORT = {"keppler_tracking": 0.8}
+SHORT = {"keppler_tracking": 0.8, "keppler_impact": 0.8}  # the impact: at 0.556 s
 
 
 def _sampled_shipped():

@@ -203,8 +203,14 @@ def run_papers_parallel(names, out: Path, overall: Overall, jobs: int) -> list:
     ctx = multiprocessing.get_context("spawn")
     q = ctx.Queue()
     infos = {}
+    # One process per paper (max_tasks_per_child=1): a worker that finished its
+    # paper never takes another (under load one worker could otherwise run both).
     pool = ProcessPoolExecutor(
-        max_workers=jobs, mp_context=ctx, initializer=_init_worker, initargs=(q,)
+        max_workers=jobs,
+        mp_context=ctx,
+        initializer=_init_worker,
+        initargs=(q,),
+        max_tasks_per_child=1,
     )
     try:
         with children_ignore_sigint():  # the pool starts its processes on submit

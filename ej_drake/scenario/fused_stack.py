@@ -73,6 +73,8 @@ def fused_unavailable(loaded, law, info, period: float, hook=None, prefix="") ->
     sc = loaded.scenario
     if period <= 0:
         return "control_period is 0 (continuous control); the fused stack samples"
+    if any(p.quantity == "storage" for p in sc.probes):
+        return "a storage probe reads the modular controller's ports (probes: storage)"
     if hook in ("controller", "plant_stand_in"):
         return f"build_scenario was given its {hook} hook"
     if prefix:
