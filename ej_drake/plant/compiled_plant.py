@@ -83,9 +83,30 @@ class CompiledPlantSystem(LeafSystem):
     vector [z; tau_e(z)] with z = [q; v; theta; theta_dot] (2n + 2n_e) and the
     spring torques tau_e (n_e) at z (one group: each group costs the update a
     Python accessor call). One periodic update every ``time_step`` s advances z by
-    ``substeps`` RK3 steps of ``time_step / substeps``."""
+    ``substeps`` RK3 steps of ``time_step / substeps``.
 
-    def __init__(self, tree, config: MotorSideConfig, time_step: float, substeps: int = 1):
+    With a ``controller`` (the closed loop, :func:`make_compiled_elastic_plant`) the
+    sampled controller runs inside the same update, so a control period is ONE
+    Python call: the state vector is [z; tau_e; y; s], y = [u; desired; r] the
+    controller's sample at the current t_k (u the torque held over [t_k, t_{k+1}),
+    n_m first) and s its internal state for the next sample; the update advances z
+    with u, then samples the controller at t_{k+1} from the new z (its
+    ``closed_loop_step(t, measured_state, y_out, s_in, s_out)``, sizes
+    ``terms_size`` and ``internal_size``;
+    :class:`~ej_drake.scenario.fused_stack.FusedControlStack` is one). There is
+    no ``motor_torque`` input then. This is the run of the same controller in the
+    "direct" timing of a discrete plant (the plant reads u_k = the controller's
+    output at z_k), to rounding."""
+
+    def __init__(
+        self,
+        tree,
+        config: MotorSideConfig,
+        time_step: float,
+        substeps: int = 1,
+        controller=None,
+        selection=None,
+    ):
         super().__init__()
         self._cfg = c = config
         self._tree = tree
@@ -93,10 +114,14 @@ class CompiledPlantSystem(LeafSystem):
         self._h = float(time_step) / int(substeps)
         self._substeps = int(substeps)
         self._time_step = float(time_step)
-        self._u_port = self.DeclareVectorInputPort("motor_torque", n_m)
+        self._ctrl = controller
+        if controller is None:
+            self._u_port = self.DeclareVectorInputPort("motor_torque", n_m)
         self._ext_port = self.DeclareVectorInputPort("external_torque", n)
         self._nz = nz = 2 * n + 2 * n_e
-        index = self.DeclareDiscreteState(nz + n_e)
+        self._ny = controller.terms_size if controller is not None else 0
+        self._ns = controller.internal_size if controller is not None else 0
+        index = self.DeclareDiscreteState(nz + n_e + self._ny + self._ns)
         self.DeclareStateOutputPort("state_and_spring_torque", index)
         self._zero_ext = np.zeros(n)
         ip, fp = c.fast
@@ -108,7 +133,16 @@ class CompiledPlantSystem(LeafSystem):
             fp,
             np.zeros(scratch_size(n, n_e, n_m)),
         )
-        self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update)
+        if controller is None:
+            self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update)
+        else:  # measured_state = z[sel]: the selection matrix's one 1 per row
+            S = np.asarray(selection, float)
+            self._sel = np.argmax(S, axis=1)
+            if not np.array_equal(S, np.eye(S.shape[1])[self._sel]):
+                raise ValueError("selection: not one 1 per row")
+            a = nz + n_e
+            self._parts = (a, a + self._ny, a + self._ny + self._ns)
+            self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update_closed)
 
     @property
     def config(self) -> MotorSideConfig:
@@ -132,6 +166,35 @@ class CompiledPlantSystem(LeafSystem):
         out = discrete_state.get_mutable_value()
         idata, fbuf, flayout, ip, fp, W = self._args
         rk3_steps(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
+
+    def _update_closed(self, context, discrete_state):
+        x = context.get_discrete_state_vector().get_value()
+        ext = self._ext_port.Eval(context) if self._ext_port.HasValue(context) else self._zero_ext
+        out = discrete_state.get_mutable_value()
+        a, b, c = self._parts
+        idata, fbuf, flayout, ip, fp, W = self._args
+        u = x[a : a + self._cfg.n_m]  # y = [u; ...]
+        rk3_steps(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
+        t = (round(context.get_time() / self._time_step) + 1) * self._time_step  # t_{k+1}
+        self._ctrl.closed_loop_step(t, out[self._sel], out[a:b], x[b:c], out[b:c])
+
+    @property
+    def controller(self):
+        """The sampled controller run inside the update, or None."""
+        return self._ctrl
+
+    def initialize_controller(self, context, q0) -> None:
+        """With a controller: its sample at the context's time t0 from the state z
+        already set (at rest on ``q0``, n_m rad), its internal state started as its
+        ``initial_internal_state(t0, measured_state, q0)``."""
+        t = context.get_time()
+        x = context.get_mutable_discrete_state_vector().get_mutable_value()
+        a, b, c = self._parts
+        meas = np.array(x[self._sel])
+        s0 = self._ctrl.initial_internal_state(t, meas, q0)
+        terms, s1 = np.zeros(self._ny), np.zeros(self._ns)
+        self._ctrl.closed_loop_step(t, meas, terms, s0, s1)
+        x[a:b], x[b:c] = terms, s1
 
     def time_derivative(self, z, u, ext=None) -> np.ndarray:
         """f(z, u, tau_ext): the continuous plant's time derivative at state z (the
@@ -169,7 +232,8 @@ class CompiledPlantSystem(LeafSystem):
     def set_state(self, context, z) -> None:
         """Set z (and the spring torques it gives) in this system's own context."""
         z = np.asarray(z, float)
-        context.SetDiscreteState(np.concatenate([z, self.spring_torque_of(z)]))
+        x = context.get_mutable_discrete_state_vector().get_mutable_value()
+        x[: self._nz + self._cfg.n_e] = np.concatenate([z, self.spring_torque_of(z)])
 
 
 @dataclasses.dataclass
@@ -180,6 +244,20 @@ class CompiledElasticPlant(ElasticPlant):
     ``motor_integrator`` None, ``time_step`` the update period."""
 
     drawing_context: object = None
+    payload: Optional[Payload] = None
+    substeps: int = 1
+
+    def with_controller(self, controller, name: str = "elastic_plant") -> "CompiledElasticPlant":
+        """The same plant (robot, payload, step) built again with ``controller`` run
+        inside its update (:func:`make_compiled_elastic_plant`)."""
+        return make_compiled_elastic_plant(
+            self.robot,
+            self.time_step,
+            payload=self.payload,
+            name=name,
+            substeps=self.substeps,
+            controller=controller,
+        )
 
     @property
     def side_config(self):
@@ -313,9 +391,18 @@ def make_compiled_elastic_plant(
     builder: Optional[DiagramBuilder] = None,
     name: str = "elastic_plant",
     substeps: int = 1,
+    controller=None,
 ) -> CompiledElasticPlant:
     """Build the compiled plant Diagram of ``robot`` (module docstring) advancing every
     ``time_step`` s (> 0) by ``substeps`` RK3 steps.
+
+    ``controller``: a sampled controller run inside the plant's update (the closed
+    loop of :class:`CompiledPlantSystem`; the scenario's fused stack,
+    :func:`ej_drake.scenario.closed_loop.add_closed_loop`). The Diagram then has no
+    ``motor_torque`` input and two more outputs: ``controller_terms`` (the
+    controller's [u; desired; r] at the current sample) and ``closed_loop_state``
+    (the whole state vector [z; tau_e; u; desired; r; s], for a logger that
+    records it without any system in between).
 
     Raises:
         ValueError: one line starting "plant: compiled: " naming what it cannot
@@ -328,10 +415,25 @@ def make_compiled_elastic_plant(
     inner = DiagramBuilder()
     robot, plant, scene_graph, layout, cfg, instance = compiled_model(inner, robot, payload)
     core = inner.AddNamedSystem(
-        "compiled_plant", CompiledPlantSystem(build_tree(plant), cfg, time_step, substeps)
+        "compiled_plant",
+        CompiledPlantSystem(
+            build_tree(plant), cfg, time_step, substeps, controller, measured_selection(layout)
+        ),
     )
-    wire_outputs(inner, core.GetOutputPort("state_and_spring_torque"), plant, scene_graph, layout)
-    inner.ExportInput(core.GetInputPort("motor_torque"), "motor_torque")
+    state = core.GetOutputPort("state_and_spring_torque")
+    if controller is not None:  # [z; tau_e; y; s] -> [z; tau_e], y
+        nz = 2 * layout.n + 3 * layout.n_elastic
+        sizes = [nz, controller.terms_size] + (
+            [controller.internal_size] if controller.internal_size else []
+        )
+        parts = inner.AddNamedSystem("closed_loop_split", Demultiplexer(sizes))
+        inner.Connect(state, parts.get_input_port())
+        state = parts.get_output_port(0)
+        inner.ExportOutput(parts.get_output_port(1), "controller_terms")
+        inner.ExportOutput(core.GetOutputPort("state_and_spring_torque"), "closed_loop_state")
+    else:
+        inner.ExportInput(core.GetInputPort("motor_torque"), "motor_torque")
+    wire_outputs(inner, state, plant, scene_graph, layout)
     inner.ExportInput(core.GetInputPort("external_torque"), "external_torque")
     diagram = inner.Build()
     diagram.set_name(name)
@@ -348,4 +450,6 @@ def make_compiled_elastic_plant(
         instance=instance,
         time_step=float(time_step),
         drawing_context=plant.CreateDefaultContext(),
+        payload=payload,
+        substeps=int(substeps),
     )

@@ -16,19 +16,17 @@ the desired trajectory; the applied motor torque], and optionally a MeshcatVisua
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 from typing import Callable, Dict, Optional
 
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import Multiplexer, Saturation, VectorLogSink, ZeroOrderHold
+from pydrake.systems.primitives import Saturation, VectorLogSink, ZeroOrderHold
 
 from ej_drake.controllers.model import ControllerModel
 from ej_drake.controllers.registry import build_controller
-from ej_drake.errors import ScenarioError, located
-from ej_drake.estimation.kalman import make_kinematic_kalman
+from ej_drake.errors import ScenarioError
 from ej_drake.estimation.kalman import set_initial_state as set_estimator_state
 from ej_drake.estimation.momentum_observer import make_momentum_observer
 from ej_drake.estimation.noise import add_sensor_noise
@@ -36,12 +34,17 @@ from ej_drake.plant import ElasticPlant, make_elastic_plant
 from ej_drake.plant.compiled_plant import make_compiled_elastic_plant
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
 from ej_drake.robot import Elastic, Linear, PassiveElastic, Robot, Scaled, load_robot
-from ej_drake.scenario.fused_stack import add_fused_stack, use_fused
+from ej_drake.scenario.fused_stack import use_fused
+from ej_drake.scenario.fused_wiring import CLOSED_LOOP, wire_fused
 from ej_drake.scenario.schema import LoadedScenario, Scenario
+from ej_drake.scenario.wiring import (
+    RUN_LOG,
+    estimate_logger,
+    run_logger,
+    scenario_estimator,
+    section,
+)
 from ej_drake.trajectories import make_trajectory_source
-
-#: Name of the run logger in BuiltScenario.loggers.
-RUN_LOG = "run"
 
 
 @dataclasses.dataclass
@@ -72,7 +75,9 @@ class BuiltScenario:
     # to disk (ej_drake.scenario.run.drain_log); read back by collect_log.
     log_streams: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
     # "fused" (trajectory, noise, filter, law and saturation in one system, the
-    # controller; ej_drake/scenario/fused_stack.py) or "modular".
+    # controller; ej_drake/scenario/fused_stack.py), "closed_loop" (that system run
+    # inside the compiled plant's update, not in the Diagram:
+    # ej_drake/scenario/fused_wiring.py) or "modular".
     stack: str = "modular"
 
     def log_data(self, name: str, context):
@@ -115,7 +120,10 @@ class BuiltScenario:
         if self.observer is not None:  # r = 0 at rest (before anything reads r)
             self.observer.initialize_state(self.observer.GetMyMutableContextFromRoot(context))
         init = getattr(self.controller, "initialize_state", None)
-        if self.stack == "fused":  # the stack's filter starts on q0 too
+        if self.stack == CLOSED_LOOP:  # the stack inside the plant: its first sample
+            core = self.plant.motor_side
+            core.initialize_controller(core.GetMyMutableContextFromRoot(context), q0)
+        elif self.stack == "fused":  # the stack's filter starts on q0 too
             init(self.controller.GetMyMutableContextFromRoot(context), q0)
         elif init is not None:  # controllers with internal state (virtual joints, held torque)
             init(self.controller.GetMyMutableContextFromRoot(context))
@@ -155,17 +163,6 @@ def plant_step(loaded: LoadedScenario, control_period: float) -> float:
 
 #: Time step of a discrete plant under continuous control (s).
 DEFAULT_PLANT_STEP = 1e-3
-
-
-@contextlib.contextmanager
-def section(loaded: LoadedScenario, key: Optional[str] = None):
-    """Errors raised inside come out as ScenarioErrors naming the scenario file and
-    ``key`` (a prefix to the key the error names); an error that names its own file
-    (a robot or model file, a data file) is kept as it is."""
-    try:
-        yield
-    except (ValueError, FileNotFoundError) as err:
-        raise located(err, loaded.path or loaded.name, key) from err
 
 
 def _resolve_robot(name: str, loaded: LoadedScenario, key: str = "robot") -> Robot:
@@ -270,7 +267,6 @@ def build_scenario(
         if add_environment is None and loaded.scenario.environment is not None:
             add_environment = scenario_environment(loaded, robot)
         plant = make_scenario_plant(loaded, robot, period, add_environment)
-    builder.AddSystem(plant.diagram)
     hooks = (("extra", extra), ("controller", controller), ("plant_stand_in", plant_stand_in))
     built = wire_scenario(
         builder,
@@ -281,7 +277,9 @@ def build_scenario(
         controller=controller,
         duration=duration,
         hook=next((name for name, h in hooks if h is not None), None),
+        add_plant=True,
     )
+    plant = built.plant  # on the closed loop, the plant built again with the stack inside
     if loaded.scenario.external_torque is not None:
         from ej_drake.scenario.disturbance import add_external_torque
 
@@ -441,6 +439,7 @@ def wire_scenario(
     prefix: str = "",
     shared_sources: Optional[list] = None,
     hook: Optional[str] = None,
+    add_plant: bool = False,
 ) -> BuiltScenario:
     """Add one scenario's trajectory, controller, estimator, noise, saturation and run
     logger around ``plant`` (already in ``builder``) and return the handles (without
@@ -449,7 +448,9 @@ def wire_scenario(
     that copies with the same trajectory entry read one trajectory source (a source
     has no input: its output is a function of time alone). ``hook`` names a hook of
     :func:`build_scenario` that was given (the fused stack is then not chosen by
-    ``control_stack: auto``)."""
+    ``control_stack: auto``). ``add_plant``: the plant's Diagram is not yet in
+    ``builder``; it is added here (the closed loop, :mod:`ej_drake.scenario.fused_wiring`,
+    adds the compiled plant built again with the stack inside instead)."""
     sc = loaded.scenario
     with section(loaded, "controller_robot" if sc.controller_robot else "robot"):
         model = ControllerModel.from_robot(ctrl_robot)
@@ -486,24 +487,13 @@ def wire_scenario(
     saturate = sc.saturate and np.any(np.isfinite(limits))
     big = np.where(np.isfinite(limits), limits, 1e12) if saturate else None
     if use_fused(loaded, controller, info, period, hook, prefix):
-        estimates = controller.HasInputPort("derivative_estimate")
-        kalman = _estimator(loaded, controller, plant) if estimates else None
-        with section(loaded, "observer"):
-            obs = make_momentum_observer(sc.observer, model, period) if sc.observer else None
-        name = f"{prefix}control_stack"
-        stack, torque_port, desired_port, estimate = add_fused_stack(
-            builder, loaded, plant, controller, info, kalman, period, big, name, obs
+        plant, stack, loggers, blocks, kind = wire_fused(
+            builder, loaded, plant, controller, model, info, period, big, prefix, add_plant
         )
-        builder.Connect(torque_port, plant.input_port("motor_torque"))
-        ports = [("state", plant.output_port("state")), ("desired", desired_port)]
-        sink, blocks = _run_logger(
-            builder, prefix, sc.log_period, ports + [("motor_torque", torque_port)]
-        )
-        loggers = {RUN_LOG: sink}
-        if estimate is not None:
-            loggers["external_torque_estimate"] = _estimate_logger(builder, prefix, sc, estimate)
         parts = (loaded, None, plant, stack, model, source, None, None, loggers)
-        return BuiltScenario(*parts, log_blocks=blocks, stack="fused")
+        return BuiltScenario(*parts, log_blocks=blocks, stack=kind)
+    if add_plant:
+        builder.AddSystem(plant.diagram)
     builder.AddNamedSystem(f"{prefix}controller", controller)
     builder.Connect(source.GetOutputPort("desired"), controller.GetInputPort("desired"))
     measured_port = plant.output_port("measured_state")
@@ -526,7 +516,7 @@ def wire_scenario(
     estimator = None
     if controller.HasInputPort("derivative_estimate"):
         estimator = builder.AddNamedSystem(
-            f"{prefix}estimator", _estimator(loaded, controller, plant)
+            f"{prefix}estimator", scenario_estimator(loaded, controller, plant)
         )
         builder.Connect(measured_port, estimator.get_input_port())
         builder.Connect(estimator.get_output_port(), controller.GetInputPort("derivative_estimate"))
@@ -575,11 +565,11 @@ def wire_scenario(
         ("desired", source.GetOutputPort("desired")),
         ("motor_torque", torque_port),
     ]
-    sink, blocks = _run_logger(builder, prefix, sc.log_period, ports)
+    sink, blocks = run_logger(builder, prefix, sc.log_period, ports)
     loggers = {RUN_LOG: sink}
     if observer is not None:
         est = observer.GetOutputPort("external_torque_estimate")
-        loggers["external_torque_estimate"] = _estimate_logger(builder, prefix, sc, est)
+        loggers["external_torque_estimate"] = estimate_logger(builder, prefix, sc, est)
 
     return BuiltScenario(
         loaded=loaded,
@@ -596,53 +586,3 @@ def wire_scenario(
         horizon=horizon,
         log_blocks=blocks,
     )
-
-
-def _estimator(loaded, controller, plant):
-    """The scenario's kinematic Kalman filter for a controller that reads
-    derivative_estimate (not yet in a builder)."""
-    sc = loaded.scenario
-    if sc.estimator is None:
-        raise ScenarioError(
-            "is missing; the controller reads derivative_estimate",
-            file=loaded.path or loaded.name,
-            key="estimator",
-            allowed="a KinematicKalman entry, or derivatives: model",
-        )
-    # The filter reads the side the controller feeds back: a controller says which
-    # with a measurement() method ("motor" | "link"; Giusti's), else the link.
-    side = controller.measurement() if hasattr(controller, "measurement") else "link"
-    lay = plant.layout
-    with section(loaded, "estimator"):
-        return make_kinematic_kalman(
-            sc.estimator, lay.n_measured, lay.n_elastic, lay.elastic_in_measured, side
-        )
-
-
-def _run_logger(builder, prefix, log_period, ports):
-    """One logger for the run: [state; desired; applied motor torque] through a C++
-    Multiplexer (one publish event per log period instead of three); returns (sink,
-    {name: its columns}) (BuiltScenario.log_data splits it)."""
-    sizes = [p.size() for _, p in ports]
-    mux = builder.AddNamedSystem(f"{prefix}log_mux", Multiplexer(sizes))
-    for k, (_, port) in enumerate(ports):
-        builder.Connect(port, mux.get_input_port(k))
-    sink = builder.AddNamedSystem(
-        f"{prefix}log_run", VectorLogSink(sum(sizes), publish_period=log_period)
-    )
-    builder.Connect(mux.get_output_port(), sink.get_input_port())
-    offsets = np.cumsum([0] + sizes)
-    blocks = {
-        name: slice(int(a), int(b)) for (name, _), a, b in zip(ports, offsets[:-1], offsets[1:])
-    }
-    return sink, blocks
-
-
-def _estimate_logger(builder, prefix, sc, port):
-    """The logger of the observer's external_torque_estimate ``port``."""
-    sink = builder.AddNamedSystem(
-        f"{prefix}log_external_torque_estimate",
-        VectorLogSink(port.size(), publish_period=sc.log_period),
-    )
-    builder.Connect(port, sink.get_input_port())
-    return sink

@@ -172,7 +172,7 @@ class FusedControlStack(LeafSystem):
         self._noise = NoiseSamples(n_x, noise_spec.seed) if noise_spec else None
         self._noise_period = noise_spec.period if noise_spec else 1.0
         self._none = np.zeros(0)
-        lim = self._lim = np.asarray(limits, float)
+        lim = self._lim = np.full(n_m, np.inf) if limits is None else np.asarray(limits, float)
         W = np.zeros(_fk.scratch_size(n_x, n_m, nz))
         common = _fk.common_items(self._stds, lim, W, self._traj, self._kal, nz)
         self._args = (*_fk.pack(common + items), *extra)
@@ -236,11 +236,34 @@ class FusedControlStack(LeafSystem):
         return (round(t / self._period) + 1) * self._period
 
     def _call(self, context, t, t_out, u, d, s_in, s_out, r):
-        x = self._x_port.Eval(context)
+        self.kernel_step(t, t_out, self._x_port.Eval(context), u, d, s_in, s_out, r)
+
+    def kernel_step(self, t, t_out, x, u, d, s_in, s_out, r) -> None:
+        """One sample of the stack, without a Drake context: at time ``t`` (s) with
+        the plant's measured_state ``x``, write the saturated torque ``u`` (n_m, Nm),
+        the desired signal at ``t_out`` into ``d`` (5 n_m), the internal state after
+        the sample into ``s_out`` (:attr:`internal_size`; may be ``s_in``) and the
+        observer's estimate into ``r`` (n_m, or unused without an observer). The
+        periodic update runs it, and so does a compiled plant that runs the stack
+        inside its own update (:mod:`ej_drake.plant.compiled_plant`)."""
         extra = (r,) if self._nr else ()
         status = self._kernel(t, t_out, x, self._sample(t), u, d, s_in, s_out, *self._args, *extra)
         if self._checked and status:
-            self._generic(context, t, u)
+            self._generic(x, t, u)
+
+    @property
+    def terms_size(self) -> int:
+        """Length of [u; desired; r]: what a plant running the stack keeps of each
+        sample besides the internal state (6 n_m, plus n_m with an observer)."""
+        return 6 * self._n + self._nr
+
+    def closed_loop_step(self, t, x, terms, s_in, s_out) -> None:
+        """:meth:`kernel_step` at ``t`` with the desired signal at ``t`` too, into
+        ``terms`` = [u; desired; r] (:attr:`terms_size`): the sample a compiled plant
+        takes at t_k from its own state (the "direct" timing of the module
+        docstring)."""
+        n = self._n
+        self.kernel_step(t, t, x, terms[:n], terms[n : 6 * n], s_in, s_out, terms[6 * n :])
 
     def _Update(self, context, ds):
         t = context.get_time()
@@ -267,11 +290,11 @@ class FusedControlStack(LeafSystem):
         if ns:
             ds.get_mutable_vector(self._s_group).SetFromVector(y[6 * n : 6 * n + ns])
 
-    def _generic(self, context, t, u):
+    def _generic(self, x, t, u):
         """Where the compiled law returns a failure status (Keppler's eta iteration),
         the law's own torque on the same inputs, as the modular law computes it then
         (its generic path, which raises its descriptive error if it fails too)."""
-        lctx = self._law_context(context, t, self._none)
+        lctx = self._law_context(x, t, self._none)
         u[:] = np.minimum(
             np.maximum(self._law.GetOutputPort("motor_torque").Eval(lctx), -self._lim), self._lim
         )
@@ -284,8 +307,7 @@ class FusedControlStack(LeafSystem):
         at that state and desired(t0)."""
         t = context.get_time()
         n = self._n
-        z0 = kalman_initial_state(self._kalman, q0) if self._kalman is not None else self._none
-        s0 = np.concatenate([z0, self._law_state(context, t, z0)])
+        s0 = self.initial_internal_state(t, self._x_port.Eval(context), q0)
         u, d, s_next, r = self._scratch
         self._call(context, t, t, u, d, s0, s_next, r)
         if self._ns:
@@ -294,34 +316,40 @@ class FusedControlStack(LeafSystem):
             context.SetDiscreteState(0, u[:n])
             context.SetDiscreteState(1, d)
 
-    def _law_state(self, context, t, z0):
+    def initial_internal_state(self, t, x, q0) -> np.ndarray:
+        """The internal state s0 at time ``t`` (s) with the plant at rest on ``q0``
+        (n_m, rad) measuring ``x``: the filter at rest on q0, then the law's own state
+        as the law initializes it (:meth:`initialize_state`)."""
+        z0 = kalman_initial_state(self._kalman, q0) if self._kalman is not None else self._none
+        return np.concatenate([z0, self._law_state(x, t, z0)])
+
+    def _law_state(self, x, t, z0):
         """The law's own initial state, from its initialize_state on a context of its
-        own with the stack's inputs at t fixed."""
+        own with the stack's inputs at t fixed (``x`` the plant's measured_state)."""
         if self._ns == self._nz:
             return self._none
         if self._observer is not None:  # its sample at rest: (0, 0, p, beta, t0)
             octx = self._observer.CreateDefaultContext()
             octx.SetTime(t)
-            x = self._measurement_at(context, t)
-            self._observer.GetInputPort("measured_state").FixValue(octx, x)
+            self._observer.GetInputPort("measured_state").FixValue(octx, self._noisy(x, t))
             self._observer.initialize_state(octx)
             return octx.get_discrete_state_vector().CopyToVector()
-        lctx = self._law_context(context, t, z0)
+        lctx = self._law_context(x, t, z0)
         self._law.initialize_state(lctx)
         return self._law.virtual_state(lctx)
 
-    def _measurement_at(self, context, t):
-        """measured_state with the noise of time t (the modular noise adder's)."""
-        x = np.array(self._x_port.Eval(context), float)
+    def _noisy(self, x, t):
+        """measured_state ``x`` with the noise of time t (the modular noise adder's)."""
+        x = np.array(x, float)
         return self._stds * self._sample(t) + x if self._noise is not None else x
 
-    def _law_context(self, context, t, z0):
-        """A context of the law with the stack's inputs at t fixed (the filter's
-        estimate from its state ``z0``)."""
+    def _law_context(self, x, t, z0):
+        """A context of the law with the stack's inputs at t fixed (``x`` the plant's
+        measured_state; the filter's estimate from its state ``z0``)."""
         law = self._law
         lctx = law.CreateDefaultContext()
         lctx.SetTime(t)
-        x = self._measurement_at(context, t)
+        x = self._noisy(x, t)
         d = np.zeros(5 * self._n)
         desired_nb(*self._traj[:2], self._traj[2], t, d)
         law.GetInputPort("measured_state").FixValue(lctx, x)
@@ -345,7 +373,6 @@ def add_fused_stack(builder, loaded, plant, law, info, kalman, period, limits, n
     external_torque_estimate port or None)."""
     held = not plant.discrete
     n = plant.layout.n_measured
-    limits = np.full(n, np.inf) if limits is None else limits
     noise = loaded.scenario.sensor_noise
     stack = FusedControlStack(
         law, info, kalman, noise, plant.layout, limits, period, held, observer

@@ -1,0 +1,97 @@
+"""Wiring of the fused control stack (:mod:`ej_drake.scenario.fused_stack`) around a
+plant: the stack as its own system, or, on the compiled plant, run inside the
+plant's update (the closed loop: one Python call per control period;
+docs/plant.md).
+
+Stack and plant as two systems (continuous, discrete, or a compiled plant in a batch):
+
+    plant.measured_state -> control_stack -> motor_torque -> plant;   logger
+
+The closed loop (``plant: compiled``, the stack fused, one scenario): the compiled
+plant is built again with the stack inside
+(:meth:`~ej_drake.plant.compiled_plant.CompiledElasticPlant.with_controller`), and
+the run logger records its whole state vector (which holds z, u and desired), so
+nothing else in the Diagram runs Python, and no system sits between the plant and
+the logger. Its run is the
+two-system run on the compiled plant to rounding (tests/test_closed_loop.py).
+"""
+
+from __future__ import annotations
+
+from pydrake.systems.primitives import Demultiplexer, VectorLogSink
+
+from ej_drake.estimation.momentum_observer import make_momentum_observer
+from ej_drake.plant.compiled_plant import CompiledElasticPlant
+from ej_drake.scenario.fused_stack import FusedControlStack, add_fused_stack
+from ej_drake.scenario.wiring import (
+    RUN_LOG,
+    estimate_logger,
+    run_logger,
+    scenario_estimator,
+    section,
+)
+
+#: BuiltScenario.stack of the closed loop.
+CLOSED_LOOP = "closed_loop"
+
+
+def closes_loop(plant, prefix: str) -> bool:
+    """Whether a fused stack on ``plant`` runs inside it: a compiled plant of its own."""
+    return isinstance(plant, CompiledElasticPlant) and not prefix and not plant.batch
+
+
+def wire_fused(builder, loaded, plant, controller, model, info, period, limits, prefix, add_plant):
+    """Add the scenario's fused stack around ``plant`` (into the plant on a compiled
+    plant of its own, :func:`closes_loop`; the plant's Diagram is added to
+    ``builder`` here when ``add_plant``), its run logger and the observer's
+    logger. Returns (plant, stack, loggers {name: sink}, log blocks, stack kind):
+    ``plant`` the one in the Diagram (on the closed loop: the plant built again);
+    ``model`` the controller's ControllerModel (the observer's)."""
+    sc = loaded.scenario
+    estimates = controller.HasInputPort("derivative_estimate")
+    kalman = scenario_estimator(loaded, controller, plant) if estimates else None
+    with section(loaded, "observer"):
+        obs = make_momentum_observer(sc.observer, model, period) if sc.observer else None
+    if add_plant and closes_loop(plant, prefix):
+        n = plant.layout.n_measured
+        stack = FusedControlStack(
+            controller, info, kalman, sc.sensor_noise, plant.layout, limits, period, False, obs
+        )
+        plant = plant.with_controller(stack, name=plant.diagram.get_name())
+        builder.AddSystem(plant.diagram)
+        # The run logger records the plant's whole state vector [z; tau_e; u; d; r; s]
+        # (no Multiplexer evaluated at each sample); its blocks say where each is.
+        whole = plant.output_port("closed_loop_state")
+        sink = builder.AddNamedSystem(
+            f"{prefix}log_run", VectorLogSink(whole.size(), publish_period=sc.log_period)
+        )
+        builder.Connect(whole, sink.get_input_port())
+        nz = plant.output_port("state").size()
+        a = nz + plant.layout.n_elastic
+        blocks = {
+            "state": slice(0, nz),
+            "motor_torque": slice(a, a + n),
+            "desired": slice(a + n, a + 6 * n),
+        }
+        loggers = {RUN_LOG: sink}
+        if obs is not None:  # the observer's estimate r: a logger of its own
+            split = builder.AddNamedSystem(
+                f"{prefix}controller_terms_split", Demultiplexer([6 * n, n])
+            )
+            builder.Connect(plant.output_port("controller_terms"), split.get_input_port())
+            est = split.get_output_port(1)
+            loggers["external_torque_estimate"] = estimate_logger(builder, prefix, sc, est)
+        return plant, stack, loggers, blocks, CLOSED_LOOP
+    if add_plant:
+        builder.AddSystem(plant.diagram)
+    stack, torque, desired, estimate = add_fused_stack(
+        builder, loaded, plant, controller, info, kalman, period, limits,
+        f"{prefix}control_stack", obs,
+    )  # fmt: skip
+    builder.Connect(torque, plant.input_port("motor_torque"))
+    ports = [("state", plant.output_port("state")), ("desired", desired)]
+    sink, blocks = run_logger(builder, prefix, sc.log_period, ports + [("motor_torque", torque)])
+    loggers = {RUN_LOG: sink}
+    if estimate is not None:
+        loggers["external_torque_estimate"] = estimate_logger(builder, prefix, sc, estimate)
+    return plant, stack, loggers, blocks, "fused"
