@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_closed_loop import python_periodic
 from test_compiled_plant import sampled_scenarios
 
 from ej_drake.controllers.baseline import MotorPd
@@ -51,7 +52,11 @@ def variants(path, duration):
 
 def batch_deviations(path, duration):
     group = variants(path, duration)
-    logs = simulate_batch(build_batch(group))
+    batch = build_batch(group)
+    # every copy's fused stack inside the one plant system: one Python call per period
+    assert [c.stack for c in batch.copies] == ["closed_loop"] * len(group)
+    assert python_periodic(batch.diagram) == ["compiled_plants"]
+    logs = simulate_batch(batch)
     devs = [copy_deviation(log, simulate(build_scenario(ld))) for ld, log in zip(group, logs)]
     return devs, logs
 
@@ -104,6 +109,20 @@ def test_one_system_steps_every_copy_with_its_own_model():
         dev = copy_deviation(log, simulate(build_scenario(ld)))
         assert dev <= COPY_TOL, f"copy {k}: {dev:.2e}"
     assert np.abs(logs[0].q - logs[1].q).max() > 1e-4, "the payload changed nothing"
+
+
+def test_a_modular_copy_keeps_the_other_stacks_apart():
+    """A copy with control_stack: modular in a batch: the plant keeps its motor_torque
+    inputs, the other copies' fused stacks are systems of their own, and every copy
+    still equals its run alone."""
+    group = [arm(), with_changes(arm(2.0), control_stack="modular"), arm(1.0, 800.0)]
+    batch = build_batch(group)
+    assert [c.stack for c in batch.copies] == ["fused", "modular", "fused"]
+    assert batch.copies[0].plant.motor_side.controller is None
+    logs = simulate_batch(batch)
+    for k, (ld, log) in enumerate(zip(group, logs)):
+        dev = copy_deviation(log, simulate(build_scenario(ld)))
+        assert dev <= COPY_TOL, f"copy {k}: {dev:.2e}"
 
 
 def test_mixtures_and_refusals_in_one_line():

@@ -56,6 +56,7 @@ from ej_drake.plant.compiled_plant import (
     compiled_model,
     wire_outputs,
 )
+from ej_drake.plant.elastic_plant import measured_selection
 from ej_drake.plant.motor_side import MotorSideConfig
 
 
@@ -85,6 +86,8 @@ class BatchedCompiledPlantSystem(LeafSystem):
         time_step: float,
         substeps=1,
         external: Optional[Sequence[int]] = None,
+        controllers: Optional[Sequence] = None,
+        selections: Optional[Sequence] = None,
     ):
         super().__init__()
         self._cfgs = list(configs)
@@ -92,12 +95,32 @@ class BatchedCompiledPlantSystem(LeafSystem):
         self._h = float(time_step) / int(substeps)
         self._substeps = int(substeps)
         self._time_step = float(time_step)
-        nx = [2 * c.n + 3 * c.n_e for c in self._cfgs]
+        self._ctrls = list(controllers) if controllers is not None else None
+        # copy k's block: [z_k; tau_e_k] (nx_k), then with a controller [y_k; s_k]
+        self._nx = [2 * c.n + 3 * c.n_e for c in self._cfgs]
+        extra = [0] * K
+        if self._ctrls is not None:
+            extra = [c.terms_size + c.internal_size for c in self._ctrls]
         self._nz = [2 * c.n + 2 * c.n_e for c in self._cfgs]
-        self._xo = np.concatenate([[0], np.cumsum(nx)]).astype(np.int64)
+        sizes = [a + b for a, b in zip(self._nx, extra)]
+        self._xo = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         self._uo = np.concatenate([[0], np.cumsum([c.n_m for c in self._cfgs])]).astype(np.int64)
         self._eo = np.concatenate([[0], np.cumsum([c.n for c in self._cfgs])]).astype(np.int64)
-        self._u_port = self.DeclareVectorInputPort("motor_torque", int(self._uo[-1]))
+        if self._ctrls is None:
+            self._u_port = self.DeclareVectorInputPort("motor_torque", int(self._uo[-1]))
+        else:  # the closed loop: every copy's controller inside the update
+            self._loops = []
+            for k, (ctrl, S) in enumerate(zip(self._ctrls, selections)):
+                S = np.asarray(S, float)
+                sel = np.argmax(S, axis=1)
+                if not np.array_equal(S, np.eye(S.shape[1])[sel]):
+                    raise ValueError("selection: not one 1 per row")
+                a = int(self._xo[k]) + self._nx[k]
+                b = a + ctrl.terms_size
+                self._loops.append((ctrl, sel + int(self._xo[k]), a, b, b + ctrl.internal_size))
+            self._u_index = np.concatenate(
+                [np.arange(a, a + c.n_m) for c, (_, _, a, _, _) in zip(self._cfgs, self._loops)]
+            ).astype(np.int64)
         self._ext_ports = [
             self.DeclareVectorInputPort(f"{k}/external_torque", c.n)
             for k, c in enumerate(self._cfgs)
@@ -123,7 +146,8 @@ class BatchedCompiledPlantSystem(LeafSystem):
             _typed([np.zeros(scratch_size(c.n, c.n_e, c.n_m)) for c in self._cfgs]),
         )
         self._size = K
-        self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update)
+        update = self._update if self._ctrls is None else self._update_closed
+        self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, update)
 
     @property
     def size(self) -> int:
@@ -146,8 +170,44 @@ class BatchedCompiledPlantSystem(LeafSystem):
         return self._substeps
 
     def block(self, k: int) -> slice:
-        """Copy k's [z_k; tau_e_k] in the state vector."""
+        """Copy k's block of the state vector: [z_k; tau_e_k] (and, with controllers,
+        its controller's [y_k; s_k] after it)."""
         return slice(int(self._xo[k]), int(self._xo[k + 1]))
+
+    def plant_size(self, k: int) -> int:
+        """Length of copy k's [z_k; tau_e_k]."""
+        return self._nx[k]
+
+    @property
+    def controllers(self):
+        """The copies' controllers run inside the update (the closed loop), or None."""
+        return None if self._ctrls is None else list(self._ctrls)
+
+    def _update_closed(self, context, discrete_state):
+        """The closed loop of every copy (CompiledPlantSystem's, K at a time): all
+        plants advanced by one kernel call with their held torques, then each copy's
+        controller sampled at t_{k+1} on its new state."""
+        x = context.get_discrete_state_vector().get_value()
+        ext = self._ext
+        for port, a, b in self._read:
+            ext[a:b] = port.Eval(context) if port.HasValue(context) else 0.0
+        out = discrete_state.get_mutable_value()
+        batch_rk3_steps(x, x[self._u_index], ext, self._h, self._substeps, *self._args, out)
+        t = (round(context.get_time() / self._time_step) + 1) * self._time_step
+        for ctrl, sel, a, b, c in self._loops:
+            ctrl.closed_loop_step(t, out[sel], out[a:b], x[b:c], out[b:c])
+
+    def initialize_copy_controller(self, k: int, context, q0) -> None:
+        """Copy k's controller sample at the context's time from its state z_k already
+        set (CompiledPlantSystem.initialize_controller)."""
+        ctrl, sel, a, b, c = self._loops[k]
+        t = context.get_time()
+        x = context.get_mutable_discrete_state_vector().get_mutable_value()
+        meas = np.array(x[sel])
+        s0 = ctrl.initial_internal_state(t, meas, q0)
+        terms, s1 = np.zeros(b - a), np.zeros(c - b)
+        ctrl.closed_loop_step(t, meas, terms, s0, s1)
+        x[a:b], x[b:c] = terms, s1
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state_vector().get_value()
@@ -174,9 +234,9 @@ class BatchedCompiledPlantSystem(LeafSystem):
     def set_copy_state(self, k: int, context, z) -> None:
         """Set z_k (and the spring torques it gives) in this system's own context."""
         z = np.asarray(z, float)
-        x = context.get_discrete_state_vector().CopyToVector()
-        x[self.block(k)] = np.concatenate([z, self.spring_torque_of(k, z)])
-        context.SetDiscreteState(x)
+        x = context.get_mutable_discrete_state_vector().get_mutable_value()
+        a = int(self._xo[k])
+        x[a : a + self._nx[k]] = np.concatenate([z, self.spring_torque_of(k, z)])
 
 
 class BatchCopy:
@@ -219,6 +279,15 @@ class BatchCopy:
     def spring_torque_of(self, z) -> np.ndarray:
         return self._system.spring_torque_of(self._k, z)
 
+    @property
+    def controller(self):
+        """Copy k's controller run inside the batch's update, or None."""
+        ctrls = self._system.controllers
+        return None if ctrls is None else ctrls[self._k]
+
+    def initialize_controller(self, context, q0) -> None:
+        self._system.initialize_copy_controller(self._k, context, q0)
+
 
 def make_compiled_elastic_plants(
     robots: Sequence,
@@ -227,13 +296,18 @@ def make_compiled_elastic_plants(
     substeps: int = 1,
     name: str = "compiled_plants",
     external: Optional[Sequence[int]] = None,
+    controllers: Optional[Sequence] = None,
 ):
     """K robots (Robot or shipped names; each with its payload or None) as one batch of
     the compiled plant (module docstring) advancing every ``time_step`` s (> 0) by
     ``substeps`` RK3 steps: (Diagram, [CompiledElasticPlant]), copy k's handles with
     ``batch_index`` k and ``port_prefix`` ``"k/"``. ``external``: the copies whose
     ``k/external_torque`` input is read (None: all; a copy not listed gets tau_ext = 0
-    whatever is connected, and costs the update no Python call).
+    whatever is connected, and costs the update no Python call). ``controllers``:
+    one sampled controller per copy run inside the update (the closed loop of
+    :class:`~ej_drake.plant.compiled_plant.CompiledPlantSystem`, K at a time): no
+    ``k/motor_torque`` inputs then, and outputs ``k/controller_terms`` and
+    ``k/closed_loop_state`` per copy, as the single plant's.
 
     Raises:
         ValueError: one line starting "plant: compiled: " (what the compiled plant
@@ -257,6 +331,8 @@ def make_compiled_elastic_plants(
             time_step,
             substeps,
             external,
+            controllers,
+            [measured_selection(m[3]) for m in models],
         ),
     )
     demux = inner.AddNamedSystem(
@@ -264,13 +340,25 @@ def make_compiled_elastic_plants(
         Demultiplexer([core.block(k).stop - core.block(k).start for k in range(len(models))]),
     )
     inner.Connect(core.GetOutputPort("state_and_spring_torque"), demux.get_input_port())
-    torques = inner.AddNamedSystem(
-        "motor_torque_mux", Multiplexer([m[3].n_measured for m in models])
-    )
-    inner.Connect(torques.get_output_port(), core.GetInputPort("motor_torque"))
+    if controllers is None:
+        torques = inner.AddNamedSystem(
+            "motor_torque_mux", Multiplexer([m[3].n_measured for m in models])
+        )
+        inner.Connect(torques.get_output_port(), core.GetInputPort("motor_torque"))
     for k, (_, plant, scene_graph, layout, _, _) in enumerate(models):
-        wire_outputs(inner, demux.get_output_port(k), plant, scene_graph, layout, prefix=f"{k}/")
-        inner.ExportInput(torques.get_input_port(k), f"{k}/motor_torque")
+        block = demux.get_output_port(k)
+        if controllers is not None:  # [z; tau_e; y; s] -> [z; tau_e], y
+            ctrl = controllers[k]
+            sizes = [core.plant_size(k), ctrl.terms_size]
+            sizes += [ctrl.internal_size] if ctrl.internal_size else []
+            parts = inner.AddNamedSystem(f"{k}/closed_loop_split", Demultiplexer(sizes))
+            inner.Connect(block, parts.get_input_port())
+            inner.ExportOutput(parts.get_output_port(1), f"{k}/controller_terms")
+            inner.ExportOutput(block, f"{k}/closed_loop_state")
+            block = parts.get_output_port(0)
+        else:
+            inner.ExportInput(torques.get_input_port(k), f"{k}/motor_torque")
+        wire_outputs(inner, block, plant, scene_graph, layout, prefix=f"{k}/")
         inner.ExportInput(core.GetInputPort(f"{k}/external_torque"), f"{k}/external_torque")
     diagram = inner.Build()
     diagram.set_name(name)

@@ -46,6 +46,7 @@ from ej_drake.scenario.builder import (
     wire_scenario,
 )
 from ej_drake.scenario.disturbance import add_external_torque
+from ej_drake.scenario.fused_wiring import CLOSED_LOOP, closed_loop_loggers, wire_stack_apart
 from ej_drake.scenario.run import RunLog, collect_log
 from ej_drake.scenario.schema import LoadedScenario
 
@@ -116,8 +117,15 @@ def build_batch(
             plant_diagram, plants = make_discrete_elastic_plants(*args)
     except ValueError as err:
         raise ValueError(f"{first.path or first.name}: {err}") from err
-    builder.AddSystem(plant_diagram)
     copies, sources = [], []
+    compiled = first.scenario.plant == "compiled"
+    # A compiled batch's copies whose stack is fused run inside the batch's one plant
+    # system (the closed loop): that plant is built once every copy is wired. A copy
+    # wired modular needs the plant now: it is added then, and every fused stack
+    # becomes a system of its own.
+    shared = _AddOnce(builder, plant_diagram)
+    if not compiled:
+        shared()
     for k, (ld, plant, (_, ctrl_robot)) in enumerate(zip(loadeds, plants, robots)):
         run = ld.scenario.duration if duration is None else duration
         built = wire_scenario(
@@ -129,23 +137,57 @@ def build_batch(
             duration=run,
             prefix=f"{k}/",
             shared_sources=sources,
+            add_plant=shared,
         )
-        if ld.scenario.external_torque is not None:
-            with section(ld, "external_torque"):
+        copies.append(built)
+    if compiled and not shared.added:  # every stack inside the one plant system
+        plant_diagram, plants = make_compiled_elastic_plants(
+            *args, external=pushed, controllers=[c.controller for c in copies]
+        )
+        builder.AddSystem(plant_diagram)
+    else:
+        shared()
+    for k, (c, plant) in enumerate(zip(copies, plants)):
+        prefix = f"{k}/"
+        if c.stack == CLOSED_LOOP and plant.motor_side.controller is not None:
+            c.plant = plant
+            observed = c.controller.observer is not None
+            c.loggers, c.log_blocks = closed_loop_loggers(
+                builder, c.loaded, plant, observed, prefix
+            )
+        elif c.stack == CLOSED_LOOP:  # a copy is modular: each stack a system of its own
+            c.loggers, c.log_blocks = wire_stack_apart(
+                builder, c.loaded, plant, c.controller, prefix
+            )
+            c.stack = "fused"
+        if c.scenario.external_torque is not None:
+            run = c.scenario.duration if duration is None else duration
+            with section(c.loaded, "external_torque"):
                 add_external_torque(
                     builder,
-                    built,
-                    ld.scenario.external_torque,
-                    built.controller_model,
+                    c,
+                    c.scenario.external_torque,
+                    c.controller_model,
                     run,
-                    prefix=f"{k}/",
+                    prefix=prefix,
                 )
-        copies.append(built)
     diagram = builder.Build()
     diagram.set_name(f"batch_of_{len(copies)}")
     for c in copies:
         c.diagram = diagram
     return Batch(diagram=diagram, copies=copies)
+
+
+class _AddOnce:
+    """Adds the batch's plant Diagram to the builder on the first call."""
+
+    def __init__(self, builder, diagram):
+        self.builder, self.diagram, self.added = builder, diagram, False
+
+    def __call__(self):
+        if not self.added:
+            self.builder.AddSystem(self.diagram)
+            self.added = True
 
 
 def simulate_batch(batch: Batch, duration: Optional[float] = None) -> List[RunLog]:

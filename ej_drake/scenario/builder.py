@@ -39,6 +39,7 @@ from ej_drake.scenario.fused_wiring import CLOSED_LOOP, wire_fused
 from ej_drake.scenario.schema import LoadedScenario, Scenario
 from ej_drake.scenario.wiring import (
     RUN_LOG,
+    add_plant_diagram,
     estimate_logger,
     run_logger,
     scenario_estimator,
@@ -439,7 +440,7 @@ def wire_scenario(
     prefix: str = "",
     shared_sources: Optional[list] = None,
     hook: Optional[str] = None,
-    add_plant: bool = False,
+    add_plant=False,
 ) -> BuiltScenario:
     """Add one scenario's trajectory, controller, estimator, noise, saturation and run
     logger around ``plant`` (already in ``builder``) and return the handles (without
@@ -448,9 +449,11 @@ def wire_scenario(
     that copies with the same trajectory entry read one trajectory source (a source
     has no input: its output is a function of time alone). ``hook`` names a hook of
     :func:`build_scenario` that was given (the fused stack is then not chosen by
-    ``control_stack: auto``). ``add_plant``: the plant's Diagram is not yet in
-    ``builder``; it is added here (the closed loop, :mod:`ej_drake.scenario.fused_wiring`,
-    adds the compiled plant built again with the stack inside instead)."""
+    ``control_stack: auto``). ``add_plant``: true if the plant's Diagram is not yet
+    in ``builder`` and is to be added here (the closed loop,
+    :mod:`ej_drake.scenario.fused_wiring`, adds the compiled plant built again with
+    the stack inside instead), or a callable that adds it (a batch's: once, when a
+    copy is wired to it)."""
     sc = loaded.scenario
     with section(loaded, "controller_robot" if sc.controller_robot else "robot"):
         model = ControllerModel.from_robot(ctrl_robot)
@@ -486,14 +489,13 @@ def wire_scenario(
     limits = plant.layout.torque_limits()
     saturate = sc.saturate and np.any(np.isfinite(limits))
     big = np.where(np.isfinite(limits), limits, 1e12) if saturate else None
-    if use_fused(loaded, controller, info, period, hook, prefix):
+    if use_fused(loaded, controller, info, period, hook, prefix, plant):
         plant, stack, loggers, blocks, kind = wire_fused(
             builder, loaded, plant, controller, model, info, period, big, prefix, add_plant
         )
         parts = (loaded, None, plant, stack, model, source, None, None, loggers)
         return BuiltScenario(*parts, log_blocks=blocks, stack=kind)
-    if add_plant:
-        builder.AddSystem(plant.diagram)
+    add_plant_diagram(builder, plant, add_plant)
     builder.AddNamedSystem(f"{prefix}controller", controller)
     builder.Connect(source.GetOutputPort("desired"), controller.GetInputPort("desired"))
     measured_port = plant.output_port("measured_state")

@@ -61,6 +61,7 @@ from ej_drake.errors import ScenarioError
 from ej_drake.estimation.kalman import initial_state as kalman_initial_state
 from ej_drake.estimation.kalman_numba import empty_tables, linear_tables
 from ej_drake.estimation.noise import NoiseSamples, noise_stds, sample_index
+from ej_drake.plant.compiled_plant import CompiledElasticPlant
 from ej_drake.scenario import fused_kernels as _fk
 from ej_drake.trajectories.compiled import EXPONENTS, desired_nb, desired_tables
 
@@ -68,8 +69,12 @@ from ej_drake.trajectories.compiled import EXPONENTS, desired_nb, desired_tables
 STACKS = ("auto", "fused", "modular")
 
 
-def fused_unavailable(loaded, law, info, period: float, hook=None, prefix="") -> str | None:
-    """Why the scenario's stack has no fused form (one line), or None if it has."""
+def fused_unavailable(
+    loaded, law, info, period: float, hook=None, prefix="", plant=None
+) -> str | None:
+    """Why the scenario's stack has no fused form (one line), or None if it has
+    (``plant``: the plant it would drive; a batch copy has a fused form on the
+    compiled plant only, where the batch runs it inside its update)."""
     sc = loaded.scenario
     if period <= 0:
         return "control_period is 0 (continuous control); the fused stack samples"
@@ -77,8 +82,8 @@ def fused_unavailable(loaded, law, info, period: float, hook=None, prefix="") ->
         return "a storage probe reads the modular controller's ports (probes: storage)"
     if hook in ("controller", "plant_stand_in"):
         return f"build_scenario was given its {hook} hook"
-    if prefix:
-        return "batch copies (scenario.batch) are wired modular"
+    if prefix and not isinstance(plant, CompiledElasticPlant):
+        return "batch copies on the discrete MultibodyPlant (scenario.batch) are wired modular"
     if law.HasInputPort("external_torque_estimate") and sc.observer is None:
         return "the controller reads external_torque_estimate and there is no observer"
     if sc.observer is not None and sc.observer.torque != "model":
@@ -100,7 +105,7 @@ def fused_unavailable(loaded, law, info, period: float, hook=None, prefix="") ->
     return None
 
 
-def use_fused(loaded, law, info, period: float, hook=None, prefix="") -> bool:
+def use_fused(loaded, law, info, period: float, hook=None, prefix="", plant=None) -> bool:
     """Whether the scenario's ``control_stack`` takes the fused stack; a ScenarioError
     naming the reason for ``fused`` where there is none (:func:`fused_unavailable`).
     ``hook`` names a hook given to build_scenario: with ``extra``, ``auto`` stays
@@ -109,7 +114,7 @@ def use_fused(loaded, law, info, period: float, hook=None, prefix="") -> bool:
     choice = loaded.scenario.control_stack
     if choice == "modular" or (choice == "auto" and hook == "extra"):
         return False  # an extra hook may wire to the modular systems: fused on request only
-    reason = fused_unavailable(loaded, law, info, period, hook, prefix)
+    reason = fused_unavailable(loaded, law, info, period, hook, prefix, plant)
     if choice == "fused" and reason is not None:
         raise ScenarioError(
             f"fused, but {reason}",
@@ -132,7 +137,7 @@ def _kind(law):
 
 class FusedControlStack(LeafSystem):
     """The sampled control stack in one update (module docstring). Built by
-    :func:`add_fused_stack`; ``law`` is the modular controller and ``observer`` the
+    :mod:`ej_drake.scenario.fused_wiring`; ``law`` is the modular controller and ``observer`` the
     modular momentum observer or None (neither in the Diagram), whose compiled
     steps and public gains it uses."""
 
@@ -366,28 +371,22 @@ class FusedControlStack(LeafSystem):
         return lctx
 
 
-def add_fused_stack(builder, loaded, plant, law, info, kalman, period, limits, name, observer):
-    """Add the stack to ``builder``, its input connected to the plant's
-    measured_state, saturating at ``limits`` (n_m, Nm; None: no saturation), with the
-    momentum ``observer`` (or None); returns (stack, motor_torque port, desired port,
+def connect_fused_stack(builder, plant, stack, name):
+    """Add a built ``stack`` to ``builder`` as ``name``, its input connected to the
+    plant's measured_state; returns (motor_torque port, desired port,
     external_torque_estimate port or None)."""
-    held = not plant.discrete
     n = plant.layout.n_measured
-    noise = loaded.scenario.sensor_noise
-    stack = FusedControlStack(
-        law, info, kalman, noise, plant.layout, limits, period, held, observer
-    )
     builder.AddNamedSystem(name, stack)
     builder.Connect(plant.output_port("measured_state"), stack.get_input_port(0))
     if not stack.HasOutputPort("fused_terms"):
-        return stack, stack.GetOutputPort("motor_torque"), stack.GetOutputPort("desired"), None
-    ns, nr = stack.internal_size, n if observer is not None else 0
+        return stack.GetOutputPort("motor_torque"), stack.GetOutputPort("desired"), None
+    ns, nr = stack.internal_size, n if stack.observer is not None else 0
     sizes = [n, 5 * n] + ([ns] if ns else []) + ([nr] if nr else [])
     demux = builder.AddNamedSystem(f"{name}_split", Demultiplexer(sizes))
     builder.Connect(stack.GetOutputPort("fused_terms"), demux.get_input_port())
     estimate = demux.get_output_port(len(sizes) - 1) if nr else None
-    if held:
+    if stack.samples_itself():
         torque, desired = stack.GetOutputPort("motor_torque"), stack.GetOutputPort("desired")
     else:
         torque, desired = demux.get_output_port(0), demux.get_output_port(1)
-    return stack, torque, desired, estimate
+    return torque, desired, estimate

@@ -22,9 +22,10 @@ from pydrake.systems.primitives import Demultiplexer, VectorLogSink
 
 from ej_drake.estimation.momentum_observer import make_momentum_observer
 from ej_drake.plant.compiled_plant import CompiledElasticPlant
-from ej_drake.scenario.fused_stack import FusedControlStack, add_fused_stack
+from ej_drake.scenario.fused_stack import FusedControlStack, connect_fused_stack
 from ej_drake.scenario.wiring import (
     RUN_LOG,
+    add_plant_diagram,
     estimate_logger,
     run_logger,
     scenario_estimator,
@@ -35,16 +36,42 @@ from ej_drake.scenario.wiring import (
 CLOSED_LOOP = "closed_loop"
 
 
-def closes_loop(plant, prefix: str) -> bool:
-    """Whether a fused stack on ``plant`` runs inside it: a compiled plant of its own."""
-    return isinstance(plant, CompiledElasticPlant) and not prefix and not plant.batch
+def closed_loop_loggers(builder, loaded, plant, observer: bool, prefix=""):
+    """The run logger of a closed loop (and the observer's, with an ``observer``):
+    (loggers {name: sink}, log blocks). The run logger records the plant's whole
+    state vector [z; tau_e; u; d; r; s] (no Multiplexer evaluated at each sample);
+    its blocks say where the state, the torque and the desired signal are."""
+    sc = loaded.scenario
+    n = plant.layout.n_measured
+    whole = plant.output_port("closed_loop_state")
+    sink = builder.AddNamedSystem(
+        f"{prefix}log_run", VectorLogSink(whole.size(), publish_period=sc.log_period)
+    )
+    builder.Connect(whole, sink.get_input_port())
+    nz = plant.output_port("state").size()
+    a = nz + plant.layout.n_elastic
+    blocks = {
+        "state": slice(0, nz),
+        "motor_torque": slice(a, a + n),
+        "desired": slice(a + n, a + 6 * n),
+    }
+    loggers = {RUN_LOG: sink}
+    if observer:  # the observer's estimate r: a logger of its own
+        split = builder.AddNamedSystem(f"{prefix}controller_terms_split", Demultiplexer([6 * n, n]))
+        builder.Connect(plant.output_port("controller_terms"), split.get_input_port())
+        est = split.get_output_port(1)
+        loggers["external_torque_estimate"] = estimate_logger(builder, prefix, sc, est)
+    return loggers, blocks
 
 
 def wire_fused(builder, loaded, plant, controller, model, info, period, limits, prefix, add_plant):
     """Add the scenario's fused stack around ``plant`` (into the plant on a compiled
-    plant of its own, :func:`closes_loop`; the plant's Diagram is added to
-    ``builder`` here when ``add_plant``), its run logger and the observer's
-    logger. Returns (plant, stack, loggers {name: sink}, log blocks, stack kind):
+    plant of its own, built again with the stack inside; the plant's Diagram is
+    added to ``builder`` here when ``add_plant``), its run logger and the
+    observer's logger. For a copy of a compiled batch only the stack is made (no
+    loggers: :func:`ej_drake.scenario.batch.build_batch` builds the batch's plant
+    with every copy's stack inside and adds them, :func:`closed_loop_loggers`).
+    Returns (plant, stack, loggers {name: sink}, log blocks, stack kind):
     ``plant`` the one in the Diagram (on the closed loop: the plant built again);
     ``model`` the controller's ControllerModel (the observer's)."""
     sc = loaded.scenario
@@ -52,46 +79,35 @@ def wire_fused(builder, loaded, plant, controller, model, info, period, limits, 
     kalman = scenario_estimator(loaded, controller, plant) if estimates else None
     with section(loaded, "observer"):
         obs = make_momentum_observer(sc.observer, model, period) if sc.observer else None
-    if add_plant and closes_loop(plant, prefix):
-        n = plant.layout.n_measured
+    if isinstance(plant, CompiledElasticPlant) and (plant.batch or add_plant):
         stack = FusedControlStack(
             controller, info, kalman, sc.sensor_noise, plant.layout, limits, period, False, obs
         )
+        if plant.batch:  # build_batch puts every copy's stack into the batch's plant
+            return plant, stack, {}, {}, CLOSED_LOOP
         plant = plant.with_controller(stack, name=plant.diagram.get_name())
         builder.AddSystem(plant.diagram)
-        # The run logger records the plant's whole state vector [z; tau_e; u; d; r; s]
-        # (no Multiplexer evaluated at each sample); its blocks say where each is.
-        whole = plant.output_port("closed_loop_state")
-        sink = builder.AddNamedSystem(
-            f"{prefix}log_run", VectorLogSink(whole.size(), publish_period=sc.log_period)
-        )
-        builder.Connect(whole, sink.get_input_port())
-        nz = plant.output_port("state").size()
-        a = nz + plant.layout.n_elastic
-        blocks = {
-            "state": slice(0, nz),
-            "motor_torque": slice(a, a + n),
-            "desired": slice(a + n, a + 6 * n),
-        }
-        loggers = {RUN_LOG: sink}
-        if obs is not None:  # the observer's estimate r: a logger of its own
-            split = builder.AddNamedSystem(
-                f"{prefix}controller_terms_split", Demultiplexer([6 * n, n])
-            )
-            builder.Connect(plant.output_port("controller_terms"), split.get_input_port())
-            est = split.get_output_port(1)
-            loggers["external_torque_estimate"] = estimate_logger(builder, prefix, sc, est)
+        loggers, blocks = closed_loop_loggers(builder, loaded, plant, obs is not None, prefix)
         return plant, stack, loggers, blocks, CLOSED_LOOP
-    if add_plant:
-        builder.AddSystem(plant.diagram)
-    stack, torque, desired, estimate = add_fused_stack(
-        builder, loaded, plant, controller, info, kalman, period, limits,
-        f"{prefix}control_stack", obs,
-    )  # fmt: skip
+    add_plant_diagram(builder, plant, add_plant)
+    held = not plant.discrete
+    stack = FusedControlStack(
+        controller, info, kalman, sc.sensor_noise, plant.layout, limits, period, held, obs
+    )
+    loggers, blocks = wire_stack_apart(builder, loaded, plant, stack, prefix)
+    return plant, stack, loggers, blocks, "fused"
+
+
+def wire_stack_apart(builder, loaded, plant, stack, prefix=""):
+    """Add a built fused ``stack`` as a system of its own (``prefix +
+    "control_stack"``) between ``plant``'s measured_state and motor_torque, with
+    the run logger (and the observer's): (loggers {name: sink}, log blocks)."""
+    sc = loaded.scenario
+    torque, desired, estimate = connect_fused_stack(builder, plant, stack, f"{prefix}control_stack")
     builder.Connect(torque, plant.input_port("motor_torque"))
     ports = [("state", plant.output_port("state")), ("desired", desired)]
     sink, blocks = run_logger(builder, prefix, sc.log_period, ports + [("motor_torque", torque)])
     loggers = {RUN_LOG: sink}
     if estimate is not None:
         loggers["external_torque_estimate"] = estimate_logger(builder, prefix, sc, estimate)
-    return plant, stack, loggers, blocks, "fused"
+    return loggers, blocks

@@ -29,6 +29,15 @@ def section(loaded: LoadedScenario, key: Optional[str] = None):
         raise located(err, loaded.path or loaded.name, key) from err
 
 
+def add_plant_diagram(builder, plant, add_plant) -> None:
+    """Add ``plant``'s Diagram to ``builder`` if ``add_plant`` is true, or call it if
+    it is a callable (a batch's, which adds the shared plant once)."""
+    if callable(add_plant):
+        add_plant()
+    elif add_plant:
+        builder.AddSystem(plant.diagram)
+
+
 def scenario_estimator(loaded, controller, plant):
     """The scenario's kinematic Kalman filter for a controller that reads
     derivative_estimate (not yet in a builder)."""
