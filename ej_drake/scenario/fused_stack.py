@@ -80,7 +80,7 @@ def fused_unavailable(
         return "control_period is 0 (continuous control); the fused stack samples"
     if any(p.quantity == "storage" for p in sc.probes):
         return "a storage probe reads the modular controller's ports (probes: storage)"
-    if hook in ("controller", "plant_stand_in"):
+    if hook == "controller":
         return f"build_scenario was given its {hook} hook"
     if prefix and not isinstance(plant, CompiledElasticPlant):
         return "batch copies on the discrete MultibodyPlant (scenario.batch) are wired modular"

@@ -91,8 +91,10 @@ def wire_fused(builder, loaded, plant, controller, model, info, period, limits, 
         return plant, stack, loggers, blocks, CLOSED_LOOP
     add_plant_diagram(builder, plant, add_plant)
     held = not plant.discrete
+    # A stand-in for a real robot (real_sensors) measures with its own noise.
+    noise = None if getattr(plant, "real_sensors", False) else sc.sensor_noise
     stack = FusedControlStack(
-        controller, info, kalman, sc.sensor_noise, plant.layout, limits, period, held, obs
+        controller, info, kalman, noise, plant.layout, limits, period, held, obs
     )
     loggers, blocks = wire_stack_apart(builder, loaded, plant, stack, prefix)
     return plant, stack, loggers, blocks, "fused"
