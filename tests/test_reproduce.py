@@ -98,12 +98,12 @@ def test_reproduce_writes_claims_report_replay_and_diagram(fake_paper, tmp_path,
     assert html.is_file() and html.stat().st_size > 1e6, html
     assert "(fake/replays/step.html)" in report
     if shutil.which("dot"):  # Graphviz draws the Diagram; without it the .dot is linked
-        png = tmp_path / "fake" / "diagrams" / "step.png"
+        png = tmp_path / "fake" / "wiring" / "step.png"
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", png
-        assert "(fake/diagrams/step.png)" in report
+        assert "(fake/wiring/step.png)" in report
     else:
-        assert (tmp_path / "fake" / "diagrams" / "step.dot").is_file()
-        assert "(fake/diagrams/step.dot)" in report
+        assert (tmp_path / "fake" / "wiring" / "step.dot").is_file()
+        assert "(fake/wiring/step.dot)" in report
     art = json.loads((tmp_path / "fake" / "artifacts.json").read_text())
     assert art["claims"] == 2 and art["held"] == 1 and not art["error"], art
     captured = capsys.readouterr()
@@ -236,7 +236,7 @@ def test_an_experiment_error_is_reported_and_exits_nonzero(monkeypatch, tmp_path
     assert "| fake.good |" in report, report
     # `all` draws every shipped scenario's Diagram (a .dot file without Graphviz).
     suffix = ".png" if shutil.which("dot") else ".dot"
-    assert (tmp_path / "diagrams" / f"single_joint_step{suffix}").is_file()
+    assert (tmp_path / "wiring" / f"single_joint_step{suffix}").is_file()
 
 
 def test_report_keeps_other_papers_results(fake_paper, tmp_path):

@@ -4,9 +4,9 @@ A paper names the runs worth watching in its description
 (:attr:`ej_drake.papers.paper.Paper.replays`, a list of
 :class:`~ej_drake.papers.paper.ReplaySpec`). Each spec is simulated once more (short
 horizons; the claims never depend on it) into ``DIR/<paper>/replays/<name>.html``,
-and the Diagram it built is drawn into ``DIR/<paper>/diagrams/<name>.png`` (plus
+and the Diagram it built is drawn into ``DIR/<paper>/wiring/<name>.png`` (plus
 ``_full.svg`` and ``.dot``). :func:`write_scenario_pictures` draws every shipped
-scenario's Diagram into ``DIR/diagrams/``.
+scenario's Diagram into ``DIR/wiring/``.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ def write_replay(
     spec: ReplaySpec, out: Path, progress: Optional[Callable[[float, float], None]] = None
 ) -> dict:
     """Record one replay into ``out/replays/`` and draw its diagram into
-    ``out/diagrams/``; return a summary (paths relative to ``out``, size, times).
+    ``out/wiring/``; return a summary (paths relative to ``out``, size, times).
     ``progress(t, T)`` is called during the simulation."""
     from ej_drake.viz.diagram_graph import save_diagram_picture
     from ej_drake.viz.replay import record_replay
@@ -48,7 +48,7 @@ def write_replay(
         camera=spec.camera,
     )
     wall = time.perf_counter() - t0
-    pic = save_diagram_picture(replay.built.diagram, out / "diagrams" / spec.name)
+    pic = save_diagram_picture(replay.built.diagram, out / "wiring" / spec.name)
     return {
         "name": spec.name,
         "scenario": spec.scenario,
@@ -68,7 +68,7 @@ def write_replay(
 
 def write_scenario_pictures(out: Path) -> List[dict]:
     """Draw the Diagram of every shipped scenario (built, not simulated) into
-    ``out/diagrams/<scenario>.png`` (and ``.dot``); return one entry per file. The
+    ``out/wiring/<scenario>.png`` (and ``.dot``); return one entry per file. The
     modular diagram (one box per part; ``control_stack: modular``), which is what a
     picture is for: the fused stack is one box."""
     from ej_drake.scenario import build_scenario, load_scenario, scenario_files
@@ -80,7 +80,7 @@ def write_scenario_pictures(out: Path) -> List[dict]:
     for path in scenario_files():
         loaded = with_changes(load_scenario(path), control_stack="modular")
         pic = save_diagram_picture(
-            build_scenario(loaded).diagram, out / "diagrams" / loaded.name, full_svg=False
+            build_scenario(loaded).diagram, out / "wiring" / loaded.name, full_svg=False
         )
         rows.append(
             {

@@ -15,11 +15,11 @@ are the same as in a run alone: the papers share nothing), their stages advancin
 the one bar side by side. For every paper run,
 ``DIR/<paper>/`` receives its figures, ``claims.json``, ``report.md``,
 ``log.txt`` (the experiment's messages, warnings and Drake's log),
-``replays/*.html``, ``diagrams/*.png|svg|dot`` and ``artifacts.json``; then
+``replays/*.html``, ``wiring/*.png|svg|dot`` and ``artifacts.json``; then
 ``DIR/claims.json`` and ``DIR/report.md`` gather every paper found in DIR, and the
 report section of every sweep found below DIR (``ej-drake sweep FILE --out
 DIR/sweeps/NAME``, the sweep's default folder under ``results/``). ``--paper all``
-also draws every shipped scenario's Diagram into ``DIR/diagrams/``. ``--paper
+also draws every shipped scenario's Diagram into ``DIR/wiring/``. ``--paper
 scenarios`` simulates every shipped scenario (``DIR/scenarios/<name>/metrics.json``,
 plots, ``DIR/scenarios/scenarios.json``).
 
