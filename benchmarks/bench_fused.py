@@ -15,6 +15,7 @@ the modular diagram, measured in one process, ratios printed beside the figures.
   discrete plant (and ``plant: compiled`` where this checkout has it), with the
   fused and the modular stack, and the fused / modular ratio. Issue 26's targets
   (with the compiled plant): >= 30x for the arm, >= 20x for sawing.
+* ``kernel_step_us``: the same fused sample called without Drake (``FusedControlStack.kernel_step``), as the closed loop on the compiled plant and ``ej-drake control`` run it.
 * the largest deviation of the fused run's logged q from the modular one's.
 
 Each setting runs ``--repeats`` times (default 3), fused and modular interleaved
@@ -50,6 +51,33 @@ def step_times(stack: str, n: int = 4000) -> np.ndarray:
             system.EvalUniquePeriodicDiscreteUpdate(sctx)
         times[k], cpu[k] = time.perf_counter() - t0, time.process_time() - c0
     step_times.cpu = cpu[n // 10 :]  # CPU time of the same steps (s)
+    return times[n // 10 :]
+
+
+def kernel_times(n: int = 4000) -> np.ndarray:
+    """Per-period times (s) of the fused stack's compiled sample called without Drake
+    (FusedControlStack.kernel_step): what the closed loop on the compiled plant and
+    the controller process of ``ej-drake control`` run each period."""
+    built = build_scenario(with_changes("giusti_fast_fwd_idpb", control_stack="fused"))
+    ctx = built.diagram.CreateDefaultContext()
+    built.set_initial_conditions(ctx)
+    stack = built.controller
+    pctx = built.plant.diagram.GetMyContextFromRoot(ctx)
+    x = np.array(built.plant.output_port("measured_state").Eval(pctx))
+    m = built.plant.layout.n_measured
+    u, d, r = np.zeros(m), np.zeros(5 * m), np.zeros(0)
+    q0 = np.array(
+        built.source.GetOutputPort("desired").Eval(built.source.GetMyContextFromRoot(ctx))
+    )
+    s = stack.initial_internal_state(0.0, x, q0[:m])
+    s_next = np.zeros_like(s)
+    times = np.empty(n)
+    for k in range(n):
+        t = 1e-3 * (k + 1)
+        t0 = time.perf_counter()
+        stack.kernel_step(t, t, x, u, d, s, s_next, r)
+        times[k] = time.perf_counter() - t0
+        s, s_next = s_next, s
     return times[n // 10 :]
 
 
@@ -94,6 +122,13 @@ def main():
         f"ratio modular/fused={np.median(modular) / np.median(fused):.2f}  (target <= 12 us; "
         f"CPU time: fused {np.median(fused_cpu):.1f} us, modular {np.median(modular_cpu):.1f} us)"
     )
+    kernel = 1e6 * kernel_times()
+    print(
+        f"kernel_step_us={np.median(kernel):.1f}  (p90 {np.percentile(kernel, 90):.1f}; the "
+        "same fused sample called without Drake, as the closed loop on the compiled plant "
+        f"and ej-drake control run it)  ratio control_step/kernel_step="
+        f"{np.median(fused) / np.median(kernel):.2f}  (target <= 12 us)"
+    )
     if args.steps_only:
         return
     runs = [
@@ -114,8 +149,9 @@ def main():
             wall = {k: float(np.median([r[0] for r in v])) for k, v in runs.items()}
             cpu = {k: float(np.median([r[1] for r in v])) for k, v in runs.items()}
             dev = float(np.max(np.abs(runs["fused"][-1][2].q - runs["modular"][-1][2].q)))
+            kind = "closed loop" if plant == "compiled" else "fused"  # the stack in the plant
             print(
-                f"{label}_{plant}_realtime_factor fused={wall['fused']:.2f} "
+                f"{label}_{plant}_realtime_factor {kind}={wall['fused']:.2f} "
                 f"modular={wall['modular']:.2f}  ratio fused/modular="
                 f"{wall['fused'] / wall['modular']:.2f}  (CPU time: fused {cpu['fused']:.2f}, "
                 f"modular {cpu['modular']:.2f}, ratio {cpu['fused'] / cpu['modular']:.2f}; "
