@@ -251,8 +251,11 @@ class FusedControlStack(LeafSystem):
         observer's estimate into ``r`` (n_m, or unused without an observer). The
         periodic update runs it, and so does a compiled plant that runs the stack
         inside its own update (:mod:`ej_drake.plant.compiled_plant`)."""
-        extra = (r,) if self._nr else ()
-        status = self._kernel(t, t_out, x, self._sample(t), u, d, s_in, s_out, *self._args, *extra)
+        noise = self._none if self._noise is None else self._sample(t)
+        if self._nr:  # the observer's estimate r: the kernel's last argument
+            status = self._kernel(t, t_out, x, noise, u, d, s_in, s_out, *self._args, r)
+        else:
+            status = self._kernel(t, t_out, x, noise, u, d, s_in, s_out, *self._args)
         if self._checked and status:
             self._generic(x, t, u)
 
