@@ -44,6 +44,11 @@ def status_struct(n: int) -> struct.Struct:
     return struct.Struct(f">Qqi{8 * n}ddbqb")
 
 
+#: The fixed parts of a status around its 8 x n block (status_struct's format).
+_STATUS_HEAD = struct.Struct(">Qqi")
+_STATUS_TAIL = struct.Struct(">dbqb")
+
+
 @functools.lru_cache(maxsize=None)
 def command_struct(n_m: int, n_desired: int) -> struct.Struct:
     """ejt_command with ``n_m`` torques and ``n_desired`` desired values."""
@@ -71,12 +76,14 @@ def decode_status(data: bytes, n: int):
     s = status_struct(n)
     if len(data) != s.size:
         return None
-    v = s.unpack(data)
-    if v[0] != STATUS_FINGERPRINT or v[2] != n:
+    fingerprint, utime, count = _STATUS_HEAD.unpack_from(data, 0)
+    if fingerprint != STATUS_FINGERPRINT or count != n:
         return None
-    a = np.array(v[3 : 3 + 8 * n]).reshape(8, n)
-    rate, mode, wall = v[3 + 8 * n : 6 + 8 * n]
-    return v[1], np.concatenate((a[0], a[2])), a[5], a[6], mode, rate, wall
+    # the 8 x n block straight from the bytes (big-endian doubles, no tuple of floats)
+    a = np.frombuffer(data, dtype=">f8", count=8 * n, offset=_STATUS_HEAD.size)
+    a = a.astype(np.float64).reshape(8, n)
+    rate, mode, wall = _STATUS_TAIL.unpack_from(data, _STATUS_HEAD.size + 64 * n)[:3]
+    return utime, np.concatenate((a[0], a[2])), a[5], a[6], mode, rate, wall
 
 
 def encode_command(wall: int, status_utime: int, u, desired, mode: int) -> bytes:

@@ -147,7 +147,7 @@ def decode_status(data: bytes, n_m: int, n_e: int) -> Status:
     fast = codec.decode_status(data, n)
     if fast is not None:
         t_us, x, tau, u_full, mode, rate, wall = fast
-        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(tau))):
+        if not (np.isfinite(x).all() and np.isfinite(tau).all()):  # (np.all costs 3 us)
             raise Rejected("status holds a value that is not finite")
         return Status(t_us, x, tau, u_full[:n_m], mode, rate, wall)
     try:
