@@ -15,7 +15,9 @@ the modular diagram, measured in one process, ratios printed beside the figures.
   discrete plant (and ``plant: compiled`` where this checkout has it), with the
   fused and the modular stack, and the fused / modular ratio. Issue 26's targets
   (with the compiled plant): >= 30x for the arm, >= 20x for sawing.
-* ``kernel_step_us``: the same fused sample called without Drake (``FusedControlStack.kernel_step``), as the closed loop on the compiled plant and ``ej-drake control`` run it.
+* ``kernel_step_us``: the same fused sample called without Drake
+  (``FusedControlStack.kernel_step``), as the closed loop on the compiled plant and
+  ``ej-drake control`` run it.
 * the largest deviation of the fused run's logged q from the modular one's.
 
 Each setting runs ``--repeats`` times (default 3), fused and modular interleaved

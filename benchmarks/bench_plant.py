@@ -13,7 +13,8 @@ process:
   its ratio to ``realtime_factor``, wall and CPU time;
 * ``compiled_realtime_factor``: the same scenario with ``plant: compiled`` (one
   discrete LeafSystem, Drake's RK3 stages at 1 ms in one numba kernel per period,
-  ej_drake/plant/compiled_plant.py) with the same (non-fused) controller, its ratio
+  ej_drake/plant/compiled_plant.py) with the scenario's control stack (on the
+  compiled plant the fused stack runs inside the plant's update), its ratio
   to ``realtime_factor``, its deviation from the continuous run (which it equals to
   rounding: the shipped scenario is RK3 at a fixed 1 ms step), and the compiled
   plant's own cost: per simulated ms alone in a Simulator, and its kernel step
@@ -176,6 +177,11 @@ def main():
     loaded = load_scenario(scenarios_dir() / "centauro_arm_fast_pd.yaml")
     discrete = with_plant(loaded, "discrete")
     compiled = with_plant(loaded, "compiled")
+    # The compiled plant alone (its motor_torque input fixed) and its kernel step: the
+    # plant without the controller inside it (control_stack: modular); the compiled
+    # run itself is the scenario's default, the closed loop.
+    compiled_alone = with_plant(loaded, "compiled")
+    compiled_alone.scenario.control_stack = "modular"
     for warm in (loaded, discrete, compiled):  # warm-up (numba caches)
         run(warm, 0.05)
     spec_type = type(loaded.scenario.controller)
@@ -200,7 +206,7 @@ def main():
             (
                 plant_alone_us(loaded, 2.0),
                 plant_alone_us(discrete, 2.0),
-                plant_alone_us(compiled, 2.0),
+                plant_alone_us(compiled_alone, 2.0),
             )
         )
     log, dlog, ref_log = runs[0][0][2], runs[0][1][2], runs[0][2][2]
@@ -262,7 +268,7 @@ def main():
     print(
         f"compiled_plant_alone_us={med([a[2] for a in alone]):.1f} per simulated ms (one "
         f"update; MultibodyPlant discrete {alone_us[1]:.1f}, continuous {alone_us[0]:.1f}); "
-        f"its kernel step from Python {compiled_kernel_us(compiled):.1f} us; everything "
+        f"its kernel step from Python {compiled_kernel_us(compiled_alone):.1f} us; everything "
         f"but the plant {fixed_c:.1f} us"
     )
     print(
