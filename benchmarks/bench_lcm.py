@@ -1,15 +1,16 @@
 """LCM benchmark: ej-drake robot and ej-drake control in two processes, real time.
 
 1. The 7-DoF CENTAURO-like arm under Giusti's fwd-ID/PB with its kinematic Kalman
-   filter at 1 kHz (diagrams/giusti_fast_fwd_idpb.yaml with ``plant: discrete``: the
-   shipped continuous plant needs about 12 s of wall time per simulated second, a
-   real robot cannot wait for it) for 60 s: the control latency (status received ->
-   command published) median, p99 and max, the command success rate per 100 ms
-   window (libfranka's figure), missed deadlines and watchdog trips, from the
-   controller's timing.json. Targets on a 2-core machine: p99 <= 250 us, success
-   >= 99.9 %, no watchdog trip.
-2. The single elastic joint (diagrams/single_joint_step.yaml) at rising control
-   rates, 5 s each: the largest rate at which the mean success rate stays >= 99.9 %.
+   filter at 1 kHz (diagrams/giusti_fast_fwd_idpb.yaml with ``plant: compiled``, or
+   ``--robot-plant discrete``: the shipped continuous plant needs about 12 s of
+   wall time per simulated second, a real robot cannot wait for it) for 60 s: the
+   control latency (status received -> command published) median, p99 and max,
+   the command success rate per 100 ms window (libfranka's figure), missed
+   deadlines and watchdog trips, from the controller's timing.json. Targets on a
+   2-core machine: p99 <= 250 us, success >= 99.9 %, no watchdog trip.
+2. The single elastic joint (diagrams/single_joint_step.yaml, the same plant mode)
+   at rising control rates, 5 s each: the largest rate at which the mean success
+   rate stays >= 99.9 %.
 
 Every run has its own LCM bus (udpm on a port of its own, ttl=0). Before each
 figure the benchmark measures a reference in the same conditions: a trivial echo
@@ -194,6 +195,12 @@ def main() -> None:
     p.add_argument("--echo-control", nargs=2, metavar=("URL", "OUT"), help=argparse.SUPPRESS)
     p.add_argument("--reference", type=float, default=10.0, help="echo reference length (s)")
     p.add_argument(
+        "--robot-plant",
+        choices=("compiled", "discrete"),
+        default="compiled",
+        help="the simulated robot's plant mode (the scenario's plant key, both commands)",
+    )
+    p.add_argument(
         "--rt-priority",
         type=int,
         default=None,
@@ -211,7 +218,8 @@ def main() -> None:
     print(f"cores: {os.cpu_count()}; load average: {os.getloadavg()}")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
-        arm = variant("giusti_fast_fwd_idpb", "plant: discrete", tmp)
+        arm = variant("giusti_fast_fwd_idpb", f"plant: {args.robot_plant}", tmp)
+        print(f"robot plant: {args.robot_plant}")
         ref = echo(args.reference, tmp, 25000 + os.getpid() % 1000)
         s = pair(arm, args.duration, tmp, 23000 + os.getpid() % 1000)
         lat, sr = s["latency_us"], s["success_rate"]
@@ -234,7 +242,8 @@ def main() -> None:
         best = None
         for k, rate in enumerate(args.rates):
             h = 1.0 / rate
-            one = variant("single_joint_step", f"control_period: {h!r}\nlog_period: {h!r}", tmp)
+            keys = f"control_period: {h!r}\nlog_period: {h!r}\nplant: {args.robot_plant}"
+            one = variant("single_joint_step", keys, tmp)
             s = pair(one, 5.0, tmp, 24000 + os.getpid() % 1000 + k)
             if not s["periods"]:
                 print(f"single joint at {rate:.0f} Hz: no status answered")
