@@ -97,6 +97,7 @@ class ControlRun:
         self.bus.subscribe(self.ch[contract.JOINTS], self._on_joints)
         self.out = Path(out)
         self.recorder = Recorder(self.out / "run.lcmlog", self.ch, str(where))
+        self._pending = None  # a status to log once its command is out
         self.collector = QuietCollector()
         self.scheduling = Scheduling(priority if not lockstep else 0)
 
@@ -194,8 +195,21 @@ class ControlRun:
         data = contract.encode_command(st.utime, u, desired, mode)
         self.bus.publish(self.ch[contract.COMMAND], data)
         published = time.perf_counter()
+        self._flush_status()  # the status it answers, then the command (log order)
         self.recorder.write(self.ch[contract.COMMAND], data, contract.wall_utime())
         return published
+
+    def _defer_status(self, data, wall) -> None:
+        """Log a status (with its arrival's wall time) after the command that answers
+        it is published: writing the log is off the latency path."""
+        self._flush_status()
+        self._pending = (data, wall)
+
+    def _flush_status(self) -> None:
+        if self._pending is not None:
+            data, wall = self._pending
+            self._pending = None
+            self.recorder.write(self.ch[contract.STATUS], data, wall)
 
     def _tau_e(self, st):
         return st.tau[self.n_m :]
@@ -284,6 +298,7 @@ class ControlRun:
                     if len(self.inbox) > 1 and not self.lockstep:
                         # Behind (a slow start, a loaded machine): answer the newest.
                         self.timing.count("stale_status", len(self.inbox) - 1)
+                        self._flush_status()
                         for old in self.inbox[:-1]:
                             self.recorder.write(self.ch[contract.STATUS], old[0], old[2])
                         del self.inbox[:-1]
@@ -291,7 +306,7 @@ class ControlRun:
                     s = self._status(data)
                     if s is None:
                         continue
-                    self.recorder.write(self.ch[contract.STATUS], data, wall)
+                    self._defer_status(data, wall)  # written once the command is out
                     if s.utime == last_utime:  # lockstep re-sent it: our command was lost
                         self.timing.count("duplicate_status")
                         self._send(cached[0], cached[1], cached[2], contract.MODE_CONTROL)
@@ -316,6 +331,7 @@ class ControlRun:
             self.scheduling.leave()
             self.timing.scheduling = self.scheduling.policy if not self.lockstep else "lockstep"
             self.collector.stop()
+            self._flush_status()
             self.recorder.close()
         if done:
             message = f"done: {steps} control periods"

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from ej_drake.dynamics.api import inverse_dynamics
 
@@ -90,23 +91,23 @@ class Limits:
 
     def clamp(self, u, previous, period: float):
         """u inside the torque limits and (given the previous command) the rate limit;
-        returns (u, True if a limit bound)."""
+        returns (u, True if a limit bound). One compiled call (:func:`_clamp_nb`:
+        numpy's minimum/maximum, NaN kept) on the period's path."""
         u = np.asarray(u, float)
-        out = u
-        if previous is not None and math.isfinite(self.rate):
-            step = self.rate * period
-            out = np.minimum(np.maximum(out, previous - step), previous + step)
-        out = np.minimum(np.maximum(out, -self.torque), self.torque)
-        return out, not np.array_equal(out, u)
+        out = np.empty_like(u)
+        rated = previous is not None and math.isfinite(self.rate)
+        prev = previous if rated else u
+        step = self.rate * period if rated else 0.0
+        bound = _clamp_nb(u, np.asarray(prev, float), step, rated, self.torque, out)
+        return out, bool(bound)
 
     def violation(self, x):
         """One line naming the first joint outside its position or velocity limit at
         measured_state x, or None."""
         n_m, n_e = self.n_m, self.n_e
+        if _inside_nb(x, n_m, n_e, self.lower, self.upper, self.velocity):
+            return None  # the usual case, once a period: one compiled test
         q, v = x[:n_m], x[n_m + n_e : 2 * n_m + n_e]
-        inside = (self.lower <= q) & (q <= self.upper) & (np.abs(v) <= self.velocity)
-        if inside.all():  # the usual case, once a period: one vector test
-            return None
         for j in range(n_m):
             if not self.lower[j] <= q[j] <= self.upper[j]:
                 return (
@@ -144,3 +145,38 @@ class Watchdog:
     @property
     def tripped(self) -> bool:
         return self.missed >= self.periods
+
+
+@njit(cache=True)
+def _clamp_nb(u, prev, step, rated, torque, out):
+    """out = clip(clip(u, prev - step, prev + step) if rated, -torque, torque) with
+    numpy's np.minimum(np.maximum(.)) semantics (a NaN stays NaN); True if out != u
+    anywhere (NaN counts as bound, as np.array_equal)."""
+    bound = False
+    for i in range(u.shape[0]):
+        a = u[i]
+        if rated:
+            lo, hi = prev[i] - step, prev[i] + step
+            if a < lo:
+                a = lo
+            if a > hi:
+                a = hi
+        if a < -torque[i]:
+            a = -torque[i]
+        if a > torque[i]:
+            a = torque[i]
+        out[i] = a
+        if not (a == u[i]):
+            bound = True
+    return bound
+
+
+@njit(cache=True)
+def _inside_nb(x, n_m, n_e, lower, upper, velocity):
+    """Every measured joint inside its position limits and under its velocity limit
+    (a NaN is outside)."""
+    for j in range(n_m):
+        q, v = x[j], x[n_m + n_e + j]
+        if not (lower[j] <= q and q <= upper[j] and abs(v) <= velocity[j]):
+            return False
+    return True
