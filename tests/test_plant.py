@@ -45,8 +45,10 @@ def no_self_contact(ep):
     )
 
 
-@pytest.mark.parametrize("name", ["hand_arm", "centauro_arm"])
-def test_energy_conserved_without_input_or_losses(name):
+def _energy_drift(name, horizon):
+    """(largest |E(t) - E(0)|, E(0), largest kinetic energy) of the lossless robot
+    with zero motor torque from a seeded random state, RK5 at 1e-11, E sampled
+    every 0.1 s for ``horizon`` seconds."""
     ep = make_elastic_plant(lossless(name))
     no_self_contact(ep)
     b = DiagramBuilder()
@@ -68,12 +70,28 @@ def test_energy_conserved_without_input_or_losses(name):
     sim.Initialize()
     e0 = ep.energy(ctx)
     drift, moving = 0.0, 0.0
-    for t in np.linspace(0.1, 5.0, 50):
+    for t in np.linspace(0.1, horizon, round(horizon / 0.1)):
         sim.AdvanceTo(t)
         drift = max(drift, abs(ep.energy(ctx) - e0))
         pc = ep.plant.GetMyContextFromRoot(ctx)
         v = ep.plant.GetVelocities(pc)
         moving = max(moving, 0.5 * v @ ep.plant.CalcMassMatrix(pc) @ v)
+    return drift, e0, moving
+
+
+@pytest.mark.parametrize(
+    "name, horizon",
+    [
+        pytest.param("hand_arm", 5.0, marks=pytest.mark.slow),
+        pytest.param("centauro_arm", 5.0, marks=pytest.mark.slow),
+        ("hand_arm", 1.0),
+        ("centauro_arm", 1.0),
+    ],
+)
+def test_energy_conserved_without_input_or_losses(name, horizon):
+    """The 5 s runs are the slow suite's (centauro_arm's takes ~40 s); the fast
+    suite runs the first second with the same thresholds."""
+    drift, e0, moving = _energy_drift(name, horizon)
     assert moving > 1e-2, f"{name}: the test motion is too small to test anything ({moving} J)"
     rel = drift / max(abs(e0), moving)
     assert rel <= 1e-6, f"{name}: energy drift {drift:.3e} J, relative {rel:.3e} > 1e-6"
