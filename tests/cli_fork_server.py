@@ -11,6 +11,7 @@ JSON line on stdout, ``{"code": exit code (negative: signal), "timeout": bool}``
 Run with ``python cli_fork_server.py PATH_OF_THE_INSTALLED_COMMAND``.
 """
 
+import gc
 import json
 import os
 import re
@@ -20,6 +21,20 @@ import time
 
 import ej_drake.scenario  # noqa: F401  (the import the commands share)
 from ej_drake.cli.main import main
+
+# What the commands share beyond the import, done once here: the numba kernels of
+# a short closed-loop run loaded from their cache (or compiled), and the modules
+# that ``main`` imports for its subcommands. A child then starts where a process
+# that has run once is; its command, output and exit code are its own.
+gc.disable()
+_loaded = ej_drake.scenario.load_scenario("single_joint_step")
+ej_drake.scenario.simulate(ej_drake.scenario.build_scenario(_loaded, duration=0.01), 0.01)
+del _loaded
+import ej_drake.report.reproduce  # noqa: E402,F401
+
+gc.enable()
+gc.collect()
+gc.freeze()  # a child's collections (and its exit) skip the objects inherited here
 
 command_path = sys.argv[1]
 case = None
