@@ -265,3 +265,39 @@ cp {good} "$out"
             timeout=3.0,
             attempts=2,
         )
+
+
+def test_a_browser_hanging_after_its_screenshot_is_ended(tmp_path):
+    """A stand-in that writes a complete PNG and then hangs (a child in its process
+    group): screenshot() returns that PNG and kills the group once the picture is on
+    disk, not at its ``timeout`` (600 s here, longer than the suite's per-test limit,
+    so a run that waited for it fails the test)."""
+    import stat
+
+    good = tmp_path / "good.png"
+    Image.new("RGB", (4, 3), (10, 20, 30)).save(good)
+    child_pid = tmp_path / "child.pid"
+    fake = tmp_path / "fake-chromium"
+    fake.write_text(f"""#!/bin/sh
+for a in "$@"; do case "$a" in --screenshot=*) out="${{a#--screenshot=}}";; esac; done
+cp {good} "$out"
+sleep 3000 & echo $! > {child_pid}
+wait
+""")
+    fake.chmod(fake.stat().st_mode | stat.S_IEXEC)
+    png = screenshot(
+        tmp_path / "page.html",
+        tmp_path / "shot.png",
+        100,
+        chromium=str(fake),
+        timeout=600.0,
+        attempts=1,
+    )
+    assert png.read_bytes() == good.read_bytes()
+    stat_file = Path(f"/proc/{int(child_pid.read_text())}/stat")
+    for _ in range(50):  # the run's child was killed too (gone, or a zombie)
+        if not stat_file.exists() or stat_file.read_text().split(")")[-1].split()[0] == "Z":
+            break
+        time.sleep(0.1)
+    else:
+        raise AssertionError("the hung run's child process is still running")

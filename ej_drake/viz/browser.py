@@ -8,8 +8,9 @@ moments of the animation. Used by the browser test and for README pictures.
 Headless Chromium sometimes never ends a ``--virtual-time-budget`` run (a known,
 intermittent Chromium behaviour, about one run in tens here), or writes the
 screenshot and then hangs on shutdown. :func:`screenshot` therefore kills the whole
-process group after ``timeout`` seconds, keeps a complete PNG written before the
-hang, and otherwise tries again (``attempts`` in all).
+process group after ``timeout`` seconds, or a few seconds after the screenshot is
+complete on disk, keeps a complete PNG written before the hang, and otherwise tries
+again (``attempts`` in all).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import shutil
 import signal
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 from typing import Optional
 
@@ -51,22 +53,37 @@ def _complete_png(path: Path) -> bool:
     return data.startswith(b"\x89PNG") and data.endswith(b"IEND\xaeB`\x82")
 
 
-def _run_chromium(cmd, timeout: float):
-    """(exit code or None if killed after ``timeout``, stderr) of one Chromium run,
-    in its own process group so that a hang leaves no browser behind."""
+#: Seconds a Chromium run may keep going after its screenshot is complete on disk
+#: (it normally exits within half a second) before its process group is killed.
+EXIT_GRACE_S = 5.0
+
+
+def _run_chromium(cmd, timeout: float, png: Optional[Path] = None):
+    """(exit code or None if killed, stderr) of one Chromium run, in its own process
+    group so that a hang leaves no browser behind. Killed after ``timeout`` seconds,
+    or ``EXIT_GRACE_S`` after ``png`` is a complete PNG (a run that hangs on
+    shutdown after writing its screenshot)."""
     proc = subprocess.Popen(
         cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
     )
-    try:
-        _, err = proc.communicate(timeout=timeout)
-        return proc.returncode, err
-    except subprocess.TimeoutExpired:
+    deadline = time.monotonic() + timeout
+    while True:
         try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
+            _, err = proc.communicate(timeout=max(0.0, min(0.25, deadline - time.monotonic())))
+            return proc.returncode, err
+        except subprocess.TimeoutExpired:
             pass
-        _, err = proc.communicate()
-        return None, err
+        now = time.monotonic()
+        if png is not None and now + EXIT_GRACE_S < deadline and _complete_png(png):
+            deadline = now + EXIT_GRACE_S
+        if now >= deadline:
+            break
+    try:
+        os.killpg(proc.pid, signal.SIGKILL)
+    except ProcessLookupError:
+        pass
+    _, err = proc.communicate()
+    return None, err
 
 
 def screenshot(
@@ -109,7 +126,7 @@ def screenshot(
         if hasattr(os, "geteuid") and os.geteuid() == 0:
             cmd.insert(1, "--no-sandbox")  # Chromium refuses to run as root with the sandbox
         try:
-            code, err = _run_chromium(cmd + [url or html.as_uri()], timeout)
+            code, err = _run_chromium(cmd + [url or html.as_uri()], timeout, png)
         finally:
             shutil.rmtree(profile, ignore_errors=True)
         if _complete_png(png):
