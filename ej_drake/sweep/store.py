@@ -26,7 +26,7 @@ import pyarrow.parquet as pq
 
 import ej_drake
 from ej_drake.errors import OutputError
-from ej_drake.outputs import atomic_path, atomic_write_text
+from ej_drake.outputs import atomic_path, atomic_write_text, signals_deferred
 
 MANIFEST, ROWS, PARQUET, CSV = "manifest.json", "rows.jsonl", "table.parquet", "table.csv"
 
@@ -109,12 +109,17 @@ class ResultStore:
         return rows
 
     def append(self, row: dict) -> None:
-        """Record one finished point (flushed to disk before returning)."""
-        with open(self.out / ROWS, "a") as f:
-            f.write(json.dumps(row) + "\n")
-            f.flush()
-            os.fsync(f.fileno())
-        self.rows[row["point_id"]] = row
+        """Record one finished point (flushed to disk before returning). A stop
+        signal waits until both the file and ``rows`` have it: an interruption between
+        the two left a point on disk that the FAILED marker's count (from ``rows``)
+        missed (seen under load in tests/test_interrupts.py)."""
+        line = json.dumps(row) + "\n"
+        with signals_deferred():
+            with open(self.out / ROWS, "a") as f:
+                f.write(line)
+                f.flush()
+                os.fsync(f.fileno())
+            self.rows[row["point_id"]] = row
 
     def write_tables(
         self, points, metric_columns: List[str], metric_kinds: Dict[str, str], folder=None
