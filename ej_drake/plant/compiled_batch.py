@@ -54,6 +54,8 @@ from ej_drake.plant.compiled_plant import (
     CompiledElasticPlant,
     check_step,
     compiled_model,
+    selection_index,
+    start_controller,
     wire_outputs,
 )
 from ej_drake.plant.elastic_plant import measured_selection
@@ -111,10 +113,7 @@ class BatchedCompiledPlantSystem(LeafSystem):
         else:  # the closed loop: every copy's controller inside the update
             self._loops = []
             for k, (ctrl, S) in enumerate(zip(self._ctrls, selections)):
-                S = np.asarray(S, float)
-                sel = np.argmax(S, axis=1)
-                if not np.array_equal(S, np.eye(S.shape[1])[sel]):
-                    raise ValueError("selection: not one 1 per row")
+                sel = selection_index(S)
                 a = int(self._xo[k]) + self._nx[k]
                 b = a + ctrl.terms_size
                 self._loops.append((ctrl, sel + int(self._xo[k]), a, b, b + ctrl.internal_size))
@@ -201,13 +200,7 @@ class BatchedCompiledPlantSystem(LeafSystem):
         """Copy k's controller sample at the context's time from its state z_k already
         set (CompiledPlantSystem.initialize_controller)."""
         ctrl, sel, a, b, c = self._loops[k]
-        t = context.get_time()
-        x = context.get_mutable_discrete_state_vector().get_mutable_value()
-        meas = np.array(x[sel])
-        s0 = ctrl.initial_internal_state(t, meas, q0)
-        terms, s1 = np.zeros(b - a), np.zeros(c - b)
-        ctrl.closed_loop_step(t, meas, terms, s0, s1)
-        x[a:b], x[b:c] = terms, s1
+        start_controller(ctrl, context, sel, a, b, c, q0)
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state_vector().get_value()

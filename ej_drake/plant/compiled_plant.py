@@ -136,10 +136,7 @@ class CompiledPlantSystem(LeafSystem):
         if controller is None:
             self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update)
         else:  # measured_state = z[sel]: the selection matrix's one 1 per row
-            S = np.asarray(selection, float)
-            self._sel = np.argmax(S, axis=1)
-            if not np.array_equal(S, np.eye(S.shape[1])[self._sel]):
-                raise ValueError("selection: not one 1 per row")
+            self._sel = selection_index(selection)
             a = nz + n_e
             self._parts = (a, a + self._ny, a + self._ny + self._ns)
             self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update_closed)
@@ -187,14 +184,7 @@ class CompiledPlantSystem(LeafSystem):
         """With a controller: its sample at the context's time t0 from the state z
         already set (at rest on ``q0``, n_m rad), its internal state started as its
         ``initial_internal_state(t0, measured_state, q0)``."""
-        t = context.get_time()
-        x = context.get_mutable_discrete_state_vector().get_mutable_value()
-        a, b, c = self._parts
-        meas = np.array(x[self._sel])
-        s0 = self._ctrl.initial_internal_state(t, meas, q0)
-        terms, s1 = np.zeros(self._ny), np.zeros(self._ns)
-        self._ctrl.closed_loop_step(t, meas, terms, s0, s1)
-        x[a:b], x[b:c] = terms, s1
+        start_controller(self._ctrl, context, self._sel, *self._parts, q0)
 
     def time_derivative(self, z, u, ext=None) -> np.ndarray:
         """f(z, u, tau_ext): the continuous plant's time derivative at state z (the
@@ -284,6 +274,31 @@ class CompiledElasticPlant(ElasticPlant):
         thd = np.zeros(lay.n_elastic) if theta_dot is None else np.asarray(theta_dot, float)
         sc = self.motor_side.GetMyMutableContextFromRoot(context)
         self.motor_side.set_state(sc, np.concatenate([q, v, th, thd]))
+
+
+def selection_index(selection) -> np.ndarray:
+    """The column of each row of a 0/1 selection matrix with one 1 per row (the
+    measured_state selection): measured_state = z[index]."""
+    S = np.asarray(selection, float)
+    index = np.argmax(S, axis=1)
+    if not np.array_equal(S, np.eye(S.shape[1])[index]):
+        raise ValueError("selection: not one 1 per row")
+    return index
+
+
+def start_controller(ctrl, context, sel, a: int, b: int, c: int, q0) -> None:
+    """A closed loop's first controller sample at the context's time t0, from the
+    plant state already set in ``context`` (the system's own, its state vector
+    holding y at [a, b) and s at [b, c); ``sel`` the measured_state index):
+    s0 = ``ctrl.initial_internal_state(t0, measured_state, q0)``, then y and s after
+    the sample at t0."""
+    t = context.get_time()
+    x = context.get_mutable_discrete_state_vector().get_mutable_value()
+    meas = np.array(x[sel])
+    s0 = ctrl.initial_internal_state(t, meas, q0)
+    terms, s1 = np.zeros(b - a), np.zeros(c - b)
+    ctrl.closed_loop_step(t, meas, terms, s0, s1)
+    x[a:b], x[b:c] = terms, s1
 
 
 def _refuse(reason: str):
