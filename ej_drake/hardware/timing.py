@@ -9,7 +9,9 @@ the status, its arrival (a monotonic clock) and the command's publication; then
   control period (std and the largest deviation);
 * ``success_rate``: libfranka's command success rate, per 100 ms window of robot
   time: the fraction of the window's control periods whose status arrived and was
-  answered within the deadline (a dropped status counts as a failure); min and mean;
+  answered within the deadline (a dropped status counts as a failure); the min over
+  whole windows and the mean weighted by each window's periods (a trailing
+  part-window, such as the run's last status alone, weighs its share);
 * ``missed_deadlines``: commands later than ``deadline`` x period;
 * ``longest_gap_ms``: the longest interval between two status arrivals;
 * ``scheduling``: the loop's scheduling policy (SCHED_FIFO or normal, and why);
@@ -64,7 +66,7 @@ class Timing:
         gaps = np.diff(arr) if arr.size > 1 else np.zeros(0)
         dev = (gaps - h) * 1e6
         ok = lat <= self.deadline * h * 1e6
-        windows = []
+        windows, sizes, per = [], [], 1
         if t.size:
             k = np.rint((t - t[0]) / h).astype(int)
             per = int(round(0.1 / h)) or 1
@@ -73,6 +75,13 @@ class Timing:
                 sel = (k >= w0) & (k < w0 + per)
                 expected = min(per, last + 1 - w0)
                 windows.append(float(np.count_nonzero(ok[sel])) / expected)
+                sizes.append(expected)
+        # The min over whole 100 ms windows: a trailing part-window (e.g. the run's last
+        # status alone, answered by the hand-over to the safe law, whose Python gravity
+        # takes longer than a control command) is not a 100 ms window; the mean weighs
+        # each window by its periods (the part-window by its share).
+        whole = [w for w, n in zip(windows, sizes) if n == per] or windows
+        mean = float(np.dot(windows, sizes) / np.sum(sizes)) if windows else None
         return dict(
             periods=int(t.size),
             control_period_s=h,
@@ -87,8 +96,8 @@ class Timing:
             ),
             success_rate=dict(
                 window_s=0.1,
-                min=float(min(windows)) if windows else None,
-                mean=float(np.mean(windows)) if windows else None,
+                min=float(min(whole)) if windows else None,
+                mean=mean,
                 robot_reported_min=float(self.robot_success_min),
             ),
             missed_deadlines=int(np.count_nonzero(~ok)),
