@@ -177,6 +177,7 @@ class FusedControlStack(LeafSystem):
         self._noise = NoiseSamples(n_x, noise_spec.seed) if noise_spec else None
         self._noise_period = noise_spec.period if noise_spec else 1.0
         self._none = np.zeros(0)
+        self._s_copy = np.zeros(nz + nv)
         lim = self._lim = np.full(n_m, np.inf) if limits is None else np.asarray(limits, float)
         W = np.zeros(_fk.scratch_size(n_x, n_m, nz))
         common = _fk.common_items(self._stds, lim, W, self._traj, self._kal, nz)
@@ -252,6 +253,11 @@ class FusedControlStack(LeafSystem):
         periodic update runs it, and so does a compiled plant that runs the stack
         inside its own update (:mod:`ej_drake.plant.compiled_plant`)."""
         noise = self._none if self._noise is None else self._sample(t)
+        if not s_in.flags.writeable:
+            # a context's read-only view: copied, since numba types a read-only array
+            # apart and would compile the whole stack kernel twice (10-20 s cold)
+            np.copyto(self._s_copy, s_in)
+            s_in = self._s_copy
         if self._nr:  # the observer's estimate r: the kernel's last argument
             status = self._kernel(t, t_out, x, noise, u, d, s_in, s_out, *self._args, r)
         else:

@@ -315,8 +315,9 @@ def GiustiController_(T):
 
         def _virtual_state(self, context):
             if self._discrete:
-                xd = context.get_discrete_state(self._xv_group)
-                return xd.get_value() if self._float else xd.CopyToVector()
+                # a copy (writable), as _Sample's mutable state is: a read-only view
+                # would make numba compile giusti_step a second time (~10 s cold)
+                return context.get_discrete_state(self._xv_group).CopyToVector()
             return context.get_continuous_state_vector().CopyToVector()
 
         def initialize_state(self, context):
