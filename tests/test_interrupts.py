@@ -554,3 +554,29 @@ def test_the_exit_codes_and_the_marker_are_documented():
     doc = (Path(__file__).parents[1] / "docs" / "reliability.md").read_text()
     for text in ("| 130 |", "| 143 |", "SIGTERM", "no space left on device", FAILED):
         assert text in doc, text
+
+
+def test_a_signal_while_pydrake_initializes_is_an_interruption(monkeypatch, capsys):
+    """pybind11 turns an exception raised in a module's initialization (our
+    Interrupted, when SIGTERM comes while pydrake is first imported) into
+    "ImportError: initialization failed" raised from it; the command must exit as
+    interrupted (143), not with a traceback and 1. Other ImportErrors stay errors."""
+    from ej_drake.cli import main as cli
+    from ej_drake.outputs import Interrupted
+
+    def importing(argv=None):
+        try:
+            raise Interrupted(signal.SIGTERM)
+        except Interrupted as err:
+            raise ImportError("initialization failed") from err
+
+    monkeypatch.setattr(cli, "_main", importing)
+    assert cli.main([]) == cli.EXIT_SIGTERM
+    assert "interrupted (SIGTERM)" in capsys.readouterr().err
+
+    def missing(argv=None):
+        raise ImportError("No module named 'nothing'")
+
+    monkeypatch.setattr(cli, "_main", missing)
+    with pytest.raises(ImportError, match="nothing"):
+        cli.main([])

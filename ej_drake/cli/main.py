@@ -383,6 +383,14 @@ def main(argv=None) -> int:
         code = _main(argv)
     except KeyboardInterrupt as err:  # while the arguments were read
         code = _interrupted(err)
+    except ImportError as err:
+        # A signal while a compiled module initializes (pydrake's, imported on first
+        # use): pybind11 turns the Interrupted into "ImportError: initialization
+        # failed" raised from it. That is the interruption, not an error.
+        cause = _interrupt_behind(err)
+        if cause is None:
+            raise
+        code = _interrupted(cause)
     finally:
         import signal
 
@@ -393,6 +401,17 @@ def main(argv=None) -> int:
 
         gc.collect()  # a staged folder left by the signal (outputs.staged_output) marks itself
     return code
+
+
+def _interrupt_behind(err):
+    """The KeyboardInterrupt (an Interrupted) an exception was raised from, or None."""
+    seen = set()
+    while err is not None and id(err) not in seen:
+        if isinstance(err, KeyboardInterrupt):
+            return err
+        seen.add(id(err))
+        err = err.__cause__ or err.__context__
+    return None
 
 
 def _interrupted(err) -> int:
