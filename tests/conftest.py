@@ -2,6 +2,9 @@
 
 import os
 import shutil
+import subprocess
+import sys
+import time
 import warnings
 
 import pytest
@@ -61,6 +64,27 @@ LONGEST_FIRST = [
 #: fixture stay in the file's group (it is computed once), the others form the
 #: group ``<file>:rest``, which the other worker can run at the same time.
 SPLIT = {"test_hardware_lcm.py": "hand_arm"}
+
+
+def pytest_configure(config):
+    """Before the xdist workers start (in the controlling process only): fill
+    numba's cache in two processes side by side (tests/numba_warmup.py), so that no
+    test process compiles a kernel another one is compiling too. Only when the
+    whole suite runs (no paths given); EJ_DRAKE_WARMUP=0 turns it off, =1 forces it."""
+    forced = os.environ.get("EJ_DRAKE_WARMUP")
+    if hasattr(config, "workerinput") or forced == "0" or config.option.collectonly:
+        return
+    whole = [os.path.abspath(a) for a in config.args] == [str(config.rootpath / "tests")]
+    if forced != "1" and not whole:
+        return
+    script = os.path.join(os.path.dirname(__file__), "numba_warmup.py")
+    t0 = time.perf_counter()
+    procs = [
+        subprocess.Popen([sys.executable, script, family], stdout=subprocess.PIPE, text=True)
+        for family in ("keppler", "rest")
+    ]
+    lines = [p.communicate()[0].strip() for p in procs]
+    print(f"{'; '.join(lines)} (wall {time.perf_counter() - t0:.1f} s)", flush=True)
 
 
 def _group(item) -> str:
