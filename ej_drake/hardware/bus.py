@@ -54,15 +54,41 @@ def receive_threads(bus) -> list:
     return list(_RECEIVERS.get(bus.fileno(), []))
 
 
-def wait(bus, until: float) -> bool:
-    """Handle every message that arrives until ``time.perf_counter()`` reaches
-    ``until`` or one has been handled; True if one was."""
-    timeout = until - time.perf_counter()
-    ready, _, _ = select.select([bus.fileno()], [], [], max(0.0, timeout))
-    if ready:
-        bus.handle()
-        return True
-    return False
+def wait(bus, until: float, spin=None) -> bool:
+    """Handle the first message that arrives before ``time.perf_counter()`` reaches
+    ``until``; True if one was. ``spin`` = (from, to): between those instants the
+    wait polls instead of sleeping (:func:`spin_window`); outside them it sleeps in
+    ``select``."""
+    fd = bus.fileno()
+    while True:
+        now = time.perf_counter()
+        if spin is not None and spin[0] <= now < spin[1] and now < until:
+            end = min(spin[1], until)
+            while time.perf_counter() < end:
+                if select.select([fd], [], [], 0.0)[0]:
+                    bus.handle()
+                    return True
+            continue
+        stop = until if spin is None or now >= spin[0] else min(until, spin[0])
+        ready, _, _ = select.select([fd], [], [], max(0.0, stop - now))
+        if ready:
+            bus.handle()
+            return True
+        if stop >= until:
+            return False
+
+
+def spin_window(expected: float, period: float):
+    """The instants around a message ``expected`` at (perf_counter seconds) between
+    which a real-time loop polls for it: from SPIN_BEFORE periods before to
+    SPIN_AFTER after. A sleeping thread woke 0.1-5 ms late on the 2-core machine
+    (an idle virtual CPU is halted and rescheduled); a polling one sees the message
+    within microseconds (docs/hardware.md, "Real time in Python")."""
+    return (expected - SPIN_BEFORE * period, expected + SPIN_AFTER * period)
+
+
+#: The polling window around an expected message, in control periods.
+SPIN_BEFORE, SPIN_AFTER = 0.2, 0.5
 
 
 def drain(bus) -> int:

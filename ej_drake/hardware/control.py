@@ -36,7 +36,7 @@ import numpy as np
 
 from ej_drake.errors import ScenarioError
 from ej_drake.hardware import contract
-from ej_drake.hardware.bus import connect, drain, receive_threads, wait
+from ej_drake.hardware.bus import connect, drain, receive_threads, spin_window, wait
 from ej_drake.hardware.realtime import PRIORITY, QuietCollector, Scheduling
 from ej_drake.hardware.timing import Timing
 
@@ -283,10 +283,12 @@ class ControlRun:
                 # --- the next status ---
                 patience = LOCKSTEP_TIMEOUT if self.lockstep else self.driver.watchdog_periods * h
                 give_up = time.perf_counter() + patience
+                # real time under SCHED_FIFO: poll around the next status's arrival
+                spin = spin_window(arrival + h, h) if self.scheduling.active else None
                 nxt = None
                 while nxt is None:
                     while not self.inbox:
-                        if not wait(self.bus, give_up) and time.perf_counter() >= give_up:
+                        if not wait(self.bus, give_up, spin) and time.perf_counter() >= give_up:
                             self.timing.count("watchdog_trips")
                             self._send(
                                 cached[0], self.safe(cached[0].x), cached[2], contract.MODE_SAFE

@@ -68,7 +68,7 @@ class Scheduling:
     """A loop's real-time scheduling (docs/hardware.md). :meth:`enter` puts the
     calling thread and the bus's receive thread under SCHED_FIFO at ``priority``
     (what libfranka does before its 1 kHz loop: a 1 ms deadline cannot be met
-    behind the time slices of other processes); without the permission
+    behind the time slices of other processes), the receive thread one above; without the permission
     (CAP_SYS_NICE) it stays under normal scheduling and says so in :attr:`policy`.
     :meth:`check` (once a period) leaves SCHED_FIFO when the thread was on the CPU
     more than BUSY_LIMIT of the last second, so a loop slower than real time never
@@ -83,15 +83,18 @@ class Scheduling:
         self._threads = []
 
     def enter(self, threads=()) -> str:
-        """SCHED_FIFO for the calling thread and ``threads`` (ids: the bus's
-        receive thread, :func:`~ej_drake.hardware.bus.receive_threads`)."""
+        """SCHED_FIFO for the calling thread and, one priority higher, ``threads``
+        (ids: the bus's receive thread, :func:`~ej_drake.hardware.bus.receive_threads`)."""
         if self.priority <= 0:
             self.policy = "normal (SCHED_OTHER): real-time priority off"
             return self.policy
         self._threads = [0, *threads]
         try:
             for tid in self._threads:
-                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(self.priority))
+                # the receive threads one above the loop: a loop that polls (bus.wait's
+                # spin window) must not keep them from handing it the message
+                level = self.priority if tid == 0 else min(self.priority + 1, 99)
+                os.sched_setscheduler(tid, os.SCHED_FIFO, os.sched_param(level))
         except (OSError, AttributeError) as err:
             self.leave(force=True)
             self.policy = f"normal (SCHED_OTHER): SCHED_FIFO refused ({err})"

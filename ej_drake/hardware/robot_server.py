@@ -35,7 +35,7 @@ from typing import Optional
 import numpy as np
 
 from ej_drake.hardware import contract
-from ej_drake.hardware.bus import connect, receive_threads, wait
+from ej_drake.hardware.bus import connect, receive_threads, spin_window, wait
 from ej_drake.hardware.realtime import PRIORITY, QuietCollector, Scheduling
 from ej_drake.hardware.robot_sim import RobotSim
 from ej_drake.hardware.safety import Limits, SafeLaw, Watchdog
@@ -244,8 +244,10 @@ class RobotServer:
                     # that fell behind its own schedule (a loaded machine) still gives
                     # the controller its deadline x h to answer.
                     until = self._sent + self.driver.deadline * h
+                    # under SCHED_FIFO: poll from the status's publication on
+                    spin = (self._sent, until) if self.scheduling.active else None
                     while time.perf_counter() < until:
-                        wait(self.bus, until)
+                        wait(self.bus, until, spin)
                         if self.pending:
                             fresh = self._take_command(t_us) or fresh
                             if fresh is not None:
@@ -305,8 +307,11 @@ class RobotServer:
                     now = time.perf_counter()
                     if now - target > 5 * h:  # far behind (a loaded machine): re-anchor
                         wall0 += now - target
+                    # under SCHED_FIFO: the last part of the wait polls, so the status
+                    # goes out on time (a sleeping thread wakes late)
+                    spin = spin_window(target, h) if self.scheduling.active else None
                     while time.perf_counter() < target:
-                        wait(self.bus, target)
+                        wait(self.bus, target, spin)
                 self._publish(x, sim.spring_torque(), u, q_d, k)
                 if stop_at is not None and sim.time >= stop_at - 1e-12:
                     break
