@@ -1,10 +1,13 @@
-"""An LCM bus: the ``lcm`` package's LCM object with a wait that returns when a
-message arrived or a deadline passed (``select`` on its file descriptor).
+"""An LCM bus with a wait that returns when a message arrived or a deadline passed
+(``select`` on its file descriptor).
 
-A udpm bus receives in a thread of its own, which LCM starts at the first
+A udpm URL gets :class:`~ej_drake.hardware.udpm.UdpmBus`: LCM's wire format on
+LCM's multicast group, each datagram read by the loop that waits for it. Any other
+URL (``memq://``, ``file://``, ...) gets the ``lcm`` package's LCM object; its udpm
+provider would receive in a thread of its own, which LCM starts at the first
 subscription and which hands each datagram to the fd ``select`` waits on; a
-real-time loop must raise that thread with itself (:func:`receive_threads`), or
-every message waits behind the other processes' time slices on a loaded machine.
+real-time loop raises such threads with itself (:func:`receive_threads`), or every
+message waits behind the other processes' time slices on a loaded machine.
 """
 
 from __future__ import annotations
@@ -24,6 +27,15 @@ def connect(url: str, where="--lcm"):
     from ej_drake.hardware.contract import default_url
 
     url = url or default_url()
+    if url.startswith("udpm://"):  # received in the loop's own thread (udpm.py)
+        from ej_drake.hardware.udpm import UdpmBus
+
+        try:
+            bus = UdpmBus(url)
+        except (ValueError, OSError) as err:
+            raise ScenarioError(f"LCM refuses '{url}': {err}", file=url, key=where) from None
+        _RECEIVERS[bus.fileno()] = []
+        return bus
     before = _threads()
     try:
         bus = lcm.LCM(url)

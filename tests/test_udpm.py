@@ -1,0 +1,93 @@
+"""ej_drake.hardware.udpm speaks LCM's udpm wire format: messages published by the
+``lcm`` package arrive through UdpmBus and the other way round, short ones and
+fragmented ones; what is not LCM's is dropped and counted; a bad URL is refused."""
+
+import os
+import select
+import socket
+import time
+
+import lcm
+import pytest
+
+from ej_drake.errors import ScenarioError
+from ej_drake.hardware.bus import connect, receive_threads
+from ej_drake.hardware.udpm import SHORT_MAX, UdpmBus
+
+SIZES = (0, 300, SHORT_MAX - 2, 5120, 76800)  # short ... two fragments
+
+
+def _url(offset: int) -> str:
+    return f"udpm://239.255.76.67:{28000 + (os.getpid() * 7 + offset) % 1000}?ttl=0"
+
+
+def _payload(n: int) -> bytes:
+    return bytes((7 * i + n) % 256 for i in range(n))
+
+
+def _until(condition, handle, timeout=5.0):
+    end = time.monotonic() + timeout
+    while not condition() and time.monotonic() < end:
+        handle()
+    return condition()
+
+
+def test_the_lcm_package_and_udpmbus_understand_each_other():
+    url = _url(1)
+    theirs, ours = lcm.LCM(url), UdpmBus(url)
+    to_ours, to_theirs = [], []
+    ours.subscribe("EJ_TEST", lambda c, d: to_ours.append((c, d)))
+    theirs.subscribe("EJ_TEST", lambda c, d: to_theirs.append((c, d)))
+    ours.subscribe("EJ_OTHER", lambda c, d: pytest.fail("a message on another channel"))
+
+    def handle_ours():
+        if select.select([ours.fileno()], [], [], 0.05)[0]:
+            ours.handle()
+
+    for n in SIZES:
+        theirs.publish("EJ_TEST", _payload(n))
+        assert _until(lambda n=n: any(d == _payload(n) for _, d in to_ours), handle_ours), n
+    assert all(c == "EJ_TEST" for c, _ in to_ours)
+    to_theirs.clear()  # their own messages come back to them too
+    for n in SIZES:
+        ours.publish("EJ_TEST", _payload(n))
+        assert _until(
+            lambda n=n: ("EJ_TEST", _payload(n)) in to_theirs, lambda: theirs.handle_timeout(50)
+        ), n
+    assert ours.discarded == 0
+    ours.close()
+
+
+def test_what_is_not_lcm_is_dropped_and_counted():
+    url = _url(2)
+    bus = UdpmBus(url)
+    got = []
+    bus.subscribe("EJ_TEST", lambda c, d: got.append(d))
+    group, port = url[len("udpm://") :].split("?")[0].split(":")
+    raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    raw.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
+    garbage = [b"LC0", b"XXXXYYYYEJ_TEST\0data", b"LC02\0\0\0\1" + b"C" * 80 + b"\0d"]
+    for g in garbage:
+        raw.sendto(g, (group, int(port)))
+    lcm.LCM(url).publish("EJ_TEST", b"good")
+
+    def handle():
+        if select.select([bus.fileno()], [], [], 0.05)[0]:
+            bus.handle()
+
+    assert _until(lambda: got == [b"good"] and bus.discarded == len(garbage), handle)
+    bus.close()
+
+
+@pytest.mark.parametrize(
+    "url", ["udpm://300.1.2.3:7667?ttl=0", "udpm://239.255.76.67:notaport", "udpm://x:1"]
+)
+def test_a_bad_udpm_url_is_refused_with_one_line(url):
+    with pytest.raises(ScenarioError, match="LCM refuses"):
+        connect(url)
+
+
+def test_connect_gives_udpmbus_for_udpm_and_the_lcm_package_otherwise():
+    bus = connect(_url(3))
+    assert isinstance(bus, UdpmBus) and receive_threads(bus) == []
+    assert not isinstance(connect("memq://"), UdpmBus)
