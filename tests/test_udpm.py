@@ -2,9 +2,10 @@
 ``lcm`` package arrive through UdpmBus and the other way round, short ones and
 fragmented ones; what is not LCM's is dropped and counted; a bad URL is refused."""
 
-import os
+import random
 import select
 import socket
+import struct
 import time
 
 import lcm
@@ -14,11 +15,14 @@ from ej_drake.errors import ScenarioError
 from ej_drake.hardware.bus import connect, receive_threads
 from ej_drake.hardware.udpm import SHORT_MAX, UdpmBus
 
-SIZES = (0, 300, SHORT_MAX - 2, 5120, 76800)  # short ... two fragments
+# On channel EJ_TEST (7 bytes): up to SHORT_MAX - 8 bytes of data go in one LC02
+# datagram from UdpmBus, one more byte in LC03 fragments; 76800 is two fragments.
+SIZES = (0, 300, SHORT_MAX - 8, SHORT_MAX - 7, 5120, 76800)
 
 
 def _url(offset: int) -> str:
-    return f"udpm://239.255.76.67:{28000 + (os.getpid() * 7 + offset) % 1000}?ttl=0"
+    """A port of its own (the other xdist worker's traffic stays off it)."""
+    return f"udpm://239.255.76.67:{random.randrange(30000, 60000)}?ttl=0"
 
 
 def _payload(n: int) -> bytes:
@@ -66,7 +70,15 @@ def test_what_is_not_lcm_is_dropped_and_counted():
     group, port = url[len("udpm://") :].split("?")[0].split(":")
     raw = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     raw.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, 0)
-    garbage = [b"LC0", b"XXXXYYYYEJ_TEST\0data", b"LC02\0\0\0\1" + b"C" * 80 + b"\0d"]
+    long = struct.Struct(">IIIIHH")
+    garbage = [
+        b"LC0",  # too short
+        b"XXXXYYYYEJ_TEST\0data",  # not LCM's magic
+        b"LC02\0\0\0\1" + b"C" * 80 + b"\0d",  # a channel name over 63 bytes
+        long.pack(0x4C433033, 5, 0xFFFFFFFF, 0, 0, 1) + b"EJ_TEST\0x",  # 4 GiB message
+        long.pack(0x4C433033, 6, 100, 0, 0, 0) + b"EJ_TEST\0" + b"y" * 10,  # no fragments
+        long.pack(0x4C433033, 7, 10, 0, 0, 1) + b"EJ_TEST\0" + b"z" * 20,  # past its end
+    ]
     for g in garbage:
         raw.sendto(g, (group, int(port)))
     lcm.LCM(url).publish("EJ_TEST", b"good")
@@ -80,7 +92,13 @@ def test_what_is_not_lcm_is_dropped_and_counted():
 
 
 @pytest.mark.parametrize(
-    "url", ["udpm://300.1.2.3:7667?ttl=0", "udpm://239.255.76.67:notaport", "udpm://x:1"]
+    "url",
+    [
+        "udpm://300.1.2.3:7667?ttl=0",
+        "udpm://239.255.76.67:notaport",
+        "udpm://239.255.76.67:99999",
+        "udpm://x:1",
+    ],
 )
 def test_a_bad_udpm_url_is_refused_with_one_line(url):
     with pytest.raises(ScenarioError, match="LCM refuses"):
@@ -90,4 +108,5 @@ def test_a_bad_udpm_url_is_refused_with_one_line(url):
 def test_connect_gives_udpmbus_for_udpm_and_the_lcm_package_otherwise():
     bus = connect(_url(3))
     assert isinstance(bus, UdpmBus) and receive_threads(bus) == []
+    bus.close()
     assert not isinstance(connect("memq://"), UdpmBus)

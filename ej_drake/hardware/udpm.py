@@ -22,9 +22,11 @@ The wire format (LCM's udpm provider, messages and fragments):
 The sockets are set up as LCM sets up its own: the receiving one bound to the group
 and port with SO_REUSEADDR (every process on the host gets every datagram), both
 members of the group, the sending one with the URL's ``ttl`` and multicast loopback
-on. Datagrams that are not LCM's (too short, another magic, a channel name longer
-than 63 bytes, a fragment outside its message) are dropped and counted in
-:attr:`UdpmBus.discarded`, as LCM drops them.
+on (``recv_buf_size`` in the URL is not read). Datagrams that are not LCM's (too
+short, another magic, a channel name longer than 63 bytes, a fragment outside its
+message, of no fragment count or of a message over 256 MiB) are dropped and counted
+in :attr:`UdpmBus.discarded`, as LCM drops them. LCM sends up to 1400 bytes (older
+releases) or 65 499 bytes (1.5) as one datagram; both arrive here.
 """
 
 from __future__ import annotations
@@ -39,6 +41,9 @@ SHORT_MAX = 1400
 #: Bytes of a fragment after its header (LCM's fragment payload).
 FRAGMENT = 65487
 MAX_CHANNEL = 63
+#: Larger fragmented messages are dropped (LCM's limit), as are fragments beyond
+#: MAX_PENDING messages in reassembly at once (the oldest goes).
+MAX_MESSAGE, MAX_PENDING = 1 << 28, 64
 _SHORT = struct.Struct(">II")
 _LONG = struct.Struct(">IIIIHH")
 DEFAULT = ("239.255.76.67", 7667)
@@ -54,7 +59,10 @@ def parse(url: str):
     socket.inet_aton(host or DEFAULT[0])  # raises on a bad address
     query = parse_qs(parts.query)
     ttl = int(query.get("ttl", ["0"])[0])
-    return host or DEFAULT[0], int(port) if port else DEFAULT[1], ttl
+    port = int(port) if port else DEFAULT[1]
+    if not 0 < port <= 65535 or not 0 <= ttl <= 255:
+        raise ValueError(f"port {port} or ttl {ttl} out of range")
+    return host or DEFAULT[0], port, ttl
 
 
 class UdpmBus:
@@ -68,16 +76,18 @@ class UdpmBus:
         group, port, ttl = parse(url)
         self._dest = (group, port)
         mreq = struct.pack("4s4s", socket.inet_aton(group), socket.inet_aton("0.0.0.0"))
-        self._rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
-        self._tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+        self._rx = self._tx = None
         try:
+            self._rx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
+            self._tx = socket.socket(socket.AF_INET, socket.SOCK_DGRAM, socket.IPPROTO_UDP)
             self._rx.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
             self._rx.bind((group, port))
             self._rx.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, mreq)
             self._rx.setblocking(False)
             self._tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_TTL, ttl)
             self._tx.setsockopt(socket.IPPROTO_IP, socket.IP_MULTICAST_LOOP, 1)
-        except OSError:
+            self._tx.setsockopt(socket.IPPROTO_IP, socket.IP_ADD_MEMBERSHIP, mreq)
+        except (OSError, OverflowError):
             self.close()
             raise
         self._handlers: dict = {}
@@ -133,8 +143,9 @@ class UdpmBus:
                 handler(channel.decode(errors="replace"), data)
 
     def close(self) -> None:
-        self._rx.close()
-        self._tx.close()
+        for sock in (self._rx, self._tx):
+            if sock is not None:
+                sock.close()
 
     # --- the wire format -------------------------------------------------------
     def _message(self, packet: bytes, sender):
@@ -151,6 +162,8 @@ class UdpmBus:
         if magic != MAGIC_LONG or len(packet) < _LONG.size:
             return self._discard()
         _, seq, size, offset, number, count = _LONG.unpack_from(packet)
+        if size > MAX_MESSAGE or count == 0 or number >= count:
+            return self._discard()
         body, channel = _LONG.size, None
         if number == 0:
             end = packet.find(b"\0", body, body + MAX_CHANNEL + 1)
@@ -159,14 +172,14 @@ class UdpmBus:
             channel, body = packet[body:end], end + 1
         key = (sender, seq)
         entry = self._fragments.get(key)
-        if entry is None or len(entry[1]) != size:
-            if len(self._fragments) > 16:  # stale ones of lost messages
-                self._fragments.clear()
-            entry = self._fragments[key] = [None, bytearray(size), count]
         part = packet[body:]
         if offset + len(part) > size:
-            del self._fragments[key]
+            self._fragments.pop(key, None)
             return self._discard()
+        if entry is None or len(entry[1]) != size:
+            if len(self._fragments) >= MAX_PENDING:  # the oldest: a lost fragment's
+                del self._fragments[next(iter(self._fragments))]
+            entry = self._fragments[key] = [None, bytearray(size), count]
         entry[1][offset : offset + len(part)] = part
         if channel is not None:
             entry[0] = channel
