@@ -194,7 +194,9 @@ class BatchedCompiledPlantSystem(LeafSystem):
         batch_rk3_steps(x, x[self._u_index], ext, self._h, self._substeps, *self._args, out)
         t = (round(context.get_time() / self._time_step) + 1) * self._time_step
         for ctrl, sel, a, b, c in self._loops:
-            ctrl.closed_loop_step(t, out[sel], out[a:b], x[b:c], out[b:c])
+            # s in place: out holds the current state on entry (Drake preloads it), and
+            # a writable s keeps the stack kernel at one numba signature without a copy
+            ctrl.closed_loop_step(t, out[sel], out[a:b], out[b:c], out[b:c])
 
     def initialize_copy_controller(self, k: int, context, q0) -> None:
         """Copy k's controller sample at the context's time from its state z_k already

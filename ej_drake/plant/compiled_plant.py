@@ -173,7 +173,9 @@ class CompiledPlantSystem(LeafSystem):
         u = x[a : a + self._cfg.n_m]  # y = [u; ...]
         rk3_steps(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
         t = (round(context.get_time() / self._time_step) + 1) * self._time_step  # t_{k+1}
-        self._ctrl.closed_loop_step(t, out[self._sel], out[a:b], x[b:c], out[b:c])
+        # s in place: out holds the current state on entry (Drake preloads it), and
+        # a writable s keeps the stack kernel at one numba signature without a copy
+        self._ctrl.closed_loop_step(t, out[self._sel], out[a:b], out[b:c], out[b:c])
 
     @property
     def controller(self):
