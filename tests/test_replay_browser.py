@@ -248,13 +248,7 @@ cp {good} "$out"
         attempts=2,
     )
     assert png.read_bytes() == good.read_bytes()
-    stat_file = Path(f"/proc/{int(child_pid.read_text())}/stat")
-    for _ in range(50):  # the hung run's child was killed too (gone, or a zombie)
-        if not stat_file.exists() or stat_file.read_text().split(")")[-1].split()[0] == "Z":
-            break
-        time.sleep(0.1)
-    else:
-        raise AssertionError("the hung run's child process is still running")
+    _assert_ended(child_pid)  # the hung run's child was killed too
     fake.write_text("#!/bin/sh\nexit 7\n")
     with pytest.raises(RuntimeError, match=r"2 run\(s\).*exit 7"):
         screenshot(
@@ -294,10 +288,14 @@ wait
         attempts=1,
     )
     assert png.read_bytes() == good.read_bytes()
-    stat_file = Path(f"/proc/{int(child_pid.read_text())}/stat")
-    for _ in range(50):  # the run's child was killed too (gone, or a zombie)
+    _assert_ended(child_pid)  # the run's child was killed too
+
+
+def _assert_ended(pid_file: Path) -> None:
+    """The process whose id ``pid_file`` holds is gone, or a zombie, within 5 s."""
+    stat_file = Path(f"/proc/{int(pid_file.read_text())}/stat")
+    for _ in range(50):
         if not stat_file.exists() or stat_file.read_text().split(")")[-1].split()[0] == "Z":
-            break
+            return
         time.sleep(0.1)
-    else:
-        raise AssertionError("the hung run's child process is still running")
+    raise AssertionError("the hung run's child process is still running")

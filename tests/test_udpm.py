@@ -20,7 +20,7 @@ from ej_drake.hardware.udpm import SHORT_MAX, UdpmBus
 SIZES = (0, 300, SHORT_MAX - 8, SHORT_MAX - 7, 5120, 76800)
 
 
-def _url(offset: int) -> str:
+def _url() -> str:
     """A port of its own (the other xdist worker's traffic stays off it)."""
     return f"udpm://239.255.76.67:{random.randrange(30000, 60000)}?ttl=0"
 
@@ -37,7 +37,7 @@ def _until(condition, handle, timeout=5.0):
 
 
 def test_the_lcm_package_and_udpmbus_understand_each_other():
-    url = _url(1)
+    url = _url()
     theirs, ours = lcm.LCM(url), UdpmBus(url)
     to_ours, to_theirs = [], []
     ours.subscribe("EJ_TEST", lambda c, d: to_ours.append((c, d)))
@@ -63,7 +63,7 @@ def test_the_lcm_package_and_udpmbus_understand_each_other():
 
 
 def test_what_is_not_lcm_is_dropped_and_counted():
-    url = _url(2)
+    url = _url()
     bus = UdpmBus(url)
     got = []
     bus.subscribe("EJ_TEST", lambda c, d: got.append(d))
@@ -106,7 +106,7 @@ def test_a_bad_udpm_url_is_refused_with_one_line(url):
 
 
 def test_connect_gives_udpmbus_for_udpm_and_the_lcm_package_otherwise():
-    bus = connect(_url(3))
+    bus = connect(_url())
     assert isinstance(bus, UdpmBus) and receive_threads(bus) == []
     bus.close()
     assert not isinstance(connect("memq://"), UdpmBus)
