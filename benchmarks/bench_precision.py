@@ -27,15 +27,21 @@ shipped models are not changed). Every mode at several settings:
   unchanged: u(t_k) over [t_k, t_k + 1 ms)); the row ``compiled h=1ms`` is the
   continuous plant's ``rk3 h=1ms`` to rounding (tests/test_compiled_plant.py), and
   per case a line prints its speed over that row, measured in the same run;
+* ``seuler``: Drake's semi-explicit Euler at 1 ms (one derivative evaluation per
+  step instead of RK3's three; first order): the continuous plant under
+  ``semi_explicit_euler`` and the compiled plant with
+  ``simulator.integration_scheme: semi_explicit_euler`` (the same numbers to
+  rounding, tests/test_compiled_plant.py), the compiled one also at 0.5 ms;
 * ``compiled batch``: K = 8 copies of the scenario with ``plant: compiled`` in one
   batch (:func:`ej_drake.scenario.batch.build_batch`: one
-  BatchedCompiledPlantSystem, one Python call and one numba kernel per control
-  period stepping the 8 plants; each copy keeps its own modular controller, so a
-  period makes 1 + 8 Python crossings), on one core; its real-time factor is per
-  arm (8 x simulated s per CPU s), its deviation the largest of the 8 copies', and
-  per case a line prints its speed per arm over one compiled arm alone and over the
-  continuous run, and over MuJoCo's fastest setting within each tolerance, measured
-  in the same run;
+  BatchedCompiledPlantSystem whose one Python call per control period steps the 8
+  plants in one numba kernel and samples the 8 fused control stacks), under RK3 and
+  under semi-explicit Euler at 1 ms, on one core; its real-time factor is per arm
+  (8 x simulated s per CPU s), its deviation the largest of the 8 copies', and per
+  case a line prints its speed per arm over one compiled arm alone and over the
+  continuous run; then, per tolerance, the fastest batch row and the fastest
+  one-arm compiled row against MuJoCo's fastest setting within it, measured in the
+  same run;
 * ``mujoco`` (where the ``[bench]`` extra is installed): the same arm built as MJCF
   from the robot's URDF and robot.yaml (:func:`mujoco_xml`), checked against
   Drake's model first (:func:`mujoco_model_check`), integrators implicitfast,
@@ -114,6 +120,7 @@ def drake_settings() -> List[Setting]:
     rows = [
         Setting("continuous", f"rk3 h={_ms(h)}", "runge_kutta3", h) for h in (1e-3, 5e-4, 2.5e-4)
     ]
+    rows.append(Setting("continuous", "seuler h=1ms", "semi_explicit_euler", 1e-3))
     rows += [
         Setting("continuous", f"rk3 acc={a:g}", "runge_kutta3", 1e-3, a)
         for a in (1e-3, 1e-4, 1e-5, 1e-6, 1e-7)
@@ -123,7 +130,11 @@ def drake_settings() -> List[Setting]:
     rows += [
         Setting("compiled", f"rk3 h={_ms(h)}", "runge_kutta3", h) for h in (1e-3, 5e-4, 2.5e-4)
     ]
+    rows += [
+        Setting("compiled", f"seuler h={_ms(h)}", "semi_explicit_euler", h) for h in (1e-3, 5e-4)
+    ]
     rows.append(Setting("compiled batch", f"K={BATCH_K} rk3 h=1ms", "runge_kutta3", 1e-3))
+    rows.append(Setting("compiled batch", f"K={BATCH_K} seuler h=1ms", "semi_explicit_euler", 1e-3))
     return rows
 
 
@@ -218,12 +229,14 @@ def build_drake(loaded, robot_map, setting: Setting, duration: float, hooks: boo
             kwargs["controller"] = held_motor_pd(sc.controller, period)
     elif setting.mode == "compiled":
         sc.plant = "compiled"
+        sc.simulator = SimulatorConfig(integration_scheme=setting.scheme)
+        scheme = setting.scheme
         substeps = int(round(period / setting.step))
         if not math.isclose(substeps * setting.step, period):
             raise ValueError(f"compiled: step {setting.step} does not divide {period}")
         if substeps > 1:  # the plant's own sub-steps inside its one call per period
             kwargs["plant_stand_in"] = lambda robot, ld, p: make_compiled_elastic_plant(
-                robot, p, payload=ld.scenario.payload, substeps=substeps
+                robot, p, payload=ld.scenario.payload, substeps=substeps, scheme=scheme
             )
     else:
         raise ValueError(f"not a Drake mode: {setting.mode}")
@@ -237,12 +250,13 @@ def timed(fn):
     return out, time.process_time() - c0, time.perf_counter() - t0
 
 
-def run_batch(loaded, robot_map, duration: float, K: int = BATCH_K):
+def run_batch(loaded, robot_map, duration: float, K: int = BATCH_K, scheme: str = "runge_kutta3"):
     """(every copy's link positions at the 1 ms log samples (K, N, 7), CPU s per arm,
-    wall s per arm) of K copies of the scenario on the compiled plant in one batch
-    (module docstring); the build is not timed."""
+    wall s per arm) of K copies of the scenario on the compiled plant under ``scheme``
+    in one batch (module docstring); the build is not timed."""
     sc = copy.deepcopy(loaded.scenario)
     sc.plant = "compiled"
+    sc.simulator = SimulatorConfig(integration_scheme=scheme)
     one = LoadedScenario(sc, loaded.path)
     batch = build_batch([one] * K, duration=duration, robot_map=robot_map)
     logs, cpu, wall = timed(lambda: simulate_batch(batch, duration=duration))
@@ -261,7 +275,7 @@ def run_drake(loaded, robot_map, setting: Setting, duration: float, hooks: bool 
     """(link positions at the 1 ms log samples (N, 7), CPU s, wall s); the build is
     not timed. A compiled batch: :func:`run_batch` (per-arm times)."""
     if setting.mode == "compiled batch":
-        return run_batch(loaded, robot_map, duration)
+        return run_batch(loaded, robot_map, duration, scheme=setting.scheme)
     built = build_drake(loaded, robot_map, setting, duration, hooks or setting.hooks)
     log, cpu, wall = timed(lambda: simulate(built, duration=duration))
     return np.array(log.q), cpu, wall
@@ -748,34 +762,43 @@ def compiled_lines(rows: List[Row]) -> List[str]:
 
 
 def batch_lines(rows: List[Row], mujoco_rows: List[Row], tolerances=TOLERANCES) -> List[str]:
-    """The compiled batch's real-time factor per arm over one compiled arm alone and
-    over the continuous run (both RK3 at 1 ms), and over MuJoCo's fastest setting
-    within each tolerance (``mujoco_rows``: the case without Coulomb friction, the one
-    MuJoCo models), all measured in this run."""
+    """Each compiled batch row's real-time factor per arm over one compiled arm alone
+    under the same scheme and step and over the continuous run (RK3 at 1 ms); then,
+    per tolerance, the fastest batch row and the fastest one-arm compiled row within
+    it against MuJoCo's fastest setting within it (``mujoco_rows``: the case without
+    Coulomb friction, the one MuJoCo models), all measured in this run."""
     by = {(r.setting.mode, r.setting.label): r for r in rows if r.status == "ok"}
-    b = next((r for (m, _), r in by.items() if m == "compiled batch"), None)
-    if b is None:
+    batches = [r for (m, _), r in by.items() if m == "compiled batch"]
+    if not batches:
         return []
-    alone, cont = by.get(("compiled", "rk3 h=1ms")), by.get(BASELINE)
-    lines = [
-        f"  compiled batch {b.setting.label}: {b.rtf_cpu:.2f}x real time per arm (CPU; "
-        f"wall {b.rtf_wall:.2f}), dev {b.deviation:.2e} rad"
-        + (f"; over one compiled arm alone {b.rtf_cpu / alone.rtf_cpu:.2f}x" if alone else "")
-        + (f"; over continuous rk3 h=1ms {b.rtf_cpu / cont.rtf_cpu:.2f}x" if cont else "")
-    ]
+    cont = by.get(BASELINE)
+    lines = []
+    for b in batches:
+        alone = by.get(("compiled", b.setting.label.split(" ", 1)[1]))
+        lines.append(
+            f"  compiled batch {b.setting.label}: {b.rtf_cpu:.2f}x real time per arm (CPU; "
+            f"wall {b.rtf_wall:.2f}), dev {b.deviation:.2e} rad"
+            + (f"; over one compiled arm alone {b.rtf_cpu / alone.rtf_cpu:.2f}x" if alone else "")
+            + (f"; over continuous rk3 h=1ms {b.rtf_cpu / cont.rtf_cpu:.2f}x" if cont else "")
+        )
     for tol in tolerances:
         mj = fastest_within(mujoco_rows, tol, "mujoco")
-        if b.deviation > tol:
-            verdict = f"batch dev {b.deviation:.1e} above it"
-        elif mj is None:
-            verdict = "MuJoCo: no setting within it"
-        else:
-            ratio = b.rtf_cpu / mj.rtf_cpu
-            verdict = (
-                f"over MuJoCo's fastest ({mj.setting.label}, rtf {mj.rtf_cpu:.2f}, dev "
-                f"{mj.deviation:.1e}) {ratio:.2f}x: {'ahead' if ratio > 1 else 'behind'}"
-            )
-        lines.append(f"    within {tol:.0e} rad: {verdict}")
+        verdicts = []
+        for mode, name in (("compiled batch", "batch"), ("compiled", "one arm")):
+            ours = fastest_within(rows, tol, mode)
+            if ours is None:
+                verdicts.append(f"{name}: no setting within it")
+            elif mj is None:
+                verdicts.append(f"{name} {ours.setting.label} {ours.rtf_cpu:.2f}, MuJoCo: none")
+            else:
+                ratio = ours.rtf_cpu / mj.rtf_cpu
+                verdicts.append(
+                    f"{name} {ours.setting.label} (rtf {ours.rtf_cpu:.2f}, dev "
+                    f"{ours.deviation:.1e}) over MuJoCo's fastest ({mj.setting.label}, rtf "
+                    f"{mj.rtf_cpu:.2f}, dev {mj.deviation:.1e}) {ratio:.2f}x: "
+                    f"{'ahead' if ratio > 1 else 'behind'}"
+                )
+        lines.append(f"    within {tol:.0e} rad: " + "; ".join(verdicts))
     return lines
 
 
@@ -814,6 +837,7 @@ def plot(cases: dict, path: Path, tolerances=TOLERANCES, floors: Optional[dict] 
         "continuous": dict(marker="o"),
         "discrete": dict(marker="s"),
         "compiled": dict(marker="*", markersize=10),
+        "seuler": dict(marker="P", markersize=8),
         "implicitfast": dict(marker="^", markersize=11, fillstyle="none"),
         "euler": dict(marker="v", markersize=5),
         "rk4": dict(marker="D", markersize=5),
@@ -825,7 +849,7 @@ def plot(cases: dict, path: Path, tolerances=TOLERANCES, floors: Optional[dict] 
                 continue
             s = r.setting
             fam = s.label.split(" ")[0]
-            if s.mode in ("continuous", "compiled"):
+            if s.mode in ("continuous", "compiled") and s.scheme == "runge_kutta3":
                 fam = "rk3 error-controlled" if s.accuracy > 0 else "rk3 fixed step"
             if s.hooks:
                 fam = "sap h=1ms through the hooks (+hold)"

@@ -10,8 +10,9 @@ loading it from the cache everywhere else, does the same work once.
 
 Run as ``python numba_warmup.py FAMILY`` (``keppler`` or ``rest``): short runs of
 the scenarios that reach every compiled kernel of that family (fused stacks, both
-plant modes, batches, the dynamics core, the robot path's limit checks). It checks
-nothing; a failure here is printed and the tests that need the kernel report it.
+plant modes and both compiled schemes, batches, the dynamics core, the robot path's
+limit checks). It checks nothing; a failure here is printed and the tests that need
+the kernel report it.
 """
 
 import sys
@@ -41,6 +42,8 @@ def warm(family: str) -> None:
     if family == "rest":
         copies = [with_changes("hand_arm_move", plant="compiled")] * 2
         simulate_batch(build_batch(copies, duration=0.01), 0.01)
+        euler = with_changes(copies[0], simulator__integration_scheme="semi_explicit_euler")
+        simulate(build_scenario(euler, duration=0.01), 0.01)
         from ej_drake.controllers.model import ControllerModel
         from ej_drake.dynamics import api
         from ej_drake.hardware import safety

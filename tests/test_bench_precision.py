@@ -37,17 +37,21 @@ def _pick(settings, *labels):
 
 
 def test_rows_and_fastest_within_tolerance(bench, tmp_path):
-    settings = _pick(bench.drake_settings(), "rk3 h=1ms", "sap h=0.5ms")
+    settings = _pick(bench.drake_settings(), "rk3 h=1ms", "sap h=0.5ms", "seuler h=1ms")
     settings += [s for s in bench.drake_settings() if s.mode == "compiled"][:2]
+    settings += _pick([s for s in bench.drake_settings() if s.mode == "compiled"], "seuler h=1ms")
     settings += [s for s in bench.drake_settings() if s.mode == "compiled batch"]
     rows, ref_err = bench.measure_case(True, T, settings, [], reference_accuracy=1e-8)
     got = [(r.setting.mode, r.setting.label, r.status.split(" ")[0]) for r in rows]
     assert got == [
         ("continuous", "rk3 h=1ms", "ok"),
         ("discrete", "sap h=0.5ms", "ok"),
+        ("continuous", "seuler h=1ms", "ok"),
         ("compiled", "rk3 h=1ms", "ok"),
         ("compiled", "rk3 h=0.5ms", "ok"),
+        ("compiled", "seuler h=1ms", "ok"),
         ("compiled batch", f"K={bench.BATCH_K} rk3 h=1ms", "ok"),
+        ("compiled batch", f"K={bench.BATCH_K} seuler h=1ms", "ok"),
     ]
     assert all(r.case == "coulomb" for r in rows)
     assert math.isfinite(ref_err) and ref_err < 1e-6
@@ -55,15 +59,24 @@ def test_rows_and_fastest_within_tolerance(bench, tmp_path):
         assert math.isfinite(r.deviation) and 0 <= r.deviation < 1e-2
         assert r.rtf_cpu > 0 and r.rtf_wall > 0
     assert rows[0].ratio == 1.0
-    # The compiled plant at 1 ms is the continuous plant's fixed RK3 1 ms run.
-    assert abs(rows[2].deviation - rows[0].deviation) <= 1e-8
-    # Every copy of the batch is the compiled arm alone.
-    assert abs(rows[4].deviation - rows[2].deviation) <= 1e-12
-    head, *per_tol = bench.batch_lines(rows, [])
-    assert "real time per arm" in head and "over one compiled arm alone" in head
-    assert len(per_tol) == len(bench.TOLERANCES)
-    (line,) = bench.compiled_lines(rows)
-    assert line.startswith("  compiled rk3 h=1ms over continuous rk3 h=1ms: ")
+    # The compiled plant at 1 ms is the continuous plant's fixed 1 ms run, per scheme.
+    assert abs(rows[3].deviation - rows[0].deviation) <= 1e-8
+    assert abs(rows[5].deviation - rows[2].deviation) <= 1e-8
+    # The one-stage scheme is the less accurate one.
+    assert rows[5].deviation > 10 * rows[3].deviation
+    # Every copy of a batch is the compiled arm alone under the same scheme.
+    assert abs(rows[6].deviation - rows[3].deviation) <= 1e-12
+    assert abs(rows[7].deviation - rows[5].deviation) <= 1e-12
+    lines = bench.batch_lines(rows, [])
+    heads = [line for line in lines if "real time per arm" in line]
+    assert len(heads) == 2 and all("over one compiled arm alone" in h for h in heads)
+    assert len(lines) == 2 + len(bench.TOLERANCES)
+    assert "batch K=8 seuler h=1ms" in lines[2] and "MuJoCo: none" in lines[2]
+    lines = bench.compiled_lines(rows)
+    assert [line.split(":")[0] for line in lines] == [
+        "  compiled rk3 h=1ms over continuous rk3 h=1ms",
+        "  compiled seuler h=1ms over continuous seuler h=1ms",
+    ]
     lines = bench.table_lines(rows)
     assert len(lines) == 1 + len(rows)
     loose = bench.fastest_within(rows, 1.0)

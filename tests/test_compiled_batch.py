@@ -12,7 +12,7 @@ from test_compiled_plant import sampled_scenarios
 from ej_drake.controllers.baseline import MotorPd
 from ej_drake.plant.compiled_batch import BatchedCompiledPlantSystem
 from ej_drake.robot import Payload
-from ej_drake.scenario import build_scenario, simulate
+from ej_drake.scenario import build_scenario, scenarios_dir, simulate
 from ej_drake.scenario.batch import build_batch, simulate_batch
 from ej_drake.scenario.changes import with_changes
 from ej_drake.scenario.schema import load_scenario
@@ -78,6 +78,26 @@ def test_copies_equal_their_runs_alone_over_2s(path):
     assert max(devs) <= COPY_TOL, f"{path.stem}: copies vs alone {devs}"
 
 
+def test_semi_explicit_euler_copies_equal_their_runs_alone():
+    """A batch under simulator.integration_scheme: semi_explicit_euler (the one-stage
+    scheme, in the same kernel call): 3 varied copies of two shipped scenarios, each
+    equal to its run alone, and different from the RK3 run (the scheme reached the
+    kernel)."""
+    for name in ("centauro_arm_fast_pd", "giusti_sawing_pdfc"):
+        group = [
+            with_changes(ld, simulator__integration_scheme="semi_explicit_euler")
+            for ld in variants(scenarios_dir() / f"{name}.yaml", 0.2)
+        ]
+        batch = build_batch(group)
+        assert python_periodic(batch.diagram) == ["compiled_plants"]
+        logs = simulate_batch(batch)
+        for k, (ld, log) in enumerate(zip(group, logs)):
+            dev = copy_deviation(log, simulate(build_scenario(ld)))
+            assert dev <= COPY_TOL, f"{name} copy {k}: {dev:.2e}"
+        rk3 = simulate(build_scenario(variants(scenarios_dir() / f"{name}.yaml", 0.2)[0]))
+        assert np.abs(np.asarray(rk3.q) - np.asarray(logs[0].q)).max() > 1e-9
+
+
 def arm(mass=0.0, kp=1500.0, duration=0.3):
     loaded = with_changes("centauro_arm_fast_pd", plant="compiled", duration=duration)
     sc = loaded.scenario
@@ -133,6 +153,11 @@ def test_mixtures_and_refusals_in_one_line():
         build_batch([compiled, with_changes(compiled, plant="continuous")])
     with pytest.raises(ValueError, match="environment: a batch has no environment bodies"):
         build_batch([compiled, with_changes("keppler_impact", plant="compiled")])
+    euler = with_changes(compiled, simulator__integration_scheme="semi_explicit_euler")
+    with pytest.raises(ValueError, match="'semi_explicit_euler' differs from copy 0's"):
+        build_batch([compiled, euler])
+    with pytest.raises(ValueError, match="simulator.integration_scheme 'radau3' is not one"):
+        build_batch([with_changes(compiled, simulator__integration_scheme="radau3")])
     with pytest.raises(ValueError, match="control_period: 0.002 differs"):
         build_batch([compiled, with_changes(compiled, control_period=0.002, log_period=0.002)])
     for err in (

@@ -1,7 +1,8 @@
 """The compiled plant (``plant: compiled``, issue 26 item 2) against the continuous
 MultibodyPlant plant: time derivatives at random states (every shipped robot and
-random trees), whole runs of the shipped scenarios at the same fixed RK3 step,
-energy without losses to the scheme's order, the port contract, and the refusals.
+random trees), whole runs of the shipped scenarios at the same fixed RK3 step and
+under Drake's semi-explicit Euler, energy without losses to each scheme's order,
+the port contract, and the refusals.
 Real Drake throughout; no wall-clock assertion."""
 
 from __future__ import annotations
@@ -202,23 +203,19 @@ def sampled_scenarios():
     return names
 
 
-def run_pair(path, duration):
+def run_pair(path, duration, scheme="runge_kutta3"):
     """(continuous log, compiled log) of a scenario: the continuous plant under
-    runge_kutta3 at the fixed step = the control period, and plant: compiled."""
-    base = with_changes(path, duration=duration)
+    ``scheme`` at the fixed step = the control period, and plant: compiled with the
+    same scheme."""
+    base = with_changes(path, duration=duration, simulator__integration_scheme=scheme)
     h = base.scenario.control_period
-    cont = with_changes(
-        base,
-        simulator__integration_scheme="runge_kutta3",
-        simulator__max_step_size=h,
-        simulator__use_error_control=False,
-    )
+    cont = with_changes(base, simulator__max_step_size=h, simulator__use_error_control=False)
     comp = with_changes(base, plant="compiled")
     return simulate(build_scenario(cont)), simulate(build_scenario(comp))
 
 
-def run_deviation(path, duration):
-    lc, lk = run_pair(path, duration)
+def run_deviation(path, duration, scheme="runge_kutta3"):
+    lc, lk = run_pair(path, duration, scheme)
     assert len(lc.t) == len(lk.t) and np.array_equal(lc.t, lk.t)
     dq = float(np.abs(np.asarray(lc.q) - np.asarray(lk.q)).max())
     dth = float(np.abs(np.asarray(lc.theta) - np.asarray(lk.theta)).max()) if lc.theta.size else 0.0
@@ -247,6 +244,24 @@ def test_runs_equal_the_continuous_plant_over_2s(path):
     assert dev <= RUN_TOL, f"{path.stem}: compiled vs continuous RK3 {dev:.2e} rad"
 
 
+@pytest.mark.parametrize("path", sampled_scenarios(), ids=lambda p: p.stem)
+def test_semi_explicit_euler_runs_equal_the_continuous_plant_short(path):
+    """simulator.integration_scheme: semi_explicit_euler: the compiled plant's one-stage
+    scheme against Drake's SemiExplicitEulerIntegrator on the continuous plant (0.3 s;
+    2 s: the slow test below). Measured over 2 s on every one: <= 2.5e-15 rad."""
+    dev, samples = run_deviation(path, 0.3, "semi_explicit_euler")
+    assert samples == 301
+    assert dev <= RUN_TOL, f"{path.stem}: compiled vs continuous semi-explicit Euler {dev:.2e}"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", sampled_scenarios(), ids=lambda p: p.stem)
+def test_semi_explicit_euler_runs_equal_the_continuous_plant_over_2s(path):
+    dev, samples = run_deviation(path, 2.0, "semi_explicit_euler")
+    assert samples == 2001
+    assert dev <= RUN_TOL, f"{path.stem}: compiled vs continuous semi-explicit Euler {dev:.2e}"
+
+
 # -- energy --------------------------------------------------------------------------
 def lossless(name):
     """The robot with every friction and damping term zero."""
@@ -257,10 +272,10 @@ def lossless(name):
     return robot.with_joints(PassiveElastic, damping=0.0)
 
 
-def energy_error(robot, substeps, T=1.0, seed=0):
+def energy_error(robot, substeps, T=1.0, seed=0, scheme="runge_kutta3"):
     """max |E(t) - E(0)| over 100 samples in [0, T] of the compiled plant at step
     1 ms / substeps, zero motor torque, from a random state."""
-    cp = make_compiled_elastic_plant(robot, 1e-3, substeps=substeps)
+    cp = make_compiled_elastic_plant(robot, 1e-3, substeps=substeps, scheme=scheme)
     b = DiagramBuilder()
     b.AddSystem(cp.diagram)
     zero = b.AddSystem(ConstantVectorSource(np.zeros(cp.layout.n_measured)))
@@ -293,6 +308,18 @@ def test_energy_is_conserved_to_third_order_without_losses(name, substeps):
     assert errors[0] > 0
     # Halving h divides a third-order scheme's error by about 8.
     assert min(ratios) > 5.0, f"{name}: energy errors {errors} (ratios {ratios})"
+
+
+@pytest.mark.parametrize("name, substeps", [("hand_arm", (1, 2, 4)), ("centauro_arm", (4, 8, 16))])
+def test_semi_explicit_euler_conserves_energy_to_first_order(name, substeps):
+    """The one-stage scheme: halving h halves the energy error (first order, ratio
+    about 2; a second-order scheme would give about 4), and its error is larger than
+    RK3's at the same step."""
+    robot = lossless(name)
+    errors = [energy_error(robot, m, scheme="semi_explicit_euler")[0] for m in substeps]
+    ratios = [errors[0] / errors[1], errors[1] / errors[2]]
+    assert min(ratios) > 1.6 and max(ratios) < 3.0, f"{name}: {errors} (ratios {ratios})"
+    assert errors[-1] > energy_error(robot, substeps[-1])[0]
 
 
 # -- the port contract ------------------------------------------------------------------
@@ -349,6 +376,18 @@ def _one_line(err) -> str:
     text = str(err.value)
     assert "\n" not in text, text
     return text
+
+
+def test_a_scheme_it_does_not_have_is_refused_in_one_line():
+    with pytest.raises(ScenarioError) as err:
+        build_scenario(
+            with_changes(
+                "centauro_arm_hold", plant="compiled", simulator__integration_scheme="radau3"
+            )
+        )
+    text = _one_line(err)
+    assert "centauro_arm_hold.yaml: plant: compiled: simulator.integration_scheme 'radau3'" in text
+    assert "(runge_kutta3, semi_explicit_euler)" in text
 
 
 def test_continuous_control_is_refused_in_one_line():

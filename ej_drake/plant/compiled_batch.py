@@ -5,7 +5,7 @@ the K copies' discrete states [z_k; tau_e_k] are one state vector of one
 LeafSystem, :class:`BatchedCompiledPlantSystem`, whose periodic update at every
 t_j = j h reads every copy's motor torque (one C++ Multiplexer: one input
 evaluation) and calls one numba kernel,
-:func:`ej_drake.plant.compiled_kernel.batch_rk3_steps`, which advances copy after
+:func:`ej_drake.plant.compiled_kernel.batch_steps`, which advances copy after
 copy with the single plant's own :func:`~ej_drake.plant.compiled_kernel.rk3_steps`
 on that copy's own tree, motor-side tables and scratch. So copy k computes bit for
 bit what it computes alone (tests/test_compiled_batch.py), and a period costs one
@@ -49,7 +49,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from ej_drake.dynamics.tree import build_tree
-from ej_drake.plant.compiled_kernel import batch_rk3_steps, scratch_size, spring_torques
+from ej_drake.plant.compiled_kernel import batch_steps, scheme_index, scratch_size, spring_torques
 from ej_drake.plant.compiled_plant import (
     CompiledElasticPlant,
     check_step,
@@ -78,8 +78,9 @@ class BatchedCompiledPlantSystem(LeafSystem):
     ``state_and_spring_torque``, the one discrete state vector [z_0; tau_e_0; z_1;
     tau_e_1; ...] with z_k = [q; v; theta; theta_dot] of copy k (2 n_k + 2 n_e,k:
     rad, m, rad/s, m/s) and tau_e_k its spring torques (n_e,k, Nm). One periodic
-    update every ``time_step`` s advances every copy by ``substeps`` RK3 steps of
-    ``time_step / substeps``."""
+    update every ``time_step`` s advances every copy by ``substeps`` steps of
+    ``time_step / substeps`` of ``scheme`` (``runge_kutta3`` or
+    ``semi_explicit_euler``, as the single plant)."""
 
     def __init__(
         self,
@@ -90,8 +91,11 @@ class BatchedCompiledPlantSystem(LeafSystem):
         external: Optional[Sequence[int]] = None,
         controllers: Optional[Sequence] = None,
         selections: Optional[Sequence] = None,
+        scheme: str = "runge_kutta3",
     ):
         super().__init__()
+        self._scheme = scheme
+        self._scheme_index = scheme_index(scheme)
         self._cfgs = list(configs)
         K = len(self._cfgs)
         self._h = float(time_step) / int(substeps)
@@ -165,8 +169,13 @@ class BatchedCompiledPlantSystem(LeafSystem):
 
     @property
     def substeps(self) -> int:
-        """RK3 steps per update."""
+        """Steps of the scheme per update."""
         return self._substeps
+
+    @property
+    def scheme(self) -> str:
+        """The fixed-step scheme (a Drake integration_scheme name)."""
+        return self._scheme
 
     def block(self, k: int) -> slice:
         """Copy k's block of the state vector: [z_k; tau_e_k] (and, with controllers,
@@ -191,7 +200,8 @@ class BatchedCompiledPlantSystem(LeafSystem):
         for port, a, b in self._read:
             ext[a:b] = port.Eval(context) if port.HasValue(context) else 0.0
         out = discrete_state.get_mutable_value()
-        batch_rk3_steps(x, x[self._u_index], ext, self._h, self._substeps, *self._args, out)
+        h, m, i = self._h, self._substeps, self._scheme_index
+        batch_steps(x, x[self._u_index], ext, h, m, i, *self._args, out)
         t = (round(context.get_time() / self._time_step) + 1) * self._time_step
         for ctrl, sel, a, b, c in self._loops:
             # s in place: out holds the current state on entry (Drake preloads it), and
@@ -211,7 +221,7 @@ class BatchedCompiledPlantSystem(LeafSystem):
         for port, a, b in self._read:
             ext[a:b] = port.Eval(context) if port.HasValue(context) else 0.0
         out = discrete_state.get_mutable_value()
-        batch_rk3_steps(x, u, ext, self._h, self._substeps, *self._args, out)
+        batch_steps(x, u, ext, self._h, self._substeps, self._scheme_index, *self._args, out)
 
     def spring_torque_of(self, k: int, z) -> np.ndarray:
         """tau_e (n_e) of copy k at its state z."""
@@ -259,6 +269,10 @@ class BatchCopy:
     def substeps(self) -> int:
         return self._system.substeps
 
+    @property
+    def scheme(self) -> str:
+        return self._system.scheme
+
     def GetMyContextFromRoot(self, root):
         return self._system.GetMyContextFromRoot(root)
 
@@ -292,10 +306,12 @@ def make_compiled_elastic_plants(
     name: str = "compiled_plants",
     external: Optional[Sequence[int]] = None,
     controllers: Optional[Sequence] = None,
+    scheme: str = "runge_kutta3",
 ):
     """K robots (Robot or shipped names; each with its payload or None) as one batch of
     the compiled plant (module docstring) advancing every ``time_step`` s (> 0) by
-    ``substeps`` RK3 steps: (Diagram, [CompiledElasticPlant]), copy k's handles with
+    ``substeps`` steps of ``scheme`` (Drake's ``runge_kutta3`` or
+    ``semi_explicit_euler``): (Diagram, [CompiledElasticPlant]), copy k's handles with
     ``batch_index`` k and ``port_prefix`` ``"k/"``. ``external``: the copies whose
     ``k/external_torque`` input is read (None: all; a copy not listed gets tau_ext = 0
     whatever is connected, and costs the update no Python call). ``controllers``:
@@ -312,7 +328,7 @@ def make_compiled_elastic_plants(
     payloads = list(payloads) if payloads is not None else [None] * len(robots)
     if len(payloads) != len(robots) or not robots:
         raise ValueError("make_compiled_elastic_plants needs one payload (or None) per robot")
-    check_step(time_step, substeps)
+    check_step(time_step, substeps, scheme)
     inner = DiagramBuilder()
     models = [
         compiled_model(inner, r, p, prefix=f"{k}/")
@@ -328,6 +344,7 @@ def make_compiled_elastic_plants(
             external,
             controllers,
             [measured_selection(m[3]) for m in models],
+            scheme,
         ),
     )
     demux = inner.AddNamedSystem(
@@ -371,6 +388,7 @@ def make_compiled_elastic_plants(
             batch_index=k,
             port_prefix=f"{k}/",
             drawing_context=plant.CreateDefaultContext(),
+            scheme=scheme,
         )
         for k, (robot, plant, scene_graph, layout, _, instance) in enumerate(models)
     ]

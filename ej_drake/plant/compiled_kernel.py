@@ -1,4 +1,4 @@
-"""Compiled (numba) step of the compiled elastic-joint plant: f(z, u) and RK3.
+"""Compiled (numba) step of the compiled elastic-joint plant: f(z, u), RK3, semi-explicit Euler.
 
 The state is z = [q; v; theta; theta_dot] (robot-local order = Drake's velocity
 order, see :mod:`ej_drake.plant.compiled_plant`). Nothing physical is written
@@ -24,6 +24,19 @@ step h (Drake's systems/analysis/runge_kutta3_integrator.cc):
 
 with the sums accumulated in Drake's order (PlusEqScaled adds one scaled term
 at a time).
+
+:func:`semi_explicit_euler_steps` is the cheap scheme (one evaluation of f per step
+instead of three), stage for stage what Drake's ``SemiExplicitEulerIntegrator::DoStep``
+computes on the continuous plant's Diagram (systems/analysis/
+semi_explicit_euler_integrator-inl.h), where q, v are the MultibodyPlant's
+generalized coordinates and [theta; theta_dot] the motor Integrator's
+miscellaneous state:
+
+    k = f(z0),  v1 = v0 + h qdd,  [theta; theta_dot]_1 = [theta; theta_dot]_0 + h k_m,
+    q1 = q0 + h v1
+
+(revolute and prismatic joints: qdot = v). First order; docs/plant.md measures what
+it gives up and what it gains.
 """
 
 from __future__ import annotations
@@ -33,6 +46,10 @@ from numba import njit
 from ej_drake.dynamics.forward_numba import forward_series
 from ej_drake.dynamics.tree import tree_views
 from ej_drake.plant.motor_side_compiled import rates_and_force
+
+#: The fixed-step schemes of the compiled plant: Drake's integration_scheme names,
+#: in the order of the ``scheme`` index of :func:`batch_steps`.
+SCHEMES = ("runge_kutta3", "semi_explicit_euler")
 
 
 def scratch_size(n: int, n_e: int, n_m: int) -> int:
@@ -135,25 +152,68 @@ def rk3_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
 
 
 @njit(cache=True)
-def batch_rk3_steps(x, u, ext, h, substeps, xo, uo, eo, idatas, fbufs, flayouts, ips, fps, Ws, out):
-    """:func:`rk3_steps` for K robots in one call: copy k's state vector [z_k; tau_e_k]
-    is ``x[xo[k]:xo[k+1]]`` (into the same slice of ``out``), its motor torque
-    ``u[uo[k]:uo[k+1]]`` and tau_ext ``ext[eo[k]:eo[k+1]]``; its tree, motor-side
-    tables and scratch are entry k of the typed lists ``idatas`` ... ``Ws`` (each
-    copy's own, as its plant alone holds them). Every copy advances by ``substeps``
-    steps of h, exactly as :func:`rk3_steps` advances it alone."""
-    for k in range(xo.shape[0] - 1):
-        rk3_steps(
-            x[xo[k] : xo[k + 1]],
-            u[uo[k] : uo[k + 1]],
-            ext[eo[k] : eo[k + 1]],
-            h,
-            substeps,
-            idatas[k],
-            fbufs[k],
-            flayouts[k],
-            ips[k],
-            fps[k],
-            Ws[k],
-            out[xo[k] : xo[k + 1]],
+def semi_explicit_euler_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
+    """``substeps`` semi-explicit Euler steps of length h (module docstring), as
+    :func:`rk3_steps` (same arguments and outputs)."""
+    n = idata.shape[0]
+    n_e = ip[1]
+    n_m = u.shape[0]
+    nz = 2 * n + 2 * n_e
+    o = (nz + n_m) + (2 * n_e + n) + 2 * n  # after derivatives' scratch
+    x0 = W[o : o + nz]
+    k = W[o + nz : o + 2 * nz]
+    for i in range(nz):
+        x0[i] = x[i]
+    for _ in range(substeps):
+        derivatives(x0, u, ext, idata, fbuf, flayout, ip, fp, W, k)
+        for i in range(n):  # v first, then q with the new v
+            x0[n + i] += h * k[n + i]
+        for i in range(2 * n_e):  # the motor Integrator's state: explicit Euler
+            x0[2 * n + i] += h * k[2 * n + i]
+        for i in range(n):
+            x0[i] += h * x0[n + i]
+    for i in range(nz):
+        out[i] = x0[i]
+    spring_torques(x0, ip, fp, W, out[nz:])
+
+
+def scheme_steps(scheme: str):
+    """The step function (:func:`rk3_steps` or :func:`semi_explicit_euler_steps`) of a
+    :data:`SCHEMES` name."""
+    return (rk3_steps, semi_explicit_euler_steps)[scheme_index(scheme)]
+
+
+def scheme_index(scheme: str) -> int:
+    """The index of a :data:`SCHEMES` name (ValueError naming the schemes if not one)."""
+    if scheme not in SCHEMES:
+        raise ValueError(
+            f"plant: compiled: simulator.integration_scheme '{scheme}' is not one of its "
+            f"fixed-step schemes ({', '.join(SCHEMES)})"
         )
+    return SCHEMES.index(scheme)
+
+
+@njit(cache=True)
+def batch_steps(
+    x, u, ext, h, substeps, scheme, xo, uo, eo, idatas, fbufs, flayouts, ips, fps, Ws, out
+):
+    """:func:`rk3_steps` (``scheme`` 0) or :func:`semi_explicit_euler_steps` (1) for K
+    robots in one call: copy k's state vector [z_k; tau_e_k] is ``x[xo[k]:xo[k+1]]``
+    (into the same slice of ``out``), its motor torque ``u[uo[k]:uo[k+1]]`` and
+    tau_ext ``ext[eo[k]:eo[k+1]]``; its tree, motor-side tables and scratch are entry
+    k of the typed lists ``idatas`` ... ``Ws`` (each copy's own, as its plant alone
+    holds them). Every copy advances by ``substeps`` steps of h, exactly as the
+    step function advances it alone."""
+    for k in range(xo.shape[0] - 1):
+        a, b = xo[k], xo[k + 1]
+        uk, ek = u[uo[k] : uo[k + 1]], ext[eo[k] : eo[k + 1]]
+        if scheme == 0:
+            rk3_steps(
+                x[a:b], uk, ek, h, substeps, idatas[k], fbufs[k], flayouts[k], ips[k], fps[k],
+                Ws[k], out[a:b],
+            )  # fmt: skip
+        else:
+            semi_explicit_euler_steps(
+                x[a:b], uk, ek, h, substeps, idatas[k], fbufs[k], flayouts[k], ips[k], fps[k],
+                Ws[k], out[a:b],
+            )  # fmt: skip

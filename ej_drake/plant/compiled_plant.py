@@ -6,12 +6,15 @@ a different integrator owner: the whole state z = [q; v; theta; theta_dot] is th
 discrete state of :class:`CompiledPlantSystem`, whose periodic update at every
 t_k = k h reads the motor torque (and tau_ext) once and advances z by one period
 with :func:`ej_drake.plant.compiled_kernel.rk3_steps`: Drake's ``runge_kutta3``
-stages at the fixed step h (or ``substeps`` steps of h / substeps), the right-hand
+stages at the fixed step h (or ``substeps`` steps of h / substeps; or, with
+``scheme="semi_explicit_euler"``, Drake's semi-explicit Euler, one evaluation per
+step: :func:`~ej_drake.plant.compiled_kernel.semi_explicit_euler_steps`), the right-hand
 side being the continuous plant's own motor-side kernel plus the dynamics core's
 forward dynamics. So a scenario with sampled control (a torque held over
 [t_k, t_{k+1})) runs as the continuous plant under ``runge_kutta3`` at the fixed
 step h = the control period, to rounding (tests/test_compiled_plant.py), with one
-Python call per period instead of three derivative evaluations per step.
+Python call per period instead of three derivative evaluations per step (and under
+``semi_explicit_euler`` as the continuous plant under that scheme, to rounding).
 
 What it cannot do is refused with one line (:func:`make_compiled_elastic_plant`):
 environment bodies (``add_environment``), any pair of geometries that can collide
@@ -66,7 +69,13 @@ from pydrake.systems.primitives import (
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from ej_drake.dynamics.tree import build_tree
-from ej_drake.plant.compiled_kernel import derivatives, rk3_steps, scratch_size, spring_torques
+from ej_drake.plant.compiled_kernel import (
+    derivatives,
+    scheme_index,
+    scheme_steps,
+    scratch_size,
+    spring_torques,
+)
 from ej_drake.plant.elastic_plant import ElasticPlant, finalize_robot, measured_selection
 from ej_drake.plant.motor_side import MotorSideConfig
 from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
@@ -83,7 +92,9 @@ class CompiledPlantSystem(LeafSystem):
     vector [z; tau_e(z)] with z = [q; v; theta; theta_dot] (2n + 2n_e) and the
     spring torques tau_e (n_e) at z (one group: each group costs the update a
     Python accessor call). One periodic update every ``time_step`` s advances z by
-    ``substeps`` RK3 steps of ``time_step / substeps``.
+    ``substeps`` steps of ``time_step / substeps`` of ``scheme`` (a
+    :data:`~ej_drake.plant.compiled_kernel.SCHEMES` name: Drake's ``runge_kutta3``,
+    the default, or ``semi_explicit_euler``).
 
     With a ``controller`` (the closed loop, :func:`make_compiled_elastic_plant`) the
     sampled controller runs inside the same update, so a control period is ONE
@@ -106,8 +117,11 @@ class CompiledPlantSystem(LeafSystem):
         substeps: int = 1,
         controller=None,
         selection=None,
+        scheme: str = "runge_kutta3",
     ):
         super().__init__()
+        self._step = scheme_steps(scheme)
+        self._scheme = scheme
         self._cfg = c = config
         self._tree = tree
         n, n_e, n_m = c.n, c.n_e, c.n_m
@@ -153,8 +167,13 @@ class CompiledPlantSystem(LeafSystem):
 
     @property
     def substeps(self) -> int:
-        """RK3 steps per update."""
+        """Steps of the scheme per update."""
         return self._substeps
+
+    @property
+    def scheme(self) -> str:
+        """The fixed-step scheme (a Drake integration_scheme name)."""
+        return self._scheme
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state_vector().get_value()
@@ -162,7 +181,7 @@ class CompiledPlantSystem(LeafSystem):
         ext = self._ext_port.Eval(context) if self._ext_port.HasValue(context) else self._zero_ext
         out = discrete_state.get_mutable_value()
         idata, fbuf, flayout, ip, fp, W = self._args
-        rk3_steps(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
+        self._step(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
 
     def _update_closed(self, context, discrete_state):
         x = context.get_discrete_state_vector().get_value()
@@ -171,7 +190,7 @@ class CompiledPlantSystem(LeafSystem):
         a, b, c = self._parts
         idata, fbuf, flayout, ip, fp, W = self._args
         u = x[a : a + self._cfg.n_m]  # y = [u; ...]
-        rk3_steps(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
+        self._step(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
         t = (round(context.get_time() / self._time_step) + 1) * self._time_step  # t_{k+1}
         # s in place: out holds the current state on entry (Drake preloads it), and
         # a writable s keeps the stack kernel at one numba signature without a copy
@@ -207,7 +226,7 @@ class CompiledPlantSystem(LeafSystem):
         ext = self._zero_ext if ext is None else np.asarray(ext, float)
         z, u = np.asarray(z, float), np.asarray(u, float)
         h, m = self._h, self._substeps
-        rk3_steps(z, u, ext, h, m, idata, fbuf, flayout, ip, fp, W, out)
+        self._step(z, u, ext, h, m, idata, fbuf, flayout, ip, fp, W, out)
         return out[: self._nz]
 
     def spring_torque_of(self, z) -> np.ndarray:
@@ -238,6 +257,7 @@ class CompiledElasticPlant(ElasticPlant):
     drawing_context: object = None
     payload: Optional[Payload] = None
     substeps: int = 1
+    scheme: str = "runge_kutta3"
 
     def with_controller(self, controller, name: str = "elastic_plant") -> "CompiledElasticPlant":
         """The same plant (robot, payload, step) built again with ``controller`` run
@@ -249,6 +269,7 @@ class CompiledElasticPlant(ElasticPlant):
             name=name,
             substeps=self.substeps,
             controller=controller,
+            scheme=self.scheme,
         )
 
     @property
@@ -330,9 +351,11 @@ def _check_supported(plant: MultibodyPlant, scene_graph, layout: JointLayout, cf
         _refuse("a spring is not a cubic polynomial k1 phi + k3 phi^3 (the compiled motor side's)")
 
 
-def check_step(time_step: float, substeps: int) -> None:
-    """Refuse (one line, ValueError) a time step that is not finite and > 0 or fewer
-    than one sub-step."""
+def check_step(time_step: float, substeps: int, scheme: str = "runge_kutta3") -> None:
+    """Refuse (one line, ValueError) a time step that is not finite and > 0, fewer
+    than one sub-step, or a scheme that is not one of
+    :data:`~ej_drake.plant.compiled_kernel.SCHEMES`."""
+    scheme_index(scheme)
     if not (np.isfinite(time_step) and time_step > 0):
         raise ValueError(f"{REFUSAL}: the time step must be finite and > 0, got {time_step}")
     if int(substeps) < 1:
@@ -409,9 +432,11 @@ def make_compiled_elastic_plant(
     name: str = "elastic_plant",
     substeps: int = 1,
     controller=None,
+    scheme: str = "runge_kutta3",
 ) -> CompiledElasticPlant:
     """Build the compiled plant Diagram of ``robot`` (module docstring) advancing every
-    ``time_step`` s (> 0) by ``substeps`` RK3 steps.
+    ``time_step`` s (> 0) by ``substeps`` steps of ``scheme`` (``runge_kutta3`` or
+    ``semi_explicit_euler``, Drake's fixed-step schemes of those names).
 
     ``controller``: a sampled controller run inside the plant's update (the closed
     loop of :class:`CompiledPlantSystem`; the scenario's fused stack,
@@ -424,9 +449,9 @@ def make_compiled_elastic_plant(
     Raises:
         ValueError: one line starting "plant: compiled: " naming what it cannot
             model (environment bodies, possible contact, non-cubic springs), or a
-            bad time step.
+            bad time step or scheme.
     """
-    check_step(time_step, substeps)
+    check_step(time_step, substeps, scheme)
     if add_environment is not None:
         _refuse("environment bodies (add_environment) are not modelled: it has no contact")
     inner = DiagramBuilder()
@@ -434,7 +459,13 @@ def make_compiled_elastic_plant(
     core = inner.AddNamedSystem(
         "compiled_plant",
         CompiledPlantSystem(
-            build_tree(plant), cfg, time_step, substeps, controller, measured_selection(layout)
+            build_tree(plant),
+            cfg,
+            time_step,
+            substeps,
+            controller,
+            measured_selection(layout),
+            scheme,
         ),
     )
     state = core.GetOutputPort("state_and_spring_torque")
@@ -469,4 +500,5 @@ def make_compiled_elastic_plant(
         drawing_context=plant.CreateDefaultContext(),
         payload=payload,
         substeps=int(substeps),
+        scheme=scheme,
     )

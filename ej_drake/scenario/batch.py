@@ -91,6 +91,12 @@ def _check_shared(loadeds: Sequence[LoadedScenario]):
                 )
         if sc.simulator.start_time != first.simulator.start_time:
             raise ValueError(f"{where}: simulator.start_time differs from copy 0's")
+        scheme = sc.simulator.integration_scheme
+        if sc.plant == "compiled" and scheme != first.simulator.integration_scheme:
+            raise ValueError(
+                f"{where}: simulator.integration_scheme: '{scheme}' differs from copy 0's "
+                f"'{first.simulator.integration_scheme}' (a compiled batch steps one scheme)"
+            )
 
 
 def build_batch(
@@ -110,9 +116,12 @@ def build_batch(
     builder = DiagramBuilder()
     args = ([r for r, _ in robots], step, [ld.scenario.payload for ld in loadeds])
     pushed = [k for k, ld in enumerate(loadeds) if ld.scenario.external_torque is not None]
+    scheme = first.scenario.simulator.integration_scheme  # the compiled plant's
     try:
         if first.scenario.plant == "compiled":  # reads the inputs of the copies pushed only
-            plant_diagram, plants = make_compiled_elastic_plants(*args, external=pushed)
+            plant_diagram, plants = make_compiled_elastic_plants(
+                *args, external=pushed, scheme=scheme
+            )
         else:
             plant_diagram, plants = make_discrete_elastic_plants(*args)
     except ValueError as err:
@@ -142,7 +151,7 @@ def build_batch(
         copies.append(built)
     if compiled and not shared.added:  # every stack inside the one plant system
         plant_diagram, plants = make_compiled_elastic_plants(
-            *args, external=pushed, controllers=[c.controller for c in copies]
+            *args, external=pushed, controllers=[c.controller for c in copies], scheme=scheme
         )
         builder.AddSystem(plant_diagram)
     else:

@@ -349,7 +349,11 @@ def make_scenario_plant(loaded: LoadedScenario, robot: Robot, period: float, add
     if loaded.scenario.plant == "compiled":
         with section(loaded):  # its refusals start "plant: compiled: ..."
             return make_compiled_elastic_plant(
-                robot, step, payload=loaded.scenario.payload, add_environment=add_environment
+                robot,
+                step,
+                payload=loaded.scenario.payload,
+                add_environment=add_environment,
+                scheme=loaded.scenario.simulator.integration_scheme,
             )
     if step > 0:
         # A step too long for the springs or friction: the period that set it is at fault.

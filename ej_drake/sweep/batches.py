@@ -2,7 +2,7 @@
 
 :func:`group_points` splits the points to run into tasks: points whose scenarios
 share a shape (the same plant kind, ``compiled`` or ``discrete``, control period,
-log period and start time, no environment and no pendulum: what
+log period, start time and, compiled, integration scheme; no environment and no pendulum: what
 :func:`ej_drake.scenario.batch.build_batch` needs) go together, K at most per
 task; every other point is a task of its own. :func:`run_batch` is the task a
 dask worker executes for a group: one :func:`~ej_drake.scenario.batch.build_batch`
@@ -42,7 +42,8 @@ def batch_shape(plan, point):
     sc = loaded.scenario
     if sc.plant not in BATCH_PLANTS or sc.environment is not None or sc.control_period <= 0:
         return None
-    return (sc.plant, sc.control_period, sc.log_period, sc.simulator.start_time)
+    scheme = sc.simulator.integration_scheme if sc.plant == "compiled" else ""
+    return (sc.plant, sc.control_period, sc.log_period, sc.simulator.start_time, scheme)
 
 
 def group_points(plan, points: List[pts.Point]) -> List[List[pts.Point]]:
