@@ -56,6 +56,10 @@ def batch_deviations(path, duration):
     # every copy's fused stack inside the one plant system: one Python call per period
     assert [c.stack for c in batch.copies] == ["closed_loop"] * len(group)
     assert python_periodic(batch.diagram) == ["compiled_plants"]
+    # the motor PD and Giusti stacks in one compiled call; Keppler's (a status, its
+    # generic fallback) one closed_loop_step per copy
+    keppler = type(batch.copies[0].controller.law).__name__.startswith("Keppler")
+    assert batch.copies[0].plant.motor_side.system.samples_at_once == (not keppler)
     logs = simulate_batch(batch)
     devs = [copy_deviation(log, simulate(build_scenario(ld))) for ld, log in zip(group, logs)]
     return devs, logs
@@ -96,6 +100,22 @@ def test_semi_explicit_euler_copies_equal_their_runs_alone():
             assert dev <= COPY_TOL, f"{name} copy {k}: {dev:.2e}"
         rk3 = simulate(build_scenario(variants(scenarios_dir() / f"{name}.yaml", 0.2)[0]))
         assert np.abs(np.asarray(rk3.q) - np.asarray(logs[0].q)).max() > 1e-9
+
+
+def test_different_stacks_sampled_in_one_call_equal_their_runs_alone():
+    """A motor PD copy, a Giusti fwd-ID/PB copy (Kalman filter, sensor noise) and
+    another motor PD robot in one batch: one compiled call samples the three
+    stacks, each copy equal to its run alone."""
+    group = [
+        with_changes(name, plant="compiled", duration=0.2)
+        for name in ("centauro_arm_fast_pd", "giusti_fast_fwd_idpb", "hand_arm_move")
+    ]
+    batch = build_batch(group)
+    assert batch.copies[0].plant.motor_side.system.samples_at_once
+    logs = simulate_batch(batch)
+    for k, (ld, log) in enumerate(zip(group, logs)):
+        dev = copy_deviation(log, simulate(build_scenario(ld)))
+        assert dev <= COPY_TOL, f"copy {k}: {dev:.2e}"
 
 
 def arm(mass=0.0, kp=1500.0, duration=0.3):

@@ -92,6 +92,7 @@ class BatchedCompiledPlantSystem(LeafSystem):
         controllers: Optional[Sequence] = None,
         selections: Optional[Sequence] = None,
         scheme: str = "runge_kutta3",
+        sampler=None,
     ):
         super().__init__()
         self._scheme = scheme
@@ -124,6 +125,9 @@ class BatchedCompiledPlantSystem(LeafSystem):
             self._u_index = np.concatenate(
                 [np.arange(a, a + c.n_m) for c, (_, _, a, _, _) in zip(self._cfgs, self._loops)]
             ).astype(np.int64)
+        # ``sampler(loops)``: one callable that samples every copy's controller at once
+        # (the scenario layer's BatchSampler.of), or None: one Python call per copy
+        self._sampler = sampler(self._loops) if sampler and self._ctrls is not None else None
         self._ext_ports = [
             self.DeclareVectorInputPort(f"{k}/external_torque", c.n)
             for k, c in enumerate(self._cfgs)
@@ -177,6 +181,12 @@ class BatchedCompiledPlantSystem(LeafSystem):
         """The fixed-step scheme (a Drake integration_scheme name)."""
         return self._scheme
 
+    @property
+    def samples_at_once(self) -> bool:
+        """True if one call samples every copy's controller (the ``sampler``), False
+        if each copy's ``closed_loop_step`` is called in turn (or no controllers)."""
+        return self._sampler is not None
+
     def block(self, k: int) -> slice:
         """Copy k's block of the state vector: [z_k; tau_e_k] (and, with controllers,
         its controller's [y_k; s_k] after it)."""
@@ -203,6 +213,9 @@ class BatchedCompiledPlantSystem(LeafSystem):
         h, m, i = self._h, self._substeps, self._scheme_index
         batch_steps(x, x[self._u_index], ext, h, m, i, *self._args, out)
         t = (round(context.get_time() / self._time_step) + 1) * self._time_step
+        if self._sampler is not None:  # every copy's stack in one compiled call
+            self._sampler(t, out)
+            return
         for ctrl, sel, a, b, c in self._loops:
             # s in place: out holds the current state on entry (Drake preloads it), and
             # a writable s keeps the stack kernel at one numba signature without a copy
@@ -307,6 +320,7 @@ def make_compiled_elastic_plants(
     external: Optional[Sequence[int]] = None,
     controllers: Optional[Sequence] = None,
     scheme: str = "runge_kutta3",
+    sampler=None,
 ):
     """K robots (Robot or shipped names; each with its payload or None) as one batch of
     the compiled plant (module docstring) advancing every ``time_step`` s (> 0) by
@@ -318,7 +332,12 @@ def make_compiled_elastic_plants(
     one sampled controller per copy run inside the update (the closed loop of
     :class:`~ej_drake.plant.compiled_plant.CompiledPlantSystem`, K at a time): no
     ``k/motor_torque`` inputs then, and outputs ``k/controller_terms`` and
-    ``k/closed_loop_state`` per copy, as the single plant's.
+    ``k/closed_loop_state`` per copy, as the single plant's. ``sampler``: with
+    ``controllers``, a factory that takes the copies' closed loops [(controller,
+    measured_state index into the batch state, a, b, c)] and returns one callable
+    ``sample(t, out)`` that samples every copy's controller in one call (or None:
+    one ``closed_loop_step`` call per copy), e.g.
+    :meth:`ej_drake.scenario.fused_stack.BatchSampler.of`.
 
     Raises:
         ValueError: one line starting "plant: compiled: " (what the compiled plant
@@ -345,6 +364,7 @@ def make_compiled_elastic_plants(
             controllers,
             [measured_selection(m[3]) for m in models],
             scheme,
+            sampler,
         ),
     )
     demux = inner.AddNamedSystem(

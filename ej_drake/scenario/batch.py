@@ -46,6 +46,7 @@ from ej_drake.scenario.builder import (
     wire_scenario,
 )
 from ej_drake.scenario.disturbance import add_external_torque
+from ej_drake.scenario.fused_stack import BatchSampler
 from ej_drake.scenario.fused_wiring import CLOSED_LOOP, closed_loop_loggers, wire_stack_apart
 from ej_drake.scenario.run import RunLog, collect_log
 from ej_drake.scenario.schema import LoadedScenario
@@ -151,7 +152,11 @@ def build_batch(
         copies.append(built)
     if compiled and not shared.added:  # every stack inside the one plant system
         plant_diagram, plants = make_compiled_elastic_plants(
-            *args, external=pushed, controllers=[c.controller for c in copies], scheme=scheme
+            *args,
+            external=pushed,
+            controllers=[c.controller for c in copies],
+            scheme=scheme,
+            sampler=BatchSampler.of,
         )
         builder.AddSystem(plant_diagram)
     else:

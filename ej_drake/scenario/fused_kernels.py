@@ -271,3 +271,33 @@ def keppler_observer_fused(
         N[3 * n + i] = P[1, i]
     N[4 * n] = t
     return status
+
+
+# -- the stacks of a compiled batch in one call ---------------------------------------
+#: The kernels :func:`batch_samples` calls, by the index it takes per copy.
+BATCH_KERNELS = ("motor_pd", "giusti")
+
+
+@njit(cache=True)
+def batch_samples(t, out, kinds, parts, sel, so, meas, noise, no, FBs, IBs):
+    """The closed-loop sample at ``t`` of K copies' stacks in one call: copy k's
+    kernel (``kinds[k]``: 0 :func:`motor_pd_fused`, 1 :func:`giusti_fused`, the
+    :data:`BATCH_KERNELS`) on its measured state ``meas[so[k]:so[k+1]]`` = ``out`` at
+    the indices ``sel[so[k]:so[k+1]]``, with its unit noise sample
+    ``noise[no[k]:no[k+1]]`` (empty: none) and its buffers ``FBs[k]``, ``IBs[k]``
+    (typed lists), writing u and desired at t into ``out[a:a+n]``, ``out[a+n:b]`` and
+    its internal state in place in ``out[b:c]`` ((a, b, c) = ``parts[k]``, n = (b -
+    a) / 6): what each copy's ``FusedControlStack.closed_loop_step`` does alone, in
+    the same order."""
+    for k in range(kinds.shape[0]):
+        a, b, c = parts[k, 0], parts[k, 1], parts[k, 2]
+        n = (b - a) // 6
+        x = meas[so[k] : so[k + 1]]
+        for i in range(x.shape[0]):
+            x[i] = out[sel[so[k] + i]]
+        w = noise[no[k] : no[k + 1]]
+        u, d, s = out[a : a + n], out[a + n : b], out[b:c]
+        if kinds[k] == 0:
+            motor_pd_fused(t, t, x, w, u, d, s, s, FBs[k], IBs[k])
+        else:
+            giusti_fused(t, t, x, w, u, d, s, s, FBs[k], IBs[k])

@@ -51,6 +51,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba.typed import List
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Demultiplexer
 
@@ -171,6 +172,9 @@ class FusedControlStack(LeafSystem):
         else:
             self._kernel, items = _fk.motor_pd_fused, _fk.motor_pd_items(law.compiled_args)
         self._checked = kind == "keppler"  # the kernel returns a status
+        # batch_samples' kernel index (motor PD, Giusti), or None (Keppler, an observer)
+        batchable = kind in _fk.BATCH_KERNELS and observer is None
+        self._batch_kind = _fk.BATCH_KERNELS.index(kind) if batchable else None
         self._nz, self._ns = nz, nz + nv
         self._nr = n_m if observer is not None else 0  # the logged estimate r
         self._stds = noise_stds(n_m, n_e, noise_spec) if noise_spec else np.zeros(0)
@@ -378,6 +382,53 @@ class FusedControlStack(LeafSystem):
             law.GetInputPort("external_torque_estimate").FixValue(lctx, self._te[:n])
             law.GetInputPort("external_torque_rate_estimate").FixValue(lctx, self._te[n:])
         return lctx
+
+
+class BatchSampler:
+    """The closed-loop samples of a compiled batch's fused stacks in one numba call
+    (:func:`ej_drake.scenario.fused_kernels.batch_samples`) instead of one
+    ``closed_loop_step`` Python call per copy: the ``sampler`` of
+    :class:`~ej_drake.plant.compiled_batch.BatchedCompiledPlantSystem`. Built by
+    :meth:`of`, which returns None unless every copy's stack is a motor PD or Giusti
+    stack without an observer (the kernels that return no status); each copy computes
+    what its ``closed_loop_step`` computes, bit for bit
+    (tests/test_compiled_batch.py)."""
+
+    def __init__(self, loops):
+        stacks = [loop[0] for loop in loops]
+        self._kinds = np.array([st._batch_kind for st in stacks], np.int64)
+        self._parts = np.array([loop[2:5] for loop in loops], np.int64).reshape(-1, 3)
+        self._sel = np.concatenate([np.asarray(loop[1], np.int64) for loop in loops])
+        self._so = np.concatenate([[0], np.cumsum([len(loop[1]) for loop in loops])])
+        self._meas = np.zeros(self._sel.size)
+        sizes = [st._noise.size if st._noise is not None else 0 for st in stacks]
+        self._no = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        self._noise = np.zeros(int(self._no[-1]))
+        self._noisy = [(st, int(self._no[k])) for k, st in enumerate(stacks) if sizes[k]]
+        self._FBs, self._IBs = (
+            List([st._args[0] for st in stacks]),
+            List([st._args[1] for st in stacks]),
+        )
+
+    @classmethod
+    def of(cls, loops):
+        """The sampler of a batch's closed loops [(stack, measured index into the batch
+        state, a, b, c)], or None if a copy's stack is not one it runs."""
+        ok = all(isinstance(loop[0], FusedControlStack) for loop in loops) and all(
+            loop[0]._batch_kind is not None for loop in loops
+        )
+        return cls(loops) if ok and loops else None
+
+    def __call__(self, t: float, out) -> None:
+        """Every copy's sample at ``t`` (s) from its state in ``out`` (the batch's new
+        state vector), into its [u; desired] and internal state there."""
+        for st, o in self._noisy:
+            w = st._sample(t)
+            self._noise[o : o + w.size] = w
+        _fk.batch_samples(
+            t, out, self._kinds, self._parts, self._sel, self._so, self._meas,
+            self._noise, self._no, self._FBs, self._IBs,
+        )  # fmt: skip
 
 
 def connect_fused_stack(builder, plant, stack, name):
