@@ -44,6 +44,8 @@ def warm(family: str) -> None:
         simulate_batch(build_batch(copies, duration=0.01), 0.01)
         euler = with_changes(copies[0], simulator__integration_scheme="semi_explicit_euler")
         simulate(build_scenario(euler, duration=0.01), 0.01)
+        blocks = [with_changes(ld, periods_per_update=10) for ld in copies]
+        simulate_batch(build_batch(blocks, duration=0.01), 0.01)
         from ej_drake.controllers.model import ControllerModel
         from ej_drake.dynamics import api
         from ej_drake.hardware import safety

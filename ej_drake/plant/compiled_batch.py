@@ -44,7 +44,6 @@ from __future__ import annotations
 from typing import List, Optional, Sequence
 
 import numpy as np
-from numba.typed import List as TypedList
 from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
@@ -56,17 +55,12 @@ from ej_drake.plant.compiled_plant import (
     compiled_model,
     selection_index,
     start_controller,
+    start_rows,
+    typed_list,
     wire_outputs,
 )
 from ej_drake.plant.elastic_plant import measured_selection
 from ej_drake.plant.motor_side import MotorSideConfig
-
-
-def _typed(arrays) -> TypedList:
-    out = TypedList()
-    for a in arrays:
-        out.append(a)
-    return out
 
 
 class BatchedCompiledPlantSystem(LeafSystem):
@@ -93,6 +87,7 @@ class BatchedCompiledPlantSystem(LeafSystem):
         selections: Optional[Sequence] = None,
         scheme: str = "runge_kutta3",
         sampler=None,
+        periods: int = 1,
     ):
         super().__init__()
         self._scheme = scheme
@@ -132,29 +127,50 @@ class BatchedCompiledPlantSystem(LeafSystem):
             self.DeclareVectorInputPort(f"{k}/external_torque", c.n)
             for k, c in enumerate(self._cfgs)
         ]
-        index = self.DeclareDiscreteState(int(self._xo[-1]))
+        # M control periods per update (one compiled call; each copy's M rows
+        # [z_k; tau_e_k; y_k] after the copies' blocks): with the sampler only
+        self._periods = int(periods) if self._sampler is not None else 1
+        head, m = int(self._xo[-1]), self._periods
+        self._row_size = np.zeros(K, np.int64)
+        if m > 1:
+            self._row_size[:] = [nx + c.terms_size for nx, c in zip(self._nx, self._ctrls)]
+        self._rows_o = head + np.concatenate([[0], np.cumsum(m * self._row_size)[:-1]])
+        self._rows_o = self._rows_o.astype(np.int64)
+        total = head + (int(m * self._row_size.sum()) if m > 1 else 0)
+        index = self.DeclareDiscreteState(total)
         self.DeclareStateOutputPort("state_and_spring_torque", index)
         self._ext = np.zeros(int(self._eo[-1]))
         # The copies whose external_torque the update reads (each read costs a Python
         # call per period; the others' tau_ext is 0).
         ext = range(K) if external is None else sorted(set(int(k) for k in external))
         self._read = [(self._ext_ports[k], int(self._eo[k]), int(self._eo[k + 1])) for k in ext]
-        self._ips = _typed([c.fast[0] for c in self._cfgs])
-        self._fps = _typed([c.fast[1] for c in self._cfgs])
+        self._ips = typed_list([c.fast[0] for c in self._cfgs])
+        self._fps = typed_list([c.fast[1] for c in self._cfgs])
         self._args = (
             self._xo,
             self._uo,
             self._eo,
-            _typed([t.idata for t in trees]),
-            _typed([t.fbuf for t in trees]),
-            _typed([t.flayout for t in trees]),
+            typed_list([t.idata for t in trees]),
+            typed_list([t.fbuf for t in trees]),
+            typed_list([t.flayout for t in trees]),
             self._ips,
             self._fps,
-            _typed([np.zeros(scratch_size(c.n, c.n_e, c.n_m)) for c in self._cfgs]),
+            typed_list([np.zeros(scratch_size(c.n, c.n_e, c.n_m)) for c in self._cfgs]),
         )
         self._size = K
         update = self._update if self._ctrls is None else self._update_closed
-        self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, update)
+        if m > 1:
+            update = self._update_block
+            self._block_args = (
+                self._u_index,
+                np.zeros(self._u_index.size),
+                self._ext,
+                self._h,
+                self._substeps,
+                self._scheme_index,
+                *self._args,
+            )
+        self.DeclarePeriodicDiscreteUpdateEvent(m * self._time_step, 0.0, update)
 
     @property
     def size(self) -> int:
@@ -221,11 +237,34 @@ class BatchedCompiledPlantSystem(LeafSystem):
             # a writable s keeps the stack kernel at one numba signature without a copy
             ctrl.closed_loop_step(t, out[sel], out[a:b], out[b:c], out[b:c])
 
+    def _update_block(self, context, discrete_state):
+        """M closed-loop periods of every copy in one compiled call (the sampler's
+        block); external torques read once per update."""
+        ext = self._ext
+        for port, a, b in self._read:
+            ext[a:b] = port.Eval(context) if port.HasValue(context) else 0.0
+        out = discrete_state.get_mutable_value()
+        k0 = round(context.get_time() / self._time_step)
+        rows = (self._rows_o, self._row_size)
+        self._sampler.block(k0, self._time_step, self._periods, out, self._block_args, *rows)
+
+    @property
+    def periods(self) -> int:
+        """Control periods per update (M; 1 but for closed loops built with more)."""
+        return self._periods
+
+    def rows_size(self, k: int) -> int:
+        """Length of copy k's block of M rows (0 for M = 1)."""
+        return int(self._periods * self._row_size[k]) if self._periods > 1 else 0
+
     def initialize_copy_controller(self, k: int, context, q0) -> None:
         """Copy k's controller sample at the context's time from its state z_k already
         set (CompiledPlantSystem.initialize_controller)."""
         ctrl, sel, a, b, c = self._loops[k]
         start_controller(ctrl, context, sel, a, b, c, q0)
+        if self._periods > 1:
+            rows = ([self._rows_o[k]], [self._row_size[k]])
+            start_rows(context, rows, [int(self._xo[k])], self._periods)
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state_vector().get_value()
@@ -286,6 +325,10 @@ class BatchCopy:
     def scheme(self) -> str:
         return self._system.scheme
 
+    @property
+    def periods(self) -> int:
+        return self._system.periods
+
     def GetMyContextFromRoot(self, root):
         return self._system.GetMyContextFromRoot(root)
 
@@ -321,6 +364,7 @@ def make_compiled_elastic_plants(
     controllers: Optional[Sequence] = None,
     scheme: str = "runge_kutta3",
     sampler=None,
+    periods: int = 1,
 ):
     """K robots (Robot or shipped names; each with its payload or None) as one batch of
     the compiled plant (module docstring) advancing every ``time_step`` s (> 0) by
@@ -337,7 +381,10 @@ def make_compiled_elastic_plants(
     measured_state index into the batch state, a, b, c)] and returns one callable
     ``sample(t, out)`` that samples every copy's controller in one call (or None:
     one ``closed_loop_step`` call per copy), e.g.
-    :meth:`ej_drake.scenario.fused_stack.BatchSampler.of`.
+    :meth:`ej_drake.scenario.fused_stack.BatchSampler.of`. ``periods`` M > 1 with
+    a sampler: one update every M periods advances every copy M periods in one
+    compiled call, each copy's M rows in its output ``k/closed_loop_block`` (as the
+    single plant's).
 
     Raises:
         ValueError: one line starting "plant: compiled: " (what the compiled plant
@@ -365,11 +412,15 @@ def make_compiled_elastic_plants(
             [measured_selection(m[3]) for m in models],
             scheme,
             sampler,
+            periods,
         ),
     )
     demux = inner.AddNamedSystem(
         "copy_split",
-        Demultiplexer([core.block(k).stop - core.block(k).start for k in range(len(models))]),
+        Demultiplexer(
+            [core.block(k).stop - core.block(k).start for k in range(len(models))]
+            + [core.rows_size(k) for k in range(len(models)) if core.periods > 1]
+        ),
     )
     inner.Connect(core.GetOutputPort("state_and_spring_torque"), demux.get_input_port())
     if controllers is None:
@@ -387,6 +438,9 @@ def make_compiled_elastic_plants(
             inner.Connect(block, parts.get_input_port())
             inner.ExportOutput(parts.get_output_port(1), f"{k}/controller_terms")
             inner.ExportOutput(block, f"{k}/closed_loop_state")
+            if core.periods > 1:
+                rows = demux.get_output_port(len(models) + k)
+                inner.ExportOutput(rows, f"{k}/closed_loop_block")
             block = parts.get_output_port(0)
         else:
             inner.ExportInput(torques.get_input_port(k), f"{k}/motor_torque")

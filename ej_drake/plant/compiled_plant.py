@@ -55,6 +55,7 @@ import dataclasses
 from typing import Callable, Optional, Union
 
 import numpy as np
+from numba.typed import List as TypedList
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import SceneGraph
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
@@ -118,6 +119,8 @@ class CompiledPlantSystem(LeafSystem):
         controller=None,
         selection=None,
         scheme: str = "runge_kutta3",
+        periods: int = 1,
+        sampler=None,
     ):
         super().__init__()
         self._step = scheme_steps(scheme)
@@ -135,7 +138,15 @@ class CompiledPlantSystem(LeafSystem):
         self._nz = nz = 2 * n + 2 * n_e
         self._ny = controller.terms_size if controller is not None else 0
         self._ns = controller.internal_size if controller is not None else 0
-        index = self.DeclareDiscreteState(nz + n_e + self._ny + self._ns)
+        head = nz + n_e + self._ny + self._ns
+        self._sel = selection_index(selection) if controller is not None else None
+        loops = [(controller, self._sel, nz + n_e, nz + n_e + self._ny, head)]
+        block = sampler(loops) if controller is not None and sampler and periods > 1 else None
+        # M control periods per update (the closed loop's block of M rows; docs/plant.md)
+        self._periods = int(periods) if block is not None else 1
+        self._block = block
+        row = nz + n_e + self._ny  # [z; tau_e; y]
+        index = self.DeclareDiscreteState(head + (self._periods * row if block else 0))
         self.DeclareStateOutputPort("state_and_spring_torque", index)
         self._zero_ext = np.zeros(n)
         ip, fp = c.fast
@@ -149,8 +160,26 @@ class CompiledPlantSystem(LeafSystem):
         )
         if controller is None:
             self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update)
+        elif block is not None:  # one update per M periods, in one compiled call
+            self._parts = loops[0][2:]
+            self._rows = (np.array([head], np.int64), np.array([row], np.int64))
+            self._block_ext = np.zeros(n)
+            one = np.array([0, head], np.int64)
+            self._block_args = (
+                np.arange(nz + n_e, nz + n_e + n_m, dtype=np.int64),
+                np.zeros(n_m),
+                self._block_ext,
+                self._h,
+                self._substeps,
+                scheme_index(scheme),
+                one,
+                np.array([0, n_m], np.int64),
+                np.array([0, n], np.int64),
+                *(typed_list([a]) for a in self._args),
+            )
+            period = self._periods * self._time_step
+            self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update_block)
         else:  # measured_state = z[sel]: the selection matrix's one 1 per row
-            self._sel = selection_index(selection)
             a = nz + n_e
             self._parts = (a, a + self._ny, a + self._ny + self._ns)
             self.DeclarePeriodicDiscreteUpdateEvent(self._time_step, 0.0, self._update_closed)
@@ -196,6 +225,20 @@ class CompiledPlantSystem(LeafSystem):
         # a writable s keeps the stack kernel at one numba signature without a copy
         self._ctrl.closed_loop_step(t, out[self._sel], out[a:b], out[b:c], out[b:c])
 
+    def _update_block(self, context, discrete_state):
+        """M closed-loop periods in one call (the ``sampler``'s block), their M rows
+        [z; tau_e; y] after the state; external torque read once per update."""
+        out = discrete_state.get_mutable_value()
+        has = self._ext_port.HasValue(context)
+        self._block_ext[:] = self._ext_port.Eval(context) if has else 0.0
+        k0 = round(context.get_time() / self._time_step)
+        self._block.block(k0, self._time_step, self._periods, out, self._block_args, *self._rows)
+
+    @property
+    def periods(self) -> int:
+        """Control periods per update (M; 1 but for a closed loop built with more)."""
+        return self._periods
+
     @property
     def controller(self):
         """The sampled controller run inside the update, or None."""
@@ -204,8 +247,12 @@ class CompiledPlantSystem(LeafSystem):
     def initialize_controller(self, context, q0) -> None:
         """With a controller: its sample at the context's time t0 from the state z
         already set (at rest on ``q0``, n_m rad), its internal state started as its
-        ``initial_internal_state(t0, measured_state, q0)``."""
+        ``initial_internal_state(t0, measured_state, q0)``; with M > 1 periods per
+        update, the last of the M rows is that state (what the run logger records at
+        t0)."""
         start_controller(self._ctrl, context, self._sel, *self._parts, q0)
+        if self._periods > 1:
+            start_rows(context, self._rows, [0], self._periods)
 
     def time_derivative(self, z, u, ext=None) -> np.ndarray:
         """f(z, u, tau_ext): the continuous plant's time derivative at state z (the
@@ -259,9 +306,12 @@ class CompiledElasticPlant(ElasticPlant):
     substeps: int = 1
     scheme: str = "runge_kutta3"
 
-    def with_controller(self, controller, name: str = "elastic_plant") -> "CompiledElasticPlant":
+    def with_controller(
+        self, controller, name: str = "elastic_plant", periods: int = 1, sampler=None
+    ) -> "CompiledElasticPlant":
         """The same plant (robot, payload, step) built again with ``controller`` run
-        inside its update (:func:`make_compiled_elastic_plant`)."""
+        inside its update (:func:`make_compiled_elastic_plant`; ``periods``,
+        ``sampler``: its M periods per update)."""
         return make_compiled_elastic_plant(
             self.robot,
             self.time_step,
@@ -270,7 +320,14 @@ class CompiledElasticPlant(ElasticPlant):
             substeps=self.substeps,
             controller=controller,
             scheme=self.scheme,
+            periods=periods,
+            sampler=sampler,
         )
+
+    @property
+    def periods(self) -> int:
+        """Control periods per update of the closed loop (M; 1 without one)."""
+        return self.motor_side.periods
 
     @property
     def side_config(self):
@@ -297,6 +354,23 @@ class CompiledElasticPlant(ElasticPlant):
         thd = np.zeros(lay.n_elastic) if theta_dot is None else np.asarray(theta_dot, float)
         sc = self.motor_side.GetMyMutableContextFromRoot(context)
         self.motor_side.set_state(sc, np.concatenate([q, v, th, thd]))
+
+
+def typed_list(arrays) -> TypedList:
+    """A numba typed List of ``arrays`` (one type), as the batch kernels take."""
+    out = TypedList()
+    for a in arrays:
+        out.append(a)
+    return out
+
+
+def start_rows(context, rows, starts, m: int) -> None:
+    """After the first controller samples: the last of each copy's M rows (``rows``
+    = (row offsets, row sizes)) = its [z; tau_e; y] at ``starts[k]`` of the state
+    vector: what the run logger records at t0 (a closed loop with M > 1)."""
+    x = context.get_mutable_discrete_state_vector().get_mutable_value()
+    for k, (o, r) in enumerate(zip(*rows)):
+        x[o + (m - 1) * r : o + m * r] = x[starts[k] : starts[k] + r]
 
 
 def selection_index(selection) -> np.ndarray:
@@ -433,6 +507,8 @@ def make_compiled_elastic_plant(
     substeps: int = 1,
     controller=None,
     scheme: str = "runge_kutta3",
+    periods: int = 1,
+    sampler=None,
 ) -> CompiledElasticPlant:
     """Build the compiled plant Diagram of ``robot`` (module docstring) advancing every
     ``time_step`` s (> 0) by ``substeps`` steps of ``scheme`` (``runge_kutta3`` or
@@ -444,7 +520,13 @@ def make_compiled_elastic_plant(
     ``motor_torque`` input and two more outputs: ``controller_terms`` (the
     controller's [u; desired; r] at the current sample) and ``closed_loop_state``
     (the whole state vector [z; tau_e; u; desired; r; s], for a logger that
-    records it without any system in between).
+    records it without any system in between). ``periods`` M > 1 with a
+    ``sampler`` (a factory of the closed loops' one-call sampler,
+    :meth:`ej_drake.scenario.fused_stack.BatchSampler.of`; M = 1 where it returns
+    None): one update every M periods advances the loop M periods in one compiled
+    call and keeps their M rows [z; tau_e; u; desired] (output
+    ``closed_loop_block``, M rows one after the other, the last the current
+    state).
 
     Raises:
         ValueError: one line starting "plant: compiled: " naming what it cannot
@@ -466,19 +548,26 @@ def make_compiled_elastic_plant(
             controller,
             measured_selection(layout),
             scheme,
+            periods,
+            sampler,
         ),
     )
     state = core.GetOutputPort("state_and_spring_torque")
-    if controller is not None:  # [z; tau_e; y; s] -> [z; tau_e], y
+    if controller is not None:  # [z; tau_e; y; s (; M rows)] -> [z; tau_e], y
         nz = 2 * layout.n + 3 * layout.n_elastic
         sizes = [nz, controller.terms_size] + (
             [controller.internal_size] if controller.internal_size else []
         )
+        m = core.periods
+        if m > 1:
+            sizes.append(m * (nz + controller.terms_size))
         parts = inner.AddNamedSystem("closed_loop_split", Demultiplexer(sizes))
         inner.Connect(state, parts.get_input_port())
         state = parts.get_output_port(0)
         inner.ExportOutput(parts.get_output_port(1), "controller_terms")
         inner.ExportOutput(core.GetOutputPort("state_and_spring_torque"), "closed_loop_state")
+        if m > 1:
+            inner.ExportOutput(parts.get_output_port(len(sizes) - 1), "closed_loop_block")
     else:
         inner.ExportInput(core.GetInputPort("motor_torque"), "motor_torque")
     wire_outputs(inner, state, plant, scene_graph, layout)

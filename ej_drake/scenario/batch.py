@@ -47,7 +47,12 @@ from ej_drake.scenario.builder import (
 )
 from ej_drake.scenario.disturbance import add_external_torque
 from ej_drake.scenario.fused_stack import BatchSampler
-from ej_drake.scenario.fused_wiring import CLOSED_LOOP, closed_loop_loggers, wire_stack_apart
+from ej_drake.scenario.fused_wiring import (
+    CLOSED_LOOP,
+    closed_loop_loggers,
+    closed_loop_periods,
+    wire_stack_apart,
+)
 from ej_drake.scenario.run import RunLog, collect_log
 from ej_drake.scenario.schema import LoadedScenario
 
@@ -150,6 +155,9 @@ def build_batch(
             add_plant=shared,
         )
         copies.append(built)
+    # the run simulate_batch makes: to the longest copy's end (a closed loop with M
+    # periods per update must end on a whole number of them)
+    longest = max(ld.scenario.duration for ld in loadeds) if duration is None else duration
     if compiled and not shared.added:  # every stack inside the one plant system
         plant_diagram, plants = make_compiled_elastic_plants(
             *args,
@@ -157,6 +165,7 @@ def build_batch(
             controllers=[c.controller for c in copies],
             scheme=scheme,
             sampler=BatchSampler.of,
+            periods=min(closed_loop_periods(ld, longest) for ld in loadeds),
         )
         builder.AddSystem(plant_diagram)
     else:
@@ -165,6 +174,7 @@ def build_batch(
         prefix = f"{k}/"
         if c.stack == CLOSED_LOOP and plant.motor_side.controller is not None:
             c.plant = plant
+            c.log_rows = plant.periods
             observed = c.controller.observer is not None
             c.loggers, c.log_blocks = closed_loop_loggers(
                 builder, c.loaded, plant, observed, prefix

@@ -35,7 +35,7 @@ from ej_drake.plant.compiled_plant import make_compiled_elastic_plant
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
 from ej_drake.robot import Elastic, Linear, PassiveElastic, Robot, Scaled, load_robot
 from ej_drake.scenario.fused_stack import use_fused
-from ej_drake.scenario.fused_wiring import CLOSED_LOOP, wire_fused
+from ej_drake.scenario.fused_wiring import CLOSED_LOOP, closed_loop_periods, wire_fused
 from ej_drake.scenario.schema import LoadedScenario, Scenario
 from ej_drake.scenario.wiring import (
     RUN_LOG,
@@ -80,6 +80,26 @@ class BuiltScenario:
     # inside the compiled plant's update, not in the Diagram:
     # ej_drake/scenario/fused_wiring.py) or "modular".
     stack: str = "modular"
+    # Control periods per update of the closed loop (M; scenario key
+    # periods_per_update): each run-logger sample holds M rows (run_log_rows).
+    log_rows: int = 1
+
+    def run_log_rows(self, log):
+        """(sample times (N,), rows (N, size)) of the run logger's ``log`` (a
+        VectorLog): its samples as recorded, or with M = :attr:`log_rows` > 1 each
+        sample at t_k unfolded into its M rows, those of t_{k-M+1} .. t_k (s, as
+        Drake's periodic events compute them: j h), the rows before the start time
+        dropped (the sample at t0 holds t0's row once, in its last row)."""
+        t, data = log.sample_times(), log.data().T
+        m = self.log_rows
+        if m == 1:
+            return t, data
+        h = self.scenario.control_period
+        k = np.rint(np.asarray(t) / h).astype(np.int64)
+        ks = (k[:, None] + np.arange(1 - m, 1)).reshape(-1)
+        rows = data.reshape(len(ks), data.shape[1] // m)
+        keep = ks >= 0
+        return ks[keep] * h, rows[keep]
 
     def log_data(self, name: str, context):
         """(sample times (N,), data (N, size)) of a logged signal: "state",
@@ -87,8 +107,8 @@ class BuiltScenario:
         their files for a long run, whose samples moved to disk) or any logger an
         ``extra`` hook added to ``loggers``."""
         if name in self.log_blocks:
-            log = self.loggers[RUN_LOG].FindLog(context)
-            t, data = log.sample_times(), log.data().T[:, self.log_blocks[name]]
+            t, data = self.run_log_rows(self.loggers[RUN_LOG].FindLog(context))
+            data = data[:, self.log_blocks[name]]
             entry = self.log_streams.get(id(context))
             if entry is None or entry[0] is not context:
                 return t, data
@@ -269,6 +289,7 @@ def build_scenario(
             add_environment = scenario_environment(loaded, robot)
         plant = make_scenario_plant(loaded, robot, period, add_environment)
     hooks = (("extra", extra), ("controller", controller), ("plant_stand_in", plant_stand_in))
+    hook = next((name for name, h in hooks if h is not None), None)
     built = wire_scenario(
         builder,
         loaded,
@@ -277,8 +298,9 @@ def build_scenario(
         period,
         controller=controller,
         duration=duration,
-        hook=next((name for name, h in hooks if h is not None), None),
+        hook=hook,
         add_plant=True,
+        periods=closed_loop_periods(loaded, duration, hook, meshcat),
     )
     plant = built.plant  # on the closed loop, the plant built again with the stack inside
     if loaded.scenario.external_torque is not None:
@@ -445,6 +467,7 @@ def wire_scenario(
     shared_sources: Optional[list] = None,
     hook: Optional[str] = None,
     add_plant=False,
+    periods: int = 1,
 ) -> BuiltScenario:
     """Add one scenario's trajectory, controller, estimator, noise, saturation and run
     logger around ``plant`` (already in ``builder``) and return the handles (without
@@ -457,7 +480,8 @@ def wire_scenario(
     in ``builder`` and is to be added here (the closed loop,
     :mod:`ej_drake.scenario.fused_wiring`, adds the compiled plant built again with
     the stack inside instead), or a callable that adds it (a batch's: once, when a
-    copy is wired to it)."""
+    copy is wired to it). ``periods``: the closed loop's control periods per update
+    (:func:`ej_drake.scenario.fused_wiring.closed_loop_periods`)."""
     sc = loaded.scenario
     with section(loaded, "controller_robot" if sc.controller_robot else "robot"):
         model = ControllerModel.from_robot(ctrl_robot)
@@ -495,10 +519,11 @@ def wire_scenario(
     big = np.where(np.isfinite(limits), limits, 1e12) if saturate else None
     if use_fused(loaded, controller, info, period, hook, prefix, plant):
         plant, stack, loggers, blocks, kind = wire_fused(
-            builder, loaded, plant, controller, model, info, period, big, prefix, add_plant
+            builder, loaded, plant, controller, model, info, period, big, prefix, add_plant, periods
         )
         parts = (loaded, None, plant, stack, model, source, None, None, loggers)
-        return BuiltScenario(*parts, log_blocks=blocks, stack=kind)
+        rows = plant.periods if kind == CLOSED_LOOP and not plant.batch else 1
+        return BuiltScenario(*parts, log_blocks=blocks, stack=kind, log_rows=rows)
     add_plant_diagram(builder, plant, add_plant)
     builder.AddNamedSystem(f"{prefix}controller", controller)
     builder.Connect(source.GetOutputPort("desired"), controller.GetInputPort("desired"))

@@ -42,6 +42,7 @@ from ej_drake.controllers.giusti.compiled import giusti_step, lambda_scale_nb
 from ej_drake.controllers.keppler.compiled import keppler_kernel
 from ej_drake.estimation.kalman_numba import linear_step_nb
 from ej_drake.estimation.momentum_observer_numba import observer_terms, sampled_residual
+from ej_drake.plant.compiled_kernel import batch_steps
 from ej_drake.trajectories.compiled import desired_nb
 
 #: Slots of the items every kernel shares (module docstring); the law's start here.
@@ -301,3 +302,35 @@ def batch_samples(t, out, kinds, parts, sel, so, meas, noise, no, FBs, IBs):
             motor_pd_fused(t, t, x, w, u, d, s, s, FBs[k], IBs[k])
         else:
             giusti_fused(t, t, x, w, u, d, s, s, FBs[k], IBs[k])
+
+
+@njit(cache=True)
+def closed_loop_block(
+    k0, period, out, u_index, u, ext, h, substeps, scheme, xo, uo, eo,
+    idatas, fbufs, flayouts, ips, fps, Ws,
+    kinds, parts, sel, so, meas, noise, no, FBs, IBs, rows_o, row_size,
+):  # fmt: skip
+    """M = ``noise.shape[0]`` control periods of K closed loops in one call, from the
+    state in ``out`` (the update's output, which holds the current state on entry):
+    for each period j, every copy's plant advanced one control period with its held
+    torque (:func:`ej_drake.plant.compiled_kernel.batch_steps`, the torques gathered
+    from ``out[u_index]`` into ``u``), then every copy's stack sampled at t_j =
+    (k0 + j + 1) ``period`` on its new state (:func:`batch_samples`, with the noise
+    row ``noise[j]``), then copy k's row [z_k; tau_e_k; y_k] (``row_size[k]``
+    entries from ``out[xo[k]]``) copied into its block of rows at ``out[rows_o[k] +
+    j row_size[k]]``: the M updates of one period each, in their order."""
+    m = noise.shape[0]
+    for j in range(m):
+        for i in range(u_index.shape[0]):
+            u[i] = out[u_index[i]]
+        batch_steps(
+            out, u, ext, h, substeps, scheme, xo, uo, eo, idatas, fbufs, flayouts, ips, fps,
+            Ws, out,
+        )  # fmt: skip
+        t = (k0 + j + 1) * period
+        batch_samples(t, out, kinds, parts, sel, so, meas, noise[j], no, FBs, IBs)
+        for k in range(kinds.shape[0]):
+            r = row_size[k]
+            dst = rows_o[k] + j * r
+            for i in range(r):
+                out[dst + i] = out[xo[k] + i]

@@ -405,6 +405,7 @@ class BatchSampler:
         self._no = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         self._noise = np.zeros(int(self._no[-1]))
         self._noisy = [(st, int(self._no[k])) for k, st in enumerate(stacks) if sizes[k]]
+        self._block_noise = {}
         self._FBs, self._IBs = (
             List([st._args[0] for st in stacks]),
             List([st._args[1] for st in stacks]),
@@ -428,6 +429,27 @@ class BatchSampler:
         _fk.batch_samples(
             t, out, self._kinds, self._parts, self._sel, self._so, self._meas,
             self._noise, self._no, self._FBs, self._IBs,
+        )  # fmt: skip
+
+    def block(self, k0: int, period: float, m: int, out, step, rows_o, row_size) -> None:
+        """``m`` control periods of every copy's closed loop in one compiled call
+        (:func:`ej_drake.scenario.fused_kernels.closed_loop_block`) from the state in
+        ``out`` (the update's output) at t = k0 ``period`` s: ``step`` the plants'
+        kernel arguments (torque index and buffer, tau_ext, h, sub-steps, scheme,
+        offsets, typed lists), each copy's M rows at ``rows_o`` of ``row_size``
+        entries. The noise samples of the m periods are drawn here, as
+        ``closed_loop_step`` draws them one period at a time."""
+        noise = self._block_noise.get(m)
+        if noise is None:
+            noise = self._block_noise[m] = np.zeros((m, self._noise.size))
+        for j in range(m if self._noisy else 0):
+            t = (k0 + j + 1) * period
+            for st, o in self._noisy:
+                w = st._sample(t)
+                noise[j, o : o + w.size] = w
+        _fk.closed_loop_block(
+            k0, period, out, *step, self._kinds, self._parts, self._sel, self._so,
+            self._meas, noise, self._no, self._FBs, self._IBs, rows_o, row_size,
         )  # fmt: skip
 
 

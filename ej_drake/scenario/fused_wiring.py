@@ -18,11 +18,13 @@ two-system run on the compiled plant to rounding (tests/test_closed_loop.py).
 
 from __future__ import annotations
 
+import math
+
 from pydrake.systems.primitives import Demultiplexer, VectorLogSink
 
 from ej_drake.estimation.momentum_observer import make_momentum_observer
 from ej_drake.plant.compiled_plant import CompiledElasticPlant
-from ej_drake.scenario.fused_stack import FusedControlStack, connect_fused_stack
+from ej_drake.scenario.fused_stack import BatchSampler, FusedControlStack, connect_fused_stack
 from ej_drake.scenario.wiring import (
     RUN_LOG,
     add_plant_diagram,
@@ -36,16 +38,50 @@ from ej_drake.scenario.wiring import (
 CLOSED_LOOP = "closed_loop"
 
 
+#: Most control periods per update the closed loop takes (``periods_per_update``).
+MAX_PERIODS = 100
+
+
+def closed_loop_periods(loaded, duration=None, hook=None, meshcat=None) -> int:
+    """Control periods per update M of a closed loop (scenario key
+    ``periods_per_update``, P): 1 where M > 1 could not give the M = 1 run (an
+    ``external_torque``, which the plant reads once per update; a hook of
+    build_scenario, which may connect one; ``probes``, which stop the run between
+    updates; a ``log_period`` other than the control period; a start time other
+    than 0; a ``meshcat`` drawing between updates; a run length, ``duration`` s or
+    the scenario's, that is not a whole number of periods), else the largest
+    divisor of the run's period count not above P. (The stack must also be one the
+    batch sampler runs: :meth:`~ej_drake.scenario.fused_stack.BatchSampler.of`.)"""
+    sc = loaded.scenario
+    want = min(int(sc.periods_per_update), MAX_PERIODS)
+    h = sc.control_period
+    T = sc.duration if duration is None else duration
+    if want <= 1 or sc.plant != "compiled" or h <= 0 or meshcat is not None:
+        return 1
+    if sc.external_torque is not None or hook is not None or sc.probes:
+        return 1
+    if sc.log_period != h or float(sc.simulator.start_time) != 0.0 or not math.isfinite(T):
+        return 1
+    count = round(T / h)
+    if count < 1 or abs(T / h - count) > 1e-9:
+        return 1
+    return max(m for m in range(1, min(want, count) + 1) if count % m == 0)
+
+
 def closed_loop_loggers(builder, loaded, plant, observer: bool, prefix=""):
     """The run logger of a closed loop (and the observer's, with an ``observer``):
     (loggers {name: sink}, log blocks). The run logger records the plant's whole
     state vector [z; tau_e; u; d; r; s] (no Multiplexer evaluated at each sample);
-    its blocks say where the state, the torque and the desired signal are."""
+    its blocks say where the state, the torque and the desired signal are. With M =
+    ``plant.periods`` > 1 it records the plant's M rows [z; tau_e; u; d] every M
+    periods (``closed_loop_block``; the blocks are columns of one row, and
+    BuiltScenario.run_log_rows unfolds the samples)."""
     sc = loaded.scenario
     n = plant.layout.n_measured
-    whole = plant.output_port("closed_loop_state")
+    m = plant.periods
+    whole = plant.output_port("closed_loop_state" if m == 1 else "closed_loop_block")
     sink = builder.AddNamedSystem(
-        f"{prefix}log_run", VectorLogSink(whole.size(), publish_period=sc.log_period)
+        f"{prefix}log_run", VectorLogSink(whole.size(), publish_period=m * sc.log_period)
     )
     builder.Connect(whole, sink.get_input_port())
     nz = plant.output_port("state").size()
@@ -64,7 +100,9 @@ def closed_loop_loggers(builder, loaded, plant, observer: bool, prefix=""):
     return loggers, blocks
 
 
-def wire_fused(builder, loaded, plant, controller, model, info, period, limits, prefix, add_plant):
+def wire_fused(
+    builder, loaded, plant, controller, model, info, period, limits, prefix, add_plant, periods=1
+):
     """Add the scenario's fused stack around ``plant`` (into the plant on a compiled
     plant of its own, built again with the stack inside; the plant's Diagram is
     added to ``builder`` here when ``add_plant``), its run logger and the
@@ -73,7 +111,9 @@ def wire_fused(builder, loaded, plant, controller, model, info, period, limits, 
     with every copy's stack inside and adds them, :func:`closed_loop_loggers`).
     Returns (plant, stack, loggers {name: sink}, log blocks, stack kind):
     ``plant`` the one in the Diagram (on the closed loop: the plant built again);
-    ``model`` the controller's ControllerModel (the observer's)."""
+    ``model`` the controller's ControllerModel (the observer's); ``periods`` the
+    closed loop's control periods per update (:func:`closed_loop_periods`; 1 where
+    the stack is not one the batch sampler runs)."""
     sc = loaded.scenario
     estimates = controller.HasInputPort("derivative_estimate")
     kalman = scenario_estimator(loaded, controller, plant) if estimates else None
@@ -85,7 +125,9 @@ def wire_fused(builder, loaded, plant, controller, model, info, period, limits, 
         )
         if plant.batch:  # build_batch puts every copy's stack into the batch's plant
             return plant, stack, {}, {}, CLOSED_LOOP
-        plant = plant.with_controller(stack, name=plant.diagram.get_name())
+        plant = plant.with_controller(
+            stack, name=plant.diagram.get_name(), periods=periods, sampler=BatchSampler.of
+        )
         builder.AddSystem(plant.diagram)
         loggers, blocks = closed_loop_loggers(builder, loaded, plant, obs is not None, prefix)
         return plant, stack, loggers, blocks, CLOSED_LOOP

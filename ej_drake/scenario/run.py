@@ -371,6 +371,8 @@ def advance(
             key="duration",
             allowed=f"build_scenario(..., duration={T:g})",
         )
+    if built.log_rows > 1:
+        _check_blocks(built, start, T, stops, monitor, where)
     simulator, guard = make_simulator(built, config=config, guard=guard, diagram=diagram)
     context = simulator.get_mutable_context()
     context.SetTime(start)
@@ -395,6 +397,25 @@ def advance(
                 break
         guard.advance_to(simulator, end, progress, start=start, total=T)
     return simulator, context, time.perf_counter() - t0
+
+
+def _check_blocks(built, start, T, stops, monitor, where) -> None:
+    """Refuse (ScenarioError) a run of a closed loop built with M = ``built.log_rows``
+    > 1 control periods per update that would not be the M = 1 run: stops or a
+    monitor (they see the state between updates), a start other than 0, or a
+    length that is not a whole number of M periods."""
+    m, h = built.log_rows, built.scenario.control_period
+    count = T / (m * h)
+    whole = abs(count - round(count)) <= 1e-9 and round(count) >= 1
+    if start != 0.0 or not whole or stops is not None or monitor is not None:
+        raise ScenarioError(
+            f"built with {m} control periods per update (periods_per_update), this run "
+            f"(from t = {start:g} s, {T:g} s, with stops or a monitor) is not a whole "
+            "number of them",
+            file=where,
+            key="periods_per_update",
+            allowed="build_scenario(..., duration= this run's) or periods_per_update: 1",
+        )
 
 
 def simulate(
@@ -496,10 +517,10 @@ def drain_log(built: BuiltScenario, context, force: bool = False) -> None:
     if n == 0 or (not force and n * log.get_input_size() * 8 < LOG_CHUNK_BYTES):
         return
     store = log_stream(built, context)
-    data = log.data().T
+    t, data = built.run_log_rows(log)  # M rows per sample unfolded (M periods per update)
     rows = _series(
         built,
-        np.array(log.sample_times()),
+        np.array(t),
         data[:, blocks["state"]],
         data[:, blocks["desired"]],
         data[:, blocks["motor_torque"]],

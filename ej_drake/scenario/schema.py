@@ -151,6 +151,13 @@ class Scenario:
     # each: teaching, AutoDiffXd, `ej-drake check`) or "auto" (fused where the
     # scenario has a fused form, else modular). Both give the same run.
     control_stack: str = "auto"
+    # Control periods per Drake update on the closed loop (plant: compiled, a fused
+    # motor PD or Giusti stack): at most this many, the largest divisor of the run's
+    # period count not above it; the run and its log are the same as with 1, bit for
+    # bit. 1 wherever more could not give that run (external torque, probes, a hook,
+    # log_period other than control_period, start_time other than 0, meshcat, a
+    # Keppler law or an observer); docs/plant.md#several-control-periods-per-update.
+    periods_per_update: int = 1
     # Saturate motor torques at the robot's torque limits.
     saturate: bool = True
     # Simulated time (s).
@@ -342,6 +349,13 @@ def check_scenario(scenario: Scenario, where) -> None:
         "control_stack",
         sc.control_stack,
         "auto, fused or modular",
+    )
+    _need(
+        isinstance(sc.periods_per_update, int) and sc.periods_per_update >= 1,
+        where,
+        "periods_per_update",
+        sc.periods_per_update,
+        "an integer >= 1",
     )
     _need(
         _finite(sc.plant_time_step) and sc.plant_time_step >= 0,
