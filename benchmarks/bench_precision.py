@@ -32,6 +32,10 @@ shipped models are not changed). Every mode at several settings:
   ``semi_explicit_euler`` and the compiled plant with
   ``simulator.integration_scheme: semi_explicit_euler`` (the same numbers to
   rounding, tests/test_compiled_plant.py), the compiled one also at 0.5 ms;
+* ``M=10``: the compiled rows again with ten control periods per Drake update
+  (the scenario key ``periods_per_update``: one compiled call advances the plant
+  and the fused stack ten periods; the same run bit for bit), and per case a line
+  prints each one's speed over its one-period row;
 * ``compiled batch``: K = 8 copies of the scenario with ``plant: compiled`` in one
   batch (:func:`ej_drake.scenario.batch.build_batch`: one
   BatchedCompiledPlantSystem whose one Python call per control period steps the 8
@@ -91,6 +95,8 @@ TOLERANCES = (1e-3, 1e-4, 1e-5, 1e-6)
 MODES = ("continuous", "discrete", "compiled", "compiled batch", "mujoco")
 #: Copies in the compiled batch rows.
 BATCH_K = 8
+#: Control periods per Drake update of the ``M=`` rows (periods_per_update).
+PERIODS = 10
 #: The shipped setting: every ratio is to it, measured in the same run.
 BASELINE = ("continuous", "rk3 h=1ms")
 
@@ -109,6 +115,8 @@ class Setting:
     accuracy: float = 0.0
     # Discrete only: through the hooks even at the control period (the hold's cost).
     hooks: bool = False
+    # Compiled only: control periods per Drake update (scenario key periods_per_update).
+    periods: int = 1
 
 
 def _ms(h: float) -> str:
@@ -133,8 +141,19 @@ def drake_settings() -> List[Setting]:
     rows += [
         Setting("compiled", f"seuler h={_ms(h)}", "semi_explicit_euler", h) for h in (1e-3, 5e-4)
     ]
-    rows.append(Setting("compiled batch", f"K={BATCH_K} rk3 h=1ms", "runge_kutta3", 1e-3))
-    rows.append(Setting("compiled batch", f"K={BATCH_K} seuler h=1ms", "semi_explicit_euler", 1e-3))
+    rows += [
+        Setting("compiled", f"{name} h={_ms(h)} M={PERIODS}", scheme, h, periods=PERIODS)
+        for name, scheme, h in (
+            ("rk3", "runge_kutta3", 1e-3),
+            ("seuler", "semi_explicit_euler", 1e-3),
+            ("seuler", "semi_explicit_euler", 5e-4),
+        )
+    ]
+    for name, scheme in (("rk3", "runge_kutta3"), ("seuler", "semi_explicit_euler")):
+        for M in (1, PERIODS):
+            tag = f" M={M}" if M > 1 else ""
+            label = f"K={BATCH_K} {name} h=1ms{tag}"
+            rows.append(Setting("compiled batch", label, scheme, 1e-3, periods=M))
     return rows
 
 
@@ -230,6 +249,7 @@ def build_drake(loaded, robot_map, setting: Setting, duration: float, hooks: boo
     elif setting.mode == "compiled":
         sc.plant = "compiled"
         sc.simulator = SimulatorConfig(integration_scheme=setting.scheme)
+        sc.periods_per_update = setting.periods
         scheme = setting.scheme
         substeps = int(round(period / setting.step))
         if not math.isclose(substeps * setting.step, period):
@@ -250,13 +270,21 @@ def timed(fn):
     return out, time.process_time() - c0, time.perf_counter() - t0
 
 
-def run_batch(loaded, robot_map, duration: float, K: int = BATCH_K, scheme: str = "runge_kutta3"):
+def run_batch(
+    loaded,
+    robot_map,
+    duration: float,
+    K: int = BATCH_K,
+    scheme: str = "runge_kutta3",
+    periods: int = 1,
+):
     """(every copy's link positions at the 1 ms log samples (K, N, 7), CPU s per arm,
     wall s per arm) of K copies of the scenario on the compiled plant under ``scheme``
     in one batch (module docstring); the build is not timed."""
     sc = copy.deepcopy(loaded.scenario)
     sc.plant = "compiled"
     sc.simulator = SimulatorConfig(integration_scheme=scheme)
+    sc.periods_per_update = periods
     one = LoadedScenario(sc, loaded.path)
     batch = build_batch([one] * K, duration=duration, robot_map=robot_map)
     logs, cpu, wall = timed(lambda: simulate_batch(batch, duration=duration))
@@ -275,7 +303,9 @@ def run_drake(loaded, robot_map, setting: Setting, duration: float, hooks: bool 
     """(link positions at the 1 ms log samples (N, 7), CPU s, wall s); the build is
     not timed. A compiled batch: :func:`run_batch` (per-arm times)."""
     if setting.mode == "compiled batch":
-        return run_batch(loaded, robot_map, duration, scheme=setting.scheme)
+        return run_batch(
+            loaded, robot_map, duration, scheme=setting.scheme, periods=setting.periods
+        )
     built = build_drake(loaded, robot_map, setting, duration, hooks or setting.hooks)
     log, cpu, wall = timed(lambda: simulate(built, duration=duration))
     return np.array(log.q), cpu, wall
@@ -761,6 +791,24 @@ def compiled_lines(rows: List[Row]) -> List[str]:
     return lines
 
 
+def periods_lines(rows: List[Row]) -> List[str]:
+    """Each ``M=`` row (several control periods per Drake update) over the same setting
+    at one period per update, and whether their deviations are equal (the same run,
+    bit for bit, tests/test_multi_period.py), measured in this run."""
+    by = {(r.setting.mode, r.setting.label): r for r in rows if r.status == "ok"}
+    lines = []
+    for (mode, label), r in by.items():
+        base, _, m = label.rpartition(" M=")
+        one = by.get((mode, base)) if base else None
+        if one is not None:
+            same = "equal" if r.deviation == one.deviation else "DIFFERENT"
+            lines.append(
+                f"  {mode} {label} over M=1: {r.rtf_cpu / one.rtf_cpu:.2f}x CPU (rtf "
+                f"{r.rtf_cpu:.2f} vs {one.rtf_cpu:.2f}); deviations {same} ({r.deviation:.2e})"
+            )
+    return lines
+
+
 def batch_lines(rows: List[Row], mujoco_rows: List[Row], tolerances=TOLERANCES) -> List[str]:
     """Each compiled batch row's real-time factor per arm over one compiled arm alone
     under the same scheme and step and over the continuous run (RK3 at 1 ms); then,
@@ -948,6 +996,7 @@ def main(argv=None):
         )
         lines += table_lines(rows)
         lines += compiled_lines(rows)
+        lines += periods_lines(rows)
         mj_rows = [r for r in cases.get("no coulomb", []) if r.setting.mode == "mujoco"]
         lines.append(f"[{case}] compiled batch of {BATCH_K} on one core (MuJoCo: no coulomb):")
         lines += batch_lines(rows, mj_rows)

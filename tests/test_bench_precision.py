@@ -40,7 +40,12 @@ def test_rows_and_fastest_within_tolerance(bench, tmp_path):
     settings = _pick(bench.drake_settings(), "rk3 h=1ms", "sap h=0.5ms", "seuler h=1ms")
     settings += [s for s in bench.drake_settings() if s.mode == "compiled"][:2]
     settings += _pick([s for s in bench.drake_settings() if s.mode == "compiled"], "seuler h=1ms")
-    settings += [s for s in bench.drake_settings() if s.mode == "compiled batch"]
+    settings += [s for s in bench.drake_settings() if s.mode == "compiled batch" and s.periods == 1]
+    settings += _pick(
+        [s for s in bench.drake_settings() if s.periods > 1],
+        "seuler h=1ms M=10",
+        "K=8 rk3 h=1ms M=10",
+    )
     rows, ref_err = bench.measure_case(True, T, settings, [], reference_accuracy=1e-8)
     got = [(r.setting.mode, r.setting.label, r.status.split(" ")[0]) for r in rows]
     assert got == [
@@ -52,6 +57,8 @@ def test_rows_and_fastest_within_tolerance(bench, tmp_path):
         ("compiled", "seuler h=1ms", "ok"),
         ("compiled batch", f"K={bench.BATCH_K} rk3 h=1ms", "ok"),
         ("compiled batch", f"K={bench.BATCH_K} seuler h=1ms", "ok"),
+        ("compiled", "seuler h=1ms M=10", "ok"),
+        ("compiled batch", f"K={bench.BATCH_K} rk3 h=1ms M=10", "ok"),
     ]
     assert all(r.case == "coulomb" for r in rows)
     assert math.isfinite(ref_err) and ref_err < 1e-6
@@ -67,11 +74,18 @@ def test_rows_and_fastest_within_tolerance(bench, tmp_path):
     # Every copy of a batch is the compiled arm alone under the same scheme.
     assert abs(rows[6].deviation - rows[3].deviation) <= 1e-12
     assert abs(rows[7].deviation - rows[5].deviation) <= 1e-12
+    # Ten periods per update: the same runs.
+    assert rows[8].deviation == rows[5].deviation and rows[9].deviation == rows[6].deviation
+    assert [line.split(":")[0] for line in bench.periods_lines(rows)] == [
+        "  compiled seuler h=1ms M=10 over M=1",
+        f"  compiled batch K={bench.BATCH_K} rk3 h=1ms M=10 over M=1",
+    ]
+    assert all("deviations equal" in line for line in bench.periods_lines(rows))
     lines = bench.batch_lines(rows, [])
     heads = [line for line in lines if "real time per arm" in line]
-    assert len(heads) == 2 and all("over one compiled arm alone" in h for h in heads)
-    assert len(lines) == 2 + len(bench.TOLERANCES)
-    assert "batch K=8 seuler h=1ms" in lines[2] and "MuJoCo: none" in lines[2]
+    assert len(heads) == 3 and all("over one compiled arm alone" in h for h in heads[:2])
+    assert len(lines) == 3 + len(bench.TOLERANCES)
+    assert "batch K=8 " in lines[3] and "MuJoCo: none" in lines[3]  # (the fastest: timing)
     lines = bench.compiled_lines(rows)
     assert [line.split(":")[0] for line in lines] == [
         "  compiled rk3 h=1ms over continuous rk3 h=1ms",
