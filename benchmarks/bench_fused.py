@@ -18,7 +18,13 @@ the modular diagram, measured in one process, ratios printed beside the figures.
 * ``kernel_step_us``: the same fused sample called without Drake
   (``FusedControlStack.kernel_step``), as the closed loop on the compiled plant and
   ``ej-drake control`` run it.
+* ``block_step_us``: the same fused sample as the closed loop with several control
+  periods per update runs it (``periods_per_update``: the stacks' compiled
+  ``batch_samples`` called from a compiled loop, no Python call per sample).
 * the largest deviation of the fused run's logged q from the modular one's.
+* per run, the closed loop on the compiled plant under RK3 and semi-explicit
+  Euler, at 1 and 10 control periods per update (``*_compiled_variant``), with
+  each one's largest deviation from the RK3 one-period run.
 
 Each setting runs ``--repeats`` times (default 3), fused and modular interleaved
 (the machine's speed drifts); the medians of wall and CPU time are printed.
@@ -83,6 +89,75 @@ def kernel_times(n: int = 4000) -> np.ndarray:
     return times[n // 10 :]
 
 
+def block_times(n: int = 4000, repeats: int = 5) -> np.ndarray:
+    """Per-sample times (s) of the same fused sample run as the closed loop with
+    several periods per update runs it: :func:`ej_drake.scenario.fused_kernels.batch_samples`
+    for one copy called n times from a compiled loop (no Python call per sample),
+    the noise row as drawn for the first; one figure per repeat (s per sample)."""
+    from numba import njit
+
+    from ej_drake.plant.compiled_plant import selection_index
+    from ej_drake.plant.elastic_plant import measured_selection
+    from ej_drake.scenario import fused_kernels as fk
+    from ej_drake.scenario.fused_stack import BatchSampler
+
+    built = build_scenario(with_changes("giusti_fast_fwd_idpb", plant="compiled"))
+    ctx = built.diagram.CreateDefaultContext()
+    built.set_initial_conditions(ctx)
+    stack, lay = built.controller, built.plant.layout
+    nz = 2 * lay.n + 2 * lay.n_elastic
+    a = nz + lay.n_elastic
+    b, c = a + stack.terms_size, a + stack.terms_size + stack.internal_size
+    sel = selection_index(measured_selection(lay))
+    sampler = BatchSampler.of([(stack, sel, a, b, c)])
+    x = built.plant.output_port("closed_loop_state").Eval(
+        built.plant.diagram.GetMyContextFromRoot(ctx)
+    )
+    out = np.array(x)
+    sampler(1e-3, out)  # draws the noise row
+
+    @njit
+    def loop(n, out, args):
+        for k in range(n):
+            fk.batch_samples(1e-3 * (k + 1), out, *args)
+
+    args = sampler.kernel_args
+    loop(10, out.copy(), args)
+    times = []
+    for _ in range(repeats):
+        work = out.copy()
+        t0 = time.perf_counter()
+        loop(n, work, args)
+        times.append((time.perf_counter() - t0) / n)
+    return np.array(times)
+
+
+def variants(base, duration: float, repeats: int):
+    """(label, wall rtf, CPU rtf, max |q - q of the first|) of the closed loop on the
+    compiled plant: RK3 and semi-explicit Euler, 1 and 10 control periods per update,
+    interleaved (medians of ``repeats``)."""
+    settings = [
+        ("rk3 M=1", {}),
+        ("rk3 M=10", {"periods_per_update": 10}),
+        ("seuler M=1", {"simulator__integration_scheme": "semi_explicit_euler"}),
+        (
+            "seuler M=10",
+            {"simulator__integration_scheme": "semi_explicit_euler", "periods_per_update": 10},
+        ),
+    ]
+    got = {label: [] for label, _ in settings}
+    for _ in range(repeats):
+        for label, changes in settings:
+            got[label].append(realtime(with_changes(base, plant="compiled", **changes), duration))
+    q0 = np.asarray(got["rk3 M=1"][-1][2].q)
+    rows = []
+    for label, runs in got.items():
+        wall = float(np.median([r[0] for r in runs]))
+        cpu = float(np.median([r[1] for r in runs]))
+        rows.append((label, wall, cpu, float(np.abs(np.asarray(runs[-1][2].q) - q0).max())))
+    return rows
+
+
 def realtime(loaded, duration: float):
     """(simulated / wall time, simulated / CPU time, log) of one run."""
     built = build_scenario(loaded, duration=duration)
@@ -131,6 +206,13 @@ def main():
         f"and ej-drake control run it)  ratio control_step/kernel_step="
         f"{np.median(fused) / np.median(kernel):.2f}  (target <= 12 us)"
     )
+    block = 1e6 * block_times()
+    print(
+        f"block_step_us={np.median(block):.1f}  (min {block.min():.1f} over {len(block)} "
+        "repeats of 4000; the same fused sample inside the closed loop's compiled block, "
+        "periods_per_update > 1: no Python call per sample)  ratio "
+        f"kernel_step/block_step={np.median(kernel) / np.median(block):.2f}  (target <= 12 us)"
+    )
     if args.steps_only:
         return
     runs = [
@@ -160,6 +242,16 @@ def main():
                 f"max |q_fused - q_modular| = {dev:.1e} rad; {duration:g} s simulated, "
                 f"median of {args.repeats})"
             )
+        print_variants(label, base, duration, args.repeats)
+
+
+def print_variants(label, base, duration, repeats):
+    for name, wall, cpu, dev in variants(base, duration, repeats):
+        print(
+            f"{label}_compiled_variant {name}: realtime_factor={wall:.2f} (CPU {cpu:.2f}); "
+            f"max |q - q_rk3_M=1| = {dev:.1e} rad; closed loop, {duration:g} s, "
+            f"median of {repeats}"
+        )
 
 
 if __name__ == "__main__":

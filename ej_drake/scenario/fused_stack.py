@@ -431,6 +431,16 @@ class BatchSampler:
             self._noise, self._no, self._FBs, self._IBs,
         )  # fmt: skip
 
+    @property
+    def kernel_args(self) -> tuple:
+        """The arguments of :func:`~ej_drake.scenario.fused_kernels.batch_samples` after
+        ``(t, out)``, as :meth:`__call__` passes them (its noise buffer as last filled):
+        for a caller that runs the samples in its own compiled loop (a benchmark)."""
+        return (
+            self._kinds, self._parts, self._sel, self._so, self._meas,
+            self._noise, self._no, self._FBs, self._IBs,
+        )  # fmt: skip
+
     def block(self, k0: int, period: float, m: int, out, step, rows_o, row_size) -> None:
         """``m`` control periods of every copy's closed loop in one compiled call
         (:func:`ej_drake.scenario.fused_kernels.closed_loop_block`) from the state in

@@ -45,8 +45,9 @@ MAX_PERIODS = 100
 def closed_loop_periods(loaded, duration=None, hook=None, meshcat=None) -> int:
     """Control periods per update M of a closed loop (scenario key
     ``periods_per_update``, P): 1 where M > 1 could not give the M = 1 run (an
-    ``external_torque``, which the plant reads once per update; a hook of
-    build_scenario, which may connect one; ``probes``, which stop the run between
+    ``external_torque``, which the plant reads once per update; an ``extra`` hook
+    of build_scenario, which may connect one (a ``plant_stand_in`` is allowed: the
+    closed loop exists only if it is a compiled plant); ``probes``, which stop the run between
     updates; a ``log_period`` other than the control period; a start time other
     than 0; a ``meshcat`` drawing between updates; a run length, ``duration`` s or
     the scenario's, that is not a whole number of periods), else the largest
@@ -58,7 +59,7 @@ def closed_loop_periods(loaded, duration=None, hook=None, meshcat=None) -> int:
     T = sc.duration if duration is None else duration
     if want <= 1 or sc.plant != "compiled" or h <= 0 or meshcat is not None:
         return 1
-    if sc.external_torque is not None or hook is not None or sc.probes:
+    if sc.external_torque is not None or hook not in (None, "plant_stand_in") or sc.probes:
         return 1
     if sc.log_period != h or float(sc.simulator.start_time) != 0.0 or not math.isfinite(T):
         return 1

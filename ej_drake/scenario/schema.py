@@ -154,7 +154,7 @@ class Scenario:
     # Control periods per Drake update on the closed loop (plant: compiled, a fused
     # motor PD or Giusti stack): at most this many, the largest divisor of the run's
     # period count not above it; the run and its log are the same as with 1, bit for
-    # bit. 1 wherever more could not give that run (external torque, probes, a hook,
+    # bit. 1 wherever more could not give that run (external torque, probes, an extra hook,
     # log_period other than control_period, start_time other than 0, meshcat, a
     # Keppler law or an observer); docs/plant.md#several-control-periods-per-update.
     periods_per_update: int = 1
