@@ -61,7 +61,7 @@ max_step_size 1 ms), whose own error is printed as its distance to a run at a
 tenth of that accuracy. Then, per tolerance 1e-3 .. 1e-6 rad, the fastest setting
 within it, and a figure of the curves (``--out``, default results/bench_precision/).
 
-Run: python benchmarks/bench_precision.py [--duration 2] [--repeats 3]
+Run: python benchmarks/bench_precision.py [--duration 2] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -694,53 +694,45 @@ def measure_case(
     """(rows, reference error) of one friction case: the Drake settings, the
     not-available compiled rows and the MuJoCo settings (run only without Coulomb
     friction and when ``mj_check`` passed). Each figure is the median over
-    ``repeats`` back-to-back runs; deviations come from the first."""
+    ``repeats`` rounds, each round running every setting once in turn (Drake's and
+    MuJoCo's interleaved: the machine's speed drifts by tens of percent over minutes,
+    and a setting run back to back would carry its minute's speed); deviations come
+    from the first round."""
     loaded, robot_map = load_case(coulomb)
     case = "coulomb" if coulomb else "no coulomb"
     q_ref, ref_err = reference(loaded, robot_map, duration, reference_accuracy)
+    runners = [(s, lambda s=s: run_drake(loaded, robot_map, s, duration)) for s in settings]
+    skipped = []
+    if mj_settings:
+        if not mujoco_available():
+            skipped.append(
+                Row(case, Setting("mujoco", "-"), status="not available (pip install .[bench])")
+            )
+        elif coulomb:
+            status = "not run: Coulomb tanh not modelled in MuJoCo"
+            skipped.append(Row(case, Setting("mujoco", "-"), status=status))
+        elif mj_check is None or not model_check_passes(mj_check):
+            skipped.append(Row(case, Setting("mujoco", "-"), status="model check failed"))
+        else:
+            mj = MujocoRun(loaded, robot_map, duration)
+            runners += [(s, lambda s=s: mj.run(s.scheme, s.step)) for s in mj_settings]
+    got = {id(s): [] for s, _ in runners}
+    for _ in range(repeats):
+        for s, run in runners:
+            got[id(s)].append(run())
     rows = []
-    for s in settings:
-        got = [run_drake(loaded, robot_map, s, duration) for _ in range(repeats)]
-        dev = deviation(got[0][0], q_ref)
+    for s, _ in runners:
+        runs = got[id(s)]
         rows.append(
             Row(
                 case,
                 s,
-                duration / float(np.median([c for _, c, _ in got])),
-                duration / float(np.median([w for _, _, w in got])),
-                deviation=dev,
+                duration / float(np.median([c for _, c, _ in runs])),
+                duration / float(np.median([w for _, _, w in runs])),
+                deviation=deviation(runs[0][0], q_ref),
             )
         )
-    if mj_settings:
-        if not mujoco_available():
-            rows.append(
-                Row(case, Setting("mujoco", "-"), status="not available (pip install .[bench])")
-            )
-        elif coulomb:
-            rows.append(
-                Row(
-                    case,
-                    Setting("mujoco", "-"),
-                    status="not run: Coulomb tanh not modelled in MuJoCo",
-                )
-            )
-        elif mj_check is None or not model_check_passes(mj_check):
-            rows.append(Row(case, Setting("mujoco", "-"), status="model check failed"))
-        else:
-            mj = MujocoRun(loaded, robot_map, duration)
-            for s in mj_settings:
-                got = [mj.run(s.scheme, s.step) for _ in range(repeats)]
-                k = min(len(q_ref), len(got[0][0]))
-                dev = float(np.abs(got[0][0][:k] - q_ref[:k]).max())
-                rows.append(
-                    Row(
-                        case,
-                        s,
-                        duration / float(np.median([c for _, c, _ in got])),
-                        duration / float(np.median([w for _, _, w in got])),
-                        deviation=dev,
-                    )
-                )
+    rows += skipped
     base = [r for r in rows if (r.setting.mode, r.setting.label) == BASELINE]
     for r in rows:
         if base and r.status == "ok":
@@ -967,7 +959,7 @@ def _load() -> str:
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--duration", type=float, default=2.0, help="simulated s per run (T)")
-    ap.add_argument("--repeats", type=int, default=3, help="runs per setting (medians)")
+    ap.add_argument("--repeats", type=int, default=5, help="rounds of every setting (medians)")
     ap.add_argument("--reference-accuracy", type=float, default=1e-9)
     ap.add_argument("--out", type=Path, default=Path("results/bench_precision"))
     ap.add_argument("--no-mujoco", action="store_true")
