@@ -69,6 +69,7 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
+import gc
 import math
 import os
 import time
@@ -264,10 +265,17 @@ def build_drake(loaded, robot_map, setting: Setting, duration: float, hooks: boo
 
 
 def timed(fn):
-    """(result, CPU s, wall s) of fn()."""
-    t0, c0 = time.perf_counter(), time.process_time()
-    out = fn()
-    return out, time.process_time() - c0, time.perf_counter() - t0
+    """(result, CPU s, wall s) of fn(), the garbage collector run before and paused
+    during it (as timeit does: the previous runs' diagrams are freed first, not
+    inside another setting's timing)."""
+    gc.collect()
+    gc.disable()
+    try:
+        t0, c0 = time.perf_counter(), time.process_time()
+        out = fn()
+        return out, time.process_time() - c0, time.perf_counter() - t0
+    finally:
+        gc.enable()
 
 
 def run_batch(
