@@ -115,20 +115,24 @@ def spring_torques(z, ip, fp, W, out):
 
 
 @njit(cache=True)
+def step_scratch(idata, ip, u, W):
+    """(nz, then five nz-long vectors of the scratch W after the part
+    :func:`derivatives` uses): the step functions' state and stage buffers."""
+    n, n_e, n_m = idata.shape[0], ip[1], u.shape[0]
+    nz = 2 * n + 2 * n_e
+    o = (nz + n_m) + (2 * n_e + n) + 2 * n
+    return (
+        nz, W[o : o + nz], W[o + nz : o + 2 * nz], W[o + 2 * nz : o + 3 * nz],
+        W[o + 3 * nz : o + 4 * nz], W[o + 4 * nz : o + 5 * nz],
+    )  # fmt: skip
+
+
+@njit(cache=True)
 def rk3_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
     """``substeps`` RK3 steps of length h from z = x[:nz] with u and ext held (module
     docstring) into ``out[:nz]``, and the spring torques there into ``out[nz:]``
     (nz = 2n + 2n_e; x and out are the plant's state vector [z; tau_e])."""
-    n = idata.shape[0]
-    n_e = ip[1]
-    n_m = u.shape[0]
-    nz = 2 * n + 2 * n_e
-    o = (nz + n_m) + (2 * n_e + n) + 2 * n  # after derivatives' scratch
-    x0 = W[o : o + nz]
-    k1 = W[o + nz : o + 2 * nz]
-    k2 = W[o + 2 * nz : o + 3 * nz]
-    k3 = W[o + 3 * nz : o + 4 * nz]
-    xs = W[o + 4 * nz : o + 5 * nz]
+    nz, x0, k1, k2, k3, xs = step_scratch(idata, ip, u, W)
     for i in range(nz):
         x0[i] = x[i]
     h2 = h / 2
@@ -155,13 +159,8 @@ def rk3_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
 def semi_explicit_euler_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
     """``substeps`` semi-explicit Euler steps of length h (module docstring), as
     :func:`rk3_steps` (same arguments and outputs)."""
-    n = idata.shape[0]
-    n_e = ip[1]
-    n_m = u.shape[0]
-    nz = 2 * n + 2 * n_e
-    o = (nz + n_m) + (2 * n_e + n) + 2 * n  # after derivatives' scratch
-    x0 = W[o : o + nz]
-    k = W[o + nz : o + 2 * nz]
+    nz, x0, k, _, _, _ = step_scratch(idata, ip, u, W)
+    n, n_e = idata.shape[0], ip[1]
     for i in range(nz):
         x0[i] = x[i]
     for _ in range(substeps):
