@@ -18,6 +18,7 @@ from ej_drake.scenario import build_scenario, run, simulate
 from ej_drake.scenario.batch import build_batch, simulate_batch
 from ej_drake.scenario.changes import with_changes
 from ej_drake.scenario.disturbance import TorqueStep, TorqueSteps
+from ej_drake.scenario.fused_wiring import whole_blocks
 from ej_drake.scenario.probes import Probe
 from ej_drake.scenario.schema import load_scenario
 
@@ -145,7 +146,60 @@ def test_a_run_that_is_not_whole_blocks_is_refused_in_one_line():
     assert len(simulate(built, duration=0.1).t) == 101  # whole blocks: fine
 
 
-@pytest.mark.parametrize("bad", [0, -3, 2.5, "ten"])
+@pytest.mark.parametrize("bad", [0, -3, 2.5, "ten", True])
 def test_bad_periods_per_update_is_refused_naming_the_key(bad):
     with pytest.raises(ScenarioError, match="periods_per_update"):
         build_scenario(with_changes("centauro_arm_fast_pd", periods_per_update=bad))
+
+
+@pytest.mark.parametrize("duration, most", [(0.3, 25), (0.3, 50), (0.6, 100), (0.2, 100)])
+def test_blocks_are_taken_only_where_drake_times_them_exactly(duration, most):
+    """Drake times a block's events at j (M h), M h rounded first: for 0.3 s and M = 25
+    the last one falls an ulp past 0.3 s and its rows would be missing. M is then the
+    largest whose blocks end on the periods' last event, and the log is the M = 1
+    log, every row (found by an independent review; fixed before this test ran)."""
+    assert not whole_blocks(0.3, 0.001, 25)  # 12 x 0.025 != 300 x 0.001
+    base = with_changes("centauro_arm_fast_pd", plant="compiled", duration=duration)
+    one = simulate(build_scenario(base))
+    built = build_scenario(with_changes(base, periods_per_update=most))
+    assert 1 < built.log_rows <= most
+    assert whole_blocks(duration, 0.001, built.log_rows)
+    assert difference(one, simulate(built)) == 0.0
+
+
+def test_a_sweep_point_run_alone_takes_one_period_per_update(tmp_path):
+    """A sweep point run alone stops every check_interval to read its error, so it is
+    built with one period per update (several were refused there: every such point
+    was an error row); its row equals the point's row in a batch of blocks."""
+    from ej_drake.sweep import load_sweep
+    from ej_drake.sweep.batches import group_points, run_batch
+    from ej_drake.sweep.run import run_point
+
+    path = tmp_path / "s.yaml"
+    path.write_text(
+        "base: centauro_arm_fast_pd\n"
+        "set: {duration: 0.2, plant: compiled, periods_per_update: 10}\n"
+        "batch: 2\n"
+        "axes:\n  - {path: controller_mass_scale, values: [0.9, 1.1]}\n"
+        "metrics: [max_error_norm, peak_torque]\n"
+    )
+    loaded = load_sweep(path)
+    points = loaded.points()
+    (group,) = group_points(loaded.plan, points)
+    alone = [run_point(loaded.plan, p) for p in points]
+    assert {r["status"] for r in alone} == {"ok"}, [r.get("reason") for r in alone]
+    batched = run_batch(loaded.plan, group)
+    drop = {"wall_time", "worker"}
+    assert [{k: v for k, v in r.items() if k not in drop} for r in batched] == [
+        {k: v for k, v in r.items() if k not in drop} for r in alone
+    ]
+
+
+def test_the_refusal_names_its_reason():
+    built = build_scenario(
+        with_changes("centauro_arm_fast_pd", plant="compiled", duration=0.2, periods_per_update=10)
+    )
+    with pytest.raises(ScenarioError, match="not a whole number of blocks of 10"):
+        simulate(built, duration=0.205)
+    with pytest.raises(ScenarioError, match="stops or a monitor"):
+        run.advance(built, 0.2, stops=[0.1], at_stop=lambda ctx: None)

@@ -300,7 +300,7 @@ def build_scenario(
         duration=duration,
         hook=hook,
         add_plant=True,
-        periods=closed_loop_periods(loaded, duration, hook, meshcat),
+        periods=closed_loop_periods(loaded, duration, hook, meshcat, period),
     )
     plant = built.plant  # on the closed loop, the plant built again with the stack inside
     if loaded.scenario.external_torque is not None:

@@ -42,7 +42,19 @@ CLOSED_LOOP = "closed_loop"
 MAX_PERIODS = 100
 
 
-def closed_loop_periods(loaded, duration=None, hook=None, meshcat=None) -> int:
+def whole_blocks(T: float, h: float, m: int) -> bool:
+    """True if a run of T s from t = 0 is a whole number of blocks of m periods of h
+    s *as Drake times them*: its periodic events at j (m h) (m h rounded first) land
+    exactly where the periods' own events k h land at the end, count h, and count h
+    is T's grid point (else the last block's publish would fall an ulp past T and
+    its rows would be missing from the log)."""
+    count = round(T / h)
+    if count < 1 or abs(T / h - count) > 1e-9 or count % m:
+        return False
+    return (count // m) * (m * h) == count * h
+
+
+def closed_loop_periods(loaded, duration=None, hook=None, meshcat=None, period=None) -> int:
     """Control periods per update M of a closed loop (scenario key
     ``periods_per_update``, P): 1 where M > 1 could not give the M = 1 run (an
     ``external_torque``, which the plant reads once per update; an ``extra`` hook
@@ -51,13 +63,17 @@ def closed_loop_periods(loaded, duration=None, hook=None, meshcat=None) -> int:
     updates; a ``log_period`` other than the control period; a start time other
     than 0; a ``meshcat`` drawing between updates; a run length, ``duration`` s or
     the scenario's, that is not a whole number of periods), else the largest
-    divisor of the run's period count not above P. (The stack must also be one the
-    batch sampler runs: :meth:`~ej_drake.scenario.fused_stack.BatchSampler.of`.)"""
+    divisor of the run's period count not above P whose blocks Drake times exactly
+    (:func:`whole_blocks`). ``period``: the control period the diagram is built with
+    (build_scenario's override), 1 if it is not the scenario's. (The stack must also
+    be one the batch sampler runs: :meth:`~ej_drake.scenario.fused_stack.BatchSampler.of`.)"""
     sc = loaded.scenario
     want = min(int(sc.periods_per_update), MAX_PERIODS)
     h = sc.control_period
     T = sc.duration if duration is None else duration
     if want <= 1 or sc.plant != "compiled" or h <= 0 or meshcat is not None:
+        return 1
+    if period is not None and period != h:
         return 1
     if sc.external_torque is not None or hook not in (None, "plant_stand_in") or sc.probes:
         return 1
@@ -66,7 +82,7 @@ def closed_loop_periods(loaded, duration=None, hook=None, meshcat=None) -> int:
     count = round(T / h)
     if count < 1 or abs(T / h - count) > 1e-9:
         return 1
-    return max(m for m in range(1, min(want, count) + 1) if count % m == 0)
+    return max(m for m in range(1, min(want, count) + 1) if whole_blocks(T, h, m))
 
 
 def closed_loop_loggers(builder, loaded, plant, observer: bool, prefix=""):

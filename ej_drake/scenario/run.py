@@ -138,8 +138,9 @@ class Guard:
     it throws inside Drake, without a Python call per step); :meth:`advance_to`
     advances in pieces that end on the log grid (the integrator stops there for the
     logger anyway, so the results do not depend on the pieces) and last about
-    ``REFRESH`` s of wall time each; after each piece it checks every state entry of
-    the diagram against ``max_state`` (NaN and inf fail) and refreshes the progress.
+    ``REFRESH`` s of wall time each (on blocks of M periods when the closed loop takes
+    M per update); after each piece it checks every state entry of the diagram
+    against ``max_state`` (NaN and inf fail) and refreshes the progress.
     A run that leaves the bounds raises :class:`ej_drake.errors.SimulationDiverged`
     with the simulated time, the largest state entries by name and the log up to the
     last sample inside the bounds."""
@@ -159,7 +160,9 @@ class Guard:
         self.diagram = built.diagram if diagram is None else diagram
         self.builts = [built] if builts is None else list(builts)
         self.spec = built.scenario.divergence if spec is None else spec
-        self.grid = float(built.scenario.log_period if grid is None else grid)
+        # With M control periods per update the pieces end on the blocks (inside one,
+        # the plant's state would already be the block's end).
+        self.grid = float(built.scenario.log_period * built.log_rows if grid is None else grid)
         self.file = built.loaded.path or built.loaded.name
 
     def install(self, simulator) -> None:
@@ -400,22 +403,29 @@ def advance(
 
 
 def _check_blocks(built, start, T, stops, monitor, where) -> None:
-    """Refuse (ScenarioError) a run of a closed loop built with M = ``built.log_rows``
-    > 1 control periods per update that would not be the M = 1 run: stops or a
-    monitor (they see the state between updates), a start other than 0, or a
-    length that is not a whole number of M periods."""
+    """Refuse (ScenarioError, one line naming the reason) a run of a closed loop built
+    with M = ``built.log_rows`` > 1 control periods per update that would not be the
+    M = 1 run: stops or a monitor (they would see the state between updates), a
+    start other than 0, or a length that is not a whole number of blocks as Drake
+    times them (:func:`ej_drake.scenario.fused_wiring.whole_blocks`)."""
+    from ej_drake.scenario.fused_wiring import whole_blocks
+
     m, h = built.log_rows, built.scenario.control_period
-    count = T / (m * h)
-    whole = abs(count - round(count)) <= 1e-9 and round(count) >= 1
-    if start != 0.0 or not whole or stops is not None or monitor is not None:
-        raise ScenarioError(
-            f"built with {m} control periods per update (periods_per_update), this run "
-            f"(from t = {start:g} s, {T:g} s, with stops or a monitor) is not a whole "
-            "number of them",
-            file=where,
-            key="periods_per_update",
-            allowed="build_scenario(..., duration= this run's) or periods_per_update: 1",
-        )
+    if stops is not None or monitor is not None:
+        why = "stops or a monitor would see the state between updates"
+    elif start != 0.0:
+        why = f"it starts at t = {start:g} s, not 0"
+    elif not whole_blocks(T, h, m):
+        why = f"{T:g} s is not a whole number of blocks of {m} x {h:g} s"
+    else:
+        return
+    raise ScenarioError(
+        f"built with {m} control periods per update (periods_per_update), this run "
+        f"cannot take them: {why}",
+        file=where,
+        key="periods_per_update",
+        allowed="build_scenario(..., duration= this run's) or periods_per_update: 1",
+    )
 
 
 def simulate(

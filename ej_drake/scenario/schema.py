@@ -351,7 +351,9 @@ def check_scenario(scenario: Scenario, where) -> None:
         "auto, fused or modular",
     )
     _need(
-        isinstance(sc.periods_per_update, int) and sc.periods_per_update >= 1,
+        isinstance(sc.periods_per_update, int)
+        and not isinstance(sc.periods_per_update, bool)
+        and sc.periods_per_update >= 1,
         where,
         "periods_per_update",
         sc.periods_per_update,

@@ -148,7 +148,11 @@ def simulate_point(loaded, pendulum, plan) -> PointRun:
         episodes = contact_episodes(log.t, logged_contact(built, ctx))
         div, why = diverged_log(log, plan.diverged_error)
         return PointRun(built, log, div, why, False, episodes)
-    built = build_scenario(loaded)
+    # The point stops every check_interval to read its error: one control period per
+    # update (several would show the stop a state ahead of its time).
+    from ej_drake.scenario.changes import with_changes
+
+    built = build_scenario(with_changes(loaded, periods_per_update=1))
     start = float(sc.simulator.start_time)
     steps = max(1, int(math.ceil(sc.duration / plan.check_interval - 1e-9)))
     state = {"diverged": False, "reason": "", "ctx": None}
