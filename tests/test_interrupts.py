@@ -219,6 +219,23 @@ def _assert_run_marked_or_done(out: Path, interrupted: bool) -> None:
         assert _ours(out) == RUN_FILES
 
 
+@pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
+def test_a_signal_after_the_command_finished_does_not_turn_it_into_a_killed_run(tmp_path, signum):
+    """A signal while the interpreter tears down, after the command printed its result
+    (pydrake's and numba's teardown takes a fraction of a second): the command's own
+    exit code (0) and complete outputs, not Python's death by the signal (-15, which
+    CI caught once in the random-moments test below; before the fix 5 of 5 such
+    signals gave -15)."""
+    out = tmp_path / "out"
+    cmd = Command(["run", "single_joint_step", "--out", str(out)], tmp_path)
+    assert cmd.wait_for(lambda: "-> " in cmd.text(), "the result line")
+    cmd.signal(signum)
+    rc = cmd.finish()
+    cmd.assert_no_process_left()
+    assert rc == 0, (rc, cmd.text()[-2000:])
+    assert not (out / FAILED).exists() and not _invalid(out)
+
+
 def test_run_interrupted_at_random_moments_is_marked_and_a_rerun_is_clean(tmp_path):
     rng = random.Random(2701)
     out = tmp_path / "out"

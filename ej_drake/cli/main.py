@@ -375,6 +375,10 @@ def main(argv=None) -> int:
     on return): the output folder is marked, a cluster closed, workers ended."""
     from ej_drake.outputs import interrupt_on_signals
 
+    if argv is None:  # exit functions run last-registered first: this one runs last
+        import atexit
+
+        atexit.register(_ignore_late_signals)
     try:
         previous = interrupt_on_signals()
     except ValueError:  # not the main thread: signals are not ours to handle
@@ -400,7 +404,46 @@ def main(argv=None) -> int:
         import gc
 
         gc.collect()  # a staged folder left by the signal (outputs.staged_output) marks itself
+    if argv is None and previous:  # the process's own command: its work is done
+        _exit_on_late_signals(code, previous)
     return code
+
+
+def _exit_on_late_signals(code: int, signums) -> None:
+    """After the command returned, while the interpreter tears down (pydrake, numba,
+    threads: up to a second), a SIGINT or SIGTERM must not turn a finished command
+    into a killed one (Python's default: exit -15), since every output is complete.
+    Until the last exit functions, the signal ends the process at once with the
+    command's own exit code; from them on (modules and objects freed, when Python
+    has dropped its own handlers and would die by the signal) it is ignored."""
+    import signal
+
+    def late(signum, frame):
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:
+                pass
+        os._exit(code)
+
+    def ignore_from_now():
+        for signum in signums:
+            signal.signal(signum, signal.SIG_IGN)  # Python keeps SIG_IGN at finalization
+
+    for signum in signums:
+        signal.signal(signum, late)
+    _LATE_EXIT.append(ignore_from_now)
+
+
+def _ignore_late_signals() -> None:
+    """The last exit function (registered first): :func:`_exit_on_late_signals`'s
+    switch to ignoring, if the command installed it."""
+    for fn in _LATE_EXIT:
+        fn()
+
+
+#: Set by _exit_on_late_signals; run by _ignore_late_signals, the last exit function.
+_LATE_EXIT: list = []
 
 
 def _interrupt_behind(err):
