@@ -45,6 +45,11 @@ ALLOWED = {
         "standard library: exit without interpreter teardown (Drake's Meshcat server "
         "thread join), documented in live.py; os._exit is the only API for it"
     ),
+    ("cli/main.py", "os._exit"): (
+        "standard library: a signal during interpreter teardown after the command "
+        "finished exits with the command's own code at once (cli.main._exit_on_late_"
+        "signals); os._exit is the only API for an exit without teardown"
+    ),
     ("report/reproduce.py", "getattr(pool, '_processes')"): (
         "standard library: concurrent.futures.ProcessPoolExecutor has no public list of "
         "its worker processes; reproduce.py stops them on Ctrl-C (read with a default)"
