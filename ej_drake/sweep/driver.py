@@ -92,7 +92,10 @@ def dask_client(scheduler: Optional[str] = None, workers: Optional[int] = None):
             processes=True,
             host="127.0.0.1",
             dashboard_address=None,
-            silence_logs=logging.ERROR,
+            # dask's own log lines, errors included (a point's error is its row's, and
+            # an interrupted sweep's workers log a traceback for each heartbeat to the
+            # scheduler that closed: CI's interrupt test saw one): critical ones only
+            silence_logs=logging.CRITICAL,
         )
     try:
         client = Client(cluster)
