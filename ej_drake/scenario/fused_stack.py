@@ -410,6 +410,12 @@ class BatchSampler:
             List([st._args[0] for st in stacks]),
             List([st._args[1] for st in stacks]),
         )
+        # batch_samples' arguments after (t, out), built once (the noise buffer is
+        # refilled in place each period)
+        self._kargs = (
+            self._kinds, self._parts, self._sel, self._so, self._meas,
+            self._noise, self._no, self._FBs, self._IBs,
+        )  # fmt: skip
 
     @classmethod
     def of(cls, loops):
@@ -426,20 +432,14 @@ class BatchSampler:
         for st, o in self._noisy:
             w = st._sample(t)
             self._noise[o : o + w.size] = w
-        _fk.batch_samples(
-            t, out, self._kinds, self._parts, self._sel, self._so, self._meas,
-            self._noise, self._no, self._FBs, self._IBs,
-        )  # fmt: skip
+        _fk.batch_samples(t, out, *self._kargs)
 
     @property
     def kernel_args(self) -> tuple:
         """The arguments of :func:`~ej_drake.scenario.fused_kernels.batch_samples` after
         ``(t, out)``, as :meth:`__call__` passes them (its noise buffer as last filled):
         for a caller that runs the samples in its own compiled loop (a benchmark)."""
-        return (
-            self._kinds, self._parts, self._sel, self._so, self._meas,
-            self._noise, self._no, self._FBs, self._IBs,
-        )  # fmt: skip
+        return self._kargs
 
     def block(self, k0: int, period: float, m: int, out, step, rows_o, row_size) -> None:
         """``m`` control periods of every copy's closed loop in one compiled call
