@@ -32,20 +32,24 @@ shipped models are not changed). Every mode at several settings:
   ``semi_explicit_euler`` and the compiled plant with
   ``simulator.integration_scheme: semi_explicit_euler`` (the same numbers to
   rounding, tests/test_compiled_plant.py), the compiled one also at 0.5 ms;
+* ``vverlet``, ``leapfrog``: the compiled plant under its own schemes at 1 ms
+  (``simulator.integration_scheme: velocity_verlet``, kick-drift-kick, two
+  evaluations per step, second order; ``leapfrog``, drift-kick-drift, one
+  evaluation, the velocity terms at the step's start; ej_drake/plant/
+  compiled_kernel.py), Drake has neither, so these rows have no continuous twin;
 * ``M=10``: the compiled rows again with ten control periods per Drake update
   (the scenario key ``periods_per_update``: one compiled call advances the plant
   and the fused stack ten periods; the same run bit for bit), and per case a line
   prints each one's speed over its one-period row;
 * ``compiled batch``: K = 8 copies of the scenario with ``plant: compiled`` in one
-  batch (:func:`ej_drake.scenario.batch.build_batch`: one
-  BatchedCompiledPlantSystem whose one Python call per control period steps the 8
-  plants in one numba kernel and samples the 8 fused control stacks), under RK3 and
-  under semi-explicit Euler at 1 ms, on one core; its real-time factor is per arm
-  (8 x simulated s per CPU s), its deviation the largest of the 8 copies', and per
-  case a line prints its speed per arm over one compiled arm alone and over the
-  continuous run; then, per tolerance, the fastest batch row and the fastest
-  one-arm compiled row against MuJoCo's fastest setting within it, measured in the
-  same run;
+  batch (:func:`ej_drake.scenario.batch.build_batch`: one BatchedCompiledPlantSystem
+  whose one Python call per control period steps the 8 plants in one numba kernel
+  and samples the 8 fused control stacks), under RK3, semi-explicit Euler, velocity
+  Verlet and leapfrog at 1 ms, on one core; its real-time factor is per arm (8 x
+  simulated s per CPU s), its deviation the largest of the 8 copies', and per case a
+  line prints its speed per arm over one compiled arm alone and over the continuous
+  run; then, per tolerance, the fastest batch row and the fastest one-arm compiled
+  row against MuJoCo's fastest setting within it, measured in the same run;
 * ``mujoco`` (where the ``[bench]`` extra is installed): the same arm built as MJCF
   from the robot's URDF and robot.yaml (:func:`mujoco_xml`), checked against
   Drake's model first (:func:`mujoco_model_check`), integrators implicitfast,
@@ -98,6 +102,8 @@ MODES = ("continuous", "discrete", "compiled", "compiled batch", "mujoco")
 BATCH_K = 8
 #: Control periods per Drake update of the ``M=`` rows (periods_per_update).
 PERIODS = 10
+#: The compiled plant's own schemes (ej_drake/plant/compiled_kernel.py): row name, scheme.
+OWN = (("vverlet", "velocity_verlet"), ("leapfrog", "leapfrog"))
 #: The shipped setting: every ratio is to it, measured in the same run.
 BASELINE = ("continuous", "rk3 h=1ms")
 
@@ -142,15 +148,17 @@ def drake_settings() -> List[Setting]:
     rows += [
         Setting("compiled", f"seuler h={_ms(h)}", "semi_explicit_euler", h) for h in (1e-3, 5e-4)
     ]
+    rows += [Setting("compiled", f"{name} h=1ms", scheme, 1e-3) for name, scheme in OWN]
     rows += [
         Setting("compiled", f"{name} h={_ms(h)} M={PERIODS}", scheme, h, periods=PERIODS)
         for name, scheme, h in (
             ("rk3", "runge_kutta3", 1e-3),
             ("seuler", "semi_explicit_euler", 1e-3),
             ("seuler", "semi_explicit_euler", 5e-4),
+            *((name, scheme, 1e-3) for name, scheme in OWN),
         )
     ]
-    for name, scheme in (("rk3", "runge_kutta3"), ("seuler", "semi_explicit_euler")):
+    for name, scheme in (("rk3", "runge_kutta3"), ("seuler", "semi_explicit_euler"), *OWN):
         for M in (1, PERIODS):
             tag = f" M={M}" if M > 1 else ""
             label = f"K={BATCH_K} {name} h=1ms{tag}"

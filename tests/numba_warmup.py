@@ -42,8 +42,9 @@ def warm(family: str) -> None:
     if family == "rest":
         copies = [with_changes("hand_arm_move", plant="compiled")] * 2
         simulate_batch(build_batch(copies, duration=0.01), 0.01)
-        euler = with_changes(copies[0], simulator__integration_scheme="semi_explicit_euler")
-        simulate(build_scenario(euler, duration=0.01), 0.01)
+        for scheme in ("semi_explicit_euler", "velocity_verlet", "leapfrog"):
+            other = with_changes(copies[0], simulator__integration_scheme=scheme)
+            simulate(build_scenario(other, duration=0.01), 0.01)
         blocks = [with_changes(ld, periods_per_update=10) for ld in copies]
         simulate_batch(build_batch(blocks, duration=0.01), 0.01)
         from ej_drake.controllers.model import ControllerModel

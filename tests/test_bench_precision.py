@@ -40,7 +40,11 @@ def test_rows_and_fastest_within_tolerance(bench, tmp_path):
     settings = _pick(bench.drake_settings(), "rk3 h=1ms", "sap h=0.5ms", "seuler h=1ms")
     settings += [s for s in bench.drake_settings() if s.mode == "compiled"][:2]
     settings += _pick([s for s in bench.drake_settings() if s.mode == "compiled"], "seuler h=1ms")
-    settings += [s for s in bench.drake_settings() if s.mode == "compiled batch" and s.periods == 1]
+    settings += _pick(
+        [s for s in bench.drake_settings() if s.mode == "compiled batch"],
+        f"K={bench.BATCH_K} rk3 h=1ms",
+        f"K={bench.BATCH_K} seuler h=1ms",
+    )
     settings += _pick(
         [s for s in bench.drake_settings() if s.periods > 1],
         "seuler h=1ms M=10",

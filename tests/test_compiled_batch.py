@@ -82,14 +82,14 @@ def test_copies_equal_their_runs_alone_over_2s(path):
     assert max(devs) <= COPY_TOL, f"{path.stem}: copies vs alone {devs}"
 
 
-def test_semi_explicit_euler_copies_equal_their_runs_alone():
-    """A batch under simulator.integration_scheme: semi_explicit_euler (the one-stage
-    scheme, in the same kernel call): 3 varied copies of two shipped scenarios, each
-    equal to its run alone, and different from the RK3 run (the scheme reached the
-    kernel)."""
+@pytest.mark.parametrize("scheme", ["semi_explicit_euler", "velocity_verlet", "leapfrog"])
+def test_other_schemes_copies_equal_their_runs_alone(scheme):
+    """A batch under another simulator.integration_scheme (in the same kernel call):
+    3 varied copies of two shipped scenarios, each equal to its run alone, and
+    different from the RK3 run (the scheme reached the kernel)."""
     for name in ("centauro_arm_fast_pd", "giusti_sawing_pdfc"):
         group = [
-            with_changes(ld, simulator__integration_scheme="semi_explicit_euler")
+            with_changes(ld, simulator__integration_scheme=scheme)
             for ld in variants(scenarios_dir() / f"{name}.yaml", 0.2)
         ]
         batch = build_batch(group)

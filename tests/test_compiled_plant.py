@@ -322,6 +322,74 @@ def test_semi_explicit_euler_conserves_energy_to_first_order(name, substeps):
     assert errors[-1] > energy_error(robot, substeps[-1])[0]
 
 
+# -- the compiled plant's own schemes ---------------------------------------------------
+def link_positions(robot, substeps, scheme, T=0.3, seed=1):
+    """q at 100 samples in (0, T] of the compiled plant (step 1 ms / substeps, zero
+    motor torque) from a random state."""
+    cp = make_compiled_elastic_plant(robot, 1e-3, substeps=substeps, scheme=scheme)
+    b = DiagramBuilder()
+    b.AddSystem(cp.diagram)
+    zero = b.AddSystem(ConstantVectorSource(np.zeros(cp.layout.n_measured)))
+    b.Connect(zero.get_output_port(), cp.diagram.GetInputPort("motor_torque"))
+    sim = Simulator(b.Build())
+    ctx = sim.get_mutable_context()
+    lay = cp.layout
+    rng = np.random.default_rng(seed)
+    q0 = 0.3 * rng.uniform(-1, 1, lay.n)
+    v0 = 0.5 * rng.uniform(-1, 1, lay.n)
+    cp.set_state(ctx, q0, v0, theta=q0[lay.elastic] + 0.02 * rng.uniform(-1, 1, lay.n_elastic))
+    sim.Initialize()
+    out = []
+    for t in np.linspace(T / 100, T, 100):
+        sim.AdvanceTo(t)
+        out.append(cp.motor_side.state_of(cp.motor_side.GetMyContextFromRoot(ctx))[: lay.n])
+    return np.array(out)
+
+
+def scheme_errors(robot, scheme, substeps):
+    """max |q - q_ref| for each sub-step count, q_ref: RK3 at 1 ms / 64."""
+    ref = link_positions(robot, 64, "runge_kutta3")
+    return [float(np.abs(link_positions(robot, m, scheme) - ref).max()) for m in substeps]
+
+
+@pytest.mark.parametrize("name, substeps", [("hand_arm", (2, 4, 8)), ("centauro_arm", (4, 8, 16))])
+def test_velocity_verlet_is_second_order(name, substeps):
+    """simulator.integration_scheme: velocity_verlet (kick-drift-kick, the velocity
+    terms at the Euler-predicted velocity): halving h divides the error by about 4."""
+    robot = load_robot(name)
+    errors = scheme_errors(robot, "velocity_verlet", substeps)
+    ratios = [errors[0] / errors[1], errors[1] / errors[2]]
+    assert min(ratios) > 3.0, f"{name}: errors {errors} (ratios {ratios})"
+
+
+@pytest.mark.parametrize("name, substeps", [("hand_arm", (2, 4, 8)), ("centauro_arm", (4, 8, 16))])
+def test_leapfrog_is_first_order_and_closer_than_semi_explicit_euler(name, substeps):
+    """simulator.integration_scheme: leapfrog (drift-kick-drift, one evaluation, the
+    velocity terms at the step's start): at least first order (ratio above 1.6 when h
+    halves; measured 2.9 to 3.4 here, where the velocity terms are small, against
+    Euler's 2.1 to 2.8), and closer to the reference than semi-explicit Euler at
+    every step."""
+    robot = load_robot(name)
+    errors = scheme_errors(robot, "leapfrog", substeps)
+    ratios = [errors[0] / errors[1], errors[1] / errors[2]]
+    assert min(ratios) > 1.6, f"{name}: errors {errors} (ratios {ratios})"
+    euler = scheme_errors(robot, "semi_explicit_euler", substeps)
+    assert all(a < b for a, b in zip(errors, euler)), f"{name}: {errors} vs Euler {euler}"
+
+
+def test_own_schemes_on_another_plant_are_refused_in_one_line():
+    for plant in ("continuous", "discrete"):
+        with pytest.raises(ScenarioError) as err:
+            build_scenario(
+                with_changes(
+                    "centauro_arm_hold", plant=plant, simulator__integration_scheme="leapfrog"
+                )
+            )
+        text = _one_line(err)
+        assert "simulator.integration_scheme" in text
+        assert f"'leapfrog' is a scheme of the compiled plant only (plant: {plant}" in text
+
+
 # -- the port contract ------------------------------------------------------------------
 def port_table(diagram):
     """{(input|output, name): size, None for abstract ports}."""
@@ -387,7 +455,7 @@ def test_a_scheme_it_does_not_have_is_refused_in_one_line():
         )
     text = _one_line(err)
     assert "centauro_arm_hold.yaml: plant: compiled: simulator.integration_scheme 'radau3'" in text
-    assert "(runge_kutta3, semi_explicit_euler)" in text
+    assert "(runge_kutta3, semi_explicit_euler, velocity_verlet, leapfrog)" in text
 
 
 def test_continuous_control_is_refused_in_one_line():

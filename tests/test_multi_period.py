@@ -54,13 +54,19 @@ def test_ten_periods_per_update_equal_one_on_every_served_scenario(path):
     assert difference(one, ten) == 0.0
 
 
-@pytest.mark.parametrize("name", ["centauro_arm_fast_pd", "giusti_sawing_pdfc"])
-def test_semi_explicit_euler_blocks_and_the_final_state(name):
-    """Under semi-explicit Euler too, and the plant's state at the end (the
-    context's, not the log's) is the M = 1 run's."""
-    base = with_changes(
-        name, plant="compiled", duration=0.3, simulator__integration_scheme="semi_explicit_euler"
-    )
+@pytest.mark.parametrize(
+    "name, scheme",
+    [
+        ("centauro_arm_fast_pd", "semi_explicit_euler"),
+        ("giusti_sawing_pdfc", "semi_explicit_euler"),
+        ("centauro_arm_fast_pd", "velocity_verlet"),
+        ("giusti_sawing_pdfc", "leapfrog"),
+    ],
+)
+def test_other_schemes_blocks_and_the_final_state(name, scheme):
+    """Under the other schemes too, and the plant's state at the end (the context's,
+    not the log's) is the M = 1 run's."""
+    base = with_changes(name, plant="compiled", duration=0.3, simulator__integration_scheme=scheme)
     finals, logs = [], []
     for m in (1, 10):
         built = build_scenario(with_changes(base, periods_per_update=m))

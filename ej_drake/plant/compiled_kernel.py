@@ -1,4 +1,4 @@
-"""Compiled (numba) step of the compiled elastic-joint plant: f(z, u), RK3, semi-explicit Euler.
+"""Compiled (numba) step of the compiled elastic-joint plant: f(z, u) and its fixed-step schemes.
 
 The state is z = [q; v; theta; theta_dot] (robot-local order = Drake's velocity
 order, see :mod:`ej_drake.plant.compiled_plant`). Nothing physical is written
@@ -37,6 +37,30 @@ miscellaneous state:
 
 (revolute and prismatic joints: qdot = v). First order; docs/plant.md measures what
 it gives up and what it gains.
+
+Two schemes of our own, which Drake does not have (no continuous plant to equal;
+docs/plant.md measures them against the tight reference), both on the second-order
+structure of z: positions p = [q; theta], velocities w = [v; theta_dot], a(p, w)
+the acceleration part of f (qdd and theta_ddot), u and tau_ext held:
+
+* :func:`velocity_verlet_steps`, kick-drift-kick (two evaluations per step):
+
+      a0 = a(p0, w0),  w_h = w0 + h/2 a0,  p1 = p0 + h w_h,
+      a1 = a(p1, w0 + h a0),  w1 = w_h + h/2 a1.
+
+  Second order. Where a does not depend on w it is the Stoermer-Verlet method in
+  velocity form (symplectic; an undamped oscillation is stable for omega h < 2,
+  RK3 for omega h < sqrt(3)); the velocity-dependent terms (Coriolis, damping,
+  friction) are evaluated at the Euler-predicted velocity w0 + h a0, an O(h^2)
+  error in a, so the order stays two.
+* :func:`leapfrog_steps`, drift-kick-drift (one evaluation per step, as
+  semi-explicit Euler):
+
+      p_h = p0 + h/2 w0,  a = a(p_h, w0),  w1 = w0 + h a,  p1 = p_h + h/2 w1.
+
+  Second order where a does not depend on w; the velocity-dependent terms are taken
+  at w0, which makes it first order overall, with an error constant docs/plant.md
+  measures ten times below semi-explicit Euler's on the 7-DoF arm.
 """
 
 from __future__ import annotations
@@ -47,9 +71,13 @@ from ej_drake.dynamics.forward_numba import forward_series
 from ej_drake.dynamics.tree import tree_views
 from ej_drake.plant.motor_side_compiled import rates_and_force
 
-#: The fixed-step schemes of the compiled plant: Drake's integration_scheme names,
-#: in the order of the ``scheme`` index of :func:`batch_steps`.
-SCHEMES = ("runge_kutta3", "semi_explicit_euler")
+#: The fixed-step schemes of the compiled plant (``simulator.integration_scheme``),
+#: in the order of the ``scheme`` index of :func:`batch_steps`: two of Drake's, then
+#: :data:`OWN_SCHEMES`.
+SCHEMES = ("runge_kutta3", "semi_explicit_euler", "velocity_verlet", "leapfrog")
+
+#: The schemes Drake does not have (module docstring): ``plant: compiled`` only.
+OWN_SCHEMES = SCHEMES[2:]
 
 
 def scratch_size(n: int, n_e: int, n_m: int) -> int:
@@ -176,10 +204,76 @@ def semi_explicit_euler_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, 
     spring_torques(x0, ip, fp, W, out[nz:])
 
 
+@njit(cache=True)
+def _pair(k, n, n_e):
+    """(position index, velocity index) in z = [q; v; theta; theta_dot] of the k-th of
+    the n + n_e second-order coordinates [q; theta]."""
+    if k < n:
+        return k, n + k
+    return n + k, n + n_e + k
+
+
+@njit(cache=True)
+def velocity_verlet_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
+    """``substeps`` velocity Verlet steps of length h (module docstring), as
+    :func:`rk3_steps` (same arguments and outputs)."""
+    nz, x0, a0, a1, _, xs = step_scratch(idata, ip, u, W)
+    n, n_e = idata.shape[0], ip[1]
+    for i in range(nz):
+        x0[i] = x[i]
+    h2 = h / 2
+    for _ in range(substeps):
+        derivatives(x0, u, ext, idata, fbuf, flayout, ip, fp, W, a0)
+        for k in range(n + n_e):
+            p, w = _pair(k, n, n_e)
+            wh = x0[w] + h2 * a0[w]
+            xs[p] = x0[p] + h * wh
+            xs[w] = x0[w] + h * a0[w]  # the predicted velocity a1 is evaluated at
+            x0[w] = wh
+        derivatives(xs, u, ext, idata, fbuf, flayout, ip, fp, W, a1)
+        for k in range(n + n_e):
+            p, w = _pair(k, n, n_e)
+            x0[p] = xs[p]
+            x0[w] += h2 * a1[w]
+    for i in range(nz):
+        out[i] = x0[i]
+    spring_torques(x0, ip, fp, W, out[nz:])
+
+
+@njit(cache=True)
+def leapfrog_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
+    """``substeps`` leapfrog (drift-kick-drift) steps of length h (module docstring),
+    as :func:`rk3_steps` (same arguments and outputs)."""
+    nz, x0, a, _, _, xs = step_scratch(idata, ip, u, W)
+    n, n_e = idata.shape[0], ip[1]
+    for i in range(nz):
+        x0[i] = x[i]
+    h2 = h / 2
+    for _ in range(substeps):
+        for i in range(nz):
+            xs[i] = x0[i]
+        for k in range(n + n_e):
+            p, w = _pair(k, n, n_e)
+            xs[p] = x0[p] + h2 * x0[w]
+        derivatives(xs, u, ext, idata, fbuf, flayout, ip, fp, W, a)
+        for k in range(n + n_e):
+            p, w = _pair(k, n, n_e)
+            x0[w] += h * a[w]
+            x0[p] = xs[p] + h2 * x0[w]
+    for i in range(nz):
+        out[i] = x0[i]
+    spring_torques(x0, ip, fp, W, out[nz:])
+
+
+#: The step functions, in :data:`SCHEMES` order.
+_STEPS = (rk3_steps, semi_explicit_euler_steps, velocity_verlet_steps, leapfrog_steps)
+
+
 def scheme_steps(scheme: str):
-    """The step function (:func:`rk3_steps` or :func:`semi_explicit_euler_steps`) of a
-    :data:`SCHEMES` name."""
-    return (rk3_steps, semi_explicit_euler_steps)[scheme_index(scheme)]
+    """The step function (:func:`rk3_steps`, :func:`semi_explicit_euler_steps`,
+    :func:`velocity_verlet_steps` or :func:`leapfrog_steps`) of a :data:`SCHEMES`
+    name."""
+    return _STEPS[scheme_index(scheme)]
 
 
 def scheme_index(scheme: str) -> int:
@@ -196,7 +290,9 @@ def scheme_index(scheme: str) -> int:
 def batch_steps(
     x, u, ext, h, substeps, scheme, xo, uo, eo, idatas, fbufs, flayouts, ips, fps, Ws, out
 ):
-    """:func:`rk3_steps` (``scheme`` 0) or :func:`semi_explicit_euler_steps` (1) for K
+    """The step function of :data:`SCHEMES` index ``scheme`` (:func:`rk3_steps` 0,
+    :func:`semi_explicit_euler_steps` 1, :func:`velocity_verlet_steps` 2,
+    :func:`leapfrog_steps` 3) for K
     robots in one call: copy k's state vector [z_k; tau_e_k] is ``x[xo[k]:xo[k+1]]``
     (into the same slice of ``out``), its motor torque ``u[uo[k]:uo[k+1]]`` and
     tau_ext ``ext[eo[k]:eo[k+1]]``; its tree, motor-side tables and scratch are entry
@@ -211,8 +307,18 @@ def batch_steps(
                 x[a:b], uk, ek, h, substeps, idatas[k], fbufs[k], flayouts[k], ips[k], fps[k],
                 Ws[k], out[a:b],
             )  # fmt: skip
-        else:
+        elif scheme == 1:
             semi_explicit_euler_steps(
+                x[a:b], uk, ek, h, substeps, idatas[k], fbufs[k], flayouts[k], ips[k], fps[k],
+                Ws[k], out[a:b],
+            )  # fmt: skip
+        elif scheme == 2:
+            velocity_verlet_steps(
+                x[a:b], uk, ek, h, substeps, idatas[k], fbufs[k], flayouts[k], ips[k], fps[k],
+                Ws[k], out[a:b],
+            )  # fmt: skip
+        else:
+            leapfrog_steps(
                 x[a:b], uk, ek, h, substeps, idatas[k], fbufs[k], flayouts[k], ips[k], fps[k],
                 Ws[k], out[a:b],
             )  # fmt: skip

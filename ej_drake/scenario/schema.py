@@ -6,6 +6,7 @@ and Drake's own ``SimulatorConfig``. Controllers are picked by YAML tag
 (``controller: !MotorPd {kp: [...], kd: [...]}``).
 """
 
+import copy
 import dataclasses
 import math
 from pathlib import Path
@@ -18,6 +19,7 @@ from ej_drake.errors import MissingFileError, ScenarioError, located
 from ej_drake.estimation.kalman import KinematicKalman
 from ej_drake.estimation.momentum_observer import MomentumObserverSpec
 from ej_drake.estimation.noise import SensorNoise
+from ej_drake.plant.compiled_kernel import OWN_SCHEMES
 from ej_drake.robot import Payload
 from ej_drake.scenario.disturbance import ExternalTorqueSpec, check_external_torque
 from ej_drake.scenario.driver import Lcm, check_driver
@@ -238,13 +240,27 @@ def _finite(x) -> bool:
     return isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
 
 
+def drake_simulator_config(config: SimulatorConfig) -> SimulatorConfig:
+    """The SimulatorConfig to give Drake's Simulator: ``config`` itself, or, under a
+    scheme of the compiled plant's own (:data:`~ej_drake.plant.compiled_kernel.OWN_SCHEMES`,
+    which the plant's update applies; its diagram has no continuous state), a copy
+    naming Drake's runge_kutta3, which then never takes a step."""
+    if config.integration_scheme not in OWN_SCHEMES:
+        return config
+    drake = copy.copy(config)
+    drake.integration_scheme = "runge_kutta3"
+    return drake
+
+
 def check_simulator(config: SimulatorConfig, where, key: str = "simulator") -> None:
     """Drake's SimulatorConfig checked before Drake sees it (Drake aborts or ignores
-    bad values): a known integration_scheme, max_step_size and accuracy finite and
-    > 0, start_time finite and >= 0, target_realtime_rate finite and >= 0."""
+    bad values): a known integration_scheme (Drake's, or one of the compiled plant's
+    own, :data:`~ej_drake.plant.compiled_kernel.OWN_SCHEMES`), max_step_size and
+    accuracy finite and > 0, start_time finite and >= 0, target_realtime_rate finite
+    and >= 0."""
     from pydrake.systems.analysis import GetIntegrationSchemes
 
-    schemes = GetIntegrationSchemes()
+    schemes = list(GetIntegrationSchemes()) + list(OWN_SCHEMES)
     if config.integration_scheme not in schemes:
         raise ScenarioError(
             f"unknown integration scheme '{config.integration_scheme}'",
@@ -394,6 +410,14 @@ def check_scenario(scenario: Scenario, where) -> None:
             "3 finite numbers, in m",
         )
     check_simulator(sc.simulator, where)
+    if sc.plant != "compiled" and sc.simulator.integration_scheme in OWN_SCHEMES:
+        raise ScenarioError(
+            f"'{sc.simulator.integration_scheme}' is a scheme of the compiled plant only "
+            f"(plant: {sc.plant} is stepped by Drake's integrators)",
+            file=where,
+            key="simulator.integration_scheme",
+            allowed="plant: compiled, or one of Drake's schemes",
+        )
     d = sc.divergence
     _need(
         _finite(d.max_state) and d.max_state > 0,
