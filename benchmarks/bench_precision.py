@@ -63,7 +63,10 @@ the same run, and the largest link-position deviation (rad, any joint, at the
 continuous plant with error-controlled RK3 at ``--reference-accuracy`` (1e-9;
 max_step_size 1 ms), whose own error is printed as its distance to a run at a
 tenth of that accuracy. Then, per tolerance 1e-3 .. 1e-6 rad, the fastest setting
-within it, and a figure of the curves (``--out``, default results/bench_precision/).
+within it; the verdicts against MuJoCo measured again in pairs (``--paired``
+rounds of MuJoCo's fastest setting followed by ours, seconds apart, the median of
+the pairs' ratios: the table's rounds are minutes apart and the machine's speed
+drifts); and a figure of the curves (``--out``, default results/bench_precision/).
 
 Run: python benchmarks/bench_precision.py [--duration 2] [--repeats 5]
 """
@@ -102,6 +105,8 @@ MODES = ("continuous", "discrete", "compiled", "compiled batch", "mujoco")
 BATCH_K = 8
 #: Control periods per Drake update of the ``M=`` rows (periods_per_update).
 PERIODS = 10
+#: Pairs (MuJoCo's fastest, ours) per verdict of :func:`paired_lines`.
+PAIRED_ROUNDS = 7
 #: The compiled plant's own schemes (ej_drake/plant/compiled_kernel.py): row name, scheme.
 OWN = (("vverlet", "velocity_verlet"), ("leapfrog", "leapfrog"))
 #: The shipped setting: every ratio is to it, measured in the same run.
@@ -858,6 +863,38 @@ def batch_lines(rows: List[Row], mujoco_rows: List[Row], tolerances=TOLERANCES) 
     return lines
 
 
+def paired_lines(
+    rows: List[Row], run: Callable[[Setting], float], rounds: int = PAIRED_ROUNDS,
+    tolerances=TOLERANCES,
+) -> List[str]:  # fmt: skip
+    """The verdicts of :func:`batch_lines` measured again in pairs: per tolerance, the
+    fastest batch row and the fastest one-arm compiled row within it, each run right
+    after MuJoCo's fastest setting within it, ``rounds`` times (``run(setting)`` ->
+    CPU s of one run); the median of the pairs' speed ratios, and their range. The
+    table's medians come from rounds of every setting, minutes apart, and this
+    machine's speed swings up to 2x within minutes; a pair is seconds apart."""
+    lines = []
+    for tol in tolerances:
+        mj = fastest_within(rows, tol, "mujoco")
+        if mj is None:
+            continue
+        for mode, name in (("compiled batch", "batch"), ("compiled", "one arm")):
+            ours = fastest_within(rows, tol, mode)
+            if ours is None:
+                continue
+            ratios = []
+            for _ in range(rounds):
+                t_mj = run(mj.setting)
+                ratios.append(t_mj / run(ours.setting))
+            r = float(np.median(ratios))
+            lines.append(
+                f"    within {tol:.0e} rad, paired x{rounds}: {name} {ours.setting.label} over "
+                f"MuJoCo {mj.setting.label}: {r:.2f}x (range {min(ratios):.2f}-"
+                f"{max(ratios):.2f}): {'ahead' if r > 1 else 'behind'}"
+            )
+    return lines
+
+
 def fastest_lines(rows: List[Row], tolerances=TOLERANCES) -> List[str]:
     lines = []
     modes = [m for m in MODES if any(r.setting.mode == m and r.status == "ok" for r in rows)]
@@ -979,6 +1016,9 @@ def main(argv=None):
     ap.add_argument("--reference-accuracy", type=float, default=1e-9)
     ap.add_argument("--out", type=Path, default=Path("results/bench_precision"))
     ap.add_argument("--no-mujoco", action="store_true")
+    ap.add_argument(
+        "--paired", type=int, default=PAIRED_ROUNDS, help="pairs per MuJoCo verdict (0: none)"
+    )
     args = ap.parse_args(argv)
     print(f"load average at start: {_load()}")
     T = args.duration
@@ -1008,6 +1048,16 @@ def main(argv=None):
         mj_rows = [r for r in cases.get("no coulomb", []) if r.setting.mode == "mujoco"]
         lines.append(f"[{case}] compiled batch of {BATCH_K} on one core (MuJoCo: no coulomb):")
         lines += batch_lines(rows, mj_rows)
+        if not coulomb and mj_rows and args.paired > 0:
+            loaded_nc, map_nc = load_case(False)
+            mjr = MujocoRun(loaded_nc, map_nc, T)
+
+            def run_cpu(setting, loaded_nc=loaded_nc, map_nc=map_nc, mjr=mjr):
+                if setting.mode == "mujoco":
+                    return mjr.run(setting.scheme, setting.step)[1]
+                return run_drake(loaded_nc, map_nc, setting, T)[1]
+
+            lines += paired_lines(rows, run_cpu, args.paired)
         lines.append(f"[{case}] fastest setting within each tolerance (CPU real-time factor):")
         lines += fastest_lines(rows)
     png = args.out / "work_precision.png"

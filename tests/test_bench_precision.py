@@ -107,6 +107,39 @@ def test_rows_and_fastest_within_tolerance(bench, tmp_path):
     assert len((tmp_path / "wp.csv").read_text().splitlines()) == 1 + len(rows)
 
 
+def test_paired_verdicts_alternate_and_take_the_median_ratio(bench):
+    """paired_lines: per tolerance, MuJoCo's fastest row within it, then ours, in
+    turn; the median of the CPU-time ratios decides."""
+    S, R = bench.Setting, bench.Row
+    mj_fast = R(
+        "no coulomb", S("mujoco", "euler dt=1ms", "euler", 1e-3), 90.0, 90.0, deviation=2e-5
+    )
+    mj_fine = R("no coulomb", S("mujoco", "rk4 dt=1ms", "rk4", 1e-3), 50.0, 50.0, deviation=1e-10)
+    batch = R(
+        "no coulomb", S("compiled batch", "K=8 x", "leapfrog", 1e-3), 70.0, 70.0, deviation=2e-6
+    )
+    arm = R("no coulomb", S("compiled", "y", "velocity_verlet", 1e-3), 60.0, 60.0, deviation=1e-7)
+    calls = []
+    cpu = {"euler dt=1ms": 1.0, "rk4 dt=1ms": 2.0, "K=8 x": 1.5, "y": 1.0}
+
+    def run(setting):
+        calls.append(setting.label)
+        return cpu[setting.label]
+
+    lines = bench.paired_lines(
+        [mj_fast, mj_fine, batch, arm], run, rounds=3, tolerances=(1e-4, 1e-6)
+    )
+    # 1e-4: MuJoCo's euler against the batch (1/1.5) and the arm (1/1.0); 1e-6: rk4
+    # against the arm alone (2/1), the batch is not within it.
+    assert (
+        calls == ["euler dt=1ms", "K=8 x"] * 3 + ["euler dt=1ms", "y"] * 3 + ["rk4 dt=1ms", "y"] * 3
+    )
+    assert len(lines) == 3
+    assert "batch K=8 x over MuJoCo euler dt=1ms: 0.67x" in lines[0] and lines[0].endswith("behind")
+    assert "one arm y over MuJoCo euler dt=1ms: 1.00x" in lines[1] and lines[1].endswith("behind")
+    assert "one arm y over MuJoCo rk4 dt=1ms: 2.00x" in lines[2] and lines[2].endswith("ahead")
+
+
 def test_hold_reproduces_the_plant_stepping_at_the_control_period(bench):
     """The hooks' discrete plant (plant_stand_in + MotorPd + hold) at the control
     period is the scenario's plant: discrete, number for number."""
