@@ -108,36 +108,38 @@ def test_rows_and_fastest_within_tolerance(bench, tmp_path):
 
 
 def test_paired_verdicts_alternate_and_take_the_median_ratio(bench):
-    """paired_lines: per tolerance, MuJoCo's fastest row within it, then ours, in
-    turn; the median of the CPU-time ratios decides."""
+    """paired_lines: per tolerance and mode, MuJoCo's fastest row within it, then each
+    of our fastest rows within it, in turn; the medians of the CPU-time ratios, and
+    the verdict from the best."""
     S, R = bench.Setting, bench.Row
-    mj_fast = R(
-        "no coulomb", S("mujoco", "euler dt=1ms", "euler", 1e-3), 90.0, 90.0, deviation=2e-5
-    )
-    mj_fine = R("no coulomb", S("mujoco", "rk4 dt=1ms", "rk4", 1e-3), 50.0, 50.0, deviation=1e-10)
-    batch = R(
-        "no coulomb", S("compiled batch", "K=8 x", "leapfrog", 1e-3), 70.0, 70.0, deviation=2e-6
-    )
-    arm = R("no coulomb", S("compiled", "y", "velocity_verlet", 1e-3), 60.0, 60.0, deviation=1e-7)
+    nc = "no coulomb"
+    mj_fast = R(nc, S("mujoco", "euler dt=1ms", "euler", 1e-3), 90.0, 90.0, deviation=2e-5)
+    mj_fine = R(nc, S("mujoco", "rk4 dt=1ms", "rk4", 1e-3), 50.0, 50.0, deviation=1e-10)
+    batch = R(nc, S("compiled batch", "K=8 x", "leapfrog", 1e-3), 70.0, 70.0, deviation=2e-6)
+    arm = R(nc, S("compiled", "y", "velocity_verlet", 1e-3), 60.0, 60.0, deviation=1e-7)
+    arm2 = R(nc, S("compiled", "z", "runge_kutta3", 1e-3), 50.0, 50.0, deviation=1e-9)
+    cpu = {"euler dt=1ms": 1.0, "rk4 dt=1ms": 2.0, "K=8 x": 1.5, "y": 1.0, "z": 0.8}
     calls = []
-    cpu = {"euler dt=1ms": 1.0, "rk4 dt=1ms": 2.0, "K=8 x": 1.5, "y": 1.0}
 
     def run(setting):
         calls.append(setting.label)
         return cpu[setting.label]
 
-    lines = bench.paired_lines(
-        [mj_fast, mj_fine, batch, arm], run, rounds=3, tolerances=(1e-4, 1e-6)
-    )
-    # 1e-4: MuJoCo's euler against the batch (1/1.5) and the arm (1/1.0); 1e-6: rk4
-    # against the arm alone (2/1), the batch is not within it.
-    assert (
-        calls == ["euler dt=1ms", "K=8 x"] * 3 + ["euler dt=1ms", "y"] * 3 + ["rk4 dt=1ms", "y"] * 3
-    )
-    assert len(lines) == 3
-    assert "batch K=8 x over MuJoCo euler dt=1ms: 0.67x" in lines[0] and lines[0].endswith("behind")
-    assert "one arm y over MuJoCo euler dt=1ms: 1.00x" in lines[1] and lines[1].endswith("behind")
-    assert "one arm y over MuJoCo rk4 dt=1ms: 2.00x" in lines[2] and lines[2].endswith("ahead")
+    rows = [mj_fast, mj_fine, batch, arm, arm2]
+    lines = bench.paired_lines(rows, run, rounds=3, tolerances=(1e-4, 1e-6))
+    # 1e-4: MuJoCo's euler against the batch (1/1.5), then the arm's two rows, the
+    # faster by the table first (1/1.0, 1/0.8); 1e-6: rk4 against the arm's two
+    # (2/1, 2/0.8), the batch is not within it.
+    pairs = [["euler dt=1ms", c] * 3 for c in ("K=8 x", "y", "z")]
+    pairs += [["rk4 dt=1ms", c] * 3 for c in ("y", "z")]
+    assert calls == [c for p in pairs for c in p]
+    assert "batch K=8 x over MuJoCo euler dt=1ms: 0.67x" in lines[0]
+    assert lines[1] == "    within 1e-04 rad, batch: behind (0.67x)"
+    assert "one arm y over MuJoCo euler dt=1ms: 1.00x" in lines[2]
+    assert "one arm z over MuJoCo euler dt=1ms: 1.25x" in lines[3]
+    assert lines[4] == "    within 1e-04 rad, one arm: ahead (1.25x)"
+    assert lines[-1] == "    within 1e-06 rad, one arm: ahead (2.50x)"
+    assert len(lines) == 8
 
 
 def test_hold_reproduces_the_plant_stepping_at_the_control_period(bench):
