@@ -33,12 +33,17 @@ def warm(family: str) -> None:
     from ej_drake.scenario.batch import build_batch, simulate_batch
     from ej_drake.scenario.changes import with_changes
 
-    for name in FAMILIES[family]:
-        for changes in VARIANTS:
-            try:
-                simulate(build_scenario(with_changes(name, **changes), duration=0.01), 0.01)
-            except Exception as err:  # refused variants (contact, continuous control)
-                print(f"numba warm-up: {name} {changes}: {str(err)[:100]}", file=sys.stderr)
+    # Keppler's compiled-plant runs last: the plant's own kernels (RK3, the right-hand
+    # side) are the "rest" family's, which compiles them in its first seconds, so
+    # that here they load from the cache instead of being compiled twice side by side.
+    order = [(name, changes) for name in FAMILIES[family] for changes in VARIANTS]
+    if family == "keppler":
+        order.sort(key=lambda item: item[1].get("plant") == "compiled")  # stable
+    for name, changes in order:
+        try:
+            simulate(build_scenario(with_changes(name, **changes), duration=0.01), 0.01)
+        except Exception as err:  # refused variants (contact, continuous control)
+            print(f"numba warm-up: {name} {changes}: {str(err)[:100]}", file=sys.stderr)
     if family == "rest":
         copies = [with_changes("hand_arm_move", plant="compiled")] * 2
         simulate_batch(build_batch(copies, duration=0.01), 0.01)
@@ -47,6 +52,7 @@ def warm(family: str) -> None:
             simulate(build_scenario(other, duration=0.01), 0.01)
         blocks = [with_changes(ld, periods_per_update=10) for ld in copies]
         simulate_batch(build_batch(blocks, duration=0.01), 0.01)
+    if family == "keppler":  # the shorter family also takes the core's API and limits
         from ej_drake.controllers.model import ControllerModel
         from ej_drake.dynamics import api
         from ej_drake.hardware import safety

@@ -140,6 +140,7 @@ class BatchedCompiledPlantSystem(LeafSystem):
         index = self.DeclareDiscreteState(total)
         self.DeclareStateOutputPort("state_and_spring_torque", index)
         self._ext = np.zeros(int(self._eo[-1]))
+        self._u_buf = np.zeros(int(self._uo[-1]))
         # The copies whose external_torque the update reads (each read costs a Python
         # call per period; the others' tau_ext is 0).
         ext = range(K) if external is None else sorted(set(int(k) for k in external))
@@ -221,13 +222,14 @@ class BatchedCompiledPlantSystem(LeafSystem):
         """The closed loop of every copy (CompiledPlantSystem's, K at a time): all
         plants advanced by one kernel call with their held torques, then each copy's
         controller sampled at t_{k+1} on its new state."""
-        x = context.get_discrete_state_vector().get_value()
         ext = self._ext
         for port, a, b in self._read:
             ext[a:b] = port.Eval(context) if port.HasValue(context) else 0.0
+        # writable arrays only (CompiledPlantSystem._update): out holds the current
+        # state on entry and is the steps' input and output; u is gathered (a copy)
         out = discrete_state.get_mutable_value()
         h, m, i = self._h, self._substeps, self._scheme_index
-        batch_steps(x, x[self._u_index], ext, h, m, i, *self._args, out)
+        batch_steps(out, out[self._u_index], ext, h, m, i, *self._args, out)
         t = (round(context.get_time() / self._time_step) + 1) * self._time_step
         if self._sampler is not None:  # every copy's stack in one compiled call
             self._sampler(t, out)
@@ -267,20 +269,20 @@ class BatchedCompiledPlantSystem(LeafSystem):
             start_rows(context, rows, [int(self._xo[k])], self._periods)
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state_vector().get_value()
-        u = self._u_port.Eval(context)
+        u = self._u_buf  # writable arrays only (_update_closed)
+        u[:] = self._u_port.Eval(context)
         ext = self._ext
         for port, a, b in self._read:
             ext[a:b] = port.Eval(context) if port.HasValue(context) else 0.0
         out = discrete_state.get_mutable_value()
-        batch_steps(x, u, ext, self._h, self._substeps, self._scheme_index, *self._args, out)
+        batch_steps(out, u, ext, self._h, self._substeps, self._scheme_index, *self._args, out)
 
     def spring_torque_of(self, k: int, z) -> np.ndarray:
         """tau_e (n_e) of copy k at its state z."""
         c = self._cfgs[k]
         out = np.zeros(c.n_e)
         W = np.zeros(scratch_size(c.n, c.n_e, c.n_m))
-        spring_torques(np.asarray(z, float), self._ips[k], self._fps[k], W, out)
+        spring_torques(np.array(z, float), self._ips[k], self._fps[k], W, out)
         return out
 
     def state_of_copy(self, k: int, context) -> np.ndarray:

@@ -149,6 +149,7 @@ class CompiledPlantSystem(LeafSystem):
         index = self.DeclareDiscreteState(head + (self._periods * row if block else 0))
         self.DeclareStateOutputPort("state_and_spring_torque", index)
         self._zero_ext = np.zeros(n)
+        self._u_buf, self._ext_buf = np.zeros(n_m), np.zeros(n)
         ip, fp = c.fast
         self._args = (
             tree.idata,
@@ -205,21 +206,32 @@ class CompiledPlantSystem(LeafSystem):
         return self._scheme
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state_vector().get_value()
-        u = self._u_port.Eval(context)
-        ext = self._ext_port.Eval(context) if self._ext_port.HasValue(context) else self._zero_ext
+        # The kernels get writable arrays only, so that each compiles once (numba
+        # compiles a function again, with everything it calls, for a read-only
+        # argument): out holds the current state on entry (Drake preloads it) and is
+        # both the step's input and its output; u and tau_ext are copied.
         out = discrete_state.get_mutable_value()
+        u = self._u_buf
+        u[:] = self._u_port.Eval(context)
+        ext = self._ext(context)
         idata, fbuf, flayout, ip, fp, W = self._args
-        self._step(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
+        self._step(out, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
+
+    def _ext(self, context):
+        """tau_ext, writable (_update): a copy of the input when it is connected, else
+        zeros (a buffer never written)."""
+        if not self._ext_port.HasValue(context):
+            return self._zero_ext
+        self._ext_buf[:] = self._ext_port.Eval(context)
+        return self._ext_buf
 
     def _update_closed(self, context, discrete_state):
-        x = context.get_discrete_state_vector().get_value()
-        ext = self._ext_port.Eval(context) if self._ext_port.HasValue(context) else self._zero_ext
-        out = discrete_state.get_mutable_value()
+        out = discrete_state.get_mutable_value()  # the current state on entry (_update)
+        ext = self._ext(context)
         a, b, c = self._parts
         idata, fbuf, flayout, ip, fp, W = self._args
-        u = x[a : a + self._cfg.n_m]  # y = [u; ...]
-        self._step(x, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
+        u = out[a : a + self._cfg.n_m]  # y = [u; ...], after [z; tau_e]: not overwritten
+        self._step(out, u, ext, self._h, self._substeps, idata, fbuf, flayout, ip, fp, W, out)
         t = (round(context.get_time() / self._time_step) + 1) * self._time_step  # t_{k+1}
         # s in place: out holds the current state on entry (Drake preloads it), and
         # a writable s keeps the stack kernel at one numba signature without a copy
@@ -260,9 +272,8 @@ class CompiledPlantSystem(LeafSystem):
         idata, fbuf, flayout, ip, fp, W = self._args
         zdot = np.empty(len(z))
         ext = self._zero_ext if ext is None else np.asarray(ext, float)
-        derivatives(
-            np.asarray(z, float), np.asarray(u, float), ext, idata, fbuf, flayout, ip, fp, W, zdot
-        )
+        z, u, ext = (np.array(a, float) for a in (z, u, ext))  # writable (_update)
+        derivatives(z, u, ext, idata, fbuf, flayout, ip, fp, W, zdot)
         return zdot
 
     def step(self, z, u, ext=None) -> np.ndarray:
@@ -270,8 +281,8 @@ class CompiledPlantSystem(LeafSystem):
         update computes, without a Drake context (benchmarks)."""
         idata, fbuf, flayout, ip, fp, W = self._args
         out = np.empty(self._nz + self._cfg.n_e)
-        ext = self._zero_ext if ext is None else np.asarray(ext, float)
-        z, u = np.asarray(z, float), np.asarray(u, float)
+        ext = self._zero_ext if ext is None else ext
+        z, u, ext = (np.array(a, float) for a in (z, u, ext))  # writable (_update)
         h, m = self._h, self._substeps
         self._step(z, u, ext, h, m, idata, fbuf, flayout, ip, fp, W, out)
         return out[: self._nz]
@@ -280,7 +291,7 @@ class CompiledPlantSystem(LeafSystem):
         """tau_e (n_e) at state z."""
         _, _, _, ip, fp, W = self._args
         out = np.zeros(self._cfg.n_e)
-        spring_torques(np.asarray(z, float), ip, fp, W, out)
+        spring_torques(np.array(z, float), ip, fp, W, out)
         return out
 
     def state_of(self, context) -> np.ndarray:
