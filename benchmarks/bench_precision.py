@@ -66,7 +66,8 @@ tenth of that accuracy. Then, per tolerance 1e-3 .. 1e-6 rad, the fastest settin
 within it; the verdicts against MuJoCo measured again in pairs (``--paired``
 rounds of MuJoCo's fastest setting followed by each of our three fastest rows
 within it per mode, seconds apart, the median of the pairs' ratios: the table's
-rounds are minutes apart and the machine's speed drifts); and a figure of the curves (``--out``, default results/bench_precision/).
+rounds are minutes apart and the machine's speed drifts); and a figure of the
+curves (``--out``, default results/bench_precision/).
 
 Run: python benchmarks/bench_precision.py [--duration 2] [--repeats 5]
 """
