@@ -32,7 +32,9 @@ import time
 
 import numpy as np
 from pydrake.multibody.tree import MultibodyForces
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import Simulator
+
+from ej_drake.scenario.schema import apply_simulator_config
 
 
 def drake_inverse_dynamics_us(n_calls: int = 2000) -> float:
@@ -72,7 +74,7 @@ def sawing_run(derivatives="estimate", reference=False, plant="continuous"):
     else:
         built = build_scenario(v)
     sim = Simulator(built.diagram)
-    ApplySimulatorConfig(v.scenario.simulator, sim)
+    apply_simulator_config(v.scenario.simulator, sim)
     ctx = sim.get_mutable_context()
     built.set_initial_conditions(ctx)
     sim.Initialize()

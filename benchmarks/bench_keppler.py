@@ -33,13 +33,14 @@ import numpy as np
 
 def main():
     from pydrake.multibody.tree import MultibodyForces
-    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+    from pydrake.systems.analysis import Simulator
     from pydrake.systems.primitives import VectorLogSink
 
     from ej_drake.controllers.keppler import KepplerController
     from ej_drake.papers.keppler import experiment as K
     from ej_drake.scenario import load_scenario
     from ej_drake.scenario.builder import build_scenario
+    from ej_drake.scenario.schema import apply_simulator_config
 
     loaded = load_scenario("keppler_tracking")
     logs = {}
@@ -61,7 +62,7 @@ def main():
 
     built = build_scenario(loaded, extra=extra)
     sim = Simulator(built.diagram)
-    ApplySimulatorConfig(built.scenario.simulator, sim)
+    apply_simulator_config(built.scenario.simulator, sim)
     ctx = sim.get_mutable_context()
     built.set_initial_conditions(ctx)
     sim.Initialize()

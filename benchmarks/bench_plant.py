@@ -91,7 +91,9 @@ def run(loaded, duration):
 def plant_alone_us(loaded, duration):
     """Wall time (us) per simulated millisecond of the scenario's plant alone: its
     motor torque fixed at the scenario's initial torque, the same integrator."""
-    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+    from pydrake.systems.analysis import Simulator
+
+    from ej_drake.scenario.schema import apply_simulator_config
 
     built = build_scenario(loaded, duration=duration)
     ctx = built.diagram.CreateDefaultContext()
@@ -103,7 +105,7 @@ def plant_alone_us(loaded, duration):
     alone.SetTimeStateAndParametersFrom(pctx)
     plant.diagram.GetInputPort("motor_torque").FixValue(alone, u0)
     sim = Simulator(plant.diagram, alone)
-    ApplySimulatorConfig(loaded.scenario.simulator, sim)
+    apply_simulator_config(loaded.scenario.simulator, sim)
     sim.Initialize()
     t0 = time.perf_counter()
     sim.AdvanceTo(duration)

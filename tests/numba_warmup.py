@@ -10,7 +10,7 @@ loading it from the cache everywhere else, does the same work once.
 
 Run as ``python numba_warmup.py FAMILY`` (``keppler`` or ``rest``): short runs of
 the scenarios that reach every compiled kernel of that family (fused stacks, both
-plant modes and both compiled schemes, batches, the dynamics core, the robot path's
+plant modes and every compiled-plant scheme, batches, the dynamics core, the robot path's
 limit checks). It checks nothing; a failure here is printed and the tests that need
 the kernel report it.
 """

@@ -261,3 +261,28 @@ def test_a_batched_sweep_runs_on_dask(tmp_path):
     alone = sorted((run_point(loaded.plan, p) for p in loaded.points()), key=lambda r: r["index"])
     keys = ["point_id", "status", "max_error_norm", "peak_torque", "diverged"]
     assert [{k: r[k] for k in keys} for r in table] == [{k: r[k] for k in keys} for r in alone]
+
+
+def test_the_plant_kernels_never_get_a_read_only_array():
+    """Every path that steps a compiled plant (one arm open loop and closed loop, a
+    batch, blocks of periods, each scheme) hands the kernels writable arrays: numba
+    compiles a function again, with everything it calls, for a read-only argument
+    (Drake's context views are read-only), which had made the warm-up compile
+    batch_steps twice and every step function three times."""
+    from numba.core import types
+
+    from ej_drake.plant import compiled_kernel as ck
+
+    base = with_changes("hand_arm_move", plant="compiled", duration=0.02)
+    runs = [base, with_changes(base, control_stack="modular")]
+    runs += [with_changes(base, simulator__integration_scheme=s) for s in ck.SCHEMES[1:]]
+    for ld in runs:
+        simulate(build_scenario(ld))
+    for m in (1, 10):
+        simulate_batch(build_batch([with_changes(base, periods_per_update=m)] * 2))
+    kernels = [ck.batch_steps, ck.derivatives, *(ck.scheme_steps(s) for s in ck.SCHEMES)]
+    for kernel in kernels:
+        assert kernel.signatures, kernel.py_func.__name__
+        for sig in kernel.signatures:
+            read_only = [t for t in sig if isinstance(t, types.Array) and not t.mutable]
+            assert not read_only, f"{kernel.py_func.__name__}{sig}"

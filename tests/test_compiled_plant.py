@@ -272,9 +272,10 @@ def lossless(name):
     return robot.with_joints(PassiveElastic, damping=0.0)
 
 
-def energy_error(robot, substeps, T=1.0, seed=0, scheme="runge_kutta3"):
-    """max |E(t) - E(0)| over 100 samples in [0, T] of the compiled plant at step
-    1 ms / substeps, zero motor torque, from a random state."""
+def free_run(robot, substeps, scheme, seed, spread, v_scale=None):
+    """(plant, simulator, context) of the compiled plant at step 1 ms / substeps with
+    zero motor torque, initialized at a random state: q0 = 0.3 U, v0 = v_scale U (0
+    if None), theta = q0 + spread U on the elastic joints (U uniform in [-1, 1])."""
     cp = make_compiled_elastic_plant(robot, 1e-3, substeps=substeps, scheme=scheme)
     b = DiagramBuilder()
     b.AddSystem(cp.diagram)
@@ -285,8 +286,16 @@ def energy_error(robot, substeps, T=1.0, seed=0, scheme="runge_kutta3"):
     lay = cp.layout
     rng = np.random.default_rng(seed)
     q0 = 0.3 * rng.uniform(-1, 1, lay.n)
-    cp.set_state(ctx, q0, theta=q0[lay.elastic] + 0.05 * rng.uniform(-1, 1, lay.n_elastic))
+    v0 = None if v_scale is None else v_scale * rng.uniform(-1, 1, lay.n)
+    cp.set_state(ctx, q0, v0, theta=q0[lay.elastic] + spread * rng.uniform(-1, 1, lay.n_elastic))
     sim.Initialize()
+    return cp, sim, ctx
+
+
+def energy_error(robot, substeps, T=1.0, seed=0, scheme="runge_kutta3"):
+    """max |E(t) - E(0)| over 100 samples in [0, T] of the compiled plant at step
+    1 ms / substeps, zero motor torque, from a random state."""
+    cp, sim, ctx = free_run(robot, substeps, scheme, seed, 0.05)
     e0, worst = cp.energy(ctx), 0.0
     for t in np.linspace(0.01, T, 100):
         sim.AdvanceTo(t)
@@ -326,23 +335,12 @@ def test_semi_explicit_euler_conserves_energy_to_first_order(name, substeps):
 def link_positions(robot, substeps, scheme, T=0.3, seed=1):
     """q at 100 samples in (0, T] of the compiled plant (step 1 ms / substeps, zero
     motor torque) from a random state."""
-    cp = make_compiled_elastic_plant(robot, 1e-3, substeps=substeps, scheme=scheme)
-    b = DiagramBuilder()
-    b.AddSystem(cp.diagram)
-    zero = b.AddSystem(ConstantVectorSource(np.zeros(cp.layout.n_measured)))
-    b.Connect(zero.get_output_port(), cp.diagram.GetInputPort("motor_torque"))
-    sim = Simulator(b.Build())
-    ctx = sim.get_mutable_context()
-    lay = cp.layout
-    rng = np.random.default_rng(seed)
-    q0 = 0.3 * rng.uniform(-1, 1, lay.n)
-    v0 = 0.5 * rng.uniform(-1, 1, lay.n)
-    cp.set_state(ctx, q0, v0, theta=q0[lay.elastic] + 0.02 * rng.uniform(-1, 1, lay.n_elastic))
-    sim.Initialize()
+    cp, sim, ctx = free_run(robot, substeps, scheme, seed, 0.02, v_scale=0.5)
+    n = cp.layout.n
     out = []
     for t in np.linspace(T / 100, T, 100):
         sim.AdvanceTo(t)
-        out.append(cp.motor_side.state_of(cp.motor_side.GetMyContextFromRoot(ctx))[: lay.n])
+        out.append(cp.motor_side.state_of(cp.motor_side.GetMyContextFromRoot(ctx))[:n])
     return np.array(out)
 
 
@@ -377,7 +375,51 @@ def test_leapfrog_is_first_order_and_closer_than_semi_explicit_euler(name, subst
     assert all(a < b for a, b in zip(errors, euler)), f"{name}: {errors} vs Euler {euler}"
 
 
+def test_own_schemes_reach_every_simulator_of_a_compiled_scenario():
+    """A compiled scenario under leapfrog through every place that configures a Drake
+    Simulator from a scenario: simulate, ``ej-drake control``'s ControlStepper,
+    ``ej-drake robot``'s RobotSim, and the analyses' continuous copy (under Drake's
+    runge_kutta3 there, since the continuous plant refuses the compiled plant's own
+    schemes)."""
+    from ej_drake.analysis.loop import analysis_scenario
+    from ej_drake.hardware.control_step import ControlStepper
+    from ej_drake.hardware.robot_sim import RobotSim
+
+    ld = with_changes(
+        "hand_arm_move", plant="compiled", duration=0.02, simulator__integration_scheme="leapfrog"
+    )
+    log = simulate(build_scenario(ld))
+    assert len(log.t) == 21
+    ControlStepper(ld)
+    RobotSim(ld, 0.02)
+    a = analysis_scenario(ld)
+    assert (a.scenario.plant, a.scenario.simulator.integration_scheme) == (
+        "continuous",
+        "runge_kutta3",
+    )
+    build_scenario(a, control_period=0.0)
+
+
+def test_own_scheme_with_continuous_state_in_the_diagram_is_refused():
+    """make_simulator refuses a diagram with continuous states under the compiled
+    plant's own schemes (Drake's integrator would step them with another scheme)."""
+    from pydrake.systems.primitives import Integrator
+
+    from ej_drake.scenario.run import make_simulator
+
+    ld = with_changes("hand_arm_move", plant="compiled", simulator__integration_scheme="leapfrog")
+    built = build_scenario(ld, duration=0.02)
+    b = DiagramBuilder()
+    b.AddSystem(built.diagram)
+    integrator, one = b.AddSystem(Integrator(1)), b.AddSystem(ConstantVectorSource([1.0]))
+    b.Connect(one.get_output_port(), integrator.get_input_port())
+    with pytest.raises(ValueError, match="'leapfrog' steps the compiled plant only"):
+        make_simulator(built, diagram=b.Build())
+
+
 def test_own_schemes_on_another_plant_are_refused_in_one_line():
+    """The compiled plant's own schemes on the continuous or discrete plant: one line
+    naming the key."""
     for plant in ("continuous", "discrete"):
         with pytest.raises(ScenarioError) as err:
             build_scenario(

@@ -41,6 +41,8 @@ from typing import Callable, Optional
 import numpy as np
 from pydrake.systems.primitives import MatrixGain
 
+from ej_drake.plant.compiled_kernel import OWN_SCHEMES
+
 PORTS = ("link_velocity", "tracking_error_velocity", "link_position")
 INPUT_PORT = "passivity_input"
 OUTPUT_PORT = "passivity_output"
@@ -105,7 +107,9 @@ def continuous_estimator(spec):
 
 
 def analysis_scenario(loaded):
-    """A copy of ``loaded`` for analysis: with the continuous plant, without sensor
+    """A copy of ``loaded`` for analysis: with the continuous plant (under Drake's
+    runge_kutta3 where the scenario names one of the compiled plant's own schemes),
+    without sensor
     noise (an exogenous
     disturbance, not part of the loop's dynamics; its source holds discrete
     state) and with a sampled estimator replaced by its continuous-time
@@ -114,11 +118,13 @@ def analysis_scenario(loaded):
     from ej_drake.scenario.changes import with_changes
 
     sc = loaded.scenario
+    own = sc.simulator.integration_scheme in OWN_SCHEMES  # the compiled plant's only
     return with_changes(
         loaded,
         plant="continuous",  # the analyses linearize the continuous loop
         sensor_noise=None,
         estimator=continuous_estimator(sc.estimator),
+        **({"simulator__integration_scheme": "runge_kutta3"} if own else {}),
     )
 
 

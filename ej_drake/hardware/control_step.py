@@ -26,11 +26,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import Simulator
 
 from ej_drake.hardware.stand_in import make_stand_in
 from ej_drake.scenario.builder import build_scenario
-from ej_drake.scenario.schema import drake_simulator_config
+from ej_drake.scenario.schema import apply_simulator_config
 
 
 class ControlStepper:
@@ -43,7 +43,7 @@ class ControlStepper:
         self.hold = built.plant.diagram
         self.layout = built.plant.layout
         self.simulator = Simulator(built.diagram)
-        ApplySimulatorConfig(drake_simulator_config(loaded.scenario.simulator), self.simulator)
+        apply_simulator_config(loaded.scenario.simulator, self.simulator)
         self.context = self.simulator.get_mutable_context()
         self._hold_ctx = self.hold.GetMyMutableContextFromRoot(self.context)
         # The torque the plant would get: the stand-in's motor_torque input.
@@ -93,7 +93,7 @@ class ControlStepper:
             return
         ctx = self.context.Clone()
         sim = Simulator(self.built.diagram, ctx)
-        ApplySimulatorConfig(drake_simulator_config(self.loaded.scenario.simulator), sim)
+        apply_simulator_config(self.loaded.scenario.simulator, sim)
         sim.Initialize()
         t0 = ctx.get_time()
         for k in range(int(periods)):

@@ -21,12 +21,13 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from ej_drake.errors import ScenarioError
 from ej_drake.estimation.noise import add_sensor_noise
 from ej_drake.scenario.builder import make_scenario_plant, scenario_robots
+from ej_drake.scenario.schema import apply_simulator_config
 from ej_drake.trajectories import make_trajectory_source
 
 
@@ -76,7 +77,7 @@ class RobotSim:
         builder.ExportOutput(plant.output_port("state"), "state")
         self.diagram = builder.Build()
         self.simulator = Simulator(self.diagram)
-        ApplySimulatorConfig(sc.simulator, self.simulator)
+        apply_simulator_config(sc.simulator, self.simulator)
         integrator = self.simulator.get_mutable_integrator()
         if not integrator.get_fixed_step_mode():  # the divergence guard's minimum step
             integrator.set_requested_minimum_step_size(float(sc.divergence.min_step))

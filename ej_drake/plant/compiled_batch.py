@@ -2,14 +2,14 @@
 
 A batch of the compiled plant (:mod:`ej_drake.plant.compiled_plant`; docs/plant.md):
 the K copies' discrete states [z_k; tau_e_k] are one state vector of one
-LeafSystem, :class:`BatchedCompiledPlantSystem`, whose periodic update at every
-t_j = j h reads every copy's motor torque (one C++ Multiplexer: one input
-evaluation) and calls one numba kernel,
-:func:`ej_drake.plant.compiled_kernel.batch_steps`, which advances copy after
-copy with the single plant's own :func:`~ej_drake.plant.compiled_kernel.rk3_steps`
-on that copy's own tree, motor-side tables and scratch. So copy k computes bit for
-bit what it computes alone (tests/test_compiled_batch.py), and a period costs one
-Python call for all K plants instead of K.
+LeafSystem, :class:`BatchedCompiledPlantSystem`, whose periodic update at every t_j
+= j h reads every copy's motor torque (one C++ Multiplexer: one input evaluation)
+and calls one numba kernel, :func:`ej_drake.plant.compiled_kernel.batch_steps`,
+which advances copy after copy with the single plant's own step function of the
+scheme (:func:`~ej_drake.plant.compiled_kernel.rk3_steps` by default) on that copy's
+own tree, motor-side tables and scratch. So copy k computes bit for bit what it
+computes alone (tests/test_compiled_batch.py), and a period costs one Python call
+for all K plants instead of K.
 
 The copies may differ in anything the kernel takes per copy: the robot (its
 masses, spring and damping scales, a payload, even its joint count), the gains and
@@ -73,8 +73,8 @@ class BatchedCompiledPlantSystem(LeafSystem):
     tau_e_1; ...] with z_k = [q; v; theta; theta_dot] of copy k (2 n_k + 2 n_e,k:
     rad, m, rad/s, m/s) and tau_e_k its spring torques (n_e,k, Nm). One periodic
     update every ``time_step`` s advances every copy by ``substeps`` steps of
-    ``time_step / substeps`` of ``scheme`` (``runge_kutta3`` or
-    ``semi_explicit_euler``, as the single plant)."""
+    ``time_step / substeps`` of ``scheme`` (a
+    :data:`~ej_drake.plant.compiled_kernel.SCHEMES` name, as the single plant)."""
 
     def __init__(
         self,
@@ -195,7 +195,7 @@ class BatchedCompiledPlantSystem(LeafSystem):
 
     @property
     def scheme(self) -> str:
-        """The fixed-step scheme (a Drake integration_scheme name)."""
+        """The fixed-step scheme (a :data:`~ej_drake.plant.compiled_kernel.SCHEMES` name)."""
         return self._scheme
 
     @property
@@ -370,8 +370,8 @@ def make_compiled_elastic_plants(
 ):
     """K robots (Robot or shipped names; each with its payload or None) as one batch of
     the compiled plant (module docstring) advancing every ``time_step`` s (> 0) by
-    ``substeps`` steps of ``scheme`` (Drake's ``runge_kutta3`` or
-    ``semi_explicit_euler``): (Diagram, [CompiledElasticPlant]), copy k's handles with
+    ``substeps`` steps of ``scheme`` (a :data:`~ej_drake.plant.compiled_kernel.SCHEMES`
+    name): (Diagram, [CompiledElasticPlant]), copy k's handles with
     ``batch_index`` k and ``port_prefix`` ``"k/"``. ``external``: the copies whose
     ``k/external_torque`` input is read (None: all; a copy not listed gets tau_ext = 0
     whatever is connected, and costs the update no Python call). ``controllers``:

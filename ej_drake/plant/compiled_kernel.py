@@ -59,8 +59,9 @@ the acceleration part of f (qdd and theta_ddot), u and tau_ext held:
       p_h = p0 + h/2 w0,  a = a(p_h, w0),  w1 = w0 + h a,  p1 = p_h + h/2 w1.
 
   Second order where a does not depend on w; the velocity-dependent terms are taken
-  at w0, which makes it first order overall, with an error constant docs/plant.md
-  measures ten times below semi-explicit Euler's on the 7-DoF arm.
+  at w0, which makes it first order overall, with a smaller error constant than
+  semi-explicit Euler's (docs/plant.md: 11x smaller on the 7-DoF arm without Coulomb
+  friction, 3.3x with it).
 """
 
 from __future__ import annotations
@@ -156,6 +157,15 @@ def step_scratch(idata, ip, u, W):
 
 
 @njit(cache=True)
+def _store(x0, nz, ip, fp, W, out):
+    """The step functions' end: z = x0[:nz] into ``out[:nz]`` and the spring torques
+    there into ``out[nz:]``."""
+    for i in range(nz):
+        out[i] = x0[i]
+    spring_torques(x0, ip, fp, W, out[nz:])
+
+
+@njit(cache=True)
 def rk3_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
     """``substeps`` RK3 steps of length h from z = x[:nz] with u and ext held (module
     docstring) into ``out[:nz]``, and the spring torques there into ``out[nz:]``
@@ -178,9 +188,7 @@ def rk3_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out):
             x0[i] += h6 * k1[i]
             x0[i] += 4 * h6 * k2[i]
             x0[i] += h6 * k3[i]
-    for i in range(nz):
-        out[i] = x0[i]
-    spring_torques(x0, ip, fp, W, out[nz:])
+    _store(x0, nz, ip, fp, W, out)
 
 
 @njit(cache=True)
@@ -199,9 +207,7 @@ def semi_explicit_euler_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, 
             x0[2 * n + i] += h * k[2 * n + i]
         for i in range(n):
             x0[i] += h * x0[n + i]
-    for i in range(nz):
-        out[i] = x0[i]
-    spring_torques(x0, ip, fp, W, out[nz:])
+    _store(x0, nz, ip, fp, W, out)
 
 
 @njit(cache=True)
@@ -235,9 +241,7 @@ def velocity_verlet_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, 
             p, w = _pair(k, n, n_e)
             x0[p] = xs[p]
             x0[w] += h2 * a1[w]
-    for i in range(nz):
-        out[i] = x0[i]
-    spring_torques(x0, ip, fp, W, out[nz:])
+    _store(x0, nz, ip, fp, W, out)
 
 
 @njit(cache=True)
@@ -260,9 +264,7 @@ def leapfrog_steps(x, u, ext, h, substeps, idata, fbuf, flayout, ip, fp, W, out)
             p, w = _pair(k, n, n_e)
             x0[w] += h * a[w]
             x0[p] = xs[p] + h2 * x0[w]
-    for i in range(nz):
-        out[i] = x0[i]
-    spring_torques(x0, ip, fp, W, out[nz:])
+    _store(x0, nz, ip, fp, W, out)
 
 
 #: The step functions, in :data:`SCHEMES` order.

@@ -8,7 +8,9 @@ t_k = k h reads the motor torque (and tau_ext) once and advances z by one period
 with :func:`ej_drake.plant.compiled_kernel.rk3_steps`: Drake's ``runge_kutta3``
 stages at the fixed step h (or ``substeps`` steps of h / substeps; or, with
 ``scheme="semi_explicit_euler"``, Drake's semi-explicit Euler, one evaluation per
-step: :func:`~ej_drake.plant.compiled_kernel.semi_explicit_euler_steps`), the right-hand
+step: :func:`~ej_drake.plant.compiled_kernel.semi_explicit_euler_steps`; or one of
+the two schemes of its own, ``velocity_verlet`` and ``leapfrog``, which Drake does
+not have: :data:`~ej_drake.plant.compiled_kernel.OWN_SCHEMES`), the right-hand
 side being the continuous plant's own motor-side kernel plus the dynamics core's
 forward dynamics. So a scenario with sampled control (a torque held over
 [t_k, t_{k+1})) runs as the continuous plant under ``runge_kutta3`` at the fixed
@@ -95,7 +97,8 @@ class CompiledPlantSystem(LeafSystem):
     Python accessor call). One periodic update every ``time_step`` s advances z by
     ``substeps`` steps of ``time_step / substeps`` of ``scheme`` (a
     :data:`~ej_drake.plant.compiled_kernel.SCHEMES` name: Drake's ``runge_kutta3``,
-    the default, or ``semi_explicit_euler``).
+    the default, or ``semi_explicit_euler``, or our ``velocity_verlet`` or
+    ``leapfrog``).
 
     With a ``controller`` (the closed loop, :func:`make_compiled_elastic_plant`) the
     sampled controller runs inside the same update, so a control period is ONE
@@ -202,7 +205,7 @@ class CompiledPlantSystem(LeafSystem):
 
     @property
     def scheme(self) -> str:
-        """The fixed-step scheme (a Drake integration_scheme name)."""
+        """The fixed-step scheme (a :data:`~ej_drake.plant.compiled_kernel.SCHEMES` name)."""
         return self._scheme
 
     def _update(self, context, discrete_state):
@@ -522,8 +525,9 @@ def make_compiled_elastic_plant(
     sampler=None,
 ) -> CompiledElasticPlant:
     """Build the compiled plant Diagram of ``robot`` (module docstring) advancing every
-    ``time_step`` s (> 0) by ``substeps`` steps of ``scheme`` (``runge_kutta3`` or
-    ``semi_explicit_euler``, Drake's fixed-step schemes of those names).
+    ``time_step`` s (> 0) by ``substeps`` steps of ``scheme`` (a
+    :data:`~ej_drake.plant.compiled_kernel.SCHEMES` name: Drake's ``runge_kutta3`` or
+    ``semi_explicit_euler``, or our ``velocity_verlet`` or ``leapfrog``).
 
     ``controller``: a sampled controller run inside the plant's update (the closed
     loop of :class:`CompiledPlantSystem`; the scenario's fused stack,

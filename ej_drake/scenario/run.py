@@ -8,13 +8,13 @@ from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
-from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+from pydrake.systems.analysis import Simulator
 
 from ej_drake.errors import ScenarioError, SimulationDiverged
 from ej_drake.plant.compiled_kernel import OWN_SCHEMES
 from ej_drake.scenario.builder import RUN_LOG, BuiltScenario
 from ej_drake.scenario.logstore import LogStore, write_error
-from ej_drake.scenario.schema import drake_simulator_config
+from ej_drake.scenario.schema import apply_simulator_config
 from ej_drake.springs.motor_side import transmitted_torque
 
 #: Fields of a RunLog that are time series (rows = samples), in file order.
@@ -306,13 +306,12 @@ def make_simulator(built: BuiltScenario, config=None, guard: Optional[Guard] = N
     diagram = built.diagram if diagram is None else diagram
     simulator = Simulator(diagram)
     config = built.scenario.simulator if config is None else config
-    own = config.integration_scheme in OWN_SCHEMES
-    if own and diagram.CreateDefaultContext().num_continuous_states():
+    if config.integration_scheme in OWN_SCHEMES and diagram.num_continuous_states():
         raise ValueError(
             f"simulator.integration_scheme '{config.integration_scheme}' steps the compiled "
             "plant only, and this diagram has continuous states"
         )
-    ApplySimulatorConfig(drake_simulator_config(config), simulator)
+    apply_simulator_config(config, simulator)
     guard = Guard(built, diagram=diagram) if guard is None else guard
     guard.install(simulator)
     return simulator, guard

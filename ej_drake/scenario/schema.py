@@ -252,6 +252,14 @@ def drake_simulator_config(config: SimulatorConfig) -> SimulatorConfig:
     return drake
 
 
+def apply_simulator_config(config: SimulatorConfig, simulator) -> None:
+    """Drake's ApplySimulatorConfig with :func:`drake_simulator_config` of ``config``:
+    the one way ej-drake configures a Simulator from a scenario's ``simulator``."""
+    from pydrake.systems.analysis import ApplySimulatorConfig
+
+    ApplySimulatorConfig(drake_simulator_config(config), simulator)
+
+
 def check_simulator(config: SimulatorConfig, where, key: str = "simulator") -> None:
     """Drake's SimulatorConfig checked before Drake sees it (Drake aborts or ignores
     bad values): a known integration_scheme (Drake's, or one of the compiled plant's
@@ -413,7 +421,7 @@ def check_scenario(scenario: Scenario, where) -> None:
     if sc.plant != "compiled" and sc.simulator.integration_scheme in OWN_SCHEMES:
         raise ScenarioError(
             f"'{sc.simulator.integration_scheme}' is a scheme of the compiled plant only "
-            f"(plant: {sc.plant} is stepped by Drake's integrators)",
+            f"(plant: {sc.plant} is stepped by Drake)",
             file=where,
             key="simulator.integration_scheme",
             allowed="plant: compiled, or one of Drake's schemes",
