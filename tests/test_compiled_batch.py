@@ -280,7 +280,9 @@ def test_the_plant_kernels_never_get_a_read_only_array():
         simulate(build_scenario(ld))
     for m in (1, 10):
         simulate_batch(build_batch([with_changes(base, periods_per_update=m)] * 2))
-    kernels = [ck.batch_steps, ck.derivatives, *(ck.scheme_steps(s) for s in ck.SCHEMES)]
+    # The kernels Python calls (what they call is compiled into them: a callee's own
+    # dispatcher has no signature when its callers come from the cache).
+    kernels = [ck.batch_steps, *(ck.scheme_steps(s) for s in ck.SCHEMES)]
     for kernel in kernels:
         assert kernel.signatures, kernel.py_func.__name__
         for sig in kernel.signatures:

@@ -219,6 +219,36 @@ def _assert_run_marked_or_done(out: Path, interrupted: bool) -> None:
         assert _ours(out) == RUN_FILES
 
 
+HANG = """
+import sys, threading
+from ej_drake.cli.main import _exit_if_threads_hang
+lock = threading.Lock()
+lock.acquire()
+if sys.argv[1] == "hang":  # a non-daemon thread blocked for good, as the executor's was
+    threading.Thread(target=lock.acquire).start()
+else:  # a thread that ends within the grace
+    threading.Thread(target=lambda: lock.acquire(timeout=0.2)).start()
+print("interrupted", flush=True)
+_exit_if_threads_hang(130, grace=1.0)
+print("teardown")
+lock.release()
+"""
+
+
+@pytest.mark.parametrize("case, code, out", [("hang", 130, "interrupted\n"), ("ends", 0, None)])
+def test_an_interrupted_command_with_a_blocked_thread_still_exits(case, code, out):
+    """After an interruption, a thread the signal left blocked (CI: concurrent.futures'
+    manager thread of reproduce --jobs 2, waiting on a lock the interrupted main thread
+    held; the command never exited) does not keep the command alive: after the grace
+    it exits with the interruption's code, without the interpreter's teardown. A
+    thread that ends in time leaves the normal teardown."""
+    proc = subprocess.run(
+        [sys.executable, "-c", HANG, case], capture_output=True, text=True, timeout=120
+    )
+    assert proc.returncode == code, proc.stderr[-2000:]
+    assert proc.stdout == (out or "interrupted\nteardown\n")
+
+
 @pytest.mark.parametrize("signum", [signal.SIGTERM, signal.SIGINT])
 def test_a_signal_after_the_command_finished_does_not_turn_it_into_a_killed_run(tmp_path, signum):
     """A signal while the interpreter tears down, after the command printed its result

@@ -404,9 +404,44 @@ def main(argv=None) -> int:
         import gc
 
         gc.collect()  # a staged folder left by the signal (outputs.staged_output) marks itself
+        if argv is None:
+            _exit_if_threads_hang(code)
     if argv is None and previous:  # the process's own command: its work is done
         _exit_on_late_signals(code, previous)
     return code
+
+
+#: Seconds an interrupted command's other threads get to end before it exits without
+#: the interpreter's teardown (:func:`_exit_if_threads_hang`).
+THREAD_GRACE_S = 5.0
+
+
+def _exit_if_threads_hang(code: int, grace: float = THREAD_GRACE_S) -> None:
+    """After an interrupted command (its output already marked, its workers ended):
+    if a non-daemon thread is still alive after ``grace`` s, flush and end the
+    process with ``code`` at once. The interpreter's exit joins every such thread, and
+    a signal can leave one blocked for good: in CI a SIGINT during ``reproduce
+    --jobs 2``'s start left concurrent.futures' executor manager thread waiting on a
+    future's lock that the interrupted main thread held, and the command never
+    exited (the test timed out after 300 s)."""
+    import threading
+    import time
+
+    deadline = time.monotonic() + grace
+
+    def others():
+        me = threading.main_thread()
+        return [t for t in threading.enumerate() if t is not me and not t.daemon]
+
+    for thread in others():
+        thread.join(max(0.0, deadline - time.monotonic()))
+    if any(t.is_alive() for t in others()):
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except Exception:
+                pass
+        os._exit(code)
 
 
 def _exit_on_late_signals(code: int, signums) -> None:
