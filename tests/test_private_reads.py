@@ -48,7 +48,8 @@ ALLOWED = {
     ("cli/main.py", "os._exit"): (
         "standard library: a signal during interpreter teardown after the command "
         "finished exits with the command's own code at once (cli.main._exit_on_late_"
-        "signals); os._exit is the only API for an exit without teardown"
+        "signals), and an interrupted command whose threads hang exits too "
+        "(_exit_if_threads_hang); os._exit is the only API for an exit without teardown"
     ),
     ("report/reproduce.py", "getattr(pool, '_processes')"): (
         "standard library: concurrent.futures.ProcessPoolExecutor has no public list of "

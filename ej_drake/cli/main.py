@@ -436,12 +436,18 @@ def _exit_if_threads_hang(code: int, grace: float = THREAD_GRACE_S) -> None:
     for thread in others():
         thread.join(max(0.0, deadline - time.monotonic()))
     if any(t.is_alive() for t in others()):
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except Exception:
-                pass
-        os._exit(code)
+        _flush_and_exit(code)
+
+
+def _flush_and_exit(code: int) -> None:
+    """End the process with ``code`` now (os._exit: no exit functions, no teardown),
+    its standard streams flushed first."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:
+            pass
+    os._exit(code)
 
 
 def _exit_on_late_signals(code: int, signums) -> None:
@@ -454,12 +460,7 @@ def _exit_on_late_signals(code: int, signums) -> None:
     import signal
 
     def late(signum, frame):
-        for stream in (sys.stdout, sys.stderr):
-            try:
-                stream.flush()
-            except Exception:
-                pass
-        os._exit(code)
+        _flush_and_exit(code)
 
     def ignore_from_now():
         for signum in signums:
