@@ -6,10 +6,22 @@ from probing feedthrough symbolically through code that is not symbolic (our
 springs and the numba dynamics core); feedthrough is declared explicitly with
 ``prerequisites_of_calc`` instead. Use::
 
-    @TemplateSystem.define("Name_", T_list=SCALARS)
+    @template_system("Name_", __name__)
 """
 
+import sys
+
 from pydrake.autodiffutils import AutoDiffXd
+from pydrake.systems.scalar_conversion import TemplateSystem
 
 #: The scalar types of every ej-drake TemplateSystem: float and AutoDiffXd.
 SCALARS = [float, AutoDiffXd]
+
+
+def template_system(name: str, module: str, T_list=SCALARS):
+    """``TemplateSystem.define(name, T_list=T_list)`` in module ``module`` (pass
+    ``__name__``). Naming the module spares pydrake's inference of it from the call
+    stack, ``inspect.stack()``, which reads the source of every frame: at import
+    time, under the import machinery's frames, that took about 40 ms a system, 0.45
+    s of every process's start."""
+    return TemplateSystem.define(name, T_list=T_list, scope=sys.modules[module])

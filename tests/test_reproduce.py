@@ -412,3 +412,11 @@ def test_overall_progress_with_stages_side_by_side(tmp_path):
     assert overall.current == "b"
     overall.finish()
     assert overall.done == 40.0 and not overall._running and overall.current is None
+
+
+def test_the_command_lines_paper_names_are_the_papers():
+    """``ej-drake reproduce --paper`` offers ej_drake.papers.NAMES (the parser does not
+    import the papers); they are the papers reproduce runs, in its order."""
+    from ej_drake.papers import NAMES
+
+    assert tuple(rp.PAPERS) == NAMES

@@ -136,10 +136,10 @@ def default_jobs() -> int:
     most one per paper."""
     import os
 
-    from ej_drake.report.reproduce import PAPERS
+    from ej_drake.papers import NAMES
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return max(1, min(cores or 1, len(PAPERS)))
+    return max(1, min(cores or 1, len(NAMES)))
 
 
 def cmd_reproduce(args) -> int:
@@ -283,12 +283,12 @@ def make_parser() -> argparse.ArgumentParser:
     )
     pr.set_defaults(func=cmd_run)
     pp = sub.add_parser("reproduce", help="run the paper experiments and write the report")
-    from ej_drake.report.reproduce import PAPERS
+    from ej_drake.papers import NAMES
 
     pp.add_argument(
         "--paper",
         default="all",
-        choices=["all", *PAPERS, "scenarios"],
+        choices=["all", *NAMES, "scenarios"],
         help="one paper, all of them (default), or every shipped scenario",
     )
     pp.add_argument("--out", default="results", help="output folder (default results/)")

@@ -92,12 +92,11 @@ from typing import List
 
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.dynamics import gravity, ne_star_derivatives
 from ej_drake.errors import ScenarioError
 from ej_drake.estimation import momentum_observer_numba as _onb
-from ej_drake.scalars import SCALARS
+from ej_drake.scalars import template_system
 from ej_drake.springs.motor_side import transmitted_torque as _tau_e
 
 __all__ = [
@@ -217,7 +216,7 @@ def _fast_args(model, torque):
     }
 
 
-@TemplateSystem.define("MomentumObserver_", T_list=SCALARS)
+@template_system("MomentumObserver_", __name__)
 def MomentumObserver_(T):
     class Impl(LeafSystem_[T]):
         """De Luca's momentum observer (module docstring); sampled when period > 0.
@@ -408,7 +407,7 @@ def MomentumObserver_(T):
     return Impl
 
 
-@TemplateSystem.define("MomentumObserverContinuous_", T_list=SCALARS)
+@template_system("MomentumObserverContinuous_", __name__)
 def MomentumObserverContinuous_(T):
     class Impl(MomentumObserver_[T]):
         """The continuous observer, z_dot = beta + r, z_f_dot = beta + r_f. A separate

@@ -34,9 +34,8 @@ import math
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.primitives import Adder, MatrixGain
-from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ej_drake.scalars import SCALARS
+from ej_drake.scalars import template_system
 
 #: Samples drawn per block of the counter-based generator.
 BLOCK = 1024
@@ -103,7 +102,7 @@ def sample_index(t: float, period: float) -> int:
     return int(math.floor(t / period + _EARLY))
 
 
-@TemplateSystem.define("NoiseSource_", T_list=SCALARS)
+@template_system("NoiseSource_", __name__)
 def NoiseSource_(T):
     class Impl(LeafSystem_[T]):
         """Unit-variance Gaussian samples, one per ``period``, held; a function of

@@ -48,11 +48,10 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.plant.motor_side_compiled import rates_and_force
 from ej_drake.robot.spec import make_spring
-from ej_drake.scalars import SCALARS
+from ej_drake.scalars import template_system
 from ej_drake.springs.motor_side import smoothed_friction, transmitted_torque
 
 #: Friction torque beta_v w + beta_c tanh(w / w_c) (the one formula, re-exported).
@@ -112,7 +111,7 @@ class MotorSideConfig:
         return np.array([s.torque(p) for s, p in zip(self.passive_springs, q_p)], dtype=q_p.dtype)
 
 
-@TemplateSystem.define("MotorSide_", T_list=SCALARS)
+@template_system("MotorSide_", __name__)
 def MotorSide_(T):
     class Impl(LeafSystem_[T]):
         """Motor side + passive joints of an elastic-joint plant (see module docstring).

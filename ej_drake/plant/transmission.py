@@ -55,9 +55,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
-from ej_drake.scalars import SCALARS
+from ej_drake.scalars import template_system
 from ej_drake.springs.motor_side import (
     smoothed_friction,
     smoothed_friction_nb,
@@ -172,7 +171,7 @@ def transmission_forces(x, u, ext, out, tau_out, ip, fp, clear):
         out[vp[k]] -= cubic_torque_nb(x[qp[k]], pk1[k], pk3[k])
 
 
-@TemplateSystem.define("TransmissionForces_", T_list=SCALARS)
+@template_system("TransmissionForces_", __name__)
 def TransmissionForces_(T):
     class Impl(LeafSystem_[T]):
         """Springs, spring damping and the Coulomb friction of the discrete plant

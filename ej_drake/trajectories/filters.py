@@ -28,7 +28,8 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.primitives import LinearSystem
-from pydrake.systems.scalar_conversion import TemplateSystem
+
+from ej_drake.scalars import template_system
 
 __all__ = [
     "second_order_step_response",
@@ -119,7 +120,7 @@ def filtered_step_desired(t, start, goal, t0, natural_frequency=1.0, damping_rat
     return np.concatenate(parts)
 
 
-@TemplateSystem.define("FilteredStepSource_", T_list=[float, AutoDiffXd])
+@template_system("FilteredStepSource_", __name__)
 def FilteredStepSource_(T):
     class Impl(LeafSystem_[T]):
         """Analytic filtered step: output ``desired`` [q_d; qd_d; qdd_d; q3_d; q4_d] (5n).

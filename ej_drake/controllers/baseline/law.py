@@ -22,12 +22,11 @@ from typing import List
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers.base import declare_contract_ports
 from ej_drake.controllers.baseline.compiled import motor_pd_step
 from ej_drake.dynamics import gravity
-from ej_drake.scalars import SCALARS
+from ej_drake.scalars import template_system
 
 
 @dataclasses.dataclass
@@ -42,7 +41,7 @@ class MotorPd:
     gravity_compensation: bool = True
 
 
-@TemplateSystem.define("MotorPdController_", T_list=SCALARS)
+@template_system("MotorPdController_", __name__)
 def MotorPdController_(T):
     class Impl(LeafSystem_[T]):
         """Motor-side PD with static gravity compensation (module docstring)."""
@@ -138,7 +137,7 @@ class ZeroTorque:
     """Scenario entry of the open loop u = 0 (free motion, energy checks)."""
 
 
-@TemplateSystem.define("ZeroTorqueController_", T_list=SCALARS)
+@template_system("ZeroTorqueController_", __name__)
 def ZeroTorqueController_(T):
     class Impl(LeafSystem_[T]):
         """u = 0 on the port contract (reads nothing)."""

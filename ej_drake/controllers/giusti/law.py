@@ -2,7 +2,6 @@
 
 import numpy as np
 from pydrake.systems.framework import LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers.base import declare_contract_ports, read_only
 from ej_drake.controllers.giusti import compiled as _gnb
@@ -14,7 +13,7 @@ from ej_drake.controllers.giusti.config import (
 )
 from ej_drake.dynamics import ejnea, forward_dynamics_derivatives, gravity, ne_star
 from ej_drake.errors import ScenarioError
-from ej_drake.scalars import SCALARS
+from ej_drake.scalars import template_system
 from ej_drake.springs.motor_side import smoothed_friction
 
 _LAW_CODE = {"id": 0, "idpb": 1, "fwd_idpb": 2, "pdfc": 3}
@@ -24,7 +23,7 @@ _FRICTION_CODE = {"measured": 0, "desired": 1, "none": 2}
 _DERIV_CODE = {"model": 0, "estimate": 1, "estimate+model": 2, "estimate+block": 3}
 
 
-@TemplateSystem.define("GiustiController_", T_list=SCALARS)
+@template_system("GiustiController_", __name__)
 def GiustiController_(T):
     class Impl(LeafSystem_[T]):
         """Giusti's controllers (module docstring); ``law`` in LAWS."""
@@ -525,7 +524,7 @@ def GiustiController_(T):
     return Impl
 
 
-@TemplateSystem.define("GiustiControllerContinuous_", T_list=SCALARS)
+@template_system("GiustiControllerContinuous_", __name__)
 def GiustiControllerContinuous_(T):
     class Impl(GiustiController_[T]):
         """Giusti's controller with continuous virtual motors (rigid joints, period 0).

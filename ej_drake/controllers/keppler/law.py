@@ -68,13 +68,12 @@ from typing import List
 
 import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers.base import declare_contract_ports, read_only
 from ej_drake.controllers.keppler.damping import ConstantDamping, ModalDamping
 from ej_drake.controllers.keppler.eta import keppler_terms
 from ej_drake.errors import ScenarioError
-from ej_drake.scalars import SCALARS
+from ej_drake.scalars import template_system
 from ej_drake.springs.motor_side import smoothed_friction
 
 __all__ = [
@@ -251,7 +250,7 @@ def _make_damping(spec: KepplerPb, model):
     raise ScenarioError(f"got '{spec.damping}'", key="damping", allowed="modal or constant")
 
 
-@TemplateSystem.define("KepplerController_", T_list=SCALARS)
+@template_system("KepplerController_", __name__)
 def KepplerController_(T):
     class Impl(LeafSystem_[T]):
         """Keppler (17)-(20) on the port contract (module docstring)."""

@@ -69,11 +69,11 @@ import numpy as np
 from pydrake.autodiffutils import AutoDiffXd
 from pydrake.multibody.tree import JacobianWrtVariable, PrismaticJoint, RevoluteJoint
 from pydrake.systems.framework import BasicVector_, LeafSystem_
-from pydrake.systems.scalar_conversion import TemplateSystem
 
 from ej_drake.controllers.base import declare_contract_ports, read_only
 from ej_drake.dynamics import gravity
 from ej_drake.errors import ScenarioError
+from ej_drake.scalars import template_system
 
 __all__ = [
     "OttCompliance",
@@ -372,7 +372,7 @@ class OttTask:
         return tau, e
 
 
-@TemplateSystem.define("OttComplianceController_", T_list=[float, AutoDiffXd])
+@template_system("OttComplianceController_", __name__)
 def OttComplianceController_(T):
     class Impl(LeafSystem_[T]):
         """Ott (10)-(14) on the port contract (module docstring).
