@@ -25,3 +25,29 @@ def template_system(name: str, module: str, T_list=SCALARS):
     time, under the import machinery's frames, that took about 40 ms a system, 0.45
     s of every process's start."""
     return TemplateSystem.define(name, T_list=T_list, scope=sys.modules[module])
+
+
+def float_classes(namespace: dict, **templates) -> None:
+    """Give a module (``namespace``: its ``globals()``) the float class of each
+    template, ``Name = templates["Name"][None]``, made when the name is first read
+    (PEP 562 ``__getattr__``; ``__dir__`` lists the names, for autodoc and tab
+    completion). Made at import time, each cost pydrake's ``inspect.stack()`` under
+    the import machinery's frames, about 35 ms; on first use, well under 1 ms. At the
+    end of the defining module (and of a package ``__init__`` that re-exports)::
+
+        float_classes(globals(), Name=Name_)
+
+    Inside the package, write ``Name_[None]`` where the class is used, so that no
+    module-level import makes it early."""
+    module = namespace["__name__"]
+
+    def __getattr__(name: str):
+        template = templates.get(name)
+        if template is None:
+            raise AttributeError(f"module {module!r} has no attribute {name!r}")
+        return template[None]
+
+    def __dir__():
+        return sorted(set(namespace) | set(templates))
+
+    namespace["__getattr__"], namespace["__dir__"] = __getattr__, __dir__

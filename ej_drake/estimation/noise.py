@@ -35,7 +35,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.primitives import Adder, MatrixGain
 
-from ej_drake.scalars import template_system
+from ej_drake.scalars import float_classes, template_system
 
 #: Samples drawn per block of the counter-based generator.
 BLOCK = 1024
@@ -130,7 +130,8 @@ def NoiseSource_(T):
     return Impl
 
 
-NoiseSource = NoiseSource_[None]
+# The float class, made on first use (ej_drake.scalars).
+float_classes(globals(), NoiseSource=NoiseSource_)
 
 
 def noise_table_source(size: int, period: float, seed: int, horizon: float):
@@ -154,7 +155,7 @@ def make_noise_source(size: int, spec: "SensorNoise", horizon: float = math.inf)
     check_noise(spec)
     if math.isfinite(horizon) and horizon / spec.period <= MAX_TABLE_SAMPLES:
         return noise_table_source(size, spec.period, spec.seed, horizon), float(horizon)
-    return NoiseSource(size, spec.period, spec.seed), math.inf
+    return NoiseSource_[None](size, spec.period, spec.seed), math.inf
 
 
 def noise_stds(n_measured: int, n_elastic: int, spec: SensorNoise) -> np.ndarray:

@@ -73,7 +73,7 @@ from ej_drake.plant.motor_side import MotorSideConfig
 from ej_drake.plant.transmission import (
     PrimitiveTransmission,
     TransmissionConfig,
-    TransmissionForces,
+    TransmissionForces_,
     add_coulomb_hinge,
     primitives_apply,
     rotor_step_matrices,
@@ -473,7 +473,7 @@ def _build(robots, time_step, payloads, add_environment, name, transmission="aut
             inner.Connect(motor_state, mux.get_input_port(1))
             sensed.append(mux.get_output_port())
             motor_ports.append(motor_state)
-        forces = inner.AddNamedSystem("transmission", TransmissionForces(configs))
+        forces = inner.AddNamedSystem("transmission", TransmissionForces_[None](configs))
         inner.Connect(plant.get_state_output_port(), forces.GetInputPort("plant_state"))
         inputs = inner.AddNamedSystem(
             "transmission_inputs", Multiplexer([nx] + [lay.n_measured for lay in layouts])

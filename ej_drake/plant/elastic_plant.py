@@ -45,7 +45,7 @@ from pydrake.systems.primitives import (
     Multiplexer,
 )
 
-from ej_drake.plant.motor_side import MotorSide, MotorSideConfig
+from ej_drake.plant.motor_side import MotorSide_, MotorSideConfig
 from ej_drake.robot import JointLayout, Payload, Robot, add_robot, load_robot
 from ej_drake.robot.model_check import check_mass_matrix
 
@@ -318,7 +318,7 @@ def make_elastic_plant(
         add_environment(plant)
     layout, cfg = finalize_robot(plant, robot, instance)
     n_e, nv = layout.n_elastic, plant.num_velocities()
-    side = inner.AddNamedSystem("motor_side", MotorSide(cfg))
+    side = inner.AddNamedSystem("motor_side", MotorSide_[None](cfg))
     # The motor state [theta; theta_dot] lives in a C++ Integrator fed by the
     # MotorSide's rates, so each derivative evaluation calls Python once.
     if n_e:

@@ -51,7 +51,7 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 
 from ej_drake.plant.motor_side_compiled import rates_and_force
 from ej_drake.robot.spec import make_spring
-from ej_drake.scalars import template_system
+from ej_drake.scalars import float_classes, template_system
 from ej_drake.springs.motor_side import smoothed_friction, transmitted_torque
 
 #: Friction torque beta_v w + beta_c tanh(w / w_c) (the one formula, re-exported).
@@ -209,4 +209,5 @@ def MotorSide_(T):
     return Impl
 
 
-MotorSide = MotorSide_[None]
+# The float class, made on first use (ej_drake.scalars).
+float_classes(globals(), MotorSide=MotorSide_)

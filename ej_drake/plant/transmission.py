@@ -56,7 +56,7 @@ import numpy as np
 from numba import njit
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 
-from ej_drake.scalars import template_system
+from ej_drake.scalars import float_classes, template_system
 from ej_drake.springs.motor_side import (
     smoothed_friction,
     smoothed_friction_nb,
@@ -289,7 +289,8 @@ def TransmissionForces_(T):
     return Impl
 
 
-TransmissionForces = TransmissionForces_[None]
+# The float class, made on first use (ej_drake.scalars).
+float_classes(globals(), TransmissionForces=TransmissionForces_)
 
 
 # --- The same element from Drake's C++ parts (linear springs, revolute joints) ---

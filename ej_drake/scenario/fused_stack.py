@@ -55,9 +55,9 @@ from numba.typed import List
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Demultiplexer
 
-from ej_drake.controllers.baseline import MotorPdController
+from ej_drake.controllers.baseline.law import MotorPdController_
 from ej_drake.controllers.giusti.law import GiustiController_
-from ej_drake.controllers.keppler.law import KepplerController
+from ej_drake.controllers.keppler.law import KepplerController_
 from ej_drake.errors import ScenarioError
 from ej_drake.estimation.kalman import initial_state as kalman_initial_state
 from ej_drake.estimation.kalman_numba import empty_tables, linear_tables
@@ -127,11 +127,11 @@ def use_fused(loaded, law, info, period: float, hook=None, prefix="", plant=None
 
 
 def _kind(law):
-    if isinstance(law, MotorPdController) and law.compiled_args is not None:
+    if isinstance(law, MotorPdController_[None]) and law.compiled_args is not None:
         return "motor_pd"
     if isinstance(law, GiustiController_[None]):
         return "giusti"
-    if isinstance(law, KepplerController) and law.compiled is not None:
+    if isinstance(law, KepplerController_[None]) and law.compiled is not None:
         return "keppler"
     return None
 

@@ -9,8 +9,9 @@
   :class:`FilteredStep`, :class:`Hold` and :func:`make_trajectory_source`.
 """
 
+from ej_drake.scalars import float_classes
+
 from .filters import (
-    FilteredStepSource,
     FilteredStepSource_,
     ReferenceFilter,
     filtered_step_desired,
@@ -69,3 +70,7 @@ __all__ = [
     "resolve_data_file",
     "DEFAULT_HOLD_AFTER",
 ]
+
+
+# The float class, made on first use (ej_drake.scalars).
+float_classes(globals(), FilteredStepSource=FilteredStepSource_)

@@ -29,12 +29,12 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.systems.framework import LeafSystem_
 from pydrake.systems.primitives import LinearSystem
 
-from ej_drake.scalars import template_system
+from ej_drake.scalars import float_classes, template_system
 
 __all__ = [
     "second_order_step_response",
     "filtered_step_desired",
-    "FilteredStepSource",
+    "FilteredStepSource",  # noqa: F822 (made on first use: __getattr__)
     "FilteredStepSource_",
     "ReferenceFilter",
     "reference_filter_matrices",
@@ -188,7 +188,8 @@ def FilteredStepSource_(T):
     return Impl
 
 
-FilteredStepSource = FilteredStepSource_[None]
+# The float class, made on first use (ej_drake.scalars).
+float_classes(globals(), FilteredStepSource=FilteredStepSource_)
 
 
 def reference_filter_matrices(num_channels: int, natural_frequency=1.0, damping_ratio=1.0):

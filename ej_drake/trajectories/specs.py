@@ -20,7 +20,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from ej_drake.errors import MissingFileError, ScenarioError
 
-from .filters import FilteredStepSource, filtered_step_desired
+from .filters import FilteredStepSource_, filtered_step_desired
 from .septic import _check_via_points, evaluate_desired, septic_via_point_trajectory
 from .sources import desired_source_from_trajectory, hold_source
 
@@ -262,7 +262,7 @@ def make_trajectory_source(spec, num_joints: int, base_dir: Optional[str] = None
         goal = _check_len(spec.goal, n, "FilteredStep.goal")
         if not math.isfinite(spec.t0):
             raise ScenarioError(f"got {spec.t0}", key="t0", allowed="finite, in s")
-        system = FilteredStepSource(
+        system = FilteredStepSource_[None](
             start, goal, spec.t0, spec.natural_frequency, spec.damping_ratio
         )
         system.set_name("filtered_step")

@@ -8,10 +8,8 @@ energy audit).
 
 from ej_drake.controllers.baseline.law import (
     MotorPd,
-    MotorPdController,
     MotorPdController_,
     ZeroTorque,
-    ZeroTorqueController,
     ZeroTorqueController_,
     build_motor_pd,
     build_zero_torque,
@@ -20,6 +18,7 @@ from ej_drake.controllers.baseline.storage import (
     MOTOR_PD_STORAGE,
     motor_pd_storage,
 )
+from ej_drake.scalars import float_classes
 
 __all__ = [
     "MOTOR_PD_STORAGE",
@@ -33,3 +32,9 @@ __all__ = [
     "build_zero_torque",
     "motor_pd_storage",
 ]
+
+
+# The float classes, made on first use (ej_drake.scalars).
+float_classes(
+    globals(), MotorPdController=MotorPdController_, ZeroTorqueController=ZeroTorqueController_
+)

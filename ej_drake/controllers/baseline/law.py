@@ -26,7 +26,7 @@ from pydrake.systems.framework import LeafSystem_
 from ej_drake.controllers.base import declare_contract_ports
 from ej_drake.controllers.baseline.compiled import motor_pd_step
 from ej_drake.dynamics import gravity
-from ej_drake.scalars import template_system
+from ej_drake.scalars import float_classes, template_system
 
 
 @dataclasses.dataclass
@@ -114,9 +114,6 @@ def MotorPdController_(T):
     return Impl
 
 
-MotorPdController = MotorPdController_[None]
-
-
 def _fast_spring_data(model):
     """(k1, k3) arrays for the compiled path, or None if a spring is not
     k1 phi + k3 phi^3 with k1 > 0, k3 >= 0."""
@@ -129,7 +126,7 @@ def _fast_spring_data(model):
 
 def build_motor_pd(spec: MotorPd, model):
     """The baseline controller system from its scenario entry."""
-    return MotorPdController(model, spec.kp, spec.kd, spec.gravity_compensation)
+    return MotorPdController_[None](model, spec.kp, spec.kd, spec.gravity_compensation)
 
 
 @dataclasses.dataclass
@@ -156,9 +153,12 @@ def ZeroTorqueController_(T):
     return Impl
 
 
-ZeroTorqueController = ZeroTorqueController_[None]
+# The float classes, made on first use (ej_drake.scalars).
+float_classes(
+    globals(), MotorPdController=MotorPdController_, ZeroTorqueController=ZeroTorqueController_
+)
 
 
 def build_zero_torque(spec: ZeroTorque, model):
     """The u = 0 controller from its scenario entry."""
-    return ZeroTorqueController(model)
+    return ZeroTorqueController_[None](model)

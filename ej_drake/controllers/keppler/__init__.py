@@ -10,7 +10,6 @@ storage function).
 """
 
 from ej_drake.controllers.keppler.law import (
-    KepplerController,
     KepplerController_,
     KepplerPb,
     build_keppler,
@@ -21,6 +20,7 @@ from ej_drake.controllers.keppler.storage import (
     KEPPLER_STORAGE,
     keppler_storage,
 )
+from ej_drake.scalars import float_classes
 
 __all__ = [
     "KEPPLER_STORAGE",
@@ -32,3 +32,7 @@ __all__ = [
     "keppler_storage",
     "keppler_torque",
 ]
+
+
+# The float class, made on first use (ej_drake.scalars).
+float_classes(globals(), KepplerController=KepplerController_)

@@ -73,12 +73,12 @@ from ej_drake.controllers.base import declare_contract_ports, read_only
 from ej_drake.controllers.keppler.damping import ConstantDamping, ModalDamping
 from ej_drake.controllers.keppler.eta import keppler_terms
 from ej_drake.errors import ScenarioError
-from ej_drake.scalars import template_system
+from ej_drake.scalars import float_classes, template_system
 from ej_drake.springs.motor_side import smoothed_friction
 
 __all__ = [
     "KepplerPb",
-    "KepplerController",
+    "KepplerController",  # noqa: F822 (made on first use: __getattr__)
     "KepplerController_",
     "build_keppler",
     "check_kp",
@@ -406,9 +406,10 @@ def KepplerController_(T):
     return Impl
 
 
-KepplerController = KepplerController_[None]
+# The float class, made on first use (ej_drake.scalars).
+float_classes(globals(), KepplerController=KepplerController_)
 
 
 def build_keppler(spec: KepplerPb, model):
     """The Keppler controller system from its scenario entry."""
-    return KepplerController(model, spec)
+    return KepplerController_[None](model, spec)

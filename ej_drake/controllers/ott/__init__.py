@@ -8,7 +8,6 @@ Sec. III, checked on samples), ``storage`` (Ott's storage V and the potential Q)
 
 from ej_drake.controllers.ott.law import (
     OttCompliance,
-    OttComplianceController,
     OttComplianceController_,
     OttTask,
     build_ott,
@@ -19,6 +18,7 @@ from ej_drake.controllers.ott.storage import (
     ott_potential,
     ott_storage,
 )
+from ej_drake.scalars import float_classes
 
 __all__ = [
     "OTT_STORAGE",
@@ -31,3 +31,7 @@ __all__ = [
     "ott_potential",
     "ott_storage",
 ]
+
+
+# The float class, made on first use (ej_drake.scalars).
+float_classes(globals(), OttComplianceController=OttComplianceController_)

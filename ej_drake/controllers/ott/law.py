@@ -73,12 +73,12 @@ from pydrake.systems.framework import BasicVector_, LeafSystem_
 from ej_drake.controllers.base import declare_contract_ports, read_only
 from ej_drake.dynamics import gravity
 from ej_drake.errors import ScenarioError
-from ej_drake.scalars import template_system
+from ej_drake.scalars import float_classes, template_system
 
 __all__ = [
     "OttCompliance",
     "OttTask",
-    "OttComplianceController",
+    "OttComplianceController",  # noqa: F822 (made on first use: __getattr__)
     "OttComplianceController_",
     "build_ott",
 ]
@@ -515,9 +515,10 @@ def OttComplianceController_(T):
     return Impl
 
 
-OttComplianceController = OttComplianceController_[None]
+# The float class, made on first use (ej_drake.scalars).
+float_classes(globals(), OttComplianceController=OttComplianceController_)
 
 
 def build_ott(spec: OttCompliance, model):
     """Ott's controller system from its scenario entry (checks Assumptions 1-2)."""
-    return OttComplianceController(model, spec)
+    return OttComplianceController_[None](model, spec)
