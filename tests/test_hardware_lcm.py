@@ -322,7 +322,11 @@ def _wait_for(url, channel, procs=(), timeout=LIMIT):
 
 def test_robot_killed_controller_enters_safe_law_and_exits_nonzero(tmp_path):
     url = bus_url(7)
-    robot = start(["robot", "single_joint_step", "--lcm", url], tmp_path / "robot.txt")
+    # The robot's watchdog at 2 s: a stall of the loaded machine must not trip it
+    # before the kill (the full suite once saw kReflex at t = 0.057 s); the
+    # controller's stays the shipped 20 periods, the one this test is about.
+    scenario = variant(tmp_path, "single_joint_step", "driver: {watchdog_periods: 2000}")
+    robot = start(["robot", str(scenario), "--lcm", url], tmp_path / "robot.txt")
     ctl = start(
         ["control", "single_joint_step", "--lcm", url, "--duration", "600", "--no-replay"]
         + ["--out", str(tmp_path / "c")],
