@@ -254,7 +254,9 @@ def keppler_observer_fused(
     n = eta.shape[0]
     S = s_in[nz:]
     P, zero, rf = o[11], o[12], o[13]
-    observer_terms(o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], y, zero, False, P)
+    # bool(): the run-time flag of the generic path's call, so that both share one
+    # compiled observer_terms (a literal False compiled a second one, 1.3 s)
+    observer_terms(o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], y, zero, bool(False), P)
     dt = t - S[4 * n]
     p0, b0 = S[2 * n : 3 * n], S[3 * n : 4 * n]
     sampled_residual(S[:n], p0, b0, P, o[8], dt, r_out)
