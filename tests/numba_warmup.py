@@ -50,8 +50,6 @@ def warm(family: str) -> None:
         for scheme in ("semi_explicit_euler", "velocity_verlet", "leapfrog"):
             other = with_changes(copies[0], simulator__integration_scheme=scheme)
             simulate(build_scenario(other, duration=0.01), 0.01)
-        blocks = [with_changes(ld, periods_per_update=10) for ld in copies]
-        simulate_batch(build_batch(blocks, duration=0.01), 0.01)
     if family == "keppler":  # the shorter family also takes the core's API and limits
         from ej_drake.controllers.model import ControllerModel
         from ej_drake.dynamics import api
@@ -66,6 +64,11 @@ def warm(family: str) -> None:
         safety._clamp_nb(u, u, 1.0, True, u + 1.0, u.copy())
         x = np.zeros(4 * 3)
         safety._inside_nb(x, 3, 3, x[:6] - 1.0, x[:6] + 1.0, u + 1.0)
+        # Last, so that the plant and stack kernels they call are in the cache by
+        # now (the "rest" family compiles them in its first half): the blocks of
+        # several periods of a batch (closed_loop_block, batch_samples), ~9 s.
+        copies = [with_changes("hand_arm_move", plant="compiled", periods_per_update=10)] * 2
+        simulate_batch(build_batch(copies, duration=0.01), 0.01)
 
 
 if __name__ == "__main__":
