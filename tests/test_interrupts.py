@@ -316,7 +316,21 @@ def _rows(out: Path) -> list:
     return [json.loads(x) for x in path.read_text().splitlines()] if path.is_file() else []
 
 
+@pytest.mark.slow  # five sweeps; the fast suite interrupts one (the test below)
 def test_sweep_interrupted_at_random_moments_resumes_to_the_uninterrupted_table(tmp_path):
+    _sweep_interrupted_resumes(tmp_path, None)
+
+
+def test_sweep_interrupted_by_ctrl_c_while_its_points_run_resumes_to_the_table(tmp_path):
+    """One Ctrl-C (SIGINT to the process group: the cluster's processes too) while
+    the points run; the random moments of every phase are ``-m slow``."""
+    _sweep_interrupted_resumes(tmp_path, ("points", signal.SIGINT, True))
+
+
+def _sweep_interrupted_resumes(tmp_path, fixed) -> None:
+    """A reference sweep; then one command per phase, each signalled at a random
+    moment of it (``fixed`` = (phase, signal, to the group?): that phase only); then
+    the command again resumes to the reference's table."""
     rng = random.Random(2702)
     sweep = tmp_path / "tiny.yaml"
     sweep.write_text(TINY)
@@ -331,6 +345,8 @@ def test_sweep_interrupted_at_random_moments_resumes_to_the_uninterrupted_table(
         ("points", lambda n0: len(_rows(out)) > n0, 0.1),
         ("writing", lambda n0: any(out.glob(".ej-drake-partial-*/*")), 0.05),
     ]
+    if fixed is not None:
+        phases = [item for item in phases if item[0] == fixed[0]]
     interrupted = 0
     for phase, ready, delay in phases:
         # SIGINT is ignored while the cluster starts (docs/reliability.md)
@@ -339,12 +355,15 @@ def test_sweep_interrupted_at_random_moments_resumes_to_the_uninterrupted_table(
             if phase == "cluster start"
             else rng.choice([signal.SIGINT, signal.SIGTERM])
         )
+        # Ctrl-C reaches the whole process group (the cluster's processes too)
+        group = signum == signal.SIGINT and rng.random() < 0.5
+        if fixed is not None:
+            signum, group = fixed[1], fixed[2]
         n0 = len(_rows(out))
         cmd = Command(argv(out), tmp_path)
         cmd.wait_for(lambda ready=ready, n0=n0: ready(n0), phase)
         _delay(rng, delay)
-        # Ctrl-C reaches the whole process group (the cluster's processes too)
-        cmd.signal(signum, group=signum == signal.SIGINT and rng.random() < 0.5)
+        cmd.signal(signum, group=group)
         was = _check_after_signal(cmd, signum, out)
         interrupted += was
         ids = [r["point_id"] for r in _rows(out)]
@@ -353,7 +372,7 @@ def test_sweep_interrupted_at_random_moments_resumes_to_the_uninterrupted_table(
             marker = (out / FAILED).read_text()
             assert "interrupted (SIG" in marker and "Run the same command again" in marker
             assert f"keeps the {len(ids)} of 4 points" in marker, marker
-    assert interrupted >= 2, "the signals came too late to test anything"
+    assert interrupted >= min(2, len(phases)), "the signals came too late to test anything"
     before = {r["point_id"]: r for r in _rows(out)}
     cmd = Command(argv(out), tmp_path)
     assert cmd.finish() == 0, cmd.text()[-2000:]
@@ -446,8 +465,23 @@ def _claims(out: Path) -> list:
     ]
 
 
+@pytest.mark.slow  # five commands; the fast suite interrupts one (the test below)
 def test_reproduce_with_worker_processes_interrupted_is_marked_and_reruns(tmp_path):
-    """--jobs 2: the papers run in spawned worker processes; a signal ends them all."""
+    """--jobs 2: the papers run in spawned worker processes; a signal at a random
+    moment of each phase ends them all."""
+    _reproduce_jobs_interrupted(tmp_path, None)
+
+
+def test_reproduce_with_worker_processes_ctrl_c_during_experiments_is_marked(tmp_path):
+    """--jobs 2, one Ctrl-C (SIGINT to the process group: the workers too) while the
+    papers run; the random moments of every phase are ``-m slow``."""
+    _reproduce_jobs_interrupted(tmp_path, ("experiments", signal.SIGINT))
+
+
+def _reproduce_jobs_interrupted(tmp_path, fixed) -> None:
+    """Earlier results; then one command per phase, each signalled at a random
+    moment of it (``fixed`` = (phase, signal): that phase only); then the command
+    again gives the earlier claims."""
     rng = random.Random(2703)
     (tmp_path / "slowpaper.py").write_text(SLOW_PAPER)
     runner = tmp_path / "runner.py"
@@ -463,9 +497,11 @@ def test_reproduce_with_worker_processes_interrupted_is_marked_and_reruns(tmp_pa
         ("experiments", _partial(out, "b/steps.txt")),
         ("report", _partial(out, "b/artifacts.json")),
     ]
+    if fixed is not None:
+        phases = [item for item in phases if item[0] == fixed[0]]
     interrupted = 0
     for phase, ready in phases:
-        signum = rng.choice([signal.SIGINT, signal.SIGTERM])
+        signum = rng.choice([signal.SIGINT, signal.SIGTERM]) if fixed is None else fixed[1]
         cmd = Command(argv, tmp_path, env, runner)
         if ready is None:
             _delay(rng, 1.0)
@@ -483,7 +519,7 @@ def test_reproduce_with_worker_processes_interrupted_is_marked_and_reruns(tmp_pa
             assert FAILED in _ours(out)
         else:
             assert _claims(out) == earlier
-    assert interrupted >= 2, "the signals came too late to test anything"
+    assert interrupted >= min(2, len(phases)), "the signals came too late to test anything"
     assert Command(argv, tmp_path, env, runner).finish() == 0
     assert _claims(out) == earlier and not (out / FAILED).exists() and not _invalid(out)
     assert "a.ok" in (out / "report.md").read_text()
