@@ -266,7 +266,21 @@ def test_a_signal_after_the_command_finished_does_not_turn_it_into_a_killed_run(
     assert not (out / FAILED).exists() and not _invalid(out)
 
 
+@pytest.mark.slow  # six commands; the fast suite interrupts one (the test below)
 def test_run_interrupted_at_random_moments_is_marked_and_a_rerun_is_clean(tmp_path):
+    _run_interrupted(tmp_path, None)
+
+
+def test_run_interrupted_by_ctrl_c_while_writing_its_log_is_marked_and_reruns(tmp_path):
+    """One SIGINT while run.npz is being written into the staged folder; the random
+    moments of every phase (startup, simulation, writing, plots) are ``-m slow``."""
+    _run_interrupted(tmp_path, ("writing", signal.SIGINT))
+
+
+def _run_interrupted(tmp_path, fixed) -> None:
+    """Earlier results; then one command per phase, each signalled at a random
+    moment of it (``fixed`` = (phase, signal): that phase only); then the command
+    again gives a clean result."""
     rng = random.Random(2701)
     out = tmp_path / "out"
     argv = ["run", "single_joint_step", "--out", str(out)]
@@ -278,8 +292,10 @@ def test_run_interrupted_at_random_moments_is_marked_and_a_rerun_is_clean(tmp_pa
         ("writing", _partial(out, "run.npz")),
         ("plots", _partial(out, "torques.png")),
     ]
+    if fixed is not None:
+        phases = [item for item in phases if item[0] == fixed[0]]
     for phase, ready in phases:
-        signum = rng.choice([signal.SIGINT, signal.SIGTERM])
+        signum = rng.choice([signal.SIGINT, signal.SIGTERM]) if fixed is None else fixed[1]
         cmd = Command(argv, tmp_path)
         if ready is None:
             _delay(rng, 1.0)
@@ -294,7 +310,7 @@ def test_run_interrupted_at_random_moments_is_marked_and_a_rerun_is_clean(tmp_pa
             continue
         _assert_run_marked_or_done(out, was)
         interrupted += was
-    assert interrupted >= 2, "the signals came too late to test anything"
+    assert interrupted >= min(2, len(phases)), "the signals came too late to test anything"
     assert Command(argv, tmp_path).finish() == 0
     _assert_run_marked_or_done(out, False)
     assert not _invalid(out)
