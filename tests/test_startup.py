@@ -58,3 +58,37 @@ def test_a_missing_name_is_an_attribute_error_and_dir_lists_the_float_classes():
     assert "MotorSide" in dir(ej_drake.plant), (
         "dir() lists the float class (autodoc, tab completion)"
     )
+
+
+DUMP = r"""
+import pickle, sys
+from pydrake.autodiffutils import AutoDiffXd
+import ej_drake.plant.motor_side as m
+sys.stdout.write(pickle.dumps([m.MotorSide, m.MotorSide_[AutoDiffXd]]).hex())
+"""
+LOAD = r"""
+import pickle, sys
+from pydrake.autodiffutils import AutoDiffXd
+classes = pickle.loads(bytes.fromhex(sys.stdin.read()))
+import ej_drake.plant.motor_side as m
+print(classes[0] is m.MotorSide_[None], classes[1] is m.MotorSide_[AutoDiffXd])
+"""
+
+
+def test_a_float_class_pickled_in_one_process_loads_in_another():
+    """pydrake pickles an instantiation by its mangled name (``MotorSide_𝓣float𝓤``),
+    which a fresh process has not made yet: reading it makes the template's
+    instantiations (spawned workers, dask)."""
+    dumped = subprocess.run(
+        [sys.executable, "-c", DUMP], capture_output=True, text=True, timeout=300
+    )
+    assert dumped.returncode == 0, dumped.stderr[-2000:]
+    loaded = subprocess.run(
+        [sys.executable, "-c", LOAD],
+        input=dumped.stdout,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert loaded.returncode == 0, loaded.stderr[-2000:]
+    assert loaded.stdout.split() == ["True", "True"], loaded.stdout

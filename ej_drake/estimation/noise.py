@@ -131,7 +131,7 @@ def NoiseSource_(T):
 
 
 # The float class, made on first use (ej_drake.scalars).
-float_classes(globals(), NoiseSource=NoiseSource_)
+__getattr__, __dir__ = float_classes(globals(), NoiseSource=NoiseSource_)
 
 
 def noise_table_source(size: int, period: float, seed: int, horizon: float):

@@ -8,4 +8,4 @@ __all__ = ["ElasticPlant", "MotorSide", "MotorSide_", "make_elastic_plant", "smo
 
 
 # The float class, made on first use (ej_drake.scalars).
-float_classes(globals(), MotorSide=MotorSide_)
+__getattr__, __dir__ = float_classes(globals(), MotorSide=MotorSide_)

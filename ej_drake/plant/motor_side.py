@@ -210,4 +210,4 @@ def MotorSide_(T):
 
 
 # The float class, made on first use (ej_drake.scalars).
-float_classes(globals(), MotorSide=MotorSide_)
+__getattr__, __dir__ = float_classes(globals(), MotorSide=MotorSide_)

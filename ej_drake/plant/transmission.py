@@ -290,7 +290,7 @@ def TransmissionForces_(T):
 
 
 # The float class, made on first use (ej_drake.scalars).
-float_classes(globals(), TransmissionForces=TransmissionForces_)
+__getattr__, __dir__ = float_classes(globals(), TransmissionForces=TransmissionForces_)
 
 
 # --- The same element from Drake's C++ parts (linear springs, revolute joints) ---

@@ -256,7 +256,8 @@ def keppler_observer_fused(
     P, zero, rf = o[11], o[12], o[13]
     # bool(): the run-time flag of the generic path's call, so that both share one
     # compiled observer_terms (a literal False compiled a second one, 1.3 s)
-    observer_terms(o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], y, zero, bool(False), P)
+    flag = bool(False)  # noqa: UP018
+    observer_terms(o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], y, zero, flag, P)
     dt = t - S[4 * n]
     p0, b0 = S[2 * n : 3 * n], S[3 * n : 4 * n]
     sampled_residual(S[:n], p0, b0, P, o[8], dt, r_out)

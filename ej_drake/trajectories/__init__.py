@@ -73,4 +73,4 @@ __all__ = [
 
 
 # The float class, made on first use (ej_drake.scalars).
-float_classes(globals(), FilteredStepSource=FilteredStepSource_)
+__getattr__, __dir__ = float_classes(globals(), FilteredStepSource=FilteredStepSource_)

@@ -189,7 +189,7 @@ def FilteredStepSource_(T):
 
 
 # The float class, made on first use (ej_drake.scalars).
-float_classes(globals(), FilteredStepSource=FilteredStepSource_)
+__getattr__, __dir__ = float_classes(globals(), FilteredStepSource=FilteredStepSource_)
 
 
 def reference_filter_matrices(num_channels: int, natural_frequency=1.0, damping_ratio=1.0):

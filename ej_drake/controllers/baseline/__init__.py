@@ -35,6 +35,6 @@ __all__ = [
 
 
 # The float classes, made on first use (ej_drake.scalars).
-float_classes(
+__getattr__, __dir__ = float_classes(
     globals(), MotorPdController=MotorPdController_, ZeroTorqueController=ZeroTorqueController_
 )

@@ -153,12 +153,12 @@ def ZeroTorqueController_(T):
     return Impl
 
 
-# The float classes, made on first use (ej_drake.scalars).
-float_classes(
-    globals(), MotorPdController=MotorPdController_, ZeroTorqueController=ZeroTorqueController_
-)
-
-
 def build_zero_torque(spec: ZeroTorque, model):
     """The u = 0 controller from its scenario entry."""
     return ZeroTorqueController_[None](model)
+
+
+# The float classes, made on first use (ej_drake.scalars).
+__getattr__, __dir__ = float_classes(
+    globals(), MotorPdController=MotorPdController_, ZeroTorqueController=ZeroTorqueController_
+)

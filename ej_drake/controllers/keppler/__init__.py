@@ -35,4 +35,4 @@ __all__ = [
 
 
 # The float class, made on first use (ej_drake.scalars).
-float_classes(globals(), KepplerController=KepplerController_)
+__getattr__, __dir__ = float_classes(globals(), KepplerController=KepplerController_)

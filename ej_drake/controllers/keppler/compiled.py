@@ -292,7 +292,7 @@ def keppler_kernel(
             Kd[i, i] = cubic_stiffness_nb(p, k1[i], k3[i])
         # bool(): a run-time flag, so that numba compiles one modal_damping_chol (and
         # jacobi_eigh) for the three calls, not one per literal (4.6 s of a cold start)
-        if modal_damping_chol(L, Kd, xi_d, V, bool(True), D) <= 0.0:
+        if modal_damping_chol(L, Kd, xi_d, V, bool(True), D) <= 0.0:  # noqa: UP018
             return 3, it
     else:
         for i in range(n):
@@ -322,7 +322,8 @@ def keppler_kernel(
             Lm_eta[i, i] = np.sqrt(B[i]) * abs(A[i])
             Ke[i, i] += kappa_new[i]
         Ve = np.empty((n, n))
-        if modal_damping_chol(Lm_eta, Ke, xi_kd, Ve, bool(False), KD) <= 0.0:  # bool(): above
+        # bool(): as above (noqa: the literal would compile a version of its own)
+        if modal_damping_chol(Lm_eta, Ke, xi_kd, Ve, bool(False), KD) <= 0.0:  # noqa: UP018
             return 3, it
     else:
         for i in range(n):

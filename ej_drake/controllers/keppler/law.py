@@ -407,7 +407,7 @@ def KepplerController_(T):
 
 
 # The float class, made on first use (ej_drake.scalars).
-float_classes(globals(), KepplerController=KepplerController_)
+__getattr__, __dir__ = float_classes(globals(), KepplerController=KepplerController_)
 
 
 def build_keppler(spec: KepplerPb, model):

@@ -34,4 +34,4 @@ __all__ = [
 
 
 # The float class, made on first use (ej_drake.scalars).
-float_classes(globals(), OttComplianceController=OttComplianceController_)
+__getattr__, __dir__ = float_classes(globals(), OttComplianceController=OttComplianceController_)

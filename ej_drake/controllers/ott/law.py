@@ -516,7 +516,7 @@ def OttComplianceController_(T):
 
 
 # The float class, made on first use (ej_drake.scalars).
-float_classes(globals(), OttComplianceController=OttComplianceController_)
+__getattr__, __dir__ = float_classes(globals(), OttComplianceController=OttComplianceController_)
 
 
 def build_ott(spec: OttCompliance, model):
