@@ -9,10 +9,12 @@ cold-cache compiles were about 390 of the suite's 1000 CPU seconds (a warm cache
 loading it from the cache everywhere else, does the same work once.
 
 Run as ``python numba_warmup.py FAMILY`` (``keppler`` or ``rest``): short runs of
-the scenarios that reach every compiled kernel of that family (fused stacks, both
-plant modes and every compiled-plant scheme, batches, the dynamics core, the robot path's
-limit checks). It checks nothing; a failure here is printed and the tests that need
-the kernel report it.
+the scenarios that reach every compiled kernel. The families are halves of about
+equal compile time, not kinds of kernel: ``keppler`` takes the Keppler stacks, the
+dynamics core's API, the robot path's limit checks and, last, the blocks of several
+periods of a batch; ``rest`` the motor PD and Giusti stacks, both plant modes,
+every compiled-plant scheme and the batches. It checks nothing; a failure here is
+printed and the tests that need the kernel report it.
 """
 
 import sys
@@ -67,8 +69,8 @@ def warm(family: str) -> None:
         # Last, so that the plant and stack kernels they call are in the cache by
         # now (the "rest" family compiles them in its first half): the blocks of
         # several periods of a batch (closed_loop_block, batch_samples), ~9 s.
-        copies = [with_changes("hand_arm_move", plant="compiled", periods_per_update=10)] * 2
-        simulate_batch(build_batch(copies, duration=0.01), 0.01)
+        blocks = [with_changes("hand_arm_move", plant="compiled", periods_per_update=10)] * 2
+        simulate_batch(build_batch(blocks, duration=0.01), 0.01)
 
 
 if __name__ == "__main__":

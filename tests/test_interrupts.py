@@ -271,9 +271,11 @@ def test_run_interrupted_at_random_moments_is_marked_and_a_rerun_is_clean(tmp_pa
     _run_interrupted(tmp_path, None)
 
 
-def test_run_interrupted_by_ctrl_c_while_writing_its_log_is_marked_and_reruns(tmp_path):
-    """One SIGINT while run.npz is being written into the staged folder; the random
-    moments of every phase (startup, simulation, writing, plots) are ``-m slow``."""
+def test_run_interrupted_while_run_npz_is_written_is_marked_and_a_rerun_is_clean(tmp_path):
+    """One SIGINT to the command once run.npz appears in the staged folder: it exits
+    130 and the folder is marked (or, had the signal come as the results were moved
+    in, complete: docs/reliability.md); the random moments of every phase (startup,
+    simulation, writing, plots) are ``-m slow``."""
     _run_interrupted(tmp_path, ("writing", signal.SIGINT))
 
 
@@ -339,7 +341,9 @@ def test_sweep_interrupted_at_random_moments_resumes_to_the_uninterrupted_table(
 
 def test_sweep_interrupted_by_ctrl_c_while_its_points_run_resumes_to_the_table(tmp_path):
     """One Ctrl-C (SIGINT to the process group: the cluster's processes too) while
-    the points run; the random moments of every phase are ``-m slow``."""
+    the points run: exit 130, the marker names the points kept, and the command again
+    resumes to the uninterrupted table; the random moments of every phase are ``-m
+    slow``."""
     _sweep_interrupted_resumes(tmp_path, ("points", signal.SIGINT, True))
 
 
@@ -490,7 +494,9 @@ def test_reproduce_with_worker_processes_interrupted_is_marked_and_reruns(tmp_pa
 
 def test_reproduce_with_worker_processes_ctrl_c_during_experiments_is_marked(tmp_path):
     """--jobs 2, one Ctrl-C (SIGINT to the process group: the workers too) while the
-    papers run; the random moments of every phase are ``-m slow``."""
+    papers run: exit 130, no process left, the folder marked (or, had the signal come
+    as the results were moved in, complete), and the rerun gives the earlier claims;
+    the random moments of every phase are ``-m slow``."""
     _reproduce_jobs_interrupted(tmp_path, ("experiments", signal.SIGINT))
 
 
