@@ -122,24 +122,36 @@ def test_exaggerate_must_be_at_least_one(tmp_path):
 STILL_MS = 1000
 
 
+#: The empty scene's still, by camera (a test that draws twice with one camera
+#: takes it once).
+_BLANKS: dict = {}
+
+
+def _blank(chromium, tmp_path, name, camera):
+    key = None if camera is None else tuple(map(tuple, np.asarray(camera, float)))
+    if key not in _BLANKS:
+        from ej_drake.viz.replay import make_meshcat, save_replay
+
+        empty = make_meshcat()
+        if camera is not None:
+            empty.SetCameraPose(np.asarray(camera[0], float), np.asarray(camera[1], float))
+        save_replay(empty, tmp_path / f"{name}_empty.html")
+        del empty
+        _BLANKS[key] = _rgb(
+            screenshot(
+                tmp_path / f"{name}_empty.html",
+                tmp_path / f"{name}_empty.png",
+                STILL_MS,
+                chromium=chromium,
+            )
+        )
+    return _BLANKS[key]
+
+
 def _drawn_mask(chromium, tmp_path, name, camera, draw):
     """(pixels that differ from the empty scene, the picture) of a still drawn by
     ``draw(html_path)`` with ``camera``."""
-    from ej_drake.viz.replay import make_meshcat, save_replay
-
-    empty = make_meshcat()
-    if camera is not None:
-        empty.SetCameraPose(np.asarray(camera[0], float), np.asarray(camera[1], float))
-    save_replay(empty, tmp_path / f"{name}_empty.html")
-    del empty
-    blank = _rgb(
-        screenshot(
-            tmp_path / f"{name}_empty.html",
-            tmp_path / f"{name}_empty.png",
-            STILL_MS,
-            chromium=chromium,
-        )
-    )
+    blank = _blank(chromium, tmp_path, name, camera)
     html = draw(tmp_path / f"{name}.html")
     img = _rgb(screenshot(html, tmp_path / f"{name}.png", STILL_MS, chromium=chromium))
     return np.abs(img - blank).max(axis=2) > 12.0, img
