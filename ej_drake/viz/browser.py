@@ -6,8 +6,10 @@ that many milliseconds before the screenshot is taken, so two budgets give two
 moments of the animation. Used by the browser test and for README pictures.
 
 Headless Chromium sometimes never ends a ``--virtual-time-budget`` run (a known,
-intermittent Chromium behaviour, about one run in tens here), or writes the
-screenshot and then hangs on shutdown. :func:`screenshot` therefore kills the whole
+intermittent Chromium behaviour), or writes the screenshot and then hangs on
+shutdown. Chromium 156 hung in 4 of 16 stills of the hand arm's replay with the
+flags alone, and in 0 of 56 with ``--run-all-compositor-stages-before-draw``, which
+is therefore always passed. :func:`screenshot` therefore kills the whole
 process group after ``timeout`` seconds, or a few seconds after the screenshot is
 complete on disk, keeps a complete PNG written before the hang, and otherwise tries
 again (``attempts`` in all).
@@ -118,6 +120,10 @@ def screenshot(
             "--disable-sync",
             "--no-first-run",
             "--hide-scrollbars",
+            # Draw each frame through every compositor stage: without it, 4 of 16
+            # stills of the hand arm hung (no screenshot, killed after the timeout);
+            # with it, 0 of 56 (module docstring).
+            "--run-all-compositor-stages-before-draw",
             f"--user-data-dir={profile}",
             f"--screenshot={png}",
             f"--window-size={int(window[0])},{int(window[1])}",
