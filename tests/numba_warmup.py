@@ -10,10 +10,10 @@ loading it from the cache everywhere else, does the same work once.
 
 Run as ``python numba_warmup.py FAMILY`` (``keppler`` or ``rest``): short runs of
 the scenarios that reach every compiled kernel. The families are halves of about
-equal compile time, not kinds of kernel: ``keppler`` takes the Keppler stacks, the
-dynamics core's API, the robot path's limit checks and, last, the blocks of several
-periods of a batch; ``rest`` the motor PD and Giusti stacks, both plant modes,
-every compiled-plant scheme and the batches. It checks nothing; a failure here is
+equal compile time, not kinds of kernel: ``keppler`` takes the Keppler stacks and,
+last, the blocks of several periods of a batch; ``rest`` the motor PD and Giusti
+stacks, both plant modes, every compiled-plant scheme, the batches, the dynamics
+core's API and the robot path's limit checks. It checks nothing; a failure here is
 printed and the tests that need the kernel report it.
 """
 
@@ -52,7 +52,7 @@ def warm(family: str) -> None:
         for scheme in ("semi_explicit_euler", "velocity_verlet", "leapfrog"):
             other = with_changes(copies[0], simulator__integration_scheme=scheme)
             simulate(build_scenario(other, duration=0.01), 0.01)
-    if family == "keppler":  # the shorter family also takes the core's API and limits
+        # the dynamics core's API and the robot path's limit checks
         from ej_drake.controllers.model import ControllerModel
         from ej_drake.dynamics import api
         from ej_drake.hardware import safety
@@ -66,6 +66,7 @@ def warm(family: str) -> None:
         safety._clamp_nb(u, u, 1.0, True, u + 1.0, u.copy())
         x = np.zeros(4 * 3)
         safety._inside_nb(x, 3, 3, x[:6] - 1.0, x[:6] + 1.0, u + 1.0)
+    if family == "keppler":
         # Last, so that the plant and stack kernels they call are in the cache by
         # now (the "rest" family compiles them in its first half): the blocks of
         # several periods of a batch (closed_loop_block, batch_samples), ~9 s.
