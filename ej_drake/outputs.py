@@ -32,6 +32,7 @@ import json
 import os
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 import traceback
@@ -57,7 +58,50 @@ class Interrupted(KeyboardInterrupt):
 
 
 def _interrupt(signum, frame):
+    if _numba_compiling():
+        _raise_after_numba_compiles(signum)
+        return
     raise Interrupted(signum)
+
+
+def _numba_compiling() -> bool:
+    """Whether this thread holds numba's compiler lock (it compiles a kernel or loads
+    one from its cache), numba being imported."""
+    lock = sys.modules.get("numba.core.compiler_lock")
+    return lock is not None and lock.global_compiler_lock.is_locked()
+
+
+#: The signal held back until numba releases its compiler lock (None: none).
+_PENDING: list = []
+
+
+def _raise_after_numba_compiles(signum) -> None:
+    """Hold an interruption back until numba has compiled or loaded the kernel it
+    works on, then raise it. While numba holds its compiler lock, Python code runs in
+    LLVM's callbacks into ctypes (llvmlite's object cache): an exception raised there
+    is printed as "Exception ignored" and dropped, so the command went on as if no
+    signal had come (seen once in 120 signals to ``ej-drake run``, rc 0), and CI once
+    saw the interpreter abort (rc -6) on its way out after a signal in that window.
+    A cache load takes milliseconds; a first compile (a new install) up to a few
+    seconds per kernel."""
+    if _PENDING:
+        return  # the first one is raised
+    import numba.core.event as ev
+    from numba.core.compiler_lock import global_compiler_lock
+
+    class AfterCompile(ev.Listener):
+        def on_start(self, event):
+            pass
+
+        def on_end(self, event):
+            if global_compiler_lock.is_locked():
+                return  # a nested acquisition ends; the kernel is not done
+            ev.unregister("numba:compiler_lock", self)
+            pending = _PENDING.pop()
+            raise Interrupted(pending)
+
+    _PENDING.append(int(signum))
+    ev.register("numba:compiler_lock", AfterCompile())
 
 
 #: The signals a command stops on (each raises :class:`Interrupted`).

@@ -685,3 +685,82 @@ def test_a_signal_while_pydrake_initializes_is_an_interruption(monkeypatch, caps
     monkeypatch.setattr(cli, "_main", missing)
     with pytest.raises(ImportError, match="nothing"):
         cli.main([])
+
+
+IN_CALLBACK = """
+import ctypes, ctypes.util, signal, sys
+from numba import njit
+from numba.core.compiler_lock import global_compiler_lock
+from ej_drake.outputs import Interrupted, interrupt_on_signals
+
+interrupt_on_signals()
+libc = ctypes.CDLL(ctypes.util.find_library("c"))
+CMP = ctypes.CFUNCTYPE(ctypes.c_int, ctypes.c_void_p, ctypes.c_void_p)
+
+def compare(a, b):  # a ctypes callback, as llvmlite's object cache calls Python
+    signal.raise_signal(signal.SIGTERM)
+    return 0
+
+cmp = CMP(compare)
+values = (ctypes.c_int * 2)(2, 1)
+done = []
+try:
+    with global_compiler_lock:  # numba compiles or loads a kernel
+        libc.qsort(values, 2, ctypes.sizeof(ctypes.c_int), cmp)
+        done.append("callback returned")
+        done.append(njit(lambda x: x + 1)(1))  # a nested compile: still held back
+    print("not interrupted", done)
+except Interrupted as err:
+    print("interrupted", err.signum, done)
+"""
+
+
+def test_a_signal_while_numba_compiles_is_held_back_not_lost():
+    """A signal while numba holds its compiler lock (a kernel compiled or loaded
+    from its cache) lands in Python code that LLVM calls through ctypes, where an
+    exception is printed as "Exception ignored" and dropped: ``ej-drake run`` once
+    went on to rc 0 after a SIGTERM there (1 of 120 random signals), and CI once
+    saw the interpreter abort (rc -6). The interruption waits until the lock is
+    released (nested compiles included), then is raised."""
+    proc = subprocess.run(
+        [sys.executable, "-c", IN_CALLBACK], capture_output=True, text=True, timeout=300
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "Exception ignored" not in proc.stderr, proc.stderr[-2000:]
+    assert proc.stdout.strip() == "interrupted 15 ['callback returned', 2]", proc.stdout
+
+
+ENDS = """
+import atexit, sys
+from ej_drake.cli import main as cli
+from ej_drake.outputs import Interrupted
+
+class Teardown:  # freed by the interpreter's teardown, after the exit functions
+    def __del__(self):
+        print("teardown", flush=True)
+
+def interrupted(argv=None):
+    atexit.register(print, "exit function", flush=True)
+    raise Interrupted(int(sys.argv[1]))
+
+kept = Teardown()
+cli._main = interrupted
+sys.exit(cli.main())
+"""
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_an_interrupted_command_runs_its_exit_functions_and_skips_the_teardown(signum, code):
+    """An interrupted command ends with its exit code after Python's exit functions
+    (they remove temporary folders, flush logs) but without the interpreter's
+    teardown of objects, where CI once saw the process abort (rc -6) after a SIGTERM
+    (docs/reliability.md)."""
+    proc = subprocess.run(
+        [sys.executable, "-c", ENDS, str(int(signum))],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert proc.returncode == code, proc.stderr[-2000:]
+    assert proc.stdout == "exit function\n", proc.stdout
+    assert f"interrupted ({signal.Signals(signum).name})" in proc.stderr

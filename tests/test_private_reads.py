@@ -51,6 +51,11 @@ ALLOWED = {
         "signals), and an interrupted command whose threads hang exits too "
         "(_exit_if_threads_hang); os._exit is the only API for an exit without teardown"
     ),
+    ("cli/main.py", "atexit._run_exitfuncs"): (
+        "standard library: an interrupted command runs its exit functions, then ends "
+        "without the interpreter's teardown (cli.main._end_interrupted); the atexit "
+        "module has no public way to run them before os._exit"
+    ),
     ("report/reproduce.py", "getattr(pool, '_processes')"): (
         "standard library: concurrent.futures.ProcessPoolExecutor has no public list of "
         "its worker processes; reproduce.py stops them on Ctrl-C (read with a default)"

@@ -406,6 +406,7 @@ def main(argv=None) -> int:
         gc.collect()  # a staged folder left by the signal (outputs.staged_output) marks itself
         if argv is None:
             _exit_if_threads_hang(code)
+            _end_interrupted(code)
     if argv is None and previous:  # the process's own command: its work is done
         _exit_on_late_signals(code, previous)
     return code
@@ -437,6 +438,24 @@ def _exit_if_threads_hang(code: int, grace: float = THREAD_GRACE_S) -> None:
         thread.join(max(0.0, deadline - time.monotonic()))
     if any(t.is_alive() for t in others()):
         _flush_and_exit(code)
+
+
+def _end_interrupted(code: int) -> None:
+    """End the process of an interrupted command (its output marked, its workers
+    ended) with ``code``: the exit functions run (logging, temporary folders, child
+    processes), then the process ends without the interpreter's teardown of modules
+    and objects, which frees memory and nothing else here. After a signal that
+    teardown once aborted the process: CI saw rc -6 instead of 143 after a SIGTERM
+    early in ``ej-drake run``, with "Fatal Python error: ... the GIL is released (the
+    current Python thread state is NULL)", "Python runtime state: finalizing", i.e.
+    after the exit functions. Later SIGINT/SIGTERM are ignored: the command ends."""
+    import atexit
+    import signal
+
+    for signum in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(signum, signal.SIG_IGN)
+    atexit._run_exitfuncs()
+    _flush_and_exit(code)
 
 
 def _flush_and_exit(code: int) -> None:
