@@ -235,3 +235,46 @@ def test_bad_probes_are_refused_in_one_line():
     with pytest.raises(ScenarioError) as e:
         simulate(build_scenario(loaded))
     assert "ZeroTorque declares no storage function" in str(e.value)
+
+
+# -- the commanded torque ----------------------------------------------------------------
+def test_log_commanded_torque_logs_the_law_before_saturation(tmp_path, monkeypatch):
+    """log_commanded_torque: the controller's own torque, logged with the run, equals
+    a VectorLogSink wired by hand to the controller's output (the experiments' former
+    hook); the run is the same run; where the law asks for more than the 65 Nm limit
+    the applied torque is the limit; run.npz and a log streamed to disk carry it; the
+    fused stack refuses it in one line."""
+    from pydrake.systems.primitives import VectorLogSink
+
+    from ej_drake.scenario import run as run_module
+    from ej_drake.scenario import simulate
+
+    base = with_changes("hand_arm_move", duration=0.2, initial_offset=[0.3] * 4)
+    hooked = {}
+
+    def hook(builder, built):
+        port = built.controller.GetOutputPort("motor_torque")
+        sink = builder.AddSystem(VectorLogSink(port.size(), publish_period=0.001))
+        builder.Connect(port, sink.get_input_port())
+        hooked["sink"] = sink
+
+    b = build_scenario(base, extra=hook)
+    plain, ctx = _run(b, 0.2)
+    by_hand = hooked["sink"].FindLog(ctx).data().T
+    log = simulate(build_scenario(with_changes(base, log_commanded_torque=True)))
+    assert plain.commanded_torque is None
+    assert np.array_equal(log.commanded_torque, by_hand)
+    assert np.array_equal(log.q, plain.q) and np.array_equal(log.motor_torque, plain.motor_torque)
+    over = np.abs(log.commanded_torque) > 65.0
+    assert over.any(), np.abs(log.commanded_torque).max()
+    assert np.allclose(np.abs(log.motor_torque[over]), 65.0, rtol=0, atol=1e-9)
+    assert log.head(10).commanded_torque.shape == (10, 4)
+    log.save_npz(tmp_path / "run.npz")
+    with np.load(tmp_path / "run.npz") as z:
+        assert np.array_equal(z["commanded_torque"], log.commanded_torque)
+    monkeypatch.setattr(run_module, "LOG_CHUNK_BYTES", 4096)  # stream every few samples
+    streamed = simulate(build_scenario(with_changes(base, log_commanded_torque=True)))
+    assert streamed.store is not None
+    assert np.array_equal(np.asarray(streamed.commanded_torque), log.commanded_torque)
+    with pytest.raises(ScenarioError, match="control_stack.*log_commanded_torque"):
+        build_scenario(with_changes(base, log_commanded_torque=True, control_stack="fused"))

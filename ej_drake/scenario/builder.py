@@ -596,6 +596,8 @@ def wire_scenario(
         ("desired", source.GetOutputPort("desired")),
         ("motor_torque", torque_port),
     ]
+    if sc.log_commanded_torque:  # the law's own torque, before the hold and saturation
+        ports.append(("commanded_torque", controller.GetOutputPort("motor_torque")))
     sink, blocks = run_logger(builder, prefix, sc.log_period, ports)
     loggers = {RUN_LOG: sink}
     if observer is not None:

@@ -60,6 +60,14 @@ class RunLog:
     store: Optional[LogStore] = dataclasses.field(default=None, repr=False, compare=False)
     # The scenario's probes: quantity -> (t (K,), values (K,)) (ej_drake.scenario.probes).
     probes: dict = dataclasses.field(default_factory=dict, repr=False, compare=False)
+    # The controller's own torque (N, n_m) before the hold and the saturation, when the
+    # scenario sets log_commanded_torque; else None.
+    commanded_torque: Optional[np.ndarray] = None
+
+    def series(self) -> tuple:
+        """The names of the log's series: :data:`SERIES`, and ``commanded_torque``
+        when it was logged."""
+        return SERIES + (("commanded_torque",) if self.commanded_torque is not None else ())
 
     @property
     def q_d(self) -> np.ndarray:
@@ -99,7 +107,7 @@ class RunLog:
 
     def head(self, n: int) -> "RunLog":
         """The first ``n`` samples (views, no copy)."""
-        return dataclasses.replace(self, **{k: getattr(self, k)[:n] for k in SERIES})
+        return dataclasses.replace(self, **{k: getattr(self, k)[:n] for k in self.series()})
 
     def save_npz(self, path) -> None:
         """Write the log as a compressed ``.npz`` (``np.load`` reads it: one array per
@@ -109,7 +117,7 @@ class RunLog:
         path = Path(path)
         try:
             with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as zf:
-                for name in SERIES:
+                for name in self.series():
                     a = getattr(self, name)
                     with zf.open(f"{name}.npy", "w", force_zip64=True) as f:
                         header = np.lib.format.header_data_from_array_1_0(
@@ -486,9 +494,10 @@ def spring_torques(built: BuiltScenario, q, theta, v, theta_dot) -> np.ndarray:
     return np.column_stack(cols) if cols else np.zeros((len(q), 0))
 
 
-def _series(built: BuiltScenario, t, x, desired, torque) -> dict:
+def _series(built: BuiltScenario, t, x, desired, torque, commanded=None) -> dict:
     """The RunLog series of logged rows: times t (N,), plant state x (N, size),
-    desired (N, 5 n_m) and applied torque (N, n_m)."""
+    desired (N, 5 n_m), applied torque (N, n_m) and, if given, the commanded torque
+    (N, n_m)."""
     lay = built.plant.layout
     qi, vi, mi = built.plant.state_layout()
     q = x[:, qi]
@@ -504,6 +513,7 @@ def _series(built: BuiltScenario, t, x, desired, torque) -> dict:
         desired=desired,
         motor_torque=torque,
         spring_torque=spring_torques(built, q, motor[:, :n_e], v, motor[:, n_e:]),
+        **({} if commanded is None else {"commanded_torque": commanded}),
     )
 
 
@@ -542,6 +552,7 @@ def drain_log(built: BuiltScenario, context, force: bool = False) -> None:
         data[:, blocks["state"]],
         data[:, blocks["desired"]],
         data[:, blocks["motor_torque"]],
+        data[:, blocks["commanded_torque"]] if "commanded_torque" in blocks else None,
     )
     rows["state"] = data[:, blocks["state"]]  # the whole plant's, environment bodies too
     if store is None:
@@ -559,7 +570,8 @@ def collect_log(built: BuiltScenario, context, wall_time: float = 0.0) -> RunLog
     store = log_stream(built, context)
     if store is not None:
         drain_log(built, context, force=True)
-        return RunLog(**{k: store.mapped(k) for k in SERIES}, **meta, store=store)
+        names = SERIES + (("commanded_torque",) if "commanded_torque" in built.log_blocks else ())
+        return RunLog(**{k: store.mapped(k) for k in names}, **meta, store=store)
     t, x = built.log_data("state", context)
 
     def aligned(name):
@@ -570,4 +582,6 @@ def collect_log(built: BuiltScenario, context, wall_time: float = 0.0) -> RunLog
             return np.zeros((len(t), d.shape[1] if d.ndim == 2 else 0))
         return np.array([np.interp(t, times, col) for col in d.T]).T
 
-    return RunLog(**_series(built, t, x, aligned("desired"), aligned("motor_torque")), **meta)
+    commanded = aligned("commanded_torque") if "commanded_torque" in built.log_blocks else None
+    rows = _series(built, t, x, aligned("desired"), aligned("motor_torque"), commanded)
+    return RunLog(**rows, **meta)

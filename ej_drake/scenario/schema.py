@@ -157,6 +157,7 @@ class Scenario:
     # motor PD or Giusti stack): at most this many, the largest divisor of the run's
     # period count not above it; the run and its log are the same as with 1, bit for
     # bit. 1 wherever more could not give that run (external torque, probes, an extra hook,
+    # log_commanded_torque,
     # log_period other than control_period, start_time other than 0, meshcat, a
     # Keppler law or an observer); docs/plant.md#several-control-periods-per-update.
     periods_per_update: int = 1
@@ -168,6 +169,11 @@ class Scenario:
     simulator: SimulatorConfig = dataclasses.field(default_factory=_default_simulator)
     # Logging period of the VectorLogSinks (s).
     log_period: float = 0.001
+    # Also log the controller's own motor torque, before the hold and the saturation
+    # (RunLog.commanded_torque, (N, n_m) Nm; run.npz's commanded_torque): what the
+    # law asks for where motor_torque is what the motors get. The modular control
+    # stack logs it (control_stack auto takes it; fused is refused).
+    log_commanded_torque: bool = False
     # `ej-drake run` serves a live Meshcat session: it prints the URL, simulates at
     # real-time rate with the robot drawn in the browser, and keeps serving (the run
     # replays from the browser's Animation controls) until Ctrl-C. Other commands

@@ -54,25 +54,14 @@ def _run(loaded):
 
 def _run_detailed(loaded, ee_period: float = 0.01):
     """(log, ||e||, commanded torque (N, n), ee_t, ||e_ee||): the run with the
-    controller's own (pre-saturation) torque logged too, and the task-space error
-    ||p_EE(q) - p_EE(q_d)|| (m) of the end effector every ``ee_period`` s."""
-    from pydrake.systems.primitives import VectorLogSink
+    controller's own (pre-saturation) torque logged too (``log_commanded_torque``),
+    and the task-space error ||p_EE(q) - p_EE(q_d)|| (m) of the end effector every
+    ``ee_period`` s."""
+    from ej_drake.scenario import build_scenario, simulate, with_changes
 
-    from ej_drake.scenario import build_scenario
-    from ej_drake.scenario.run import advance, collect_log
-
-    def extra(builder, built):
-        port = built.controller.GetOutputPort("motor_torque")
-        sink = builder.AddNamedSystem(
-            "log_commanded", VectorLogSink(port.size(), publish_period=loaded.scenario.log_period)
-        )
-        builder.Connect(port, sink.get_input_port())
-        built.loggers["commanded"] = sink
-
-    built = build_scenario(loaded, extra=extra)
-    _, ctx, wall = advance(built)
-    log = collect_log(built, ctx, wall)
-    cmd = built.loggers["commanded"].FindLog(ctx).data().T[: len(log.t)]
+    built = build_scenario(with_changes(loaded, log_commanded_torque=True))
+    log = simulate(built)
+    cmd = log.commanded_torque
     step = max(1, int(round(ee_period / loaded.scenario.log_period)))
     ee_t, ee = ee_error(built.controller_model, log, step)
     return log, np.linalg.norm(log.error, axis=1), cmd, ee_t, ee

@@ -34,7 +34,6 @@ from pathlib import Path
 from typing import List
 
 import numpy as np
-from pydrake.systems.primitives import VectorLogSink
 
 from ej_drake.analysis.contact import contact_episodes, logged_contact, settling_time
 from ej_drake.analysis.keppler_residuals import residual_link
@@ -114,11 +113,9 @@ def run_keppler(out, progress=True) -> List[Claim]:
     say(f"keppler.desired_dynamics {rel:.3e} ({time.perf_counter() - t_start:.1f} s)")
 
     # -- torque limit, sampled tracking run (commanded torque) -----------------
-    b = build_scenario(
-        with_changes("keppler_tracking"), extra=lambda builder, bb: _log_command(builder, bb)
-    )
-    log, _, ctx = run_with_probe(b, 2.5, 2.5, None)
-    u_cmd = b.loggers["command"].FindLog(ctx).data().T
+    b = build_scenario(with_changes("keppler_tracking", log_commanded_torque=True))
+    log, _, _ = run_with_probe(b, 2.5, 2.5, None)
+    u_cmd = log.commanded_torque
     umax = float(np.max(np.abs(u_cmd)))
     vmax = np.degrees(np.abs(log.v).max(axis=0))
     claims.append(
@@ -404,13 +401,6 @@ def _lyap_probe(p, t):
     Vp = lyapunov(p.model, p.ctrl.KP, p.x + h * p.xdot, p.terms(h)[1])
     Vm = lyapunov(p.model, p.ctrl.KP, p.x - h * p.xdot, p.terms(-h)[1])
     return V, (Vp - Vm) / (2 * h), lyapunov_rate(terms, KD)
-
-
-def _log_command(builder, built):
-    port = built.controller.GetOutputPort("motor_torque")
-    sink = builder.AddNamedSystem("log_command", VectorLogSink(port.size(), publish_period=0.001))
-    builder.Connect(port, sink.get_input_port())
-    built.loggers["command"] = sink
 
 
 def _passivity(results=None) -> Claim:
