@@ -199,14 +199,13 @@ def test_keppler_desired_dynamics_short():
 def test_keppler_torque_limit():
     """keppler.torque_limit, not shortened (the peak may be in any segment of the
     2.5 s run): the commanded |u| stays within the claim's 65 Nm."""
-    from ej_drake.papers.keppler.experiment import _log_command
     from ej_drake.papers.keppler.setup import run_with_probe
     from ej_drake.scenario.builder import build_scenario
     from ej_drake.scenario.changes import with_changes
 
-    b = build_scenario(with_changes("keppler_tracking"), extra=_log_command)
-    log, _, ctx = run_with_probe(b, 2.5, 2.5, None)
-    u_cmd = b.loggers["command"].FindLog(ctx).data().T
+    b = build_scenario(with_changes("keppler_tracking", log_commanded_torque=True))
+    log, _, _ = run_with_probe(b, 2.5, 2.5, None)
+    u_cmd = log.commanded_torque
     assert log.t[-1] == pytest.approx(2.5)
     assert float(np.max(np.abs(u_cmd))) <= 65.0
 

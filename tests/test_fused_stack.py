@@ -12,6 +12,7 @@ from ej_drake.papers.giusti.setup import variant
 from ej_drake.scenario import build_scenario, load_scenario
 from ej_drake.scenario.catalog import scenarios_dir
 from ej_drake.scenario.changes import with_changes
+from ej_drake.scenario.disturbance import SineTorque
 from ej_drake.scenario.run import advance, collect_log
 from ej_drake.trajectories import make_trajectory_source
 from ej_drake.trajectories.compiled import EXPONENTS, desired_nb, desired_tables
@@ -127,12 +128,21 @@ def test_compiled_desired_is_drakes_bit_for_bit():
             assert np.array_equal(out, info.evaluate(t)), (name, t)
 
 
+#: A torque whose rate is known, for the audit-only known_external_torque law.
+_SINES = SineTorque(amplitude=[1.0] * 4, frequency=[3.0] * 4)
+
+
 @pytest.mark.parametrize(
     "name, changes, reason",
     [
         ("keppler_hold_observer", {"observer__torque": "sensor"}, "torque: sensor"),
         ("hand_arm_hold", {"observer": MomentumObserverSpec()}, "with Keppler's law only"),
-        ("keppler_hold", {"controller__known_external_torque": True}, "known_external_torque"),
+        (
+            "keppler_hold",
+            {"controller__known_external_torque": True, "external_torque": _SINES},
+            "known_external_torque",
+        ),
+        ("hand_arm_move", {"log_commanded_torque": True}, "log_commanded_torque"),
         ("keppler_tracking_constant", {}, "control_period is 0 (continuous control)"),
         ("ott_move_3iter", {}, "control_period is 0 (continuous control)"),
         ("hand_arm_move", {"log_period": 0.0015}, "is not a multiple of control_period"),

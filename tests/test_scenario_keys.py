@@ -13,6 +13,7 @@ from ej_drake.scenario import build_scenario, load_scenario, with_changes
 from ej_drake.scenario.disturbance import (
     EndEffectorTorque,
     RandomSmoothTorque,
+    SineTorque,
     TorqueStep,
     TorqueSteps,
     external_torque_function,
@@ -155,6 +156,10 @@ def test_random_and_step_torques_reach_the_plant_as_their_function_says():
             "external_torque.steps",
         ),
         (TorqueSteps(steps=[]), "external_torque.steps"),
+        (SineTorque(), "external_torque.amplitude"),
+        (SineTorque(amplitude=[1.0, 1.0], frequency=[2.0]), "external_torque.frequency"),
+        (SineTorque(amplitude=[1.0], frequency=[2.0], phase=[0.0, 1.0]), "external_torque.phase"),
+        (SineTorque(amplitude=[float("nan")], frequency=[2.0]), "external_torque.amplitude"),
         (
             TorqueSteps(steps=[TorqueStep(0.1, [0.0] * 4), TorqueStep(0.2, [0.0] * 3)]),
             "external_torque.steps",
@@ -180,6 +185,67 @@ def test_wrong_joint_count_and_unknown_frame_are_refused_at_build():
             with_changes("hand_arm_hold", external_torque=EndEffectorTorque(frame="nope"))
         )
     assert "nope" in str(e.value)
+
+
+def test_sine_torque_key_equals_the_hand_wired_sines_and_feeds_a_known_torque_law():
+    """Keppler's passivity run (random sines on the tracking run) as a key against
+    the hook that wired Drake's Sine to the plant and, for the audit-only law
+    (known_external_torque), [tau_ext; tau_ext_dot] to the law by hand: the same
+    runs, exactly; the key's function and rate are the Sine's outputs."""
+    import dataclasses
+
+    from pydrake.systems.primitives import Multiplexer, Sine
+
+    from ej_drake.controllers.keppler import KepplerController
+    from ej_drake.controllers.model import ControllerModel
+
+    a, w, p = np.full(4, 3.0), 2 * np.pi * np.array([1.3, 2.1, 3.7, 4.4]), np.arange(4.0)
+    sines = SineTorque(amplitude=a.tolist(), frequency=w.tolist(), phase=p.tolist())
+    base = with_changes("keppler_tracking_constant", duration=0.3)
+    known = dataclasses.replace(base.scenario.controller, known_external_torque=True)
+    for spec in (base.scenario.controller, known):
+        handles = {}
+
+        def hook(builder, built, spec=spec, handles=handles):
+            s = handles["sine"] = builder.AddSystem(Sine(a, w, p))
+            builder.Connect(s.get_output_port(0), built.plant.input_port("external_torque"))
+            if spec.known_external_torque:
+                mux = builder.AddSystem(Multiplexer([4, 4]))
+                builder.Connect(s.get_output_port(0), mux.get_input_port(0))
+                builder.Connect(s.get_output_port(1), mux.get_input_port(1))
+                port = built.controller.GetInputPort("external_torque_known")
+                builder.Connect(mux.get_output_port(0), port)
+
+        own = lambda model, spec=spec: KepplerController(model, spec)  # noqa: E731
+        by_hand = build_scenario(with_changes(base, controller=spec), extra=hook, controller=own)
+        by_key = build_scenario(with_changes(base, controller=spec, external_torque=sines))
+        log_h, ctx = _run(by_hand, 0.3)
+        log_k, _ = _run(by_key, 0.3)
+        assert np.array_equal(log_h.q, log_k.q) and np.array_equal(log_h.theta, log_k.theta)
+    plain, _ = _run(build_scenario(base), 0.3)  # no torque: the sines moved the arm
+    assert np.abs(log_k.q - plain.q).max() > 1e-4, np.abs(log_k.q - plain.q).max()
+    sine = handles["sine"]
+    sctx = sine.GetMyContextFromRoot(ctx)
+    f = external_torque_function(sines, ControllerModel.from_robot("hand_arm"), 0.3)
+    for order in range(3):
+        drake = np.asarray(sine.get_output_port(order).Eval(sctx))
+        assert np.allclose(sines.torque(ctx.get_time(), 4, order), drake, rtol=1e-14, atol=1e-12)
+    assert np.allclose(f(ctx.get_time()), sine.get_output_port(0).Eval(sctx), rtol=1e-14)
+
+
+def test_a_known_torque_law_without_a_known_rate_is_refused_in_one_line():
+    import dataclasses
+
+    base = with_changes("keppler_tracking_constant", duration=0.1)
+    known = dataclasses.replace(base.scenario.controller, known_external_torque=True)
+    with pytest.raises(ScenarioError) as e:
+        build_scenario(with_changes(base, controller=known))
+    assert "external_torque" in str(e.value) and "!SineTorque" in str(e.value)
+    steps = TorqueSteps(steps=[TorqueStep(0.05, [1.0, 0.0, 0.0, 0.0])])
+    with pytest.raises(ScenarioError) as e:
+        build_scenario(with_changes(base, controller=known, external_torque=steps))
+    assert "external_torque" in str(e.value) and "!TorqueSteps" in str(e.value)
+    assert "\n" not in str(e.value).strip()
 
 
 def test_a_scenario_file_takes_the_keys(tmp_path):

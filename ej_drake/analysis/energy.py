@@ -49,7 +49,6 @@ from typing import Optional
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
-from pydrake.systems.primitives import MatrixGain, Sine
 
 from ej_drake.analysis.loop import check_port
 from ej_drake.analysis.storage import (  # noqa: F401  (re-exported for callers)
@@ -179,69 +178,51 @@ def audit_energy(
             builder's static equilibrium at q_d. Hold audits only.
     """
     from ej_drake.analysis.loop import build_analysis_loop, equilibrium_of, set_equilibrium
+    from ej_drake.controllers.model import ControllerModel
     from ej_drake.errors import SimulationDiverged
+    from ej_drake.scenario.changes import with_changes
+    from ej_drake.scenario.disturbance import SineTorque
     from ej_drake.scenario.run import advance
 
     sc = loaded.scenario
     port = storage.port
     amplitudes = np.asarray(amplitudes, float)
+    lay = ControllerModel.from_robot(sc.robot).layout
+    n = lay.n
+    eq = equilibrium_of(loaded, lay.n_measured)
+    # Two sines per joint; the excitation starts at 0 at the audit's start time
+    # (phase -w t_begin). A controller with external_torque_known (Keppler's
+    # audit-only variant) is given it and its rate (the builder wires it).
+    t_begin = float(sc.simulator.start_time) if storage.along_trajectory else eq.time
+    k = np.arange(n)
+    freqs = np.concatenate([2 * np.pi * (0.7 + 0.31 * k), 2 * np.pi * (3.1 + 1.3 * k)])
+    excitation = SineTorque(
+        amplitude=(np.concatenate([amplitudes, amplitudes]) / 2).tolist(),
+        frequency=freqs.tolist(),
+        phase=(-freqs * t_begin).tolist(),
+    )
     handles = {}
 
     def extra(builder, built):
-        plant = built.plant
-        lay = plant.layout
-        n = lay.n
-        eq = handles["eq"] = equilibrium_of(loaded, lay.n_measured)
-        # The excitation starts at 0 at the audit's start time (phase -w t_begin).
-        t_begin = float(sc.simulator.start_time) if storage.along_trajectory else eq.time
-        k = np.arange(n)
-        freqs = np.concatenate([2 * np.pi * (0.7 + 0.31 * k), 2 * np.pi * (3.1 + 1.3 * k)])
-        sine = builder.AddNamedSystem(
-            "tau_ext_excitation",
-            Sine(np.concatenate([amplitudes, amplitudes]) / 2, freqs, -freqs * t_begin),
-        )
-        add = builder.AddNamedSystem("tau_ext_sum", MatrixGain(np.hstack([np.eye(n), np.eye(n)])))
-        builder.Connect(sine.get_output_port(0), add.get_input_port())
-        builder.Connect(add.get_output_port(), plant.diagram.GetInputPort("external_torque"))
-        handles["sine"] = sine
-        if built.controller.HasInputPort("external_torque_known"):
-            # Audit-only controller variant (Keppler known_external_torque): it is
-            # given the excitation and its rate.
-            from pydrake.systems.primitives import Multiplexer
-
-            add_dot = builder.AddNamedSystem(
-                "tau_ext_dot_sum", MatrixGain(np.hstack([np.eye(n), np.eye(n)]))
-            )
-            builder.Connect(sine.get_output_port(1), add_dot.get_input_port())
-            mux = builder.AddNamedSystem("tau_ext_known", Multiplexer([n, n]))
-            builder.Connect(add.get_output_port(), mux.get_input_port(0))
-            builder.Connect(add_dot.get_output_port(), mux.get_input_port(1))
-            builder.Connect(
-                mux.get_output_port(0), built.controller.GetInputPort("external_torque_known")
-            )
         Cx, Cd = supply_selectors(port, n, lay.measured, lay.n_measured)
         sup = builder.AddNamedSystem("supply_integrator", SupplyIntegrator(Cx, Cd))
-        builder.Connect(add.get_output_port(), sup.GetInputPort("u"))
+        builder.Connect(built.external_torque, sup.GetInputPort("u"))
+        plant = built.plant
         builder.Connect(plant.diagram.GetOutputPort("link_state"), sup.GetInputPort("link_state"))
         builder.Connect(built.source.GetOutputPort("desired"), sup.GetInputPort("desired"))
         handles["supply"] = sup
 
-    built = build_analysis_loop(loaded, port, extra=extra)
-    sup, eq = handles["supply"], handles["eq"]
+    built = build_analysis_loop(with_changes(loaded, external_torque=excitation), port, extra=extra)
+    sup = handles["supply"]
     cfg = copy.copy(sc.simulator)
     cfg.accuracy = min(cfg.accuracy, accuracy)
     if storage.supply_rate is not None:
         cfg.max_step_size = min(cfg.max_step_size, SUPPLY_MAX_STEP)
     sat = built.saturation
-    sine = handles["sine"]
-    n_j = built.plant.layout.n
-    sum2 = np.hstack([np.eye(n_j), np.eye(n_j)])
 
     def custom_rate(ctx):
-        sc_ = sine.GetMyContextFromRoot(ctx)
-        tau, tau_d, tau_dd = (
-            sum2 @ np.asarray(sine.get_output_port(i).Eval(sc_), float) for i in range(3)
-        )
+        t = ctx.get_time()
+        tau, tau_d, tau_dd = (excitation.torque(t, n, order) for order in range(3))
         return float(storage.supply_rate(built, ctx, tau, tau_d, tau_dd))
 
     rec = {}

@@ -83,6 +83,9 @@ class BuiltScenario:
     # Control periods per update of the closed loop (M; scenario key
     # periods_per_update): each run-logger sample holds M rows (run_log_rows).
     log_rows: int = 1
+    # The output port of the scenario's external_torque source (tau_ext, n, Nm, what
+    # the plant's external_torque input gets), or None without one.
+    external_torque: Optional[object] = None
 
     def run_log_rows(self, log):
         """(sample times (N,), rows (N, size)) of the run logger's ``log`` (a
@@ -307,13 +310,20 @@ def build_scenario(
         from ej_drake.scenario.disturbance import add_external_torque
 
         with section(loaded, "external_torque"):
-            add_external_torque(
+            built.external_torque = add_external_torque(
                 builder,
                 built,
                 loaded.scenario.external_torque,
                 built.controller_model,
                 loaded.scenario.duration if duration is None else duration,
             )
+    elif hook is None and built.controller.HasInputPort("external_torque_known"):
+        raise ScenarioError(
+            "is missing; the controller reads external_torque_known ([tau_ext; "
+            "tau_ext_dot]): give one whose rate is known, !SineTorque",
+            file=loaded.path or loaded.name,
+            key="external_torque",
+        )
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
 

@@ -17,6 +17,12 @@ gets one of:
   (Ott's passivity test).
 * :class:`TorqueSteps` (``!TorqueSteps {steps: [{time: ..., torque: [...]}]}``):
   piecewise-constant torques, each step's from its time on, zero before the first.
+* :class:`SineTorque` (``!SineTorque {amplitude: [...], frequency: [...], phase:
+  [...]}``): sums of sines, a_k sin(w_k t + phi_k) with component k acting on joint
+  k mod n (k sines per joint for k n components); its rate is known, so a
+  controller with the audit-only input ``external_torque_known`` (Keppler's
+  ``known_external_torque``) is given [tau_ext; tau_ext_dot] (Keppler's passivity
+  run, the energy audit's excitation).
 
 :func:`add_external_torque` wires the entry's source into a built scenario (the
 builder calls it); :func:`external_torque_function` gives the same tau_ext(t) as
@@ -36,6 +42,7 @@ __all__ = [
     "EndEffectorTorque",
     "ExternalTorqueSpec",
     "RandomSmoothTorque",
+    "SineTorque",
     "TorqueStep",
     "TorqueSteps",
     "add_external_torque",
@@ -93,7 +100,43 @@ class TorqueSteps:
     steps: List[TorqueStep] = dataclasses.field(default_factory=list)
 
 
-ExternalTorqueSpec = Union[EndEffectorTorque, RandomSmoothTorque, TorqueSteps]
+@dataclasses.dataclass
+class SineTorque:
+    """Sums of sines on the joints (module docstring): component k is
+    ``amplitude[k]`` sin(``frequency[k]`` t + ``phase[k]``) on joint k mod n; the
+    component count is a multiple of the robot's joint count n."""
+
+    #: Nm per component.
+    amplitude: List[float] = dataclasses.field(default_factory=list)
+    #: rad/s per component.
+    frequency: List[float] = dataclasses.field(default_factory=list)
+    #: rad per component; empty: 0 for every one.
+    phase: List[float] = dataclasses.field(default_factory=list)
+
+    def arrays(self):
+        """(amplitude, frequency, phase) as float arrays of the component count."""
+        a = np.asarray(self.amplitude, float)
+        w = np.asarray(self.frequency, float)
+        p = np.asarray(self.phase, float) if self.phase else np.zeros(len(a))
+        return a, w, p
+
+    def joint_sum(self, n: int) -> np.ndarray:
+        """The (n, components) 0/1 matrix summing the components onto the n joints;
+        ValueError when the component count is not a multiple of n."""
+        m = len(self.amplitude)
+        if m == 0 or m % n:
+            raise ValueError(f"amplitude: {m} components for a robot with {n} joints")
+        return np.hstack([np.eye(n)] * (m // n))
+
+    def torque(self, t: float, n: int, order: int = 0) -> np.ndarray:
+        """tau_ext (order 0), its rate (1) or its second derivative (2) at t (n, Nm)."""
+        a, w, p = self.arrays()
+        x = w * t + p
+        terms = (a * np.sin(x), a * w * np.cos(x), -a * w * w * np.sin(x))[order]
+        return self.joint_sum(n) @ terms
+
+
+ExternalTorqueSpec = Union[EndEffectorTorque, RandomSmoothTorque, TorqueSteps, SineTorque]
 
 
 def check_external_torque(spec, where) -> None:
@@ -138,6 +181,22 @@ def check_external_torque(spec, where) -> None:
             finite(spec.duration) and spec.duration >= 0,
             "duration",
             f"must be >= 0 s, got {spec.duration}",
+        )
+    elif isinstance(spec, SineTorque):
+        m = len(spec.amplitude)
+        need(m > 0, "amplitude", "give at least one component (Nm)")
+        for key in ("amplitude", "frequency", "phase"):
+            v = getattr(spec, key)
+            need(all(finite(x) for x in v), key, f"must be finite numbers, got {v}")
+        need(
+            len(spec.frequency) == m,
+            "frequency",
+            f"one per amplitude ({m}), got {len(spec.frequency)}",
+        )
+        need(
+            len(spec.phase) in (0, m),
+            "phase",
+            f"one per amplitude ({m}) or none, got {len(spec.phase)}",
         )
     elif isinstance(spec, TorqueSteps):
         t = np.asarray([st.time for st in spec.steps], float)
@@ -223,6 +282,9 @@ def external_torque_function(spec, model, duration: float) -> Callable[[float], 
             return spec.magnitude * h * tau_map
 
         return ee
+    if isinstance(spec, SineTorque):
+        spec.joint_sum(n)  # the component count, checked now
+        return lambda t: spec.torque(t, n)
     pp = (
         _random_spline(spec, n, duration)
         if isinstance(spec, RandomSmoothTorque)
@@ -235,16 +297,44 @@ def external_torque_function(spec, model, duration: float) -> Callable[[float], 
     return f
 
 
-def add_external_torque(builder, built, spec, model, duration: float, prefix: str = "") -> None:
+def add_external_torque(builder, built, spec, model, duration: float, prefix: str = ""):
     """Add the entry's source to ``builder`` and connect it to the plant's
     ``external_torque`` input of the BuiltScenario ``built`` (``prefix``: the names
-    of one copy of a batch, :mod:`ej_drake.scenario.batch`)."""
+    of one copy of a batch, :mod:`ej_drake.scenario.batch`); returns the output
+    port of tau_ext (n). A controller with an ``external_torque_known`` input gets
+    [tau_ext; tau_ext_dot] of a :class:`SineTorque` (ValueError for another kind:
+    its rate is not known)."""
     from pydrake.systems.primitives import MatrixGain, TrajectorySource
 
     from ej_drake.trajectories.filters import FilteredStepSource
 
     plant_in = built.plant.input_port("external_torque")
     n = model.layout.n
+    known = built.controller is not None and built.controller.HasInputPort("external_torque_known")
+    if known and not isinstance(spec, SineTorque):
+        raise ValueError(
+            f"the controller reads external_torque_known ([tau_ext; tau_ext_dot]), which "
+            f"!{type(spec).__name__} does not give: use !SineTorque"
+        )
+    if isinstance(spec, SineTorque):
+        from pydrake.systems.primitives import Multiplexer, Sine
+
+        a, w, p = spec.arrays()
+        S = spec.joint_sum(n)
+        sine = builder.AddNamedSystem(f"{prefix}external_torque_sines", Sine(a, w, p))
+        total = builder.AddNamedSystem(f"{prefix}external_torque", MatrixGain(S))
+        builder.Connect(sine.get_output_port(0), total.get_input_port())
+        builder.Connect(total.get_output_port(), plant_in)
+        if known:
+            rate = builder.AddNamedSystem(f"{prefix}external_torque_rate", MatrixGain(S))
+            builder.Connect(sine.get_output_port(1), rate.get_input_port())
+            mux = builder.AddNamedSystem(f"{prefix}external_torque_known", Multiplexer([n, n]))
+            builder.Connect(total.get_output_port(), mux.get_input_port(0))
+            builder.Connect(rate.get_output_port(), mux.get_input_port(1))
+            builder.Connect(
+                mux.get_output_port(0), built.controller.GetInputPort("external_torque_known")
+            )
+        return total.get_output_port()
     if isinstance(spec, EndEffectorTorque):
         src = builder.AddNamedSystem(
             f"{prefix}external_torque_step",
@@ -261,10 +351,11 @@ def add_external_torque(builder, built, spec, model, duration: float, prefix: st
         gain = builder.AddNamedSystem(f"{prefix}external_torque_map", MatrixGain(D))
         builder.Connect(src.get_output_port(), gain.get_input_port())
         builder.Connect(gain.get_output_port(), plant_in)
-        return
+        return gain.get_output_port()
     if isinstance(spec, RandomSmoothTorque):
         pp = _random_spline(spec, n, duration)
     else:
         pp = _steps(spec, n)
     src = builder.AddNamedSystem(f"{prefix}external_torque", TrajectorySource(pp))
     builder.Connect(src.get_output_port(), plant_in)
+    return src.get_output_port()

@@ -9,12 +9,12 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.systems.primitives import Sine
 
 from ej_drake.controllers.keppler import keppler_torque
 from ej_drake.controllers.keppler.closed_loop import closed_loop_point, storage_along_plant
 from ej_drake.scenario.builder import build_scenario
 from ej_drake.scenario.changes import with_changes
+from ej_drake.scenario.disturbance import SineTorque
 from ej_drake.scenario.environment import (
     RopePendulum,
     environment_hook,
@@ -108,47 +108,27 @@ def passivity_run(known: bool, observer_gain=None, dt=0.0005, duration: float = 
     observer_gain K_O (1/s): the controller fed by a continuous momentum observer
     (``external_torque: observer``); dt: probe period (s); duration: simulated time (s;
     the claims' 2.5 s, the whole tracking run; tests/test_claims_short.py runs less)."""
-    from ej_drake.controllers.keppler import KepplerController
-
     rng = np.random.default_rng(0)
     n = 4
-    amp = np.full(n, 3.0)
     freq = 2 * np.pi * rng.uniform(1.0, 5.0, n)
-    phase = rng.uniform(0, 2 * np.pi, n)
-
-    def extra(builder, built):
-        from pydrake.systems.primitives import Multiplexer
-
-        s = builder.AddNamedSystem("tau_ext", Sine(amp, freq, phase))
-        builder.Connect(s.get_output_port(0), built.plant.diagram.GetInputPort("external_torque"))
-        if known:
-            mux = builder.AddNamedSystem("tau_ext_known", Multiplexer([n, n]))
-            builder.Connect(s.get_output_port(0), mux.get_input_port(0))
-            builder.Connect(s.get_output_port(1), mux.get_input_port(1))
-            builder.Connect(
-                mux.get_output_port(0), built.controller.GetInputPort("external_torque_known")
-            )
-
-    loaded = with_changes("keppler_tracking_constant")
-    own = None
+    sines = SineTorque(
+        amplitude=[3.0] * n, frequency=freq.tolist(), phase=rng.uniform(0, 2 * np.pi, n).tolist()
+    )
+    spec = with_changes("keppler_tracking_constant").scenario.controller
+    changes = {}
     if known:
-        spec = dataclasses.replace(loaded.scenario.controller, known_external_torque=True)
-        own = lambda model: KepplerController(model, spec)  # noqa: E731
+        changes["controller"] = dataclasses.replace(spec, known_external_torque=True)
     elif observer_gain is not None:
         from ej_drake.estimation.momentum_observer import MomentumObserverSpec
 
-        spec = dataclasses.replace(loaded.scenario.controller, external_torque="observer")
-        loaded = with_changes(
-            "keppler_tracking_constant",
-            controller=spec,
-            observer=MomentumObserverSpec(gain=[float(observer_gain)]),
-        )
-    b = build_scenario(loaded, extra=extra, controller=own)
+        changes["controller"] = dataclasses.replace(spec, external_torque="observer")
+        changes["observer"] = MomentumObserverSpec(gain=[float(observer_gain)])
+    b = build_scenario(with_changes("keppler_tracking_constant", external_torque=sines, **changes))
 
     def probe(p, t):
-        tau = amp * np.sin(freq * t + phase)
+        tau = sines.torque(t, n)
         if known:
-            tau_dot = amp * freq * np.cos(freq * t + phase)
+            tau_dot = sines.torque(t, n, order=1)
             s_ = p.ctrl.spec
             _, terms, KD = keppler_torque(
                 p.model,
