@@ -344,3 +344,52 @@ def test_log_commanded_torque_logs_the_law_before_saturation(tmp_path, monkeypat
     assert np.array_equal(np.asarray(streamed.commanded_torque), log.commanded_torque)
     with pytest.raises(ScenarioError, match="control_stack.*log_commanded_torque"):
         build_scenario(with_changes(base, log_commanded_torque=True, control_stack="fused"))
+
+
+# -- observer monitors --------------------------------------------------------------------
+def test_observer_monitors_log_like_hand_wired_observers_and_leave_the_run():
+    """observer_monitors: one logged observer per gain on the noisy hold, equal to
+    observers wired by hand to the controller's measured_state (Keppler's study
+    before the key), the run itself unchanged; a bad gain is refused naming the
+    entry; the fused stack refuses the key in one line."""
+    from pydrake.systems.primitives import VectorLogSink
+
+    from ej_drake.estimation.momentum_observer import MomentumObserver, MomentumObserverSpec
+    from ej_drake.estimation.noise import SensorNoise
+
+    gains = (30.0, 300.0)
+    base = with_changes("keppler_hold", duration=0.3, sensor_noise=SensorNoise(seed=3))
+    hooked = []
+
+    def hook(builder, built):
+        for K in gains:
+            obs = builder.AddSystem(MomentumObserver(built.controller_model, [K], period=0.001))
+            builder.ConnectToSame(
+                built.controller.GetInputPort("measured_state"), obs.GetInputPort("measured_state")
+            )
+            sink = builder.AddSystem(VectorLogSink(4, publish_period=0.001))
+            builder.Connect(obs.GetOutputPort("external_torque_estimate"), sink.get_input_port())
+            hooked.append((obs, sink))
+
+    by_hand = build_scenario(base, extra=hook)
+
+    def initial(ctx):
+        by_hand.set_initial_conditions(ctx)
+        for obs, _ in hooked:
+            obs.initialize_state(obs.GetMyMutableContextFromRoot(ctx))
+
+    _, ctx_h, _ = advance(by_hand, 0.3, initial_conditions=initial)
+    specs = [MomentumObserverSpec(gain=[K]) for K in gains]
+    by_key = build_scenario(with_changes(base, observer_monitors=specs))
+    log_k, ctx_k = _run(by_key, 0.3)
+    assert np.array_equal(collect_log(by_hand, ctx_h).q, log_k.q)
+    assert len(by_key.monitors) == 2
+    for i, (_, sink) in enumerate(hooked):
+        want = sink.FindLog(ctx_h).data()
+        got = by_key.loggers[f"observer_monitor_{i}"].FindLog(ctx_k).data()
+        assert np.array_equal(want, got) and np.abs(got).max() > 0
+    with pytest.raises(ScenarioError) as e:
+        build_scenario(with_changes(base, observer_monitors=[MomentumObserverSpec(gain=[-1.0])]))
+    assert "observer_monitors[0]" in str(e.value), str(e.value)
+    with pytest.raises(ScenarioError, match="control_stack.*observer_monitors"):
+        build_scenario(with_changes(base, observer_monitors=specs, control_stack="fused"))

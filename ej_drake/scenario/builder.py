@@ -83,6 +83,8 @@ class BuiltScenario:
     # Control periods per update of the closed loop (M; scenario key
     # periods_per_update): each run-logger sample holds M rows (run_log_rows).
     log_rows: int = 1
+    # The scenario's observer_monitors: (MomentumObserver, its estimate's logger) each.
+    monitors: list = dataclasses.field(default_factory=list)
     # The output port of the scenario's external_torque source (tau_ext, n, Nm, what
     # the plant's external_torque input gets), or None without one.
     external_torque: Optional[object] = None
@@ -141,8 +143,9 @@ class BuiltScenario:
             set_estimator_state(
                 self.estimator, self.estimator.GetMyMutableContextFromRoot(context), q0
             )
-        if self.observer is not None:  # r = 0 at rest (before anything reads r)
-            self.observer.initialize_state(self.observer.GetMyMutableContextFromRoot(context))
+        for obs in [self.observer] + [m for m, _ in self.monitors]:
+            if obs is not None:  # r = 0 at rest (before anything reads r)
+                obs.initialize_state(obs.GetMyMutableContextFromRoot(context))
         init = getattr(self.controller, "initialize_state", None)
         if self.stack == CLOSED_LOOP:  # the stack inside the plant: its first sample
             core = self.plant.motor_side
@@ -583,6 +586,21 @@ def wire_scenario(
         for name in ("external_torque_estimate", "external_torque_rate_estimate"):
             if controller.HasInputPort(name):
                 builder.Connect(observer.GetOutputPort(name), controller.GetInputPort(name))
+    monitors = []
+    for i, spec in enumerate(sc.observer_monitors):  # logged only (scenario key)
+        with section(loaded, f"observer_monitors[{i}]"):
+            obs = make_momentum_observer(spec, model, period)
+        builder.AddNamedSystem(f"{prefix}observer_monitor_{i}", obs)
+        builder.Connect(measured_port, obs.GetInputPort("measured_state"))
+        if obs.HasInputPort("spring_torque"):
+            builder.Connect(plant.output_port("spring_torque"), obs.GetInputPort("spring_torque"))
+        port = obs.GetOutputPort("external_torque_estimate")
+        sink = builder.AddNamedSystem(
+            f"{prefix}log_observer_monitor_{i}",
+            VectorLogSink(port.size(), publish_period=sc.log_period),
+        )
+        builder.Connect(port, sink.get_input_port())
+        monitors.append((obs, sink))
     # --- end momentum observer ---
     torque_port = controller.GetOutputPort("motor_torque")
     zoh = None
@@ -613,6 +631,8 @@ def wire_scenario(
     if observer is not None:
         est = observer.GetOutputPort("external_torque_estimate")
         loggers["external_torque_estimate"] = estimate_logger(builder, prefix, sc, est)
+    for i, (_, sink) in enumerate(monitors):
+        loggers[f"observer_monitor_{i}"] = sink
 
     return BuiltScenario(
         loaded=loaded,
@@ -628,4 +648,5 @@ def wire_scenario(
         observer=observer,
         horizon=horizon,
         log_blocks=blocks,
+        monitors=monitors,
     )

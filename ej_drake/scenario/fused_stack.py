@@ -79,6 +79,8 @@ def fused_unavailable(
     sc = loaded.scenario
     if period <= 0:
         return "control_period is 0 (continuous control); the fused stack samples"
+    if sc.observer_monitors:
+        return "the observer monitors (observer_monitors) are wired modular"
     if sc.log_commanded_torque:
         return "the commanded torque before saturation (log_commanded_torque) is logged modular"
     if any(p.quantity == "storage" for p in sc.probes):

@@ -119,6 +119,10 @@ class Scenario:
     # at control_period (continuous at 0); its estimate is logged, and feeds
     # controllers that read it (Keppler's external_torque: observer). None = none.
     observer: Optional[MomentumObserverSpec] = None
+    # More momentum observers on the same measured_state whose estimates are only
+    # logged (loggers "observer_monitor_<i>", BuiltScenario.monitors), never fed to
+    # the controller: e.g. one per gain of Keppler's observer study. [] = none.
+    observer_monitors: List[MomentumObserverSpec] = dataclasses.field(default_factory=list)
     # --- end momentum observer ---
     # Gaussian noise added to measured_state (seen by controller and estimator).
     sensor_noise: Optional[SensorNoise] = None

@@ -44,7 +44,6 @@ from pathlib import Path
 from typing import Dict, List
 
 import numpy as np
-from pydrake.systems.primitives import VectorLogSink
 
 from ej_drake.analysis.contact import (
     detection_time,
@@ -54,7 +53,7 @@ from ej_drake.analysis.contact import (
     robot_contact_torque,
     sampled_filter,
 )
-from ej_drake.estimation.momentum_observer import MomentumObserver, MomentumObserverSpec
+from ej_drake.estimation.momentum_observer import MomentumObserverSpec
 from ej_drake.estimation.noise import SensorNoise
 from ej_drake.papers.claims import Claim, all_of, at_most, condition
 from ej_drake.papers.keppler.setup import (
@@ -82,43 +81,22 @@ NEAR = 0.02  # m, "near": the pendulum within this of the arm
 IMPACT_DURATION = 2.0
 
 
-def _monitors(gains, period, store):
-    """An ``extra`` hook adding one sampled observer per gain (reading the same
-    measured state as the controller) and a logger of its residual; fills store."""
-
-    def extra(builder, built):
-        for K in gains:
-            obs = builder.AddNamedSystem(
-                f"observer_{K:g}", MomentumObserver(built.controller_model, [K], period=period)
-            )
-            builder.ConnectToSame(
-                built.controller.GetInputPort("measured_state"), obs.GetInputPort("measured_state")
-            )
-            port = obs.GetOutputPort("external_torque_estimate")
-            sink = builder.AddNamedSystem(
-                f"log_observer_{K:g}",
-                VectorLogSink(port.size(), publish_period=built.scenario.log_period),
-            )
-            builder.Connect(port, sink.get_input_port())
-            store[K] = (obs, sink)
-
-    return extra
+#: One logged observer per gain (scenario key observer_monitors), in GAINS' order.
+MONITORS = [MomentumObserverSpec(gain=[K]) for K in GAINS]
 
 
-def _initial(built, monitors=()):
-    """The scenario's initial conditions, then the monitors' (r = 0 there)."""
-
-    def set_state(ctx):
-        built.set_initial_conditions(ctx)
-        for obs, _ in monitors:
-            obs.initialize_state(obs.GetMyMutableContextFromRoot(ctx))
-
-    return set_state
+def _residuals(built, context) -> dict:
+    """{K_O: (sample times, residuals (N, n))} of the monitors' loggers."""
+    out = {}
+    for K, (_, sink) in zip(GAINS, built.monitors):
+        lg = sink.FindLog(context)
+        out[K] = (lg.sample_times(), lg.data().T)
+    return out
 
 
-def _simulate(built, T, monitors=()):
-    """The context after T s of the one run loop from :func:`_initial`."""
-    _, ctx, _ = advance(built, T, initial_conditions=_initial(built, monitors))
+def _simulate(built, T):
+    """The context after T s of the one run loop."""
+    _, ctx, _ = advance(built, T)
     return ctx
 
 
@@ -139,20 +117,14 @@ def _window(t, lo, hi):
 def noise_costs() -> dict:
     """The noise run (module docstring): {"residual_std": {K: (n,)}, "torque_std":
     {K: (n,)}, "torque_std_none": (n,)}, stds in Nm."""
-    store = {}
-    loaded = _hold(NOISE_SEED)
-    built = build_scenario(
-        loaded,
-        extra=_monitors(GAINS, loaded.scenario.control_period, store),
-        duration=NOISE_DURATION,
-    )
-    ctx = _simulate(built, NOISE_DURATION, store.values())
+    loaded = _hold(NOISE_SEED, observer_monitors=MONITORS)
+    built = build_scenario(loaded, duration=NOISE_DURATION)
+    ctx = _simulate(built, NOISE_DURATION)
     log = collect_log(built, ctx)
     w = _window(log.t, *NOISE_WINDOW)
     out = {"residual_std": {}, "torque_std": {}, "torque_std_none": log.motor_torque[w].std(axis=0)}
-    for K, (_, sink) in store.items():
-        lg = sink.FindLog(ctx)
-        out["residual_std"][K] = lg.data().T[_window(lg.sample_times(), *NOISE_WINDOW)].std(axis=0)
+    for K, (t, r) in _residuals(built, ctx).items():
+        out["residual_std"][K] = r[_window(t, *NOISE_WINDOW)].std(axis=0)
     for K in GAINS:
         spec = dataclasses.replace(loaded.scenario.controller, external_torque="observer")
         fed = _hold(NOISE_SEED, controller=spec, observer=MomentumObserverSpec(gain=[K]))
@@ -172,14 +144,10 @@ def impact_run() -> dict:
     from ej_drake.controllers.model import ControllerModel
 
     pivot = impact_geometry(hand_position(ControllerModel.from_robot("hand_arm")))
-    store = {}
-    loaded = _hold(IMPACT_SEED)
+    loaded = _hold(IMPACT_SEED, observer_monitors=MONITORS)
     period = loaded.scenario.control_period
     built = build_scenario(
-        loaded,
-        add_environment=impact_environment(pivot),
-        extra=_monitors(GAINS, period, store),
-        duration=IMPACT_DURATION,
+        loaded, add_environment=impact_environment(pivot), duration=IMPACT_DURATION
     )
     body = built.plant.plant.GetBodyByName("rope_pendulum")
     coarse = int(round(period / FINE_STEP))
@@ -208,14 +176,10 @@ def impact_run() -> dict:
     _, ctx, _ = advance(
         built,
         until=end * FINE_STEP,
-        initial_conditions=_initial(built, store.values()),
         stops=next_stop,
         at_stop=at_stop,
     )
-    r = {}
-    for K, (_, sink) in store.items():
-        lg = sink.FindLog(ctx)
-        r[K] = (lg.sample_times(), lg.data().T)
+    r = _residuals(built, ctx)
     return {
         "t": np.array(times),
         "tau_c": np.array(taus),
