@@ -331,19 +331,12 @@ def test_keppler_collision_detected_short(monkeypatch):
 
     monkeypatch.setattr(obs, "GAINS", (obs.CLAIM_GAIN,))
     monkeypatch.setattr(obs, "IMPACT_DURATION", 1.2)
-    store = {}
-    loaded = obs._hold(obs.NOISE_SEED)
-    built = build_scenario(
-        loaded,
-        extra=obs._monitors(obs.GAINS, loaded.scenario.control_period, store),
-        duration=obs.NOISE_DURATION,
-    )
-    ctx = obs._simulate(built, obs.NOISE_DURATION, store.values())
+    loaded = obs._hold(obs.NOISE_SEED, observer_monitors=obs._monitors())
+    built = build_scenario(loaded, duration=obs.NOISE_DURATION)
+    ctx = obs._simulate(built, obs.NOISE_DURATION)
     noise = {"residual_std": {}}
-    for K, (_, sink) in store.items():
-        lg = sink.FindLog(ctx)
-        w = obs._window(lg.sample_times(), *obs.NOISE_WINDOW)
-        noise["residual_std"][K] = lg.data().T[w].std(axis=0)
+    for K, (t, r) in obs._residuals(built, ctx).items():
+        noise["residual_std"][K] = r[obs._window(t, *obs.NOISE_WINDOW)].std(axis=0)
     assert collect_log(built, ctx).t[-1] == pytest.approx(obs.NOISE_DURATION)
     m = obs.impact_metrics(obs.impact_run(), noise)
     K = obs.CLAIM_GAIN

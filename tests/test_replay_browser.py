@@ -188,10 +188,13 @@ def test_giusti_replay_camera_is_on_the_arm(chromium, tmp_path):
 def test_keppler_impact_replay_draws_the_rope(chromium, tmp_path):
     from ej_drake.papers.keppler import PAPER
     from ej_drake.plant import make_elastic_plant
+    from ej_drake.scenario import load_scenario
+    from ej_drake.scenario.builder import scenario_environment
     from ej_drake.viz.replay import replay_positions
 
     spec = next(s for s in PAPER.replays() if s.name == "keppler_impact")
-    plant = make_elastic_plant("hand_arm", add_environment=spec.add_environment).plant
+    pendulum = scenario_environment(load_scenario(spec.scenario), "hand_arm")
+    plant = make_elastic_plant("hand_arm", add_environment=pendulum).plant
     q = plant.GetPositions(plant.CreateDefaultContext())  # rope at its release angle
     n_robot = len(q) - 1
     robot_only, _ = _drawn_mask(
@@ -213,7 +216,7 @@ def test_keppler_impact_replay_draws_the_rope(chromium, tmp_path):
             [0.0],
             q[None, :],
             path,
-            add_environment=spec.add_environment,
+            add_environment=pendulum,
             camera=spec.camera,
         ),
     )

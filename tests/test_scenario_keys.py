@@ -56,6 +56,17 @@ def test_rope_pendulum_key_equals_the_hand_wired_pendulum():
     assert eps == contact_episodes(log_h.t, logged_contact(by_hand, ctx_h))
 
 
+def test_an_exaggerated_replay_draws_the_environment_of_the_key(tmp_path):
+    """A replay redrawn from logged positions (exaggerate > 1) of a scenario whose
+    bodies come from its environment key: the drawing plant gets the pendulum too
+    (it refused the run's positions, 5 per sample for 4 robot joints, before)."""
+    from ej_drake.viz.replay import record_replay
+
+    out = tmp_path / "impact.html"
+    replay = record_replay(load_scenario("keppler_impact"), out, duration=0.05, exaggerate=2.0)
+    assert out.stat().st_size > 10_000 and len(replay.log.t) == 51
+
+
 def test_obstacle_is_hit_and_bad_entries_are_refused_in_one_line():
     """A sphere welded just touching the hand (0.5 mm overlap) under the motor PD:
     the robot is in contact; a missing body, a non-positive mass and a 2-vector

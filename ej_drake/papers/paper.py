@@ -28,9 +28,8 @@ class ReplaySpec:
     changed before building, as keywords of
     :func:`ej_drake.scenario.changes.with_changes` (e.g. ``{"initial_offset": [...]}``,
     ``{"simulator__accuracy": 1e-6}``);
-    add_environment / extra: as for ``build_scenario`` (an impacting body, a
-    disturbance); camera: ``(position, target)`` in world coordinates (m);
-    caption: one line for the report.
+    camera: ``(position, target)`` in world coordinates (m); caption: one line
+    for the report. Bodies to hit and disturbances come from the scenario's keys.
     """
 
     name: str
@@ -38,8 +37,6 @@ class ReplaySpec:
     duration: Optional[float] = None
     exaggerate: float = 1.0
     overrides: Dict[str, object] = dataclasses.field(default_factory=dict)
-    add_environment: Optional[Callable] = None
-    extra: Optional[Callable] = None
     camera: Optional[tuple] = None
     caption: str = ""
 

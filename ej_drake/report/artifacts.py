@@ -42,8 +42,6 @@ def write_replay(
         out / "replays" / f"{spec.name}{suffix}.html",
         duration=spec.duration,
         exaggerate=spec.exaggerate,
-        add_environment=spec.add_environment,
-        extra=spec.extra,
         progress=progress,
         camera=spec.camera,
     )

@@ -462,15 +462,11 @@ def replays() -> List[ReplaySpec]:
         )
     ]
     hand = keppler.hand_position(ControllerModel.from_robot("hand_arm"))
-    env = keppler.impact_environment(keppler.impact_geometry(hand))
-    hold = keppler.hold_traj()
     specs.append(
         ReplaySpec(
             "keppler_impact",
-            "keppler_hold",
+            "keppler_impact",  # the hold and the pendulum (environment: !RopePendulum)
             duration=2.0,
-            overrides={"trajectory": hold, "initial_offset": []},
-            add_environment=env,
             camera=([hand[0] + 0.9, hand[1] - 0.9, hand[2] + 0.3], list(hand)),
             caption="Keppler Fig. 5: 3 kg rope pendulum hits the hand while the arm holds",
         )

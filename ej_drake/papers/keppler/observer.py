@@ -57,10 +57,7 @@ from ej_drake.estimation.momentum_observer import MomentumObserverSpec
 from ej_drake.estimation.noise import SensorNoise
 from ej_drake.papers.claims import Claim, all_of, at_most, condition
 from ej_drake.papers.keppler.setup import (
-    hand_position,
     hold_traj,
-    impact_environment,
-    impact_geometry,
     passivity_run,
 )
 from ej_drake.scenario.builder import build_scenario
@@ -81,16 +78,17 @@ NEAR = 0.02  # m, "near": the pendulum within this of the arm
 IMPACT_DURATION = 2.0
 
 
-#: One logged observer per gain (scenario key observer_monitors), in GAINS' order.
-MONITORS = [MomentumObserverSpec(gain=[K]) for K in GAINS]
+def _monitors() -> list:
+    """One logged observer per gain of :data:`GAINS` (scenario key observer_monitors)."""
+    return [MomentumObserverSpec(gain=[K]) for K in GAINS]
 
 
 def _residuals(built, context) -> dict:
     """{K_O: (sample times, residuals (N, n))} of the monitors' loggers."""
     out = {}
-    for K, (_, sink) in zip(GAINS, built.monitors):
+    for spec, (_, sink) in zip(built.scenario.observer_monitors, built.monitors):
         lg = sink.FindLog(context)
-        out[K] = (lg.sample_times(), lg.data().T)
+        out[spec.gain[0]] = (lg.sample_times(), lg.data().T)
     return out
 
 
@@ -117,7 +115,7 @@ def _window(t, lo, hi):
 def noise_costs() -> dict:
     """The noise run (module docstring): {"residual_std": {K: (n,)}, "torque_std":
     {K: (n,)}, "torque_std_none": (n,)}, stds in Nm."""
-    loaded = _hold(NOISE_SEED, observer_monitors=MONITORS)
+    loaded = _hold(NOISE_SEED, observer_monitors=_monitors())
     built = build_scenario(loaded, duration=NOISE_DURATION)
     ctx = _simulate(built, NOISE_DURATION)
     log = collect_log(built, ctx)
@@ -141,14 +139,13 @@ def impact_run() -> dict:
     mm per period, so no contact starts unseen). Returns the sample times and
     contact torques there, the residuals per gain at the control samples (their
     loggers), the control period and the run's log."""
-    from ej_drake.controllers.model import ControllerModel
-
-    pivot = impact_geometry(hand_position(ControllerModel.from_robot("hand_arm")))
-    loaded = _hold(IMPACT_SEED, observer_monitors=MONITORS)
-    period = loaded.scenario.control_period
-    built = build_scenario(
-        loaded, add_environment=impact_environment(pivot), duration=IMPACT_DURATION
+    loaded = with_changes(
+        "keppler_impact",  # the hold, the rope pendulum (environment: !RopePendulum)
+        sensor_noise=SensorNoise(seed=IMPACT_SEED),
+        observer_monitors=_monitors(),
     )
+    period = loaded.scenario.control_period
+    built = build_scenario(loaded, duration=IMPACT_DURATION)
     body = built.plant.plant.GetBodyByName("rope_pendulum")
     coarse = int(round(period / FINE_STEP))
     end = int(round(IMPACT_DURATION / FINE_STEP))

@@ -85,12 +85,12 @@ def _tau_ext(loaded):
     return external_torque_function(sc.external_torque, model, sc.duration)
 
 
-def _simulate(key: str, loaded, extra=None, tau_ext=None, say=None) -> OttRun:
+def _simulate(key: str, loaded, tau_ext=None, say=None) -> OttRun:
     """Build and simulate one run; ``say(message)`` receives its final errors."""
     from ej_drake.scenario import build_scenario, simulate
 
     t0 = time.perf_counter()
-    built = build_scenario(loaded, extra=extra)
+    built = build_scenario(loaded)
     log = simulate(built)
     run = _post(key, built, log, tau_ext)
     if say is not None:
