@@ -96,7 +96,7 @@ from ej_drake.plant.discrete_plant import make_discrete_elastic_plant
 from ej_drake.robot import Elastic, Rigid
 from ej_drake.scenario import build_scenario, load_scenario, scenarios_dir, simulate
 from ej_drake.scenario.batch import build_batch, simulate_batch
-from ej_drake.scenario.builder import scenario_robots
+from ej_drake.scenario.robots import scenario_robots
 from ej_drake.scenario.schema import LoadedScenario
 
 SCENARIO = "centauro_arm_fast_pd.yaml"

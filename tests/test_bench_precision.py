@@ -155,7 +155,7 @@ def test_hold_reproduces_the_plant_stepping_at_the_control_period(bench):
 
 def test_mujoco_model_matches_drake(bench):
     pytest.importorskip("mujoco", reason="MuJoCo not installed (pip install -e '.[bench]')")
-    from ej_drake.scenario.builder import scenario_robots
+    from ej_drake.scenario.robots import scenario_robots
 
     loaded, robot_map = bench.load_case(False)
     robot, _ = scenario_robots(loaded, robot_map=robot_map)

@@ -268,7 +268,7 @@ def test_spring_scale_scales_plant_and_controller():
             assert s.stiffness(0.02) == pytest.approx(f * base.stiffness(0.02), rel=1e-9)
     with pytest.raises(ValueError, match="spring_scale"):
         from ej_drake.robot import load_robot
-        from ej_drake.scenario.builder import scale_springs
+        from ej_drake.scenario.robots import scale_springs
 
         scale_springs(load_robot("hand_arm"), 0.0)
 

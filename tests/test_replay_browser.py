@@ -189,7 +189,7 @@ def test_keppler_impact_replay_draws_the_rope(chromium, tmp_path):
     from ej_drake.papers.keppler import PAPER
     from ej_drake.plant import make_elastic_plant
     from ej_drake.scenario import load_scenario
-    from ej_drake.scenario.builder import scenario_environment
+    from ej_drake.scenario.robots import scenario_environment
     from ej_drake.viz.replay import replay_positions
 
     spec = next(s for s in PAPER.replays() if s.name == "keppler_impact")

@@ -92,8 +92,8 @@ def cmd_replay(args) -> int:
     from ej_drake.hardware.timing import write_timing
     from ej_drake.outputs import staged_output
     from ej_drake.scenario import load_scenario
-    from ej_drake.scenario.builder import scenario_robots
     from ej_drake.scenario.driver import Lcm
+    from ej_drake.scenario.robots import scenario_robots
 
     path = Path(args.log)
     if not path.is_file():

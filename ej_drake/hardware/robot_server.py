@@ -76,8 +76,8 @@ class RobotServer:
         priority: int = PRIORITY,
     ):
         from ej_drake.controllers.model import ControllerModel
-        from ej_drake.scenario.builder import scenario_robots
         from ej_drake.scenario.driver import Lcm
+        from ej_drake.scenario.robots import scenario_robots
 
         self.faults = faults or Faults()
         f = self.faults

@@ -2,7 +2,7 @@
 control period at a time with a held motor torque.
 
 :class:`RobotSim` builds the scenario's plant exactly as the one builder does
-(:func:`ej_drake.scenario.builder.make_scenario_plant`, either mode), the
+(:func:`ej_drake.scenario.robots.make_scenario_plant`, either mode), the
 scenario's ``sensor_noise`` (the simulated robot's sensors) and the faults' extra
 noise, and exports
 
@@ -26,7 +26,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from ej_drake.errors import ScenarioError
 from ej_drake.estimation.noise import add_sensor_noise
-from ej_drake.scenario.builder import make_scenario_plant, scenario_robots
+from ej_drake.scenario.robots import make_scenario_plant, scenario_robots
 from ej_drake.scenario.schema import apply_simulator_config
 from ej_drake.trajectories import make_trajectory_source
 

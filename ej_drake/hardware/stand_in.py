@@ -110,6 +110,6 @@ class LcmStandIn:
 def make_stand_in(robot, loaded, period: float) -> LcmStandIn:
     """The ``plant_stand_in`` hook: a StatusHold for the scenario's robot, sampled
     like the scenario's plant (discrete if ``plant: discrete``)."""
-    from ej_drake.scenario.builder import plant_step
+    from ej_drake.scenario.robots import plant_step
 
     return LcmStandIn(robot, discrete=plant_step(loaded, period) > 0)

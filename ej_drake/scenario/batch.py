@@ -38,13 +38,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 
 from ej_drake.plant.compiled_batch import make_compiled_elastic_plants
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plants
-from ej_drake.scenario.builder import (
-    BuiltScenario,
-    plant_step,
-    scenario_robots,
-    section,
-    wire_scenario,
-)
+from ej_drake.scenario.builder import BuiltScenario, section, wire_scenario
 from ej_drake.scenario.disturbance import add_external_torque
 from ej_drake.scenario.fused_stack import BatchSampler
 from ej_drake.scenario.fused_wiring import (
@@ -53,6 +47,7 @@ from ej_drake.scenario.fused_wiring import (
     closed_loop_periods,
     wire_stack_apart,
 )
+from ej_drake.scenario.robots import plant_step, scenario_robots
 from ej_drake.scenario.run import RunLog, collect_log
 from ej_drake.scenario.schema import LoadedScenario
 

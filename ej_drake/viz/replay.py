@@ -135,7 +135,7 @@ def record_replay(
     )
     log, positions = _simulate_with_positions(built, duration, progress)
     if add_environment is None and loaded.scenario.environment is not None:
-        from ej_drake.scenario.builder import scenario_environment
+        from ej_drake.scenario.robots import scenario_environment
 
         # the drawing plant gets the bodies the scenario's environment key added
         add_environment = scenario_environment(loaded, built.plant.robot)

@@ -78,7 +78,7 @@ def random_torque(n: int) -> RandomSmoothTorque:
 def _tau_ext(loaded):
     """tau_ext(t) of the scenario's external_torque entry (for the post-processing)."""
     from ej_drake.controllers.model import ControllerModel
-    from ej_drake.scenario.builder import scenario_robots
+    from ej_drake.scenario.robots import scenario_robots
 
     model = ControllerModel.from_robot(scenario_robots(loaded)[1])
     sc = loaded.scenario
