@@ -19,7 +19,7 @@ number of RK3 sub-steps.
 Copy k's ports are the port contract's names prefixed with ``"k/"``
 (``ElasticPlant.input_port`` / ``output_port`` with ``port_prefix``), each copy's
 outputs C++ selections of its block of the one state vector (a Demultiplexer, then
-the single plant's own output wiring, :func:`~ej_drake.plant.compiled_plant.wire_outputs`).
+the single plant's own output wiring, :func:`~ej_drake.plant.compiled_parts.wire_outputs`).
 
 .. pydrake_system::
 
@@ -49,8 +49,7 @@ from pydrake.systems.primitives import Demultiplexer, Multiplexer
 
 from ej_drake.dynamics.tree import build_tree
 from ej_drake.plant.compiled_kernel import batch_steps, scheme_index, scratch_size, spring_torques
-from ej_drake.plant.compiled_plant import (
-    CompiledElasticPlant,
+from ej_drake.plant.compiled_parts import (
     check_step,
     compiled_model,
     selection_index,
@@ -59,6 +58,7 @@ from ej_drake.plant.compiled_plant import (
     typed_list,
     wire_outputs,
 )
+from ej_drake.plant.compiled_plant import CompiledElasticPlant
 from ej_drake.plant.elastic_plant import measured_selection
 from ej_drake.plant.motor_side import MotorSideConfig
 
