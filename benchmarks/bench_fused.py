@@ -96,7 +96,7 @@ def block_times(n: int = 4000, repeats: int = 5) -> np.ndarray:
     the noise row as drawn for the first; one figure per repeat (s per sample)."""
     from numba import njit
 
-    from ej_drake.plant.compiled_plant import selection_index
+    from ej_drake.plant.compiled_parts import selection_index
     from ej_drake.plant.elastic_plant import measured_selection
     from ej_drake.scenario import fused_kernels as fk
     from ej_drake.scenario.fused_stack import BatchSampler

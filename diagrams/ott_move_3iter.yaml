@@ -2,7 +2,7 @@
 # equilibrium moves 0.5 m along x through 1/(s^2 + 2 s + 1), under
 # the flexible-base compliance controller, 3 iterations of Ott (9).
 # K_d = diag(100, 100, 50), D_d = diag(20, 20, 10) (task coordinates x, z, angle
-# of the "ee" frame). Run by ej_drake.experiments.ott (`ej-drake reproduce --paper ott`).
+# of the "ee" frame). Run by ej_drake.papers.ott (`ej-drake reproduce --paper ott`).
 description: "Ott Figs. 4-7: 0.5 m filtered move along x, flexible-base compliance, 3 iterations"
 robot: flexible_base_arm
 # The Ott controller reads the trajectory as a task-space displacement of its

@@ -3,9 +3,10 @@
 # filtered by 1/(s^2 + 2 s + 1) to 5 Nm acts on the arm, under
 # the reference controller (x_b-bar = 0, base flexibility ignored).
 # Expected: e_r -> 5 / 50 = 0.1 rad, e_t -> 0.
-# The 5 Nm torque is a disturbance source that ej_drake.experiments.ott wires to
-# the plant's external_torque (the scenario schema has no disturbance entry);
-# run alone (ej-drake run) this file holds the final pose without the torque.
+# The 5 Nm torque is the scenario key external_torque: !EndEffectorTorque
+# {magnitude: 5.0, frame: ee, axis: [0.0, -1.0, 0.0]}, which the reproduction
+# (ej_drake/papers/ott/experiment.py) adds with the move's final posture as
+# initial_offset; run alone (ej-drake run) this file holds the pose without it.
 description: "Ott Figs. 8-9: filtered 5 Nm end-effector torque (added by the experiment), reference controller (x_b-bar = 0)"
 robot: flexible_base_arm
 # No motion of the set point: zero task-space displacement.

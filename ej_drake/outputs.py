@@ -89,13 +89,15 @@ def _raise_after_numba_compiles(signum) -> None:
     import numba.core.event as ev
     from numba.core.compiler_lock import global_compiler_lock
 
+    me = threading.get_ident()  # the main thread: signals are raised there
+
     class AfterCompile(ev.Listener):
         def on_start(self, event):
             pass
 
         def on_end(self, event):
-            if global_compiler_lock.is_locked():
-                return  # a nested acquisition ends; the kernel is not done
+            if threading.get_ident() != me or global_compiler_lock.is_locked():
+                return  # another thread's compile, or a nested acquisition ends
             ev.unregister("numba:compiler_lock", self)
             pending = _PENDING.pop()
             raise Interrupted(pending)

@@ -764,3 +764,33 @@ def test_an_interrupted_command_runs_its_exit_functions_and_skips_the_teardown(s
     assert proc.returncode == code, proc.stderr[-2000:]
     assert proc.stdout == "exit function\n", proc.stdout
     assert f"interrupted ({signal.Signals(signum).name})" in proc.stderr
+
+
+def test_a_signal_while_another_thread_compiles_is_raised_at_once():
+    """Only the main thread's own hold of numba's compiler lock holds a signal back:
+    a compile in another thread (a dask worker's) does not delay Ctrl-C."""
+    import threading
+
+    from numba.core.compiler_lock import global_compiler_lock
+
+    from ej_drake.outputs import Interrupted, interrupt_on_signals
+
+    held, release = threading.Event(), threading.Event()
+
+    def compiling():
+        with global_compiler_lock:
+            held.set()
+            release.wait(30)
+
+    worker = threading.Thread(target=compiling)
+    worker.start()
+    previous = interrupt_on_signals()
+    try:
+        assert held.wait(30)
+        with pytest.raises(Interrupted):
+            signal.raise_signal(signal.SIGINT)
+    finally:
+        release.set()
+        worker.join(30)
+        for s, h in previous.items():
+            signal.signal(s, h)

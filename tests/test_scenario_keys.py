@@ -244,6 +244,41 @@ def test_sine_torque_key_equals_the_hand_wired_sines_and_feeds_a_known_torque_la
     assert np.allclose(f(ctx.get_time()), sine.get_output_port(0).Eval(sctx), rtol=1e-14)
 
 
+def test_sines_not_a_multiple_of_the_joint_count_are_refused_at_build():
+    sines = SineTorque(amplitude=[1.0] * 3, frequency=[2.0] * 3)
+    with pytest.raises(ScenarioError) as e:
+        build_scenario(with_changes("hand_arm_hold", external_torque=sines))
+    assert "external_torque" in str(e.value) and "3 components for a robot with 4" in str(e.value)
+
+
+def test_the_new_keys_load_from_a_scenario_file(tmp_path):
+    """log_commanded_torque, observer_monitors and !SineTorque written in YAML."""
+    text = (load_scenario("keppler_hold").path).read_text()
+    p = tmp_path / "s.yaml"
+    p.write_text(
+        text
+        + "\nlog_commanded_torque: true\n"
+        + "observer_monitors: [{gain: [30.0]}, {gain: [300.0]}]\n"
+        + "external_torque: !SineTorque {amplitude: [1, 1, 1, 1], frequency: [3, 4, 5, 6]}\n"
+    )
+    sc = load_scenario(p).scenario
+    assert sc.log_commanded_torque is True
+    assert [m.gain for m in sc.observer_monitors] == [[30.0], [300.0]]
+    assert isinstance(sc.external_torque, SineTorque) and sc.external_torque.frequency[3] == 6
+
+
+def test_a_batch_copy_refuses_a_known_torque_law_without_a_known_rate():
+    import dataclasses
+
+    from ej_drake.scenario.batch import build_batch
+
+    base = with_changes("keppler_tracking_constant", duration=0.1, plant="discrete")
+    known = dataclasses.replace(base.scenario.controller, known_external_torque=True)
+    with pytest.raises(ScenarioError) as e:
+        build_batch([base, with_changes(base, controller=known)])
+    assert "external_torque" in str(e.value) and "!SineTorque" in str(e.value)
+
+
 def test_a_known_torque_law_without_a_known_rate_is_refused_in_one_line():
     import dataclasses
 

@@ -180,14 +180,14 @@ def audit_energy(
     from ej_drake.analysis.loop import build_analysis_loop, equilibrium_of, set_equilibrium
     from ej_drake.controllers.model import ControllerModel
     from ej_drake.errors import SimulationDiverged
-    from ej_drake.scenario.changes import with_changes
     from ej_drake.scenario.disturbance import SineTorque
+    from ej_drake.scenario.robots import scenario_robots
     from ej_drake.scenario.run import advance
 
     sc = loaded.scenario
     port = storage.port
     amplitudes = np.asarray(amplitudes, float)
-    lay = ControllerModel.from_robot(sc.robot).layout
+    lay = ControllerModel.from_robot(scenario_robots(loaded)[0]).layout
     n = lay.n
     eq = equilibrium_of(loaded, lay.n_measured)
     # Two sines per joint; the excitation starts at 0 at the audit's start time
@@ -212,7 +212,7 @@ def audit_energy(
         builder.Connect(built.source.GetOutputPort("desired"), sup.GetInputPort("desired"))
         handles["supply"] = sup
 
-    built = build_analysis_loop(with_changes(loaded, external_torque=excitation), port, extra=extra)
+    built = build_analysis_loop(loaded, port, extra=extra, external_torque=excitation)
     sup = handles["supply"]
     cfg = copy.copy(sc.simulator)
     cfg.accuracy = min(cfg.accuracy, accuracy)
@@ -220,9 +220,11 @@ def audit_energy(
         cfg.max_step_size = min(cfg.max_step_size, SUPPLY_MAX_STEP)
     sat = built.saturation
 
+    tau_of = excitation.evaluator(n)
+
     def custom_rate(ctx):
         t = ctx.get_time()
-        tau, tau_d, tau_dd = (excitation.torque(t, n, order) for order in range(3))
+        tau, tau_d, tau_dd = (tau_of(t, order) for order in range(3))
         return float(storage.supply_rate(built, ctx, tau, tau_d, tau_dd))
 
     rec = {}

@@ -109,12 +109,11 @@ def continuous_estimator(spec):
 def analysis_scenario(loaded):
     """A copy of ``loaded`` for analysis: with the continuous plant (under Drake's
     runge_kutta3 where the scenario names one of the compiled plant's own schemes),
-    without sensor
-    noise (an exogenous
-    disturbance, not part of the loop's dynamics; its source holds discrete
-    state) and with a sampled estimator replaced by its continuous-time
-    equivalent (:func:`continuous_estimator`). The control period is
-    overridden to 0 at build time."""
+    without sensor noise and without the scenario's external torque (exogenous
+    disturbances, not part of the loop's dynamics: the loop's input tau_ext is the
+    analysis's own, exported or driven by an audit) and with a sampled estimator
+    replaced by its continuous-time equivalent (:func:`continuous_estimator`). The
+    control period is overridden to 0 at build time."""
     from ej_drake.scenario.changes import with_changes
 
     sc = loaded.scenario
@@ -123,6 +122,7 @@ def analysis_scenario(loaded):
         loaded,
         plant="continuous",  # the analyses linearize the continuous loop
         sensor_noise=None,
+        external_torque=None,
         estimator=continuous_estimator(sc.estimator),
         **({"simulator__integration_scheme": "runge_kutta3"} if own else {}),
     )
@@ -176,15 +176,25 @@ def export_passivity_ports(port: str, then: Optional[Callable] = None) -> Callab
 
 
 def build_analysis_loop(
-    loaded, port: str, extra: Optional[Callable] = None, robot_map: Optional[Callable] = None
+    loaded,
+    port: str,
+    extra: Optional[Callable] = None,
+    robot_map: Optional[Callable] = None,
+    external_torque=None,
 ):
     """The continuous loop (control period 0) with the passivity ports exported,
-    through the one builder. ``extra`` runs after the ports are exported and may
-    connect ``external_torque`` itself (then no ``passivity_input`` is exported);
-    ``robot_map`` changes the plant's and the controller's robot (build_scenario)."""
+    through the one builder. ``extra`` replaces the export (then no
+    ``passivity_input`` is exported); ``robot_map`` changes the plant's and the
+    controller's robot (build_scenario); ``external_torque`` (an entry of the
+    scenario key, e.g. the energy audit's !SineTorque) drives the plant's
+    external_torque input instead of the scenario's own, which the analysis copy
+    drops (:func:`analysis_scenario`)."""
     from ej_drake.scenario import build_scenario
+    from ej_drake.scenario.changes import with_changes
 
     a = analysis_scenario(loaded)
+    if external_torque is not None:
+        a = with_changes(a, external_torque=external_torque)
     if extra is None:
         hook = export_passivity_ports(port)
     else:

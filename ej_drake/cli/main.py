@@ -448,12 +448,16 @@ def _end_interrupted(code: int) -> None:
     teardown once aborted the process: CI saw rc -6 instead of 143 after a SIGTERM
     early in ``ej-drake run``, with "Fatal Python error: ... the GIL is released (the
     current Python thread state is NULL)", "Python runtime state: finalizing", i.e.
-    after the exit functions. Later SIGINT/SIGTERM are ignored: the command ends."""
+    after the exit functions. A further SIGINT or SIGTERM (an exit function that
+    blocks) ends the process at once with ``code``."""
     import atexit
     import signal
 
-    for signum in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(signum, signal.SIG_IGN)
+    try:
+        for signum in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(signum, lambda signum, frame: _flush_and_exit(code))
+    except ValueError:  # not the main thread: the signals are not ours
+        pass
     atexit._run_exitfuncs()
     _flush_and_exit(code)
 

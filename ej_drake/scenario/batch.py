@@ -39,7 +39,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from ej_drake.plant.compiled_batch import make_compiled_elastic_plants
 from ej_drake.plant.discrete_plant import make_discrete_elastic_plants
 from ej_drake.scenario.builder import BuiltScenario, section, wire_scenario
-from ej_drake.scenario.disturbance import add_external_torque
+from ej_drake.scenario.disturbance import add_external_torque, check_known_torque
 from ej_drake.scenario.fused_stack import BatchSampler
 from ej_drake.scenario.fused_wiring import (
     CLOSED_LOOP,
@@ -182,7 +182,7 @@ def build_batch(
         if c.scenario.external_torque is not None:
             run = c.scenario.duration if duration is None else duration
             with section(c.loaded, "external_torque"):
-                add_external_torque(
+                c.external_torque = add_external_torque(
                     builder,
                     c,
                     c.scenario.external_torque,
@@ -190,6 +190,8 @@ def build_batch(
                     run,
                     prefix=prefix,
                 )
+        else:
+            check_known_torque(c.loaded, c.controller)
     diagram = builder.Build()
     diagram.set_name(f"batch_of_{len(copies)}")
     for c in copies:

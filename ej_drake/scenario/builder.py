@@ -84,6 +84,10 @@ class BuiltScenario:
     log_rows: int = 1
     # The scenario's observer_monitors: (MomentumObserver, its estimate's logger) each.
     monitors: list = dataclasses.field(default_factory=list)
+    # The callback that added the plant's environment bodies (build_scenario's
+    # add_environment, or the scenario's environment key's), or None: what a drawing
+    # plant needs to have the same bodies (ej_drake.viz.replay).
+    add_environment: Optional[Callable] = None
     # The output port of the scenario's external_torque source (tau_ext, n, Nm, what
     # the plant's external_torque input gets), or None without one.
     external_torque: Optional[object] = None
@@ -179,8 +183,9 @@ def build_scenario(
         meshcat: a ``pydrake.geometry.Meshcat`` to draw into (None: no drawing).
         control_period: override the scenario's (0 = continuous; analysis uses it).
         add_environment: adds bodies to the plant before Finalize (impacts).
-        extra: called with the builder and the handles before Build(), to add
-            disturbance sources or extra loggers (experiments use it).
+        extra: called with the builder and the handles before Build(), to add or
+            export what no scenario key describes (the analyses export ports and add
+            a supply integrator; a user's own systems).
         controller: builds the controller System from the ControllerModel instead
             of the scenario's ``controller`` entry (a user's own LeafSystem on the
             port contract; tutorials/05). Sampling and saturation still apply.
@@ -225,6 +230,7 @@ def build_scenario(
         add_plant=True,
         periods=closed_loop_periods(loaded, duration, hook, meshcat, period),
     )
+    built.add_environment = add_environment
     plant = built.plant  # on the closed loop, the plant built again with the stack inside
     if loaded.scenario.external_torque is not None:
         from ej_drake.scenario.disturbance import add_external_torque
@@ -237,13 +243,10 @@ def build_scenario(
                 built.controller_model,
                 loaded.scenario.duration if duration is None else duration,
             )
-    elif hook is None and built.controller.HasInputPort("external_torque_known"):
-        raise ScenarioError(
-            "is missing; the controller reads external_torque_known ([tau_ext; "
-            "tau_ext_dot]): give one whose rate is known, !SineTorque",
-            file=loaded.path or loaded.name,
-            key="external_torque",
-        )
+    elif hook is None:  # no hook may wire a known-torque law's input
+        from ej_drake.scenario.disturbance import check_known_torque
+
+        check_known_torque(loaded, built.controller)
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer
 

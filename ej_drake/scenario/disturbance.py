@@ -47,6 +47,7 @@ __all__ = [
     "TorqueSteps",
     "add_external_torque",
     "check_external_torque",
+    "check_known_torque",
     "end_effector_map",
     "external_torque_function",
 ]
@@ -128,12 +129,22 @@ class SineTorque:
             raise ValueError(f"amplitude: {m} components for a robot with {n} joints")
         return np.hstack([np.eye(n)] * (m // n))
 
-    def torque(self, t: float, n: int, order: int = 0) -> np.ndarray:
-        """tau_ext (order 0), its rate (1) or its second derivative (2) at t (n, Nm)."""
+    def evaluator(self, n: int) -> Callable[[float, int], np.ndarray]:
+        """f(t, order) = tau_ext (order 0), its rate (1) or its second derivative (2) at
+        t (n, Nm), for a robot of n joints (the sums and arrays made once)."""
         a, w, p = self.arrays()
-        x = w * t + p
-        terms = (a * np.sin(x), a * w * np.cos(x), -a * w * w * np.sin(x))[order]
-        return self.joint_sum(n) @ terms
+        S = self.joint_sum(n)
+
+        def f(t: float, order: int = 0) -> np.ndarray:
+            x = w * t + p
+            terms = (a * np.sin(x), a * w * np.cos(x), -a * w * w * np.sin(x))[order]
+            return S @ terms
+
+        return f
+
+    def torque(self, t: float, n: int, order: int = 0) -> np.ndarray:
+        """:meth:`evaluator`'s value at one t (builds it: for one-off reads)."""
+        return self.evaluator(n)(t, order)
 
 
 ExternalTorqueSpec = Union[EndEffectorTorque, RandomSmoothTorque, TorqueSteps, SineTorque]
@@ -212,6 +223,22 @@ def check_external_torque(spec, where) -> None:
         )
 
 
+def check_known_torque(loaded, controller) -> None:
+    """Refuse (ScenarioError, one line) a controller with the audit-only input
+    ``external_torque_known`` in a scenario without an external torque: nothing
+    would give it [tau_ext; tau_ext_dot] (another kind than !SineTorque is refused
+    by :func:`add_external_torque`)."""
+    if loaded.scenario.external_torque is None and controller.HasInputPort("external_torque_known"):
+        from ej_drake.errors import ScenarioError
+
+        raise ScenarioError(
+            "is missing; the controller reads external_torque_known ([tau_ext; "
+            "tau_ext_dot]): give one whose rate is known, !SineTorque",
+            file=loaded.path or loaded.name,
+            key="external_torque",
+        )
+
+
 def end_effector_map(spec: EndEffectorTorque, model) -> np.ndarray:
     """J_w^T axis (n, robot order) of the ControllerModel ``model``'s frame
     ``spec.frame`` at the plant's default configuration; ValueError naming the
@@ -283,8 +310,7 @@ def external_torque_function(spec, model, duration: float) -> Callable[[float], 
 
         return ee
     if isinstance(spec, SineTorque):
-        spec.joint_sum(n)  # the component count, checked now
-        return lambda t: spec.torque(t, n)
+        return spec.evaluator(n)  # f(t) is its value (order 0)
     pp = (
         _random_spline(spec, n, duration)
         if isinstance(spec, RandomSmoothTorque)

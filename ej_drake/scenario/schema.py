@@ -130,8 +130,9 @@ class Scenario:
     # pendulum of Keppler's impact test, !RopePendulum {mass: 3.0}. None: nothing.
     environment: Optional[EnvironmentSpec] = None
     # An external torque on the plant's external_torque input
-    # (ej_drake/scenario/disturbance.py): !EndEffectorTorque, !RandomSmoothTorque or
-    # !TorqueSteps. None: none (an experiment's extra hook may add one).
+    # (ej_drake/scenario/disturbance.py): !EndEffectorTorque, !RandomSmoothTorque,
+    # !TorqueSteps or !SineTorque (whose rate also feeds a known_external_torque law).
+    # None: none.
     external_torque: Optional[ExternalTorqueSpec] = None
     # Quantities sampled during the run (ej_drake/scenario/probes.py), e.g.
     # [{quantity: storage, every: 10}]: the controller's storage S every 10 periods.
@@ -160,8 +161,8 @@ class Scenario:
     # Control periods per Drake update on the closed loop (plant: compiled, a fused
     # motor PD or Giusti stack): at most this many, the largest divisor of the run's
     # period count not above it; the run and its log are the same as with 1, bit for
-    # bit. 1 wherever more could not give that run (external torque, probes, an extra hook,
-    # log_commanded_torque,
+    # bit. 1 wherever more could not give that run (external torque, probes,
+    # log_commanded_torque, observer_monitors, an extra hook,
     # log_period other than control_period, start_time other than 0, meshcat, a
     # Keppler law or an observer); docs/plant.md#several-control-periods-per-update.
     periods_per_update: int = 1

@@ -134,11 +134,7 @@ def record_replay(
         duration=duration,
     )
     log, positions = _simulate_with_positions(built, duration, progress)
-    if add_environment is None and loaded.scenario.environment is not None:
-        from ej_drake.scenario.robots import scenario_environment
-
-        # the drawing plant gets the bodies the scenario's environment key added
-        add_environment = scenario_environment(loaded, built.plant.robot)
+    add_environment = built.add_environment  # given, or the environment key's
     lay = built.plant.layout
     passive = np.asarray(lay.q_start, int)[np.asarray(lay.passive, int)]
     replay_positions(
