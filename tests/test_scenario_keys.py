@@ -23,6 +23,13 @@ from ej_drake.scenario.run import advance, collect_log
 from ej_drake.trajectories.filters import FilteredStepSource
 
 
+def _shipped_with(tmp_path, name: str, keys: str):
+    """The Scenario of a file: shipped scenario ``name``'s text plus the YAML ``keys``."""
+    p = tmp_path / "s.yaml"
+    p.write_text(load_scenario(name).path.read_text() + "\n" + keys)
+    return load_scenario(p).scenario
+
+
 def _run(built, T):
     _, ctx, wall = advance(built, T)
     return collect_log(built, ctx, wall), ctx
@@ -253,15 +260,13 @@ def test_sines_not_a_multiple_of_the_joint_count_are_refused_at_build():
 
 def test_the_new_keys_load_from_a_scenario_file(tmp_path):
     """log_commanded_torque, observer_monitors and !SineTorque written in YAML."""
-    text = (load_scenario("keppler_hold").path).read_text()
-    p = tmp_path / "s.yaml"
-    p.write_text(
-        text
-        + "\nlog_commanded_torque: true\n"
-        + "observer_monitors: [{gain: [30.0]}, {gain: [300.0]}]\n"
-        + "external_torque: !SineTorque {amplitude: [1, 1, 1, 1], frequency: [3, 4, 5, 6]}\n"
+    sc = _shipped_with(
+        tmp_path,
+        "keppler_hold",
+        "log_commanded_torque: true\n"
+        "observer_monitors: [{gain: [30.0]}, {gain: [300.0]}]\n"
+        "external_torque: !SineTorque {amplitude: [1, 1, 1, 1], frequency: [3, 4, 5, 6]}\n",
     )
-    sc = load_scenario(p).scenario
     assert sc.log_commanded_torque is True
     assert [m.gain for m in sc.observer_monitors] == [[30.0], [300.0]]
     assert isinstance(sc.external_torque, SineTorque) and sc.external_torque.frequency[3] == 6
@@ -296,14 +301,12 @@ def test_a_known_torque_law_without_a_known_rate_is_refused_in_one_line():
 
 def test_a_scenario_file_takes_the_keys(tmp_path):
     """Both keys written in YAML, with their tags."""
-    text = (load_scenario("hand_arm_hold").path).read_text()
-    p = tmp_path / "s.yaml"
-    p.write_text(
-        text
-        + "\nenvironment: !Obstacle {position: [0.0, 0.5, 0.0], radius: 0.05}\n"
-        + "external_torque: !TorqueSteps {steps: [{time: 0.1, torque: [0.0, 1.0, 0.0, 0.0]}]}\n"
+    sc = _shipped_with(
+        tmp_path,
+        "hand_arm_hold",
+        "environment: !Obstacle {position: [0.0, 0.5, 0.0], radius: 0.05}\n"
+        "external_torque: !TorqueSteps {steps: [{time: 0.1, torque: [0.0, 1.0, 0.0, 0.0]}]}\n",
     )
-    sc = load_scenario(p).scenario
     assert isinstance(sc.environment, Obstacle) and isinstance(sc.external_torque, TorqueSteps)
 
 
