@@ -327,13 +327,13 @@ def test_keppler_collision_detected_short(monkeypatch):
     0.5-1.5 s), without the runs of the controller fed by the observer (a note's)."""
     from ej_drake.papers.keppler import observer as obs
     from ej_drake.scenario.builder import build_scenario
-    from ej_drake.scenario.run import collect_log
+    from ej_drake.scenario.run import advance, collect_log
 
     monkeypatch.setattr(obs, "GAINS", (obs.CLAIM_GAIN,))
     monkeypatch.setattr(obs, "IMPACT_DURATION", 1.2)
     loaded = obs._hold(obs.NOISE_SEED, observer_monitors=obs._monitors())
     built = build_scenario(loaded, duration=obs.NOISE_DURATION)
-    ctx = obs._simulate(built, obs.NOISE_DURATION)
+    _, ctx, _ = advance(built, obs.NOISE_DURATION)
     noise = {"residual_std": {}}
     for K, (t, r) in obs._residuals(built, ctx).items():
         noise["residual_std"][K] = r[obs._window(t, *obs.NOISE_WINDOW)].std(axis=0)

@@ -454,12 +454,19 @@ def _end_interrupted(code: int) -> None:
     import signal
 
     try:
-        for signum in (signal.SIGINT, signal.SIGTERM):
-            signal.signal(signum, lambda signum, frame: _flush_and_exit(code))
+        _signals_exit_with(code, (signal.SIGINT, signal.SIGTERM))
     except ValueError:  # not the main thread: the signals are not ours
         pass
     atexit._run_exitfuncs()
     _flush_and_exit(code)
+
+
+def _signals_exit_with(code: int, signums) -> None:
+    """From now on each of ``signums`` ends the process at once with ``code``."""
+    import signal
+
+    for signum in signums:
+        signal.signal(signum, lambda signum, frame: _flush_and_exit(code))
 
 
 def _flush_and_exit(code: int) -> None:
@@ -482,15 +489,11 @@ def _exit_on_late_signals(code: int, signums) -> None:
     has dropped its own handlers and would die by the signal) it is ignored."""
     import signal
 
-    def late(signum, frame):
-        _flush_and_exit(code)
-
     def ignore_from_now():
         for signum in signums:
             signal.signal(signum, signal.SIG_IGN)  # Python keeps SIG_IGN at finalization
 
-    for signum in signums:
-        signal.signal(signum, late)
+    _signals_exit_with(code, signums)
     _LATE_EXIT.append(ignore_from_now)
 
 

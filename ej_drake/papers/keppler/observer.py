@@ -92,12 +92,6 @@ def _residuals(built, context) -> dict:
     return out
 
 
-def _simulate(built, T):
-    """The context after T s of the one run loop."""
-    _, ctx, _ = advance(built, T)
-    return ctx
-
-
 def _hold(seed, **changes):
     return with_changes(
         "keppler_hold",
@@ -117,7 +111,7 @@ def noise_costs() -> dict:
     {K: (n,)}, "torque_std_none": (n,)}, stds in Nm."""
     loaded = _hold(NOISE_SEED, observer_monitors=_monitors())
     built = build_scenario(loaded, duration=NOISE_DURATION)
-    ctx = _simulate(built, NOISE_DURATION)
+    _, ctx, _ = advance(built, NOISE_DURATION)
     log = collect_log(built, ctx)
     w = _window(log.t, *NOISE_WINDOW)
     out = {"residual_std": {}, "torque_std": {}, "torque_std_none": log.motor_torque[w].std(axis=0)}
@@ -127,7 +121,7 @@ def noise_costs() -> dict:
         spec = dataclasses.replace(loaded.scenario.controller, external_torque="observer")
         fed = _hold(NOISE_SEED, controller=spec, observer=MomentumObserverSpec(gain=[K]))
         b = build_scenario(fed, duration=NOISE_DURATION)
-        lg = collect_log(b, _simulate(b, NOISE_DURATION))
+        lg = collect_log(b, advance(b, NOISE_DURATION)[1])
         out["torque_std"][K] = lg.motor_torque[_window(lg.t, *NOISE_WINDOW)].std(axis=0)
     return out
 

@@ -125,10 +125,12 @@ def passivity_run(known: bool, observer_gain=None, dt=0.0005, duration: float = 
         changes["observer"] = MomentumObserverSpec(gain=[float(observer_gain)])
     b = build_scenario(with_changes("keppler_tracking_constant", external_torque=sines, **changes))
 
+    tau_of = sines.evaluator(n)  # the plant's tau_ext (t) and its rate, as the builder's
+
     def probe(p, t):
-        tau = sines.torque(t, n)
+        tau = tau_of(t)
         if known:
-            tau_dot = sines.torque(t, n, order=1)
+            tau_dot = tau_of(t, 1)
             s_ = p.ctrl.spec
             _, terms, KD = keppler_torque(
                 p.model,
